@@ -640,7 +640,11 @@ fn bad_files_are_one_line_errors_naming_the_file() {
     let p = w.floats(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], "VEC3");
     let t = w.floats(&[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], "VEC2");
     let big = w.view(
-        &png(gltf_load::MAX_IMAGE_DIMENSION + 1, 1, [128, 128, 255]),
+        &png(
+            tessera::app::input_file::MAX_IMAGE_DIMENSION + 1,
+            1,
+            [128, 128, 255],
+        ),
         None,
     );
     let rest = format!(

@@ -12,6 +12,7 @@ mod frame_stats;
 pub mod gltf_load;
 mod gpu;
 mod info_cmd;
+pub mod input_file;
 pub mod normal_source;
 mod normalmap_cmd;
 mod orbit;

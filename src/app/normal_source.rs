@@ -2,6 +2,7 @@
 //! file fails before any Vulkan work), encoded into the GPU format once the device is known
 //! (so BC5 can fall back to RG8 where the device cannot sample it).
 
+use super::input_file;
 use crate::render::material::{NormalMapDesc, NormalMapFormat};
 use crate::texture::{
     self, Bc5Quality, DecodeOptions, MipChain, NormalFormat, NormalMap, NormalTexture,
@@ -61,12 +62,11 @@ pub fn load(spec: &str, flip_green: bool, base_dir: &Path) -> Result<NormalSourc
         return Ok(NormalSource::Chain(MipChain::build(&map)));
     }
     let path = base_dir.join(spec);
-    let bytes = std::fs::read(&path).map_err(|e| match e.kind() {
-        std::io::ErrorKind::NotFound => format!(
-            "normal map '{spec}' not found (looked for '{}')",
+    let bytes = input_file::read(&path).map_err(|problem| {
+        format!(
+            "normal map '{spec}' {problem} (looked for '{}')",
             path.display()
-        ),
-        _ => format!("normal map '{spec}' cannot be read: {e}"),
+        )
     })?;
     let is_ktx2 = path
         .extension()
@@ -82,7 +82,7 @@ pub fn load(spec: &str, flip_green: bool, base_dir: &Path) -> Result<NormalSourc
         let chain = chain_of_level0(&texture).map_err(|e| format!("normal map '{spec}': {e}"))?;
         return Ok(NormalSource::Ktx2 { texture, chain });
     }
-    let image = image::load_from_memory(&bytes).map_err(|e| format!("normal map '{spec}': {e}"))?;
+    let image = input_file::decode_image(&bytes).map_err(|e| format!("normal map '{spec}' {e}"))?;
     let options = DecodeOptions {
         flip_green,
         ..DecodeOptions::default()

@@ -2,6 +2,7 @@
 //! (RG8 or BC5, with a renormalised mip chain) that the renderer loads directly.
 
 use super::atomic_file::write_atomically;
+use super::input_file;
 use super::render_cmd::check_output;
 use crate::texture::{
     ktx2, Bc5Quality, DecodeOptions, MipChain, NormalFormat, NormalMap, NormalTexture,
@@ -45,7 +46,8 @@ pub fn run(args: &NormalMapArgs) -> anyhow::Result<()> {
     let started = Instant::now();
     check_output(&args.output, "ktx2")?;
     let input = args.input.display();
-    let image = image::open(&args.input).with_context(|| format!("{input}: cannot read image"))?;
+    let bytes = input_file::read(&args.input).map_err(|e| anyhow::anyhow!("{input}: {e}"))?;
+    let image = input_file::decode_image(&bytes).map_err(|e| anyhow::anyhow!("{input}: {e}"))?;
     let options = DecodeOptions {
         flip_green: args.flip_green,
         ..DecodeOptions::default()

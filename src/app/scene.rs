@@ -54,6 +54,7 @@ use serde::Deserialize;
 
 use super::camera_flight::{CameraFlight, RawCameraPath};
 use super::gltf_load::{self, GltfModel, GltfOptions};
+use super::input_file;
 use super::normal_source::{self, NormalMapSpec, StorageFormat};
 use crate::geometry::tangents::TangentMethod;
 use crate::geometry::{parse_bpt, teapot, BezierPatch, BptError};
@@ -157,8 +158,11 @@ pub const TARGET_EDGE_RANGE: std::ops::RangeInclusive<f32> = 0.5..=1000.0;
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     /// The scene file itself could not be read.
-    #[error("{file}: cannot read scene file: {error}")]
-    Read { file: String, error: std::io::Error },
+    #[error("{file}: scene file {error}")]
+    Read {
+        file: String,
+        error: input_file::InputError,
+    },
     /// Not TOML, or a key is unknown, missing or has the wrong type.
     #[error("{file}: {message}")]
     Syntax { file: String, message: String },
@@ -179,7 +183,7 @@ impl Scene {
     /// Reads and validates a scene file; `.bpt` paths in it are relative to the file's directory.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|error| SceneError::Read {
+        let text = input_file::read_text(path).map_err(|error| SceneError::Read {
             file: file.clone(),
             error,
         })?;
@@ -845,11 +849,7 @@ fn load_patches(
         };
     }
     let path = base_dir.join(spec);
-    let text = std::fs::read_to_string(&path).map_err(|e| {
-        let problem = match e.kind() {
-            std::io::ErrorKind::NotFound => "not found".to_string(),
-            _ => format!("cannot be read: {e}"),
-        };
+    let text = input_file::read_text(&path).map_err(|problem| {
         invalid(format!(
             "object '{object}': patches file '{spec}' {problem} (looked for '{}')",
             path.display()

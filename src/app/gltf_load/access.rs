@@ -4,6 +4,7 @@
 //! buffer's real length before a single byte is read, so no file can cause a panic or an
 //! out-of-bounds read. (The `gltf` crate's reader assumes a validated document; this does not.)
 
+use crate::app::input_file::{self, InputError};
 use gltf::json::accessor::{ComponentType, Type};
 use gltf::json::validation::Checked;
 use gltf::json::{self, Root};
@@ -12,8 +13,6 @@ use std::path::Path;
 /// Most elements one accessor may have: 2^26 (64 M) is far beyond any real model and keeps a
 /// hostile count from turning into a multi-gigabyte allocation.
 pub const MAX_ACCESSOR_COUNT: u64 = 1 << 26;
-/// Largest buffer or image file accepted, bytes (1 GiB).
-pub const MAX_FILE_BYTES: u64 = 1 << 30;
 
 const GLB_MAGIC: &[u8; 4] = b"glTF";
 const CHUNK_JSON: u32 = 0x4E4F_534A;
@@ -131,19 +130,10 @@ pub fn resolve_uri(uri: &str, base_dir: &Path) -> Result<Vec<u8>, String> {
     }
     let rel = percent_decode(uri).ok_or_else(|| format!("'{uri}': bad percent-encoding"))?;
     let path = base_dir.join(&rel);
-    let meta = std::fs::metadata(&path).map_err(|e| match e.kind() {
-        std::io::ErrorKind::NotFound => {
-            format!("'{rel}' not found (looked for '{}')", path.display())
-        }
-        _ => format!("'{rel}' cannot be read: {e}"),
-    })?;
-    if meta.len() > MAX_FILE_BYTES {
-        return Err(format!(
-            "'{rel}' is {} bytes (limit {MAX_FILE_BYTES})",
-            meta.len()
-        ));
-    }
-    std::fs::read(&path).map_err(|e| format!("'{rel}' cannot be read: {e}"))
+    input_file::read(&path).map_err(|problem| match problem {
+        InputError::NotFound => format!("'{rel}' not found (looked for '{}')", path.display()),
+        _ => format!("'{rel}' {problem}"),
+    })
 }
 
 fn percent_decode(s: &str) -> Option<String> {

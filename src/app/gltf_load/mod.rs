@@ -33,15 +33,13 @@ use gltf::json::Root;
 use std::collections::HashMap;
 use std::path::Path;
 
+use super::input_file::{self, MAX_IMAGE_DIMENSION};
 use super::normal_source::{NormalMapSpec, NormalSource, StorageFormat};
 use crate::geometry::tangents::{area_weighted_normals, generate_tangents, TangentMethod};
 use crate::geometry::{Mesh, Vertex};
 use crate::render::material::BaseColorDesc;
 use crate::texture::{DecodeOptions, MipChain, NormalMap};
 
-/// Largest image width or height accepted (Vulkan devices commonly allow 16384; `upload_texture`
-/// checks the device's own limit again).
-pub const MAX_IMAGE_DIMENSION: u32 = 16384;
 /// Most nodes visited and primitives drawn per file: more is an absurd file, not a model.
 pub const MAX_NODES: usize = 1 << 16;
 pub const MAX_PRIMITIVES: usize = 1 << 14;
@@ -85,9 +83,9 @@ pub const NOT_FOUND: &str = "not found";
 
 /// Loads `path`. The error is one line without the file name (callers prefix it).
 pub fn load(path: &Path, options: &GltfOptions) -> Result<GltfModel, String> {
-    let bytes = std::fs::read(path).map_err(|e| match e.kind() {
-        std::io::ErrorKind::NotFound => NOT_FOUND.to_string(),
-        _ => format!("cannot be read: {e}"),
+    let bytes = input_file::read(path).map_err(|problem| match problem {
+        input_file::InputError::NotFound => NOT_FOUND.to_string(),
+        _ => problem.to_string(),
     })?;
     let base_dir = path.parent().unwrap_or(Path::new(""));
     load_bytes(&bytes, base_dir, options)
@@ -567,14 +565,7 @@ impl Loader<'_> {
 /// `Err`: a broken or oversized image (the file is bad). `Ok(Err)`: a format this build does not
 /// decode (the primitive is skipped).
 fn decode_image(bytes: &[u8]) -> Result<ImageResult, String> {
-    let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
-        .with_guessed_format()
-        .map_err(|e| e.to_string())?;
-    let mut limits = image::Limits::default();
-    limits.max_image_width = Some(MAX_IMAGE_DIMENSION);
-    limits.max_image_height = Some(MAX_IMAGE_DIMENSION);
-    limits.max_alloc = Some(access::MAX_FILE_BYTES);
-    reader.limits(limits);
+    let reader = input_file::image_reader(bytes).map_err(|e| e.to_string())?;
     if reader.format().is_none() {
         let magic: Vec<String> = bytes.iter().take(4).map(|b| format!("{b:02x}")).collect();
         return Ok(Err(format!(

@@ -1,0 +1,134 @@
+//! Reading the files a user names (scenes, `.bpt`, images, KTX2, glTF and their buffers).
+//!
+//! `std::fs::read` trusts the file: a scene that names `/dev/zero` or a FIFO would read forever,
+//! and a 50 GB file would be pulled into memory before any parser could object. Every input goes
+//! through [`read`] instead, which accepts regular files only and stops at a size limit, so a bad
+//! path fails at once with a sentence a user can act on.
+
+use std::fmt;
+use std::io::Read;
+use std::path::Path;
+
+/// The most bytes any one input file may have: far above any real scene, texture or model
+/// tessera is meant for, far below what would exhaust memory.
+pub const MAX_INPUT_BYTES: u64 = 1 << 30;
+
+/// Why an input file could not be read. Renders as the end of a sentence about the file
+/// ("'x.bpt' not found", "'x.bpt' is not a regular file"), so callers prefix the name.
+#[derive(Debug)]
+pub enum InputError {
+    NotFound,
+    /// A directory, device, FIFO or socket.
+    NotRegular,
+    TooLarge {
+        bytes: u64,
+    },
+    NotUtf8,
+    Io(std::io::Error),
+}
+
+impl fmt::Display for InputError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            InputError::NotFound => write!(f, "not found"),
+            InputError::NotRegular => write!(f, "is not a regular file"),
+            InputError::TooLarge { bytes } => {
+                write!(f, "is too large ({bytes} bytes; limit {MAX_INPUT_BYTES})")
+            }
+            InputError::NotUtf8 => write!(f, "is not UTF-8 text"),
+            InputError::Io(e) => write!(f, "cannot be read: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for InputError {}
+
+/// The bytes of the regular file at `path`, at most [`MAX_INPUT_BYTES`] of them.
+pub fn read(path: &Path) -> Result<Vec<u8>, InputError> {
+    let io = |e: std::io::Error| match e.kind() {
+        std::io::ErrorKind::NotFound => InputError::NotFound,
+        _ => InputError::Io(e),
+    };
+    let file = std::fs::File::open(path).map_err(io)?;
+    let meta = file.metadata().map_err(io)?;
+    if !meta.is_file() {
+        return Err(InputError::NotRegular);
+    }
+    if meta.len() > MAX_INPUT_BYTES {
+        return Err(InputError::TooLarge { bytes: meta.len() });
+    }
+    // The length can change under us (a file still being written); `take` bounds the read anyway.
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    file.take(MAX_INPUT_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(InputError::TooLarge {
+            bytes: bytes.len() as u64,
+        });
+    }
+    Ok(bytes)
+}
+
+/// Largest image width or height accepted (Vulkan devices commonly allow 16384; the texture
+/// upload checks the device's own limit again).
+pub const MAX_IMAGE_DIMENSION: u32 = 16384;
+
+/// An image reader for `bytes` (format guessed from the content) whose decode refuses, before it
+/// allocates, any image over [`MAX_IMAGE_DIMENSION`] on a side or [`MAX_INPUT_BYTES`] decoded:
+/// a 100-byte PNG header may claim four billion pixels.
+pub fn image_reader(bytes: &[u8]) -> std::io::Result<image::ImageReader<std::io::Cursor<&[u8]>>> {
+    let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format()?;
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_IMAGE_DIMENSION);
+    limits.max_image_height = Some(MAX_IMAGE_DIMENSION);
+    limits.max_alloc = Some(MAX_INPUT_BYTES);
+    reader.limits(limits);
+    Ok(reader)
+}
+
+/// Decodes an image with the limits of [`image_reader`]; the error is one line.
+pub fn decode_image(bytes: &[u8]) -> Result<image::DynamicImage, String> {
+    let reader = image_reader(bytes).map_err(|e| e.to_string())?;
+    if reader.format().is_none() {
+        return Err("is not an image tessera decodes (PNG)".into());
+    }
+    reader.decode().map_err(|e| match e {
+        image::ImageError::Limits(_) => format!(
+            "is too large to decode (at most {MAX_IMAGE_DIMENSION}x{MAX_IMAGE_DIMENSION} pixels): {e}"
+        ),
+        e => format!("cannot be decoded: {e}"),
+    })
+}
+
+/// [`read`] for text files.
+pub fn read_text(path: &Path) -> Result<String, InputError> {
+    String::from_utf8(read(path)?).map_err(|_| InputError::NotUtf8)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn devices_and_directories_are_refused_without_reading() {
+        assert!(matches!(
+            read(Path::new("/dev/zero")),
+            Err(InputError::NotRegular)
+        ));
+        assert!(matches!(read(Path::new("/")), Err(InputError::NotRegular)));
+        assert!(matches!(
+            read(Path::new("/no/such/file")),
+            Err(InputError::NotFound)
+        ));
+    }
+
+    #[test]
+    fn a_regular_file_reads_whole() {
+        let path = std::env::temp_dir().join(format!("tessera-input-{}", std::process::id()));
+        std::fs::write(&path, b"patch\xff").unwrap();
+        assert_eq!(read(&path).unwrap(), b"patch\xff");
+        assert!(matches!(read_text(&path), Err(InputError::NotUtf8)));
+        std::fs::remove_file(&path).unwrap();
+    }
+}
