@@ -1,64 +1,10 @@
 //! The binary end to end: the default job, and bad input of every kind giving exit ≠ 0,
 //! one clear line on stderr, no panic, and no output file.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+#[path = "support/run.rs"]
+mod run;
 
-fn tessera() -> Command {
-    let mut command = Command::new(env!("CARGO_BIN_EXE_tessera"));
-    command.env("TESSERA_VALIDATE", "1").env_remove("RUST_LOG");
-    command
-}
-
-/// A fresh, empty directory for one test.
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("tessera-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("create scratch dir");
-    dir
-}
-
-fn has_vulkan() -> bool {
-    let ok = tessera()
-        .arg("info")
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    if !ok && std::env::var_os("CI").is_some() {
-        panic!("no Vulkan device, and CI is set: GPU tests must not be skipped");
-    }
-    ok
-}
-
-/// Asserts the run failed with exactly one line on stderr that contains every `needle`.
-fn assert_one_line_error(output: &Output, needles: &[&str]) {
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(
-        !output.status.success(),
-        "expected failure, got success; stderr: {stderr}"
-    );
-    assert_eq!(
-        output.status.code().map(|c| c == 101),
-        Some(false),
-        "exit code 101 means a panic: {stderr}"
-    );
-    assert!(!stderr.contains("panicked"), "panic: {stderr}");
-    let lines: Vec<_> = stderr.lines().collect();
-    assert_eq!(lines.len(), 1, "expected one line on stderr, got: {stderr}");
-    for needle in needles {
-        assert!(
-            lines[0].contains(needle),
-            "'{}' does not mention '{needle}'",
-            lines[0]
-        );
-    }
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let path = dir.join(name);
-    std::fs::write(&path, text).expect("write test file");
-    path
-}
+use run::{assert_one_line_error, has_vulkan, scratch, tessera, write};
 
 const CAMERA_AND_LIGHT: &str =
     "[camera]\nposition = [6, -6, 4]\ntarget = [0, 0, 1]\n\n[[light]]\nposition = [5, -5, 8]\n\n";
@@ -110,7 +56,7 @@ fn scene_file_with_a_bpt_relative_to_it_renders() {
     let scene = write(
         &dir,
         "scene.toml",
-        &format!("{CAMERA_AND_LIGHT}[[object]]\npatches = \"models/quad.bpt\"\ntessellation = 2\n"),
+        format!("{CAMERA_AND_LIGHT}[[object]]\npatches = \"models/quad.bpt\"\ntessellation = 2\n"),
     );
     let out = dir.join("quad.png");
     let output = tessera()
@@ -305,7 +251,7 @@ fn normalmap_writes_ktx2_that_the_renderer_loads() {
         let scene = write(
             &dir,
             "scene.toml",
-            &format!(
+            format!(
                 "{CAMERA_AND_LIGHT}[[object]]\npatches = \"builtin:teapot\"\nnormal_map = \"tilt-{format}.ktx2\"\nnormal_format = \"{format}\"\n"
             ),
         );
@@ -373,7 +319,7 @@ fn camera_flight_renders_numbered_frames_and_an_apng() {
     let no_path = write(
         &dir,
         "still.toml",
-        &format!("{CAMERA_AND_LIGHT}[[object]]\npatches = \"builtin:teapot\"\n"),
+        format!("{CAMERA_AND_LIGHT}[[object]]\npatches = \"builtin:teapot\"\n"),
     );
     let output = tessera()
         .arg(&no_path)

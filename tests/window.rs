@@ -38,8 +38,14 @@ fn tessera() -> Command {
 
 /// Runs `tessera view ARGS` on `display` and returns its output once it exits.
 fn view(display: &Display, args: &[&str]) -> Output {
+    view_with_faults(display, args, "")
+}
+
+/// `view`, with `TESSERA_FAULT` set to `faults` (see `vk::fault`).
+fn view_with_faults(display: &Display, args: &[&str], faults: &str) -> Output {
     let mut child = tessera()
         .arg("view")
+        .env("TESSERA_FAULT", faults)
         .args(args)
         .env("DISPLAY", &display.name)
         // winit prefers Wayland where it is offered; the test's display is X11.
@@ -401,4 +407,64 @@ fn view_without_a_display_fails_with_one_line() {
     assert_eq!(output.status.code(), Some(1), "stderr: {stderr}");
     assert_eq!(stderr.lines().count(), 1, "stderr: {stderr}");
     assert!(stderr.contains("cannot open a window"), "stderr: {stderr}");
+}
+
+#[test]
+fn view_replaces_a_lost_surface_and_goes_on() {
+    let Some(display) = display() else { return };
+    if !has_vulkan() {
+        return;
+    }
+    let dir = scratch("surface-lost");
+    let scene = light_scene(&dir);
+    let scene = scene.to_str().expect("UTF-8 temp path");
+    // Lost at acquire (nothing acquired), at present (the frame was queued), and twice.
+    for (faults, losses) in [
+        ("surface-lost@acquire:3", 1),
+        ("surface-lost@present:4", 1),
+        ("surface-lost@acquire:2,surface-lost@present:7", 2),
+    ] {
+        let args = [scene, "--frames", "10", "--size", "160x120", "--msaa", "1"];
+        let output = view_with_faults(&display, &args, faults);
+        let stdout = assert_clean(&output, faults);
+        assert_eq!(number_before(&stdout, "frames presented"), 10, "{stdout}");
+        assert_eq!(
+            number_before(&stdout, "lost surface(s) replaced"),
+            losses,
+            "{faults}: {stdout}"
+        );
+        // Each new surface needs its own swapchain.
+        assert_eq!(
+            number_before(&stdout, "swapchain(s) created"),
+            1 + losses,
+            "{faults}: {stdout}"
+        );
+    }
+}
+
+#[test]
+fn view_ends_with_one_line_when_the_device_is_lost() {
+    let Some(display) = display() else { return };
+    if !has_vulkan() {
+        return;
+    }
+    let dir = scratch("device-lost");
+    let scene = light_scene(&dir);
+    let scene = scene.to_str().expect("UTF-8 temp path");
+    for (faults, call) in [
+        ("device-lost@submit:6", "vkQueueSubmit2"),
+        ("device-lost@wait:5", "vkWaitForFences"),
+    ] {
+        let args = [scene, "--frames", "20", "--size", "160x120", "--msaa", "1"];
+        let output = view_with_faults(&display, &args, faults);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(!output.status.success(), "{faults}: exited 0");
+        assert_ne!(output.status.code(), Some(101), "{faults}: panic: {stderr}");
+        let lines: Vec<_> = stderr.lines().collect();
+        assert_eq!(lines.len(), 1, "{faults}: {stderr}");
+        assert!(
+            lines[0].contains("the GPU device was lost") && lines[0].contains(call),
+            "{faults}: {stderr}"
+        );
+    }
 }

@@ -9,7 +9,7 @@ use super::render_cmd::{load_scene, prepare, DeviceSupport};
 use crate::render::OffscreenRenderer;
 use anyhow::{bail, Context};
 use ash::vk;
-use std::io::Write;
+use std::io::{IsTerminal, Write};
 
 use std::time::Instant;
 
@@ -41,6 +41,7 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
         let mut renderer =
             OffscreenRenderer::new(device, &desc, vk::Extent2D { width, height }, samples)?;
         super::render_cmd::add_overlays(&mut renderer, &scene, &args.overlay)?;
+        let mut bar = ProgressBar::new(frames);
         let mut images = Vec::with_capacity(if args.apng { frames as usize } else { 0 });
         for frame in 0..frames {
             desc.camera = flight.camera_at(&base, f64::from(frame) / fps);
@@ -53,7 +54,7 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
                     .and_then(|bytes| write_atomically(&path, &bytes))
                     .with_context(|| format!("{}: cannot write", path.display()))?;
             }
-            progress(frame + 1, frames);
+            bar.show(frame + 1);
         }
         Ok(images)
     })?;
@@ -62,7 +63,6 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
         write_atomically(out, &bytes)
             .with_context(|| format!("{}: cannot write", out.display()))?;
     }
-    eprintln!();
     println!(
         "wrote {frames} frames ({width}x{height}, {} fps) to {} in {:.3} s",
         args.fps,
@@ -72,17 +72,45 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
     Ok(())
 }
 
-/// `[#####.....]  12/48` on one stderr line, redrawn in place.
-fn progress(done: u32, total: u32) {
-    const WIDTH: u32 = 30;
-    let filled = (done * WIDTH / total) as usize;
-    let bar = format!(
-        "{}{}",
-        "#".repeat(filled),
-        ".".repeat(WIDTH as usize - filled)
-    );
-    eprint!("\r[{bar}] {done:>5}/{total}");
-    let _ = std::io::stderr().flush();
+/// `[#####.....]  12/48` on one stderr line, redrawn in place — on a terminal only, so logs
+/// and error lines stay clean. Dropping it (done, or unwinding from an error) erases the line,
+/// so what follows starts at the left margin.
+struct ProgressBar {
+    total: u32,
+    terminal: bool,
+}
+
+impl ProgressBar {
+    fn new(total: u32) -> Self {
+        Self {
+            total,
+            terminal: std::io::stderr().is_terminal(),
+        }
+    }
+
+    fn show(&mut self, done: u32) {
+        const WIDTH: u32 = 30;
+        if !self.terminal {
+            return;
+        }
+        let filled = (done * WIDTH / self.total.max(1)) as usize;
+        let bar = format!(
+            "{}{}",
+            "#".repeat(filled),
+            ".".repeat(WIDTH as usize - filled)
+        );
+        eprint!("\r[{bar}] {done:>5}/{}", self.total);
+        let _ = std::io::stderr().flush();
+    }
+}
+
+impl Drop for ProgressBar {
+    fn drop(&mut self) {
+        if self.terminal {
+            // Carriage return, then ANSI "erase line".
+            eprint!("\r\x1b[2K");
+        }
+    }
 }
 
 /// All frames as one APNG that loops forever, each shown for 1/fps s.

@@ -29,6 +29,8 @@ use cli::{Cli, Command};
 
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
+    // Tests make the rare failure paths run on demand (see `vk::fault`).
+    crate::vk::fault::install_from_env().map_err(anyhow::Error::msg)?;
     match &cli.command {
         None => render(&cli.render, &cli.vulkan),
         Some(Command::Render(args)) => render(args, &cli.vulkan),

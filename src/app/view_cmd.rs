@@ -231,14 +231,7 @@ impl ViewApp {
                     .with_inner_size(PhysicalSize::new(width, height)),
             )
             .context("cannot create a window")?;
-        // SAFETY: the surface lives in the presenter, which `Running` drops before the window.
-        let surface = unsafe {
-            Surface::new(
-                &self.device.instance,
-                window.display_handle()?.as_raw(),
-                window.window_handle()?.as_raw(),
-            )
-        }?;
+        let surface = surface_for(&self.device, &window)?;
         let size = window.inner_size();
         let options = PresenterOptions {
             present_mode: match self.args.present {
@@ -317,6 +310,13 @@ impl ViewApp {
                 return Ok(());
             }
             FrameOutcome::Skipped => {
+                running.window.request_redraw();
+                return Ok(());
+            }
+            // The window is still there: make it a new surface and go on drawing.
+            FrameOutcome::SurfaceLost => {
+                let surface = surface_for(&self.device, &running.window)?;
+                running.presenter.replace_surface(surface)?;
                 running.window.request_redraw();
                 return Ok(());
             }
@@ -595,9 +595,10 @@ impl ViewApp {
         let report = &mut self.report;
         let _ = writeln!(
             report,
-            "view: {} frames presented, {} swapchain(s) created, {:?}, {}x MSAA",
+            "view: {} frames presented, {} swapchain(s) created, {} lost surface(s) replaced, {:?}, {}x MSAA",
             self.presented,
             presenter.swapchains_created(),
+            presenter.surfaces_replaced(),
             presenter.present_mode(),
             self.args.msaa
         );
@@ -719,4 +720,16 @@ impl ApplicationHandler for ViewApp {
         // window goes after them, while the event loop (and its display connection) lives.
         self.running = None;
     }
+}
+
+/// A Vulkan surface for `window`.
+fn surface_for(device: &Device, window: &Window) -> anyhow::Result<Surface> {
+    // SAFETY: the surface lives in the presenter, which `Running` drops before the window.
+    Ok(unsafe {
+        Surface::new(
+            &device.instance,
+            window.display_handle()?.as_raw(),
+            window.window_handle()?.as_raw(),
+        )
+    }?)
 }

@@ -76,6 +76,9 @@ pub enum FrameOutcome {
     /// The swapchain went out of date at acquire; it has been marked for recreation.
     /// Draw again.
     Skipped,
+    /// The window's surface was lost (`VK_ERROR_SURFACE_LOST_KHR`). Nothing can be presented
+    /// until [`Presenter::replace_surface`] gives a new surface made from the window.
+    SurfaceLost,
 }
 
 /// One frame in flight's own objects.
@@ -120,6 +123,9 @@ pub struct Presenter {
     frame_number: u64,
     needs_recreate: bool,
     recreations: u32,
+    /// Set when the surface was lost; cleared by `replace_surface`.
+    surface_lost: bool,
+    surfaces_replaced: u32,
 }
 
 impl Presenter {
@@ -188,6 +194,8 @@ impl Presenter {
             frame_number: 0,
             needs_recreate: true,
             recreations: 0,
+            surface_lost: false,
+            surfaces_replaced: 0,
         })
     }
 
@@ -265,8 +273,16 @@ impl Presenter {
         input: &FrameInput,
         screenshot: bool,
     ) -> VkResult<(FrameOutcome, Option<image::RgbaImage>)> {
-        if self.needs_recreate && !self.recreate()? {
-            return Ok((FrameOutcome::Minimised, None));
+        if self.surface_lost {
+            return Ok((FrameOutcome::SurfaceLost, None));
+        }
+        if self.needs_recreate {
+            match self.recreate() {
+                Ok(true) => {}
+                Ok(false) => return Ok((FrameOutcome::Minimised, None)),
+                Err(VkError::SurfaceLost { .. }) => return Ok(self.lost_surface()),
+                Err(error) => return Err(error),
+            }
         }
         let slot_index = (self.frame_number % FRAMES_IN_FLIGHT as u64) as usize;
         // The slot's previous frame (two back) must be done before its command buffer,
@@ -280,13 +296,15 @@ impl Presenter {
 
         let target = self.target.as_ref().expect("recreate() made a swapchain");
         let slot = &self.frames[slot_index];
-        let (index, suboptimal) = match target.swapchain.acquire(slot.acquired.raw)? {
-            Acquired::Image { index, suboptimal } => (index, suboptimal),
-            Acquired::OutOfDate => {
-                // Nothing was acquired and the fence was not reset: the slot is still free.
+        let (index, suboptimal) = match target.swapchain.acquire(slot.acquired.raw) {
+            Ok(Acquired::Image { index, suboptimal }) => (index, suboptimal),
+            // Nothing was acquired and the fence was not reset: the slot is still free.
+            Ok(Acquired::OutOfDate) => {
                 self.needs_recreate = true;
                 return Ok((FrameOutcome::Skipped, None));
             }
+            Err(VkError::SurfaceLost { .. }) => return Ok(self.lost_surface()),
+            Err(error) => return Err(error),
         };
         let started = Instant::now();
         let target = self.target.as_ref().expect("checked above");
@@ -343,8 +361,14 @@ impl Presenter {
         let record_submit = started.elapsed();
         let presented = target
             .swapchain
-            .present(index, target.rendered_semaphore(index))?;
+            .present(index, target.rendered_semaphore(index));
+        // Submitted, and (even when the surface is lost) queued for presentation.
         self.frame_number += 1;
+        let presented = match presented {
+            Ok(presented) => presented,
+            Err(VkError::SurfaceLost { .. }) => return Ok(self.lost_surface()),
+            Err(error) => return Err(error),
+        };
         if suboptimal || presented == Presented::NeedsRecreate {
             self.needs_recreate = true;
         }
@@ -356,6 +380,50 @@ impl Presenter {
             None
         };
         Ok((FrameOutcome::Presented { record_submit }, image))
+    }
+
+    fn lost_surface(&mut self) -> (FrameOutcome, Option<image::RgbaImage>) {
+        if !self.surface_lost {
+            log::warn!("the window surface was lost; waiting for a new one");
+        }
+        self.surface_lost = true;
+        (FrameOutcome::SurfaceLost, None)
+    }
+
+    /// Puts a new surface (made from the same window) in place of a lost one. The swapchains
+    /// of the old surface go first — a swapchain must not outlive its surface, and it cannot be
+    /// the `oldSwapchain` of one made for another surface — so this waits for the GPU, the one
+    /// wait outside shutdown: a lost surface is rare and presents nothing meanwhile.
+    pub fn replace_surface(&mut self, surface: Surface) -> VkResult<()> {
+        if !surface.supported_by(&self.device)? {
+            return Err(VkError::Unsupported(
+                "the new window surface cannot be presented to from the graphics queue".into(),
+            ));
+        }
+        let format = swapchain::choose_format(&surface.formats(&self.device)?)
+            .ok_or_else(|| VkError::Unsupported("the new surface offers no formats".into()))?;
+        if format.format != self.color_format {
+            // The pipelines were built for the old format.
+            return Err(VkError::Unsupported(format!(
+                "the new surface's format {:?} differs from the lost one's {:?}",
+                format.format, self.color_format
+            )));
+        }
+        unsafe { self.device.raw.device_wait_idle() }.check("vkDeviceWaitIdle")?;
+        self.retired.clear();
+        self.target = None;
+        // The old surface is dropped here, after every swapchain made from it.
+        self.surface = surface;
+        self.surface_lost = false;
+        self.needs_recreate = true;
+        self.surfaces_replaced += 1;
+        log::info!("window surface replaced");
+        Ok(())
+    }
+
+    /// How many times a lost surface was replaced.
+    pub fn surfaces_replaced(&self) -> u32 {
+        self.surfaces_replaced
     }
 
     /// Recreates the swapchain for the surface's current size, retiring the old one.

@@ -2,6 +2,7 @@
 
 use super::device::Device;
 use super::error::{Check, VkResult};
+use super::fault;
 use super::sync::Fence;
 use ash::vk;
 use std::sync::Arc;
@@ -108,5 +109,10 @@ pub fn submit(
         .command_buffer_infos(&cmd_infos)
         .signal_semaphore_infos(&signal_infos[..signals.len()])];
     let fence = fence.map_or(vk::Fence::null(), |f| f.raw);
-    unsafe { device.raw.queue_submit2(device.queue, &submit, fence) }.check("vkQueueSubmit2")
+    let real = unsafe { device.raw.queue_submit2(device.queue, &submit, fence) };
+    let result = fault::after(fault::Point::Submit, real).check("vkQueueSubmit2");
+    if result.is_err() {
+        device.settle_after_error();
+    }
+    result
 }

@@ -275,6 +275,16 @@ impl Device {
     }
 
     /// Format properties, for choosing formats (sRGB targets, depth, BC5) at run time.
+    /// For error paths: waits until the queue is idle, ignoring the result. A submission or
+    /// wait that failed may still have left work queued (a driver may queue a batch and then
+    /// report the loss of the device), and the error unwinds through owners that destroy the
+    /// fences, command buffers and memory that work uses. On a lost device this returns at once.
+    pub fn settle_after_error(&self) {
+        // SAFETY: vkDeviceWaitIdle has no preconditions beyond external synchronisation of the
+        // queue, which tessera only uses from the thread that owns the device.
+        let _ = unsafe { self.raw.device_wait_idle() };
+    }
+
     pub fn format_properties(&self, format: vk::Format) -> vk::FormatProperties {
         unsafe {
             self.instance

@@ -19,6 +19,13 @@ pub enum VkError {
     /// Validation was requested but the Khronos layer is not installed.
     #[error("validation requested but VK_LAYER_KHRONOS_validation is not installed — install vulkan-validationlayers on Debian")]
     NoValidationLayer,
+    /// The device stopped working (driver crash, GPU reset, hang recovery). Nothing made from
+    /// it can be used again; its objects may still be destroyed, which the owners do as usual.
+    #[error("{what}: the GPU device was lost (VK_ERROR_DEVICE_LOST) — the driver crashed or reset it; tessera cannot continue, start it again")]
+    DeviceLost { what: &'static str },
+    /// The window's surface went away; a new one can be made from the window.
+    #[error("{what}: the window surface was lost (VK_ERROR_SURFACE_LOST_KHR)")]
+    SurfaceLost { what: &'static str },
     /// A Vulkan call failed; `what` names the call.
     #[error("{what} failed: {result}")]
     Call {
@@ -43,6 +50,18 @@ pub trait Check<T> {
 
 impl<T> Check<T> for Result<T, vk::Result> {
     fn check(self, what: &'static str) -> VkResult<T> {
-        self.map_err(|result| VkError::Call { what, result })
+        self.map_err(|result| VkError::from_call(what, result))
+    }
+}
+
+impl VkError {
+    /// The error for `result` from the call `what`: the two losses get their own variants,
+    /// because callers treat them differently (end the program; make a new surface).
+    pub fn from_call(what: &'static str, result: vk::Result) -> Self {
+        match result {
+            vk::Result::ERROR_DEVICE_LOST => VkError::DeviceLost { what },
+            vk::Result::ERROR_SURFACE_LOST_KHR => VkError::SurfaceLost { what },
+            result => VkError::Call { what, result },
+        }
     }
 }

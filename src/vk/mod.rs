@@ -10,6 +10,7 @@ pub mod commands;
 pub mod descriptors;
 pub mod device;
 pub mod error;
+pub mod fault;
 pub mod image;
 pub mod instance;
 pub mod pipeline;

@@ -8,6 +8,7 @@
 
 use super::device::Device;
 use super::error::{Check, VkError, VkResult};
+use super::fault;
 use super::surface::Surface;
 use ash::vk;
 use std::sync::Arc;
@@ -208,16 +209,18 @@ impl Swapchain {
     /// Asks for the next image; `semaphore` is signalled when the presentation engine has
     /// finished reading it (the image may still be on screen when this returns).
     pub fn acquire(&self, semaphore: vk::Semaphore) -> VkResult<Acquired> {
-        match unsafe {
-            self.loader
-                .acquire_next_image(self.raw, u64::MAX, semaphore, vk::Fence::null())
-        } {
+        // An injected fault replaces the call: nothing is acquired, nothing will be signalled.
+        let result = match fault::inject(fault::Point::Acquire) {
+            Some(injected) => Err(injected),
+            None => unsafe {
+                self.loader
+                    .acquire_next_image(self.raw, u64::MAX, semaphore, vk::Fence::null())
+            },
+        };
+        match result {
             Ok((index, suboptimal)) => Ok(Acquired::Image { index, suboptimal }),
             Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => Ok(Acquired::OutOfDate),
-            Err(result) => Err(VkError::Call {
-                what: "vkAcquireNextImageKHR",
-                result,
-            }),
+            Err(result) => Err(VkError::from_call("vkAcquireNextImageKHR", result)),
         }
     }
 
@@ -230,13 +233,12 @@ impl Swapchain {
             .wait_semaphores(&waits)
             .swapchains(&swapchains)
             .image_indices(&indices);
-        match unsafe { self.loader.queue_present(self.device.queue, &info) } {
+        let real = unsafe { self.loader.queue_present(self.device.queue, &info) };
+        match fault::after(fault::Point::Present, real) {
             Ok(false) => Ok(Presented::Optimal),
             Ok(true) | Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => Ok(Presented::NeedsRecreate),
-            Err(result) => Err(VkError::Call {
-                what: "vkQueuePresentKHR",
-                result,
-            }),
+            // Even then the present is queued and waits on `wait` (spec, vkQueuePresentKHR).
+            Err(result) => Err(VkError::from_call("vkQueuePresentKHR", result)),
         }
     }
 }

@@ -2,6 +2,7 @@
 
 use super::device::Device;
 use super::error::{Check, VkResult};
+use super::fault;
 use ash::vk;
 use std::sync::Arc;
 
@@ -33,8 +34,12 @@ impl Fence {
 
     /// Blocks until the fence is signalled.
     pub fn wait(&self) -> VkResult<()> {
-        unsafe { self.device.raw.wait_for_fences(&[self.raw], true, u64::MAX) }
-            .check("vkWaitForFences")
+        let real = unsafe { self.device.raw.wait_for_fences(&[self.raw], true, u64::MAX) };
+        let result = fault::after(fault::Point::Wait, real).check("vkWaitForFences");
+        if result.is_err() {
+            self.device.settle_after_error();
+        }
+        result
     }
 
     /// Returns the fence to the unsignalled state before it is submitted again.

@@ -1,0 +1,88 @@
+//! Running the `tessera` binary from tests: a command with validation on, scratch directories,
+//! and the assertion every bad-input test makes about how a failure looks.
+#![allow(dead_code)] // each test binary uses a different part of this module
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// `tessera` with validation on (any validation message, leak reports at device destruction
+/// included, makes it fail) and the default log filter, so stderr is what a user would see.
+pub fn tessera() -> Command {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_tessera"));
+    command
+        .env("TESSERA_VALIDATE", "1")
+        .env_remove("RUST_LOG")
+        .env_remove("TESSERA_FAULT");
+    command
+}
+
+/// A fresh, empty directory for one test, unique to this process.
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("tessera-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create scratch dir");
+    dir
+}
+
+pub fn write(dir: &Path, name: &str, bytes: impl AsRef<[u8]>) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, bytes).expect("write test file");
+    path
+}
+
+/// Whether `tessera info` finds a Vulkan device. Under CI a missing device is a failure:
+/// GPU tests must not be skipped there.
+pub fn has_vulkan() -> bool {
+    let ok = tessera()
+        .arg("info")
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    if !ok && std::env::var_os("CI").is_some() {
+        panic!("no Vulkan device, and CI is set: GPU tests must not be skipped");
+    }
+    ok
+}
+
+/// Asserts the run failed — not by a panic — with exactly one line on stderr (so no
+/// validation message either) that contains every `needle`.
+pub fn assert_one_line_error(output: &Output, needles: &[&str]) {
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        !output.status.success(),
+        "expected failure, got success; stderr: {stderr}"
+    );
+    assert_eq!(
+        output.status.code().map(|c| c == 101),
+        Some(false),
+        "exit code 101 means a panic: {stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "panic: {stderr}");
+    let lines: Vec<_> = stderr.lines().collect();
+    assert_eq!(lines.len(), 1, "expected one line on stderr, got: {stderr}");
+    for needle in needles {
+        assert!(
+            lines[0].contains(needle),
+            "'{}' does not mention '{needle}'",
+            lines[0]
+        );
+    }
+}
+
+/// Every file under `dir`, recursively (what a failed run must not have left behind).
+pub fn files_under(dir: &Path) -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(next) = stack.pop() {
+        for entry in std::fs::read_dir(&next).into_iter().flatten().flatten() {
+            let path = entry.path();
+            if path.is_dir() {
+                stack.push(path);
+            } else {
+                found.push(path);
+            }
+        }
+    }
+    found.sort();
+    found
+}
