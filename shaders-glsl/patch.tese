@@ -51,17 +51,21 @@ void main() {
             pv += bv2[r] * bu3[c] * (P(r + 1, c) - P(r, c));
         }
     }
-    pu *= 3.0;
-    pv *= 3.0;
 
+    // Only directions are taken from the derivatives, so they are scaled to a patch of unit
+    // size: |Pu x Pv| is then about 1 at any scale, where at 1e-12 or 1e12 units it would
+    // underflow or overflow (the same rule as geometry::tessellate).
     vec3 lo = P(0, 0), hi = P(0, 0);
     for (int i = 1; i < 16; ++i) {
         lo = min(lo, in_position[i]);
         hi = max(hi, in_position[i]);
     }
     float size = distance(lo, hi);
-    float tiny_area = 1e-10 * size * size;
-    float tiny_length = 1e-10 * size;
+    float unit = size > 0.0 ? 1.0 / size : 1.0;
+    const float tiny_area = 1e-10;
+    const float tiny_length = 1e-10;
+    pu *= 3.0 * unit;
+    pv *= 3.0 * unit;
 
     // Second derivatives: only needed on collapsed edges, but cheap next to rasterisation.
     vec3 puu = vec3(0.0), puv = vec3(0.0), pvv = vec3(0.0);
@@ -80,9 +84,9 @@ void main() {
             pvv += bv1[r] * bu3[c] * ((P(r + 2, c) - P(r + 1, c)) - (P(r + 1, c) - P(r, c)));
         }
     }
-    puu *= 6.0;
-    puv *= 9.0;
-    pvv *= 6.0;
+    puu *= 6.0 * unit;
+    puv *= 9.0 * unit;
+    pvv *= 6.0 * unit;
     // One-sided limits are taken stepping toward the patch centre.
     vec2 inward = vec2(0.5 - u, 0.5 - v);
     if (inward == vec2(0.0)) {
@@ -96,7 +100,7 @@ void main() {
     }
     if (length(n) <= tiny_area) {
         // Control hull diagonals, as OpenSubdiv does.
-        n = cross(P(3, 3) - P(0, 0), P(3, 0) - P(0, 3));
+        n = cross((P(3, 3) - P(0, 0)) * unit, (P(3, 0) - P(0, 3)) * unit);
     }
     n = length(n) > 0.0 ? normalize(n) : vec3(0.0, 0.0, 1.0);
 

@@ -72,11 +72,12 @@ impl Mesh {
 /// Samples per SIMD block. 8 × f32 fills an AVX register, or two SSE ones.
 const LANES: usize = 8;
 
-/// `|Pu × Pv|` below this fraction of `size²` sends a sample to the exact `f64` fallback. Generous
+/// `|Pu × Pv|` below this (partials of the patch scaled to unit size, so a fraction of `size²`)
+/// sends a sample to the exact `f64` fallback. Generous
 /// compared to `f32` rounding (~1e-7) so noise never passes for a normal; the fallback is exact, so
 /// a false alarm costs time, never accuracy.
 const FALLBACK_NORMAL: f32 = 1e-5;
-/// Same for the tangent's length `|Pu|`, relative to `size`.
+/// Same for the tangent's length `|Pu|` at unit size (a fraction of `size`).
 const FALLBACK_TANGENT: f32 = 1e-5;
 
 /// Bernstein polynomials of one degree sampled at `t_k = k / N`, `k = 0..=N`.
@@ -303,15 +304,21 @@ fn tessellate_patch<const AVX2: bool>(
     let bu = tables.basis(m);
     let bv = tables.basis(n);
 
-    // The control net of ∂P/∂v, once per patch: n (P[r+1][c] − P[r][c]).
-    s.dv_net.clear();
-    s.dv_net
-        .extend((0..n * cols).map(|i| (patch.points[i + cols] - patch.points[i]) * n as f64));
-
-    let size = patch.size() as f32;
+    // Only the partials' directions are used, so they are computed for the patch scaled to
+    // unit size: |Pu × Pv|² is then about 1 whether the patch spans 1e-12 or 1e12 units, where
+    // at scale it would underflow or overflow f32 (the teapot at 1e12 gave zero normals), and
+    // the fallback thresholds are plain constants.
+    let size = patch.size();
+    let unit = if size > 0.0 { 1.0 / size } else { 1.0 };
     let floors = (
-        (FALLBACK_NORMAL * size * size).powi(2),
-        (FALLBACK_TANGENT * size).powi(2),
+        FALLBACK_NORMAL * FALLBACK_NORMAL,
+        FALLBACK_TANGENT * FALLBACK_TANGENT,
+    );
+
+    // The control net of ∂P/∂v (at unit size), once per patch: n (P[r+1][c] − P[r][c]).
+    s.dv_net.clear();
+    s.dv_net.extend(
+        (0..n * cols).map(|i| (patch.points[i + cols] - patch.points[i]) * (n as f64 * unit)),
     );
     let to_f32 = |p: DVec3| p.as_vec3().to_array();
 
@@ -353,7 +360,7 @@ fn tessellate_patch<const AVX2: bool>(
         s.dq.extend(
             pu_curve
                 .windows(2)
-                .map(|pair| to_f32((pair[1] - pair[0]) * (sign * m as f64))),
+                .map(|pair| to_f32((pair[1] - pair[0]) * (sign * m as f64 * unit))),
         );
 
         let v = j as f64 / segments as f64;
