@@ -12,10 +12,18 @@ fn main() -> ExitCode {
         // --help and --version are not errors: let clap print them as it likes.
         Err(err) if !err.use_stderr() => err.exit(),
         Err(err) => {
-            // clap's usage errors span several lines; keep the one that names the problem.
+            // clap's usage errors span several lines: the problem, sometimes the arguments it
+            // is about on lines of their own, tips, then the usage. Keep the problem and its
+            // arguments, on one line.
             let rendered = err.to_string();
-            let first = rendered.lines().next().unwrap_or("invalid arguments");
-            eprintln!("tessera: {first} (see tessera --help)");
+            let problem: Vec<&str> = rendered
+                .lines()
+                .take_while(|line| !line.starts_with("Usage:"))
+                .map(str::trim)
+                .filter(|line| !line.is_empty() && !line.starts_with("tip:"))
+                .filter(|line| !line.starts_with("For more information"))
+                .collect();
+            eprintln!("tessera: {} (see tessera --help)", problem.join(" "));
             return ExitCode::from(2);
         }
     };

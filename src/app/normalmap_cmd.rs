@@ -46,8 +46,8 @@ pub fn run(args: &NormalMapArgs) -> anyhow::Result<()> {
     let started = Instant::now();
     check_output(&args.output, "ktx2")?;
     let input = args.input.display();
-    let bytes = input_file::read(&args.input).map_err(|e| anyhow::anyhow!("{input}: {e}"))?;
-    let image = input_file::decode_image(&bytes).map_err(|e| anyhow::anyhow!("{input}: {e}"))?;
+    let bytes = input_file::read(&args.input).map_err(|e| anyhow::anyhow!("{input} {e}"))?;
+    let image = input_file::decode_image(&bytes).map_err(|e| anyhow::anyhow!("{input} {e}"))?;
     let options = DecodeOptions {
         flip_green: args.flip_green,
         ..DecodeOptions::default()
