@@ -1,0 +1,9 @@
+//! libFuzzer target: `cargo fuzz run ktx2` (see README, Fuzzing). The check is shared with
+//! tests/fuzz_regressions.rs, which replays tests/fuzz-corpus/ktx2/ without libFuzzer.
+#![no_main]
+
+#[path = "../../tests/support/fuzz_checks.rs"]
+#[allow(dead_code)] // each target uses one check
+mod checks;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| checks::ktx2(data));
