@@ -101,6 +101,26 @@ pub fn decode_image(bytes: &[u8]) -> Result<image::DynamicImage, String> {
     })
 }
 
+/// `text` with line breaks and other control characters (tab aside) escaped as Rust does (`\n`,
+/// `\r`, `\u{1b}`), so that a message quoting a value from an untrusted file (a name, a key, a
+/// path) stays one line and cannot drive the terminal.
+pub fn escape_controls(text: &str) -> std::borrow::Cow<'_, str> {
+    let unsafe_char =
+        |c: char| (c.is_control() && c != '\t') || matches!(c, '\u{2028}' | '\u{2029}');
+    if !text.contains(unsafe_char) {
+        return text.into();
+    }
+    let mut out = String::with_capacity(text.len() + 8);
+    for c in text.chars() {
+        if unsafe_char(c) {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    out.into()
+}
+
 /// [`read`] for text files.
 pub fn read_text(path: &Path) -> Result<String, InputError> {
     String::from_utf8(read(path)?).map_err(|_| InputError::NotUtf8)
@@ -121,6 +141,15 @@ mod tests {
             read(Path::new("/no/such/file")),
             Err(InputError::NotFound)
         ));
+    }
+
+    #[test]
+    fn escape_controls_keeps_messages_on_one_line() {
+        assert_eq!(escape_controls("plain 'name' ä\t"), "plain 'name' ä\t");
+        assert_eq!(
+            escape_controls("a\nb\rc\u{1b}[31m\u{2028}"),
+            "a\\nb\\rc\\u{1b}[31m\\u{2028}"
+        );
     }
 
     #[test]

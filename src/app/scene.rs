@@ -54,7 +54,7 @@ use serde::Deserialize;
 
 use super::camera_flight::{CameraFlight, RawCameraPath};
 use super::gltf_load::{self, GltfModel, GltfOptions};
-use super::input_file;
+use super::input_file::{self, escape_controls as esc};
 use super::normal_source::{self, NormalMapSpec, StorageFormat};
 use crate::geometry::tangents::TangentMethod;
 use crate::geometry::{parse_bpt, teapot, BezierPatch, BptError};
@@ -155,22 +155,30 @@ pub const DEFAULT_TARGET_EDGE_PX: f32 = 8.0;
 pub const TARGET_EDGE_RANGE: std::ops::RangeInclusive<f32> = 0.5..=1000.0;
 
 /// Why a scene could not be loaded. Every variant displays as one line that starts with the file it is about.
+/// Messages quote names, keys and paths from the file, so line breaks and other control characters
+/// in them are shown escaped (`\n`): a scene cannot break the one-line rule or drive the terminal.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     /// The scene file itself could not be read.
-    #[error("{file}: scene file {error}")]
+    #[error("{}: scene file {}", esc(.file), esc(&.error.to_string()))]
     Read {
         file: String,
         error: input_file::InputError,
     },
     /// Not TOML, or a key is unknown, missing or has the wrong type.
-    #[error("{file}: {message}")]
+    #[error("{}: {}", esc(.file), esc(.message))]
     Syntax { file: String, message: String },
     /// Well-formed, but a value is out of range, contradicts another, or names no patch data.
-    #[error("{file}: {message}")]
+    #[error("{}: {}", esc(.file), esc(.message))]
     Invalid { file: String, message: String },
     /// A `.bpt` file was found but does not parse. Displays the `.bpt` file first: that is where to look.
-    #[error("{bpt}: {} (patches of object '{object}' in {file})", one_line(&.error.to_string()))]
+    #[error(
+        "{}: {} (patches of object '{}' in {})",
+        esc(.bpt),
+        esc(&one_line(&.error.to_string())),
+        esc(.object),
+        esc(.file)
+    )]
     Patches {
         file: String,
         object: String,

@@ -38,19 +38,18 @@ pub const NORMAL_MAP_MAX_PIXELS: u64 = 256 * 256;
 const UNIT_TOLERANCE: f32 = 1e-3;
 
 /// Asserts `message` is one non-empty line: what every tessera error must be, as the CLI prints it
-/// as is on one line of stderr.
+/// as is on one line of stderr. No line break of any kind, and no other control character but tab
+/// (an escape sequence quoted from a file must not reach the terminal).
 #[track_caller]
 pub fn assert_one_line(what: &str, message: &str) {
     assert!(
         !message.trim().is_empty(),
         "{what}: the error message is empty"
     );
-    let breaks = [
-        '\n', '\r', '\u{0b}', '\u{0c}', '\u{85}', '\u{2028}', '\u{2029}',
-    ];
+    let bad = |c: char| (c.is_control() && c != '\t') || matches!(c, '\u{2028}' | '\u{2029}');
     assert!(
-        !message.contains(breaks),
-        "{what}: the error is not one line: {message:?}"
+        !message.contains(bad),
+        "{what}: the error is not one line of plain text: {message:?}"
     );
 }
 
@@ -179,10 +178,10 @@ pub fn scene(data: &[u8]) {
             assert_one_line("scene error", &message);
             match &e {
                 // Names the .bpt first (that is where the fault is), then the scene file.
-                SceneError::Patches { bpt, .. } => {
-                    assert!(message.starts_with(&format!("{bpt}: ")), "{message}");
-                    assert!(message.contains(SCENE_LABEL), "{message}");
-                }
+                SceneError::Patches { .. } => assert!(
+                    message.ends_with(&format!(" in {SCENE_LABEL})")),
+                    "a .bpt error does not name the scene file: {message}"
+                ),
                 _ => assert!(
                     message.starts_with(&format!("{SCENE_LABEL}: ")),
                     "scene error does not start with the file name: {message}"

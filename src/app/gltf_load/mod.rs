@@ -91,12 +91,22 @@ pub fn load(path: &Path, options: &GltfOptions) -> Result<GltfModel, String> {
     load_bytes(&bytes, base_dir, options)
 }
 
-/// Loads a model from its bytes; external files resolve against `base_dir`.
+/// Loads a model from its bytes; external files resolve against `base_dir`. The error and each
+/// skip reason are one line: control characters in the URIs and names they quote are escaped.
 pub fn load_bytes(
     bytes: &[u8],
     base_dir: &Path,
     options: &GltfOptions,
 ) -> Result<GltfModel, String> {
+    let one_line = |s: &str| input_file::escape_controls(s).into_owned();
+    let mut model = parse(bytes, base_dir, options).map_err(|e| one_line(&e))?;
+    for why in &mut model.skipped {
+        *why = one_line(why);
+    }
+    Ok(model)
+}
+
+fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfModel, String> {
     let container = access::container(bytes)?;
     let root = Root::from_slice(container.json).map_err(|e| format!("bad glTF JSON: {e}"))?;
     if !root.asset.version.starts_with("2.") {
