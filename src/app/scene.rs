@@ -1028,9 +1028,12 @@ fn table_header(line: &str) -> Option<(String, bool)> {
 fn key_before_value(prefix: &str) -> Option<&str> {
     let eq = prefix.rfind('=')?;
     let before = prefix[..eq].trim_end();
+    // Just past the last character that cannot be in a bare key (which may be several bytes long).
     let start = before
-        .rfind(|c: char| !(c.is_alphanumeric() || c == '_' || c == '-'))
-        .map_or(0, |i| i + 1);
+        .char_indices()
+        .rev()
+        .find(|&(_, c)| !(c.is_alphanumeric() || c == '_' || c == '-'))
+        .map_or(0, |(i, c)| i + c.len_utf8());
     let key = &before[start..];
     (!key.is_empty()).then_some(key)
 }
@@ -1151,5 +1154,13 @@ mod tests {
             !e.contains('\n') && e.starts_with("s.toml: ") && e.contains("line 1"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn key_before_a_multibyte_character() {
+        // Found by fuzzing: the key's start was taken one byte past a 3-byte character.
+        assert_eq!(key_before_value("['F\u{feff}Fx = "), Some("Fx"));
+        assert_eq!(key_before_value("\u{feff}= "), None);
+        assert_eq!(key_before_value("clé = "), Some("clé"));
     }
 }
