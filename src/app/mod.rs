@@ -13,6 +13,7 @@ pub mod gltf_load;
 mod gpu;
 mod info_cmd;
 pub mod input_file;
+mod memory;
 pub mod normal_source;
 mod normalmap_cmd;
 mod orbit;

@@ -40,6 +40,11 @@ impl Orbit {
         self.pitch = (self.pitch + dy * RADIANS_PER_PIXEL).clamp(-MAX_PITCH, MAX_PITCH);
     }
 
+    /// Turn the eye round the target's vertical axis (positive: counter-clockwise seen from above).
+    pub fn turn(&mut self, radians: f32) {
+        self.yaw += radians;
+    }
+
     /// Scroll by `lines` (positive: closer).
     pub fn zoom(&mut self, lines: f32) {
         self.distance = (self.distance * ZOOM_PER_LINE.powf(lines)).clamp(1e-3, 1e4);

@@ -6,33 +6,62 @@
 //! and the wait on the fence — one frame in flight, so this is the latency of a frame, which on
 //! a CPU driver is its throughput too. Printed beside it, as for `view --bench`: the CPU time
 //! to record and submit, and the GPU time of the scene pass where the queue has timestamps.
+//!
+//! The camera moves every frame — along the scene's `[camera.path]` at 60 frames a second, or
+//! else once round the target every 360 frames — so a long run is also the soak test: the
+//! resident memory at a baseline frame and at the end is printed, and with `--validate` any message,
+//! leak reports at device destruction included, fails the run.
 
 use super::cli::{RenderArgs, VulkanArgs};
 use super::frame_stats::{ms, FrameTimes};
 use super::gpu::with_device;
+use super::memory;
+use super::orbit::Orbit;
 use super::render_cmd::{load_scene, prepare, DeviceSupport};
-use crate::render::OffscreenRenderer;
+use crate::render::{Camera, OffscreenRenderer};
 use ash::vk;
 use std::time::{Duration, Instant};
 
 /// Untimed frames first: the first ones pay for first-use costs the steady state does not.
 const WARMUP_FRAMES: u32 = 3;
+/// Frames per second of path time, and frames per turn without a path.
+const PATH_FPS: f64 = 60.0;
+const FRAMES_PER_TURN: u32 = 360;
 
 pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Result<()> {
     let scene = load_scene(args.scene.as_deref())?;
     let (width, height) = args.size;
     let samples = super::cli::sample_count(args.msaa);
-    let (times, cpu, gpu) = with_device(vulkan, |device| {
-        let desc = prepare(&scene, DeviceSupport::of(device))?;
+    let (times, cpu, gpu, memory) = with_device(vulkan, |device| {
+        let mut desc = prepare(&scene, DeviceSupport::of(device))?;
         let mut renderer =
             OffscreenRenderer::new(device, &desc, vk::Extent2D { width, height }, samples)?;
-        for _ in 0..WARMUP_FRAMES {
+        let base = desc.camera;
+        let camera_at = |frame: u32| -> Camera {
+            match &scene.camera_path {
+                Some(flight) => flight.camera_at(&base, f64::from(frame) / PATH_FPS),
+                None => {
+                    let mut orbit = Orbit::new(base);
+                    let turns = f64::from(frame % FRAMES_PER_TURN) / f64::from(FRAMES_PER_TURN);
+                    orbit.turn((turns * std::f64::consts::TAU) as f32);
+                    orbit.camera()
+                }
+            }
+        };
+        for frame in 0..WARMUP_FRAMES {
+            desc.camera = camera_at(frame);
             renderer.draw(&desc, false)?;
         }
+        let baseline_frame = memory::baseline_frame(Some(u64::from(frames)));
+        let mut baseline = None;
         let mut times = FrameTimes::new(frames as usize);
         let mut cpu = FrameTimes::new(frames as usize);
         let mut gpu = FrameTimes::new(frames as usize);
-        for _ in 0..frames {
+        for (timed, frame) in (WARMUP_FRAMES..WARMUP_FRAMES + frames).enumerate() {
+            if timed as u64 == baseline_frame {
+                baseline = memory::resident();
+            }
+            desc.camera = camera_at(frame);
             let started = Instant::now();
             let report = renderer.draw(&desc, false)?;
             times.push(started.elapsed());
@@ -41,7 +70,10 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
                 gpu.push(Duration::from_secs_f64(gpu_ms / 1e3));
             }
         }
-        Ok((times, cpu, gpu))
+        let memory = baseline
+            .zip(memory::resident())
+            .map(|(start, end)| memory::growth_line(baseline_frame, start, end));
+        Ok((times, cpu, gpu, memory))
     })?;
     let times = times
         .summary()
@@ -63,5 +95,8 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
         ms(cpu.median),
         ms(cpu.p99)
     );
+    if let Some(memory) = memory {
+        println!("bench: memory {memory}");
+    }
     Ok(())
 }

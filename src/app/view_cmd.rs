@@ -20,6 +20,7 @@ use super::cli::{PresentMode, ViewArgs, VulkanArgs};
 use super::flight;
 use super::frame_stats::{ms, FrameTimes};
 use super::gpu::validation_requested;
+use super::memory;
 use super::orbit::Orbit;
 use super::overlay_lines;
 use super::render_cmd::{check_output, load_scene, prepare_for_viewer, DeviceSupport};
@@ -155,6 +156,8 @@ struct ViewApp {
     last_frame_at: Option<Instant>,
     frame_times: FrameTimes,
     record_submit: FrameTimes,
+    /// Resident memory at `memory::baseline_frame`: the report's baseline for growth.
+    resident_baseline: Option<memory::Resident>,
     title_at: Instant,
     title_frames: u32,
     title: String,
@@ -207,6 +210,7 @@ impl ViewApp {
             last_frame_at: None,
             frame_times: FrameTimes::new(STATS_CAPACITY),
             record_submit: FrameTimes::new(STATS_CAPACITY),
+            resident_baseline: None,
             title_at: Instant::now(),
             title_frames: 0,
             title: String::with_capacity(128),
@@ -323,6 +327,10 @@ impl ViewApp {
         };
 
         self.presented += 1;
+        if self.presented == memory::baseline_frame(self.args.frames) {
+            // Once (reading /proc allocates, which the steady state otherwise never does).
+            self.resident_baseline = memory::resident();
+        }
         if self.presented > WARMUP_FRAMES {
             if let Some(last) = self.last_frame_at {
                 self.frame_times.push(now - last);
@@ -611,6 +619,14 @@ impl ViewApp {
         }
         if !self.args.bench {
             return;
+        }
+        if let Some((start, end)) = self.resident_baseline.zip(memory::resident()) {
+            let baseline = memory::baseline_frame(self.args.frames);
+            let _ = writeln!(
+                report,
+                "bench: memory {}",
+                memory::growth_line(baseline, start, end)
+            );
         }
         let extent = presenter.extent();
         if let (Some(frames), Some(cpu)) =
