@@ -75,8 +75,18 @@ mod tests {
                 after.now >= before.now + (60 << 20),
                 "{before:?} → {after:?}"
             );
+            // Other tests run in this process meanwhile, so only a lower bound holds.
             let line = growth_line(1, before, after);
-            assert!(line.contains("(+6"), "{line}");
+            let growth: f64 = line
+                .split_once("(+")
+                .unwrap()
+                .1
+                .split_once(' ')
+                .unwrap()
+                .0
+                .parse()
+                .unwrap();
+            assert!(growth >= 60.0, "{line}");
             drop(block);
         }
     }
