@@ -443,6 +443,28 @@ fn view_replaces_a_lost_surface_and_goes_on() {
 }
 
 #[test]
+fn view_recreates_an_out_of_date_swapchain() {
+    let Some(display) = display() else { return };
+    if !has_vulkan() {
+        return;
+    }
+    let dir = scratch("out-of-date");
+    let scene = light_scene(&dir);
+    let scene = scene.to_str().expect("UTF-8 temp path");
+    // At acquire the frame is skipped; at present it was shown. Either way: one new swapchain.
+    for faults in ["out-of-date@acquire:3", "out-of-date@present:3"] {
+        let args = [scene, "--frames", "8", "--size", "160x120", "--msaa", "1"];
+        let stdout = assert_clean(&view_with_faults(&display, &args, faults), faults);
+        assert_eq!(number_before(&stdout, "frames presented"), 8, "{stdout}");
+        assert_eq!(
+            number_before(&stdout, "swapchain(s) created"),
+            2,
+            "{faults}: {stdout}"
+        );
+    }
+}
+
+#[test]
 fn view_ends_with_one_line_when_the_device_is_lost() {
     let Some(display) = display() else { return };
     if !has_vulkan() {
