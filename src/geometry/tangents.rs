@@ -25,6 +25,18 @@ use super::tessellate::{Mesh, Vertex};
 use glam::{Vec2, Vec3};
 use std::collections::HashMap;
 
+/// `v / |v|`, or None for a zero or non-finite `v`. Unlike `Vec3::try_normalize` it scales `v` by
+/// its largest component first, so a tiny vector (whose squared length is subnormal and keeps few
+/// bits, or underflows) or a huge one (whose squared length overflows) still comes out unit length:
+/// glTF files can hold such normals, and fuzzing found one that came out 0.785 long.
+pub fn normalize_robust(v: Vec3) -> Option<Vec3> {
+    let largest = v.abs().max_element();
+    if !(largest.is_finite() && largest > 0.0) {
+        return None;
+    }
+    (v / largest).try_normalize()
+}
+
 /// Area-weighted vertex normals of an indexed triangle list (`indices.len()` a multiple of 3, every
 /// index `< positions.len()`: callers validate). A vertex whose triangles are all degenerate, or that
 /// no triangle uses, gets +Z so the result is always finite and unit length.
@@ -42,7 +54,7 @@ pub fn area_weighted_normals(positions: &[Vec3], indices: &[u32]) -> Vec<Vec3> {
         }
     }
     sums.into_iter()
-        .map(|n| n.try_normalize().unwrap_or(Vec3::Z))
+        .map(|n| normalize_robust(n).unwrap_or(Vec3::Z))
         .collect()
 }
 
@@ -122,9 +134,7 @@ pub fn lengyel_tangents(mesh: &Mesh) -> Vec<[f32; 4]> {
 /// Gram–Schmidt `t` against `n`; `w` from the side `b` lies on (or `default_w` if `b` says nothing).
 /// A degenerate `t` (no UV gradient) becomes any unit vector perpendicular to `n`.
 fn frame(n: Vec3, t: Vec3, b: Vec3, default_w: f32) -> [f32; 4] {
-    let t = (t - n * n.dot(t))
-        .try_normalize()
-        .unwrap_or_else(|| n.any_orthonormal_vector());
+    let t = normalize_robust(t - n * n.dot(t)).unwrap_or_else(|| n.any_orthonormal_vector());
     let side = n.cross(t).dot(b);
     let w = if side > 0.0 {
         1.0
@@ -219,6 +229,23 @@ pub fn angle_deg(a: [f32; 4], b: [f32; 4]) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn normalize_robust_is_unit_for_tiny_and_huge_vectors() {
+        for v in [
+            Vec3::new(0.0, 1.4e-22, 1e-30),
+            Vec3::new(3e-45, 0.0, 0.0),
+            Vec3::splat(1e30),
+            Vec3::new(-2.0, 0.5, 1.0),
+        ] {
+            let n = normalize_robust(v).expect("non-zero");
+            assert!((n.length() - 1.0).abs() < 1e-6, "{v} -> {n}");
+            assert!(n.dot(v) > 0.0, "{v} -> {n}");
+        }
+        assert_eq!(normalize_robust(Vec3::ZERO), None);
+        assert_eq!(normalize_robust(Vec3::new(f32::INFINITY, 0.0, 0.0)), None);
+        assert_eq!(normalize_robust(Vec3::new(f32::NAN, 1.0, 0.0)), None);
+    }
 
     fn vertex(p: [f32; 3], uv: [f32; 2]) -> Vertex {
         Vertex {

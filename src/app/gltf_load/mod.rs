@@ -35,7 +35,9 @@ use std::path::Path;
 
 use super::input_file::{self, MAX_IMAGE_DIMENSION};
 use super::normal_source::{NormalMapSpec, NormalSource, StorageFormat};
-use crate::geometry::tangents::{area_weighted_normals, generate_tangents, TangentMethod};
+use crate::geometry::tangents::{
+    area_weighted_normals, generate_tangents, normalize_robust, TangentMethod,
+};
 use crate::geometry::{Mesh, Vertex};
 use crate::render::material::BaseColorDesc;
 use crate::texture::{DecodeOptions, MipChain, NormalMap};
@@ -452,8 +454,7 @@ impl Loader<'_> {
                 normals
                     .iter()
                     .map(|v| {
-                        (normal_matrix * Vec3::new(v[0], v[1], v[2]))
-                            .try_normalize()
+                        normalize_robust(normal_matrix * Vec3::new(v[0], v[1], v[2]))
                             .unwrap_or(Vec3::Z)
                     })
                     .collect(),
@@ -468,8 +469,7 @@ impl Loader<'_> {
                 let tangent = match &tangents {
                     Some(t) => {
                         let [x, y, z, w] = t[i];
-                        let dir = (linear * Vec3::new(x, y, z))
-                            .try_normalize()
+                        let dir = normalize_robust(linear * Vec3::new(x, y, z))
                             .unwrap_or_else(|| normal.any_orthonormal_vector());
                         let w = if w < 0.0 { -1.0 } else { 1.0 } * w_sign;
                         dir.extend(w).to_array()
