@@ -6,11 +6,14 @@
 //! the tests are skipped with a note — unless `CI` is set, where they fail.
 
 mod common;
+#[path = "support/run.rs"]
+mod run;
 #[path = "support/xvfb.rs"]
 mod xvfb;
 
+use run::{scratch, tessera};
 use std::path::PathBuf;
-use std::process::{Command, Output, Stdio};
+use std::process::{Output, Stdio};
 use std::time::{Duration, Instant};
 use xvfb::{display, skip_or_fail, Display};
 
@@ -28,12 +31,6 @@ fn has_vulkan() -> bool {
         skip_or_fail::<()>("no Vulkan device");
     }
     ok
-}
-
-fn tessera() -> Command {
-    let mut command = Command::new(env!("CARGO_BIN_EXE_tessera"));
-    command.env("TESSERA_VALIDATE", "1").env_remove("RUST_LOG");
-    command
 }
 
 /// Runs `tessera view ARGS` on `display` and returns its output once it exits.
@@ -109,13 +106,6 @@ fn light_scene(dir: &std::path::Path) -> PathBuf {
     )
     .expect("write the test scene");
     path
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("tessera-window-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("create scratch dir");
-    dir
 }
 
 #[test]
@@ -479,14 +469,6 @@ fn view_ends_with_one_line_when_the_device_is_lost() {
     ] {
         let args = [scene, "--frames", "20", "--size", "160x120", "--msaa", "1"];
         let output = view_with_faults(&display, &args, faults);
-        let stderr = String::from_utf8_lossy(&output.stderr);
-        assert!(!output.status.success(), "{faults}: exited 0");
-        assert_ne!(output.status.code(), Some(101), "{faults}: panic: {stderr}");
-        let lines: Vec<_> = stderr.lines().collect();
-        assert_eq!(lines.len(), 1, "{faults}: {stderr}");
-        assert!(
-            lines[0].contains("the GPU device was lost") && lines[0].contains(call),
-            "{faults}: {stderr}"
-        );
+        run::assert_one_line_error(&output, &["the GPU device was lost", call]);
     }
 }
