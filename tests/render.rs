@@ -256,3 +256,30 @@ fn odd_sizes_render_or_fail_cleanly() {
     );
     gpu.finish();
 }
+
+#[test]
+fn an_image_beyond_the_device_limits_is_refused_before_creation() {
+    let Some(gpu) = gpu() else { return };
+    let too_wide = gpu.device.limits.max_image_dimension2_d + 1;
+    let desc = tessera::vk::image::ImageDesc {
+        extent: vk::Extent2D {
+            width: too_wide,
+            height: 1,
+        },
+        format: vk::Format::R8G8B8A8_SRGB,
+        usage: vk::ImageUsageFlags::COLOR_ATTACHMENT,
+        samples: vk::SampleCountFlags::TYPE_1,
+        mip_levels: 1,
+        aspect: vk::ImageAspectFlags::COLOR,
+    };
+    let error = tessera::vk::image::Image::new(&gpu.device, "too wide", desc)
+        .err()
+        .expect("an image wider than maxImageDimension2D must be refused");
+    let message = error.to_string();
+    assert!(
+        message.starts_with("too wide: ") && message.contains("larger than this device's"),
+        "{message}"
+    );
+    // Refused before vkCreateImage: no validation message (finish asserts it).
+    gpu.finish();
+}

@@ -219,7 +219,11 @@ impl Device {
             Ok(allocator) => allocator,
             Err(err) => {
                 unsafe { raw.destroy_device(None) };
-                return Err(err.into());
+                return Err(VkError::Memory {
+                    what: "the allocator".into(),
+                    bytes: 0,
+                    error: err,
+                });
             }
         };
 
@@ -254,13 +258,19 @@ impl Device {
             .allocator
             .lock()
             .unwrap_or_else(|poison| poison.into_inner());
-        Ok(allocator.allocate(&AllocationCreateDesc {
-            name,
-            requirements,
-            location,
-            linear,
-            allocation_scheme: AllocationScheme::GpuAllocatorManaged,
-        })?)
+        allocator
+            .allocate(&AllocationCreateDesc {
+                name,
+                requirements,
+                location,
+                linear,
+                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+            })
+            .map_err(|error| VkError::Memory {
+                what: name.to_string(),
+                bytes: requirements.size,
+                error,
+            })
     }
 
     /// Returns memory to the allocator. Called from resources' `Drop`.
@@ -274,7 +284,6 @@ impl Device {
         }
     }
 
-    /// Format properties, for choosing formats (sRGB targets, depth, BC5) at run time.
     /// For error paths: waits until the queue is idle, ignoring the result. A submission or
     /// wait that failed may still have left work queued (a driver may queue a batch and then
     /// report the loss of the device), and the error unwinds through owners that destroy the
@@ -285,6 +294,7 @@ impl Device {
         let _ = unsafe { self.raw.device_wait_idle() };
     }
 
+    /// Format properties, for choosing formats (sRGB targets, depth, BC5) at run time.
     pub fn format_properties(&self, format: vk::Format) -> vk::FormatProperties {
         unsafe {
             self.instance

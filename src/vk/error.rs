@@ -32,12 +32,21 @@ pub enum VkError {
         what: &'static str,
         result: vk::Result,
     },
-    /// The sub-allocator could not place a resource.
-    #[error("GPU memory: {0}")]
-    Memory(#[from] gpu_allocator::AllocationError),
+    /// The sub-allocator could not place a resource; `what` names it (e.g. "msaa colour").
+    #[error("GPU memory: cannot allocate {} for {what}: {error} (a smaller --size or --msaa 1 needs less)", mebibytes(*.bytes))]
+    Memory {
+        what: String,
+        bytes: u64,
+        error: gpu_allocator::AllocationError,
+    },
     /// The device lacks something tessera needs (a format, a feature, a limit).
     #[error("{0}")]
     Unsupported(String),
+}
+
+/// "4096.0 MiB": sizes in messages.
+fn mebibytes(bytes: u64) -> String {
+    format!("{:.1} MiB", bytes as f64 / (1024.0 * 1024.0))
 }
 
 /// Result of the Vulkan layer.

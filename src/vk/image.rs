@@ -1,7 +1,7 @@
 //! 2D images with one view, and their memory.
 
 use super::device::Device;
-use super::error::{Check, VkResult};
+use super::error::{Check, VkError, VkResult};
 use ash::vk;
 use gpu_allocator::vulkan::Allocation;
 use gpu_allocator::MemoryLocation;
@@ -32,6 +32,7 @@ pub struct Image {
 impl Image {
     /// Creates an optimally tiled image in GPU memory, in `UNDEFINED` layout.
     pub fn new(device: &Arc<Device>, name: &str, desc: ImageDesc) -> VkResult<Self> {
+        check_limits(device, name, &desc)?;
         let info = vk::ImageCreateInfo::default()
             .image_type(vk::ImageType::TYPE_2D)
             .format(desc.format)
@@ -90,5 +91,116 @@ impl Drop for Image {
         if let Some(allocation) = self.allocation.take() {
             self.device.free(allocation);
         }
+    }
+}
+
+/// Refuses, with a sentence naming the image, what the device cannot create: an extent, mip
+/// count or sample count beyond `vkGetPhysicalDeviceImageFormatProperties`, or more bytes than
+/// its `maxResourceSize` (lavapipe: 4 GiB, which a 16384² 4× MSAA colour target exceeds). Asked
+/// before `vkCreateImage`, whose behaviour past those limits is undefined.
+fn check_limits(device: &Device, name: &str, desc: &ImageDesc) -> VkResult<()> {
+    let limits = unsafe {
+        device
+            .instance
+            .raw
+            .get_physical_device_image_format_properties(
+                device.physical,
+                desc.format,
+                vk::ImageType::TYPE_2D,
+                vk::ImageTiling::OPTIMAL,
+                desc.usage,
+                vk::ImageCreateFlags::empty(),
+            )
+    }
+    .check("vkGetPhysicalDeviceImageFormatProperties")?;
+    let (width, height) = (desc.extent.width, desc.extent.height);
+    let refuse = |problem: String| {
+        Err(VkError::Unsupported(format!(
+            "{name}: {width}x{height} {:?} {problem} (use a smaller --size or --msaa 1)",
+            desc.format
+        )))
+    };
+    if width > limits.max_extent.width || height > limits.max_extent.height {
+        let max = limits.max_extent;
+        return refuse(format!(
+            "is larger than this device's {}x{}",
+            max.width, max.height
+        ));
+    }
+    if desc.mip_levels > limits.max_mip_levels || !limits.sample_counts.contains(desc.samples) {
+        return refuse(format!(
+            "with {} mips at {:?} is not supported by this device",
+            desc.mip_levels, desc.samples
+        ));
+    }
+    if let Some(bytes) = estimated_bytes(desc).filter(|&b| b > limits.max_resource_size) {
+        return refuse(format!(
+            "needs {bytes} bytes, more than this device's largest image ({} bytes)",
+            limits.max_resource_size
+        ));
+    }
+    Ok(())
+}
+
+/// Bytes of texel data in all mips and samples, for the formats tessera creates (`None` for
+/// others: their size is then only checked by the allocation).
+fn estimated_bytes(desc: &ImageDesc) -> Option<u64> {
+    let (block, block_bytes) = match desc.format {
+        vk::Format::BC5_UNORM_BLOCK => (4, 16),
+        vk::Format::R8_UNORM => (1, 1),
+        vk::Format::R8G8_UNORM | vk::Format::D16_UNORM => (1, 2),
+        vk::Format::R8G8B8A8_SRGB
+        | vk::Format::R8G8B8A8_UNORM
+        | vk::Format::B8G8R8A8_SRGB
+        | vk::Format::B8G8R8A8_UNORM
+        | vk::Format::X8_D24_UNORM_PACK32
+        | vk::Format::D32_SFLOAT => (1, 4),
+        _ => return None,
+    };
+    let samples = u64::from(desc.samples.as_raw());
+    let level_bytes = |level: u32| {
+        let side = |n: u32| u64::from((n >> level).max(1).div_ceil(block));
+        side(desc.extent.width) * side(desc.extent.height) * block_bytes
+    };
+    Some((0..desc.mip_levels).map(level_bytes).sum::<u64>() * samples)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn desc(format: vk::Format, side: u32, samples: vk::SampleCountFlags, mips: u32) -> ImageDesc {
+        ImageDesc {
+            extent: vk::Extent2D {
+                width: side,
+                height: side,
+            },
+            format,
+            usage: vk::ImageUsageFlags::SAMPLED,
+            samples,
+            mip_levels: mips,
+            aspect: vk::ImageAspectFlags::COLOR,
+        }
+    }
+
+    #[test]
+    fn estimated_sizes_count_blocks_mips_and_samples() {
+        let one = vk::SampleCountFlags::TYPE_1;
+        let four = vk::SampleCountFlags::TYPE_4;
+        // The case lavapipe refuses: 16384² RGBA8 at 4 samples is 2^32 bytes.
+        let msaa = desc(vk::Format::R8G8B8A8_SRGB, 16384, four, 1);
+        assert_eq!(estimated_bytes(&msaa), Some(1 << 32));
+        // BC5 8×8 with mips: 4 blocks, then 1, then the 2×2 and 1×1 levels still take a block.
+        let bc5 = desc(vk::Format::BC5_UNORM_BLOCK, 8, one, 4);
+        assert_eq!(estimated_bytes(&bc5), Some((4 + 1 + 1 + 1) * 16));
+        // 4×4 R8 with mips: 16 + 4 + 1 texels.
+        assert_eq!(
+            estimated_bytes(&desc(vk::Format::R8_UNORM, 4, one, 3)),
+            Some(21)
+        );
+        assert_eq!(
+            estimated_bytes(&desc(vk::Format::R32G32_SFLOAT, 4, one, 1)),
+            None
+        );
     }
 }
