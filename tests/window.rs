@@ -11,27 +11,14 @@ mod run;
 #[path = "support/xvfb.rs"]
 mod xvfb;
 
-use run::{scratch, tessera};
+use run::{has_vulkan, scratch, tessera};
 use std::path::PathBuf;
 use std::process::{Output, Stdio};
 use std::time::{Duration, Instant};
-use xvfb::{display, skip_or_fail, Display};
+use xvfb::{display, Display};
 
 /// Longest a `tessera` run may take before the test kills it (debug build, 2 cores).
 const RUN_LIMIT: Duration = Duration::from_secs(300);
-
-/// Whether a Vulkan device exists (`tessera info` succeeds); skips or fails as above if not.
-fn has_vulkan() -> bool {
-    let ok = tessera()
-        .arg("info")
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    if !ok {
-        skip_or_fail::<()>("no Vulkan device");
-    }
-    ok
-}
 
 /// Runs `tessera view ARGS` on `display` and returns its output once it exits.
 fn view(display: &Display, args: &[&str]) -> Output {
@@ -93,6 +80,22 @@ fn number_before(text: &str, label: &str) -> u64 {
         .last()
         .and_then(|n| n.parse().ok())
         .unwrap_or_else(|| panic!("no number before '{label}' in: {text}"))
+}
+
+/// Runs `view ARGS --frames FRAMES --size SIZE --screenshot PATH`, asserts a clean exit and
+/// returns the screenshot of the last frame.
+fn screenshot(
+    display: &Display,
+    args: &[&str],
+    frames: &str,
+    size: &str,
+    path: &std::path::Path,
+) -> image::RgbaImage {
+    let path_arg = path.to_str().expect("UTF-8 temp path");
+    let mut all = args.to_vec();
+    all.extend_from_slice(&["--frames", frames, "--size", size, "--screenshot", path_arg]);
+    assert_clean(&view(display, &all), &format!("view {all:?}"));
+    image::open(path).expect("screenshot").to_rgba8()
 }
 
 /// A cheap scene for tests that care about the frame loop, not the picture: a coarse
@@ -201,18 +204,7 @@ fn swapchain_frame_equals_the_offscreen_render() {
     }
     let dir = scratch("same-image");
     let (shot, reference) = (dir.join("view.png"), dir.join("render.png"));
-    let output = view(
-        &display,
-        &[
-            "--frames",
-            "3",
-            "--size",
-            "192x128",
-            "--screenshot",
-            shot.to_str().unwrap(),
-        ],
-    );
-    assert_clean(&output, "view --screenshot");
+    let actual = screenshot(&display, &[], "3", "192x128", &shot);
     let output = tessera()
         .args(["render", "--size", "192x128", "-o"])
         .arg(&reference)
@@ -220,7 +212,6 @@ fn swapchain_frame_equals_the_offscreen_render() {
         .expect("run tessera render");
     assert_clean(&output, "render");
 
-    let actual = image::open(&shot).expect("view's screenshot").to_rgba8();
     let expected = image::open(&reference).expect("render's PNG").to_rgba8();
     assert_eq!(actual.dimensions(), (192, 128), "screenshot size");
     let (difference, diff) = common::compare(&actual, &expected, 2);
@@ -244,20 +235,10 @@ fn view_flies_the_camera_along_its_path() {
     }
     let dir = scratch("fly");
     let scene = light_scene(&dir);
+    let scene = scene.to_str().expect("UTF-8 temp path");
     let shot = |name: &str, extra: &[&str]| {
-        let path = dir.join(name);
-        let mut args = vec![
-            scene.to_str().unwrap(),
-            "--frames",
-            "12",
-            "--size",
-            "96x64",
-            "--screenshot",
-            path.to_str().unwrap(),
-        ];
-        args.extend_from_slice(extra);
-        assert_clean(&view(&display, &args), name);
-        image::open(&path).expect("screenshot").to_rgba8()
+        let args = [&[scene], extra].concat();
+        screenshot(&display, &args, "12", "96x64", &dir.join(name))
     };
     let still = shot("still.png", &[]);
     // One loop a second: twelve frames take a good part of it, even on a fast machine.
@@ -269,25 +250,20 @@ fn view_flies_the_camera_along_its_path() {
     );
 
     // A scene's own [camera.path] is flown without --fly.
-    let text = std::fs::read_to_string(&scene).unwrap().replacen(
+    let text = std::fs::read_to_string(scene).unwrap().replacen(
         "\n\n[[light]]",
         "\n\n[camera.path]\nkeys = [[6, -6, 4], [-6, -6, 4], [-6, 6, 4]]\nclosed = true\nduration_s = 1\n\n[[light]]",
         1,
     );
     let pathed = dir.join("pathed.toml");
     std::fs::write(&pathed, text).unwrap();
-    let path = dir.join("pathed.png");
-    let args = [
-        pathed.to_str().unwrap(),
-        "--frames",
+    let pathed = screenshot(
+        &display,
+        &[pathed.to_str().unwrap()],
         "12",
-        "--size",
         "96x64",
-        "--screenshot",
-        path.to_str().unwrap(),
-    ];
-    assert_clean(&view(&display, &args), "scene with [camera.path]");
-    let pathed = image::open(&path).expect("screenshot").to_rgba8();
+        &dir.join("pathed.png"),
+    );
     let (difference, _) = common::compare(&pathed, &still, 16);
     assert!(
         difference.outlier_fraction > 0.01,
@@ -303,20 +279,10 @@ fn view_draws_the_overlays() {
     }
     let dir = scratch("overlay");
     let scene = light_scene(&dir);
+    let scene = scene.to_str().expect("UTF-8 temp path");
     let shot = |name: &str, extra: &[&str]| {
-        let path = dir.join(name);
-        let mut args = vec![
-            scene.to_str().unwrap(),
-            "--frames",
-            "2",
-            "--size",
-            "128x96",
-            "--screenshot",
-            path.to_str().unwrap(),
-        ];
-        args.extend_from_slice(extra);
-        assert_clean(&view(&display, &args), name);
-        image::open(&path).expect("screenshot").to_rgba8()
+        let args = [&[scene], extra].concat();
+        screenshot(&display, &args, "2", "128x96", &dir.join(name))
     };
     let plain = shot("plain.png", &[]);
     let lined = shot("lined.png", &["--overlay", "path,nets,frames"]);
@@ -344,18 +310,8 @@ fn view_at_a_flight_time_equals_render_frames_at_that_time() {
     let (shot, frames) = (dir.join("view.png"), dir.join("frames"));
     std::fs::create_dir_all(&frames).unwrap();
     // Frame 15 at 30 fps is t = 0.5 s.
-    let args = [
-        scene.to_str().unwrap(),
-        "--time",
-        "0.5",
-        "--frames",
-        "3",
-        "--size",
-        "96x64",
-        "--screenshot",
-        shot.to_str().unwrap(),
-    ];
-    assert_clean(&view(&display, &args), "view --time 0.5");
+    let args = [scene.to_str().unwrap(), "--time", "0.5"];
+    let actual = screenshot(&display, &args, "3", "96x64", &shot);
     let output = tessera()
         .arg("render")
         .arg(&scene)
@@ -364,7 +320,6 @@ fn view_at_a_flight_time_equals_render_frames_at_that_time() {
         .output()
         .expect("run tessera render --frames");
     assert_clean(&output, "render --frames 16");
-    let actual = image::open(&shot).expect("view's screenshot").to_rgba8();
     let expected = image::open(frames.join("frame_00015.png"))
         .expect("render's frame 15")
         .to_rgba8();

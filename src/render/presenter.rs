@@ -137,18 +137,8 @@ impl Presenter {
         scene: &SceneDesc,
         options: &PresenterOptions,
     ) -> VkResult<Self> {
-        if !surface.supported_by(device)? {
-            return Err(VkError::Unsupported(format!(
-                "{}: its graphics queue cannot present to this window",
-                device.info.name
-            )));
-        }
+        let color_format = presentable_format(device, &surface)?;
         check_samples(device, options.samples)?;
-        // The same choice the swapchain makes, made up front so the pipelines can be built
-        // before the first swapchain (the window may start minimised).
-        let color_format = swapchain::choose_format(&surface.formats(device)?)
-            .ok_or_else(|| VkError::Unsupported("the surface offers no formats".into()))?
-            .format;
         let depth_format = depth_format(device)?;
         let commands = CommandPool::new(device)?;
         let frame_set_layout = frame_set_layout(device)?;
@@ -395,18 +385,12 @@ impl Presenter {
     /// the `oldSwapchain` of one made for another surface — so this waits for the GPU, the one
     /// wait outside shutdown: a lost surface is rare and presents nothing meanwhile.
     pub fn replace_surface(&mut self, surface: Surface) -> VkResult<()> {
-        if !surface.supported_by(&self.device)? {
-            return Err(VkError::Unsupported(
-                "the new window surface cannot be presented to from the graphics queue".into(),
-            ));
-        }
-        let format = swapchain::choose_format(&surface.formats(&self.device)?)
-            .ok_or_else(|| VkError::Unsupported("the new surface offers no formats".into()))?;
-        if format.format != self.color_format {
+        let format = presentable_format(&self.device, &surface)?;
+        if format != self.color_format {
             // The pipelines were built for the old format.
             return Err(VkError::Unsupported(format!(
-                "the new surface's format {:?} differs from the lost one's {:?}",
-                format.format, self.color_format
+                "the new surface's format {format:?} differs from the lost one's {:?}",
+                self.color_format
             )));
         }
         unsafe { self.device.raw.device_wait_idle() }.check("vkDeviceWaitIdle")?;
@@ -529,6 +513,21 @@ impl Drop for Presenter {
             let _ = self.device.raw.device_wait_idle();
         }
     }
+}
+
+/// The colour format the swapchain will have on `surface`, checking the device can present to
+/// it. The same choice `Swapchain::new` makes, made up front so the pipelines can be built
+/// before the first swapchain (the window may start minimised).
+fn presentable_format(device: &Device, surface: &Surface) -> VkResult<vk::Format> {
+    if !surface.supported_by(device)? {
+        return Err(VkError::Unsupported(format!(
+            "{}: its graphics queue cannot present to this window",
+            device.info.name
+        )));
+    }
+    Ok(swapchain::choose_format(&surface.formats(device)?)
+        .ok_or_else(|| VkError::Unsupported("the surface offers no formats".into()))?
+        .format)
 }
 
 /// Submits one frame. Waits for the acquired image before colour output (the only stage

@@ -41,6 +41,9 @@ pub fn has_vulkan() -> bool {
     if !ok && std::env::var_os("CI").is_some() {
         panic!("no Vulkan device, and CI is set: GPU tests must not be skipped");
     }
+    if !ok {
+        eprintln!("skipping: no Vulkan device (`tessera info` failed)");
+    }
     ok
 }
 
