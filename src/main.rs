@@ -4,6 +4,11 @@
 use clap::Parser;
 use std::process::ExitCode;
 
+/// Counts Rust's heap, so that `--bench` can report tessera's own memory apart from the driver's.
+#[global_allocator]
+static ALLOCATOR: tessera::app::rust_heap::CountingAllocator =
+    tessera::app::rust_heap::CountingAllocator;
+
 fn main() -> ExitCode {
     // Warnings by default so validation messages are seen; RUST_LOG overrides.
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();

@@ -10,9 +10,8 @@ mod xvfb;
 
 use ash::vk;
 use raw_window_handle::{HasDisplayHandle, HasWindowHandle};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
+use tessera::app::rust_heap::{self, CountingAllocator};
 use tessera::app::scene::Scene;
 use tessera::app::{prepare_for_viewer, DeviceSupport};
 use tessera::render::overlay::{LineVertex, OverlayLines, LAYERS};
@@ -26,27 +25,14 @@ use winit::event::WindowEvent;
 use winit::event_loop::{ActiveEventLoop, EventLoop};
 use winit::window::{Window, WindowId};
 
-/// Counts every allocation and reallocation made through Rust's allocator.
-struct Counting;
-
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.realloc(ptr, layout, size) }
-    }
-}
-
+/// Counts every allocation and reallocation made through Rust's allocator (the same one the
+/// `tessera` binary installs for `--bench`'s memory figures).
 #[global_allocator]
-static COUNTING: Counting = Counting;
+static COUNTING: CountingAllocator = CountingAllocator;
+
+fn allocations() -> u64 {
+    rust_heap::allocation_calls().expect("the counting allocator is installed")
+}
 
 /// Frames before counting: the first ones create the swapchain and touch everything once.
 const WARMUP: u32 = 5;
@@ -128,12 +114,12 @@ impl App {
                 normal_format: Some(tessera::render::material::NormalMapFormat::Rgba8),
             },
         };
-        let before = ALLOCATIONS.load(Ordering::Relaxed);
+        let before = allocations();
         let (outcome, _) = running
             .presenter
             .draw(&input, false)
             .map_err(|e| e.to_string())?;
-        let allocated = ALLOCATIONS.load(Ordering::Relaxed) - before;
+        let allocated = allocations() - before;
         match outcome {
             FrameOutcome::Presented { .. } => self.presented += 1,
             // Xvfb has no window manager to minimise or resize the window behind our back.

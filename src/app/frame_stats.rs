@@ -10,12 +10,14 @@ pub struct FrameTimes {
     recorded: u64,
 }
 
-/// Median, 99th percentile (nearest rank) and mean of the recorded durations.
+/// Median, 99th percentile (nearest rank), slowest and mean of the recorded durations. The
+/// slowest is there because a driver's rare multi-second frame hides below the p99.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Summary {
     pub count: usize,
     pub median: Duration,
     pub p99: Duration,
+    pub max: Duration,
     pub mean: Duration,
 }
 
@@ -62,6 +64,7 @@ impl FrameTimes {
             count: n,
             median: rank(0.5),
             p99: rank(0.99),
+            max: sorted[n - 1],
             mean: total / n as u32,
         })
     }
@@ -86,6 +89,7 @@ mod tests {
         assert_eq!(s.count, 100);
         assert_eq!(s.median, Duration::from_millis(50));
         assert_eq!(s.p99, Duration::from_millis(99));
+        assert_eq!(s.max, Duration::from_millis(100));
         assert_eq!(s.mean, Duration::from_micros(50_500));
         assert!((s.fps() - 1000.0 / 50.5).abs() < 1e-9);
     }
@@ -100,5 +104,6 @@ mod tests {
         let s = times.summary().unwrap();
         assert_eq!(s.count, 3);
         assert_eq!(s.p99, Duration::from_millis(3));
+        assert_eq!(s.max, Duration::from_millis(3));
     }
 }

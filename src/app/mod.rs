@@ -21,6 +21,7 @@ mod overlay_lines;
 mod render_bench;
 mod render_cmd;
 mod resize_storm;
+pub mod rust_heap;
 pub mod scene;
 mod view_cmd;
 

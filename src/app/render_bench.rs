@@ -9,7 +9,7 @@
 //!
 //! The camera moves every frame — along the scene's `[camera.path]` at 60 frames a second, or
 //! else once round the target every 360 frames — so a long run is also the soak test: the
-//! resident memory at a baseline frame and at the end is printed, and with `--validate` any message,
+//! heap in use and resident memory at a baseline frame and at the end are printed, and with `--validate` any message,
 //! leak reports at device destruction included, fails the run.
 
 use super::cli::{RenderArgs, VulkanArgs};
@@ -59,7 +59,10 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
         let mut gpu = FrameTimes::new(frames as usize);
         for (timed, frame) in (WARMUP_FRAMES..WARMUP_FRAMES + frames).enumerate() {
             if timed as u64 == baseline_frame {
-                baseline = memory::resident();
+                // The previous frame's fence has signalled; idle makes sure the driver's
+                // threads are done with it too, as at the end.
+                device.wait_idle()?;
+                baseline = memory::usage(device);
             }
             desc.camera = camera_at(frame);
             let started = Instant::now();
@@ -70,8 +73,9 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
                 gpu.push(Duration::from_secs_f64(gpu_ms / 1e3));
             }
         }
+        device.wait_idle()?;
         let memory = baseline
-            .zip(memory::resident())
+            .zip(memory::usage(device))
             .map(|(start, end)| memory::growth_line(baseline_frame, start, end));
         Ok((times, cpu, gpu, memory))
     })?;
@@ -80,10 +84,11 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
         .expect("at least one frame (clap checks N ≥ 1)");
     let cpu = cpu.summary().expect("one sample per frame");
     println!(
-        "bench: offscreen {width}x{height}, {}x MSAA, {frames} frames after {WARMUP_FRAMES} warm-up (no readback, no present): frame time median {}, p99 {}, {:.1} fps",
+        "bench: offscreen {width}x{height}, {}x MSAA, {frames} frames after {WARMUP_FRAMES} warm-up (no readback, no present): frame time median {}, p99 {}, max {}, {:.1} fps",
         args.msaa,
         ms(times.median),
         ms(times.p99),
+        ms(times.max),
         times.fps()
     );
     let gpu = match gpu.summary() {

@@ -156,8 +156,8 @@ struct ViewApp {
     last_frame_at: Option<Instant>,
     frame_times: FrameTimes,
     record_submit: FrameTimes,
-    /// Resident memory at `memory::baseline_frame`: the report's baseline for growth.
-    resident_baseline: Option<memory::Resident>,
+    /// Memory at `memory::baseline_frame`: the report's baseline for growth.
+    memory_baseline: Option<memory::Usage>,
     title_at: Instant,
     title_frames: u32,
     title: String,
@@ -210,7 +210,7 @@ impl ViewApp {
             last_frame_at: None,
             frame_times: FrameTimes::new(STATS_CAPACITY),
             record_submit: FrameTimes::new(STATS_CAPACITY),
-            resident_baseline: None,
+            memory_baseline: None,
             title_at: Instant::now(),
             title_frames: 0,
             title: String::with_capacity(128),
@@ -327,9 +327,12 @@ impl ViewApp {
         };
 
         self.presented += 1;
-        if self.presented == memory::baseline_frame(self.args.frames) {
-            // Once (reading /proc allocates, which the steady state otherwise never does).
-            self.resident_baseline = memory::resident();
+        if self.args.bench && self.presented == memory::baseline_frame(self.args.frames) {
+            // Once (reading /proc allocates, which the steady state otherwise never does), with
+            // the GPU idle so that no submission's transient driver memory is counted: that one
+            // frame loses its overlap with the next.
+            self.device.wait_idle()?;
+            self.memory_baseline = memory::usage(&self.device);
         }
         if self.presented > WARMUP_FRAMES {
             if let Some(last) = self.last_frame_at {
@@ -620,7 +623,13 @@ impl ViewApp {
         if !self.args.bench {
             return;
         }
-        if let Some((start, end)) = self.resident_baseline.zip(memory::resident()) {
+        // At the same quiet point as the baseline; a device that cannot get there has no figure.
+        let quiet = self
+            .device
+            .wait_idle()
+            .map_err(|err| log::warn!("no memory figure: {err}"));
+        let end = quiet.ok().and_then(|()| memory::usage(&self.device));
+        if let Some((start, end)) = self.memory_baseline.zip(end) {
             let baseline = memory::baseline_frame(self.args.frames);
             let _ = writeln!(
                 report,
@@ -634,12 +643,13 @@ impl ViewApp {
         {
             let _ = writeln!(
                 report,
-                "bench: {}x{}, {} frames after {WARMUP_FRAMES} warm-up: frame time median {}, p99 {}, {:.1} fps",
+                "bench: {}x{}, {} frames after {WARMUP_FRAMES} warm-up: frame time median {}, p99 {}, max {}, {:.1} fps",
                 extent.width,
                 extent.height,
                 frames.count,
                 ms(frames.median),
                 ms(frames.p99),
+                ms(frames.max),
                 frames.fps()
             );
             let _ = writeln!(

@@ -273,6 +273,15 @@ impl Device {
             })
     }
 
+    /// Bytes of GPU memory handed out to resources now (not the blocks reserved around them).
+    pub fn gpu_memory_in_use(&self) -> u64 {
+        let allocator = self
+            .allocator
+            .lock()
+            .unwrap_or_else(|poison| poison.into_inner());
+        allocator.generate_report().total_allocated_bytes
+    }
+
     /// Returns memory to the allocator. Called from resources' `Drop`.
     pub fn free(&self, allocation: Allocation) {
         let mut allocator = self
@@ -282,6 +291,14 @@ impl Device {
         if let Err(err) = allocator.free(allocation) {
             log::error!("freeing GPU memory: {err}");
         }
+    }
+
+    /// Waits until the GPU has finished everything submitted. Not for the frame loop (which
+    /// waits on one frame's fence); for quiet points such as a memory reading, where the
+    /// driver's per-submission allocations must have been given back.
+    pub fn wait_idle(&self) -> VkResult<()> {
+        // SAFETY: as in `settle_after_error`.
+        unsafe { self.raw.device_wait_idle() }.check("vkDeviceWaitIdle")
     }
 
     /// For error paths: waits until the queue is idle, ignoring the result. A submission or
