@@ -33,6 +33,7 @@ fn teapot_scene(geometry: Geometry, background: Vec3) -> SceneDesc {
         tessellation_shaders: false,
         prefer_gpu_patches: false,
         bc5: false,
+        max_anisotropy: 1.0,
     };
     let mut desc = tessera::app::prepare(&scene, support).expect("prepare the default scene");
     desc.objects.truncate(1);

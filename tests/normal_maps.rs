@@ -167,11 +167,10 @@ fn stored_normals_light_each_pixel_as_the_formula_says() {
     let Some(gpu) = gpu() else { return };
     let (map_size, size) = (32, 64);
     for format in [StorageFormat::Rg8, StorageFormat::Bc5, StorageFormat::Rgba8] {
-        let mut map =
-            encode(&spec("bumps", map_size, format, Vec2::ONE, true), true).expect("encode");
-        // Plain bilinear magnification, which the spec defines exactly; an anisotropic
-        // filter may take extra taps even here (lavapipe's does).
-        map.max_anisotropy = 1.0;
+        // Plain bilinear magnification (anisotropy 1), which the spec defines exactly; an
+        // anisotropic filter may take extra taps even here (lavapipe's does).
+        let map =
+            encode(&spec("bumps", map_size, format, Vec2::ONE, true), true, 1.0).expect("encode");
         let texels = stored_texels(&map);
         let map_format = map.format;
         let desc = scene(map, 2.0);
@@ -242,6 +241,7 @@ fn toksvig_reduces_specular_aliasing() {
                 toksvig,
             ),
             true,
+            16.0,
         )
         .expect("encode");
         let desc = scene(map, 2.0);

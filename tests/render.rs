@@ -38,7 +38,13 @@ fn extent(width: u32, height: u32) -> vk::Extent2D {
 #[test]
 fn default_scene_matches_reference() {
     let Some(gpu) = gpu() else { return };
-    let desc = tessera::app::prepare(&Scene::builtin_default(), DeviceSupport::of(&gpu.device))
+    // Plain trilinear filtering whatever the device: anisotropic filters differ between drivers
+    // (and tessera turns them off on CPU devices), so the reference does not depend on either.
+    let support = DeviceSupport {
+        max_anisotropy: 1.0,
+        ..DeviceSupport::of(&gpu.device)
+    };
+    let desc = tessera::app::prepare(&Scene::builtin_default(), support)
         .expect("prepare the default scene");
     let mut renderer = OffscreenRenderer::new(
         &gpu.device,

@@ -10,9 +10,6 @@ use crate::texture::{
 use glam::Vec2;
 use std::path::Path;
 
-/// Anisotropic filtering for scene normal maps (clamped to the device's limit).
-pub const MAX_ANISOTROPY: f32 = 16.0;
-
 /// Size of the built-in procedural maps (`builtin:bumps`, ...).
 pub const BUILTIN_SIZE: u32 = 512;
 
@@ -114,8 +111,13 @@ fn chain_of_level0(texture: &NormalTexture) -> Result<MipChain, texture::Texture
 }
 
 /// Encodes the map for the GPU. `bc5_supported`: whether the device samples BC5 with linear
-/// filtering; if not, BC5 falls back to RG8 with one log line.
-pub fn encode(spec: &NormalMapSpec, bc5_supported: bool) -> Result<NormalMapDesc, String> {
+/// filtering; if not, BC5 falls back to RG8 with one log line. `max_anisotropy`: for its
+/// sampler (clamped to the device's limit; 1 is plain trilinear).
+pub fn encode(
+    spec: &NormalMapSpec,
+    bc5_supported: bool,
+    max_anisotropy: f32,
+) -> Result<NormalMapDesc, String> {
     let mut format = spec.format;
     if format == StorageFormat::Bc5 && !bc5_supported {
         log::warn!(
@@ -182,7 +184,7 @@ pub fn encode(spec: &NormalMapSpec, bc5_supported: bool) -> Result<NormalMapDesc
         strength: spec.strength,
         uv_scale: spec.uv_scale,
         toksvig: spec.toksvig,
-        max_anisotropy: MAX_ANISOTROPY,
+        max_anisotropy,
     })
 }
 
@@ -200,6 +202,7 @@ fn rgba8(normals: &[glam::Vec3]) -> Vec<u8> {
 pub fn encode_variants(
     spec: &NormalMapSpec,
     bc5_supported: bool,
+    max_anisotropy: f32,
 ) -> Result<Vec<NormalMapDesc>, String> {
     let mut formats = vec![StorageFormat::Rg8, StorageFormat::Rgba8];
     if bc5_supported {
@@ -215,6 +218,7 @@ pub fn encode_variants(
                     ..spec.clone()
                 },
                 bc5_supported,
+                max_anisotropy,
             )
         })
         .collect()

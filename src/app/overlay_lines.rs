@@ -152,6 +152,7 @@ mod tests {
             tessellation_shaders: false,
             prefer_gpu_patches: false,
             bc5: false,
+            max_anisotropy: 1.0,
         };
         let camera = crate::app::prepare(&scene, support).unwrap().camera;
         let flight = crate::app::flight::ring(camera, 10.0).unwrap();

@@ -35,7 +35,17 @@ pub struct DeviceSupport {
     pub prefer_gpu_patches: bool,
     /// BC5 can be sampled with linear filtering; otherwise BC5 maps fall back to RG8.
     pub bc5: bool,
+    /// Anisotropic filtering for normal maps: 16 (clamped to the device's limit) on GPUs, off on
+    /// CPU implementations. llvmpipe's anisotropic filter (Mesa 22.3) runs some frames for
+    /// seconds: a 64x48 windowed flight at 1x MSAA had frames of 0.3 to 9.7 s with it (p99
+    /// 41 ms) and none over 5 ms without (p99 4.7 ms), and the time is in the JIT-compiled
+    /// fragment code.
+    pub max_anisotropy: f32,
 }
+
+/// Normal maps are seen at grazing angles on curved patches, where trilinear filtering alone
+/// blurs along one axis.
+const GPU_MAX_ANISOTROPY: f32 = 16.0;
 
 impl DeviceSupport {
     pub fn of(device: &Device) -> Self {
@@ -45,6 +55,11 @@ impl DeviceSupport {
                 && device.info.device_type != ash::vk::PhysicalDeviceType::CPU,
             bc5: device.features.texture_compression_bc
                 && can_sample_linear(device, ash::vk::Format::BC5_UNORM_BLOCK),
+            max_anisotropy: if device.info.device_type == ash::vk::PhysicalDeviceType::CPU {
+                1.0
+            } else {
+                GPU_MAX_ANISOTROPY
+            },
         }
     }
 }
@@ -74,9 +89,9 @@ fn encode_map(
     ),
     String,
 > {
-    let main = normal_source::encode(spec, support.bc5)?;
+    let main = normal_source::encode(spec, support.bc5, support.max_anisotropy)?;
     let others = if variants {
-        normal_source::encode_variants(spec, support.bc5)?
+        normal_source::encode_variants(spec, support.bc5, support.max_anisotropy)?
     } else {
         Vec::new()
     };
