@@ -3,6 +3,7 @@
 pub mod camera;
 pub mod draw_options;
 pub mod frame;
+pub mod lit_pipeline;
 pub mod material;
 pub mod mesh;
 pub mod mesh_pipeline;

@@ -2,12 +2,11 @@
 //! levels (fixed, or adaptive per edge) and culls, tessellation evaluation computes the
 //! surface, and mesh.frag lights it exactly as it lights CPU-tessellated meshes.
 
-use super::mesh_pipeline::{bind_material, material_push_range, FillModes};
+use super::lit_pipeline::{LitPipeline, LitPipelineDesc};
 use super::patches::{vertex_attributes, vertex_bindings, GpuPatches, CONTROL_POINTS};
 use super::uniforms::MaterialConstants;
 use crate::spirv;
 use crate::vk::descriptors::DescriptorSetLayout;
-use crate::vk::pipeline::{GraphicsPipelineDesc, Pipeline, PipelineLayout};
 use crate::vk::shader::ShaderModule;
 use crate::vk::{Device, VkError, VkResult};
 use ash::vk;
@@ -44,10 +43,10 @@ impl TessellationConstants {
     }
 }
 
-/// Pipeline and layout for GPU-evaluated patches. Field order is destruction order.
+/// A lit pipeline whose tessellation stages evaluate the patches.
 pub struct PatchPipeline {
-    pub pipelines: FillModes,
-    pub layout: PipelineLayout,
+    /// `lit.bind` before the draws.
+    pub lit: LitPipeline,
 }
 
 impl PatchPipeline {
@@ -65,59 +64,38 @@ impl PatchPipeline {
                 "the device has no tessellation shaders".into(),
             ));
         }
-        let push = [
-            material_push_range(),
-            vk::PushConstantRange::default()
-                .stage_flags(vk::ShaderStageFlags::TESSELLATION_CONTROL)
-                .offset(TESSELLATION_OFFSET)
-                .size(std::mem::size_of::<TessellationConstants>() as u32),
-        ];
-        let layout = PipelineLayout::new(device, set_layouts, &push)?;
         let vertex = ShaderModule::new(device, spirv!("patch.vert"))?;
         let control = ShaderModule::new(device, spirv!("patch.tesc"))?;
         let evaluation = ShaderModule::new(device, spirv!("patch.tese"))?;
-        let fragment = ShaderModule::new(device, spirv!("mesh.frag"))?;
-        let make = |polygon_mode| {
-            Pipeline::graphics(
-                device,
-                &GraphicsPipelineDesc {
-                    layout: &layout,
-                    stages: &[
-                        (vk::ShaderStageFlags::VERTEX, &vertex),
-                        (vk::ShaderStageFlags::TESSELLATION_CONTROL, &control),
-                        (vk::ShaderStageFlags::TESSELLATION_EVALUATION, &evaluation),
-                        (vk::ShaderStageFlags::FRAGMENT, &fragment),
-                    ],
-                    vertex_bindings: &vertex_bindings(),
-                    vertex_attributes: &vertex_attributes(),
-                    topology: vk::PrimitiveTopology::PATCH_LIST,
-                    patch_control_points: CONTROL_POINTS,
-                    polygon_mode,
-                    cull_mode: vk::CullModeFlags::NONE,
-                    color_format,
-                    depth_format,
-                    samples,
-                },
-            )
-        };
-        let pipelines = FillModes::new(device, with_wireframe, make)?;
-        Ok(Self { pipelines, layout })
+        let lit = LitPipeline::new(
+            device,
+            &LitPipelineDesc {
+                set_layouts,
+                extra_push: Some(
+                    vk::PushConstantRange::default()
+                        .stage_flags(vk::ShaderStageFlags::TESSELLATION_CONTROL)
+                        .offset(TESSELLATION_OFFSET)
+                        .size(std::mem::size_of::<TessellationConstants>() as u32),
+                ),
+                stages: &[
+                    (vk::ShaderStageFlags::VERTEX, &vertex),
+                    (vk::ShaderStageFlags::TESSELLATION_CONTROL, &control),
+                    (vk::ShaderStageFlags::TESSELLATION_EVALUATION, &evaluation),
+                ],
+                vertex_bindings: &vertex_bindings(),
+                vertex_attributes: &vertex_attributes(),
+                topology: vk::PrimitiveTopology::PATCH_LIST,
+                patch_control_points: CONTROL_POINTS,
+                color_format,
+                depth_format,
+                samples,
+                with_wireframe,
+            },
+        )?;
+        Ok(Self { lit })
     }
 
-    /// Binds the pipeline and the frame's descriptor set. The caller has begun rendering.
-    /// (The wireframe variant if asked for and built.)
-    pub fn bind(
-        &self,
-        device: &Device,
-        cmd: vk::CommandBuffer,
-        frame_set: vk::DescriptorSet,
-        wireframe: bool,
-    ) {
-        self.pipelines.get(wireframe).bind(device, cmd);
-        self.layout.bind_set(device, cmd, 0, frame_set);
-    }
-
-    /// Draws one patch set; `bind` came first.
+    /// Draws one patch set; `lit.bind` came first.
     pub fn draw(
         &self,
         device: &Device,
@@ -127,9 +105,9 @@ impl PatchPipeline {
         material_set: vk::DescriptorSet,
         tessellation: &TessellationConstants,
     ) {
-        bind_material(device, cmd, &self.layout, material, material_set);
+        self.lit.bind_material(device, cmd, material, material_set);
         let stage = vk::ShaderStageFlags::TESSELLATION_CONTROL;
-        self.layout.push(
+        self.lit.layout.push(
             device,
             cmd,
             stage,

@@ -162,6 +162,7 @@ impl SceneRenderer {
             })
         };
         self.mesh_pipeline
+            .lit
             .bind(device, cmd, frame_set, options.wireframe);
         for (drawable, constants, set) in with_materials() {
             if let Drawable::Mesh(mesh) = drawable {
@@ -169,7 +170,7 @@ impl SceneRenderer {
             }
         }
         if let Some(pipeline) = &self.patch_pipeline {
-            pipeline.bind(device, cmd, frame_set, options.wireframe);
+            pipeline.lit.bind(device, cmd, frame_set, options.wireframe);
             for (drawable, constants, set) in with_materials() {
                 if let Drawable::Patches(patches, levels) = drawable {
                     let levels = options.gpu_levels.map_or(*levels, Levels::Fixed);

@@ -1,0 +1,150 @@
+//! What the two scene pipelines — CPU-tessellated meshes and GPU-evaluated patches — share:
+//! one layout (set 0 frame uniforms, set 1 material, the material's push constants at offset 0
+//! plus whatever a stage adds after them), mesh.frag's lighting, both faces drawn, and a
+//! wireframe variant built at load time.
+
+use super::uniforms::MaterialConstants;
+use crate::spirv;
+use crate::vk::descriptors::DescriptorSetLayout;
+use crate::vk::pipeline::{GraphicsPipelineDesc, Pipeline, PipelineLayout};
+use crate::vk::shader::ShaderModule;
+use crate::vk::{Device, VkResult};
+use ash::vk;
+use std::sync::Arc;
+
+/// Materials change per draw and are tiny: push constants, not descriptors. Offset 0,
+/// read by the fragment stage (`MaterialConstants` in mesh.frag).
+pub fn material_push_range() -> vk::PushConstantRange {
+    vk::PushConstantRange::default()
+        .stage_flags(vk::ShaderStageFlags::FRAGMENT)
+        .size(std::mem::size_of::<MaterialConstants>() as u32)
+}
+
+/// The stages before mesh.frag and what they read; the target the pipeline draws into.
+pub struct LitPipelineDesc<'a> {
+    /// Set 0 = frame uniforms, set 1 = material.
+    pub set_layouts: &'a [&'a DescriptorSetLayout],
+    /// Push constants after the material's (which `LitPipeline` adds itself).
+    pub extra_push: Option<vk::PushConstantRange>,
+    /// Vertex (and tessellation) stages; mesh.frag is added.
+    pub stages: &'a [(vk::ShaderStageFlags, &'a ShaderModule)],
+    pub vertex_bindings: &'a [vk::VertexInputBindingDescription],
+    pub vertex_attributes: &'a [vk::VertexInputAttributeDescription],
+    pub topology: vk::PrimitiveTopology,
+    /// For `PATCH_LIST`; 0 otherwise.
+    pub patch_control_points: u32,
+    pub color_format: vk::Format,
+    pub depth_format: vk::Format,
+    pub samples: vk::SampleCountFlags,
+    /// Also build the edges-only variant (where the device allows it).
+    pub with_wireframe: bool,
+}
+
+/// A lit scene pipeline, filled and maybe wireframe, and its layout. Field order is
+/// destruction order.
+pub struct LitPipeline {
+    pub pipelines: FillModes,
+    pub layout: PipelineLayout,
+}
+
+impl LitPipeline {
+    pub fn new(device: &Arc<Device>, desc: &LitPipelineDesc) -> VkResult<Self> {
+        let push: Vec<vk::PushConstantRange> = std::iter::once(material_push_range())
+            .chain(desc.extra_push)
+            .collect();
+        let layout = PipelineLayout::new(device, desc.set_layouts, &push)?;
+        // Needed only while the pipelines are created; it drops at the end of scope.
+        let fragment = ShaderModule::new(device, spirv!("mesh.frag"))?;
+        let stages: Vec<_> = desc
+            .stages
+            .iter()
+            .copied()
+            .chain([(vk::ShaderStageFlags::FRAGMENT, &fragment)])
+            .collect();
+        let make = |polygon_mode| {
+            Pipeline::graphics(
+                device,
+                &GraphicsPipelineDesc {
+                    layout: &layout,
+                    stages: &stages,
+                    vertex_bindings: desc.vertex_bindings,
+                    vertex_attributes: desc.vertex_attributes,
+                    topology: desc.topology,
+                    patch_control_points: desc.patch_control_points,
+                    polygon_mode,
+                    // Patches are open surfaces: draw both sides (the fragment shader flips n).
+                    cull_mode: vk::CullModeFlags::NONE,
+                    color_format: desc.color_format,
+                    depth_format: desc.depth_format,
+                    samples: desc.samples,
+                },
+            )
+        };
+        let pipelines = FillModes::new(device, desc.with_wireframe, make)?;
+        Ok(Self { pipelines, layout })
+    }
+
+    /// Binds the pipeline (the wireframe variant if asked for and built) and the frame's
+    /// descriptor set. The caller has begun rendering.
+    pub fn bind(
+        &self,
+        device: &Device,
+        cmd: vk::CommandBuffer,
+        frame_set: vk::DescriptorSet,
+        wireframe: bool,
+    ) {
+        self.pipelines.get(wireframe).bind(device, cmd);
+        self.layout.bind_set(device, cmd, 0, frame_set);
+    }
+
+    /// Set 1 and the material push constants, before each draw.
+    pub fn bind_material(
+        &self,
+        device: &Device,
+        cmd: vk::CommandBuffer,
+        material: &MaterialConstants,
+        material_set: vk::DescriptorSet,
+    ) {
+        self.layout.bind_set(device, cmd, 1, material_set);
+        self.layout.push(
+            device,
+            cmd,
+            vk::ShaderStageFlags::FRAGMENT,
+            0,
+            bytemuck::bytes_of(material),
+        );
+    }
+}
+
+/// A scene pipeline filled and, where asked for and the device has `fillModeNonSolid`, the
+/// same pipeline drawing edges only. Both are built at load time, so toggling wireframe
+/// creates nothing in the frame loop.
+pub struct FillModes {
+    fill: Pipeline,
+    wireframe: Option<Pipeline>,
+}
+
+impl FillModes {
+    /// `make` builds the pipeline for one polygon mode.
+    pub fn new(
+        device: &Device,
+        with_wireframe: bool,
+        make: impl Fn(vk::PolygonMode) -> VkResult<Pipeline>,
+    ) -> VkResult<Self> {
+        let fill = make(vk::PolygonMode::FILL)?;
+        let wireframe = if with_wireframe && device.features.fill_mode_non_solid {
+            Some(make(vk::PolygonMode::LINE)?)
+        } else {
+            None
+        };
+        Ok(Self { fill, wireframe })
+    }
+
+    /// The wireframe variant if asked for and built, else the filled one.
+    pub fn get(&self, wireframe: bool) -> &Pipeline {
+        self.wireframe
+            .as_ref()
+            .filter(|_| wireframe)
+            .unwrap_or(&self.fill)
+    }
+}
