@@ -70,6 +70,23 @@ impl FrameTimes {
     }
 }
 
+/// The slowest duration seen and where it happened — a frame number, a flight time — so that a
+/// driver's stall can be replayed instead of only counted.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Slowest {
+    pub duration: Duration,
+    pub at: f64,
+}
+
+impl Slowest {
+    /// Keeps `duration` and `at` if `duration` is the slowest so far (the first of equals).
+    pub fn note(&mut self, duration: Duration, at: f64) {
+        if duration > self.duration {
+            *self = Self { duration, at };
+        }
+    }
+}
+
 /// Milliseconds with two decimals, for the one-line reports.
 pub fn ms(duration: Duration) -> String {
     format!("{:.2} ms", duration.as_secs_f64() * 1e3)
@@ -92,6 +109,16 @@ mod tests {
         assert_eq!(s.max, Duration::from_millis(100));
         assert_eq!(s.mean, Duration::from_micros(50_500));
         assert!((s.fps() - 1000.0 / 50.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn slowest_keeps_the_first_of_the_longest() {
+        let mut slowest = Slowest::default();
+        for (ms, at) in [(5, 1.0), (9, 2.0), (3, 3.0), (9, 4.0)] {
+            slowest.note(Duration::from_millis(ms), at);
+        }
+        assert_eq!(slowest.duration, Duration::from_millis(9));
+        assert_eq!(slowest.at, 2.0);
     }
 
     #[test]

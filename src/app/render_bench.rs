@@ -13,7 +13,7 @@
 //! leak reports at device destruction included, fails the run.
 
 use super::cli::{RenderArgs, VulkanArgs};
-use super::frame_stats::{ms, FrameTimes};
+use super::frame_stats::{ms, FrameTimes, Slowest};
 use super::gpu::with_device;
 use super::memory;
 use super::orbit::Orbit;
@@ -32,7 +32,7 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
     let scene = load_scene(args.scene.as_deref())?;
     let (width, height) = args.size;
     let samples = super::cli::sample_count(args.msaa);
-    let (times, cpu, gpu, memory) = with_device(vulkan, |device| {
+    let (times, slowest, cpu, gpu, memory) = with_device(vulkan, |device| {
         let mut desc = prepare(&scene, DeviceSupport::of(device))?;
         let mut renderer =
             OffscreenRenderer::new(device, &desc, vk::Extent2D { width, height }, samples)?;
@@ -57,6 +57,7 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
         let mut times = FrameTimes::new(frames as usize);
         let mut cpu = FrameTimes::new(frames as usize);
         let mut gpu = FrameTimes::new(frames as usize);
+        let mut slowest = Slowest::default();
         for (timed, frame) in (WARMUP_FRAMES..WARMUP_FRAMES + frames).enumerate() {
             if timed as u64 == baseline_frame {
                 // The previous frame's fence has signalled; idle makes sure the driver's
@@ -67,7 +68,10 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
             desc.camera = camera_at(frame);
             let started = Instant::now();
             let report = renderer.draw(&desc, false)?;
-            times.push(started.elapsed());
+            let elapsed = started.elapsed();
+            times.push(elapsed);
+            // One frame in flight: this frame's time is this pose's.
+            slowest.note(elapsed, f64::from(frame));
             cpu.push(report.cpu_record_submit);
             if let Some(gpu_ms) = report.gpu_time_ms {
                 gpu.push(Duration::from_secs_f64(gpu_ms / 1e3));
@@ -77,18 +81,19 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
         let memory = baseline
             .zip(memory::usage(device))
             .map(|(start, end)| memory::growth_line(baseline_frame, start, end));
-        Ok((times, cpu, gpu, memory))
+        Ok((times, slowest, cpu, gpu, memory))
     })?;
     let times = times
         .summary()
         .expect("at least one frame (clap checks N ≥ 1)");
     let cpu = cpu.summary().expect("one sample per frame");
     println!(
-        "bench: offscreen {width}x{height}, {}x MSAA, {frames} frames after {WARMUP_FRAMES} warm-up (no readback, no present): frame time median {}, p99 {}, max {}, {:.1} fps",
+        "bench: offscreen {width}x{height}, {}x MSAA, {frames} frames after {WARMUP_FRAMES} warm-up (no readback, no present): frame time median {}, p99 {}, max {} (frame {}), {:.1} fps",
         args.msaa,
         ms(times.median),
         ms(times.p99),
         ms(times.max),
+        slowest.at,
         times.fps()
     );
     let gpu = match gpu.summary() {

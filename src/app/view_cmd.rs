@@ -18,7 +18,7 @@ use super::atomic_file::{png_bytes, write_atomically};
 use super::camera_flight::CameraFlight;
 use super::cli::{PresentMode, ViewArgs, VulkanArgs};
 use super::flight;
-use super::frame_stats::{ms, FrameTimes};
+use super::frame_stats::{ms, FrameTimes, Slowest};
 use super::gpu::validation_requested;
 use super::memory;
 use super::orbit::Orbit;
@@ -155,6 +155,9 @@ struct ViewApp {
     presented: u64,
     last_frame_at: Option<Instant>,
     frame_times: FrameTimes,
+    /// The longest interval between frames and the flight time of the frame drawn in it. With
+    /// two frames in flight, the GPU work waited for may be that frame's or the one before.
+    slowest: Slowest,
     record_submit: FrameTimes,
     /// Memory at `memory::baseline_frame`: the report's baseline for growth.
     memory_baseline: Option<memory::Usage>,
@@ -209,6 +212,7 @@ impl ViewApp {
             presented: 0,
             last_frame_at: None,
             frame_times: FrameTimes::new(STATS_CAPACITY),
+            slowest: Slowest::default(),
             record_submit: FrameTimes::new(STATS_CAPACITY),
             memory_baseline: None,
             title_at: Instant::now(),
@@ -288,6 +292,7 @@ impl ViewApp {
             return Ok(());
         }
         let now = Instant::now();
+        let previous_clock = self.clock;
         if let Some(last) = self.last_frame_at {
             if !self.paused {
                 self.clock += (now - last).as_secs_f64();
@@ -337,6 +342,7 @@ impl ViewApp {
         if self.presented > WARMUP_FRAMES {
             if let Some(last) = self.last_frame_at {
                 self.frame_times.push(now - last);
+                self.slowest.note(now - last, previous_clock);
             }
             self.record_submit.push(record_submit);
         }
@@ -643,13 +649,14 @@ impl ViewApp {
         {
             let _ = writeln!(
                 report,
-                "bench: {}x{}, {} frames after {WARMUP_FRAMES} warm-up: frame time median {}, p99 {}, max {}, {:.1} fps",
+                "bench: {}x{}, {} frames after {WARMUP_FRAMES} warm-up: frame time median {}, p99 {}, max {} (drawing t = {} s), {:.1} fps",
                 extent.width,
                 extent.height,
                 frames.count,
                 ms(frames.median),
                 ms(frames.p99),
-                ms(frames.max),
+                ms(self.slowest.duration),
+                self.slowest.at,
                 frames.fps()
             );
             let _ = writeln!(
