@@ -6,6 +6,7 @@ use super::gpu::with_device;
 use super::normal_source;
 use super::scene::{self, Evaluate, Scene};
 use crate::geometry::tessellate;
+use crate::render::material::BaseColorDesc;
 use crate::render::patches::GpuPatches;
 use crate::render::{self, Geometry, Levels, ObjectDesc, OffscreenRenderer, SceneDesc};
 use crate::vk::texture_upload::can_sample_linear;
@@ -30,16 +31,16 @@ pub struct DeviceSupport {
     pub tessellation_shaders: bool,
     /// `evaluate = "auto"` picks the GPU path: tessellation shaders exist and the device is a
     /// GPU. On a CPU implementation (lavapipe) the tessellator runs on the CPU anyway, serially:
-    /// `tessera bench` measures it 2.6x slower than uploading CPU-tessellated meshes at N = 16,
-    /// and some views with 4x MSAA take over a minute there.
+    /// `tessera bench` measures it level with uploading CPU-tessellated meshes up to N = 32 and
+    /// 13x slower at N = 64.
     pub prefer_gpu_patches: bool,
     /// BC5 can be sampled with linear filtering; otherwise BC5 maps fall back to RG8.
     pub bc5: bool,
-    /// Anisotropic filtering for normal maps: 16 (clamped to the device's limit) on GPUs, off on
-    /// CPU implementations. llvmpipe's anisotropic filter (Mesa 22.3) runs some frames for
-    /// seconds: a 64x48 windowed flight at 1x MSAA had frames of 0.3 to 9.7 s with it (p99
-    /// 41 ms) and none over 5 ms without (p99 4.7 ms), and the time is in the JIT-compiled
-    /// fragment code.
+    /// Anisotropic filtering for normal maps and base colour textures: 16 (clamped to the
+    /// device's limit) on GPUs, off on CPU implementations. llvmpipe's anisotropic filter
+    /// (Mesa 22.3) runs some frames for seconds or minutes, in a loop of its JIT-compiled
+    /// fragment code: a 64x48 windowed flight at 1x MSAA had frames of 0.3 to 9.7 s with it
+    /// (p99 41 ms) and none over 5 ms without (p99 4.7 ms).
     pub max_anisotropy: f32,
 }
 
@@ -204,7 +205,10 @@ fn gltf_objects(
                 },
                 normal_map,
                 normal_map_variants,
-                base_color: primitive.base_color.clone(),
+                base_color: primitive.base_color.clone().map(|texture| BaseColorDesc {
+                    max_anisotropy: support.max_anisotropy,
+                    ..texture
+                }),
                 name,
             })
         })

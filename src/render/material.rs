@@ -73,6 +73,8 @@ pub struct BaseColorDesc {
     pub width: u32,
     pub height: u32,
     pub levels: Vec<Vec<u8>>,
+    /// Anisotropic filtering up to this many samples (1 = trilinear only).
+    pub max_anisotropy: f32,
 }
 
 /// Set 1 of the scene pipelines: binding 0 = normal map, binding 1 = Toksvig length map,
@@ -288,12 +290,15 @@ fn flat_map() -> NormalMapDesc {
     }
 }
 
-/// A 1×1 white base colour, for objects without a texture (albedo × 1).
+/// A 1×1 white base colour, for objects without a texture (albedo × 1). The shader's lookup is
+/// switched off for them, but llvmpipe runs it anyway, so it is filtered as cheaply as possible:
+/// there, an anisotropic lookup of this one constant texel made single frames take minutes.
 fn white_map() -> BaseColorDesc {
     BaseColorDesc {
         width: 1,
         height: 1,
         levels: vec![vec![255, 255, 255, 255]],
+        max_anisotropy: 1.0,
     }
 }
 
@@ -317,7 +322,7 @@ fn upload_base_color(
             block_bytes: 4,
         },
     )?;
-    let sampler = Sampler::trilinear_repeat(device, 16.0)?;
+    let sampler = Sampler::trilinear_repeat(device, texture.max_anisotropy)?;
     Ok(BaseColorTexture { image, sampler })
 }
 

@@ -619,6 +619,7 @@ fn local_matrix(node: &gltf::json::Node) -> Result<Mat4, String> {
 
 /// sRGB RGBA8 pixels with a full mip chain, each level a 2×2 box filter of the one above done in
 /// linear light (averaging sRGB bytes would darken edges between bright and dark texels).
+/// Filtered trilinearly: how anisotropically is the device's choice, made in `prepare`.
 pub fn base_color_desc(image: &image::RgbaImage) -> BaseColorDesc {
     let (mut w, mut h) = image.dimensions();
     let to_linear = |b: u8| {
@@ -686,6 +687,7 @@ pub fn base_color_desc(image: &image::RgbaImage) -> BaseColorDesc {
         width: image.width(),
         height: image.height(),
         levels,
+        max_anisotropy: 1.0,
     }
 }
 
