@@ -36,14 +36,6 @@ impl NormalMapFormat {
             NormalMapFormat::Rgba8 => vk::Format::R8G8B8A8_UNORM,
         }
     }
-
-    fn block_bytes(self) -> u64 {
-        match self {
-            NormalMapFormat::Rg8 => 2,
-            NormalMapFormat::Bc5 => 16,
-            NormalMapFormat::Rgba8 => 4,
-        }
-    }
 }
 
 /// A normal map ready for upload: every level encoded, plus the Toksvig lengths.
@@ -319,7 +311,6 @@ fn upload_base_color(
             width: texture.width,
             height: texture.height,
             levels: &levels,
-            block_bytes: 4,
         },
     )?;
     let sampler = Sampler::trilinear_repeat(device, texture.max_anisotropy)?;
@@ -342,7 +333,6 @@ fn upload_pair(
             width: map.width,
             height: map.height,
             levels: &levels,
-            block_bytes: map.format.block_bytes(),
         },
     )?;
     let length_levels: Vec<&[u8]> = map.lengths.iter().map(Vec::as_slice).collect();
@@ -355,7 +345,6 @@ fn upload_pair(
             width: map.width,
             height: map.height,
             levels: &length_levels,
-            block_bytes: 1,
         },
     )?;
     // One sampler per texture pair: filtering is a property of the material's map.

@@ -142,10 +142,17 @@ fn check_limits(device: &Device, name: &str, desc: &ImageDesc) -> VkResult<()> {
     Ok(())
 }
 
-/// Bytes of texel data in all mips and samples, for the formats tessera creates (`None` for
-/// others: their size is then only checked by the allocation).
-fn estimated_bytes(desc: &ImageDesc) -> Option<u64> {
-    let (block, block_bytes) = match desc.format {
+/// A format's unit of storage: `side`×`side` texels in `bytes` bytes (1×1 for plain formats,
+/// 4×4 for block-compressed ones).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TexelBlock {
+    pub side: u32,
+    pub bytes: u64,
+}
+
+/// The block of each format tessera creates images in; `None` for others.
+pub fn texel_block(format: vk::Format) -> Option<TexelBlock> {
+    let (side, bytes) = match format {
         vk::Format::BC5_UNORM_BLOCK => (4, 16),
         vk::Format::R8_UNORM => (1, 1),
         vk::Format::R8G8_UNORM | vk::Format::D16_UNORM => (1, 2),
@@ -157,10 +164,17 @@ fn estimated_bytes(desc: &ImageDesc) -> Option<u64> {
         | vk::Format::D32_SFLOAT => (1, 4),
         _ => return None,
     };
+    Some(TexelBlock { side, bytes })
+}
+
+/// Bytes of texel data in all mips and samples, for the formats [`texel_block`] knows (`None`
+/// for others: their size is then only checked by the allocation).
+fn estimated_bytes(desc: &ImageDesc) -> Option<u64> {
+    let block = texel_block(desc.format)?;
     let samples = u64::from(desc.samples.as_raw());
     let level_bytes = |level: u32| {
-        let side = |n: u32| u64::from((n >> level).max(1).div_ceil(block));
-        side(desc.extent.width) * side(desc.extent.height) * block_bytes
+        let side = |n: u32| u64::from((n >> level).max(1).div_ceil(block.side));
+        side(desc.extent.width) * side(desc.extent.height) * block.bytes
     };
     Some((0..desc.mip_levels).map(level_bytes).sum::<u64>() * samples)
 }

@@ -5,7 +5,7 @@ use super::buffer::Buffer;
 use super::commands::CommandPool;
 use super::device::Device;
 use super::error::{VkError, VkResult};
-use super::image::{Image, ImageDesc};
+use super::image::{texel_block, Image, ImageDesc};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 use std::sync::Arc;
@@ -17,8 +17,6 @@ pub struct TextureData<'a> {
     pub width: u32,
     pub height: u32,
     pub levels: &'a [&'a [u8]],
-    /// Bytes per texel block, for the copy offsets' alignment (2 for RG8, 16 for BC5).
-    pub block_bytes: u64,
 }
 
 /// Checks the device can sample `format` with linear filtering from optimal tiling.
@@ -53,8 +51,14 @@ pub fn upload_texture(
             data.format
         )));
     }
+    let block = texel_block(data.format).ok_or_else(|| {
+        VkError::Unsupported(format!(
+            "{name}: {:?} is not a texture format tessera uploads",
+            data.format
+        ))
+    })?;
     // bufferOffset must be a multiple of the texel block size and of 4 (VUID-vkCmdCopyBufferToImage-bufferOffset).
-    let alignment = data.block_bytes.max(4).next_multiple_of(4);
+    let alignment = block.bytes.max(4).next_multiple_of(4);
     let mut offsets = Vec::with_capacity(data.levels.len());
     let mut total = 0u64;
     for level in data.levels {
