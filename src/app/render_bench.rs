@@ -9,8 +9,8 @@
 //!
 //! The camera moves every frame — along the scene's `[camera.path]` at 60 frames a second, or
 //! else once round the target every 360 frames — so a long run is also the soak test: the
-//! heap in use and resident memory at a baseline frame and at the end are printed, and with `--validate` any message,
-//! leak reports at device destruction included, fails the run.
+//! memory figures of `app::memory` at a baseline frame and at the end are printed, and with
+//! `--validate` any message, leak reports at device destruction included, fails the run.
 
 use super::cli::{RenderArgs, VulkanArgs};
 use super::frame_stats::{ms, FrameTimes, Slowest};

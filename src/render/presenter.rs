@@ -393,7 +393,7 @@ impl Presenter {
                 self.color_format
             )));
         }
-        unsafe { self.device.raw.device_wait_idle() }.check("vkDeviceWaitIdle")?;
+        self.device.wait_idle()?;
         self.retired.clear();
         self.target = None;
         // The old surface is dropped here, after every swapchain made from it.
