@@ -1,17 +1,27 @@
 //! tessera: a Vulkan-native, low-level renderer for Bézier patches and surface-space lighting.
 //!
-//! The crate is layered; arrows point down only (see `DESIGN.md`):
+//! The library is layered, and each layer uses only those below it (`tests/layering.rs` fails
+//! on a `use` that points up):
 //!
 //! ```text
-//! app      CLI, scene files, export
-//! render   scene → GPU resources → command buffers; render targets
+//! scene    what is drawn, as read from files: scene TOML, glTF, normal maps, camera flights;
+//!          `prepare` turns it into the renderer's description once the device is known
+//! render   scene description → GPU resources → command buffers; render targets
 //! vk       the explicit API by hand: instance, device, memory, buffers, images, pipelines, sync
 //! texture  normal-map pipeline (no Vulkan)
-//! geometry Bernstein, curves, patches, tessellation, .bpt parsing (no Vulkan)
+//! geometry Bernstein, curves, patches, tessellation, camera paths, .bpt parsing (no Vulkan)
 //! ```
+//!
+//! `rust_heap` (a counting allocator for memory figures) stands beside the layers and uses none.
+//! The `tessera` program (command line, viewer) is the binary in `src/main.rs` and `src/cli/`;
+//! the library compiles without clap or winit (`default-features = false`).
+//!
+//! The conventions every layer shares (axes, patch parameterisation, texture coordinates,
+//! tangent frames, normal-map decoding, the lighting formula) are in `docs/conventions.md`.
 
-pub mod app;
 pub mod geometry;
 pub mod render;
+pub mod rust_heap;
+pub mod scene;
 pub mod texture;
 pub mod vk;

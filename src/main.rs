@@ -1,18 +1,19 @@
 //! The `tessera` binary: parse the command line, run it, and turn any error into one line
 //! on stderr and a non-zero exit code (never a panic).
 
+mod cli;
+
 use clap::Parser;
 use std::process::ExitCode;
 
 /// Counts Rust's heap, so that `--bench` can report tessera's own memory apart from the driver's.
 #[global_allocator]
-static ALLOCATOR: tessera::app::rust_heap::CountingAllocator =
-    tessera::app::rust_heap::CountingAllocator;
+static ALLOCATOR: tessera::rust_heap::CountingAllocator = tessera::rust_heap::CountingAllocator;
 
 fn main() -> ExitCode {
     // Warnings by default so validation messages are seen; RUST_LOG overrides.
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
-    let cli = match tessera::app::cli::Cli::try_parse() {
+    let cli = match cli::args::Cli::try_parse() {
         Ok(cli) => cli,
         // --help and --version are not errors: let clap print them as it likes.
         Err(err) if !err.use_stderr() => err.exit(),
@@ -32,7 +33,7 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    match tessera::app::run(cli) {
+    match cli::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
             // `{:#}` joins the context chain with ": " — one line, most general first.

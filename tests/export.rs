@@ -4,8 +4,8 @@
 use std::path::PathBuf;
 
 use gltf::json::Value;
-use tessera::app::export::{glb_bytes, write_glb, ExportError, Z_UP_TO_Y_UP};
 use tessera::geometry::{teapot, tessellate, Mesh};
+use tessera::scene::export::{glb_bytes, write_glb, ExportError, Z_UP_TO_Y_UP};
 
 fn teapot_mesh(segments: u32) -> Mesh {
     tessellate(&teapot(), segments)

@@ -14,15 +14,15 @@ use ash::vk;
 use common::{compare, gpu, linear_to_srgb8, save_failure_images, srgb_to_linear};
 use glam::{DVec3, Vec3};
 use std::path::{Path, PathBuf};
-use tessera::app::gltf_load::{self, GltfOptions};
-use tessera::app::normal_source::StorageFormat;
-use tessera::app::scene::Scene;
-use tessera::app::{prepare, DeviceSupport};
 use tessera::geometry::tangents::{
     angle_deg, lengyel_tangents, mikktspace_tangents, TangentMethod,
 };
 use tessera::geometry::{tessellate, BezierPatch};
 use tessera::render::OffscreenRenderer;
+use tessera::scene::gltf_load::{self, GltfOptions};
+use tessera::scene::normal_source::StorageFormat;
+use tessera::scene::Scene;
+use tessera::scene::{prepare, DeviceSupport};
 
 // ---------------------------------------------------------------------------------------------
 // A tiny glTF writer: JSON by hand, one buffer.
@@ -641,7 +641,7 @@ fn bad_files_are_one_line_errors_naming_the_file() {
     let t = w.floats(&[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], "VEC2");
     let big = w.view(
         &png(
-            tessera::app::input_file::MAX_IMAGE_DIMENSION + 1,
+            tessera::scene::input_file::MAX_IMAGE_DIMENSION + 1,
             1,
             [128, 128, 255],
         ),

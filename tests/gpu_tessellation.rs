@@ -6,10 +6,10 @@ mod common;
 use ash::vk;
 use common::{compare, gpu, save_failure_images};
 use glam::Vec3;
-use tessera::app::scene::Scene;
-use tessera::app::DeviceSupport;
 use tessera::geometry::{teapot, tessellate};
 use tessera::render::{Geometry, Levels, OffscreenRenderer, SceneDesc};
+use tessera::scene::DeviceSupport;
+use tessera::scene::Scene;
 
 fn render(
     gpu: &common::Gpu,
@@ -35,7 +35,7 @@ fn teapot_scene(geometry: Geometry, background: Vec3) -> SceneDesc {
         bc5: false,
         max_anisotropy: 1.0,
     };
-    let mut desc = tessera::app::prepare(&scene, support).expect("prepare the default scene");
+    let mut desc = tessera::scene::prepare(&scene, support).expect("prepare the default scene");
     desc.objects.truncate(1);
     desc.objects[0].geometry = geometry;
     desc.background = background;
@@ -177,10 +177,10 @@ fn patches_outside_the_frustum_are_culled() {
 fn draw_options_match_the_scenes_they_stand_for() {
     let Some(gpu) = gpu() else { return };
     let support = DeviceSupport::of(&gpu.device);
-    let mapped = tessera::app::prepare(&Scene::builtin_default(), support).expect("prepare");
+    let mapped = tessera::scene::prepare(&Scene::builtin_default(), support).expect("prepare");
     let mut plain_scene = Scene::builtin_default();
     plain_scene.objects[0].normal_map = None;
-    let plain = tessera::app::prepare(&plain_scene, support).expect("prepare");
+    let plain = tessera::scene::prepare(&plain_scene, support).expect("prepare");
     let extent = vk::Extent2D {
         width: 160,
         height: 90,
@@ -205,14 +205,14 @@ fn draw_options_match_the_scenes_they_stand_for() {
 
     // Format cycling: the RG8 variant of the default (BC5) map draws what an RG8 scene draws.
     let with_variants =
-        tessera::app::prepare_for_viewer(&Scene::builtin_default(), support).expect("prepare");
+        tessera::scene::prepare_for_viewer(&Scene::builtin_default(), support).expect("prepare");
     let mut rg8_scene = Scene::builtin_default();
     rg8_scene.objects[0]
         .normal_map
         .as_mut()
         .expect("default map")
-        .format = tessera::app::normal_source::StorageFormat::Rg8;
-    let rg8 = tessera::app::prepare(&rg8_scene, support).expect("prepare");
+        .format = tessera::scene::normal_source::StorageFormat::Rg8;
+    let rg8 = tessera::scene::prepare(&rg8_scene, support).expect("prepare");
     let mut renderer =
         OffscreenRenderer::new(&gpu.device, &with_variants, extent, samples).expect("renderer");
     renderer.draw_options.normal_format = Some(tessera::render::material::NormalMapFormat::Rg8);

@@ -7,12 +7,12 @@ mod common;
 use ash::vk;
 use common::{compare, gpu, linear_to_srgb8, save_failure_images, srgb_to_linear};
 use glam::{DVec3, Vec2, Vec3};
-use tessera::app::normal_source::{encode, NormalMapSpec, NormalSource, StorageFormat};
 use tessera::geometry::{tessellate, BezierPatch};
 use tessera::render::material::{NormalMapDesc, NormalMapFormat};
 use tessera::render::{
     Camera, Geometry, Light, Material, ObjectDesc, OffscreenRenderer, Projection, SceneDesc,
 };
+use tessera::scene::normal_source::{encode, NormalMapSpec, NormalSource, StorageFormat};
 use tessera::texture::{self, MipChain};
 
 /// [−1, 1]² in z = 0; u along +x, v along +y, so T = +X, B = +Y, N = +Z.

@@ -5,12 +5,12 @@ mod common;
 use ash::vk;
 use common::{compare, gpu, linear_to_srgb8, save_failure_images};
 use glam::{DVec3, Vec3};
-use tessera::app::scene::Scene;
-use tessera::app::DeviceSupport;
 use tessera::geometry::{tessellate, BezierPatch};
 use tessera::render::{
     Camera, Geometry, Light, Material, ObjectDesc, OffscreenRenderer, Projection, SceneDesc,
 };
+use tessera::scene::DeviceSupport;
+use tessera::scene::Scene;
 
 /// The CPU reference for a scene's camera, lights and material.
 fn shading(camera: Vec3, lights: &[Light], m: &Material) -> common::Shading {
@@ -44,7 +44,7 @@ fn default_scene_matches_reference() {
         max_anisotropy: 1.0,
         ..DeviceSupport::of(&gpu.device)
     };
-    let desc = tessera::app::prepare(&Scene::builtin_default(), support)
+    let desc = tessera::scene::prepare(&Scene::builtin_default(), support)
         .expect("prepare the default scene");
     let mut renderer = OffscreenRenderer::new(
         &gpu.device,
@@ -192,7 +192,7 @@ fn flat_patch_follows_the_lighting_formula_per_pixel() {
 #[test]
 fn rendering_twice_is_deterministic_and_hazard_free() {
     let Some(gpu) = gpu() else { return };
-    let desc = tessera::app::prepare(&Scene::builtin_default(), DeviceSupport::of(&gpu.device))
+    let desc = tessera::scene::prepare(&Scene::builtin_default(), DeviceSupport::of(&gpu.device))
         .expect("prepare the default scene");
     let mut renderer = OffscreenRenderer::new(
         &gpu.device,
@@ -236,7 +236,7 @@ fn validation_reports_a_leaked_object() {
 #[test]
 fn odd_sizes_render_or_fail_cleanly() {
     let Some(gpu) = gpu() else { return };
-    let desc = tessera::app::prepare(&Scene::builtin_default(), DeviceSupport::of(&gpu.device))
+    let desc = tessera::scene::prepare(&Scene::builtin_default(), DeviceSupport::of(&gpu.device))
         .expect("prepare the default scene");
     let mut tiny = OffscreenRenderer::new(
         &gpu.device,

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use glam::{Vec2, Vec3};
-use tessera::app::scene::{Projection, Scene, SceneError};
+use tessera::scene::{Projection, Scene, SceneError};
 
 const LABEL: &str = "scene.toml";
 const OBJECT: &str = "[[object]]\nname = \"pot\"\npatches = \"builtin:teapot\"\n";
@@ -543,7 +543,7 @@ fn semantic_validation() {
 /// combinations that would silently do nothing are errors naming the key.
 #[test]
 fn tessellation_modes_and_evaluation() {
-    use tessera::app::scene::Evaluate;
+    use tessera::scene::Evaluate;
     let base = "[camera]\nposition = [6, -6, 4]\n[[object]]\nname = \"pot\"\npatches = \"builtin:teapot\"\n";
     let parse = |extra: &str| Scene::from_toml(&format!("{base}{extra}"), Path::new("."), "s.toml");
 
@@ -595,7 +595,7 @@ fn tessellation_modes_and_evaluation() {
 /// nothing without a map, each an error naming object and key.
 #[test]
 fn normal_map_keys() {
-    use tessera::app::normal_source::StorageFormat;
+    use tessera::scene::normal_source::StorageFormat;
     let dir = std::env::temp_dir().join(format!("tessera-scene-nm-{}", std::process::id()));
     std::fs::create_dir_all(dir.join("maps")).unwrap();
     // A 4x2 map tilted toward +x, and a grey image (not a normal map).

@@ -11,13 +11,13 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use tessera::app::gltf_load::{self, GltfOptions, MAX_COORDINATE};
-use tessera::app::input_file;
-use tessera::app::normal_source::StorageFormat;
-use tessera::app::scene::{Scene, SceneError, MAX_LIGHTS, TESSELLATION_RANGE};
 use tessera::geometry::bpt::MAX_DEGREE;
 use tessera::geometry::tangents::TangentMethod;
 use tessera::geometry::{parse_bpt, tessellate, BezierPatch, Mesh, Vertex};
+use tessera::scene::gltf_load::{self, GltfOptions, MAX_COORDINATE};
+use tessera::scene::input_file;
+use tessera::scene::normal_source::StorageFormat;
+use tessera::scene::{Scene, SceneError, MAX_LIGHTS, TESSELLATION_RANGE};
 use tessera::texture::mips::{level_count, level_size};
 use tessera::texture::{
     ktx2, ktx2_read, Bc5Quality, DecodeOptions, MipChain, NormalFormat, NormalMap, NormalTexture,

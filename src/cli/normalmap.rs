@@ -1,46 +1,15 @@
 //! `tessera normalmap`: convert an RGB(A) tangent-space normal map into a two-channel KTX2
 //! (RG8 or BC5, with a renormalised mip chain) that the renderer loads directly.
 
-use super::atomic_file::write_atomically;
-use super::input_file;
-use super::render_cmd::check_output;
-use crate::texture::{
+use super::args::{KtxFormat, NormalMapArgs};
+use super::render::check_output;
+use anyhow::Context;
+use std::time::Instant;
+use tessera::scene::input_file;
+use tessera::scene::output_file::write_atomically;
+use tessera::texture::{
     ktx2, Bc5Quality, DecodeOptions, MipChain, NormalFormat, NormalMap, NormalTexture,
 };
-use anyhow::Context;
-use clap::{Args, ValueEnum};
-use std::path::PathBuf;
-use std::time::Instant;
-
-#[derive(Clone, Debug, Args)]
-pub struct NormalMapArgs {
-    /// Tangent-space normal map (PNG or any RGB(A) format the `image` crate reads).
-    pub input: PathBuf,
-    /// Output KTX 2.0 file.
-    #[arg(short, long)]
-    pub output: PathBuf,
-    /// GPU storage format.
-    #[arg(long, value_enum, default_value_t = KtxFormat::Bc5)]
-    pub format: KtxFormat,
-    /// Store level 0 only.
-    #[arg(long)]
-    pub no_mips: bool,
-    /// The input is DirectX-style (Y down).
-    #[arg(long)]
-    pub flip_green: bool,
-    /// Slower BC5 search (about 1 Mpix/s) with a joint angular refinement.
-    #[arg(long)]
-    pub high_quality: bool,
-}
-
-/// `--format`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum KtxFormat {
-    /// VK_FORMAT_BC5_UNORM_BLOCK: 1 byte per texel.
-    Bc5,
-    /// VK_FORMAT_R8G8_UNORM: 2 bytes per texel.
-    Rg8,
-}
 
 pub fn run(args: &NormalMapArgs) -> anyhow::Result<()> {
     let started = Instant::now();

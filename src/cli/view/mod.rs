@@ -14,28 +14,33 @@
 //! Validation works as in the headless commands (`gpu::with_device`): any message, leak
 //! reports at destruction included, makes the command fail after everything is dropped.
 
-use super::atomic_file::{png_bytes, write_atomically};
-use super::camera_flight::CameraFlight;
-use super::cli::{PresentMode, ViewArgs, VulkanArgs};
-use super::flight;
-use super::frame_stats::{ms, FrameTimes, Slowest};
-use super::gpu::validation_requested;
-use super::memory;
-use super::orbit::Orbit;
-use super::overlay_lines;
-use super::render_cmd::{check_output, load_scene, prepare_for_viewer, DeviceSupport};
-use super::resize_storm::{self, Step, MINIMISED_FOR, PATIENCE_FRAMES};
-use crate::render::overlay::{Layer, LAYERS};
-use crate::render::presenter::{FrameInput, FrameOutcome, Presenter, PresenterOptions};
-use crate::render::{Camera, DrawOptions, Geometry, Levels, SceneDesc};
-use crate::vk::surface::{required_instance_extensions, Surface};
-use crate::vk::{Device, DeviceChoice, Instance, InstanceOptions};
+pub mod flight_choice;
+pub mod free_camera;
+mod resize_storm;
+
+use crate::cli::args::{PresentMode, ViewArgs, VulkanArgs};
+use crate::cli::frame_stats::{ms, FrameTimes, Slowest};
+use crate::cli::gpu::validation_requested;
+use crate::cli::memory;
+use crate::cli::overlay_lines;
+use crate::cli::render::{check_output, load_scene};
 use anyhow::Context;
 use ash::vk;
+use flight_choice as flight;
+use free_camera::Orbit;
 use raw_window_handle::{HasDisplayHandle, HasWindowHandle};
+use resize_storm::{Step, MINIMISED_FOR, PATIENCE_FRAMES};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+use tessera::render::overlay::{Layer, LAYERS};
+use tessera::render::presenter::{FrameInput, FrameOutcome, Presenter, PresenterOptions};
+use tessera::render::{Camera, DrawOptions, Geometry, Levels, SceneDesc};
+use tessera::scene::camera_flight::CameraFlight;
+use tessera::scene::output_file::{png_bytes, write_atomically};
+use tessera::scene::{prepare_for_viewer, DeviceSupport};
+use tessera::vk::surface::{required_instance_extensions, Surface};
+use tessera::vk::{Device, DeviceChoice, Instance, InstanceOptions};
 use winit::application::ApplicationHandler;
 use winit::dpi::{PhysicalPosition, PhysicalSize};
 use winit::event::{ElementState, MouseButton, MouseScrollDelta, StartCause, WindowEvent};
@@ -135,7 +140,7 @@ struct ViewApp {
     /// The free camera, from the first drag or scroll until Backspace/R.
     orbit: Option<Orbit>,
     /// Lines uploaded with the presenter, and which layers are shown.
-    overlay: crate::render::overlay::OverlayLines,
+    overlay: tessera::render::overlay::OverlayLines,
     overlays: [bool; LAYERS],
     /// N: normal maps, W: wireframe, +/-: GPU tessellation level.
     draw: DrawOptions,
@@ -174,7 +179,7 @@ impl ViewApp {
         args: ViewArgs,
         desc: SceneDesc,
         flight: Option<CameraFlight>,
-        overlay: crate::render::overlay::OverlayLines,
+        overlay: tessera::render::overlay::OverlayLines,
         device: Arc<Device>,
     ) -> Self {
         let start_time = args.time;
@@ -247,7 +252,7 @@ impl ViewApp {
                 PresentMode::Mailbox => vk::PresentModeKHR::MAILBOX,
                 PresentMode::Immediate => vk::PresentModeKHR::IMMEDIATE,
             },
-            samples: super::cli::sample_count(self.args.msaa),
+            samples: crate::cli::args::sample_count(self.args.msaa),
             window_extent: vk::Extent2D {
                 width: size.width,
                 height: size.height,
@@ -556,7 +561,7 @@ impl ViewApp {
     /// Normal maps from the next format: RG8 → BC5 → RGBA8 → RG8 (objects draw their own map
     /// where they lack that variant, e.g. BC5 on a device that cannot sample it).
     fn cycle_normal_format(&mut self) {
-        use crate::render::material::NormalMapFormat::{Bc5, Rg8, Rgba8};
+        use tessera::render::material::NormalMapFormat::{Bc5, Rg8, Rgba8};
         let current = self.draw.normal_format.or_else(|| {
             self.desc
                 .objects

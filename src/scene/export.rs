@@ -22,7 +22,7 @@ use gltf::json::scene::UnitQuaternion;
 use gltf::json::validation::{Checked, USize64};
 use gltf::json::{self, Index, Value};
 
-use super::atomic_file::write_atomically;
+use super::output_file::write_atomically;
 use crate::geometry::Mesh;
 
 /// Node rotation taking tessera's Z-up to glTF's Y-up: −90° about X, as a unit quaternion (x, y, z, w).

@@ -12,15 +12,16 @@
 //! memory figures of `app::memory` at a baseline frame and at the end are printed, and with
 //! `--validate` any message, leak reports at device destruction included, fails the run.
 
-use super::cli::{RenderArgs, VulkanArgs};
+use super::args::{RenderArgs, VulkanArgs};
 use super::frame_stats::{ms, FrameTimes, Slowest};
 use super::gpu::with_device;
 use super::memory;
-use super::orbit::Orbit;
-use super::render_cmd::{load_scene, prepare, DeviceSupport};
-use crate::render::{Camera, OffscreenRenderer};
+use super::render::load_scene;
+use super::view::free_camera::Orbit;
 use ash::vk;
 use std::time::{Duration, Instant};
+use tessera::render::{Camera, OffscreenRenderer};
+use tessera::scene::{prepare, DeviceSupport};
 
 /// Untimed frames first: the first ones pay for first-use costs the steady state does not.
 const WARMUP_FRAMES: u32 = 3;
@@ -31,7 +32,7 @@ const FRAMES_PER_TURN: u32 = 360;
 pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Result<()> {
     let scene = load_scene(args.scene.as_deref())?;
     let (width, height) = args.size;
-    let samples = super::cli::sample_count(args.msaa);
+    let samples = super::args::sample_count(args.msaa);
     let (times, slowest, cpu, gpu, memory) = with_device(vulkan, |device| {
         let mut desc = prepare(&scene, DeviceSupport::of(device))?;
         let mut renderer =

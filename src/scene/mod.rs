@@ -1,4 +1,8 @@
-//! Scene files: a camera, point lights and Bézier-patch objects, written in TOML.
+//! The scene layer: what tessera draws, as read from files — a camera, point lights, and objects
+//! made of Bézier patches or glTF models — and [`prepare`], which turns it into the renderer's
+//! [`SceneDesc`](crate::render::SceneDesc) once the device is known.
+//!
+//! Scene files are TOML.
 //!
 //! A scene file is parsed in two steps. serde reads the text into `Raw*` structs whose optional keys are
 //! `Option`s and whose tables deny unknown keys (a misspelt key is an error that names it, never a silent
@@ -23,7 +27,7 @@
 //! | `[[light]]` `color` | linear, may exceed 1 | `[1, 1, 1]` | each ≥ 0 |
 //! | `[[object]]` `name` | for messages and the glTF mesh name | `"object<i>"`, i from 0 | |
 //! | `[[object]]` `patches` | `"builtin:teapot"` or a `.bpt` path relative to the scene file | this or `gltf` | |
-//! | `[[object]]` `gltf` | a `.glb` or `.gltf` model relative to the scene file (see `app::gltf_load`) | this or `patches` | |
+//! | `[[object]]` `gltf` | a `.glb` or `.gltf` model relative to the scene file (see `scene::gltf_load`) | this or `patches` | |
 //! | `[[object]]` `tangents` | glTF only: tangents for a normal map without TANGENT, `"mikktspace"` or `"lengyel"` | `"mikktspace"` | |
 //! | `[[object]]` `tessellation` | segments per patch edge, or `"adaptive"` (GPU only) | 16 | 1 to 256 |
 //! | `[[object]]` `target_edge_px` | adaptive only: on-screen length of a segment, pixels | 8 | 0.5 to 1000 |
@@ -52,12 +56,24 @@ use glam::{Vec2, Vec3};
 use serde::de::{self, Deserializer, IgnoredAny, SeqAccess, Visitor};
 use serde::Deserialize;
 
-use super::camera_flight::{CameraFlight, RawCameraPath};
-use super::gltf_load::{self, GltfModel, GltfOptions};
-use super::input_file::{self, escape_controls as esc};
-use super::normal_source::{self, NormalMapSpec, StorageFormat};
+pub mod camera_flight;
+pub mod export;
+pub mod gltf_load;
+pub mod input_file;
+pub mod normal_source;
+pub mod output_file;
+mod prepare;
+
+/// The camera and lights of a scene are the renderer's own types: one model from the file to the GPU.
+pub use crate::render::{Camera, Light, Projection};
+pub use prepare::{prepare, prepare_for_viewer, DeviceSupport};
+
 use crate::geometry::tangents::TangentMethod;
 use crate::geometry::{parse_bpt, teapot, BezierPatch, BptError};
+use camera_flight::{CameraFlight, RawCameraPath};
+use gltf_load::{GltfModel, GltfOptions};
+use input_file::escape_controls as esc;
+use normal_source::{NormalMapSpec, StorageFormat};
 
 /// Most point lights a scene may have: the renderer's uniform light array (and frame.glsl's) has this many.
 pub const MAX_LIGHTS: usize = crate::render::uniforms::MAX_LIGHTS;
@@ -76,34 +92,6 @@ pub struct Scene {
     pub background: Vec3,
     /// `[camera.path]`: where the camera flies over time (animations, `view`).
     pub camera_path: Option<CameraFlight>,
-}
-
-/// A look-at camera. `up` need not be orthogonal to the view direction, only not parallel to it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Camera {
-    pub position: Vec3,
-    pub target: Vec3,
-    pub up: Vec3,
-    pub projection: Projection,
-    pub near: f32,
-    pub far: f32,
-}
-
-/// How the camera maps view space to clip space.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Projection {
-    /// Vertical field of view in degrees; the horizontal one follows the image aspect.
-    Perspective { fov_y_deg: f32 },
-    /// World units spanned vertically; the width follows the image aspect.
-    Orthographic { height: f32 },
-}
-
-/// A point light without distance attenuation (the lecture's model).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Light {
-    pub position: Vec3,
-    /// Linear RGB; may exceed 1.
-    pub color: Vec3,
 }
 
 /// A patch surface with its tessellation level and material, or a glTF model.
@@ -292,7 +280,7 @@ struct RawCamera {
     near: Option<f32>,
     /// `far`: far plane distance, > `near`. Default 100.
     far: Option<f32>,
-    /// `[camera.path]`: a flight through keys (`app::camera_flight`).
+    /// `[camera.path]`: a flight through keys (`scene::camera_flight`).
     path: Option<RawCameraPath>,
 }
 

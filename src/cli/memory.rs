@@ -19,8 +19,8 @@
 //! over the first few hundred frames (under Xvfb, lavapipe's windowed path grows about 5 MiB in
 //! its first thousand presents), which is not a leak.
 
-use super::rust_heap;
-use crate::vk::Device;
+use tessera::rust_heap;
+use tessera::vk::Device;
 
 /// The frame after which the baseline is read: the 1000th, or half-way through shorter runs.
 pub fn baseline_frame(total_frames: Option<u64>) -> u64 {

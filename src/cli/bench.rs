@@ -1,30 +1,13 @@
 //! `tessera bench`: CPU-tessellated vs GPU-tessellated teapots, side by side in one run on
 //! one device — frame time, GPU time, primitives generated and geometry memory per level.
 
-use super::cli::VulkanArgs;
+use super::args::{BenchArgs, VulkanArgs};
 use super::gpu::with_device;
-use super::render_cmd::{prepare, DeviceSupport};
-use super::scene::{Evaluate, Scene};
-use crate::render::{OffscreenRenderer, SceneDesc};
 use ash::vk;
-use clap::Args;
 use std::time::Duration;
-
-#[derive(Clone, Debug, Args)]
-pub struct BenchArgs {
-    /// Image size, WIDTHxHEIGHT.
-    #[arg(long, default_value = "1280x720", value_parser = super::cli::parse_size)]
-    pub size: (u32, u32),
-    /// Samples per pixel: 1 or 4.
-    #[arg(long, default_value_t = 4, value_parser = super::cli::parse_msaa)]
-    pub msaa: u32,
-    /// Timed frames per configuration (after 3 warm-up frames).
-    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u32).range(1..=10_000))]
-    pub frames: u32,
-    /// Segments per patch edge to compare.
-    #[arg(long, value_delimiter = ',', default_value = "8,16,32,64")]
-    pub levels: Vec<u32>,
-}
+use tessera::render::{OffscreenRenderer, SceneDesc};
+use tessera::scene::{prepare, DeviceSupport};
+use tessera::scene::{Evaluate, Scene};
 
 /// Medians of one configuration's timed frames.
 struct Row {
@@ -49,7 +32,7 @@ pub fn run(args: &BenchArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
         );
     }
     let (width, height) = args.size;
-    let samples = super::cli::sample_count(args.msaa);
+    let samples = super::args::sample_count(args.msaa);
     let rows = with_device(vulkan, |device| {
         let support = DeviceSupport::of(device);
         println!(
@@ -97,7 +80,7 @@ pub fn run(args: &BenchArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
 }
 
 fn measure(
-    device: &std::sync::Arc<crate::vk::Device>,
+    device: &std::sync::Arc<tessera::vk::Device>,
     desc: &SceneDesc,
     path: &'static str,
     level: u32,

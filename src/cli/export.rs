@@ -1,9 +1,9 @@
 //! `tessera export`: the scene's CPU-tessellated meshes as a glTF 2.0 binary.
 
-use super::cli::ExportArgs;
-use super::export::write_glb;
-use super::render_cmd::{check_output, load_scene};
-use crate::geometry::tessellate;
+use super::args::ExportArgs;
+use super::render::{check_output, load_scene};
+use tessera::geometry::tessellate;
+use tessera::scene::export::write_glb;
 
 pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
     check_output(&args.output, "glb")?;

@@ -32,9 +32,9 @@ pub enum Command {
     /// Write the CPU-tessellated meshes of a scene as a glTF 2.0 binary (.glb).
     Export(ExportArgs),
     /// Convert an RGB(A) normal map into a two-channel KTX2 (RG8 or BC5) with mips.
-    Normalmap(super::normalmap_cmd::NormalMapArgs),
+    Normalmap(NormalMapArgs),
     /// Compare CPU- and GPU-tessellated teapots: frame time, primitives, geometry memory.
-    Bench(super::bench_cmd::BenchArgs),
+    Bench(BenchArgs),
 }
 
 /// Options shared by every subcommand that touches Vulkan.
@@ -208,6 +208,54 @@ pub(super) fn parse_msaa(text: &str) -> Result<u32, String> {
         "4" => Ok(4),
         _ => Err(format!("'{text}': MSAA must be 1 or 4")),
     }
+}
+
+/// `tessera normalmap`.
+#[derive(Clone, Debug, Args)]
+pub struct NormalMapArgs {
+    /// Tangent-space normal map (PNG or any RGB(A) format the `image` crate reads).
+    pub input: PathBuf,
+    /// Output KTX 2.0 file.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// GPU storage format.
+    #[arg(long, value_enum, default_value_t = KtxFormat::Bc5)]
+    pub format: KtxFormat,
+    /// Store level 0 only.
+    #[arg(long)]
+    pub no_mips: bool,
+    /// The input is DirectX-style (Y down).
+    #[arg(long)]
+    pub flip_green: bool,
+    /// Slower BC5 search (about 1 Mpix/s) with a joint angular refinement.
+    #[arg(long)]
+    pub high_quality: bool,
+}
+
+/// `--format`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum KtxFormat {
+    /// VK_FORMAT_BC5_UNORM_BLOCK: 1 byte per texel.
+    Bc5,
+    /// VK_FORMAT_R8G8_UNORM: 2 bytes per texel.
+    Rg8,
+}
+
+/// `tessera bench`.
+#[derive(Clone, Debug, Args)]
+pub struct BenchArgs {
+    /// Image size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "1280x720", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// Samples per pixel: 1 or 4.
+    #[arg(long, default_value_t = 4, value_parser = parse_msaa)]
+    pub msaa: u32,
+    /// Timed frames per configuration (after 3 warm-up frames).
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    pub frames: u32,
+    /// Segments per patch edge to compare.
+    #[arg(long, value_delimiter = ',', default_value = "8,16,32,64")]
+    pub levels: Vec<u32>,
 }
 
 #[cfg(test)]

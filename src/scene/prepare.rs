@@ -1,28 +1,15 @@
-//! `tessera render`: scene file → tessellated meshes → offscreen frame → PNG.
+//! Scene → what the renderer draws: each object either tessellated here on the CPU or handed to
+//! the GPU's tessellation stages (per its `evaluate` key), and every normal map encoded into the
+//! GPU format the device can sample. The one place where the scene model meets the device.
 
-use super::atomic_file::{png_bytes, write_atomically};
-use super::cli::{RenderArgs, VulkanArgs};
-use super::gpu::with_device;
 use super::normal_source;
-use super::scene::{self, Evaluate, Scene};
+use super::{Evaluate, GltfObject, Object, Scene};
 use crate::geometry::tessellate;
 use crate::render::material::BaseColorDesc;
 use crate::render::patches::GpuPatches;
-use crate::render::{self, Geometry, Levels, ObjectDesc, OffscreenRenderer, SceneDesc};
+use crate::render::{self, Geometry, Levels, ObjectDesc, SceneDesc};
 use crate::vk::texture_upload::can_sample_linear;
 use crate::vk::Device;
-use anyhow::{bail, Context};
-use ash::vk;
-use std::path::Path;
-use std::time::Instant;
-
-/// Loads the scene named on the command line, or the built-in one.
-pub fn load_scene(path: Option<&Path>) -> anyhow::Result<Scene> {
-    Ok(match path {
-        Some(path) => Scene::load(path)?,
-        None => Scene::builtin_default(),
-    })
-}
 
 /// What the device can do that changes how a scene is prepared.
 #[derive(Clone, Copy, Debug)]
@@ -104,7 +91,6 @@ fn prepare_with(
     support: DeviceSupport,
     variants: bool,
 ) -> anyhow::Result<SceneDesc> {
-    let camera = &scene.camera;
     let mut objects = Vec::with_capacity(scene.objects.len());
     for object in &scene.objects {
         if let Some(gltf) = &object.gltf {
@@ -139,29 +125,8 @@ fn prepare_with(
         });
     }
     Ok(SceneDesc {
-        camera: render::Camera {
-            position: camera.position,
-            target: camera.target,
-            up: camera.up,
-            projection: match camera.projection {
-                scene::Projection::Perspective { fov_y_deg } => {
-                    render::Projection::Perspective { fov_y_deg }
-                }
-                scene::Projection::Orthographic { height } => {
-                    render::Projection::Orthographic { height }
-                }
-            },
-            near: camera.near,
-            far: camera.far,
-        },
-        lights: scene
-            .lights
-            .iter()
-            .map(|l| render::Light {
-                position: l.position,
-                color: l.color,
-            })
-            .collect(),
+        camera: scene.camera,
+        lights: scene.lights.clone(),
         background: scene.background,
         objects,
     })
@@ -171,8 +136,8 @@ fn prepare_with(
 /// primitive): meshes as loaded, albedo = the object's `color` × the base colour factor, the normal
 /// texture encoded in the object's `normal_format`.
 fn gltf_objects(
-    object: &scene::Object,
-    gltf: &scene::GltfObject,
+    object: &Object,
+    gltf: &GltfObject,
     support: DeviceSupport,
     variants: bool,
 ) -> anyhow::Result<Vec<ObjectDesc>> {
@@ -217,7 +182,7 @@ fn gltf_objects(
 
 /// Decides where an object's patches are evaluated. `evaluate = "gpu"` on a device or patch
 /// set the GPU path cannot take falls back to the CPU, with one log line saying so.
-fn geometry_of(object: &scene::Object, support: DeviceSupport) -> Geometry {
+fn geometry_of(object: &Object, support: DeviceSupport) -> Geometry {
     let gpu_patches = support.tessellation_shaders;
     let bicubic = GpuPatches::supports(&object.patches);
     let use_gpu = match object.evaluate {
@@ -262,64 +227,4 @@ fn geometry_of(object: &scene::Object, support: DeviceSupport) -> Geometry {
         }
         Geometry::Mesh(tessellate(&object.patches, object.tessellation))
     }
-}
-
-/// `--overlay`: uploads the named line layers, if any, onto an offscreen renderer.
-pub fn add_overlays(
-    renderer: &mut OffscreenRenderer,
-    scene: &Scene,
-    layers: &[super::cli::OverlayArg],
-) -> anyhow::Result<()> {
-    if layers.is_empty() {
-        return Ok(());
-    }
-    let lines = super::overlay_lines::build(scene, scene.camera_path.as_ref());
-    renderer.set_overlay(&lines, super::overlay_lines::visible_layers(layers))?;
-    Ok(())
-}
-
-/// Checks the output path before any work, so a bad path fails fast and nothing is written.
-pub fn check_output(path: &Path, extension: &str) -> anyhow::Result<()> {
-    let label = path.display();
-    match path.extension().and_then(|e| e.to_str()) {
-        Some(e) if e.eq_ignore_ascii_case(extension) => {}
-        _ => bail!("{label}: output file must end in .{extension}"),
-    }
-    let parent = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    if !parent.is_dir() {
-        bail!("{label}: directory '{}' does not exist", parent.display());
-    }
-    if path.is_dir() {
-        bail!("{label}: is a directory");
-    }
-    Ok(())
-}
-
-pub fn run(args: &RenderArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
-    let started = Instant::now();
-    check_output(&args.output, "png")?;
-    let scene = load_scene(args.scene.as_deref())?;
-    let (width, height) = args.size;
-    let samples = super::cli::sample_count(args.msaa);
-
-    let image = with_device(vulkan, |device| {
-        let desc = prepare(&scene, DeviceSupport::of(device))?;
-        let mut renderer =
-            OffscreenRenderer::new(device, &desc, vk::Extent2D { width, height }, samples)?;
-        add_overlays(&mut renderer, &scene, &args.overlay)?;
-        Ok(renderer.render(&desc)?)
-    })?;
-    png_bytes(&image)
-        .and_then(|bytes| write_atomically(&args.output, &bytes))
-        .with_context(|| format!("{}: cannot write", args.output.display()))?;
-    println!(
-        "wrote {} ({width}x{height}, {}x MSAA) in {:.3} s",
-        args.output.display(),
-        args.msaa,
-        started.elapsed().as_secs_f64()
-    );
-    Ok(())
 }

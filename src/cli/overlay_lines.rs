@@ -3,11 +3,11 @@
 //! and short T/B/N vectors at the vertices of a coarse tessellation (the surface-space frame
 //! the normal map is read in).
 
-use super::camera_flight::CameraFlight;
-use super::scene::Scene;
-use crate::geometry::tessellate;
-use crate::render::overlay::{Layer, LineVertex, OverlayLines};
 use glam::{DVec3, Vec3};
+use tessera::geometry::tessellate;
+use tessera::render::overlay::{Layer, LineVertex, OverlayLines};
+use tessera::scene::camera_flight::CameraFlight;
+use tessera::scene::Scene;
 
 /// Points per loop of the sampled camera path.
 const PATH_SAMPLES: usize = 400;
@@ -39,9 +39,11 @@ fn f32s(p: DVec3) -> Vec3 {
 }
 
 /// The layers a `--overlay` list names, as the renderer's per-layer switches.
-pub fn visible_layers(args: &[super::cli::OverlayArg]) -> [bool; crate::render::overlay::LAYERS] {
-    use super::cli::OverlayArg;
-    let mut visible = [false; crate::render::overlay::LAYERS];
+pub fn visible_layers(
+    args: &[super::args::OverlayArg],
+) -> [bool; tessera::render::overlay::LAYERS] {
+    use super::args::OverlayArg;
+    let mut visible = [false; tessera::render::overlay::LAYERS];
     for arg in args {
         visible[match arg {
             OverlayArg::Path => Layer::CameraPath,
@@ -148,14 +150,14 @@ mod tests {
             still.layers[Layer::TangentFrames as usize].len(),
             32 * 49 * 6
         );
-        let support = crate::app::DeviceSupport {
+        let support = tessera::scene::DeviceSupport {
             tessellation_shaders: false,
             prefer_gpu_patches: false,
             bc5: false,
             max_anisotropy: 1.0,
         };
-        let camera = crate::app::prepare(&scene, support).unwrap().camera;
-        let flight = crate::app::flight::ring(camera, 10.0).unwrap();
+        let camera = tessera::scene::prepare(&scene, support).unwrap().camera;
+        let flight = crate::cli::view::flight_choice::ring(camera, 10.0).unwrap();
         let flown = build(&scene, Some(&flight));
         let path = &flown.layers[Layer::CameraPath as usize];
         assert_eq!(path.len(), 2 * PATH_SAMPLES + 6 * 3 * 2);

@@ -4,7 +4,7 @@
 //! transforms baked into the vertices (objects carry no transform), POSITION, NORMAL, TANGENT and
 //! TEXCOORD_0, and the material's base colour (factor × sRGB texture) and `normalTexture` (with its
 //! `scale`). Y-up glTF data becomes tessera's Z-up world by +90° about X: the inverse of the −90° that
-//! `app::export` puts on each node, so an exported file loads back to the exact vertices it came from.
+//! `scene::export` puts on each node, so an exported file loads back to the exact vertices it came from.
 //!
 //! What is not: primitive modes other than TRIANGLES, skins, morph targets, vertex colours, textures on
 //! texture coordinate sets other than 0, images the `image` build cannot decode (tessera reads PNG

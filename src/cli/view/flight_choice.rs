@@ -4,10 +4,10 @@
 //! Catmull–Rom tangents) at constant speed. Either way it is an `app::camera_flight` flight,
 //! the same one `tessera render --frames` renders.
 
-use super::camera_flight::CameraFlight;
-use crate::geometry::{CameraPath, PathMode, PathOptions};
-use crate::render::Camera;
 use glam::DVec3;
+use tessera::geometry::{CameraPath, PathMode, PathOptions};
+use tessera::render::Camera;
+use tessera::scene::camera_flight::CameraFlight;
 
 /// Keys on the ring.
 const KEYS: usize = 6;
@@ -68,8 +68,8 @@ pub fn ring(scene: Camera, period_s: f64) -> anyhow::Result<CameraFlight> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::Projection;
     use glam::Vec3;
+    use tessera::render::Projection;
 
     fn scene_camera() -> Camera {
         Camera {

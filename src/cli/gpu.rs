@@ -1,9 +1,9 @@
 //! Opening Vulkan for a command: instance (validated when asked), device, and the check
 //! that validation stayed silent for the whole run, shutdown included.
 
-use super::cli::VulkanArgs;
-use crate::vk::{Device, DeviceChoice, Instance, InstanceOptions, ValidationCounter};
+use super::args::VulkanArgs;
 use std::sync::Arc;
+use tessera::vk::{Device, DeviceChoice, Instance, InstanceOptions, ValidationCounter};
 
 /// Whether validation is on: `--validate` or `TESSERA_VALIDATE=1`.
 pub fn validation_requested(args: &VulkanArgs) -> bool {

@@ -2,14 +2,15 @@
 //! flight of `[camera.path]` rendered offscreen, frame by frame, with one renderer (nothing is
 //! re-created between frames), and a progress bar on stderr.
 
-use super::atomic_file::{png_bytes, write_atomically};
-use super::cli::{RenderArgs, VulkanArgs};
+use super::args::{RenderArgs, VulkanArgs};
 use super::gpu::with_device;
-use super::render_cmd::{load_scene, prepare, DeviceSupport};
-use crate::render::OffscreenRenderer;
+use super::render::load_scene;
 use anyhow::{bail, Context};
 use ash::vk;
 use std::io::{IsTerminal, Write};
+use tessera::render::OffscreenRenderer;
+use tessera::scene::output_file::{png_bytes, write_atomically};
+use tessera::scene::{prepare, DeviceSupport};
 
 use std::time::Instant;
 
@@ -17,7 +18,7 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
     let started = Instant::now();
     let out = &args.output;
     if args.apng {
-        super::render_cmd::check_output(out, "png")?;
+        super::render::check_output(out, "png")?;
     } else if !out.is_dir() {
         bail!("{}: --frames writes numbered PNGs into a directory, which must exist (or use --apng -o flight.png)", out.display());
     }
@@ -32,7 +33,7 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
         bail!("{label}: --frames needs a [camera.path] to fly");
     };
     let (width, height) = args.size;
-    let samples = super::cli::sample_count(args.msaa);
+    let samples = super::args::sample_count(args.msaa);
     let fps = f64::from(args.fps);
 
     let images = with_device(vulkan, |device| {
@@ -40,7 +41,7 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
         let base = desc.camera;
         let mut renderer =
             OffscreenRenderer::new(device, &desc, vk::Extent2D { width, height }, samples)?;
-        super::render_cmd::add_overlays(&mut renderer, &scene, &args.overlay)?;
+        super::render::add_overlays(&mut renderer, &scene, &args.overlay)?;
         let mut bar = ProgressBar::new(frames);
         let mut images = Vec::with_capacity(if args.apng { frames as usize } else { 0 });
         for frame in 0..frames {

@@ -1,11 +1,11 @@
 //! `tessera info`: the devices, and the features and formats tessera relies on.
 
-use super::cli::VulkanArgs;
+use super::args::VulkanArgs;
 use super::gpu::validation_requested;
-use crate::render::target;
-use crate::vk::device::list_physical_devices;
-use crate::vk::{Device, DeviceChoice, Instance, InstanceOptions};
 use ash::vk;
+use tessera::render::target;
+use tessera::vk::device::list_physical_devices;
+use tessera::vk::{Device, DeviceChoice, Instance, InstanceOptions};
 
 fn version(v: u32) -> String {
     format!(

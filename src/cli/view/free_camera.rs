@@ -3,8 +3,8 @@
 //! that moment (the scene's, or the flight's), so the view continues instead of jumping, and
 //! drops it to go back.
 
-use crate::render::Camera;
 use glam::Vec3;
+use tessera::render::Camera;
 
 /// Radians per pixel of mouse drag.
 const RADIANS_PER_PIXEL: f32 = 0.008;
@@ -66,7 +66,7 @@ impl Orbit {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::Projection;
+    use tessera::render::Projection;
 
     fn scene_camera() -> Camera {
         Camera {

@@ -4,7 +4,7 @@
 //! buffer's real length before a single byte is read, so no file can cause a panic or an
 //! out-of-bounds read. (The `gltf` crate's reader assumes a validated document; this does not.)
 
-use crate::app::input_file::{self, InputError};
+use crate::scene::input_file::{self, InputError};
 use gltf::json::accessor::{ComponentType, Type};
 use gltf::json::validation::Checked;
 use gltf::json::{self, Root};
