@@ -173,8 +173,16 @@ pub fn mikktspace_tangents(mesh: &Mesh) -> Option<Vec<[f32; 4]>> {
         fn tex_coord(&self, face: usize, vert: usize) -> [f32; 2] {
             uv_up(self.vertex(face, vert)).to_array()
         }
-        fn set_tangent_encoded(&mut self, tangent: [f32; 4], face: usize, vert: usize) {
-            self.out[face * 3 + vert] = tangent;
+        fn set_tangent(
+            &mut self,
+            tangent_space: Option<bevy_mikktspace::TangentSpace>,
+            face: usize,
+            vert: usize,
+        ) {
+            // `None` marks a corner MikkTSpace could not give a frame; it keeps the zero below.
+            if let Some(space) = tangent_space {
+                self.out[face * 3 + vert] = space.tangent_encoded();
+            }
         }
     }
     let mut corners = Corners {
@@ -182,9 +190,7 @@ pub fn mikktspace_tangents(mesh: &Mesh) -> Option<Vec<[f32; 4]>> {
         // A corner MikkTSpace skips (degenerate triangle) keeps this, and gets fixed up below.
         out: vec![[0.0, 0.0, 0.0, 0.0]; mesh.indices.len()],
     };
-    if !bevy_mikktspace::generate_tangents(&mut corners) {
-        return None;
-    }
+    bevy_mikktspace::generate_tangents(&mut corners).ok()?;
     let mut out = corners.out;
     for (t, &i) in out.iter_mut().zip(&mesh.indices) {
         let n = Vec3::from_array(mesh.vertices[i as usize].normal);

@@ -6,7 +6,7 @@
 //! switch the lookups off. One pipeline layout then serves every object, and no pipeline variant
 //! is needed.
 
-use super::uniforms::{Material, MaterialConstants};
+use super::uniforms::{Material, MaterialConstants, NormalMapping};
 use crate::vk::commands::CommandPool;
 use crate::vk::descriptors::{write_combined_image_sampler, DescriptorPool, DescriptorSetLayout};
 use crate::vk::image::Image;
@@ -56,6 +56,18 @@ pub struct NormalMapDesc {
     pub toksvig: bool,
     /// Anisotropic filtering up to this many samples (1 = trilinear only).
     pub max_anisotropy: f32,
+}
+
+impl NormalMapDesc {
+    /// What the shader needs to know of this map to apply it.
+    pub fn mapping(&self) -> NormalMapping {
+        NormalMapping {
+            three_channel: self.format == NormalMapFormat::Rgba8,
+            strength: self.strength,
+            uv_scale: self.uv_scale,
+            toksvig: self.toksvig,
+        }
+    }
 }
 
 /// A base colour (albedo) texture: sRGB RGBA8, level 0 first, each level half the one above.
@@ -197,8 +209,9 @@ impl Materials {
                         albedo.image.view,
                         albedo.sampler.raw,
                     );
-                    let constants = MaterialConstants::new(object.material, map)
-                        .with_base_color_texture(object.base_color.is_some());
+                    let constants =
+                        MaterialConstants::new(object.material, map.map(NormalMapDesc::mapping))
+                            .with_base_color_texture(object.base_color.is_some());
                     Ok((constants, set))
                 };
             let (main_constants, main_set) = make_set(object.normal_map)?;

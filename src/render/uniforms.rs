@@ -60,6 +60,19 @@ pub struct Material {
     pub ambient: f32,
 }
 
+/// How a material's normal map is applied: what the push constants say about it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NormalMapping {
+    /// x, y, z stored (RGBA8); otherwise two channels with z rebuilt in the shader.
+    pub three_channel: bool,
+    /// Scales x, y before z is rebuilt.
+    pub strength: f32,
+    /// Texture coordinates are multiplied by this.
+    pub uv_scale: glam::Vec2,
+    /// Toksvig specular anti-aliasing from the filtered normal's length.
+    pub toksvig: bool,
+}
+
 /// `MaterialConstants` push constants in mesh.frag: 48 bytes.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
@@ -80,16 +93,11 @@ impl MaterialConstants {
         constants
     }
 
-    pub fn new(m: &Material, normal_map: Option<&super::material::NormalMapDesc>) -> Self {
-        use super::material::NormalMapFormat;
+    pub fn new(m: &Material, normal_map: Option<NormalMapping>) -> Self {
         let (mode, strength, scale, toksvig) = match normal_map {
             None => (0.0, 1.0, glam::Vec2::ONE, false),
             Some(map) => {
-                let mode = if map.format == NormalMapFormat::Rgba8 {
-                    2.0
-                } else {
-                    1.0
-                };
+                let mode = if map.three_channel { 2.0 } else { 1.0 };
                 (mode, map.strength, map.uv_scale, map.toksvig)
             }
         };
