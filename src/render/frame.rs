@@ -36,7 +36,9 @@ impl FrameResources {
         let pool = DescriptorPool::new(device, 1, &sizes)?;
         let descriptor_set = pool.allocate(layout)?;
         // Written once: the set always points at this frame's buffer, only the contents change.
-        write_uniform_buffer(device, descriptor_set, 0, &uniforms);
+        // SAFETY: the set was just allocated with the frame layout (binding 0: one uniform
+        // buffer), so no command buffer uses it yet; `uniforms` lives as long as the set.
+        unsafe { write_uniform_buffer(device, descriptor_set, 0, &uniforms) };
         Ok(Self {
             descriptor_set,
             _pool: pool,

@@ -86,33 +86,49 @@ impl LitPipeline {
 
     /// Binds the pipeline (the wireframe variant if asked for and built) and the frame's
     /// descriptor set. The caller has begun rendering.
-    pub fn bind(
+    ///
+    /// # Safety
+    /// `cmd` is a command buffer of `device` in the recording state, inside a rendering pass
+    /// whose attachments match this pipeline's formats; `self` and `frame_set` (a set of the
+    /// frame layout) stay alive until `cmd` has finished executing.
+    pub unsafe fn bind(
         &self,
         device: &Device,
         cmd: vk::CommandBuffer,
         frame_set: vk::DescriptorSet,
         wireframe: bool,
     ) {
-        self.pipelines.get(wireframe).bind(device, cmd);
-        self.layout.bind_set(device, cmd, 0, frame_set);
+        // SAFETY: the caller's contract; set 0 of this layout is the frame layout.
+        unsafe {
+            self.pipelines.get(wireframe).bind(device, cmd);
+            self.layout.bind_set(device, cmd, 0, frame_set);
+        }
     }
 
     /// Set 1 and the material push constants, before each draw.
-    pub fn bind_material(
+    ///
+    /// # Safety
+    /// `cmd` is recording, after [`LitPipeline::bind`]; `material_set` is a set of the
+    /// material layout and stays alive, unchanged, until `cmd` has finished executing.
+    pub unsafe fn bind_material(
         &self,
         device: &Device,
         cmd: vk::CommandBuffer,
         material: &MaterialConstants,
         material_set: vk::DescriptorSet,
     ) {
-        self.layout.bind_set(device, cmd, 1, material_set);
-        self.layout.push(
-            device,
-            cmd,
-            vk::ShaderStageFlags::FRAGMENT,
-            0,
-            bytemuck::bytes_of(material),
-        );
+        // SAFETY: the caller's contract; the material constants are exactly the fragment range
+        // at offset 0 (`material_push_range`).
+        unsafe {
+            self.layout.bind_set(device, cmd, 1, material_set);
+            self.layout.push(
+                device,
+                cmd,
+                vk::ShaderStageFlags::FRAGMENT,
+                0,
+                bytemuck::bytes_of(material),
+            );
+        }
     }
 }
 

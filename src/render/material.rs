@@ -176,27 +176,32 @@ impl Materials {
                         }
                         None => &flat,
                     };
-                    write_combined_image_sampler(
-                        device,
-                        set,
-                        0,
-                        pair.normal.view,
-                        pair.sampler.raw,
-                    );
-                    write_combined_image_sampler(
-                        device,
-                        set,
-                        1,
-                        pair.lengths.view,
-                        pair.sampler.raw,
-                    );
-                    write_combined_image_sampler(
-                        device,
-                        set,
-                        2,
-                        albedo.image.view,
-                        albedo.sampler.raw,
-                    );
+                    // SAFETY: the set was just allocated with the material layout (bindings 0-2:
+                    // one combined image sampler each) and is used by no command buffer yet;
+                    // the views and samplers are kept by `Materials` as long as its sets.
+                    unsafe {
+                        write_combined_image_sampler(
+                            device,
+                            set,
+                            0,
+                            pair.normal.view,
+                            pair.sampler.raw,
+                        );
+                        write_combined_image_sampler(
+                            device,
+                            set,
+                            1,
+                            pair.lengths.view,
+                            pair.sampler.raw,
+                        );
+                        write_combined_image_sampler(
+                            device,
+                            set,
+                            2,
+                            albedo.image.view,
+                            albedo.sampler.raw,
+                        );
+                    }
                     let constants = MaterialConstants::new(object.material, map)
                         .with_base_color_texture(object.base_color.is_some());
                     Ok((constants, set))

@@ -48,7 +48,11 @@ impl MeshPipeline {
     }
 
     /// Draws one mesh with its material (constants and set 1); `lit.bind` came first.
-    pub fn draw(
+    ///
+    /// # Safety
+    /// As [`LitPipeline::bind_material`], and `mesh` stays alive until `cmd` has finished
+    /// executing.
+    pub unsafe fn draw(
         &self,
         device: &Device,
         cmd: vk::CommandBuffer,
@@ -56,8 +60,9 @@ impl MeshPipeline {
         material: &MaterialConstants,
         material_set: vk::DescriptorSet,
     ) {
-        self.lit.bind_material(device, cmd, material, material_set);
+        // SAFETY: the caller's contract; the indices were built for these vertices.
         unsafe {
+            self.lit.bind_material(device, cmd, material, material_set);
             device
                 .raw
                 .cmd_bind_vertex_buffers(cmd, 0, &[mesh.vertices.raw], &[0]);

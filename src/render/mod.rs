@@ -1,5 +1,10 @@
 //! Frame logic: scene → GPU resources → command buffers, and the targets frames land in.
 
+// Every unsafe block says why it holds, and an `unsafe fn`'s body is not one big unsafe
+// block: each call it makes on its contract is marked and justified on its own.
+#![deny(clippy::undocumented_unsafe_blocks)]
+#![deny(unsafe_op_in_unsafe_fn)]
+
 pub mod camera;
 pub mod draw_options;
 pub mod frame;

@@ -123,42 +123,55 @@ impl OffscreenRenderer {
 
         let device = &self.device;
         let cmd = self.cmd;
+        // SAFETY: `cmd` is ours, allocated from `self.commands` (a pool made with
+        // RESET_COMMAND_BUFFER), and not pending: every frame ends waiting on `self.fence`,
+        // and a failed submit or wait idles the device (`settle_after_error`).
         unsafe {
             device
                 .raw
                 .reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())
         }
         .check("vkResetCommandBuffer")?;
-        commands::begin(device, cmd)?;
-        self.queries.record_reset(cmd);
-        self.record_transitions_into_attachments(cmd);
-        self.queries.record_begin(device, cmd);
-        pass::record_scene(
-            device,
-            cmd,
-            &self.target.attachments(),
-            scene.background,
-            |cmd| {
-                self.scene.record_draws(
-                    device,
-                    cmd,
-                    self.frame.descriptor_set,
-                    extent,
-                    &self.draw_options,
-                );
-                if let Some((overlay, visible)) = &self.overlay {
-                    overlay.record(device, cmd, self.frame.descriptor_set, *visible);
-                }
-            },
-        );
-        self.queries.record_end(device, cmd);
-        if read_back {
-            record_copy_to_buffer(device, cmd, &self.target.color, &self.readback);
+        // SAFETY: for the whole recording: `cmd` was reset above, so it is begun from the
+        // initial state; each call is made in the pass state its contract names (queries and
+        // transitions outside, draws inside `record_scene`); every image, buffer, set and
+        // pipeline recorded is owned by `self`, which the fence wait below outlives.
+        unsafe {
+            commands::begin(device, cmd)?;
+            self.queries.record_reset(cmd);
+            self.record_transitions_into_attachments(cmd);
+            self.queries.record_begin(device, cmd);
+            pass::record_scene(
+                device,
+                cmd,
+                &self.target.attachments(),
+                scene.background,
+                |cmd| {
+                    self.scene.record_draws(
+                        device,
+                        cmd,
+                        self.frame.descriptor_set,
+                        extent,
+                        &self.draw_options,
+                    );
+                    if let Some((overlay, visible)) = &self.overlay {
+                        overlay.record(device, cmd, self.frame.descriptor_set, *visible);
+                    }
+                },
+            );
+            self.queries.record_end(device, cmd);
+            if read_back {
+                record_copy_to_buffer(device, cmd, &self.target.color, &self.readback);
+            }
+            commands::end(device, cmd)?;
         }
-        commands::end(device, cmd)?;
 
-        self.fence.reset()?;
-        commands::submit(device, cmd, &[], &[], Some(&self.fence))?;
+        // SAFETY: the fence's last submission was waited for at the end of the previous frame
+        // (or an error idled the device); before the first frame it was never submitted.
+        unsafe { self.fence.reset() }?;
+        // SAFETY: `cmd` is executable (ended above); what it references is owned by `self`
+        // and kept until the fence wait below; no semaphores.
+        unsafe { commands::submit(device, cmd, &[], &[], Some(&self.fence)) }?;
         let cpu_record_submit = started.elapsed();
         self.fence.wait()?;
         let (gpu_time_ms, primitives) = self.queries.read(device)?;
@@ -171,7 +184,10 @@ impl OffscreenRenderer {
 
     /// Every attachment starts the frame from `UNDEFINED`: its old contents are cleared anyway,
     /// and discarding them lets the driver skip preserving them.
-    fn record_transitions_into_attachments(&self, cmd: vk::CommandBuffer) {
+    ///
+    /// # Safety
+    /// `cmd` is recording, outside a rendering pass, and `self` outlives its execution.
+    unsafe fn record_transitions_into_attachments(&self, cmd: vk::CommandBuffer) {
         let color = |image: vk::Image| ImageTransition {
             image,
             aspect: vk::ImageAspectFlags::COLOR,
@@ -193,6 +209,8 @@ impl OffscreenRenderer {
             });
         }
         transitions.push(target::depth_into_attachment(self.target.depth.raw));
-        barrier::images(&self.device, cmd, &transitions);
+        // SAFETY: the caller's contract; the images are the target's own, and UNDEFINED is a
+        // valid old layout for any of them.
+        unsafe { barrier::images(&self.device, cmd, &transitions) };
     }
 }

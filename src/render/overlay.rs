@@ -115,7 +115,8 @@ impl Overlay {
                 bytemuck::cast_slice(&all),
                 vk::BufferUsageFlags::VERTEX_BUFFER,
             )?;
-            batch.finish(commands)?;
+            // SAFETY: `buffer`, the one buffer queued, is alive.
+            unsafe { batch.finish(commands) }?;
             Some(buffer)
         };
         Ok(Self {
@@ -133,7 +134,12 @@ impl Overlay {
 
     /// Draws the visible layers. The caller has begun rendering; the scene is drawn first so
     /// that the lines are depth-tested against it.
-    pub fn record(
+    ///
+    /// # Safety
+    /// `cmd` is a command buffer of `device` in the recording state, inside a rendering pass
+    /// whose attachments match this pipeline's formats; `self`, `frame_set` and what they
+    /// point at stay alive until `cmd` has finished executing.
+    pub unsafe fn record(
         &self,
         device: &Device,
         cmd: vk::CommandBuffer,
@@ -146,10 +152,12 @@ impl Overlay {
         if !visible.iter().zip(&self.ranges).any(|(&v, r)| v && r.1 > 0) {
             return;
         }
-        self.pipeline.bind(device, cmd);
-        self.layout.bind_set(device, cmd, 0, frame_set);
         let raw = &device.raw;
+        // SAFETY: the caller's contract; the vertex buffer is ours, and every range drawn lies
+        // inside it (built from the same lines in `new`).
         unsafe {
+            self.pipeline.bind(device, cmd);
+            self.layout.bind_set(device, cmd, 0, frame_set);
             raw.cmd_bind_vertex_buffers(cmd, 0, &[vertices.raw], &[0]);
             for (&show, &(first, count)) in visible.iter().zip(&self.ranges) {
                 if show && count > 0 {

@@ -8,7 +8,14 @@ use glam::Vec3;
 
 /// Begins rendering into `attachments`, sets the viewport, runs `draw`, ends rendering.
 /// Colour is cleared to `background`; with MSAA the samples are averaged into `resolve`.
-pub fn record_scene(
+///
+/// # Safety
+/// `cmd` is a command buffer of `device` in the recording state, outside a rendering pass;
+/// the attachments' views are live and their images in the layouts named below
+/// (`COLOR_ATTACHMENT_OPTIMAL`, `DEPTH_ATTACHMENT_OPTIMAL`) when the pass begins, and stay
+/// alive until `cmd` has finished executing. `draw` records only commands legal inside a
+/// rendering pass and leaves it open.
+pub unsafe fn record_scene(
     device: &Device,
     cmd: vk::CommandBuffer,
     attachments: &Attachments,
@@ -70,11 +77,14 @@ pub fn record_scene(
         min_depth: 0.0,
         max_depth: 1.0,
     };
+    // SAFETY: the caller's contract; the render area is the attachments' extent, and the
+    // pipelines all take viewport and scissor as dynamic state.
     unsafe {
         device.raw.cmd_begin_rendering(cmd, &info);
         device.raw.cmd_set_viewport(cmd, 0, &[viewport]);
         device.raw.cmd_set_scissor(cmd, 0, &[area]);
     }
     draw(cmd);
+    // SAFETY: the pass begun above is still open (`draw`'s contract).
     unsafe { device.raw.cmd_end_rendering(cmd) };
 }

@@ -96,7 +96,11 @@ impl PatchPipeline {
     }
 
     /// Draws one patch set; `lit.bind` came first.
-    pub fn draw(
+    ///
+    /// # Safety
+    /// As [`LitPipeline::bind_material`], after `lit.bind` in the same rendering pass, and
+    /// `patches` stays alive until `cmd` has finished executing.
+    pub unsafe fn draw(
         &self,
         device: &Device,
         cmd: vk::CommandBuffer,
@@ -105,16 +109,19 @@ impl PatchPipeline {
         material_set: vk::DescriptorSet,
         tessellation: &TessellationConstants,
     ) {
-        self.lit.bind_material(device, cmd, material, material_set);
         let stage = vk::ShaderStageFlags::TESSELLATION_CONTROL;
-        self.lit.layout.push(
-            device,
-            cmd,
-            stage,
-            TESSELLATION_OFFSET,
-            bytemuck::bytes_of(tessellation),
-        );
+        // SAFETY: the caller's contract; the tessellation constants are the range this layout
+        // declared at TESSELLATION_OFFSET for the control stage; every patch drawn lies in the
+        // control-point buffer (`patch_count` was counted from it).
         unsafe {
+            self.lit.bind_material(device, cmd, material, material_set);
+            self.lit.layout.push(
+                device,
+                cmd,
+                stage,
+                TESSELLATION_OFFSET,
+                bytemuck::bytes_of(tessellation),
+            );
             device
                 .raw
                 .cmd_bind_vertex_buffers(cmd, 0, &[patches.control_points.raw], &[0]);

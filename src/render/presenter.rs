@@ -286,7 +286,12 @@ impl Presenter {
 
         let target = self.target.as_ref().expect("recreate() made a swapchain");
         let slot = &self.frames[slot_index];
-        let (index, suboptimal) = match target.swapchain.acquire(slot.acquired.raw) {
+        // SAFETY: the slot's fence wait above means the submission that waited on this
+        // semaphore (two frames back) has finished, so it has no signal pending; an acquire
+        // that reported OutOfDate or failed signalled nothing. `target` is the current,
+        // unretired swapchain.
+        let acquired = unsafe { target.swapchain.acquire(slot.acquired.raw) };
+        let (index, suboptimal) = match acquired {
             Ok(Acquired::Image { index, suboptimal }) => (index, suboptimal),
             // Nothing was acquired and the fence was not reset: the slot is still free.
             Ok(Acquired::OutOfDate) => {
@@ -309,49 +314,73 @@ impl Presenter {
             input.lights,
         ));
         let cmd = slot.cmd;
+        // SAFETY: the slot's command buffer, from `self._commands` (RESET_COMMAND_BUFFER), is
+        // not pending: its last submission signalled `slot.done`, waited on above.
         unsafe {
             device
                 .raw
                 .reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())
         }
         .check("vkResetCommandBuffer")?;
-        commands::begin(device, cmd)?;
-        target.record_begin(device, cmd, index);
         let frame_set = slot.resources.descriptor_set;
         let (scene, overlay) = (&self.scene, &self.overlay);
-        pass::record_scene(
-            device,
-            cmd,
-            &target.attachments(index),
-            input.background,
-            |cmd| {
-                scene.record_draws(device, cmd, frame_set, extent, &input.draw);
-                if let Some(overlay) = overlay {
-                    overlay.record(device, cmd, frame_set, input.overlays);
-                }
-            },
-        );
         let readback = if screenshot {
             self.screenshot.as_ref()
         } else {
             None
         };
-        target.record_end(device, cmd, index, readback);
-        commands::end(device, cmd)?;
+        // SAFETY: for the whole recording: `cmd` was reset above and is begun from the initial
+        // state; each call is made in the pass state its contract names; the frame is
+        // submitted waiting on this image's acquire semaphore at COLOR_ATTACHMENT_OUTPUT. What
+        // it references lives long enough: the target's images, until the swapchain retires
+        // and `destroy_finished_retirees` finds every frame that used them done; the scene,
+        // overlay, frame set and screenshot buffer, until this slot's fence is waited on
+        // again (before any of them is replaced: `set_overlay` and the screenshot path wait,
+        // and `Drop` idles the device).
+        unsafe {
+            commands::begin(device, cmd)?;
+            target.record_begin(device, cmd, index);
+            pass::record_scene(
+                device,
+                cmd,
+                &target.attachments(index),
+                input.background,
+                |cmd| {
+                    scene.record_draws(device, cmd, frame_set, extent, &input.draw);
+                    if let Some(overlay) = overlay {
+                        overlay.record(device, cmd, frame_set, input.overlays);
+                    }
+                },
+            );
+            target.record_end(device, cmd, index, readback);
+            commands::end(device, cmd)?;
+        }
 
         // Reset only now that a submission is certain to signal it again.
-        slot.done.reset()?;
-        submit(
-            device,
-            cmd,
-            slot.acquired.raw,
-            target.rendered_semaphore(index),
-            &slot.done,
-        )?;
+        // SAFETY: the fence's last submission was waited on at the top of this frame.
+        unsafe { slot.done.reset() }?;
+        // SAFETY: `cmd` is executable; the resources it uses live as the recording's SAFETY
+        // note says; `acquired` was signalled by this frame's acquire (pending, and waited on
+        // by this submission alone); `rendered` has no signal pending — its last signal was
+        // consumed by the previous present of image `index`, which was queued before the
+        // presentation engine could hand `index` back.
+        unsafe {
+            submit(
+                device,
+                cmd,
+                slot.acquired.raw,
+                target.rendered_semaphore(index),
+                &slot.done,
+            )
+        }?;
         let record_submit = started.elapsed();
-        let presented = target
-            .swapchain
-            .present(index, target.rendered_semaphore(index));
+        // SAFETY: `index` was acquired by this frame and not presented yet; its rendered
+        // semaphore was just submitted for signalling, after the transition to PRESENT_SRC_KHR.
+        let presented = unsafe {
+            target
+                .swapchain
+                .present(index, target.rendered_semaphore(index))
+        };
         // Submitted, and (even when the surface is lost) queued for presentation.
         self.frame_number += 1;
         let presented = match presented {
@@ -509,6 +538,7 @@ impl Drop for Presenter {
     fn drop(&mut self) {
         // Shutdown only: every frame in flight and every retired swapchain must be finished
         // with before the fields below destroy them.
+        // SAFETY: the queue is used only from this thread; waiting has no other precondition.
         unsafe {
             let _ = self.device.raw.device_wait_idle();
         }
@@ -534,7 +564,10 @@ fn presentable_format(device: &Device, surface: &Surface) -> VkResult<vk::Format
 /// that touches it; the vertex and tessellation work may start before the image is free),
 /// signals `rendered` once colour output (and the transition to `PRESENT_SRC_KHR` chained
 /// to it) is done.
-fn submit(
+///
+/// # Safety
+/// As [`commands::submit`], for a frame that waits on `acquired` and signals `rendered`.
+unsafe fn submit(
     device: &Device,
     cmd: vk::CommandBuffer,
     acquired: vk::Semaphore,
@@ -542,11 +575,14 @@ fn submit(
     fence: &Fence,
 ) -> VkResult<()> {
     let stage = vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT;
-    commands::submit(
-        device,
-        cmd,
-        &[(acquired, stage)],
-        &[(rendered, stage)],
-        Some(fence),
-    )
+    // SAFETY: the caller's contract.
+    unsafe {
+        commands::submit(
+            device,
+            cmd,
+            &[(acquired, stage)],
+            &[(rendered, stage)],
+            Some(fence),
+        )
+    }
 }

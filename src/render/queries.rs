@@ -49,14 +49,25 @@ impl FrameQueries {
     }
 
     /// Queries must be reset before each use; recorded outside any render pass.
-    pub fn record_reset(&self, cmd: vk::CommandBuffer) {
+    ///
+    /// # Safety
+    /// `cmd` is a command buffer of the pools' device in the recording state, outside a
+    /// rendering pass; the pools stay alive until `cmd` has finished executing.
+    pub unsafe fn record_reset(&self, cmd: vk::CommandBuffer) {
         for pool in self.timestamps.iter().chain(&self.statistics) {
-            pool.record_reset(cmd);
+            // SAFETY: the caller's contract.
+            unsafe { pool.record_reset(cmd) };
         }
     }
 
     /// Before the pass: the start timestamp once all earlier work is done, and the statistics.
-    pub fn record_begin(&self, device: &Device, cmd: vk::CommandBuffer) {
+    ///
+    /// # Safety
+    /// `cmd` is a command buffer of `device` in the recording state, outside a rendering pass, after `record_reset`; the pools stay alive
+    /// until `cmd` has finished executing.
+    pub unsafe fn record_begin(&self, device: &Device, cmd: vk::CommandBuffer) {
+        // SAFETY: the caller's contract; `record_reset` came first in the same buffer, and the
+        // statistics query is begun once per reset.
         unsafe {
             if let Some(pool) = &self.timestamps {
                 device.raw.cmd_write_timestamp2(
@@ -75,7 +86,12 @@ impl FrameQueries {
     }
 
     /// After the pass: the end timestamp once every stage has finished.
-    pub fn record_end(&self, device: &Device, cmd: vk::CommandBuffer) {
+    ///
+    /// # Safety
+    /// `cmd` is a command buffer of `device` in the recording state, outside a rendering pass, after `record_begin`; the pools stay alive
+    /// until `cmd` has finished executing.
+    pub unsafe fn record_end(&self, device: &Device, cmd: vk::CommandBuffer) {
+        // SAFETY: the caller's contract; the statistics query was begun by `record_begin`.
         unsafe {
             if let Some(pool) = &self.statistics {
                 device.raw.cmd_end_query(cmd, pool.raw, 0);

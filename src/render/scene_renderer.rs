@@ -106,7 +106,8 @@ impl SceneRenderer {
                 Ok(drawable)
             })
             .collect::<VkResult<Vec<_>>>()?;
-        batch.finish(commands)?;
+        // SAFETY: every buffer the batch returned is held in `objects`.
+        unsafe { batch.finish(commands) }?;
         let material_inputs: Vec<_> = scene
             .objects
             .iter()
@@ -141,7 +142,12 @@ impl SceneRenderer {
 
     /// Records every object's draw as `options` say. The caller has begun rendering into a
     /// target of `extent`.
-    pub fn record_draws(
+    ///
+    /// # Safety
+    /// `cmd` is a command buffer of `device` in the recording state, inside a rendering pass
+    /// into a target of `extent` with the formats this renderer was built for; `self` and
+    /// `frame_set` stay alive until `cmd` has finished executing.
+    pub unsafe fn record_draws(
         &self,
         device: &Device,
         cmd: vk::CommandBuffer,
@@ -161,21 +167,25 @@ impl SceneRenderer {
                 (drawable, constants, set)
             })
         };
-        self.mesh_pipeline
-            .lit
-            .bind(device, cmd, frame_set, options.wireframe);
-        for (drawable, constants, set) in with_materials() {
-            if let Drawable::Mesh(mesh) = drawable {
-                self.mesh_pipeline.draw(device, cmd, mesh, &constants, set);
-            }
-        }
-        if let Some(pipeline) = &self.patch_pipeline {
-            pipeline.lit.bind(device, cmd, frame_set, options.wireframe);
+        // SAFETY: the caller's contract; meshes, patches, materials and pipelines are owned
+        // by `self`, so they live as long as it does.
+        unsafe {
+            self.mesh_pipeline
+                .lit
+                .bind(device, cmd, frame_set, options.wireframe);
             for (drawable, constants, set) in with_materials() {
-                if let Drawable::Patches(patches, levels) = drawable {
-                    let levels = options.gpu_levels.map_or(*levels, Levels::Fixed);
-                    let tessellation = TessellationConstants::new(levels, extent);
-                    pipeline.draw(device, cmd, patches, &constants, set, &tessellation);
+                if let Drawable::Mesh(mesh) = drawable {
+                    self.mesh_pipeline.draw(device, cmd, mesh, &constants, set);
+                }
+            }
+            if let Some(pipeline) = &self.patch_pipeline {
+                pipeline.lit.bind(device, cmd, frame_set, options.wireframe);
+                for (drawable, constants, set) in with_materials() {
+                    if let Drawable::Patches(patches, levels) = drawable {
+                        let levels = options.gpu_levels.map_or(*levels, Levels::Fixed);
+                        let tessellation = TessellationConstants::new(levels, extent);
+                        pipeline.draw(device, cmd, patches, &constants, set, &tessellation);
+                    }
                 }
             }
         }

@@ -88,7 +88,12 @@ impl SwapchainTarget {
 
     /// Brings image `index` and its attachments into the layouts the pass renders in.
     /// All start from `UNDEFINED`: they are cleared, so their old contents can be discarded.
-    pub fn record_begin(&self, device: &Device, cmd: vk::CommandBuffer, index: u32) {
+    ///
+    /// # Safety
+    /// `cmd` is a command buffer of `device` in the recording state, outside a rendering pass,
+    /// that will be submitted waiting on image `index`'s acquire semaphore at
+    /// COLOR_ATTACHMENT_OUTPUT; `self` stays alive until `cmd` has finished executing.
+    pub unsafe fn record_begin(&self, device: &Device, cmd: vk::CommandBuffer, index: u32) {
         let image = &self.images[index as usize];
         let mut transitions = [ImageTransition {
             image: self.swapchain.images[index as usize],
@@ -118,12 +123,18 @@ impl SwapchainTarget {
             }
             None => 2,
         };
-        barrier::images(device, cmd, &transitions[..count]);
+        // SAFETY: the caller's contract; the images are this target's own.
+        unsafe { barrier::images(device, cmd, &transitions[..count]) };
     }
 
     /// Hands image `index` to the presentation engine (`PRESENT_SRC_KHR`). With `screenshot`,
     /// first copies it into that buffer (which must hold `width × height × 4` bytes).
-    pub fn record_end(
+    ///
+    /// # Safety
+    /// `cmd` is recording, outside a rendering pass, after a pass that left image `index` in
+    /// `COLOR_ATTACHMENT_OPTIMAL`; `self` and `screenshot` (TRANSFER_DST, big enough) stay
+    /// alive until `cmd` has finished executing.
+    pub unsafe fn record_end(
         &self,
         device: &Device,
         cmd: vk::CommandBuffer,
@@ -146,31 +157,36 @@ impl SwapchainTarget {
             dst_access: vk::AccessFlags2::NONE,
         };
         let Some(buffer) = screenshot else {
-            barrier::images(device, cmd, &[to_present]);
+            // SAFETY: the caller's contract.
+            unsafe { barrier::images(device, cmd, &[to_present]) };
             return;
         };
-        barrier::images(
-            device,
-            cmd,
-            &[ImageTransition {
-                new_layout: vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                // The copy reads what rendering wrote.
-                dst_stage: vk::PipelineStageFlags2::COPY,
-                dst_access: vk::AccessFlags2::TRANSFER_READ,
-                ..to_present
-            }],
-        );
-        record_image_copy(device, cmd, image, self.extent(), buffer);
-        barrier::images(
-            device,
-            cmd,
-            &[ImageTransition {
-                old_layout: vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                // The copy only read the image: an execution dependency is enough (WAR).
-                src_stage: vk::PipelineStageFlags2::COPY,
-                src_access: vk::AccessFlags2::NONE,
-                ..to_present
-            }],
-        );
+        // SAFETY: the caller's contract; the swapchain was made with TRANSFER_SRC usage
+        // whenever a screenshot buffer exists (the presenter asks for it only then).
+        unsafe {
+            barrier::images(
+                device,
+                cmd,
+                &[ImageTransition {
+                    new_layout: vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                    // The copy reads what rendering wrote.
+                    dst_stage: vk::PipelineStageFlags2::COPY,
+                    dst_access: vk::AccessFlags2::TRANSFER_READ,
+                    ..to_present
+                }],
+            );
+            record_image_copy(device, cmd, image, self.extent(), buffer);
+            barrier::images(
+                device,
+                cmd,
+                &[ImageTransition {
+                    old_layout: vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                    // The copy only read the image: an execution dependency is enough (WAR).
+                    src_stage: vk::PipelineStageFlags2::COPY,
+                    src_access: vk::AccessFlags2::NONE,
+                    ..to_present
+                }],
+            );
+        }
     }
 }

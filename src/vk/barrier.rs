@@ -22,7 +22,12 @@ pub const MAX_IMAGE_TRANSITIONS: usize = 4;
 
 /// Records image layout transitions (all mips and layers) in one barrier command. Builds
 /// the barriers on the stack: frame loops call it every frame and must not allocate.
-pub fn images(device: &Device, cmd: vk::CommandBuffer, transitions: &[ImageTransition]) {
+///
+/// # Safety
+/// `cmd` is a command buffer of `device` in the recording state, outside a rendering pass.
+/// Every `image` is a live image of `device` that stays alive until `cmd` has finished
+/// executing, and `old_layout` is its layout when the barrier executes (or `UNDEFINED`).
+pub unsafe fn images(device: &Device, cmd: vk::CommandBuffer, transitions: &[ImageTransition]) {
     assert!(
         transitions.len() <= MAX_IMAGE_TRANSITIONS,
         "at most {MAX_IMAGE_TRANSITIONS} image transitions per barrier"
@@ -48,11 +53,16 @@ pub fn images(device: &Device, cmd: vk::CommandBuffer, transitions: &[ImageTrans
     }
     let dependency =
         vk::DependencyInfo::default().image_memory_barriers(&barriers[..transitions.len()]);
+    // SAFETY: the caller's contract (recording `cmd`, live images, true old layouts); the
+    // barriers are fully initialised above and outlive the call.
     unsafe { device.raw.cmd_pipeline_barrier2(cmd, &dependency) };
 }
 
 /// A global memory barrier: writes in `src` become visible to reads in `dst`.
-pub fn memory(
+///
+/// # Safety
+/// `cmd` is a command buffer of `device` in the recording state, outside a rendering pass.
+pub unsafe fn memory(
     device: &Device,
     cmd: vk::CommandBuffer,
     src_stage: vk::PipelineStageFlags2,
@@ -66,5 +76,6 @@ pub fn memory(
         .dst_stage_mask(dst_stage)
         .dst_access_mask(dst_access)];
     let dependency = vk::DependencyInfo::default().memory_barriers(&barrier);
+    // SAFETY: `cmd` is recording (the caller's contract); a global barrier names no resource.
     unsafe { device.raw.cmd_pipeline_barrier2(cmd, &dependency) };
 }

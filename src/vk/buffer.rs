@@ -29,15 +29,20 @@ impl Buffer {
             .size(size.max(1))
             .usage(usage)
             .sharing_mode(vk::SharingMode::EXCLUSIVE);
+        // SAFETY: `info` is a valid create info (size ≥ 1, one queue family, exclusive).
         let raw = unsafe { device.raw.create_buffer(&info, None) }.check("vkCreateBuffer")?;
+        // SAFETY: `raw` was just created from this device.
         let requirements = unsafe { device.raw.get_buffer_memory_requirements(raw) };
         let allocation = match device.allocate(name, requirements, location, true) {
             Ok(allocation) => allocation,
             Err(err) => {
+                // SAFETY: `raw` is ours, unbound and unused by any command buffer.
                 unsafe { device.raw.destroy_buffer(raw, None) };
                 return Err(err);
             }
         };
+        // SAFETY: the allocation was made for this buffer's requirements (size, alignment,
+        // memory type), and a buffer is bound once, right after creation.
         let bound = unsafe {
             device
                 .raw
@@ -78,6 +83,8 @@ impl Buffer {
 
 impl Drop for Buffer {
     fn drop(&mut self) {
+        // SAFETY: the owner keeps a buffer until no pending command buffer uses it (frames wait
+        // on their fence, uploads on theirs); the memory is freed after the buffer.
         unsafe { self.device.raw.destroy_buffer(self.raw, None) };
         if let Some(allocation) = self.allocation.take() {
             self.device.free(allocation);
@@ -131,7 +138,11 @@ impl<'a> UploadBatch<'a> {
     }
 
     /// Records the copies, submits them, and waits; the staging buffers are freed after.
-    pub fn finish(self, pool: &CommandPool) -> VkResult<()> {
+    ///
+    /// # Safety
+    /// Every buffer [`UploadBatch::buffer`] returned is still alive: the copies recorded here
+    /// write into them by handle.
+    pub unsafe fn finish(self, pool: &CommandPool) -> VkResult<()> {
         if self.copies.is_empty() {
             return Ok(());
         }
@@ -139,18 +150,24 @@ impl<'a> UploadBatch<'a> {
         pool.submit_and_wait(|cmd| {
             for &(src, dst, size) in &self.copies {
                 let region = [vk::BufferCopy::default().size(size)];
+                // SAFETY: `cmd` is recording (submit_and_wait). The staging buffer is owned by
+                // the batch, which outlives the wait in submit_and_wait; the target is alive
+                // (this function's contract). Both were created with `size` bytes.
                 unsafe { device.raw.cmd_copy_buffer(cmd, src, dst, &region) };
             }
             // Make the copies visible to vertex input and index fetch of later submissions.
             // (The fence wait orders execution; the barrier is what makes the writes available.)
-            super::barrier::memory(
-                device,
-                cmd,
-                vk::PipelineStageFlags2::COPY,
-                vk::AccessFlags2::TRANSFER_WRITE,
-                vk::PipelineStageFlags2::VERTEX_INPUT,
-                vk::AccessFlags2::VERTEX_ATTRIBUTE_READ | vk::AccessFlags2::INDEX_READ,
-            );
+            // SAFETY: `cmd` is recording, outside any rendering pass.
+            unsafe {
+                super::barrier::memory(
+                    device,
+                    cmd,
+                    vk::PipelineStageFlags2::COPY,
+                    vk::AccessFlags2::TRANSFER_WRITE,
+                    vk::PipelineStageFlags2::VERTEX_INPUT,
+                    vk::AccessFlags2::VERTEX_ATTRIBUTE_READ | vk::AccessFlags2::INDEX_READ,
+                )
+            };
         })
     }
 }

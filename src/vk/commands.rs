@@ -20,6 +20,7 @@ impl CommandPool {
         let info = vk::CommandPoolCreateInfo::default()
             .queue_family_index(device.queue_family)
             .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
+        // SAFETY: `queue_family` is the family the device's one queue was created from.
         let raw =
             unsafe { device.raw.create_command_pool(&info, None) }.check("vkCreateCommandPool")?;
         Ok(Self {
@@ -34,6 +35,8 @@ impl CommandPool {
             .command_pool(self.raw)
             .level(vk::CommandBufferLevel::PRIMARY)
             .command_buffer_count(count);
+        // SAFETY: the pool is a live pool of this device; tessera allocates from a pool and
+        // records into its buffers on one thread only (the pool's external synchronisation).
         unsafe { self.device.raw.allocate_command_buffers(&info) }.check("vkAllocateCommandBuffers")
     }
 
@@ -43,13 +46,20 @@ impl CommandPool {
         let device = &self.device;
         let cmd = self.allocate(1)?[0];
         let result = (|| {
-            begin(device, cmd)?;
+            // SAFETY: `cmd` was just allocated from this pool: initial state, never submitted.
+            unsafe { begin(device, cmd) }?;
             record(cmd);
-            end(device, cmd)?;
+            // SAFETY: `cmd` is recording (begun above); `record` has no way to end it early
+            // other than calling unsafe functions against their contracts.
+            unsafe { end(device, cmd) }?;
             let fence = Fence::new(device, false)?;
-            submit(device, cmd, &[], &[], Some(&fence))?;
+            // SAFETY: `cmd` is executable; the resources `record` referenced are the caller's
+            // to keep alive, and they are borrowed for this whole call, which waits below.
+            unsafe { submit(device, cmd, &[], &[], Some(&fence)) }?;
             fence.wait()
         })();
+        // SAFETY: either the fence wait succeeded (the buffer is no longer pending) or an error
+        // path ran `settle_after_error`, which idles the queue; so `cmd` is not pending.
         unsafe { device.raw.free_command_buffers(self.raw, &[cmd]) };
         result
     }
@@ -57,19 +67,30 @@ impl CommandPool {
 
 impl Drop for CommandPool {
     fn drop(&mut self) {
+        // SAFETY: owners wait for their last submission (frame fences, submit_and_wait, the
+        // presenter's idle wait on drop) before dropping the pool, so no buffer of it is pending.
         unsafe { self.device.raw.destroy_command_pool(self.raw, None) };
     }
 }
 
 /// Begins a command buffer that is recorded once and submitted once.
-pub fn begin(device: &Device, cmd: vk::CommandBuffer) -> VkResult<()> {
+///
+/// # Safety
+/// `cmd` was allocated from a pool of `device` that no other thread uses now, and it is not
+/// pending (never submitted, or its last submission has finished) nor already recording.
+pub unsafe fn begin(device: &Device, cmd: vk::CommandBuffer) -> VkResult<()> {
     let info =
         vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
+    // SAFETY: the caller's contract.
     unsafe { device.raw.begin_command_buffer(cmd, &info) }.check("vkBeginCommandBuffer")
 }
 
 /// Ends recording.
-pub fn end(device: &Device, cmd: vk::CommandBuffer) -> VkResult<()> {
+///
+/// # Safety
+/// `cmd` is a command buffer of `device` in the recording state, outside a rendering pass.
+pub unsafe fn end(device: &Device, cmd: vk::CommandBuffer) -> VkResult<()> {
+    // SAFETY: the caller's contract.
     unsafe { device.raw.end_command_buffer(cmd) }.check("vkEndCommandBuffer")
 }
 
@@ -79,7 +100,13 @@ pub const MAX_SUBMIT_SEMAPHORES: usize = 4;
 /// Submits one command buffer with synchronization2's `vkQueueSubmit2`.
 /// `waits` are (semaphore, stage that waits); `signals` are (semaphore, stage that signals).
 /// Builds everything on the stack: frame loops call it every frame and must not allocate.
-pub fn submit(
+///
+/// # Safety
+/// `cmd` is a command buffer of `device` in the executable state (ended, not pending).
+/// Everything it references stays alive until the submission has finished (`fence`
+/// signalled, or the device idle). Each wait semaphore has a signal pending or done that no
+/// other wait consumes, and each signal semaphore has no signal pending.
+pub unsafe fn submit(
     device: &Device,
     cmd: vk::CommandBuffer,
     waits: &[(vk::Semaphore, vk::PipelineStageFlags2)],
@@ -109,6 +136,9 @@ pub fn submit(
         .command_buffer_infos(&cmd_infos)
         .signal_semaphore_infos(&signal_infos[..signals.len()])];
     let fence = fence.map_or(vk::Fence::null(), |f| f.raw);
+    // SAFETY: the caller's contract covers the command buffer and semaphores; the queue is
+    // used from the device's thread only; `fence` (when given) is unsignalled or never
+    // submitted, which its owner ensures by resetting it before each reuse.
     let real = unsafe { device.raw.queue_submit2(device.queue, &submit, fence) };
     let result = fault::after(fault::Point::Submit, real).check("vkQueueSubmit2");
     if result.is_err() {

@@ -18,6 +18,7 @@ impl DescriptorSetLayout {
         bindings: &[vk::DescriptorSetLayoutBinding<'_>],
     ) -> VkResult<Self> {
         let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(bindings);
+        // SAFETY: `bindings` outlive the call; no immutable samplers are used.
         let raw = unsafe { device.raw.create_descriptor_set_layout(&info, None) }
             .check("vkCreateDescriptorSetLayout")?;
         Ok(Self {
@@ -29,6 +30,8 @@ impl DescriptorSetLayout {
 
 impl Drop for DescriptorSetLayout {
     fn drop(&mut self) {
+        // SAFETY: a set layout may be destroyed while sets and pipelines made from it live on;
+        // nothing is being created from it during drop.
         unsafe {
             self.device
                 .raw
@@ -52,6 +55,7 @@ impl DescriptorPool {
         let info = vk::DescriptorPoolCreateInfo::default()
             .max_sets(max_sets)
             .pool_sizes(sizes);
+        // SAFETY: `sizes` outlive the call.
         let raw = unsafe { device.raw.create_descriptor_pool(&info, None) }
             .check("vkCreateDescriptorPool")?;
         Ok(Self {
@@ -66,6 +70,7 @@ impl DescriptorPool {
         let info = vk::DescriptorSetAllocateInfo::default()
             .descriptor_pool(self.raw)
             .set_layouts(&layouts);
+        // SAFETY: the pool and layout are live; allocation from a pool happens on one thread.
         Ok(unsafe { self.device.raw.allocate_descriptor_sets(&info) }
             .check("vkAllocateDescriptorSets")?[0])
     }
@@ -73,13 +78,18 @@ impl DescriptorPool {
 
 impl Drop for DescriptorPool {
     fn drop(&mut self) {
+        // SAFETY: owners drop a pool (freeing its sets) after the last command buffer that
+        // bound one of them has finished.
         unsafe { self.device.raw.destroy_descriptor_pool(self.raw, None) };
     }
 }
 
-/// Points `binding` of `set` at the whole of a uniform buffer. Only legal while no
-/// submitted command buffer that uses `set` is still pending.
-pub fn write_uniform_buffer(
+/// Points `binding` of `set` at the whole of a uniform buffer.
+///
+/// # Safety
+/// `set` is a live set of `device` whose `binding` is a single uniform buffer, and no
+/// command buffer that binds `set` is recording or pending.
+pub unsafe fn write_uniform_buffer(
     device: &Device,
     set: vk::DescriptorSet,
     binding: u32,
@@ -93,11 +103,18 @@ pub fn write_uniform_buffer(
         .dst_binding(binding)
         .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
         .buffer_info(&info)];
+    // SAFETY: the caller's contract; `buffer` is live and was made with UNIFORM_BUFFER usage
+    // (validation checks the flag).
     unsafe { device.raw.update_descriptor_sets(&write, &[]) };
 }
 
 /// Points `binding` of `set` at an image (in `SHADER_READ_ONLY_OPTIMAL`) with a sampler.
-pub fn write_combined_image_sampler(
+///
+/// # Safety
+/// `set` is a live set of `device` whose `binding` is a single combined image sampler, no
+/// command buffer that binds `set` is recording or pending, and `view` and `sampler` are live
+/// and stay alive while `set` is used.
+pub unsafe fn write_combined_image_sampler(
     device: &Device,
     set: vk::DescriptorSet,
     binding: u32,
@@ -113,5 +130,6 @@ pub fn write_combined_image_sampler(
         .dst_binding(binding)
         .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
         .image_info(&info)];
+    // SAFETY: the caller's contract.
     unsafe { device.raw.update_descriptor_sets(&write, &[]) };
 }

@@ -61,6 +61,7 @@ pub struct Device {
 pub fn list_physical_devices(
     instance: &Instance,
 ) -> VkResult<Vec<(vk::PhysicalDevice, PhysicalDeviceInfo)>> {
+    // SAFETY: the instance is live for the borrow; enumeration has no other precondition.
     let devices =
         unsafe { instance.raw.enumerate_physical_devices() }.check("vkEnumeratePhysicalDevices")?;
     Ok(devices
@@ -73,6 +74,8 @@ pub fn list_physical_devices(
 fn describe(instance: &Instance, physical: vk::PhysicalDevice, index: usize) -> PhysicalDeviceInfo {
     let mut driver = vk::PhysicalDeviceDriverProperties::default();
     let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver);
+    // SAFETY: `physical` came from this instance's enumeration; the chain holds one valid
+    // struct (driver properties are core in Vulkan 1.2, and the instance asks for 1.3).
     unsafe {
         instance
             .raw
@@ -102,6 +105,7 @@ fn describe(instance: &Instance, physical: vk::PhysicalDevice, index: usize) -> 
 }
 
 fn graphics_queue_family(instance: &Instance, physical: vk::PhysicalDevice) -> Option<u32> {
+    // SAFETY: `physical` came from this instance's enumeration.
     let families = unsafe {
         instance
             .raw
@@ -172,6 +176,7 @@ impl Device {
         let queue_family =
             graphics_queue_family(instance, physical).expect("usable implies a graphics queue");
 
+        // SAFETY: `physical` came from this instance's enumeration.
         let supported = unsafe { instance.raw.get_physical_device_features(physical) };
         let features = OptionalFeatures {
             tessellation_shader: supported.tessellation_shader == vk::TRUE,
@@ -202,9 +207,13 @@ impl Device {
             .enabled_extension_names(&extension_names)
             .enabled_features(&enabled)
             .push_next(&mut vulkan13);
+        // SAFETY: every feature enabled was reported supported above (the 1.3 ones are required
+        // by 1.3); the extensions are ones the caller checked; one queue of a graphics family.
         let raw = unsafe { instance.raw.create_device(physical, &create_info, None) }
             .check("vkCreateDevice")?;
+        // SAFETY: queue 0 of `queue_family` was requested in `queue_info`.
         let queue = unsafe { raw.get_device_queue(queue_family, 0) };
+        // SAFETY: `physical` came from this instance's enumeration.
         let limits = unsafe { instance.raw.get_physical_device_properties(physical) }.limits;
 
         let allocator = Allocator::new(&AllocatorCreateDesc {
@@ -218,6 +227,7 @@ impl Device {
         let allocator = match allocator {
             Ok(allocator) => allocator,
             Err(err) => {
+                // SAFETY: nothing has been created from the device yet.
                 unsafe { raw.destroy_device(None) };
                 return Err(VkError::Memory {
                     what: "the allocator".into(),
@@ -313,6 +323,7 @@ impl Device {
 
     /// Format properties, for choosing formats (sRGB targets, depth, BC5) at run time.
     pub fn format_properties(&self, format: vk::Format) -> vk::FormatProperties {
+        // SAFETY: `physical` belongs to the instance this device holds alive.
         unsafe {
             self.instance
                 .raw

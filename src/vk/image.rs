@@ -48,6 +48,8 @@ impl Image {
             .usage(desc.usage)
             .sharing_mode(vk::SharingMode::EXCLUSIVE)
             .initial_layout(vk::ImageLayout::UNDEFINED);
+        // SAFETY: `check_limits` has confirmed the format, usage, extent, mips and samples are
+        // within what the device reports for this image type and tiling.
         let raw = unsafe { device.raw.create_image(&info, None) }.check("vkCreateImage")?;
         let mut image = Self {
             raw,
@@ -58,11 +60,14 @@ impl Image {
             device: Arc::clone(device),
         };
         // From here on `image`'s Drop cleans up whatever was created, on any error.
+        // SAFETY: `raw` was just created from this device.
         let requirements = unsafe { device.raw.get_image_memory_requirements(raw) };
         image.size_bytes = requirements.size;
         let allocation = device.allocate(name, requirements, MemoryLocation::GpuOnly, false)?;
+        // SAFETY: the allocation is live and `image` keeps it until after the image is destroyed.
         let (memory, offset) = unsafe { (allocation.memory(), allocation.offset()) };
         image.allocation = Some(allocation);
+        // SAFETY: memory allocated for this image's requirements, bound once after creation.
         unsafe { device.raw.bind_image_memory(raw, memory, offset) }.check("vkBindImageMemory")?;
 
         let view_info = vk::ImageViewCreateInfo::default()
@@ -75,6 +80,8 @@ impl Image {
                     .level_count(desc.mip_levels)
                     .layer_count(1),
             );
+        // SAFETY: the image is bound to memory; the view's format, aspect and mip range are the
+        // image's own.
         image.view =
             unsafe { device.raw.create_image_view(&view_info, None) }.check("vkCreateImageView")?;
         Ok(image)
@@ -83,6 +90,7 @@ impl Image {
 
 impl Drop for Image {
     fn drop(&mut self) {
+        // SAFETY: the owner keeps an image until no pending command buffer uses it or its view.
         unsafe {
             // Views before the image they look into; a null view is ignored by Vulkan.
             self.device.raw.destroy_image_view(self.view, None);
@@ -99,6 +107,8 @@ impl Drop for Image {
 /// its `maxResourceSize` (lavapipe: 4 GiB, which a 16384² 4× MSAA colour target exceeds). Asked
 /// before `vkCreateImage`, whose behaviour past those limits is undefined.
 fn check_limits(device: &Device, name: &str, desc: &ImageDesc) -> VkResult<()> {
+    // SAFETY: `physical` belongs to the instance the device holds alive; the query takes plain
+    // values.
     let limits = unsafe {
         device
             .instance

@@ -51,6 +51,7 @@ impl Instance {
         let entry = unsafe { ash::Entry::load() }.map_err(|_| VkError::NoDriver)?;
 
         // Instance-level 1.3 support lives in the loader; a 1.0 loader reports no version.
+        // SAFETY: a global command of a loaded entry; no preconditions.
         let api = unsafe { entry.try_enumerate_instance_version() }
             .check("vkEnumerateInstanceVersion")?
             .unwrap_or(vk::API_VERSION_1_0);
@@ -66,6 +67,7 @@ impl Instance {
         let mut extensions: Vec<*const i8> =
             options.extensions.iter().map(|e| e.as_ptr()).collect();
         if options.validation {
+            // SAFETY: a global command of a loaded entry; no preconditions.
             let available = unsafe { entry.enumerate_instance_layer_properties() }
                 .check("vkEnumerateInstanceLayerProperties")?;
             let present = available
@@ -102,6 +104,8 @@ impl Instance {
                 .push_next(&mut messenger_info);
         }
 
+        // SAFETY: every pointer in `create_info` (names, chained structs, the counter the
+        // messenger writes to) outlives the call; the counter outlives the instance (Arc).
         let raw =
             unsafe { entry.create_instance(&create_info, None) }.map_err(
                 |result| match result {
@@ -116,12 +120,15 @@ impl Instance {
         let debug = if options.validation {
             let loader = ash::ext::debug_utils::Instance::new(&entry, &raw);
             let info = messenger_create_info(&counter);
+            // SAFETY: VK_EXT_debug_utils is enabled with validation; `info`'s user data is the
+            // counter, kept alive by `self.counter` for as long as the messenger exists.
             match unsafe { loader.create_debug_utils_messenger(&info, None) } {
                 Ok(messenger) => Some(DebugMessenger {
                     loader,
                     raw: messenger,
                 }),
                 Err(result) => {
+                    // SAFETY: nothing has been created from the instance yet.
                     unsafe { raw.destroy_instance(None) };
                     return Err(VkError::Call {
                         what: "vkCreateDebugUtilsMessengerEXT",
@@ -192,7 +199,10 @@ unsafe extern "system" fn on_validation_message(
     // SAFETY: user_data is the ValidationCounter set in messenger_create_info.
     let counter = unsafe { &*(user_data as *const ValidationCounter) };
     counter.0.fetch_add(1, Ordering::SeqCst);
+    // SAFETY: the layer passes either null or callback data valid for this call, whose
+    // message is null or NUL-terminated.
     let message = unsafe { data.as_ref() }
+        // SAFETY: as above, `p_message` is null or a NUL-terminated string.
         .and_then(|d| unsafe { d.message_as_c_str() })
         .map(|m| m.to_string_lossy().into_owned())
         .unwrap_or_default();

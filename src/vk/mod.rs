@@ -4,6 +4,11 @@
 //! Resources hold an `Arc<Device>`, the device holds an `Arc<Instance>`, so destruction
 //! runs resources → allocator → device → debug messenger → instance.
 
+// Every unsafe block says why it holds, and an `unsafe fn`'s body is not one big unsafe
+// block: each call it makes on its contract is marked and justified on its own.
+#![deny(clippy::undocumented_unsafe_blocks)]
+#![deny(unsafe_op_in_unsafe_fn)]
+
 pub mod barrier;
 pub mod buffer;
 pub mod commands;

@@ -23,6 +23,8 @@ impl PipelineLayout {
         let info = vk::PipelineLayoutCreateInfo::default()
             .set_layouts(&sets)
             .push_constant_ranges(push_constants);
+        // SAFETY: the set layouts are live (borrowed for the call); the push ranges are the
+        // caller's, which validation checks against the device limits.
         let raw = unsafe { device.raw.create_pipeline_layout(&info, None) }
             .check("vkCreatePipelineLayout")?;
         Ok(Self {
@@ -34,13 +36,19 @@ impl PipelineLayout {
 
 impl PipelineLayout {
     /// Binds `set` at set number `index` for graphics pipelines of this layout.
-    pub fn bind_set(
+    ///
+    /// # Safety
+    /// `cmd` is a command buffer of `device` in the recording state; `set` is a live set whose
+    /// layout is this layout's set `index`, and it (and what it points at) stays alive and
+    /// unchanged until `cmd` has finished executing.
+    pub unsafe fn bind_set(
         &self,
         device: &Device,
         cmd: vk::CommandBuffer,
         index: u32,
         set: vk::DescriptorSet,
     ) {
+        // SAFETY: the caller's contract.
         unsafe {
             device.raw.cmd_bind_descriptor_sets(
                 cmd,
@@ -54,7 +62,11 @@ impl PipelineLayout {
     }
 
     /// Writes push constants for `stages` at `offset` (a range this layout declared).
-    pub fn push(
+    ///
+    /// # Safety
+    /// `cmd` is a command buffer of `device` in the recording state, and `offset..offset +
+    /// bytes.len()` lies in ranges this layout declared for exactly `stages`.
+    pub unsafe fn push(
         &self,
         device: &Device,
         cmd: vk::CommandBuffer,
@@ -62,6 +74,7 @@ impl PipelineLayout {
         offset: u32,
         bytes: &[u8],
     ) {
+        // SAFETY: the caller's contract.
         unsafe {
             device
                 .raw
@@ -72,6 +85,8 @@ impl PipelineLayout {
 
 impl Drop for PipelineLayout {
     fn drop(&mut self) {
+        // SAFETY: a layout may be destroyed once no command buffer is being recorded with it;
+        // owners drop it with the pipelines after the last frame has finished.
         unsafe { self.device.raw.destroy_pipeline_layout(self.raw, None) };
     }
 }
@@ -167,6 +182,9 @@ impl Pipeline {
         if desc.topology == vk::PrimitiveTopology::PATCH_LIST {
             info = info.tessellation_state(&tessellation);
         }
+        // SAFETY: every pointer in `info` (stages, states, the rendering chain) lives on this
+        // stack frame; the modules and layout are live; tessellation state is given exactly
+        // when the topology is a patch list.
         let pipelines = unsafe {
             device
                 .raw
@@ -183,7 +201,12 @@ impl Pipeline {
 
 impl Pipeline {
     /// Binds this graphics pipeline.
-    pub fn bind(&self, device: &Device, cmd: vk::CommandBuffer) {
+    ///
+    /// # Safety
+    /// `cmd` is a command buffer of `device` in the recording state, and the pipeline stays
+    /// alive until `cmd` has finished executing.
+    pub unsafe fn bind(&self, device: &Device, cmd: vk::CommandBuffer) {
+        // SAFETY: the caller's contract.
         unsafe {
             device
                 .raw
@@ -194,6 +217,7 @@ impl Pipeline {
 
 impl Drop for Pipeline {
     fn drop(&mut self) {
+        // SAFETY: owners drop pipelines after the last command buffer using them has finished.
         unsafe { self.device.raw.destroy_pipeline(self.raw, None) };
     }
 }

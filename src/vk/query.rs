@@ -41,6 +41,8 @@ impl QueryPool {
             .query_type(ty)
             .query_count(count)
             .pipeline_statistics(statistics);
+        // SAFETY: statistics are only asked for through `statistics`, whose callers check the
+        // device's `pipelineStatisticsQuery`.
         let raw =
             unsafe { device.raw.create_query_pool(&info, None) }.check("vkCreateQueryPool")?;
         Ok(Self {
@@ -51,7 +53,12 @@ impl QueryPool {
     }
 
     /// Records the reset every query needs before it is written again.
-    pub fn record_reset(&self, cmd: vk::CommandBuffer) {
+    ///
+    /// # Safety
+    /// `cmd` is a command buffer of this pool's device in the recording state, outside a
+    /// rendering pass, and the pool stays alive until `cmd` has finished executing.
+    pub unsafe fn record_reset(&self, cmd: vk::CommandBuffer) {
+        // SAFETY: the caller's contract; the range is the whole pool.
         unsafe {
             self.device
                 .raw
@@ -62,6 +69,10 @@ impl QueryPool {
     /// Reads `N` 64-bit results per query, waiting for them (call after the frame's fence).
     pub fn results<const N: usize>(&self) -> VkResult<Vec<[u64; N]>> {
         let mut data = vec![[0u64; N]; self.count as usize];
+        // SAFETY: `data` holds `count` results of N u64s, matching TYPE_64 and the stride ash
+        // derives from the element type. With WAIT the call blocks until every query has been
+        // written; a query never written after its reset would block forever, so callers read
+        // only after the frame that resets and writes all of them has finished.
         unsafe {
             self.device.raw.get_query_pool_results(
                 self.raw,
@@ -77,6 +88,7 @@ impl QueryPool {
 
 impl Drop for QueryPool {
     fn drop(&mut self) {
+        // SAFETY: owners drop the pool after the last frame that used it has finished.
         unsafe { self.device.raw.destroy_query_pool(self.raw, None) };
     }
 }

@@ -33,6 +33,8 @@ impl Sampler {
             })
             .min_lod(0.0)
             .max_lod(vk::LOD_CLAMP_NONE);
+        // SAFETY: anisotropy is enabled only where the device has `samplerAnisotropy`, and
+        // clamped to its limit.
         let raw = unsafe { device.raw.create_sampler(&info, None) }.check("vkCreateSampler")?;
         Ok(Self {
             raw,
@@ -43,6 +45,7 @@ impl Sampler {
 
 impl Drop for Sampler {
     fn drop(&mut self) {
+        // SAFETY: owners drop a sampler after the last command buffer sampling with it finished.
         unsafe { self.device.raw.destroy_sampler(self.raw, None) };
     }
 }

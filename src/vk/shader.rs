@@ -18,6 +18,8 @@ impl ShaderModule {
         let words = ash::util::read_spv(&mut std::io::Cursor::new(bytes))
             .map_err(|e| VkError::Unsupported(format!("embedded SPIR-V is malformed: {e}")))?;
         let info = vk::ShaderModuleCreateInfo::default().code(&words);
+        // SAFETY: `words` is whole SPIR-V words with the magic number (read_spv checked it),
+        // compiled by glslang for Vulkan 1.3 at build time.
         let raw = unsafe { device.raw.create_shader_module(&info, None) }
             .check("vkCreateShaderModule")?;
         Ok(Self {
@@ -29,6 +31,7 @@ impl ShaderModule {
 
 impl Drop for ShaderModule {
     fn drop(&mut self) {
+        // SAFETY: a module may be destroyed as soon as the pipelines made from it exist.
         unsafe { self.device.raw.destroy_shader_module(self.raw, None) };
     }
 }

@@ -17,9 +17,9 @@ use std::sync::Arc;
 pub fn required_instance_extensions(display: RawDisplayHandle) -> VkResult<Vec<&'static CStr>> {
     let names = ash_window::enumerate_required_extensions(display)
         .check("vkEnumerateInstanceExtensionProperties (surface)")?;
-    // SAFETY: ash-window returns pointers to its own 'static NUL-terminated extension names.
     Ok(names
         .iter()
+        // SAFETY: ash-window returns pointers to its own 'static NUL-terminated names.
         .map(|&p| unsafe { CStr::from_ptr(p) })
         .collect())
 }
@@ -42,6 +42,8 @@ impl Surface {
         display: RawDisplayHandle,
         window: RawWindowHandle,
     ) -> VkResult<Self> {
+        // SAFETY: the caller promises live handles that outlive the surface; the instance was
+        // created with the extensions `required_instance_extensions` lists.
         let raw = unsafe {
             ash_window::create_surface(&instance.entry, &instance.raw, display, window, None)
         }
@@ -56,6 +58,7 @@ impl Surface {
     /// Whether the device's queue can present to this surface. tessera uses one queue for
     /// everything, so a device whose graphics queue cannot present is not usable for `view`.
     pub fn supported_by(&self, device: &Device) -> VkResult<bool> {
+        // SAFETY: the surface and the device's physical device come from one live instance.
         unsafe {
             self.loader.get_physical_device_surface_support(
                 device.physical,
@@ -69,6 +72,7 @@ impl Surface {
     /// Current size limits, image counts, transforms and usages. Queried at every swapchain
     /// (re)creation: the extent changes with the window.
     pub fn capabilities(&self, device: &Device) -> VkResult<vk::SurfaceCapabilitiesKHR> {
+        // SAFETY: as in `supported_by`.
         unsafe {
             self.loader
                 .get_physical_device_surface_capabilities(device.physical, self.raw)
@@ -77,6 +81,7 @@ impl Surface {
     }
 
     pub fn formats(&self, device: &Device) -> VkResult<Vec<vk::SurfaceFormatKHR>> {
+        // SAFETY: as in `supported_by`.
         unsafe {
             self.loader
                 .get_physical_device_surface_formats(device.physical, self.raw)
@@ -85,6 +90,7 @@ impl Surface {
     }
 
     pub fn present_modes(&self, device: &Device) -> VkResult<Vec<vk::PresentModeKHR>> {
+        // SAFETY: as in `supported_by`.
         unsafe {
             self.loader
                 .get_physical_device_surface_present_modes(device.physical, self.raw)

@@ -164,6 +164,9 @@ impl Swapchain {
             // Pixels hidden behind other windows need not be rendered.
             .clipped(true)
             .old_swapchain(old.map_or(vk::SwapchainKHR::null(), |o| o.raw));
+        // SAFETY: every value in `info` was chosen from what the surface reports (extent,
+        // format, usage, alpha, transform, mode); `old` is a live, unretired swapchain of the
+        // same surface, which this call retires.
         let raw = unsafe { loader.create_swapchain(&info, None) }.check("vkCreateSwapchainKHR")?;
         let mut swapchain = Self {
             raw,
@@ -177,6 +180,7 @@ impl Swapchain {
             device: Arc::clone(device),
         };
         // From here on, Drop destroys whatever was created if a later call fails.
+        // SAFETY: `raw` was just created.
         swapchain.images = unsafe { swapchain.loader.get_swapchain_images(raw) }
             .check("vkGetSwapchainImagesKHR")?;
         for &image in &swapchain.images {
@@ -190,6 +194,7 @@ impl Swapchain {
                         .level_count(1)
                         .layer_count(1),
                 );
+            // SAFETY: `image` belongs to the live swapchain; the view uses its format.
             let view = unsafe { device.raw.create_image_view(&view_info, None) }
                 .check("vkCreateImageView (swapchain)")?;
             swapchain.views.push(view);
@@ -208,10 +213,16 @@ impl Swapchain {
 
     /// Asks for the next image; `semaphore` is signalled when the presentation engine has
     /// finished reading it (the image may still be on screen when this returns).
-    pub fn acquire(&self, semaphore: vk::Semaphore) -> VkResult<Acquired> {
+    ///
+    /// # Safety
+    /// `semaphore` is a live semaphore of this swapchain's device with no signal pending
+    /// (unsignalled, and every earlier wait on it has been submitted), and this swapchain has
+    /// not been retired.
+    pub unsafe fn acquire(&self, semaphore: vk::Semaphore) -> VkResult<Acquired> {
         // An injected fault replaces the call: nothing is acquired, nothing will be signalled.
         let result = match fault::inject(fault::Point::Acquire) {
             Some(injected) => Err(injected),
+            // SAFETY: the caller's contract; no fence is signalled.
             None => unsafe {
                 self.loader
                     .acquire_next_image(self.raw, u64::MAX, semaphore, vk::Fence::null())
@@ -225,7 +236,12 @@ impl Swapchain {
     }
 
     /// Queues image `index` for presentation once `wait` is signalled.
-    pub fn present(&self, index: u32, wait: vk::Semaphore) -> VkResult<Presented> {
+    ///
+    /// # Safety
+    /// `index` was acquired from this swapchain and not presented since; `wait` is a live
+    /// semaphore with a signal submitted (the frame's rendering) that nothing else waits on,
+    /// and the image is in `PRESENT_SRC_KHR` when that signal fires.
+    pub unsafe fn present(&self, index: u32, wait: vk::Semaphore) -> VkResult<Presented> {
         let waits = [wait];
         let swapchains = [self.raw];
         let indices = [index];
@@ -233,6 +249,8 @@ impl Swapchain {
             .wait_semaphores(&waits)
             .swapchains(&swapchains)
             .image_indices(&indices);
+        // SAFETY: the caller's contract; the queue can present (checked when the presenter
+        // was made) and is used from the device's thread only.
         let real = unsafe { self.loader.queue_present(self.device.queue, &info) };
         match fault::after(fault::Point::Present, real) {
             Ok(false) => Ok(Presented::Optimal),

@@ -20,6 +20,7 @@ impl Fence {
         } else {
             vk::FenceCreateFlags::empty()
         };
+        // SAFETY: a plain create info; the device is alive (we hold an Arc to it).
         let raw = unsafe {
             device
                 .raw
@@ -34,6 +35,7 @@ impl Fence {
 
     /// Blocks until the fence is signalled.
     pub fn wait(&self) -> VkResult<()> {
+        // SAFETY: the fence is live and ours; waiting on it has no other precondition.
         let real = unsafe { self.device.raw.wait_for_fences(&[self.raw], true, u64::MAX) };
         let result = fault::after(fault::Point::Wait, real).check("vkWaitForFences");
         if result.is_err() {
@@ -43,13 +45,21 @@ impl Fence {
     }
 
     /// Returns the fence to the unsignalled state before it is submitted again.
-    pub fn reset(&self) -> VkResult<()> {
+    ///
+    /// # Safety
+    /// No queue submission that will signal this fence is still pending: the fence was waited
+    /// on since its last submission, or never submitted.
+    pub unsafe fn reset(&self) -> VkResult<()> {
+        // SAFETY: the fence is live (`&self`); the caller's contract says nothing pending will
+        // signal it.
         unsafe { self.device.raw.reset_fences(&[self.raw]) }.check("vkResetFences")
     }
 }
 
 impl Drop for Fence {
     fn drop(&mut self) {
+        // SAFETY: owners drop a fence only after waiting on it or idling the device, so no
+        // queue submission still refers to it.
         unsafe { self.device.raw.destroy_fence(self.raw, None) };
     }
 }
@@ -62,6 +72,7 @@ pub struct Semaphore {
 
 impl Semaphore {
     pub fn new(device: &Arc<Device>) -> VkResult<Self> {
+        // SAFETY: a plain create info; the device is alive.
         let raw = unsafe {
             device
                 .raw
@@ -77,6 +88,8 @@ impl Semaphore {
 
 impl Drop for Semaphore {
     fn drop(&mut self) {
+        // SAFETY: owners drop a semaphore after the submissions and presents that wait on or
+        // signal it have finished (frame fences, retired swapchains, the final idle wait).
         unsafe { self.device.raw.destroy_semaphore(self.raw, None) };
     }
 }

@@ -116,7 +116,11 @@ pub fn upload_texture(
         })
         .collect();
     let raw = image.raw;
-    pool.submit_and_wait(|cmd| {
+    // SAFETY: for the three recording calls below, `cmd` is recording (submit_and_wait), outside
+    // a rendering pass; `image` and `staging` outlive the wait submit_and_wait ends with; the
+    // layouts are the image's: new (UNDEFINED), then TRANSFER_DST_OPTIMAL after the first
+    // barrier; every region lies inside its level and inside the staging buffer.
+    pool.submit_and_wait(|cmd| unsafe {
         barrier::images(
             device,
             cmd,
@@ -132,15 +136,13 @@ pub fn upload_texture(
                 dst_access: vk::AccessFlags2::TRANSFER_WRITE,
             }],
         );
-        unsafe {
-            device.raw.cmd_copy_buffer_to_image(
-                cmd,
-                staging.raw,
-                raw,
-                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                &regions,
-            )
-        };
+        device.raw.cmd_copy_buffer_to_image(
+            cmd,
+            staging.raw,
+            raw,
+            vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+            &regions,
+        );
         barrier::images(
             device,
             cmd,
