@@ -33,8 +33,8 @@ impl FrameResources {
             ty: vk::DescriptorType::UNIFORM_BUFFER,
             descriptor_count: 1,
         }];
-        let pool = DescriptorPool::new(device, 1, &sizes)?;
-        let descriptor_set = pool.allocate(layout)?;
+        let pool = DescriptorPool::new(device, "frame descriptor pool", 1, &sizes)?;
+        let descriptor_set = pool.allocate(layout, "frame set")?;
         // Written once: the set always points at this frame's buffer, only the contents change.
         // SAFETY: the set was just allocated with the frame layout (binding 0: one uniform
         // buffer), so no command buffer uses it yet; `uniforms` lives as long as the set.
@@ -66,5 +66,5 @@ pub fn frame_set_layout(device: &Arc<Device>) -> VkResult<DescriptorSetLayout> {
         .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
         .descriptor_count(1)
         .stage_flags(stages)];
-    DescriptorSetLayout::new(device, &binding)
+    DescriptorSetLayout::new(device, "frame set layout", &binding)
 }

@@ -52,7 +52,14 @@ impl LitPipeline {
         let push: Vec<vk::PushConstantRange> = std::iter::once(material_push_range())
             .chain(desc.extra_push)
             .collect();
-        let layout = PipelineLayout::new(device, desc.set_layouts, &push)?;
+        // Named after the first stage's shader: `mesh.vert` or `patch.vert`.
+        let first_stage = desc.stages.first().map_or("lit", |(_, module)| module.name);
+        let layout = PipelineLayout::new(
+            device,
+            &format!("{first_stage} layout"),
+            desc.set_layouts,
+            &push,
+        )?;
         // Needed only while the pipelines are created; it drops at the end of scope.
         let fragment = ShaderModule::new(device, spirv!("mesh.frag"))?;
         let stages: Vec<_> = desc
@@ -62,9 +69,14 @@ impl LitPipeline {
             .chain([(vk::ShaderStageFlags::FRAGMENT, &fragment)])
             .collect();
         let make = |polygon_mode| {
+            let name = match polygon_mode {
+                vk::PolygonMode::LINE => format!("{first_stage} + mesh.frag (wireframe)"),
+                _ => format!("{first_stage} + mesh.frag"),
+            };
             Pipeline::graphics(
                 device,
                 &GraphicsPipelineDesc {
+                    name: &name,
                     layout: &layout,
                     stages: &stages,
                     vertex_bindings: desc.vertex_bindings,

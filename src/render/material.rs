@@ -79,7 +79,11 @@ pub fn material_set_layout(device: &Arc<Device>) -> VkResult<DescriptorSetLayout
             .descriptor_count(1)
             .stage_flags(vk::ShaderStageFlags::FRAGMENT)
     };
-    DescriptorSetLayout::new(device, &[binding(0), binding(1), binding(2)])
+    DescriptorSetLayout::new(
+        device,
+        "material set layout",
+        &[binding(0), binding(1), binding(2)],
+    )
 }
 
 /// A normal map and its length map, in GPU memory.
@@ -150,7 +154,7 @@ impl Materials {
             ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
             descriptor_count: 3 * count,
         }];
-        let pool = DescriptorPool::new(device, count, &sizes)?;
+        let pool = DescriptorPool::new(device, "material descriptor pool", count, &sizes)?;
 
         let mut textures = Vec::new();
         let mut base_colors = Vec::new();
@@ -168,7 +172,7 @@ impl Materials {
             // One set per encoding of the normal map: bindings 0 and 1 differ, 2 is shared.
             let mut make_set =
                 |map: Option<&NormalMapDesc>| -> VkResult<(MaterialConstants, vk::DescriptorSet)> {
-                    let set = pool.allocate(layout)?;
+                    let set = pool.allocate(layout, &format!("{} material set", object.name))?;
                     let pair = match map {
                         Some(map) => {
                             textures.push(upload_pair(device, commands, object.name, map)?);
@@ -318,7 +322,11 @@ fn upload_base_color(
             levels: &levels,
         },
     )?;
-    let sampler = Sampler::trilinear_repeat(device, texture.max_anisotropy)?;
+    let sampler = Sampler::trilinear_repeat(
+        device,
+        &format!("{name} base colour sampler"),
+        texture.max_anisotropy,
+    )?;
     Ok(BaseColorTexture { image, sampler })
 }
 
@@ -353,7 +361,11 @@ fn upload_pair(
         },
     )?;
     // One sampler per texture pair: filtering is a property of the material's map.
-    let sampler = Sampler::trilinear_repeat(device, map.max_anisotropy)?;
+    let sampler = Sampler::trilinear_repeat(
+        device,
+        &format!("{name} normal map sampler"),
+        map.max_anisotropy,
+    )?;
     Ok(MaterialTextures {
         normal,
         lengths,

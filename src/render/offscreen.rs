@@ -52,7 +52,7 @@ impl OffscreenRenderer {
         extent: vk::Extent2D,
         samples: vk::SampleCountFlags,
     ) -> VkResult<Self> {
-        let commands = CommandPool::new(device)?;
+        let commands = CommandPool::new(device, "offscreen commands")?;
         let target = OffscreenTarget::new(device, extent, samples)?;
         let frame_set_layout = frame_set_layout(device)?;
         let format = TargetFormat {
@@ -70,8 +70,8 @@ impl OffscreenRenderer {
             readback: readback_buffer(device, extent)?,
             target,
             queries: FrameQueries::new(device)?,
-            fence: Fence::new(device, false)?,
-            cmd: commands.allocate(1)?[0],
+            fence: Fence::new(device, "offscreen frame done", false)?,
+            cmd: commands.allocate("offscreen frame", 1)?[0],
             commands,
             device: Arc::clone(device),
         })

@@ -58,7 +58,7 @@ impl Overlay {
         format: TargetFormat,
         lines: &OverlayLines,
     ) -> VkResult<Self> {
-        let layout = PipelineLayout::new(device, &[frame_set_layout], &[])?;
+        let layout = PipelineLayout::new(device, "overlay layout", &[frame_set_layout], &[])?;
         // Modules are only needed while the pipeline is created; they drop at the end of scope.
         let vertex = ShaderModule::new(device, spirv!("overlay.vert"))?;
         let fragment = ShaderModule::new(device, spirv!("overlay.frag"))?;
@@ -66,6 +66,7 @@ impl Overlay {
         let pipeline = Pipeline::graphics(
             device,
             &GraphicsPipelineDesc {
+                name: "overlay lines",
                 layout: &layout,
                 stages: &[
                     (vk::ShaderStageFlags::VERTEX, &vertex),
@@ -156,14 +157,16 @@ impl Overlay {
         // SAFETY: the caller's contract; the vertex buffer is ours, and every range drawn lies
         // inside it (built from the same lines in `new`).
         unsafe {
-            self.pipeline.bind(device, cmd);
-            self.layout.bind_set(device, cmd, 0, frame_set);
-            raw.cmd_bind_vertex_buffers(cmd, 0, &[vertices.raw], &[0]);
-            for (&show, &(first, count)) in visible.iter().zip(&self.ranges) {
-                if show && count > 0 {
-                    raw.cmd_draw(cmd, count, 1, first, 0);
+            device.debug.labelled(cmd, c"overlay lines", || {
+                self.pipeline.bind(device, cmd);
+                self.layout.bind_set(device, cmd, 0, frame_set);
+                raw.cmd_bind_vertex_buffers(cmd, 0, &[vertices.raw], &[0]);
+                for (&show, &(first, count)) in visible.iter().zip(&self.ranges) {
+                    if show && count > 0 {
+                        raw.cmd_draw(cmd, count, 1, first, 0);
+                    }
                 }
-            }
+            })
         }
     }
 }

@@ -77,14 +77,17 @@ pub unsafe fn record_scene(
         min_depth: 0.0,
         max_depth: 1.0,
     };
-    // SAFETY: the caller's contract; the render area is the attachments' extent, and the
-    // pipelines all take viewport and scissor as dynamic state.
+    // SAFETY: `cmd` is recording (the caller's contract) and the closure both opens and
+    // closes the rendering pass, so the label around it is balanced. The render area is the
+    // attachments' extent, the pipelines all take viewport and scissor as dynamic state, and
+    // the pass is still open when it ends (`draw`'s contract).
     unsafe {
-        device.raw.cmd_begin_rendering(cmd, &info);
-        device.raw.cmd_set_viewport(cmd, 0, &[viewport]);
-        device.raw.cmd_set_scissor(cmd, 0, &[area]);
+        device.debug.labelled(cmd, c"scene pass", || {
+            device.raw.cmd_begin_rendering(cmd, &info);
+            device.raw.cmd_set_viewport(cmd, 0, &[viewport]);
+            device.raw.cmd_set_scissor(cmd, 0, &[area]);
+            draw(cmd);
+            device.raw.cmd_end_rendering(cmd);
+        })
     }
-    draw(cmd);
-    // SAFETY: the pass begun above is still open (`draw`'s contract).
-    unsafe { device.raw.cmd_end_rendering(cmd) };
 }

@@ -140,7 +140,7 @@ impl Presenter {
         let color_format = presentable_format(device, &surface)?;
         check_samples(device, options.samples)?;
         let depth_format = depth_format(device)?;
-        let commands = CommandPool::new(device)?;
+        let commands = CommandPool::new(device, "presenter commands")?;
         let frame_set_layout = frame_set_layout(device)?;
         let format = TargetFormat {
             color: color_format,
@@ -149,15 +149,16 @@ impl Presenter {
         };
         // Viewers toggle wireframe with a key: build those variants up front, not mid-flight.
         let scene = SceneRenderer::new(device, &commands, &frame_set_layout, format, scene, true)?;
-        let cmds = commands.allocate(FRAMES_IN_FLIGHT as u32)?;
+        let cmds = commands.allocate("frame slot", FRAMES_IN_FLIGHT as u32)?;
         let frames = cmds
             .into_iter()
-            .map(|cmd| {
+            .enumerate()
+            .map(|(i, cmd)| {
                 Ok(FrameSlot {
                     resources: FrameResources::new(device, &frame_set_layout)?,
                     cmd,
-                    acquired: Semaphore::new(device)?,
-                    done: Fence::new(device, true)?,
+                    acquired: Semaphore::new(device, &format!("frame slot #{i} acquired"))?,
+                    done: Fence::new(device, &format!("frame slot #{i} done"), true)?,
                 })
             })
             .collect::<VkResult<Vec<_>>>()?;

@@ -29,13 +29,14 @@ pub struct FrameQueries {
 impl FrameQueries {
     pub fn new(device: &Arc<Device>) -> VkResult<Self> {
         let timestamps = if device.limits.timestamp_compute_and_graphics == vk::TRUE {
-            Some(QueryPool::timestamps(device, 2)?)
+            Some(QueryPool::timestamps(device, "frame timestamps", 2)?)
         } else {
             None
         };
         let statistics = if device.features.pipeline_statistics_query {
             Some(QueryPool::statistics(
                 device,
+                "frame statistics",
                 vk::QueryPipelineStatisticFlags::CLIPPING_INVOCATIONS,
             )?)
         } else {

@@ -80,13 +80,15 @@ pub unsafe fn record_image_copy(
         })];
     // SAFETY: the caller's contract: the region is the whole image and fits the buffer.
     unsafe {
-        device.raw.cmd_copy_image_to_buffer(
-            cmd,
-            image,
-            vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-            buffer.raw,
-            &region,
-        )
+        device.debug.labelled(cmd, c"readback copy", || {
+            device.raw.cmd_copy_image_to_buffer(
+                cmd,
+                image,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                buffer.raw,
+                &region,
+            )
+        })
     };
     // Without this the copy's writes are not guaranteed visible to the CPU even after the fence.
     // SAFETY: `cmd` is recording outside a rendering pass (the caller's contract).

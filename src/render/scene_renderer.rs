@@ -170,23 +170,29 @@ impl SceneRenderer {
         // SAFETY: the caller's contract; meshes, patches, materials and pipelines are owned
         // by `self`, so they live as long as it does.
         unsafe {
-            self.mesh_pipeline
-                .lit
-                .bind(device, cmd, frame_set, options.wireframe);
-            for (drawable, constants, set) in with_materials() {
-                if let Drawable::Mesh(mesh) = drawable {
-                    self.mesh_pipeline.draw(device, cmd, mesh, &constants, set);
-                }
-            }
-            if let Some(pipeline) = &self.patch_pipeline {
-                pipeline.lit.bind(device, cmd, frame_set, options.wireframe);
+            device.debug.labelled(cmd, c"meshes", || {
+                self.mesh_pipeline
+                    .lit
+                    .bind(device, cmd, frame_set, options.wireframe);
                 for (drawable, constants, set) in with_materials() {
-                    if let Drawable::Patches(patches, levels) = drawable {
-                        let levels = options.gpu_levels.map_or(*levels, Levels::Fixed);
-                        let tessellation = TessellationConstants::new(levels, extent);
-                        pipeline.draw(device, cmd, patches, &constants, set, &tessellation);
+                    if let Drawable::Mesh(mesh) = drawable {
+                        self.mesh_pipeline.draw(device, cmd, mesh, &constants, set);
                     }
                 }
+            });
+            if let Some(pipeline) = &self.patch_pipeline {
+                device
+                    .debug
+                    .labelled(cmd, c"patches (GPU tessellation)", || {
+                        pipeline.lit.bind(device, cmd, frame_set, options.wireframe);
+                        for (drawable, constants, set) in with_materials() {
+                            if let Drawable::Patches(patches, levels) = drawable {
+                                let levels = options.gpu_levels.map_or(*levels, Levels::Fixed);
+                                let tessellation = TessellationConstants::new(levels, extent);
+                                pipeline.draw(device, cmd, patches, &constants, set, &tessellation);
+                            }
+                        }
+                    });
             }
         }
     }

@@ -46,19 +46,26 @@ impl SwapchainTarget {
         let images = swapchain
             .images
             .iter()
-            .map(|_| {
+            .enumerate()
+            .map(|(i, _)| {
                 let msaa_color = msaa_color_image(
                     device,
-                    "swapchain colour (MSAA)",
+                    &format!("swapchain image {i} colour (MSAA)"),
                     extent,
                     color_format,
                     samples,
                 )?;
-                let depth = depth_image(device, "swapchain depth", extent, depth_format, samples)?;
+                let depth = depth_image(
+                    device,
+                    &format!("swapchain image {i} depth"),
+                    extent,
+                    depth_format,
+                    samples,
+                )?;
                 Ok(ImageTarget {
                     msaa_color,
                     depth,
-                    rendered: Semaphore::new(device)?,
+                    rendered: Semaphore::new(device, &format!("swapchain image {i} rendered"))?,
                 })
             })
             .collect::<VkResult<Vec<_>>>()?;

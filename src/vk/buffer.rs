@@ -48,6 +48,8 @@ impl Buffer {
                 .raw
                 .bind_buffer_memory(raw, allocation.memory(), allocation.offset())
         };
+        // SAFETY: `raw` was just created on this thread.
+        unsafe { device.name(raw, name) };
         let buffer = Self {
             raw,
             size,
@@ -147,7 +149,7 @@ impl<'a> UploadBatch<'a> {
             return Ok(());
         }
         let device = self.device;
-        pool.submit_and_wait(|cmd| {
+        pool.submit_and_wait(c"upload buffers", |cmd| {
             for &(src, dst, size) in &self.copies {
                 let region = [vk::BufferCopy::default().size(size)];
                 // SAFETY: `cmd` is recording (submit_and_wait). The staging buffer is owned by

@@ -5,6 +5,7 @@ use super::error::{Check, VkResult};
 use super::fault;
 use super::sync::Fence;
 use ash::vk;
+use std::ffi::CStr;
 use std::sync::Arc;
 
 /// A `VkCommandPool` on the device's graphics queue family. Command buffers allocated from
@@ -16,43 +17,63 @@ pub struct CommandPool {
 
 impl CommandPool {
     /// `RESET_COMMAND_BUFFER` lets a frame loop re-record each frame's buffer on its own.
-    pub fn new(device: &Arc<Device>) -> VkResult<Self> {
+    pub fn new(device: &Arc<Device>, name: &str) -> VkResult<Self> {
         let info = vk::CommandPoolCreateInfo::default()
             .queue_family_index(device.queue_family)
             .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
         // SAFETY: `queue_family` is the family the device's one queue was created from.
         let raw =
             unsafe { device.raw.create_command_pool(&info, None) }.check("vkCreateCommandPool")?;
+        // SAFETY: just created on this thread.
+        unsafe { device.name(raw, name) };
         Ok(Self {
             raw,
             device: Arc::clone(device),
         })
     }
 
-    /// Allocates `count` primary command buffers.
-    pub fn allocate(&self, count: u32) -> VkResult<Vec<vk::CommandBuffer>> {
+    /// Allocates `count` primary command buffers, named `name` (`name #i` when several).
+    pub fn allocate(&self, name: &str, count: u32) -> VkResult<Vec<vk::CommandBuffer>> {
         let info = vk::CommandBufferAllocateInfo::default()
             .command_pool(self.raw)
             .level(vk::CommandBufferLevel::PRIMARY)
             .command_buffer_count(count);
         // SAFETY: the pool is a live pool of this device; tessera allocates from a pool and
         // records into its buffers on one thread only (the pool's external synchronisation).
-        unsafe { self.device.raw.allocate_command_buffers(&info) }.check("vkAllocateCommandBuffers")
+        let buffers = unsafe { self.device.raw.allocate_command_buffers(&info) }
+            .check("vkAllocateCommandBuffers")?;
+        for (i, &cmd) in buffers.iter().enumerate() {
+            let name = match count {
+                1 => name.to_owned(),
+                _ => format!("{name} #{i}"),
+            };
+            // SAFETY: just allocated on this thread.
+            unsafe { self.device.name(cmd, &name) };
+        }
+        Ok(buffers)
     }
 
     /// Records `record` into a fresh command buffer, submits it, and waits for it on a fence.
-    /// For uploads and readbacks, not for the frame loop.
-    pub fn submit_and_wait(&self, record: impl FnOnce(vk::CommandBuffer)) -> VkResult<()> {
+    /// For uploads and readbacks, not for the frame loop. `what` names the command buffer and
+    /// labels what it records.
+    pub fn submit_and_wait(
+        &self,
+        what: &CStr,
+        record: impl FnOnce(vk::CommandBuffer),
+    ) -> VkResult<()> {
         let device = &self.device;
-        let cmd = self.allocate(1)?[0];
+        let name = what.to_string_lossy();
+        let cmd = self.allocate(&name, 1)?[0];
         let result = (|| {
             // SAFETY: `cmd` was just allocated from this pool: initial state, never submitted.
             unsafe { begin(device, cmd) }?;
-            record(cmd);
+            // SAFETY: `cmd` is recording; `record` must leave it so, and labels it opens it
+            // closes (the contracts of the unsafe functions it records with).
+            unsafe { device.debug.labelled(cmd, what, || record(cmd)) };
             // SAFETY: `cmd` is recording (begun above); `record` has no way to end it early
             // other than calling unsafe functions against their contracts.
             unsafe { end(device, cmd) }?;
-            let fence = Fence::new(device, false)?;
+            let fence = Fence::new(device, &format!("{name} (fence)"), false)?;
             // SAFETY: `cmd` is executable; the resources `record` referenced are the caller's
             // to keep alive, and they are borrowed for this whole call, which waits below.
             unsafe { submit(device, cmd, &[], &[], Some(&fence)) }?;

@@ -15,12 +15,15 @@ pub struct DescriptorSetLayout {
 impl DescriptorSetLayout {
     pub fn new(
         device: &Arc<Device>,
+        name: &str,
         bindings: &[vk::DescriptorSetLayoutBinding<'_>],
     ) -> VkResult<Self> {
         let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(bindings);
         // SAFETY: `bindings` outlive the call; no immutable samplers are used.
         let raw = unsafe { device.raw.create_descriptor_set_layout(&info, None) }
             .check("vkCreateDescriptorSetLayout")?;
+        // SAFETY: just created on this thread.
+        unsafe { device.name(raw, name) };
         Ok(Self {
             raw,
             device: Arc::clone(device),
@@ -49,6 +52,7 @@ pub struct DescriptorPool {
 impl DescriptorPool {
     pub fn new(
         device: &Arc<Device>,
+        name: &str,
         max_sets: u32,
         sizes: &[vk::DescriptorPoolSize],
     ) -> VkResult<Self> {
@@ -58,21 +62,30 @@ impl DescriptorPool {
         // SAFETY: `sizes` outlive the call.
         let raw = unsafe { device.raw.create_descriptor_pool(&info, None) }
             .check("vkCreateDescriptorPool")?;
+        // SAFETY: just created on this thread.
+        unsafe { device.name(raw, name) };
         Ok(Self {
             raw,
             device: Arc::clone(device),
         })
     }
 
-    /// Allocates one set of `layout` from the pool.
-    pub fn allocate(&self, layout: &DescriptorSetLayout) -> VkResult<vk::DescriptorSet> {
+    /// Allocates one set of `layout` from the pool, named `name`.
+    pub fn allocate(
+        &self,
+        layout: &DescriptorSetLayout,
+        name: &str,
+    ) -> VkResult<vk::DescriptorSet> {
         let layouts = [layout.raw];
         let info = vk::DescriptorSetAllocateInfo::default()
             .descriptor_pool(self.raw)
             .set_layouts(&layouts);
         // SAFETY: the pool and layout are live; allocation from a pool happens on one thread.
-        Ok(unsafe { self.device.raw.allocate_descriptor_sets(&info) }
-            .check("vkAllocateDescriptorSets")?[0])
+        let set = unsafe { self.device.raw.allocate_descriptor_sets(&info) }
+            .check("vkAllocateDescriptorSets")?[0];
+        // SAFETY: just allocated on this thread.
+        unsafe { self.device.name(set, name) };
+        Ok(set)
     }
 }
 

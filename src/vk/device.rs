@@ -1,6 +1,7 @@
 //! Physical-device choice, the logical device, its one graphics queue, and the memory
 //! allocator that lives and dies with it.
 
+use super::debug::DebugNames;
 use super::error::{Check, VkError, VkResult};
 use super::instance::Instance;
 use ash::vk;
@@ -52,6 +53,8 @@ pub struct Device {
     pub info: PhysicalDeviceInfo,
     pub limits: vk::PhysicalDeviceLimits,
     pub features: OptionalFeatures,
+    /// Object names and command-buffer labels (no-ops without `VK_EXT_debug_utils`).
+    pub debug: DebugNames,
     allocator: ManuallyDrop<Mutex<Allocator>>,
     // Declared last: dropped after `Drop::drop` has destroyed the device.
     pub instance: Arc<Instance>,
@@ -201,7 +204,18 @@ impl Device {
         let queue_info = [vk::DeviceQueueCreateInfo::default()
             .queue_family_index(queue_family)
             .queue_priorities(&priorities)];
-        let extension_names: Vec<*const i8> = extensions.iter().map(|e| e.as_ptr()).collect();
+        let mut extension_names: Vec<*const i8> = extensions.iter().map(|e| e.as_ptr()).collect();
+        // A portability driver (MoltenVK) must be told that we know it is one.
+        // SAFETY: `physical` came from this instance's enumeration.
+        let device_extensions =
+            unsafe { instance.raw.enumerate_device_extension_properties(physical) }
+                .check("vkEnumerateDeviceExtensionProperties")?;
+        if device_extensions
+            .iter()
+            .any(|e| e.extension_name_as_c_str() == Ok(ash::khr::portability_subset::NAME))
+        {
+            extension_names.push(ash::khr::portability_subset::NAME.as_ptr());
+        }
         let create_info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queue_info)
             .enabled_extension_names(&extension_names)
@@ -216,6 +230,11 @@ impl Device {
         // SAFETY: `physical` came from this instance's enumeration.
         let limits = unsafe { instance.raw.get_physical_device_properties(physical) }.limits;
 
+        let debug = DebugNames::new(
+            instance
+                .debug_utils
+                .then(|| ash::ext::debug_utils::Device::new(&instance.raw, &raw)),
+        );
         let allocator = Allocator::new(&AllocatorCreateDesc {
             instance: instance.raw.clone(),
             device: raw.clone(),
@@ -251,9 +270,19 @@ impl Device {
             info,
             limits,
             features,
+            debug,
             allocator: ManuallyDrop::new(Mutex::new(allocator)),
             instance: Arc::clone(instance),
         }))
+    }
+
+    /// Names `handle` (an object of this device) for debuggers and validation messages.
+    ///
+    /// # Safety
+    /// As [`DebugNames::name`]: a live object of this device, used by no other thread now.
+    pub unsafe fn name<H: vk::Handle>(&self, handle: H, name: &str) {
+        // SAFETY: the caller's contract.
+        unsafe { self.debug.name(handle, name) };
     }
 
     /// Sub-allocates memory for a resource with the given requirements.

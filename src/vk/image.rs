@@ -59,6 +59,8 @@ impl Image {
             allocation: None,
             device: Arc::clone(device),
         };
+        // SAFETY: `raw` was just created on this thread.
+        unsafe { device.name(raw, name) };
         // From here on `image`'s Drop cleans up whatever was created, on any error.
         // SAFETY: `raw` was just created from this device.
         let requirements = unsafe { device.raw.get_image_memory_requirements(raw) };
@@ -84,6 +86,8 @@ impl Image {
         // image's own.
         image.view =
             unsafe { device.raw.create_image_view(&view_info, None) }.check("vkCreateImageView")?;
+        // SAFETY: the view was just created on this thread.
+        unsafe { device.name(image.view, &format!("{name} (view)")) };
         Ok(image)
     }
 }

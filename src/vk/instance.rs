@@ -5,7 +5,7 @@ use super::error::{Check, VkError, VkResult};
 use ash::vk;
 use std::ffi::{c_void, CStr};
 use std::sync::atomic::{AtomicU32, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
 
@@ -18,15 +18,43 @@ pub struct InstanceOptions {
     pub extensions: Vec<&'static CStr>,
 }
 
-/// Counts validation warnings and errors. Shared (`Arc`) so it can be read after the
-/// instance is gone: leaks are reported while the device and instance are destroyed.
+/// Counts validation warnings and errors, and keeps the first few messages. Shared (`Arc`)
+/// so it can be read after the instance is gone: leaks are reported while the device and
+/// instance are destroyed.
 #[derive(Debug, Default)]
-pub struct ValidationCounter(AtomicU32);
+pub struct ValidationCounter {
+    count: AtomicU32,
+    first_messages: Mutex<Vec<String>>,
+}
+
+/// How many messages [`ValidationCounter::messages`] keeps (a soak run that goes wrong must
+/// not grow without bound; the first messages are the ones that explain the rest).
+const KEPT_MESSAGES: usize = 32;
 
 impl ValidationCounter {
     /// Number of warnings and errors reported so far.
     pub fn count(&self) -> u32 {
-        self.0.load(Ordering::SeqCst)
+        self.count.load(Ordering::SeqCst)
+    }
+
+    /// The first messages reported, each with the debug names of the objects and the
+    /// command-buffer labels it concerns.
+    pub fn messages(&self) -> Vec<String> {
+        self.first_messages
+            .lock()
+            .unwrap_or_else(|poison| poison.into_inner())
+            .clone()
+    }
+
+    fn record(&self, message: String) {
+        self.count.fetch_add(1, Ordering::SeqCst);
+        let mut kept = self
+            .first_messages
+            .lock()
+            .unwrap_or_else(|poison| poison.into_inner());
+        if kept.len() < KEPT_MESSAGES {
+            kept.push(message);
+        }
     }
 }
 
@@ -35,6 +63,8 @@ impl ValidationCounter {
 pub struct Instance {
     pub entry: ash::Entry,
     pub raw: ash::Instance,
+    /// Whether `VK_EXT_debug_utils` is enabled: devices then name their objects.
+    pub debug_utils: bool,
     debug: Option<DebugMessenger>,
     counter: Arc<ValidationCounter>,
 }
@@ -63,9 +93,29 @@ impl Instance {
             )));
         }
 
+        // SAFETY: a global command of a loaded entry; no layer is named.
+        let available_extensions = unsafe { entry.enumerate_instance_extension_properties(None) }
+            .check("vkEnumerateInstanceExtensionProperties")?;
+        let offered = |name: &CStr| {
+            available_extensions
+                .iter()
+                .any(|e| e.extension_name_as_c_str() == Ok(name))
+        };
         let mut layers = Vec::new();
         let mut extensions: Vec<*const i8> =
             options.extensions.iter().map(|e| e.as_ptr()).collect();
+        // Names and labels for every object, also without validation: a capture tool
+        // (RenderDoc) or profiler attached to a release build shows them.
+        let mut debug_utils = offered(ash::ext::debug_utils::NAME);
+        if debug_utils {
+            extensions.push(ash::ext::debug_utils::NAME.as_ptr());
+        }
+        // Portability drivers (MoltenVK on macOS) are listed only to instances that say they
+        // can handle a device that is not fully conformant; ash's own examples do the same.
+        let portability = offered(ash::khr::portability_enumeration::NAME);
+        if portability {
+            extensions.push(ash::khr::portability_enumeration::NAME.as_ptr());
+        }
         if options.validation {
             // SAFETY: a global command of a loaded entry; no preconditions.
             let available = unsafe { entry.enumerate_instance_layer_properties() }
@@ -77,7 +127,11 @@ impl Instance {
                 return Err(VkError::NoValidationLayer);
             }
             layers.push(VALIDATION_LAYER.as_ptr());
-            extensions.push(ash::ext::debug_utils::NAME.as_ptr());
+            // The validation layer implements the extension itself.
+            if !debug_utils {
+                extensions.push(ash::ext::debug_utils::NAME.as_ptr());
+                debug_utils = true;
+            }
         }
 
         let counter = Arc::new(ValidationCounter::default());
@@ -94,7 +148,13 @@ impl Instance {
         // Chained into instance creation too, so vkCreateInstance/vkDestroyInstance are covered.
         let mut messenger_info = messenger_create_info(&counter);
 
+        let flags = if portability {
+            vk::InstanceCreateFlags::ENUMERATE_PORTABILITY_KHR
+        } else {
+            vk::InstanceCreateFlags::empty()
+        };
         let mut create_info = vk::InstanceCreateInfo::default()
+            .flags(flags)
             .application_info(&app_info)
             .enabled_layer_names(&layers)
             .enabled_extension_names(&extensions);
@@ -143,6 +203,7 @@ impl Instance {
         Ok(Arc::new(Self {
             entry,
             raw,
+            debug_utils,
             debug,
             counter,
         }))
@@ -198,19 +259,60 @@ unsafe extern "system" fn on_validation_message(
 ) -> vk::Bool32 {
     // SAFETY: user_data is the ValidationCounter set in messenger_create_info.
     let counter = unsafe { &*(user_data as *const ValidationCounter) };
-    counter.0.fetch_add(1, Ordering::SeqCst);
-    // SAFETY: the layer passes either null or callback data valid for this call, whose
-    // message is null or NUL-terminated.
+    // SAFETY: the layer passes either null or callback data valid for this call.
     let message = unsafe { data.as_ref() }
-        // SAFETY: as above, `p_message` is null or a NUL-terminated string.
-        .and_then(|d| unsafe { d.message_as_c_str() })
-        .map(|m| m.to_string_lossy().into_owned())
+        // SAFETY: the callback data is valid for this call (above).
+        .map(|data| unsafe { describe_message(data) })
         .unwrap_or_default();
     if severity.contains(vk::DebugUtilsMessageSeverityFlagsEXT::ERROR) {
         log::error!(target: "vulkan", "{message}");
     } else {
         log::warn!(target: "vulkan", "{message}");
     }
+    counter.record(message);
     // Returning FALSE lets the call proceed, as the spec requires for non-layer callers.
     vk::FALSE
+}
+
+/// The layer's message, then the debug names of the objects it concerns and the labels open
+/// in the command buffer: `… [objects: VkBuffer "frame uniforms"] [labels: "scene pass"]`.
+///
+/// # Safety
+/// `data` is callback data as the layer passes it: its arrays hold the counts it says, and
+/// every string in it is null or NUL-terminated.
+unsafe fn describe_message(data: &vk::DebugUtilsMessengerCallbackDataEXT<'_>) -> String {
+    let text = |p: *const std::ffi::c_char| {
+        // SAFETY: the function's contract: every string is null or NUL-terminated.
+        (!p.is_null()).then(|| unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
+    };
+    let mut message = text(data.p_message).unwrap_or_default();
+    let objects: &[vk::DebugUtilsObjectNameInfoEXT<'_>] = if data.p_objects.is_null() {
+        &[]
+    } else {
+        // SAFETY: the function's contract: `object_count` objects at `p_objects`.
+        unsafe { std::slice::from_raw_parts(data.p_objects, data.object_count as usize) }
+    };
+    let named: Vec<String> = objects
+        .iter()
+        .filter_map(|o| Some(format!("{:?} {:?}", o.object_type, text(o.p_object_name)?)))
+        .collect();
+    if !named.is_empty() {
+        message += &format!(" [objects: {}]", named.join(", "));
+    }
+    let labels: &[vk::DebugUtilsLabelEXT<'_>] = if data.p_cmd_buf_labels.is_null() {
+        &[]
+    } else {
+        // SAFETY: the function's contract: `cmd_buf_label_count` labels at `p_cmd_buf_labels`.
+        unsafe {
+            std::slice::from_raw_parts(data.p_cmd_buf_labels, data.cmd_buf_label_count as usize)
+        }
+    };
+    let labels: Vec<String> = labels
+        .iter()
+        .filter_map(|l| Some(format!("{:?}", text(l.p_label_name)?)))
+        .collect();
+    if !labels.is_empty() {
+        message += &format!(" [labels: {}]", labels.join(", "));
+    }
+    message
 }

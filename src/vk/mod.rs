@@ -12,6 +12,7 @@
 pub mod barrier;
 pub mod buffer;
 pub mod commands;
+pub mod debug;
 pub mod descriptors;
 pub mod device;
 pub mod error;

@@ -16,6 +16,7 @@ pub struct PipelineLayout {
 impl PipelineLayout {
     pub fn new(
         device: &Arc<Device>,
+        name: &str,
         set_layouts: &[&DescriptorSetLayout],
         push_constants: &[vk::PushConstantRange],
     ) -> VkResult<Self> {
@@ -27,6 +28,8 @@ impl PipelineLayout {
         // caller's, which validation checks against the device limits.
         let raw = unsafe { device.raw.create_pipeline_layout(&info, None) }
             .check("vkCreatePipelineLayout")?;
+        // SAFETY: just created on this thread.
+        unsafe { device.name(raw, name) };
         Ok(Self {
             raw,
             device: Arc::clone(device),
@@ -93,6 +96,8 @@ impl Drop for PipelineLayout {
 
 /// Everything that varies between tessera's graphics pipelines.
 pub struct GraphicsPipelineDesc<'a> {
+    /// The debug name (captures and validation messages show it).
+    pub name: &'a str,
     pub layout: &'a PipelineLayout,
     /// (stage, module); every module's entry point is `main`.
     pub stages: &'a [(vk::ShaderStageFlags, &'a ShaderModule)],
@@ -192,6 +197,8 @@ impl Pipeline {
         }
         .map_err(|(_, result)| result)
         .check("vkCreateGraphicsPipelines")?;
+        // SAFETY: just created on this thread.
+        unsafe { device.name(pipelines[0], desc.name) };
         Ok(Self {
             raw: pipelines[0],
             device: Arc::clone(device),

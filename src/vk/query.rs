@@ -14,9 +14,10 @@ pub struct QueryPool {
 
 impl QueryPool {
     /// `count` timestamp queries.
-    pub fn timestamps(device: &Arc<Device>, count: u32) -> VkResult<Self> {
+    pub fn timestamps(device: &Arc<Device>, name: &str, count: u32) -> VkResult<Self> {
         Self::new(
             device,
+            name,
             vk::QueryType::TIMESTAMP,
             count,
             vk::QueryPipelineStatisticFlags::empty(),
@@ -26,13 +27,21 @@ impl QueryPool {
     /// One pipeline-statistics query counting `statistics` (needs `pipelineStatisticsQuery`).
     pub fn statistics(
         device: &Arc<Device>,
+        name: &str,
         statistics: vk::QueryPipelineStatisticFlags,
     ) -> VkResult<Self> {
-        Self::new(device, vk::QueryType::PIPELINE_STATISTICS, 1, statistics)
+        Self::new(
+            device,
+            name,
+            vk::QueryType::PIPELINE_STATISTICS,
+            1,
+            statistics,
+        )
     }
 
     fn new(
         device: &Arc<Device>,
+        name: &str,
         ty: vk::QueryType,
         count: u32,
         statistics: vk::QueryPipelineStatisticFlags,
@@ -45,6 +54,8 @@ impl QueryPool {
         // device's `pipelineStatisticsQuery`.
         let raw =
             unsafe { device.raw.create_query_pool(&info, None) }.check("vkCreateQueryPool")?;
+        // SAFETY: just created on this thread.
+        unsafe { device.name(raw, name) };
         Ok(Self {
             raw,
             count,

@@ -16,7 +16,11 @@ impl Sampler {
     /// device limit) where the device has `samplerAnisotropy`: normal maps are seen at
     /// grazing angles on curved patches, where isotropic filtering blurs the bumps away
     /// along one axis. `max_anisotropy <= 1` gives plain trilinear filtering.
-    pub fn trilinear_repeat(device: &Arc<Device>, max_anisotropy: f32) -> VkResult<Self> {
+    pub fn trilinear_repeat(
+        device: &Arc<Device>,
+        name: &str,
+        max_anisotropy: f32,
+    ) -> VkResult<Self> {
         let anisotropy = device.features.sampler_anisotropy && max_anisotropy > 1.0;
         let info = vk::SamplerCreateInfo::default()
             .mag_filter(vk::Filter::LINEAR)
@@ -36,6 +40,8 @@ impl Sampler {
         // SAFETY: anisotropy is enabled only where the device has `samplerAnisotropy`, and
         // clamped to its limit.
         let raw = unsafe { device.raw.create_sampler(&info, None) }.check("vkCreateSampler")?;
+        // SAFETY: just created on this thread.
+        unsafe { device.name(raw, name) };
         Ok(Self {
             raw,
             device: Arc::clone(device),

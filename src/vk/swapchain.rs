@@ -168,6 +168,8 @@ impl Swapchain {
         // format, usage, alpha, transform, mode); `old` is a live, unretired swapchain of the
         // same surface, which this call retires.
         let raw = unsafe { loader.create_swapchain(&info, None) }.check("vkCreateSwapchainKHR")?;
+        // SAFETY: just created on this thread.
+        unsafe { device.name(raw, "swapchain") };
         let mut swapchain = Self {
             raw,
             images: Vec::new(),
@@ -183,7 +185,9 @@ impl Swapchain {
         // SAFETY: `raw` was just created.
         swapchain.images = unsafe { swapchain.loader.get_swapchain_images(raw) }
             .check("vkGetSwapchainImagesKHR")?;
-        for &image in &swapchain.images {
+        for (i, &image) in swapchain.images.iter().enumerate() {
+            // SAFETY: the swapchain's images are objects of this device, just handed to us.
+            unsafe { device.name(image, &format!("swapchain image {i}")) };
             let view_info = vk::ImageViewCreateInfo::default()
                 .image(image)
                 .view_type(vk::ImageViewType::TYPE_2D)
@@ -198,6 +202,8 @@ impl Swapchain {
             let view = unsafe { device.raw.create_image_view(&view_info, None) }
                 .check("vkCreateImageView (swapchain)")?;
             swapchain.views.push(view);
+            // SAFETY: just created on this thread.
+            unsafe { device.name(view, &format!("swapchain image {i} (view)")) };
         }
         log::info!(
             "swapchain: {}x{} {:?} {:?}, {} images, {:?}",

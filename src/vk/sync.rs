@@ -14,7 +14,7 @@ pub struct Fence {
 
 impl Fence {
     /// `signaled` creates it already signalled, so a first wait in a frame loop returns at once.
-    pub fn new(device: &Arc<Device>, signaled: bool) -> VkResult<Self> {
+    pub fn new(device: &Arc<Device>, name: &str, signaled: bool) -> VkResult<Self> {
         let flags = if signaled {
             vk::FenceCreateFlags::SIGNALED
         } else {
@@ -27,6 +27,8 @@ impl Fence {
                 .create_fence(&vk::FenceCreateInfo::default().flags(flags), None)
         }
         .check("vkCreateFence")?;
+        // SAFETY: just created on this thread.
+        unsafe { device.name(raw, name) };
         Ok(Self {
             raw,
             device: Arc::clone(device),
@@ -71,7 +73,7 @@ pub struct Semaphore {
 }
 
 impl Semaphore {
-    pub fn new(device: &Arc<Device>) -> VkResult<Self> {
+    pub fn new(device: &Arc<Device>, name: &str) -> VkResult<Self> {
         // SAFETY: a plain create info; the device is alive.
         let raw = unsafe {
             device
@@ -79,6 +81,8 @@ impl Semaphore {
                 .create_semaphore(&vk::SemaphoreCreateInfo::default(), None)
         }
         .check("vkCreateSemaphore")?;
+        // SAFETY: just created on this thread.
+        unsafe { device.name(raw, name) };
         Ok(Self {
             raw,
             device: Arc::clone(device),
