@@ -33,10 +33,12 @@ impl FrameResources {
             ty: vk::DescriptorType::UNIFORM_BUFFER,
             descriptor_count: 1,
         }];
-        let pool = DescriptorPool::new(device, 1, &sizes)?;
-        let descriptor_set = pool.allocate(layout)?;
+        let pool = DescriptorPool::new(device, "frame descriptor pool", 1, &sizes)?;
+        let descriptor_set = pool.allocate(layout, "frame set")?;
         // Written once: the set always points at this frame's buffer, only the contents change.
-        write_uniform_buffer(device, descriptor_set, 0, &uniforms);
+        // SAFETY: the set was just allocated with the frame layout (binding 0: one uniform
+        // buffer), so no command buffer uses it yet; `uniforms` lives as long as the set.
+        unsafe { write_uniform_buffer(device, descriptor_set, 0, &uniforms) };
         Ok(Self {
             descriptor_set,
             _pool: pool,
@@ -64,5 +66,5 @@ pub fn frame_set_layout(device: &Arc<Device>) -> VkResult<DescriptorSetLayout> {
         .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
         .descriptor_count(1)
         .stage_flags(stages)];
-    DescriptorSetLayout::new(device, &binding)
+    DescriptorSetLayout::new(device, "frame set layout", &binding)
 }

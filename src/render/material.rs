@@ -91,7 +91,11 @@ pub fn material_set_layout(device: &Arc<Device>) -> VkResult<DescriptorSetLayout
             .descriptor_count(1)
             .stage_flags(vk::ShaderStageFlags::FRAGMENT)
     };
-    DescriptorSetLayout::new(device, &[binding(0), binding(1), binding(2)])
+    DescriptorSetLayout::new(
+        device,
+        "material set layout",
+        &[binding(0), binding(1), binding(2)],
+    )
 }
 
 /// A normal map and its length map, in GPU memory.
@@ -162,7 +166,7 @@ impl Materials {
             ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
             descriptor_count: 3 * count,
         }];
-        let pool = DescriptorPool::new(device, count, &sizes)?;
+        let pool = DescriptorPool::new(device, "material descriptor pool", count, &sizes)?;
 
         let mut textures = Vec::new();
         let mut base_colors = Vec::new();
@@ -180,7 +184,7 @@ impl Materials {
             // One set per encoding of the normal map: bindings 0 and 1 differ, 2 is shared.
             let mut make_set =
                 |map: Option<&NormalMapDesc>| -> VkResult<(MaterialConstants, vk::DescriptorSet)> {
-                    let set = pool.allocate(layout)?;
+                    let set = pool.allocate(layout, &format!("{} material set", object.name))?;
                     let pair = match map {
                         Some(map) => {
                             textures.push(upload_pair(device, commands, object.name, map)?);
@@ -188,30 +192,34 @@ impl Materials {
                         }
                         None => &flat,
                     };
-                    write_combined_image_sampler(
-                        device,
-                        set,
-                        0,
-                        pair.normal.view,
-                        pair.sampler.raw,
-                    );
-                    write_combined_image_sampler(
-                        device,
-                        set,
-                        1,
-                        pair.lengths.view,
-                        pair.sampler.raw,
-                    );
-                    write_combined_image_sampler(
-                        device,
-                        set,
-                        2,
-                        albedo.image.view,
-                        albedo.sampler.raw,
-                    );
-                    let constants =
-                        MaterialConstants::new(object.material, map.map(NormalMapDesc::mapping))
-                            .with_base_color_texture(object.base_color.is_some());
+                    // SAFETY: the set was just allocated with the material layout (bindings 0-2:
+                    // one combined image sampler each) and is used by no command buffer yet;
+                    // the views and samplers are kept by `Materials` as long as its sets.
+                    unsafe {
+                        write_combined_image_sampler(
+                            device,
+                            set,
+                            0,
+                            pair.normal.view,
+                            pair.sampler.raw,
+                        );
+                        write_combined_image_sampler(
+                            device,
+                            set,
+                            1,
+                            pair.lengths.view,
+                            pair.sampler.raw,
+                        );
+                        write_combined_image_sampler(
+                            device,
+                            set,
+                            2,
+                            albedo.image.view,
+                            albedo.sampler.raw,
+                        );
+                    }
+                    let constants = MaterialConstants::new(object.material, map.map(NormalMapDesc::mapping))
+                        .with_base_color_texture(object.base_color.is_some());
                     Ok((constants, set))
                 };
             let (main_constants, main_set) = make_set(object.normal_map)?;
@@ -326,7 +334,11 @@ fn upload_base_color(
             levels: &levels,
         },
     )?;
-    let sampler = Sampler::trilinear_repeat(device, texture.max_anisotropy)?;
+    let sampler = Sampler::trilinear_repeat(
+        device,
+        &format!("{name} base colour sampler"),
+        texture.max_anisotropy,
+    )?;
     Ok(BaseColorTexture { image, sampler })
 }
 
@@ -361,7 +373,11 @@ fn upload_pair(
         },
     )?;
     // One sampler per texture pair: filtering is a property of the material's map.
-    let sampler = Sampler::trilinear_repeat(device, map.max_anisotropy)?;
+    let sampler = Sampler::trilinear_repeat(
+        device,
+        &format!("{name} normal map sampler"),
+        map.max_anisotropy,
+    )?;
     Ok(MaterialTextures {
         normal,
         lengths,

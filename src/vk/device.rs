@@ -1,6 +1,7 @@
 //! Physical-device choice, the logical device, its one graphics queue, and the memory
 //! allocator that lives and dies with it.
 
+use super::debug::DebugNames;
 use super::error::{Check, VkError, VkResult};
 use super::instance::Instance;
 use ash::vk;
@@ -52,6 +53,8 @@ pub struct Device {
     pub info: PhysicalDeviceInfo,
     pub limits: vk::PhysicalDeviceLimits,
     pub features: OptionalFeatures,
+    /// Object names and command-buffer labels (no-ops without `VK_EXT_debug_utils`).
+    pub debug: DebugNames,
     allocator: ManuallyDrop<Mutex<Allocator>>,
     // Declared last: dropped after `Drop::drop` has destroyed the device.
     pub instance: Arc<Instance>,
@@ -61,6 +64,7 @@ pub struct Device {
 pub fn list_physical_devices(
     instance: &Instance,
 ) -> VkResult<Vec<(vk::PhysicalDevice, PhysicalDeviceInfo)>> {
+    // SAFETY: the instance is live for the borrow; enumeration has no other precondition.
     let devices =
         unsafe { instance.raw.enumerate_physical_devices() }.check("vkEnumeratePhysicalDevices")?;
     Ok(devices
@@ -73,6 +77,8 @@ pub fn list_physical_devices(
 fn describe(instance: &Instance, physical: vk::PhysicalDevice, index: usize) -> PhysicalDeviceInfo {
     let mut driver = vk::PhysicalDeviceDriverProperties::default();
     let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver);
+    // SAFETY: `physical` came from this instance's enumeration; the chain holds one valid
+    // struct (driver properties are core in Vulkan 1.2, and the instance asks for 1.3).
     unsafe {
         instance
             .raw
@@ -102,6 +108,7 @@ fn describe(instance: &Instance, physical: vk::PhysicalDevice, index: usize) -> 
 }
 
 fn graphics_queue_family(instance: &Instance, physical: vk::PhysicalDevice) -> Option<u32> {
+    // SAFETY: `physical` came from this instance's enumeration.
     let families = unsafe {
         instance
             .raw
@@ -172,6 +179,7 @@ impl Device {
         let queue_family =
             graphics_queue_family(instance, physical).expect("usable implies a graphics queue");
 
+        // SAFETY: `physical` came from this instance's enumeration.
         let supported = unsafe { instance.raw.get_physical_device_features(physical) };
         let features = OptionalFeatures {
             tessellation_shader: supported.tessellation_shader == vk::TRUE,
@@ -196,17 +204,37 @@ impl Device {
         let queue_info = [vk::DeviceQueueCreateInfo::default()
             .queue_family_index(queue_family)
             .queue_priorities(&priorities)];
-        let extension_names: Vec<*const i8> = extensions.iter().map(|e| e.as_ptr()).collect();
+        let mut extension_names: Vec<*const i8> = extensions.iter().map(|e| e.as_ptr()).collect();
+        // A portability driver (MoltenVK) must be told that we know it is one.
+        // SAFETY: `physical` came from this instance's enumeration.
+        let device_extensions =
+            unsafe { instance.raw.enumerate_device_extension_properties(physical) }
+                .check("vkEnumerateDeviceExtensionProperties")?;
+        if device_extensions
+            .iter()
+            .any(|e| e.extension_name_as_c_str() == Ok(ash::khr::portability_subset::NAME))
+        {
+            extension_names.push(ash::khr::portability_subset::NAME.as_ptr());
+        }
         let create_info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queue_info)
             .enabled_extension_names(&extension_names)
             .enabled_features(&enabled)
             .push_next(&mut vulkan13);
+        // SAFETY: every feature enabled was reported supported above (the 1.3 ones are required
+        // by 1.3); the extensions are ones the caller checked; one queue of a graphics family.
         let raw = unsafe { instance.raw.create_device(physical, &create_info, None) }
             .check("vkCreateDevice")?;
+        // SAFETY: queue 0 of `queue_family` was requested in `queue_info`.
         let queue = unsafe { raw.get_device_queue(queue_family, 0) };
+        // SAFETY: `physical` came from this instance's enumeration.
         let limits = unsafe { instance.raw.get_physical_device_properties(physical) }.limits;
 
+        let debug = DebugNames::new(
+            instance
+                .debug_utils
+                .then(|| ash::ext::debug_utils::Device::new(&instance.raw, &raw)),
+        );
         let allocator = Allocator::new(&AllocatorCreateDesc {
             instance: instance.raw.clone(),
             device: raw.clone(),
@@ -218,6 +246,7 @@ impl Device {
         let allocator = match allocator {
             Ok(allocator) => allocator,
             Err(err) => {
+                // SAFETY: nothing has been created from the device yet.
                 unsafe { raw.destroy_device(None) };
                 return Err(VkError::Memory {
                     what: "the allocator".into(),
@@ -241,9 +270,19 @@ impl Device {
             info,
             limits,
             features,
+            debug,
             allocator: ManuallyDrop::new(Mutex::new(allocator)),
             instance: Arc::clone(instance),
         }))
+    }
+
+    /// Names `handle` (an object of this device) for debuggers and validation messages.
+    ///
+    /// # Safety
+    /// As [`DebugNames::name`]: a live object of this device, used by no other thread now.
+    pub unsafe fn name<H: vk::Handle>(&self, handle: H, name: &str) {
+        // SAFETY: the caller's contract.
+        unsafe { self.debug.name(handle, name) };
     }
 
     /// Sub-allocates memory for a resource with the given requirements.
@@ -313,6 +352,7 @@ impl Device {
 
     /// Format properties, for choosing formats (sRGB targets, depth, BC5) at run time.
     pub fn format_properties(&self, format: vk::Format) -> vk::FormatProperties {
+        // SAFETY: `physical` belongs to the instance this device holds alive.
         unsafe {
             self.instance
                 .raw

@@ -16,6 +16,7 @@ pub struct PipelineLayout {
 impl PipelineLayout {
     pub fn new(
         device: &Arc<Device>,
+        name: &str,
         set_layouts: &[&DescriptorSetLayout],
         push_constants: &[vk::PushConstantRange],
     ) -> VkResult<Self> {
@@ -23,8 +24,12 @@ impl PipelineLayout {
         let info = vk::PipelineLayoutCreateInfo::default()
             .set_layouts(&sets)
             .push_constant_ranges(push_constants);
+        // SAFETY: the set layouts are live (borrowed for the call); the push ranges are the
+        // caller's, which validation checks against the device limits.
         let raw = unsafe { device.raw.create_pipeline_layout(&info, None) }
             .check("vkCreatePipelineLayout")?;
+        // SAFETY: just created on this thread.
+        unsafe { device.name(raw, name) };
         Ok(Self {
             raw,
             device: Arc::clone(device),
@@ -34,13 +39,19 @@ impl PipelineLayout {
 
 impl PipelineLayout {
     /// Binds `set` at set number `index` for graphics pipelines of this layout.
-    pub fn bind_set(
+    ///
+    /// # Safety
+    /// `cmd` is a command buffer of `device` in the recording state; `set` is a live set whose
+    /// layout is this layout's set `index`, and it (and what it points at) stays alive and
+    /// unchanged until `cmd` has finished executing.
+    pub unsafe fn bind_set(
         &self,
         device: &Device,
         cmd: vk::CommandBuffer,
         index: u32,
         set: vk::DescriptorSet,
     ) {
+        // SAFETY: the caller's contract.
         unsafe {
             device.raw.cmd_bind_descriptor_sets(
                 cmd,
@@ -54,7 +65,11 @@ impl PipelineLayout {
     }
 
     /// Writes push constants for `stages` at `offset` (a range this layout declared).
-    pub fn push(
+    ///
+    /// # Safety
+    /// `cmd` is a command buffer of `device` in the recording state, and `offset..offset +
+    /// bytes.len()` lies in ranges this layout declared for exactly `stages`.
+    pub unsafe fn push(
         &self,
         device: &Device,
         cmd: vk::CommandBuffer,
@@ -62,6 +77,7 @@ impl PipelineLayout {
         offset: u32,
         bytes: &[u8],
     ) {
+        // SAFETY: the caller's contract.
         unsafe {
             device
                 .raw
@@ -72,12 +88,16 @@ impl PipelineLayout {
 
 impl Drop for PipelineLayout {
     fn drop(&mut self) {
+        // SAFETY: a layout may be destroyed once no command buffer is being recorded with it;
+        // owners drop it with the pipelines after the last frame has finished.
         unsafe { self.device.raw.destroy_pipeline_layout(self.raw, None) };
     }
 }
 
 /// Everything that varies between tessera's graphics pipelines.
 pub struct GraphicsPipelineDesc<'a> {
+    /// The debug name (captures and validation messages show it).
+    pub name: &'a str,
     pub layout: &'a PipelineLayout,
     /// (stage, module); every module's entry point is `main`.
     pub stages: &'a [(vk::ShaderStageFlags, &'a ShaderModule)],
@@ -167,6 +187,9 @@ impl Pipeline {
         if desc.topology == vk::PrimitiveTopology::PATCH_LIST {
             info = info.tessellation_state(&tessellation);
         }
+        // SAFETY: every pointer in `info` (stages, states, the rendering chain) lives on this
+        // stack frame; the modules and layout are live; tessellation state is given exactly
+        // when the topology is a patch list.
         let pipelines = unsafe {
             device
                 .raw
@@ -174,6 +197,8 @@ impl Pipeline {
         }
         .map_err(|(_, result)| result)
         .check("vkCreateGraphicsPipelines")?;
+        // SAFETY: just created on this thread.
+        unsafe { device.name(pipelines[0], desc.name) };
         Ok(Self {
             raw: pipelines[0],
             device: Arc::clone(device),
@@ -183,7 +208,12 @@ impl Pipeline {
 
 impl Pipeline {
     /// Binds this graphics pipeline.
-    pub fn bind(&self, device: &Device, cmd: vk::CommandBuffer) {
+    ///
+    /// # Safety
+    /// `cmd` is a command buffer of `device` in the recording state, and the pipeline stays
+    /// alive until `cmd` has finished executing.
+    pub unsafe fn bind(&self, device: &Device, cmd: vk::CommandBuffer) {
+        // SAFETY: the caller's contract.
         unsafe {
             device
                 .raw
@@ -194,6 +224,7 @@ impl Pipeline {
 
 impl Drop for Pipeline {
     fn drop(&mut self) {
+        // SAFETY: owners drop pipelines after the last command buffer using them has finished.
         unsafe { self.device.raw.destroy_pipeline(self.raw, None) };
     }
 }
