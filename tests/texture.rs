@@ -376,7 +376,7 @@ fn u64_at(b: &[u8], at: usize) -> u64 {
 fn ktx2_round_trip_and_layout() {
     for (format, vk, model, align) in [
         (NormalFormat::Rg8, 16, 1, 4),
-        (NormalFormat::Bc5, 143, 132, 16),
+        (NormalFormat::Bc5, 141, 132, 16),
     ] {
         let tex = sample_texture(format);
         let file = ktx2::write(&tex).unwrap();

@@ -47,7 +47,7 @@ pub enum Ktx2Error {
         need: u64,
         have: u64,
     },
-    #[error("KTX2 vkFormat {0} is not supported (only R8G8_UNORM = 16 and BC5_UNORM_BLOCK = 143)")]
+    #[error("KTX2 vkFormat {0} is not supported (only R8G8_UNORM = 16 and BC5_UNORM_BLOCK = 141)")]
     UnsupportedFormat(u32),
     #[error("KTX2 {what} is {value}, expected {expected}")]
     BadField {

@@ -21,14 +21,14 @@ impl NormalFormat {
     pub fn vk_format(self) -> u32 {
         match self {
             NormalFormat::Rg8 => 16,
-            NormalFormat::Bc5 => 143,
+            NormalFormat::Bc5 => 141,
         }
     }
 
     pub fn from_vk_format(value: u32) -> Option<Self> {
         match value {
             16 => Some(NormalFormat::Rg8),
-            143 => Some(NormalFormat::Bc5),
+            141 => Some(NormalFormat::Bc5),
             _ => None,
         }
     }
