@@ -9,10 +9,13 @@
 //! - `tessera export` output loads back and renders the same image as the patches.
 
 mod common;
+#[path = "support/gltf_writer.rs"]
+mod gltf_writer;
 
 use ash::vk;
 use common::{compare, gpu, linear_to_srgb8, save_failure_images, srgb_to_linear};
 use glam::{DVec3, Vec3};
+use gltf_writer::{glb, png, Writer};
 use std::path::{Path, PathBuf};
 use tessera::app::gltf_load::{self, GltfOptions};
 use tessera::app::normal_source::StorageFormat;
@@ -23,126 +26,6 @@ use tessera::geometry::tangents::{
 };
 use tessera::geometry::{tessellate, BezierPatch};
 use tessera::render::OffscreenRenderer;
-
-// ---------------------------------------------------------------------------------------------
-// A tiny glTF writer: JSON by hand, one buffer.
-
-#[derive(Default)]
-struct Writer {
-    bin: Vec<u8>,
-    views: Vec<String>,
-    accessors: Vec<String>,
-}
-
-impl Writer {
-    fn view(&mut self, bytes: &[u8], stride: Option<usize>) -> usize {
-        while self.bin.len() % 4 != 0 {
-            self.bin.push(0);
-        }
-        let offset = self.bin.len();
-        self.bin.extend_from_slice(bytes);
-        let stride = stride.map_or(String::new(), |s| format!(",\"byteStride\":{s}"));
-        self.views.push(format!(
-            "{{\"buffer\":0,\"byteOffset\":{offset},\"byteLength\":{}{stride}}}",
-            bytes.len()
-        ));
-        self.views.len() - 1
-    }
-
-    fn floats<const N: usize>(&mut self, data: &[[f32; N]], type_: &str) -> usize {
-        let bytes: Vec<u8> = data
-            .iter()
-            .flatten()
-            .flat_map(|f| f.to_le_bytes())
-            .collect();
-        let view = self.view(&bytes, None);
-        let bounds = if type_ == "VEC3" {
-            let lo: Vec<String> = (0..N)
-                .map(|c| {
-                    data.iter()
-                        .map(|v| v[c])
-                        .fold(f32::MAX, f32::min)
-                        .to_string()
-                })
-                .collect();
-            let hi: Vec<String> = (0..N)
-                .map(|c| {
-                    data.iter()
-                        .map(|v| v[c])
-                        .fold(f32::MIN, f32::max)
-                        .to_string()
-                })
-                .collect();
-            format!(",\"min\":[{}],\"max\":[{}]", lo.join(","), hi.join(","))
-        } else {
-            String::new()
-        };
-        self.accessors.push(format!(
-            "{{\"bufferView\":{view},\"componentType\":5126,\"count\":{},\"type\":\"{type_}\"{bounds}}}",
-            data.len()
-        ));
-        self.accessors.len() - 1
-    }
-
-    fn indices(&mut self, data: &[u16]) -> usize {
-        let bytes: Vec<u8> = data.iter().flat_map(|i| i.to_le_bytes()).collect();
-        let view = self.view(&bytes, None);
-        self.accessors.push(format!(
-            "{{\"bufferView\":{view},\"componentType\":5123,\"count\":{},\"type\":\"SCALAR\"}}",
-            data.len()
-        ));
-        self.accessors.len() - 1
-    }
-
-    /// The JSON document; `rest` holds the other top-level members (meshes, nodes, ...).
-    fn json(&self, buffer_uri: Option<&str>, rest: &str) -> String {
-        let uri = buffer_uri.map_or(String::new(), |u| format!(",\"uri\":\"{u}\""));
-        format!(
-            "{{\"asset\":{{\"version\":\"2.0\"}},\"buffers\":[{{\"byteLength\":{}{uri}}}],\
-             \"bufferViews\":[{}],\"accessors\":[{}],{rest}}}",
-            self.bin.len(),
-            self.views.join(","),
-            self.accessors.join(",")
-        )
-    }
-
-    fn glb(&self, rest: &str) -> Vec<u8> {
-        glb(self.json(None, rest).as_bytes(), &self.bin)
-    }
-}
-
-fn glb(json: &[u8], bin: &[u8]) -> Vec<u8> {
-    let pad = |v: &[u8], fill: u8| {
-        let mut v = v.to_vec();
-        while v.len() % 4 != 0 {
-            v.push(fill);
-        }
-        v
-    };
-    let (json, bin) = (pad(json, b' '), pad(bin, 0));
-    let mut out = b"glTF".to_vec();
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&((28 + json.len() + bin.len()) as u32).to_le_bytes());
-    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
-    out.extend_from_slice(&0x4E4F_534Au32.to_le_bytes());
-    out.extend_from_slice(&json);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(&0x004E_4942u32.to_le_bytes());
-    out.extend_from_slice(&bin);
-    out
-}
-
-fn png(width: u32, height: u32, rgb: [u8; 3]) -> Vec<u8> {
-    let image = image::RgbImage::from_pixel(width, height, image::Rgb(rgb));
-    let mut bytes = Vec::new();
-    image
-        .write_to(
-            &mut std::io::Cursor::new(&mut bytes),
-            image::ImageFormat::Png,
-        )
-        .expect("encode png");
-    bytes
-}
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("tessera-gltf-{}-{name}", std::process::id()));

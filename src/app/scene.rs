@@ -630,6 +630,9 @@ fn load_gltf(
             model.skipped.join("; ")
         );
     }
+    for warning in &model.warnings {
+        log::warn!("{file}: object '{object}': gltf '{spec}': {warning}");
+    }
     if model.primitives.is_empty() {
         log::warn!("{file}: object '{object}': gltf '{spec}' has nothing to draw");
     }

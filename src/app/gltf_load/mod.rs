@@ -6,10 +6,14 @@
 //! `scale`). Y-up glTF data becomes tessera's Z-up world by +90° about X: the inverse of the −90° that
 //! `app::export` puts on each node, so an exported file loads back to the exact vertices it came from.
 //!
-//! What is not: primitive modes other than TRIANGLES, skins, morph targets, vertex colours, textures on
-//! texture coordinate sets other than 0, images the `image` build cannot decode (tessera reads PNG
-//! only), and files with `extensionsRequired`. Each such primitive (or file) is skipped and named in
-//! one warning line: drawing it without what it asks for would draw it wrong. Metallic-roughness,
+//! Images are PNG or JPEG (baseline and progressive). An image that cannot be decoded (another
+//! format, or damaged data) is one warning naming it, and every texture that uses it falls back to
+//! none (the base colour factor alone, the vertex normals): the primitive is still drawn.
+//!
+//! What is not drawn: primitive modes other than TRIANGLES, skins, morph targets, vertex colours,
+//! textures on texture coordinate sets other than 0, and files with `extensionsRequired`. Each such
+//! primitive (or file) is skipped and named in one warning line: drawing it without what it asks
+//! for would draw it wrong. Metallic-roughness,
 //! emission, occlusion, alpha modes and sampler wrap modes are ignored: tessera's lighting is the
 //! lecture's Blinn–Phong, with `specular`, `shininess` and `ambient` from the scene file.
 //!
@@ -32,6 +36,7 @@ use gltf::json::validation::Checked;
 use gltf::json::Root;
 use std::collections::HashMap;
 use std::path::Path;
+use std::sync::Arc;
 
 use super::input_file::{self, MAX_IMAGE_DIMENSION};
 use super::normal_source::{NormalMapSpec, NormalSource, StorageFormat};
@@ -64,6 +69,9 @@ pub struct GltfModel {
     pub primitives: Vec<GltfPrimitive>,
     /// One entry per skipped primitive (or the whole file), e.g. "mesh 2 primitive 0: mode LINES".
     pub skipped: Vec<String>,
+    /// What is drawn differently from the file, one line each: an image that cannot be decoded
+    /// is named once, however many textures use it.
+    pub warnings: Vec<String>,
 }
 
 /// One primitive: a world-space (Z-up) mesh with its material.
@@ -102,7 +110,7 @@ pub fn load_bytes(
 ) -> Result<GltfModel, String> {
     let one_line = |s: &str| input_file::escape_controls(s).into_owned();
     let mut model = parse(bytes, base_dir, options).map_err(|e| one_line(&e))?;
-    for why in &mut model.skipped {
+    for why in model.skipped.iter_mut().chain(&mut model.warnings) {
         *why = one_line(why);
     }
     Ok(model)
@@ -124,6 +132,7 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
                 "the whole file: required extensions {} are not supported",
                 root.extensions_required.join(", ")
             )],
+            warnings: Vec::new(),
         });
     }
     let buffers = access::load_buffers(&root, container.bin, base_dir)?;
@@ -136,6 +145,7 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
         out: GltfModel {
             primitives: Vec::new(),
             skipped: Vec::new(),
+            warnings: Vec::new(),
         },
         total_vertices: 0,
     };
@@ -143,8 +153,8 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
     Ok(loader.out)
 }
 
-/// A decoded image, or why it cannot be used (a format this build does not decode).
-type ImageResult = Result<image::DynamicImage, String>;
+/// A decoded image, or `None` where it cannot be decoded (its textures fall back to none).
+type DecodedImage = Option<Arc<image::DynamicImage>>;
 
 struct Loader<'a> {
     root: &'a Root,
@@ -152,7 +162,7 @@ struct Loader<'a> {
     base_dir: &'a Path,
     options: &'a GltfOptions,
     /// Decoded once per image index, however many materials use it.
-    images: HashMap<usize, ImageResult>,
+    images: HashMap<usize, DecodedImage>,
     out: GltfModel,
     total_vertices: usize,
 }
@@ -328,12 +338,12 @@ impl Loader<'_> {
                 }
             }
         }
+        // An image that cannot be decoded leaves its texture out (warned once per image).
         let base_color = match base_info {
             None => None,
-            Some((t, _)) => match self.texture_image(t)? {
-                Ok(image) => Some(base_color_desc(&image.to_rgba8())),
-                Err(why) => skip!("base colour texture: {why}"),
-            },
+            Some((t, _)) => self
+                .texture_image(t)?
+                .map(|image| base_color_desc(&image.to_rgba8())),
         };
         let normal_map = match normal_info {
             None => None,
@@ -342,8 +352,8 @@ impl Loader<'_> {
                     return Err(format!("normalTexture scale {scale} is not finite"));
                 }
                 match self.texture_image(t)? {
-                    Ok(image) => Some(self.normal_map(t, &image, scale)?),
-                    Err(why) => skip!("normal texture: {why}"),
+                    Some(image) => Some(self.normal_map(t, &image, scale)?),
+                    None => None,
                 }
             }
         };
@@ -503,9 +513,9 @@ impl Loader<'_> {
         }))
     }
 
-    /// The decoded image of texture `t`: `Err` for a malformed file, `Ok(Err)` for a format this
-    /// build cannot decode (the primitive is skipped).
-    fn texture_image(&mut self, t: usize) -> Result<ImageResult, String> {
+    /// The decoded image of texture `t`: `Err` for a malformed file, `Ok(None)` for an image that
+    /// cannot be decoded, which is warned about the first time it is asked for.
+    fn texture_image(&mut self, t: usize) -> Result<DecodedImage, String> {
         let texture = self
             .root
             .textures
@@ -529,7 +539,20 @@ impl Loader<'_> {
                 .to_vec(),
             (None, None) => return Err(format!("image {i} has neither uri nor bufferView")),
         };
-        let decoded = decode_image(&bytes).map_err(|e| format!("image {i}: {e}"))?;
+        let decoded = match decode_image(&bytes).map_err(|e| format!("image {i}: {e}"))? {
+            Ok(image) => Some(Arc::new(image)),
+            Err(why) => {
+                let name = match (&image.uri, image.buffer_view) {
+                    (Some(uri), _) if uri.starts_with("data:") => "a data: URI".to_string(),
+                    (Some(uri), _) => format!("'{uri}'"),
+                    (None, view) => format!("bufferView {}", view.map_or(0, |v| v.value())),
+                };
+                self.out.warnings.push(format!(
+                    "image {i} ({name}) cannot be decoded: {why}; its textures are left out"
+                ));
+                None
+            }
+        };
         self.images.insert(i, decoded.clone());
         Ok(decoded)
     }
@@ -572,24 +595,26 @@ impl Loader<'_> {
 }
 
 /// Decodes with size and allocation limits, so a hostile header cannot ask for gigabytes.
-/// `Err`: a broken or oversized image (the file is bad). `Ok(Err)`: a format this build does not
-/// decode (the primitive is skipped).
-fn decode_image(bytes: &[u8]) -> Result<ImageResult, String> {
+/// `Err`: an image beyond the size limits (the file is refused). `Ok(Err)`: an image this build
+/// cannot decode, a format other than PNG and JPEG or damaged data (its textures are left out).
+fn decode_image(bytes: &[u8]) -> Result<Result<image::DynamicImage, String>, String> {
     let reader = input_file::image_reader(bytes).map_err(|e| e.to_string())?;
     if reader.format().is_none() {
         let magic: Vec<String> = bytes.iter().take(4).map(|b| format!("{b:02x}")).collect();
         return Ok(Err(format!(
-            "unknown image format (first bytes {}); tessera decodes PNG",
+            "unknown image format (first bytes {}); tessera decodes PNG and JPEG",
             magic.join(" ")
         )));
     }
     match reader.decode() {
         Ok(image) => Ok(Ok(image)),
-        Err(image::ImageError::Unsupported(e)) => Ok(Err(format!("{e} (tessera decodes PNG)"))),
+        Err(image::ImageError::Unsupported(e)) => {
+            Ok(Err(format!("{e} (tessera decodes PNG and JPEG)")))
+        }
         Err(e @ image::ImageError::Limits(_)) => Err(format!(
             "{e} (at most {MAX_IMAGE_DIMENSION}x{MAX_IMAGE_DIMENSION} pixels)"
         )),
-        Err(e) => Err(e.to_string()),
+        Err(e) => Ok(Err(e.to_string())),
     }
 }
 

@@ -1,0 +1,277 @@
+//! Real glTF content, each feature on a crafted file whose image is computable: a row of flat unit
+//! quads facing the camera (tessera +Z), an orthographic camera looking straight down, one point
+//! light, NEAREST-sized flat textures, so every pixel is DESIGN.md's formula on known albedo and
+//! normal (or a known colour) and is compared per pixel.
+
+mod common;
+#[path = "support/gltf_writer.rs"]
+mod gltf_writer;
+
+use ash::vk;
+use common::{compare, gpu, linear_to_srgb8, save_failure_images, srgb_to_linear, Gpu};
+use glam::DVec3;
+use gltf_writer::Writer;
+use std::path::{Path, PathBuf};
+use tessera::app::scene::Scene;
+use tessera::app::{prepare, DeviceSupport};
+use tessera::render::{OffscreenRenderer, SceneDesc};
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!(
+        "tessera-gltf-content-{}-{name}",
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create scratch dir");
+    dir
+}
+
+fn asset(name: &str) -> Vec<u8> {
+    std::fs::read(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/assets")
+            .join(name),
+    )
+    .unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+// ---------------------------------------------------------------------------------------------
+// The row of quads.
+
+/// Pixels per world unit: each quad is `PX × PX` pixels.
+const PX: u32 = 24;
+const LIGHT: ([f64; 3], [f64; 3]) = ([0.7, 0.4, 2.5], [1.0, 0.95, 0.9]);
+const SPECULAR: f64 = 0.3;
+const SHININESS: f64 = 16.0;
+const AMBIENT: f64 = 0.1;
+
+/// glTF (Y-up) coordinates of a tessera (Z-up) point: the inverse of the loader's +90° about X.
+fn to_gltf(p: [f32; 3]) -> [f32; 3] {
+    [p[0], p[2], -p[1]]
+}
+
+/// The world x range of quad `k` of `n`: the row is centred on x = 0.
+fn quad_x0(k: usize, n: usize) -> f32 {
+    k as f32 - n as f32 / 2.0
+}
+
+/// Quad `k` of `n` (y ∈ [−0.5, 0.5], z = 0, counter-clockwise seen from +Z) as a primitive with
+/// `material`, its accessors added to `w`. Texture coordinates: s = x − x0, t = 0.5 − y (t = 0
+/// at the image's top), so the tangent is +X and the bitangent +Y.
+fn quad(w: &mut Writer, k: usize, n: usize, material: usize) -> String {
+    let x0 = quad_x0(k, n);
+    let corners = [[0.0, -0.5], [1.0, -0.5], [1.0, 0.5], [0.0, 0.5]];
+    let p: Vec<[f32; 3]> = corners
+        .iter()
+        .map(|[x, y]| to_gltf([x0 + x, *y, 0.0]))
+        .collect();
+    let st: Vec<[f32; 2]> = corners.iter().map(|[x, y]| [*x, 0.5 - y]).collect();
+    let p = w.floats(&p, "VEC3");
+    let nrm = w.floats(&[[0.0, 1.0, 0.0]; 4], "VEC3");
+    let t = w.floats(&st, "VEC2");
+    let i = w.indices(&[0, 1, 2, 0, 2, 3]);
+    format!(
+        "{{\"attributes\":{{\"POSITION\":{p},\"NORMAL\":{nrm},\"TEXCOORD_0\":{t}}},\"indices\":{i},\"material\":{material}}}"
+    )
+}
+
+/// The scene file around a model `file` in `dir`: the camera and light over the row.
+fn write_scene(dir: &Path, file: &str, extra_object_keys: &str) -> PathBuf {
+    let ([lx, ly, lz], [r, g, b]) = LIGHT;
+    let text = format!(
+        "background = [0, 0, 0]\n[camera]\nposition = [0, 0, 4]\ntarget = [0, 0, 0]\nup = [0, 1, 0]\n\
+         projection = \"orthographic\"\nheight = 1\nnear = 0.5\nfar = 10\n\
+         [[light]]\nposition = [{lx}, {ly}, {lz}]\ncolor = [{r}, {g}, {b}]\n\
+         [[object]]\nname = \"row\"\ngltf = \"{file}\"\nnormal_format = \"rg8\"\ntoksvig = false\n\
+         specular = {SPECULAR}\nshininess = {SHININESS}\nambient = {AMBIENT}\n{extra_object_keys}"
+    );
+    let path = dir.join("scene.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// Renders the scene at `n × PX` by `PX` pixels (1× MSAA).
+fn render(gpu: &Gpu, scene: &Path, n: usize) -> (SceneDesc, image::RgbaImage) {
+    let scene = Scene::load(scene).unwrap_or_else(|e| panic!("{e}"));
+    let desc = prepare(&scene, DeviceSupport::of(&gpu.device)).expect("prepare");
+    let mut renderer = OffscreenRenderer::new(
+        &gpu.device,
+        &desc,
+        vk::Extent2D {
+            width: n as u32 * PX,
+            height: PX,
+        },
+        vk::SampleCountFlags::TYPE_1,
+    )
+    .expect("renderer");
+    let image = renderer.render(&desc).expect("render");
+    drop(renderer);
+    (desc, image)
+}
+
+/// The world point at the centre of pixel (i, j) of an `n`-quad row image.
+fn pixel_point(i: u32, j: u32, n: usize) -> DVec3 {
+    let px = f64::from(PX);
+    DVec3::new(
+        -(n as f64) / 2.0 + (f64::from(i) + 0.5) / px,
+        0.5 - (f64::from(j) + 0.5) / px,
+        0.0,
+    )
+}
+
+/// DESIGN.md's formula with the scene's light and material keys.
+fn shade(p: DVec3, n: DVec3, albedo: DVec3) -> DVec3 {
+    common::Shading {
+        // The shader takes the view vector from the camera position, orthographic or not.
+        camera: DVec3::new(0.0, 0.0, 4.0),
+        lights: vec![(DVec3::from_array(LIGHT.0), DVec3::from_array(LIGHT.1))],
+        albedo,
+        specular: SPECULAR,
+        shininess: SHININESS,
+        ambient: AMBIENT,
+    }
+    .color(p, n)
+}
+
+/// Compares `actual` with the linear colour `expected(point, quad index)` at every pixel; on a
+/// miss saves the images and panics.
+fn assert_pixels(
+    name: &str,
+    actual: &image::RgbaImage,
+    n: usize,
+    tolerance: u8,
+    expected: impl Fn(DVec3, usize) -> DVec3,
+) {
+    let mut reference = image::RgbaImage::new(actual.width(), actual.height());
+    for (i, j, pixel) in reference.enumerate_pixels_mut() {
+        let p = pixel_point(i, j, n);
+        let k = (i / PX) as usize;
+        let c = expected(p, k);
+        *pixel = image::Rgba([
+            linear_to_srgb8(c.x),
+            linear_to_srgb8(c.y),
+            linear_to_srgb8(c.z),
+            255,
+        ]);
+    }
+    let (difference, diff) = compare(actual, &reference, tolerance);
+    println!("{name}: {difference:?}");
+    if difference.max > tolerance {
+        let out = save_failure_images(name, actual, &diff);
+        reference
+            .save(out.join(format!("{name}.expected.png")))
+            .unwrap();
+        panic!(
+            "{name}: pixels deviate by up to {} levels; images in {}",
+            difference.max,
+            out.display()
+        );
+    }
+}
+
+fn srgb(rgb: [u8; 3]) -> DVec3 {
+    DVec3::new(
+        srgb_to_linear(rgb[0]),
+        srgb_to_linear(rgb[1]),
+        srgb_to_linear(rgb[2]),
+    )
+}
+
+// ---------------------------------------------------------------------------------------------
+// JPEG textures, and an image that cannot be decoded.
+
+/// What libjpeg-turbo's `djpeg` decodes the vendored JPEGs to (tests/assets/README.md).
+const BASELINE_TEXEL: [u8; 3] = [200, 120, 61];
+const PROGRESSIVE_TEXEL: [u8; 3] = [90, 160, 211];
+const NORMAL_TEXEL: [u8; 3] = [166, 103, 246];
+const FALLBACK_FACTOR: [f64; 3] = [0.5, 0.25, 0.75];
+
+/// Four quads: a baseline JPEG base colour, a progressive JPEG base colour, a progressive JPEG
+/// normal map, and a material whose base colour *and* normal textures name one image that is not
+/// an image at all (drawn with its factor and vertex normal, one warning).
+#[test]
+fn jpeg_textures_draw_and_an_undecodable_image_falls_back() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("jpeg");
+    for name in [
+        "base-baseline.jpg",
+        "base-progressive.jpg",
+        "normal-progressive.jpg",
+    ] {
+        let bytes = asset(&format!("jpeg/{name}"));
+        // The files are what their names say: SOF0 (baseline) or SOF2 (progressive).
+        let marker: &[u8] = if name.contains("progressive") {
+            &[0xFF, 0xC2]
+        } else {
+            &[0xFF, 0xC0]
+        };
+        assert!(bytes.windows(2).any(|w| w == marker), "{name}");
+        std::fs::write(dir.join(name), bytes).unwrap();
+    }
+    std::fs::write(dir.join("broken.webp"), b"RIFF\0\0\0\0WEBPnot really").unwrap();
+    let n = 4;
+    let mut w = Writer::default();
+    let primitives: Vec<String> = (0..n).map(|k| quad(&mut w, k, n, k)).collect();
+    let [fr, fg, fb] = FALLBACK_FACTOR;
+    let rest = format!(
+        "\"meshes\":[{{\"primitives\":[{}]}}],\
+         \"materials\":[\
+           {{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":0}}}}}},\
+           {{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":1}}}}}},\
+           {{\"normalTexture\":{{\"index\":2}}}},\
+           {{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[{fr},{fg},{fb},1],\"baseColorTexture\":{{\"index\":3}}}},\
+             \"normalTexture\":{{\"index\":4}}}}],\
+         \"textures\":[{{\"source\":0}},{{\"source\":1}},{{\"source\":2}},{{\"source\":3}},{{\"source\":3}}],\
+         \"images\":[{{\"uri\":\"base-baseline.jpg\"}},{{\"uri\":\"base-progressive.jpg\"}},\
+           {{\"uri\":\"normal-progressive.jpg\"}},{{\"uri\":\"broken.webp\"}}],\
+         \"nodes\":[{{\"mesh\":0}}],\"scenes\":[{{\"nodes\":[0]}}]",
+        primitives.join(",")
+    );
+    std::fs::write(dir.join("row.bin"), &w.bin).unwrap();
+    std::fs::write(dir.join("row.gltf"), w.json(Some("row.bin"), &rest)).unwrap();
+
+    let model = tessera::app::gltf_load::load(
+        &dir.join("row.gltf"),
+        &tessera::app::gltf_load::GltfOptions {
+            tangents: tessera::geometry::tangents::TangentMethod::MikkTSpace,
+            normal_format: tessera::app::normal_source::StorageFormat::Rg8,
+            toksvig: false,
+        },
+    )
+    .expect("loads");
+    assert_eq!(model.primitives.len(), 4, "skipped: {:?}", model.skipped);
+    assert!(model.skipped.is_empty(), "{:?}", model.skipped);
+    assert_eq!(model.warnings.len(), 1, "{:?}", model.warnings);
+    let warning = &model.warnings[0];
+    assert!(
+        warning.contains("image 3") && warning.contains("broken.webp"),
+        "{warning}"
+    );
+    let p = &model.primitives;
+    assert!(p[0].base_color.is_some() && p[1].base_color.is_some());
+    assert!(p[2].normal_map.is_some());
+    assert!(p[3].base_color.is_none() && p[3].normal_map.is_none());
+
+    let scene = write_scene(&dir, "row.gltf", "");
+    let (desc, actual) = render(&gpu, &scene, n);
+    // The normal the shader reads from the stored RG8 texel, z rebuilt.
+    let map = desc.objects[2].normal_map.as_ref().expect("normal map");
+    let unorm = |b: u8| 2.0 * f64::from(b) / 255.0 - 1.0;
+    let (x, y) = (unorm(map.levels[0][0]), unorm(map.levels[0][1]));
+    // The stored texel is the decoded JPEG's: within one level of libjpeg-turbo's decode.
+    assert!(
+        map.levels[0][0].abs_diff(NORMAL_TEXEL[0]) <= 1
+            && map.levels[0][1].abs_diff(NORMAL_TEXEL[1]) <= 1,
+        "{:?}",
+        &map.levels[0][..2]
+    );
+    let mapped = DVec3::new(x, y, (1.0 - x * x - y * y).max(0.0).sqrt()).normalize();
+    // One level of JPEG decoder difference (zune-jpeg against libjpeg-turbo) plus the usual 2.
+    assert_pixels("gltf_jpeg", &actual, n, 3, |p, k| match k {
+        0 => shade(p, DVec3::Z, srgb(BASELINE_TEXEL)),
+        1 => shade(p, DVec3::Z, srgb(PROGRESSIVE_TEXEL)),
+        2 => shade(p, mapped, DVec3::ONE),
+        _ => shade(p, DVec3::Z, DVec3::from_array(FALLBACK_FACTOR)),
+    });
+    gpu.finish();
+}
