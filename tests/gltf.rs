@@ -141,10 +141,17 @@ fn write_variant(dir: &Path, variant: &str) -> String {
     }
     let texcoord = w.floats(&st, "VEC2");
     attributes += &format!(",\"TEXCOORD_0\":{texcoord}");
+    // glTF: under a mirroring node the clockwise triangles are the front ones, so the file's
+    // winding is reversed where the node mirrors (the world triangles face +Z either way).
+    let file_idx: Vec<u16> = if mirror {
+        idx.chunks(3).flat_map(|t| [t[0], t[2], t[1]]).collect()
+    } else {
+        idx.clone()
+    };
     let indices = if non_indexed {
         String::new()
     } else {
-        format!(",\"indices\":{}", w.indices(&idx))
+        format!(",\"indices\":{}", w.indices(&file_idx))
     };
     let embedded = variant == "no-normals";
     let images = if embedded {
@@ -780,7 +787,9 @@ fn exported_patches_load_back_and_render_the_same() {
     let gltf_scene = dir.join("gltf.toml");
     std::fs::write(
         &gltf_scene,
-        format!("{header}[[object]]\nname = \"teapot\"\ngltf = \"teapot.glb\"\n{material}"),
+        // The export has no material, and glTF's default material is single-sided: the open
+        // teapot, drawn from both sides as patches, needs `double_sided` on the glTF object too.
+        format!("{header}[[object]]\nname = \"teapot\"\ngltf = \"teapot.glb\"\ndouble_sided = true\n{material}"),
     )
     .unwrap();
     let a = Scene::load(&patches_scene).expect("patch scene");

@@ -55,23 +55,69 @@ fn quad_x0(k: usize, n: usize) -> f32 {
     k as f32 - n as f32 / 2.0
 }
 
-/// Quad `k` of `n` (y ∈ [−0.5, 0.5], z = 0, counter-clockwise seen from +Z) as a primitive with
-/// `material`, its accessors added to `w`. Texture coordinates: s = x − x0, t = 0.5 − y (t = 0
-/// at the image's top), so the tangent is +X and the bitangent +Y.
-fn quad(w: &mut Writer, k: usize, n: usize, material: usize) -> String {
-    let x0 = quad_x0(k, n);
-    let corners = [[0.0, -0.5], [1.0, -0.5], [1.0, 0.5], [0.0, 0.5]];
-    let p: Vec<[f32; 3]> = corners
-        .iter()
-        .map(|[x, y]| to_gltf([x0 + x, *y, 0.0]))
-        .collect();
-    let st: Vec<[f32; 2]> = corners.iter().map(|[x, y]| [*x, 0.5 - y]).collect();
-    let p = w.floats(&p, "VEC3");
-    let nrm = w.floats(&[[0.0, 1.0, 0.0]; 4], "VEC3");
-    let t = w.floats(&st, "VEC2");
-    let i = w.indices(&[0, 1, 2, 0, 2, 3]);
+/// One quad of the row and how the file states it.
+#[derive(Clone, Copy, Default)]
+struct QuadSpec {
+    material: usize,
+    /// Wound clockwise seen from the camera, its NORMAL −Z: the camera sees its back.
+    back: bool,
+    /// Under a node with `scale [-1, 1, 1]`: the file holds x negated and (glTF's rule for a
+    /// negative determinant) the winding reversed, so the world quad still faces the camera.
+    mirrored: bool,
+    /// Without NORMAL (the loader computes face normals).
+    no_normals: bool,
+}
+
+/// The meshes, nodes and scene of a row of `quads.len()` unit quads (y ∈ [−0.5, 0.5], z = 0),
+/// quad `k` one mesh and node, their accessors added to `w`. Texture coordinates: s = x − x0,
+/// t = 0.5 − y (t = 0 at the image's top), so the tangent is +X and the bitangent +Y.
+fn quad_row(w: &mut Writer, quads: &[QuadSpec]) -> String {
+    let n = quads.len();
+    let mut meshes = Vec::new();
+    let mut nodes = Vec::new();
+    for (k, q) in quads.iter().enumerate() {
+        let x0 = quad_x0(k, n);
+        let corners = [[0.0, -0.5], [1.0, -0.5], [1.0, 0.5], [0.0, 0.5]];
+        let sign = if q.mirrored { -1.0 } else { 1.0 };
+        let p: Vec<[f32; 3]> = corners
+            .iter()
+            .map(|[x, y]| to_gltf([sign * (x0 + x), *y, 0.0]))
+            .collect();
+        let st: Vec<[f32; 2]> = corners.iter().map(|[x, y]| [*x, 0.5 - y]).collect();
+        let p = w.floats(&p, "VEC3");
+        let mut attributes = format!("\"POSITION\":{p}");
+        if !q.no_normals {
+            let ny = if q.back { -1.0 } else { 1.0 };
+            let nrm = w.floats(&[[0.0, ny, 0.0]; 4], "VEC3");
+            attributes += &format!(",\"NORMAL\":{nrm}");
+        }
+        let t = w.floats(&st, "VEC2");
+        attributes += &format!(",\"TEXCOORD_0\":{t}");
+        let ccw: [u16; 6] = [0, 1, 2, 0, 2, 3];
+        let reversed = q.back != q.mirrored;
+        let order: Vec<u16> = if reversed {
+            ccw.chunks(3).flat_map(|t| [t[0], t[2], t[1]]).collect()
+        } else {
+            ccw.to_vec()
+        };
+        let i = w.indices(&order);
+        meshes.push(format!(
+            "{{\"primitives\":[{{\"attributes\":{{{attributes}}},\"indices\":{i},\"material\":{}}}]}}",
+            q.material
+        ));
+        let scale = if q.mirrored {
+            ",\"scale\":[-1,1,1]"
+        } else {
+            ""
+        };
+        nodes.push(format!("{{\"mesh\":{k}{scale}}}"));
+    }
+    let roots: Vec<String> = (0..n).map(|k| k.to_string()).collect();
     format!(
-        "{{\"attributes\":{{\"POSITION\":{p},\"NORMAL\":{nrm},\"TEXCOORD_0\":{t}}},\"indices\":{i},\"material\":{material}}}"
+        "\"meshes\":[{}],\"nodes\":[{}],\"scenes\":[{{\"nodes\":[{}]}}]",
+        meshes.join(","),
+        nodes.join(","),
+        roots.join(",")
     )
 }
 
@@ -211,11 +257,16 @@ fn jpeg_textures_draw_and_an_undecodable_image_falls_back() {
     std::fs::write(dir.join("broken.webp"), b"RIFF\0\0\0\0WEBPnot really").unwrap();
     let n = 4;
     let mut w = Writer::default();
-    let primitives: Vec<String> = (0..n).map(|k| quad(&mut w, k, n, k)).collect();
+    let quads: Vec<QuadSpec> = (0..n)
+        .map(|material| QuadSpec {
+            material,
+            ..Default::default()
+        })
+        .collect();
+    let row = quad_row(&mut w, &quads);
     let [fr, fg, fb] = FALLBACK_FACTOR;
     let rest = format!(
-        "\"meshes\":[{{\"primitives\":[{}]}}],\
-         \"materials\":[\
+        "{row},\"materials\":[\
            {{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":0}}}}}},\
            {{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":1}}}}}},\
            {{\"normalTexture\":{{\"index\":2}}}},\
@@ -223,9 +274,7 @@ fn jpeg_textures_draw_and_an_undecodable_image_falls_back() {
              \"normalTexture\":{{\"index\":4}}}}],\
          \"textures\":[{{\"source\":0}},{{\"source\":1}},{{\"source\":2}},{{\"source\":3}},{{\"source\":3}}],\
          \"images\":[{{\"uri\":\"base-baseline.jpg\"}},{{\"uri\":\"base-progressive.jpg\"}},\
-           {{\"uri\":\"normal-progressive.jpg\"}},{{\"uri\":\"broken.webp\"}}],\
-         \"nodes\":[{{\"mesh\":0}}],\"scenes\":[{{\"nodes\":[0]}}]",
-        primitives.join(",")
+           {{\"uri\":\"normal-progressive.jpg\"}},{{\"uri\":\"broken.webp\"}}]"
     );
     std::fs::write(dir.join("row.bin"), &w.bin).unwrap();
     std::fs::write(dir.join("row.gltf"), w.json(Some("row.bin"), &rest)).unwrap();
@@ -272,6 +321,115 @@ fn jpeg_textures_draw_and_an_undecodable_image_falls_back() {
         1 => shade(p, DVec3::Z, srgb(PROGRESSIVE_TEXEL)),
         2 => shade(p, mapped, DVec3::ONE),
         _ => shade(p, DVec3::Z, DVec3::from_array(FALLBACK_FACTOR)),
+    });
+    gpu.finish();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Sides: mirrored nodes, doubleSided, and the patch objects' double_sided key.
+
+/// Five quads: single-sided facing the camera (drawn), single-sided seen from the back (culled:
+/// background), double-sided seen from the back (drawn, lit with the normal reversed, so exactly
+/// like a front face), single-sided under a mirroring node with and without NORMAL (drawn: the
+/// winding rule for negative determinants makes them front faces, and computed normals face the
+/// camera).
+#[test]
+fn culling_follows_double_sided_and_mirrored_nodes() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("sides");
+    let quads = [
+        QuadSpec::default(),
+        QuadSpec {
+            back: true,
+            ..Default::default()
+        },
+        QuadSpec {
+            back: true,
+            material: 1,
+            ..Default::default()
+        },
+        QuadSpec {
+            mirrored: true,
+            ..Default::default()
+        },
+        QuadSpec {
+            mirrored: true,
+            no_normals: true,
+            ..Default::default()
+        },
+    ];
+    let n = quads.len();
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let rest = format!("{row},\"materials\":[{{\"doubleSided\":false}},{{\"doubleSided\":true}}]");
+    std::fs::write(dir.join("sides.glb"), w.glb(&rest)).unwrap();
+    let scene = write_scene(&dir, "sides.glb", "");
+    let (desc, actual) = render(&gpu, &scene, n);
+    let sides: Vec<bool> = desc.objects.iter().map(|o| o.double_sided).collect();
+    assert_eq!(sides, [false, false, true, false, false]);
+    assert_pixels("gltf_sides", &actual, n, 2, |p, k| match k {
+        1 => DVec3::ZERO,
+        _ => shade(p, DVec3::Z, DVec3::ONE),
+    });
+
+    // The object's key overrides every material: double_sided = true draws quad 1 as well.
+    let scene = write_scene(&dir, "sides.glb", "double_sided = true\n");
+    let (_, actual) = render(&gpu, &scene, n);
+    assert_pixels("gltf_sides_forced", &actual, n, 2, |p, _| {
+        shade(p, DVec3::Z, DVec3::ONE)
+    });
+    gpu.finish();
+}
+
+/// A flat bilinear patch on quad `k` of `n`, facing −Z (away from the camera) or +Z, as `.bpt`.
+fn flat_patch(k: usize, n: usize, facing_camera: bool) -> String {
+    let x0 = f64::from(quad_x0(k, n));
+    // u along +X; v along +Y faces +Z (Pu × Pv), along −Y faces −Z.
+    let (y0, y1) = if facing_camera {
+        (-0.5, 0.5)
+    } else {
+        (0.5, -0.5)
+    };
+    format!(
+        "1\n1 1\n{x0} {y0} 0\n{} {y0} 0\n{x0} {y1} 0\n{} {y1} 0\n",
+        x0 + 1.0,
+        x0 + 1.0
+    )
+}
+
+/// Patch objects: double-sided by default (a patch seen from its back is lit with the normal
+/// reversed), `double_sided = false` culls the back, and a front face is drawn either way.
+#[test]
+fn patch_objects_are_double_sided_unless_the_scene_says() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("patch-sides");
+    let n = 3;
+    let ([lx, ly, lz], [r, g, b]) = LIGHT;
+    let mut text = format!(
+        "background = [0, 0, 0]\n[camera]\nposition = [0, 0, 4]\ntarget = [0, 0, 0]\nup = [0, 1, 0]\n\
+         projection = \"orthographic\"\nheight = 1\nnear = 0.5\nfar = 10\n\
+         [[light]]\nposition = [{lx}, {ly}, {lz}]\ncolor = [{r}, {g}, {b}]\n"
+    );
+    for (k, (facing, key)) in [
+        (false, ""),
+        (false, "double_sided = false\n"),
+        (true, "double_sided = false\n"),
+    ]
+    .iter()
+    .enumerate()
+    {
+        std::fs::write(dir.join(format!("p{k}.bpt")), flat_patch(k, n, *facing)).unwrap();
+        text += &format!(
+            "[[object]]\nname = \"p{k}\"\npatches = \"p{k}.bpt\"\ntessellation = 2\ncolor = [1, 1, 1]\n\
+             specular = {SPECULAR}\nshininess = {SHININESS}\nambient = {AMBIENT}\n{key}"
+        );
+    }
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, text).unwrap();
+    let (_, actual) = render(&gpu, &scene, n);
+    assert_pixels("patch_sides", &actual, n, 2, |p, k| match k {
+        1 => DVec3::ZERO,
+        _ => shade(p, DVec3::Z, DVec3::ONE),
     });
     gpu.finish();
 }

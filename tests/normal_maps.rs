@@ -72,6 +72,7 @@ fn scene(normal_map: NormalMapDesc, height: f32) -> SceneDesc {
             normal_map: Some(normal_map),
             normal_map_variants: Vec::new(),
             base_color: None,
+            double_sided: true,
         }],
     }
 }

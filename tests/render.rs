@@ -129,6 +129,7 @@ fn flat_patch_follows_the_lighting_formula_per_pixel() {
             normal_map: None,
             normal_map_variants: Vec::new(),
             base_color: None,
+            double_sided: true,
         }],
     };
     let size = 64;

@@ -136,6 +136,8 @@ fn prepare_with(
             normal_map,
             normal_map_variants,
             base_color: None,
+            // Patches are open surfaces (the teapot has no lid seal): both sides by default.
+            double_sided: object.double_sided.unwrap_or(true),
         });
     }
     Ok(SceneDesc {
@@ -209,6 +211,7 @@ fn gltf_objects(
                     max_anisotropy: support.max_anisotropy,
                     ..texture
                 }),
+                double_sided: object.double_sided.unwrap_or(primitive.double_sided),
                 name,
             })
         })

@@ -38,6 +38,7 @@
 //! | `[[object]]` `uv_scale` | texture repeats `[su, sv]` across each patch | `[1, 1]` | each > 0 |
 //! | `[[object]]` `flip_green` | the map is DirectX-style (Y down) | false | |
 //! | `[[object]]` `toksvig` | Toksvig specular anti-aliasing from the filtered normal's length | true | |
+//! | `[[object]]` `double_sided` | draw back faces too (lit with the normal reversed); `false` culls them. On a glTF object it overrides every material's `doubleSided` | patches: true (the teapot is open); glTF: the material's | |
 //!
 //! A glTF object takes `name`, `color`, `specular`, `shininess`, `ambient`, `normal_format`, `toksvig` and
 //! `tangents`; its normal map and its `scale` come from the file's materials, and the patch keys
@@ -129,6 +130,9 @@ pub struct Object {
     pub ambient: f32,
     /// The tangent-space normal map, decoded, with how to store and apply it.
     pub normal_map: Option<NormalMapSpec>,
+    /// `double_sided = true | false` if the scene says; otherwise patches are double-sided and
+    /// glTF primitives follow their material.
+    pub double_sided: Option<bool>,
 }
 
 /// A glTF object's model and the `gltf` value that named it (for messages).
@@ -246,6 +250,7 @@ impl Scene {
                 shininess: 48.0,
                 ambient: 0.05,
                 normal_map: Some(builtin_normal_map("builtin:bumps", Vec2::ONE)),
+                double_sided: None,
             }],
             background: DEFAULT_BACKGROUND,
             camera_path: None,
@@ -344,6 +349,8 @@ struct RawObject {
     flip_green: Option<bool>,
     /// `toksvig`: Toksvig specular anti-aliasing. Default true.
     toksvig: Option<bool>,
+    /// `double_sided`: draw back faces. Default true for patches, the material's for glTF.
+    double_sided: Option<bool>,
 }
 
 /// `tessellation = 16` or `tessellation = "adaptive"`.
@@ -517,6 +524,7 @@ fn build(raw: RawScene, base_dir: &Path, file: &str) -> Result<Scene, SceneError
             shininess: o.shininess.unwrap_or(16.0),
             ambient: o.ambient.unwrap_or(0.0),
             normal_map: None,
+            double_sided: o.double_sided,
         });
     }
     let camera_path = c

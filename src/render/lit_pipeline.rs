@@ -1,7 +1,8 @@
 //! What the two scene pipelines — CPU-tessellated meshes and GPU-evaluated patches — share:
 //! one layout (set 0 frame uniforms, set 1 material, the material's push constants at offset 0
-//! plus whatever a stage adds after them), mesh.frag's lighting, both faces drawn, and a
-//! wireframe variant built at load time.
+//! plus whatever a stage adds after them), mesh.frag's lighting, the cull mode set per draw
+//! (double-sided surfaces draw both faces, single-sided ones cull back faces), and a wireframe
+//! variant built at load time.
 
 use super::uniforms::MaterialConstants;
 use crate::spirv;
@@ -72,8 +73,10 @@ impl LitPipeline {
                     topology: desc.topology,
                     patch_control_points: desc.patch_control_points,
                     polygon_mode,
-                    // Patches are open surfaces: draw both sides (the fragment shader flips n).
+                    // Per draw (`set_sides`): both sides of a double-sided surface are drawn (the
+                    // fragment shader flips n on the back), a single-sided one culls its back.
                     cull_mode: vk::CullModeFlags::NONE,
+                    dynamic_cull_mode: true,
                     color_format: desc.color_format,
                     depth_format: desc.depth_format,
                     samples: desc.samples,
@@ -95,6 +98,18 @@ impl LitPipeline {
     ) {
         self.pipelines.get(wireframe).bind(device, cmd);
         self.layout.bind_set(device, cmd, 0, frame_set);
+    }
+
+    /// Whether the next draws show back faces (double-sided) or cull them; before each draw.
+    pub fn set_sides(&self, device: &Device, cmd: vk::CommandBuffer, double_sided: bool) {
+        let mode = if double_sided {
+            vk::CullModeFlags::NONE
+        } else {
+            vk::CullModeFlags::BACK
+        };
+        // SAFETY: `cmd` is recording (the caller bound this pipeline in it), and the pipeline
+        // was created with the cull mode dynamic, which Vulkan 1.3 (the device's minimum) allows.
+        unsafe { device.raw.cmd_set_cull_mode(cmd, mode) };
     }
 
     /// Set 1 and the material push constants, before each draw.

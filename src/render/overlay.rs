@@ -94,6 +94,7 @@ impl Overlay {
                 patch_control_points: 0,
                 polygon_mode: vk::PolygonMode::FILL,
                 cull_mode: vk::CullModeFlags::NONE,
+                dynamic_cull_mode: false,
                 color_format: format.color,
                 depth_format: format.depth,
                 samples: format.samples,

@@ -29,6 +29,9 @@ pub struct ObjectDesc {
     pub normal_map_variants: Vec<NormalMapDesc>,
     /// An sRGB albedo texture (glTF base colour), multiplied into `material.color`.
     pub base_color: Option<BaseColorDesc>,
+    /// Both faces drawn (the back lit with the normal reversed); `false` culls back faces, the
+    /// counter-clockwise side being the front.
+    pub double_sided: bool,
 }
 
 /// Where a surface's triangles come from.

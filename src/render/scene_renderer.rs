@@ -26,6 +26,8 @@ enum Drawable {
 pub struct SceneRenderer {
     /// In scene order; `materials` holds the matching constants and sets.
     objects: Vec<Drawable>,
+    /// Per object, in scene order: draw back faces too.
+    double_sided: Vec<bool>,
     materials: Materials,
     mesh_pipeline: MeshPipeline,
     /// Only created when some object is evaluated on the GPU.
@@ -121,6 +123,7 @@ impl SceneRenderer {
         let materials = Materials::new(device, commands, &material_set_layout, &material_inputs)?;
         Ok(Self {
             objects,
+            double_sided: scene.objects.iter().map(|o| o.double_sided).collect(),
             materials,
             mesh_pipeline,
             patch_pipeline,
@@ -158,21 +161,23 @@ impl SceneRenderer {
                 } else {
                     constants.without_normal_map()
                 };
-                (drawable, constants, set)
+                (drawable, constants, set, self.double_sided[index])
             })
         };
         self.mesh_pipeline
             .lit
             .bind(device, cmd, frame_set, options.wireframe);
-        for (drawable, constants, set) in with_materials() {
+        for (drawable, constants, set, double_sided) in with_materials() {
             if let Drawable::Mesh(mesh) = drawable {
+                self.mesh_pipeline.lit.set_sides(device, cmd, double_sided);
                 self.mesh_pipeline.draw(device, cmd, mesh, &constants, set);
             }
         }
         if let Some(pipeline) = &self.patch_pipeline {
             pipeline.lit.bind(device, cmd, frame_set, options.wireframe);
-            for (drawable, constants, set) in with_materials() {
+            for (drawable, constants, set, double_sided) in with_materials() {
                 if let Drawable::Patches(patches, levels) = drawable {
+                    pipeline.lit.set_sides(device, cmd, double_sided);
                     let levels = options.gpu_levels.map_or(*levels, Levels::Fixed);
                     let tessellation = TessellationConstants::new(levels, extent);
                     pipeline.draw(device, cmd, patches, &constants, set, &tessellation);

@@ -87,7 +87,11 @@ pub struct GraphicsPipelineDesc<'a> {
     /// Control points per patch when `topology` is `PATCH_LIST`.
     pub patch_control_points: u32,
     pub polygon_mode: vk::PolygonMode,
+    /// Ignored when `dynamic_cull_mode` is set.
     pub cull_mode: vk::CullModeFlags,
+    /// The cull mode is set per draw (`vkCmdSetCullMode`, core in 1.3): one pipeline serves
+    /// single- and double-sided surfaces.
+    pub dynamic_cull_mode: bool,
     pub color_format: vk::Format,
     pub depth_format: vk::Format,
     pub samples: vk::SampleCountFlags,
@@ -145,8 +149,14 @@ impl Pipeline {
         let blend_attachment = [vk::PipelineColorBlendAttachmentState::default()
             .color_write_mask(vk::ColorComponentFlags::RGBA)];
         let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachment);
-        let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
-        let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
+        let dynamic_states = [
+            vk::DynamicState::VIEWPORT,
+            vk::DynamicState::SCISSOR,
+            vk::DynamicState::CULL_MODE,
+        ];
+        let dynamic_count = if desc.dynamic_cull_mode { 3 } else { 2 };
+        let dynamic = vk::PipelineDynamicStateCreateInfo::default()
+            .dynamic_states(&dynamic_states[..dynamic_count]);
         let color_formats = [desc.color_format];
         let mut rendering = vk::PipelineRenderingCreateInfo::default()
             .color_attachment_formats(&color_formats)

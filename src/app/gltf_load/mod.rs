@@ -22,9 +22,13 @@
 //!
 //! Order of work per primitive: read and bounds-check → bake the node transform → compute missing
 //! normals (area-weighted, see `geometry::tangents`) → generate missing tangents where a normal map
-//! needs them (MikkTSpace or Lengyel). Normals and tangents are generated *after* the transform, so a
-//! mirroring node (negative determinant) needs no special case for them; tangents read from the file
-//! have their `w` flipped under such a node, as the mirror flips the frame's handedness.
+//! needs them (MikkTSpace or Lengyel). Under a mirroring node (negative determinant) glTF's front faces
+//! are the clockwise ones: each triangle's winding is reversed while baking, so front faces stay
+//! counter-clockwise for the renderer, and normals generated afterwards point to the front; tangents
+//! read from the file have their `w` flipped, as the mirror flips the frame's handedness.
+//!
+//! `doubleSided` is kept per primitive: false (also without a material) culls back faces, true draws
+//! them lit with the normal reversed.
 
 pub mod access;
 
@@ -86,6 +90,8 @@ pub struct GltfPrimitive {
     pub normal_map: Option<NormalMapSpec>,
     /// Whether tangents came from the file (else generated, or unused without a normal map).
     pub file_tangents: bool,
+    /// The material's `doubleSided` (false without a material, as glTF's default material).
+    pub double_sided: bool,
 }
 
 /// [`load`]'s whole error when the model file itself does not exist.
@@ -408,7 +414,7 @@ impl Loader<'_> {
                 same_count(what, v)?;
             }
         }
-        let indices = match prim.indices {
+        let mut indices = match prim.indices {
             Some(at) => {
                 let indices = access::read_indices(root, self.buffers, at.value())?;
                 if let Some((k, &i)) = indices.iter().enumerate().find(|(_, &i)| i as usize >= n) {
@@ -437,6 +443,13 @@ impl Loader<'_> {
         let det = linear.determinant();
         if !det.is_finite() || det.abs() < 1e-12 {
             skip!("its node transform is singular (determinant {det})");
+        }
+        if det < 0.0 {
+            // glTF: a negative determinant makes clockwise the front; the renderer's front is
+            // counter-clockwise.
+            for triangle in indices.chunks_exact_mut(3) {
+                triangle.swap(1, 2);
+            }
         }
         let normal_matrix = linear.inverse().transpose();
         let w_sign = det.signum();
@@ -510,6 +523,7 @@ impl Loader<'_> {
             base_color,
             normal_map,
             file_tangents,
+            double_sided: material.is_some_and(|m| m.double_sided),
         }))
     }
 
