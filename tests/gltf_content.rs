@@ -433,3 +433,100 @@ fn patch_objects_are_double_sided_unless_the_scene_says() {
     });
     gpu.finish();
 }
+
+// ---------------------------------------------------------------------------------------------
+// One texture shared by many primitives.
+
+/// A model of `n` quads whose materials all use one base colour and one normal image (each
+/// quad its own material, so nothing but the image is shared), written as `shared-N.glb`.
+fn shared_texture_model(dir: &Path, n: usize, size: u32) -> String {
+    let mut w = Writer::default();
+    let quads: Vec<QuadSpec> = (0..n)
+        .map(|material| QuadSpec {
+            material,
+            ..Default::default()
+        })
+        .collect();
+    let row = quad_row(&mut w, &quads);
+    let base = w.view(&gltf_writer::png(size, size, BASELINE_TEXEL), None);
+    let normal = w.view(&gltf_writer::png(size, size, NORMAL_TEXEL), None);
+    let materials: Vec<String> = (0..n)
+        .map(|_| {
+            "{\"pbrMetallicRoughness\":{\"baseColorTexture\":{\"index\":0}},\"normalTexture\":{\"index\":1}}"
+                .to_string()
+        })
+        .collect();
+    let rest = format!(
+        "{row},\"materials\":[{}],\"textures\":[{{\"source\":0}},{{\"source\":1}}],\
+         \"images\":[{{\"bufferView\":{base},\"mimeType\":\"image/png\"}},\
+           {{\"bufferView\":{normal},\"mimeType\":\"image/png\"}}]",
+        materials.join(",")
+    );
+    let name = format!("shared-{n}.glb");
+    std::fs::write(dir.join(&name), w.glb(&rest)).unwrap();
+    name
+}
+
+/// 24 primitives using one base colour and one normal image take the GPU memory of one of
+/// each, their descs share one allocation per texture, and every quad draws the same pixels.
+/// Prints the load-to-upload time of 1 and 24 primitives side by side (a figure, not a limit).
+#[test]
+fn a_texture_shared_by_many_primitives_is_uploaded_once() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("shared");
+    let size = 256;
+    let mut bytes = Vec::new();
+    for n in [1, 24] {
+        let file = shared_texture_model(&dir, n, size);
+        let scene = write_scene(&dir, &file, "");
+        let started = std::time::Instant::now();
+        let loaded = Scene::load(&scene).unwrap_or_else(|e| panic!("{e}"));
+        let desc = prepare(&loaded, DeviceSupport::of(&gpu.device)).expect("prepare");
+        let mut renderer = OffscreenRenderer::new(
+            &gpu.device,
+            &desc,
+            vk::Extent2D {
+                width: n as u32 * PX,
+                height: PX,
+            },
+            vk::SampleCountFlags::TYPE_1,
+        )
+        .expect("renderer");
+        let elapsed = started.elapsed();
+        let texture_bytes = renderer.texture_bytes();
+        println!(
+            "{n} primitive(s) sharing a {size}² base colour and normal map: {:.1} ms from scene file to uploaded, {texture_bytes} texture bytes on the GPU",
+            elapsed.as_secs_f64() * 1e3
+        );
+        bytes.push(texture_bytes);
+        let first = &desc.objects[0];
+        for object in &desc.objects[1..] {
+            let (a, b) = (first.base_color.as_ref(), object.base_color.as_ref());
+            assert!(std::sync::Arc::ptr_eq(
+                &a.unwrap().levels,
+                &b.unwrap().levels
+            ));
+            let (a, b) = (first.normal_map.as_ref(), object.normal_map.as_ref());
+            assert!(std::sync::Arc::ptr_eq(
+                &a.unwrap().levels,
+                &b.unwrap().levels
+            ));
+        }
+        let actual = renderer.render(&desc).expect("render");
+        drop(renderer);
+        let map = first.normal_map.as_ref().unwrap();
+        let unorm = |b: u8| 2.0 * f64::from(b) / 255.0 - 1.0;
+        let (x, y) = (unorm(map.levels[0][0]), unorm(map.levels[0][1]));
+        let mapped = DVec3::new(x, y, (1.0 - x * x - y * y).max(0.0).sqrt()).normalize();
+        assert_pixels(&format!("gltf_shared_{n}"), &actual, n, 2, |p, _| {
+            shade(p, mapped, srgb(BASELINE_TEXEL))
+        });
+    }
+    // RG8 normal (2 B) + R8 lengths (1 B) + sRGB RGBA8 base colour (4 B) per texel, with mips.
+    assert!(bytes[0] >= 7 * u64::from(size * size), "{bytes:?}");
+    assert_eq!(
+        bytes[0], bytes[1],
+        "24 primitives must hold one copy of each texture"
+    );
+    gpu.finish();
+}

@@ -9,6 +9,7 @@ use crate::texture::{
 };
 use glam::Vec2;
 use std::path::Path;
+use std::sync::Arc;
 
 /// Size of the built-in procedural maps (`builtin:bumps`, ...).
 pub const BUILTIN_SIZE: u32 = 512;
@@ -179,8 +180,8 @@ pub fn encode(
         },
         width: base.width,
         height: base.height,
-        levels,
-        lengths,
+        levels: Arc::new(levels),
+        lengths: Arc::new(lengths),
         strength: spec.strength,
         uv_scale: spec.uv_scale,
         toksvig: spec.toksvig,

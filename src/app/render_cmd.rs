@@ -13,7 +13,9 @@ use crate::vk::texture_upload::can_sample_linear;
 use crate::vk::Device;
 use anyhow::{bail, Context};
 use ash::vk;
+use std::collections::HashMap;
 use std::path::Path;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Loads the scene named on the command line, or the built-in one.
@@ -171,13 +173,19 @@ fn prepare_with(
 
 /// A glTF object's primitives, one drawable each (an object has one material; a model has one per
 /// primitive): meshes as loaded, albedo = the object's `color` × the base colour factor, the normal
-/// texture encoded in the object's `normal_format`.
+/// texture encoded in the object's `normal_format` once per image (the primitives' descs share
+/// its levels, so the renderer uploads it once too).
 fn gltf_objects(
     object: &scene::Object,
     gltf: &scene::GltfObject,
     support: DeviceSupport,
     variants: bool,
 ) -> anyhow::Result<Vec<ObjectDesc>> {
+    type Encoded = (
+        render::material::NormalMapDesc,
+        Vec<render::material::NormalMapDesc>,
+    );
+    let mut encoded: HashMap<*const normal_source::NormalMapSpec, Encoded> = HashMap::new();
     gltf.model
         .primitives
         .iter()
@@ -185,15 +193,29 @@ fn gltf_objects(
             let name = format!("{} ({})", object.name, primitive.label);
             let (normal_map, normal_map_variants) = match &primitive.normal_map {
                 Some(spec) => {
-                    let (main, others) =
-                        encode_map(spec, support, variants).map_err(|message| {
-                            anyhow::anyhow!(
-                                "object '{name}': gltf '{}': normal {}: {message}",
-                                gltf.label,
-                                spec.label
-                            )
-                        })?;
-                    (Some(main), others)
+                    let (main, others) = match encoded.get(&Arc::as_ptr(spec)) {
+                        Some(done) => done.clone(),
+                        None => {
+                            let done = encode_map(spec, support, variants).map_err(|message| {
+                                anyhow::anyhow!(
+                                    "object '{name}': gltf '{}': normal {}: {message}",
+                                    gltf.label,
+                                    spec.label
+                                )
+                            })?;
+                            encoded.insert(Arc::as_ptr(spec), done.clone());
+                            done
+                        }
+                    };
+                    // The strength is the material's (a push constant), not the texture's.
+                    let strength = primitive.normal_scale;
+                    let with_strength = |map: render::material::NormalMapDesc| {
+                        render::material::NormalMapDesc { strength, ..map }
+                    };
+                    (
+                        Some(with_strength(main)),
+                        others.into_iter().map(with_strength).collect(),
+                    )
                 }
                 None => (None, Vec::new()),
             };

@@ -15,10 +15,11 @@ use crate::vk::texture_upload::{upload_texture, TextureData};
 use crate::vk::{Device, VkResult};
 use ash::vk;
 use glam::Vec2;
+use std::collections::HashMap;
 use std::sync::Arc;
 
 /// How a normal map is stored on the GPU.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum NormalMapFormat {
     /// `R8G8_UNORM`: x, y; z rebuilt in the shader.
     Rg8,
@@ -44,10 +45,11 @@ pub struct NormalMapDesc {
     pub format: NormalMapFormat,
     pub width: u32,
     pub height: u32,
-    /// Level 0 first, in `format`'s layout.
-    pub levels: Vec<Vec<u8>>,
+    /// Level 0 first, in `format`'s layout. Shared: descs that hold the same `Arc` (and format
+    /// and filtering) are one texture on the GPU.
+    pub levels: Arc<Vec<Vec<u8>>>,
     /// `|Na|` per texel per level as R8 UNORM bytes, one level per entry of `levels`.
-    pub lengths: Vec<Vec<u8>>,
+    pub lengths: Arc<Vec<Vec<u8>>>,
     /// Scales x, y before z is rebuilt.
     pub strength: f32,
     /// Texture coordinates are multiplied by this (repeats across a patch).
@@ -64,7 +66,8 @@ pub struct NormalMapDesc {
 pub struct BaseColorDesc {
     pub width: u32,
     pub height: u32,
-    pub levels: Vec<Vec<u8>>,
+    /// Shared: descs that hold the same `Arc` (and filtering) are one texture on the GPU.
+    pub levels: Arc<Vec<Vec<u8>>>,
     /// Anisotropic filtering up to this many samples (1 = trilinear only).
     pub max_anisotropy: f32,
 }
@@ -152,18 +155,37 @@ impl Materials {
         }];
         let pool = DescriptorPool::new(device, count, &sizes)?;
 
+        // Each distinct texture is uploaded once, however many objects use it: descs holding
+        // the same level data (`Arc`), format and filtering share one image and sampler.
         let mut textures = Vec::new();
+        let mut texture_index: HashMap<(usize, NormalMapFormat, u32), usize> = HashMap::new();
         let mut base_colors = Vec::new();
+        let mut base_color_index: HashMap<(usize, u32), usize> = HashMap::new();
         let mut sets = Vec::with_capacity(objects.len());
         let mut constants = Vec::with_capacity(objects.len());
         let mut variants = Vec::with_capacity(objects.len());
         for object in objects {
-            let albedo = match object.base_color {
+            let albedo_at = match object.base_color {
                 Some(texture) => {
-                    base_colors.push(upload_base_color(device, commands, object.name, texture)?);
-                    base_colors.last().expect("just pushed")
+                    let key = (
+                        Arc::as_ptr(&texture.levels) as usize,
+                        texture.max_anisotropy.to_bits(),
+                    );
+                    Some(match base_color_index.get(&key) {
+                        Some(&at) => at,
+                        None => {
+                            base_colors.push(upload_base_color(
+                                device,
+                                commands,
+                                object.name,
+                                texture,
+                            )?);
+                            base_color_index.insert(key, base_colors.len() - 1);
+                            base_colors.len() - 1
+                        }
+                    })
                 }
-                None => &white,
+                None => None,
             };
             // One set per encoding of the normal map: bindings 0 and 1 differ, 2 is shared.
             let mut make_set =
@@ -171,11 +193,24 @@ impl Materials {
                     let set = pool.allocate(layout)?;
                     let pair = match map {
                         Some(map) => {
-                            textures.push(upload_pair(device, commands, object.name, map)?);
-                            textures.last().expect("just pushed")
+                            let key = (
+                                Arc::as_ptr(&map.levels) as usize,
+                                map.format,
+                                map.max_anisotropy.to_bits(),
+                            );
+                            let at = match texture_index.get(&key) {
+                                Some(&at) => at,
+                                None => {
+                                    textures.push(upload_pair(device, commands, object.name, map)?);
+                                    texture_index.insert(key, textures.len() - 1);
+                                    textures.len() - 1
+                                }
+                            };
+                            &textures[at]
                         }
                         None => &flat,
                     };
+                    let albedo = albedo_at.map_or(&white, |at| &base_colors[at]);
                     write_combined_image_sampler(
                         device,
                         set,
@@ -273,8 +308,8 @@ fn flat_map() -> NormalMapDesc {
         format: NormalMapFormat::Rg8,
         width: 1,
         height: 1,
-        levels: vec![vec![128, 128]],
-        lengths: vec![vec![255]],
+        levels: Arc::new(vec![vec![128, 128]]),
+        lengths: Arc::new(vec![vec![255]]),
         strength: 1.0,
         uv_scale: Vec2::ONE,
         toksvig: false,
@@ -289,7 +324,7 @@ fn white_map() -> BaseColorDesc {
     BaseColorDesc {
         width: 1,
         height: 1,
-        levels: vec![vec![255, 255, 255, 255]],
+        levels: Arc::new(vec![vec![255, 255, 255, 255]]),
         max_anisotropy: 1.0,
     }
 }

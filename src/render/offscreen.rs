@@ -101,6 +101,11 @@ impl OffscreenRenderer {
         self.scene.geometry_bytes()
     }
 
+    /// Bytes of GPU memory holding the scene's textures (each distinct one counted once).
+    pub fn texture_bytes(&self) -> u64 {
+        self.scene.texture_bytes()
+    }
+
     /// Draws the scene as seen by `scene.camera` and returns the image, top row first.
     pub fn render(&mut self, scene: &SceneDesc) -> VkResult<image::RgbaImage> {
         self.draw(scene, true)?;

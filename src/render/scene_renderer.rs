@@ -131,6 +131,12 @@ impl SceneRenderer {
         })
     }
 
+    /// Bytes of GPU memory holding the scene's textures: normal, length and base colour maps,
+    /// each distinct one once (not the 1×1 stand-ins).
+    pub fn texture_bytes(&self) -> u64 {
+        self.materials.texture_bytes()
+    }
+
     /// Bytes of GPU memory holding the scene's geometry (vertices + indices, or control points).
     pub fn geometry_bytes(&self) -> u64 {
         self.objects

@@ -86,8 +86,13 @@ pub struct GltfPrimitive {
     pub mesh: Mesh,
     /// Linear RGBA; alpha is ignored (drawn opaque).
     pub base_color_factor: Vec4,
+    /// Shared (its levels are one allocation) by every primitive whose texture names the image.
     pub base_color: Option<BaseColorDesc>,
-    pub normal_map: Option<NormalMapSpec>,
+    /// The normal texture's image as a map (strength 1), one per image however many
+    /// primitives use it: encode and upload it once per `Arc`.
+    pub normal_map: Option<Arc<NormalMapSpec>>,
+    /// The material's `normalTexture.scale`: the strength the map is applied with.
+    pub normal_scale: f32,
     /// Whether tangents came from the file (else generated, or unused without a normal map).
     pub file_tangents: bool,
     /// The material's `doubleSided` (false without a material, as glTF's default material).
@@ -148,6 +153,8 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
         base_dir,
         options,
         images: HashMap::new(),
+        base_colors: HashMap::new(),
+        normal_maps: HashMap::new(),
         out: GltfModel {
             primitives: Vec::new(),
             skipped: Vec::new(),
@@ -169,6 +176,10 @@ struct Loader<'a> {
     options: &'a GltfOptions,
     /// Decoded once per image index, however many materials use it.
     images: HashMap<usize, DecodedImage>,
+    /// Built once per image index: mip-mapped base colours and normal maps (an image used
+    /// both ways gets both; the sRGB and the vector interpretation differ).
+    base_colors: HashMap<usize, BaseColorDesc>,
+    normal_maps: HashMap<usize, Arc<NormalMapSpec>>,
     out: GltfModel,
     total_vertices: usize,
 }
@@ -347,20 +358,15 @@ impl Loader<'_> {
         // An image that cannot be decoded leaves its texture out (warned once per image).
         let base_color = match base_info {
             None => None,
-            Some((t, _)) => self
-                .texture_image(t)?
-                .map(|image| base_color_desc(&image.to_rgba8())),
+            Some((t, _)) => self.base_color(t)?,
         };
-        let normal_map = match normal_info {
-            None => None,
+        let (normal_map, normal_scale) = match normal_info {
+            None => (None, 1.0),
             Some((t, _, scale)) => {
                 if !scale.is_finite() {
                     return Err(format!("normalTexture scale {scale} is not finite"));
                 }
-                match self.texture_image(t)? {
-                    Some(image) => Some(self.normal_map(t, &image, scale)?),
-                    None => None,
-                }
+                (self.normal_map(t)?, scale)
             }
         };
 
@@ -522,6 +528,7 @@ impl Loader<'_> {
             base_color_factor,
             base_color,
             normal_map,
+            normal_scale,
             file_tangents,
             double_sided: material.is_some_and(|m| m.double_sided),
         }))
@@ -571,11 +578,47 @@ impl Loader<'_> {
         Ok(decoded)
     }
 
-    fn normal_map(
+    /// Texture `t`'s image as a base colour, mip-mapped once per image.
+    fn base_color(&mut self, t: usize) -> Result<Option<BaseColorDesc>, String> {
+        let i = self.image_of(t)?;
+        if let Some(done) = self.base_colors.get(&i) {
+            return Ok(Some(done.clone()));
+        }
+        let Some(image) = self.texture_image(t)? else {
+            return Ok(None);
+        };
+        let desc = base_color_desc(&image.to_rgba8());
+        self.base_colors.insert(i, desc.clone());
+        Ok(Some(desc))
+    }
+
+    /// Texture `t`'s image as a normal map, its mip chain built once per image.
+    fn normal_map(&mut self, t: usize) -> Result<Option<Arc<NormalMapSpec>>, String> {
+        let i = self.image_of(t)?;
+        if let Some(done) = self.normal_maps.get(&i) {
+            return Ok(Some(done.clone()));
+        }
+        let Some(image) = self.texture_image(t)? else {
+            return Ok(None);
+        };
+        let spec = Arc::new(self.normal_map_spec(i, &image)?);
+        self.normal_maps.insert(i, spec.clone());
+        Ok(Some(spec))
+    }
+
+    /// The image index texture `t` samples.
+    fn image_of(&self, t: usize) -> Result<usize, String> {
+        self.root
+            .textures
+            .get(t)
+            .map(|texture| texture.source.value())
+            .ok_or_else(|| format!("texture {t} does not exist"))
+    }
+
+    fn normal_map_spec(
         &self,
-        t: usize,
+        i: usize,
         image: &image::DynamicImage,
-        scale: f32,
     ) -> Result<NormalMapSpec, String> {
         // glTF normal maps are RGB (Y up, OpenGL convention): no green flip.
         let rgb;
@@ -596,12 +639,12 @@ impl Loader<'_> {
                 max_dimension: MAX_IMAGE_DIMENSION,
             },
         )
-        .map_err(|e| format!("normal texture {t}: {e}"))?;
+        .map_err(|e| format!("normal image {i}: {e}"))?;
         Ok(NormalMapSpec {
-            label: format!("texture {t}"),
+            label: format!("image {i}"),
             source: NormalSource::Chain(MipChain::build(&map)),
             format: self.options.normal_format,
-            strength: scale,
+            strength: 1.0,
             uv_scale: glam::Vec2::ONE,
             toksvig: self.options.toksvig,
         })
@@ -725,7 +768,7 @@ pub fn base_color_desc(image: &image::RgbaImage) -> BaseColorDesc {
     BaseColorDesc {
         width: image.width(),
         height: image.height(),
-        levels,
+        levels: Arc::new(levels),
         max_anisotropy: 1.0,
     }
 }
