@@ -26,6 +26,8 @@ enum Drawable {
 pub struct SceneRenderer {
     /// In scene order; `materials` holds the matching constants and sets.
     objects: Vec<Drawable>,
+    /// Per object, in scene order: draw back faces too.
+    double_sided: Vec<bool>,
     materials: Materials,
     mesh_pipeline: MeshPipeline,
     /// Only created when some object is evaluated on the GPU.
@@ -122,11 +124,18 @@ impl SceneRenderer {
         let materials = Materials::new(device, commands, &material_set_layout, &material_inputs)?;
         Ok(Self {
             objects,
+            double_sided: scene.objects.iter().map(|o| o.double_sided).collect(),
             materials,
             mesh_pipeline,
             patch_pipeline,
             _material_set_layout: material_set_layout,
         })
+    }
+
+    /// Bytes of GPU memory holding the scene's textures: normal, length and base colour maps,
+    /// each distinct one once (not the 1×1 stand-ins).
+    pub fn texture_bytes(&self) -> u64 {
+        self.materials.texture_bytes()
     }
 
     /// Bytes of GPU memory holding the scene's geometry (vertices + indices, or control points).
@@ -164,7 +173,7 @@ impl SceneRenderer {
                 } else {
                     constants.without_normal_map()
                 };
-                (drawable, constants, set)
+                (drawable, constants, set, self.double_sided[index])
             })
         };
         // SAFETY: the caller's contract; meshes, patches, materials and pipelines are owned
@@ -174,8 +183,9 @@ impl SceneRenderer {
                 self.mesh_pipeline
                     .lit
                     .bind(device, cmd, frame_set, options.wireframe);
-                for (drawable, constants, set) in with_materials() {
+                for (drawable, constants, set, double_sided) in with_materials() {
                     if let Drawable::Mesh(mesh) = drawable {
+                        self.mesh_pipeline.lit.set_sides(device, cmd, double_sided);
                         self.mesh_pipeline.draw(device, cmd, mesh, &constants, set);
                     }
                 }
@@ -185,8 +195,9 @@ impl SceneRenderer {
                     .debug
                     .labelled(cmd, c"patches (GPU tessellation)", || {
                         pipeline.lit.bind(device, cmd, frame_set, options.wireframe);
-                        for (drawable, constants, set) in with_materials() {
+                        for (drawable, constants, set, double_sided) in with_materials() {
                             if let Drawable::Patches(patches, levels) = drawable {
+                                pipeline.lit.set_sides(device, cmd, double_sided);
                                 let levels = options.gpu_levels.map_or(*levels, Levels::Fixed);
                                 let tessellation = TessellationConstants::new(levels, extent);
                                 pipeline.draw(device, cmd, patches, &constants, set, &tessellation);

@@ -6,10 +6,14 @@
 //! `scale`). Y-up glTF data becomes tessera's Z-up world by +90° about X: the inverse of the −90° that
 //! `scene::export` puts on each node, so an exported file loads back to the exact vertices it came from.
 //!
-//! What is not: primitive modes other than TRIANGLES, skins, morph targets, vertex colours, textures on
-//! texture coordinate sets other than 0, images the `image` build cannot decode (tessera reads PNG
-//! only), and files with `extensionsRequired`. Each such primitive (or file) is skipped and named in
-//! one warning line: drawing it without what it asks for would draw it wrong. Metallic-roughness,
+//! Images are PNG or JPEG (baseline and progressive). An image that cannot be decoded (another
+//! format, or damaged data) is one warning naming it, and every texture that uses it falls back to
+//! none (the base colour factor alone, the vertex normals): the primitive is still drawn.
+//!
+//! What is not drawn: primitive modes other than TRIANGLES, skins, morph targets, vertex colours,
+//! textures on texture coordinate sets other than 0, and files with `extensionsRequired`. Each such
+//! primitive (or file) is skipped and named in one warning line: drawing it without what it asks
+//! for would draw it wrong. Metallic-roughness,
 //! emission, occlusion, alpha modes and sampler wrap modes are ignored: tessera's lighting is the
 //! lecture's Blinn–Phong, with `specular`, `shininess` and `ambient` from the scene file.
 //!
@@ -18,9 +22,13 @@
 //!
 //! Order of work per primitive: read and bounds-check → bake the node transform → compute missing
 //! normals (area-weighted, see `geometry::tangents`) → generate missing tangents where a normal map
-//! needs them (MikkTSpace or Lengyel). Normals and tangents are generated *after* the transform, so a
-//! mirroring node (negative determinant) needs no special case for them; tangents read from the file
-//! have their `w` flipped under such a node, as the mirror flips the frame's handedness.
+//! needs them (MikkTSpace or Lengyel). Under a mirroring node (negative determinant) glTF's front faces
+//! are the clockwise ones: each triangle's winding is reversed while baking, so front faces stay
+//! counter-clockwise for the renderer, and normals generated afterwards point to the front; tangents
+//! read from the file have their `w` flipped, as the mirror flips the frame's handedness.
+//!
+//! `doubleSided` is kept per primitive: false (also without a material) culls back faces, true draws
+//! them lit with the normal reversed.
 
 pub mod access;
 
@@ -32,6 +40,7 @@ use gltf::json::validation::Checked;
 use gltf::json::Root;
 use std::collections::HashMap;
 use std::path::Path;
+use std::sync::Arc;
 
 use super::input_file::{self, MAX_IMAGE_DIMENSION};
 use super::normal_source::{NormalMapSpec, NormalSource, StorageFormat};
@@ -64,6 +73,9 @@ pub struct GltfModel {
     pub primitives: Vec<GltfPrimitive>,
     /// One entry per skipped primitive (or the whole file), e.g. "mesh 2 primitive 0: mode LINES".
     pub skipped: Vec<String>,
+    /// What is drawn differently from the file, one line each: an image that cannot be decoded
+    /// is named once, however many textures use it.
+    pub warnings: Vec<String>,
 }
 
 /// One primitive: a world-space (Z-up) mesh with its material.
@@ -74,10 +86,17 @@ pub struct GltfPrimitive {
     pub mesh: Mesh,
     /// Linear RGBA; alpha is ignored (drawn opaque).
     pub base_color_factor: Vec4,
+    /// Shared (its levels are one allocation) by every primitive whose texture names the image.
     pub base_color: Option<BaseColorDesc>,
-    pub normal_map: Option<NormalMapSpec>,
+    /// The normal texture's image as a map (strength 1), one per image however many
+    /// primitives use it: encode and upload it once per `Arc`.
+    pub normal_map: Option<Arc<NormalMapSpec>>,
+    /// The material's `normalTexture.scale`: the strength the map is applied with.
+    pub normal_scale: f32,
     /// Whether tangents came from the file (else generated, or unused without a normal map).
     pub file_tangents: bool,
+    /// The material's `doubleSided` (false without a material, as glTF's default material).
+    pub double_sided: bool,
 }
 
 /// [`load`]'s whole error when the model file itself does not exist.
@@ -102,7 +121,7 @@ pub fn load_bytes(
 ) -> Result<GltfModel, String> {
     let one_line = |s: &str| input_file::escape_controls(s).into_owned();
     let mut model = parse(bytes, base_dir, options).map_err(|e| one_line(&e))?;
-    for why in &mut model.skipped {
+    for why in model.skipped.iter_mut().chain(&mut model.warnings) {
         *why = one_line(why);
     }
     Ok(model)
@@ -124,6 +143,7 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
                 "the whole file: required extensions {} are not supported",
                 root.extensions_required.join(", ")
             )],
+            warnings: Vec::new(),
         });
     }
     let buffers = access::load_buffers(&root, container.bin, base_dir)?;
@@ -133,9 +153,12 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
         base_dir,
         options,
         images: HashMap::new(),
+        base_colors: HashMap::new(),
+        normal_maps: HashMap::new(),
         out: GltfModel {
             primitives: Vec::new(),
             skipped: Vec::new(),
+            warnings: Vec::new(),
         },
         total_vertices: 0,
     };
@@ -143,8 +166,8 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
     Ok(loader.out)
 }
 
-/// A decoded image, or why it cannot be used (a format this build does not decode).
-type ImageResult = Result<image::DynamicImage, String>;
+/// A decoded image, or `None` where it cannot be decoded (its textures fall back to none).
+type DecodedImage = Option<Arc<image::DynamicImage>>;
 
 struct Loader<'a> {
     root: &'a Root,
@@ -152,7 +175,11 @@ struct Loader<'a> {
     base_dir: &'a Path,
     options: &'a GltfOptions,
     /// Decoded once per image index, however many materials use it.
-    images: HashMap<usize, ImageResult>,
+    images: HashMap<usize, DecodedImage>,
+    /// Built once per image index: mip-mapped base colours and normal maps (an image used
+    /// both ways gets both; the sRGB and the vector interpretation differ).
+    base_colors: HashMap<usize, BaseColorDesc>,
+    normal_maps: HashMap<usize, Arc<NormalMapSpec>>,
     out: GltfModel,
     total_vertices: usize,
 }
@@ -328,23 +355,18 @@ impl Loader<'_> {
                 }
             }
         }
+        // An image that cannot be decoded leaves its texture out (warned once per image).
         let base_color = match base_info {
             None => None,
-            Some((t, _)) => match self.texture_image(t)? {
-                Ok(image) => Some(base_color_desc(&image.to_rgba8())),
-                Err(why) => skip!("base colour texture: {why}"),
-            },
+            Some((t, _)) => self.base_color(t)?,
         };
-        let normal_map = match normal_info {
-            None => None,
+        let (normal_map, normal_scale) = match normal_info {
+            None => (None, 1.0),
             Some((t, _, scale)) => {
                 if !scale.is_finite() {
                     return Err(format!("normalTexture scale {scale} is not finite"));
                 }
-                match self.texture_image(t)? {
-                    Ok(image) => Some(self.normal_map(t, &image, scale)?),
-                    Err(why) => skip!("normal texture: {why}"),
-                }
+                (self.normal_map(t)?, scale)
             }
         };
 
@@ -398,7 +420,7 @@ impl Loader<'_> {
                 same_count(what, v)?;
             }
         }
-        let indices = match prim.indices {
+        let mut indices = match prim.indices {
             Some(at) => {
                 let indices = access::read_indices(root, self.buffers, at.value())?;
                 if let Some((k, &i)) = indices.iter().enumerate().find(|(_, &i)| i as usize >= n) {
@@ -427,6 +449,13 @@ impl Loader<'_> {
         let det = linear.determinant();
         if !det.is_finite() || det.abs() < 1e-12 {
             skip!("its node transform is singular (determinant {det})");
+        }
+        if det < 0.0 {
+            // glTF: a negative determinant makes clockwise the front; the renderer's front is
+            // counter-clockwise.
+            for triangle in indices.chunks_exact_mut(3) {
+                triangle.swap(1, 2);
+            }
         }
         let normal_matrix = linear.inverse().transpose();
         let w_sign = det.signum();
@@ -499,13 +528,15 @@ impl Loader<'_> {
             base_color_factor,
             base_color,
             normal_map,
+            normal_scale,
             file_tangents,
+            double_sided: material.is_some_and(|m| m.double_sided),
         }))
     }
 
-    /// The decoded image of texture `t`: `Err` for a malformed file, `Ok(Err)` for a format this
-    /// build cannot decode (the primitive is skipped).
-    fn texture_image(&mut self, t: usize) -> Result<ImageResult, String> {
+    /// The decoded image of texture `t`: `Err` for a malformed file, `Ok(None)` for an image that
+    /// cannot be decoded, which is warned about the first time it is asked for.
+    fn texture_image(&mut self, t: usize) -> Result<DecodedImage, String> {
         let texture = self
             .root
             .textures
@@ -529,16 +560,65 @@ impl Loader<'_> {
                 .to_vec(),
             (None, None) => return Err(format!("image {i} has neither uri nor bufferView")),
         };
-        let decoded = decode_image(&bytes).map_err(|e| format!("image {i}: {e}"))?;
+        let decoded = match decode_image(&bytes).map_err(|e| format!("image {i}: {e}"))? {
+            Ok(image) => Some(Arc::new(image)),
+            Err(why) => {
+                let name = match (&image.uri, image.buffer_view) {
+                    (Some(uri), _) if uri.starts_with("data:") => "a data: URI".to_string(),
+                    (Some(uri), _) => format!("'{uri}'"),
+                    (None, view) => format!("bufferView {}", view.map_or(0, |v| v.value())),
+                };
+                self.out.warnings.push(format!(
+                    "image {i} ({name}) cannot be decoded: {why}; its textures are left out"
+                ));
+                None
+            }
+        };
         self.images.insert(i, decoded.clone());
         Ok(decoded)
     }
 
-    fn normal_map(
+    /// Texture `t`'s image as a base colour, mip-mapped once per image.
+    fn base_color(&mut self, t: usize) -> Result<Option<BaseColorDesc>, String> {
+        let i = self.image_of(t)?;
+        if let Some(done) = self.base_colors.get(&i) {
+            return Ok(Some(done.clone()));
+        }
+        let Some(image) = self.texture_image(t)? else {
+            return Ok(None);
+        };
+        let desc = base_color_desc(&image.to_rgba8());
+        self.base_colors.insert(i, desc.clone());
+        Ok(Some(desc))
+    }
+
+    /// Texture `t`'s image as a normal map, its mip chain built once per image.
+    fn normal_map(&mut self, t: usize) -> Result<Option<Arc<NormalMapSpec>>, String> {
+        let i = self.image_of(t)?;
+        if let Some(done) = self.normal_maps.get(&i) {
+            return Ok(Some(done.clone()));
+        }
+        let Some(image) = self.texture_image(t)? else {
+            return Ok(None);
+        };
+        let spec = Arc::new(self.normal_map_spec(i, &image)?);
+        self.normal_maps.insert(i, spec.clone());
+        Ok(Some(spec))
+    }
+
+    /// The image index texture `t` samples.
+    fn image_of(&self, t: usize) -> Result<usize, String> {
+        self.root
+            .textures
+            .get(t)
+            .map(|texture| texture.source.value())
+            .ok_or_else(|| format!("texture {t} does not exist"))
+    }
+
+    fn normal_map_spec(
         &self,
-        t: usize,
+        i: usize,
         image: &image::DynamicImage,
-        scale: f32,
     ) -> Result<NormalMapSpec, String> {
         // glTF normal maps are RGB (Y up, OpenGL convention): no green flip.
         let rgb;
@@ -559,12 +639,12 @@ impl Loader<'_> {
                 max_dimension: MAX_IMAGE_DIMENSION,
             },
         )
-        .map_err(|e| format!("normal texture {t}: {e}"))?;
+        .map_err(|e| format!("normal image {i}: {e}"))?;
         Ok(NormalMapSpec {
-            label: format!("texture {t}"),
+            label: format!("image {i}"),
             source: NormalSource::Chain(MipChain::build(&map)),
             format: self.options.normal_format,
-            strength: scale,
+            strength: 1.0,
             uv_scale: glam::Vec2::ONE,
             toksvig: self.options.toksvig,
         })
@@ -572,24 +652,26 @@ impl Loader<'_> {
 }
 
 /// Decodes with size and allocation limits, so a hostile header cannot ask for gigabytes.
-/// `Err`: a broken or oversized image (the file is bad). `Ok(Err)`: a format this build does not
-/// decode (the primitive is skipped).
-fn decode_image(bytes: &[u8]) -> Result<ImageResult, String> {
+/// `Err`: an image beyond the size limits (the file is refused). `Ok(Err)`: an image this build
+/// cannot decode, a format other than PNG and JPEG or damaged data (its textures are left out).
+fn decode_image(bytes: &[u8]) -> Result<Result<image::DynamicImage, String>, String> {
     let reader = input_file::image_reader(bytes).map_err(|e| e.to_string())?;
     if reader.format().is_none() {
         let magic: Vec<String> = bytes.iter().take(4).map(|b| format!("{b:02x}")).collect();
         return Ok(Err(format!(
-            "unknown image format (first bytes {}); tessera decodes PNG",
+            "unknown image format (first bytes {}); tessera decodes PNG and JPEG",
             magic.join(" ")
         )));
     }
     match reader.decode() {
         Ok(image) => Ok(Ok(image)),
-        Err(image::ImageError::Unsupported(e)) => Ok(Err(format!("{e} (tessera decodes PNG)"))),
+        Err(image::ImageError::Unsupported(e)) => {
+            Ok(Err(format!("{e} (tessera decodes PNG and JPEG)")))
+        }
         Err(e @ image::ImageError::Limits(_)) => Err(format!(
             "{e} (at most {MAX_IMAGE_DIMENSION}x{MAX_IMAGE_DIMENSION} pixels)"
         )),
-        Err(e) => Err(e.to_string()),
+        Err(e) => Ok(Err(e.to_string())),
     }
 }
 
@@ -686,7 +768,7 @@ pub fn base_color_desc(image: &image::RgbaImage) -> BaseColorDesc {
     BaseColorDesc {
         width: image.width(),
         height: image.height(),
-        levels,
+        levels: Arc::new(levels),
         max_anisotropy: 1.0,
     }
 }
