@@ -2,7 +2,7 @@
 //! flight of `[camera.path]` rendered offscreen, frame by frame, with one renderer (nothing is
 //! re-created between frames), and a progress bar on stderr.
 
-use super::atomic_file::{png_bytes, write_atomically};
+use super::atomic_file::{png_bytes, AtomicFile, StagedFrames};
 use super::cli::{RenderArgs, VulkanArgs};
 use super::gpu::with_device;
 use super::render_cmd::{load_scene, prepare, DeviceSupport};
@@ -10,8 +10,86 @@ use crate::render::OffscreenRenderer;
 use anyhow::{bail, Context};
 use ash::vk;
 use std::io::{IsTerminal, Write};
+use std::path::Path;
 
 use std::time::Instant;
+
+/// The file name of frame `frame` in a `--frames` directory.
+fn frame_name(frame: u32) -> String {
+    format!("frame_{frame:05}.png")
+}
+
+/// Where the frames go as they are drawn: each one is encoded at once, and only one raw frame is
+/// ever held — into the APNG stream, or as a PNG into the staging directory.
+enum Sink<'f> {
+    Apng(png::Writer<&'f mut AtomicFile>),
+    Frames(StagedFrames),
+}
+
+impl<'f> Sink<'f> {
+    /// `apng`: the output file when `--apng` (committed by the caller after [`Sink::finish`]).
+    fn open(
+        args: &RenderArgs,
+        frames: u32,
+        apng: Option<&'f mut AtomicFile>,
+    ) -> anyhow::Result<Self> {
+        let cannot = || format!("{}: cannot write", args.output.display());
+        match apng {
+            Some(file) => {
+                let (width, height) = args.size;
+                let mut encoder = png::Encoder::new(file, width, height);
+                encoder.set_color(png::ColorType::Rgba);
+                encoder.set_depth(png::BitDepth::Eight);
+                encoder.set_animated(frames, 0)?;
+                encoder.set_frame_delay(1, args.fps)?;
+                Ok(Sink::Apng(encoder.write_header().with_context(cannot)?))
+            }
+            None => Ok(Sink::Frames(
+                StagedFrames::new(&args.output, args.overwrite).with_context(cannot)?,
+            )),
+        }
+    }
+
+    fn push(&mut self, frame: u32, image: &image::RgbaImage) -> anyhow::Result<()> {
+        match self {
+            Sink::Apng(writer) => writer
+                .write_image_data(image.as_raw())
+                .context("encoding the animated PNG"),
+            Sink::Frames(staged) => {
+                let name = frame_name(frame);
+                png_bytes(image)
+                    .and_then(|bytes| staged.write(&name, &bytes))
+                    .with_context(|| format!("{name}: cannot write"))
+            }
+        }
+    }
+
+    /// The APNG's last chunk, or the frames moved into place.
+    fn finish(self, out: &Path) -> anyhow::Result<()> {
+        let cannot = || format!("{}: cannot write", out.display());
+        match self {
+            Sink::Apng(writer) => writer.finish().with_context(cannot),
+            Sink::Frames(staged) => staged.commit().with_context(cannot),
+        }
+    }
+}
+
+/// Refuses, before any work, to write over frames already in `dir` (unless `--overwrite`).
+fn check_frames_free(dir: &Path, frames: u32, overwrite: bool) -> anyhow::Result<()> {
+    if overwrite {
+        return Ok(());
+    }
+    if let Some(taken) = (0..frames)
+        .map(frame_name)
+        .find(|name| std::fs::symlink_metadata(dir.join(name)).is_ok())
+    {
+        bail!(
+            "{}: {taken} already exists; pass --overwrite to replace the frames there",
+            dir.display()
+        );
+    }
+    Ok(())
+}
 
 pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Result<()> {
     let started = Instant::now();
@@ -20,6 +98,8 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
         super::render_cmd::check_output(out, "png")?;
     } else if !out.is_dir() {
         bail!("{}: --frames writes numbered PNGs into a directory, which must exist (or use --apng -o flight.png)", out.display());
+    } else {
+        check_frames_free(out, frames, args.overwrite)?;
     }
     let scene = load_scene(args.scene.as_deref())?;
     let label = args
@@ -35,32 +115,31 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
     let samples = super::cli::sample_count(args.msaa);
     let fps = f64::from(args.fps);
 
-    let images = with_device(vulkan, |device| {
+    // Created before the device so that every early return deletes it; renamed into place
+    // only after the last frame.
+    let mut apng = if args.apng {
+        Some(AtomicFile::create(out).with_context(|| format!("{}: cannot write", out.display()))?)
+    } else {
+        None
+    };
+    with_device(vulkan, |device| {
         let mut desc = prepare(&scene, DeviceSupport::of(device))?;
         let base = desc.camera;
         let mut renderer =
             OffscreenRenderer::new(device, &desc, vk::Extent2D { width, height }, samples)?;
         super::render_cmd::add_overlays(&mut renderer, &scene, &args.overlay)?;
+        let mut sink = Sink::open(args, frames, apng.as_mut())?;
         let mut bar = ProgressBar::new(frames);
-        let mut images = Vec::with_capacity(if args.apng { frames as usize } else { 0 });
         for frame in 0..frames {
             desc.camera = flight.camera_at(&base, f64::from(frame) / fps);
             let image = renderer.render(&desc)?;
-            if args.apng {
-                images.push(image);
-            } else {
-                let path = out.join(format!("frame_{frame:05}.png"));
-                png_bytes(&image)
-                    .and_then(|bytes| write_atomically(&path, &bytes))
-                    .with_context(|| format!("{}: cannot write", path.display()))?;
-            }
+            sink.push(frame, &image)?;
             bar.show(frame + 1);
         }
-        Ok(images)
+        sink.finish(out)
     })?;
-    if args.apng {
-        let bytes = apng_bytes(&images, args.fps).context("encoding the animated PNG")?;
-        write_atomically(out, &bytes)
+    if let Some(file) = apng {
+        file.commit()
             .with_context(|| format!("{}: cannot write", out.display()))?;
     }
     println!(
@@ -111,23 +190,4 @@ impl Drop for ProgressBar {
             eprint!("\r\x1b[2K");
         }
     }
-}
-
-/// All frames as one APNG that loops forever, each shown for 1/fps s.
-fn apng_bytes(images: &[image::RgbaImage], fps: u16) -> Result<Vec<u8>, png::EncodingError> {
-    let (width, height) = images.first().map_or((1, 1), |i| i.dimensions());
-    let mut bytes = Vec::new();
-    {
-        let mut encoder = png::Encoder::new(&mut bytes, width, height);
-        encoder.set_color(png::ColorType::Rgba);
-        encoder.set_depth(png::BitDepth::Eight);
-        encoder.set_animated(images.len() as u32, 0)?;
-        encoder.set_frame_delay(1, fps)?;
-        let mut writer = encoder.write_header()?;
-        for image in images {
-            writer.write_image_data(image.as_raw())?;
-        }
-        writer.finish()?;
-    }
-    Ok(bytes)
 }

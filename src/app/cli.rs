@@ -76,6 +76,10 @@ pub struct RenderArgs {
     /// Write the animation as one animated PNG (`-o flight.png`) instead of a directory.
     #[arg(long, requires = "frames")]
     pub apng: bool,
+    /// Replace frames already in the `--frames` directory (by default they are left alone and
+    /// the run refused).
+    #[arg(long, requires = "frames")]
+    pub overwrite: bool,
     /// Line overlays drawn over the scene: the camera path and its control polygon (needs a
     /// [camera.path]), patch control nets, tangent frames (T red, B green, N blue).
     #[arg(long, value_enum, value_delimiter = ',', value_name = "LAYERS")]
