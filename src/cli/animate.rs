@@ -7,7 +7,6 @@ use super::gpu::with_device;
 use super::render::load_scene;
 use anyhow::{bail, Context};
 use ash::vk;
-use std::io::{IsTerminal, Write};
 use std::path::Path;
 use tessera::render::OffscreenRenderer;
 use tessera::scene::output_file::{png_bytes, AtomicFile, StagedFrames};
@@ -130,12 +129,12 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
             OffscreenRenderer::new(device, &desc, vk::Extent2D { width, height }, samples)?;
         super::render::add_overlays(&mut renderer, &scene, &args.overlay)?;
         let mut sink = Sink::open(args, frames, apng.as_mut())?;
-        let mut bar = ProgressBar::new(frames);
+        let bar = progress_bar(frames);
         for frame in 0..frames {
             desc.camera = flight.camera_at(&base, f64::from(frame) / fps);
             let image = renderer.render(&desc)?;
             sink.push(frame, &image)?;
-            bar.show(frame + 1);
+            bar.inc(1);
         }
         sink.finish(out)
     })?;
@@ -152,43 +151,16 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
     Ok(())
 }
 
-/// `[#####.....]  12/48` on one stderr line, redrawn in place — on a terminal only, so logs
-/// and error lines stay clean. Dropping it (done, or unwinding from an error) erases the line,
-/// so what follows starts at the left margin.
-struct ProgressBar {
-    total: u32,
-    terminal: bool,
-}
-
-impl ProgressBar {
-    fn new(total: u32) -> Self {
-        Self {
-            total,
-            terminal: std::io::stderr().is_terminal(),
-        }
-    }
-
-    fn show(&mut self, done: u32) {
-        const WIDTH: u32 = 30;
-        if !self.terminal {
-            return;
-        }
-        let filled = (done * WIDTH / self.total.max(1)) as usize;
-        let bar = format!(
-            "{}{}",
-            "#".repeat(filled),
-            ".".repeat(WIDTH as usize - filled)
-        );
-        eprint!("\r[{bar}] {done:>5}/{}", self.total);
-        let _ = std::io::stderr().flush();
-    }
-}
-
-impl Drop for ProgressBar {
-    fn drop(&mut self) {
-        if self.terminal {
-            // Carriage return, then ANSI "erase line".
-            eprint!("\r\x1b[2K");
-        }
-    }
+/// The flight's progress on stderr: frames drawn, rate and time left. Hidden when stderr is not
+/// a terminal (tests, logs, pipes), so output stays one line per message there.
+fn progress_bar(frames: u32) -> indicatif::ProgressBar {
+    // Cleared when dropped, done or unwinding from an error, so what follows starts at the margin.
+    let bar = indicatif::ProgressBar::new(u64::from(frames))
+        .with_finish(indicatif::ProgressFinish::AndClear);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("[{bar:30}] {pos:>5}/{len} frames, {eta} left")
+            .expect("a valid template")
+            .progress_chars("#>."),
+    );
+    bar
 }
