@@ -19,6 +19,9 @@
 //! The conventions every layer shares (axes, patch parameterisation, texture coordinates,
 //! tangent frames, normal-map decoding, the lighting formula) are in `docs/conventions.md`.
 
+// Every `unsafe` block says why it holds (clippy, run with -D warnings in CI).
+#![deny(clippy::undocumented_unsafe_blocks)]
+
 pub mod geometry;
 pub mod render;
 pub mod rust_heap;

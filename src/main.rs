@@ -1,6 +1,8 @@
 //! The `tessera` binary: parse the command line, run it, and turn any error into one line
 //! on stderr and a non-zero exit code (never a panic).
 
+#![deny(clippy::undocumented_unsafe_blocks)]
+
 mod cli;
 
 use clap::Parser;

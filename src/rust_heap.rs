@@ -28,19 +28,24 @@ impl CountingAllocator {
 // `System`'s guarantees are ours; the counters do not touch the memory.
 unsafe impl GlobalAlloc for CountingAllocator {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        // SAFETY: the caller's `GlobalAlloc::alloc` contract (a non-zero-size layout), passed on.
         self.allocated(unsafe { System.alloc(layout) }, layout.size())
     }
 
     unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        // SAFETY: as for `alloc`.
         self.allocated(unsafe { System.alloc_zeroed(layout) }, layout.size())
     }
 
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: `ptr` came from this allocator, which is `System`'s, with this `layout`.
         unsafe { System.dealloc(ptr, layout) };
         LIVE_BYTES.fetch_sub(layout.size() as u64, Ordering::Relaxed);
     }
 
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        // SAFETY: `ptr` came from `System` (through us) with `layout`; `new_size` is the
+        // caller's, non-zero and not overflowing when rounded up, as `realloc` requires.
         let moved = unsafe { System.realloc(ptr, layout, new_size) };
         if !moved.is_null() {
             // On failure the old block is still live and nothing changed.
@@ -80,6 +85,7 @@ mod tests {
             LIVE_BYTES.load(Ordering::Relaxed),
             CALLS.load(Ordering::Relaxed),
         );
+        // SAFETY: each block is freed once, with the layout it was allocated or grown to.
         unsafe {
             let block = counting.alloc(layout);
             assert!(!block.is_null());
