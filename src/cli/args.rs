@@ -260,6 +260,10 @@ pub struct BenchArgs {
     /// Segments per patch edge to compare.
     #[arg(long, value_delimiter = ',', default_value = "8,16,32,64")]
     pub levels: Vec<u32>,
+    /// Instead: tessera's frame against the minimal reference loop drawing the same mesh with
+    /// the same shading, double-sided and culled, side by side (CPU-tessellated, no normal map).
+    #[arg(long)]
+    pub reference: bool,
 }
 
 #[cfg(test)]

@@ -11,6 +11,8 @@ mod info;
 mod memory;
 mod normalmap;
 mod overlay_lines;
+mod reference_bench;
+mod reference_loop;
 mod render;
 mod render_bench;
 mod view;
@@ -28,6 +30,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Info) => info::run(&cli.vulkan),
         Some(Command::Export(args)) => export::run(args),
         Some(Command::Normalmap(args)) => normalmap::run(args),
+        Some(Command::Bench(args)) if args.reference => reference_bench::run(args, &cli.vulkan),
         Some(Command::Bench(args)) => bench::run(args, &cli.vulkan),
     }
 }

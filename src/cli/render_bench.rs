@@ -29,6 +29,15 @@ const WARMUP_FRAMES: u32 = 3;
 const PATH_FPS: f64 = 60.0;
 const FRAMES_PER_TURN: u32 = 360;
 
+/// The camera of frame `frame` of a bench without a `[camera.path]`: `base` turned round its
+/// target, once every `FRAMES_PER_TURN` frames.
+pub fn turning(base: Camera, frame: u32) -> Camera {
+    let mut orbit = Orbit::new(base);
+    let turns = f64::from(frame % FRAMES_PER_TURN) / f64::from(FRAMES_PER_TURN);
+    orbit.turn((turns * std::f64::consts::TAU) as f32);
+    orbit.camera()
+}
+
 pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Result<()> {
     let scene = load_scene(args.scene.as_deref())?;
     let (width, height) = args.size;
@@ -41,12 +50,7 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
         let camera_at = |frame: u32| -> Camera {
             match &scene.camera_path {
                 Some(flight) => flight.camera_at(&base, f64::from(frame) / PATH_FPS),
-                None => {
-                    let mut orbit = Orbit::new(base);
-                    let turns = f64::from(frame % FRAMES_PER_TURN) / f64::from(FRAMES_PER_TURN);
-                    orbit.turn((turns * std::f64::consts::TAU) as f32);
-                    orbit.camera()
-                }
+                None => turning(base, frame),
             }
         };
         for frame in 0..WARMUP_FRAMES {

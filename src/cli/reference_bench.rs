@@ -1,0 +1,166 @@
+//! `tessera bench --reference`: tessera's offscreen frame against the minimal reference loop
+//! (`reference_loop`), both drawing the built-in teapot without its normal map — the same
+//! CPU-tessellated mesh, the same two lights and material, the same turning camera — side by
+//! side in one run on one device, for each level, double-sided and with back faces culled.
+//!
+//! Before timing, one frame of each is read back and compared pixel by pixel, so the ratio is
+//! between two programs drawing the same image. Timing alternates between them in rounds, so a
+//! machine that gets busier during the run slows both alike; each figure is the median frame
+//! (record, submit, wait on the fence; no readback).
+
+use super::args::{BenchArgs, VulkanArgs};
+use super::gpu::with_device;
+use super::reference_loop::ReferenceLoop;
+use super::render_bench::turning;
+use ash::vk;
+use std::time::Instant;
+use tessera::geometry::tessellate;
+use tessera::render::{Geometry, OffscreenRenderer};
+use tessera::scene::{prepare, DeviceSupport, Evaluate, Scene};
+
+/// Timing rounds per configuration: each runs a share of the frames on one side, then the other.
+const ROUNDS: u32 = 3;
+const WARMUP_FRAMES: u32 = 3;
+
+struct Row {
+    level: u32,
+    culled: bool,
+    tessera_ms: f64,
+    reference_ms: f64,
+    mean_difference: f64,
+    max_difference: u8,
+}
+
+fn median(mut values: Vec<f64>) -> f64 {
+    values.sort_by(f64::total_cmp);
+    values[values.len() / 2]
+}
+
+pub fn run(args: &BenchArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
+    if let Some(&bad) = args.levels.iter().find(|&&n| !(1..=256).contains(&n)) {
+        anyhow::bail!("--levels: {bad} is outside 1..=256");
+    }
+    let (width, height) = args.size;
+    let extent = vk::Extent2D { width, height };
+    let samples = super::args::sample_count(args.msaa);
+    let rows = with_device(vulkan, |device| {
+        println!(
+            "device: {} — {width}x{height}, {}x MSAA, {} frames each (median of {ROUNDS} alternating rounds)",
+            device.info.name, args.msaa, args.frames
+        );
+        let mut rows = Vec::new();
+        for &level in &args.levels {
+            for culled in [false, true] {
+                let row = compare(device, level, culled, extent, samples, args.frames)?;
+                eprintln!(
+                    "  N={level} {}: tessera {:.2} ms, reference {:.2} ms",
+                    if culled { "culled" } else { "double-sided" },
+                    row.tessera_ms,
+                    row.reference_ms
+                );
+                rows.push(row);
+            }
+        }
+        Ok(rows)
+    })?;
+    println!();
+    println!("| N | back faces | tessera (ms) | reference (ms) | ratio | mean / max difference (levels) |");
+    println!("|---:|---|---:|---:|---:|---|");
+    for row in &rows {
+        println!(
+            "| {} | {} | {:.2} | {:.2} | {:.2}× | {:.3} / {} |",
+            row.level,
+            if row.culled { "culled" } else { "drawn" },
+            row.tessera_ms,
+            row.reference_ms,
+            row.tessera_ms / row.reference_ms,
+            row.mean_difference,
+            row.max_difference
+        );
+    }
+    Ok(())
+}
+
+fn compare(
+    device: &std::sync::Arc<tessera::vk::Device>,
+    level: u32,
+    culled: bool,
+    extent: vk::Extent2D,
+    samples: vk::SampleCountFlags,
+    frames: u32,
+) -> anyhow::Result<Row> {
+    let mut scene = Scene::builtin_default();
+    for object in &mut scene.objects {
+        object.tessellation = level;
+        object.evaluate = Evaluate::Cpu;
+        object.normal_map = None;
+        object.double_sided = Some(!culled);
+    }
+    let mut desc = prepare(&scene, DeviceSupport::of(device))?;
+    let object = &desc.objects[0];
+    let Geometry::Mesh(mesh) = &object.geometry else {
+        anyhow::bail!("the teapot was not tessellated on the CPU");
+    };
+    debug_assert_eq!(
+        mesh.indices,
+        tessellate(&scene.objects[0].patches, level).indices
+    );
+    let mut reference = ReferenceLoop::new(
+        device,
+        mesh,
+        extent,
+        samples,
+        culled,
+        object.material,
+        &desc.lights,
+    )?;
+    let mut renderer = OffscreenRenderer::new(device, &desc, extent, samples)?;
+
+    // The same pixels first: one frame of each from the first timed pose.
+    let base = desc.camera;
+    desc.camera = turning(base, 0);
+    let ours = renderer.render(&desc)?;
+    let theirs = reference.render(&desc.camera)?;
+    let (mean_difference, max_difference) = difference(&ours, &theirs);
+
+    for frame in 0..WARMUP_FRAMES {
+        desc.camera = turning(base, frame);
+        renderer.draw(&desc, false)?;
+        reference.draw(&desc.camera, false)?;
+    }
+    let per_round = frames.div_ceil(ROUNDS);
+    let (mut tessera_ms, mut reference_ms) = (Vec::new(), Vec::new());
+    for round in 0..ROUNDS {
+        let poses = round * per_round..(round + 1) * per_round;
+        for frame in poses.clone() {
+            desc.camera = turning(base, frame);
+            let started = Instant::now();
+            renderer.draw(&desc, false)?;
+            tessera_ms.push(started.elapsed().as_secs_f64() * 1e3);
+        }
+        for frame in poses {
+            let camera = turning(base, frame);
+            reference_ms.push(reference.draw(&camera, false)?.as_secs_f64() * 1e3);
+        }
+    }
+    Ok(Row {
+        level,
+        culled,
+        tessera_ms: median(tessera_ms),
+        reference_ms: median(reference_ms),
+        mean_difference,
+        max_difference,
+    })
+}
+
+/// Mean and largest absolute difference over every channel of two same-sized images.
+fn difference(a: &image::RgbaImage, b: &image::RgbaImage) -> (f64, u8) {
+    let mut sum = 0u64;
+    let mut max = 0u8;
+    for (x, y) in a.as_raw().iter().zip(b.as_raw()) {
+        let d = x.abs_diff(*y);
+        sum += u64::from(d);
+        max = max.max(d);
+    }
+    (sum as f64 / a.as_raw().len().max(1) as f64, max)
+}
