@@ -32,7 +32,7 @@ fn reference_loop_draws_tesseras_image() {
             "bench --reference failed: {}",
             String::from_utf8_lossy(&output.stderr)
         );
-        // | N | back faces | tessera (ms) | reference (ms) | ratio | mean / max difference |
+        // | N | back faces | tessera | reference | ratio | CPU times | CPU ratio | mean / max difference |
         let rows: Vec<Vec<&str>> = stdout
             .lines()
             .filter(|l| l.starts_with("| ") && l.contains('×'))
@@ -40,7 +40,7 @@ fn reference_loop_draws_tesseras_image() {
             .collect();
         assert_eq!(rows.len(), 4, "two levels, drawn and culled: {stdout}");
         for row in &rows {
-            let (mean, max) = row[6].split_once(" / ").expect("mean / max");
+            let (mean, max) = row[8].split_once(" / ").expect("mean / max");
             let mean: f64 = mean.parse().expect("mean difference");
             let max: u32 = max.parse().expect("max difference");
             assert!(

@@ -6,7 +6,9 @@
 //! Before timing, one frame of each is read back and compared pixel by pixel, so the ratio is
 //! between two programs drawing the same image. Timing alternates between them in rounds, so a
 //! machine that gets busier during the run slows both alike; each figure is the median frame
-//! (record, submit, wait on the fence; no readback).
+//! (record, submit, wait on the fence; no readback). Beside the wall time, the CPU time the
+//! process spent per frame, all threads (getrusage): on a CPU driver such as lavapipe the frame
+//! *is* CPU work, and that figure barely moves when other programs compete for the cores.
 
 use super::args::{BenchArgs, VulkanArgs};
 use super::gpu::with_device;
@@ -27,6 +29,9 @@ struct Row {
     culled: bool,
     tessera_ms: f64,
     reference_ms: f64,
+    /// Process CPU time per frame, all threads, where the platform reports it.
+    tessera_cpu_ms: Option<f64>,
+    reference_cpu_ms: Option<f64>,
     mean_difference: f64,
     max_difference: u8,
 }
@@ -64,11 +69,18 @@ pub fn run(args: &BenchArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
         Ok(rows)
     })?;
     println!();
-    println!("| N | back faces | tessera (ms) | reference (ms) | ratio | mean / max difference (levels) |");
-    println!("|---:|---|---:|---:|---:|---|");
+    println!("| N | back faces | tessera (ms) | reference (ms) | ratio | CPU time: tessera / reference (ms) | CPU ratio | mean / max difference (levels) |");
+    println!("|---:|---|---:|---:|---:|---:|---:|---|");
     for row in &rows {
+        let (cpu, cpu_ratio) = match row.tessera_cpu_ms.zip(row.reference_cpu_ms) {
+            Some((ours, theirs)) => (
+                format!("{ours:.2} / {theirs:.2}"),
+                format!("{:.2}×", ours / theirs),
+            ),
+            None => ("–".to_string(), "–".to_string()),
+        };
         println!(
-            "| {} | {} | {:.2} | {:.2} | {:.2}× | {:.3} / {} |",
+            "| {} | {} | {:.2} | {:.2} | {:.2}× | {cpu} | {cpu_ratio} | {:.3} / {} |",
             row.level,
             if row.culled { "culled" } else { "drawn" },
             row.tessera_ms,
@@ -130,24 +142,35 @@ fn compare(
     }
     let per_round = frames.div_ceil(ROUNDS);
     let (mut tessera_ms, mut reference_ms) = (Vec::new(), Vec::new());
+    let (mut tessera_cpu, mut reference_cpu) = (Some(0.0), Some(0.0));
+    let add = |total: &mut Option<f64>, before: Option<f64>, after: Option<f64>| {
+        *total = total.zip(before.zip(after)).map(|(t, (b, a))| t + a - b);
+    };
     for round in 0..ROUNDS {
         let poses = round * per_round..(round + 1) * per_round;
+        let before = process_cpu_ms();
         for frame in poses.clone() {
             desc.camera = turning(base, frame);
             let started = Instant::now();
             renderer.draw(&desc, false)?;
             tessera_ms.push(started.elapsed().as_secs_f64() * 1e3);
         }
+        let middle = process_cpu_ms();
         for frame in poses {
             let camera = turning(base, frame);
             reference_ms.push(reference.draw(&camera, false)?.as_secs_f64() * 1e3);
         }
+        add(&mut tessera_cpu, before, middle);
+        add(&mut reference_cpu, middle, process_cpu_ms());
     }
+    let frames_timed = f64::from(per_round * ROUNDS);
     Ok(Row {
         level,
         culled,
         tessera_ms: median(tessera_ms),
         reference_ms: median(reference_ms),
+        tessera_cpu_ms: tessera_cpu.map(|t| t / frames_timed),
+        reference_cpu_ms: reference_cpu.map(|t| t / frames_timed),
         mean_difference,
         max_difference,
     })
@@ -163,4 +186,22 @@ fn difference(a: &image::RgbaImage, b: &image::RgbaImage) -> (f64, u8) {
         max = max.max(d);
     }
     (sum as f64 / a.as_raw().len().max(1) as f64, max)
+}
+
+/// CPU time this process has used so far, every thread, user and system, in milliseconds.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn process_cpu_ms() -> Option<f64> {
+    // SAFETY: getrusage writes one `rusage` into the pointer it is given, which points at a
+    // zeroed, properly aligned local.
+    let usage = unsafe {
+        let mut usage: libc::rusage = std::mem::zeroed();
+        (libc::getrusage(libc::RUSAGE_SELF, &mut usage) == 0).then_some(usage)
+    }?;
+    let ms = |t: libc::timeval| t.tv_sec as f64 * 1e3 + t.tv_usec as f64 / 1e3;
+    Some(ms(usage.ru_utime) + ms(usage.ru_stime))
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn process_cpu_ms() -> Option<f64> {
+    None
 }
