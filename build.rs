@@ -5,6 +5,11 @@
 //! include-only (shared code such as the lighting function) and are pulled in with
 //! `#include "lighting.glsl"` through `GL_GOOGLE_include_directive`.
 //! A GLSL error fails the build and prints glslang's log, which names the file and line.
+//!
+//! Every shader is compiled with the constants of `src/render/shader_constants.rs` as
+//! `#define`s (`MAX_LIGHTS`, `TESSELLATION_OFFSET`), so GLSL and Rust share one value.
+//! `patch.tese` is also compiled a second time with `CAPTURE` defined, into
+//! `patch.tese.capture.spv`: the variant the shared-edge test reads vertices back through.
 
 use glslang::include::{IncludeHandler, IncludeResult, IncludeType};
 use glslang::{
@@ -14,6 +19,25 @@ use glslang::{
 use std::path::{Path, PathBuf};
 
 const SHADER_DIR: &str = "shaders-glsl";
+const SHARED_CONSTANTS: &str = "src/render/shader_constants.rs";
+
+/// The `pub const NAME: TYPE = VALUE;` lines of `shader_constants.rs` as (NAME, VALUE).
+fn shared_constants() -> Vec<(String, String)> {
+    let text = std::fs::read_to_string(SHARED_CONSTANTS).expect("shader_constants.rs exists");
+    text.lines()
+        .filter_map(|line| line.trim().strip_prefix("pub const "))
+        .map(|rest| {
+            let (name, rest) = rest.split_once(':').expect("pub const NAME: TYPE = VALUE;");
+            let (_, value) = rest.split_once('=').expect("pub const NAME: TYPE = VALUE;");
+            let value = value.trim().trim_end_matches(';').trim();
+            assert!(
+                value.chars().all(|c| c.is_ascii_digit() || c == '_'),
+                "{SHARED_CONSTANTS}: {name} must be an integer literal, got {value}"
+            );
+            (name.trim().to_owned(), value.replace('_', ""))
+        })
+        .collect()
+}
 
 /// Resolves `#include "name"` against `shaders-glsl/`, and tells cargo to rebuild when
 /// an included file changes.
@@ -49,7 +73,12 @@ fn stage_of(path: &Path) -> Option<ShaderStage> {
     }
 }
 
-fn compile(compiler: &Compiler, path: &Path, stage: ShaderStage) -> Result<Vec<u32>, String> {
+fn compile(
+    compiler: &Compiler,
+    path: &Path,
+    stage: ShaderStage,
+    defines: &[(&str, Option<&str>)],
+) -> Result<Vec<u32>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let source = ShaderSource::from(text);
     let options = CompilerOptions {
@@ -63,14 +92,8 @@ fn compile(compiler: &Compiler, path: &Path, stage: ShaderStage) -> Result<Vec<u
     let mut includes = ShaderIncludes {
         dir: PathBuf::from(SHADER_DIR),
     };
-    let input = ShaderInput::new(
-        &source,
-        stage,
-        &options,
-        None::<&[(&str, Option<&str>)]>,
-        Some(&mut includes),
-    )
-    .map_err(|e| format!("{}: {e}", path.display()))?;
+    let input = ShaderInput::new(&source, stage, &options, Some(defines), Some(&mut includes))
+        .map_err(|e| format!("{}: {e}", path.display()))?;
     let shader = compiler
         .create_shader(input)
         .map_err(|e| format!("{}: {e}", path.display()))?;
@@ -81,6 +104,14 @@ fn compile(compiler: &Compiler, path: &Path, stage: ShaderStage) -> Result<Vec<u
 
 fn main() {
     println!("cargo:rerun-if-changed={SHADER_DIR}");
+    println!("cargo:rerun-if-changed={SHARED_CONSTANTS}");
+    let constants = shared_constants();
+    let defines: Vec<(&str, Option<&str>)> = constants
+        .iter()
+        .map(|(name, value)| (name.as_str(), Some(value.as_str())))
+        .collect();
+    let mut capture_defines = defines.clone();
+    capture_defines.push(("CAPTURE", Some("1")));
     let out_dir = PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
     let compiler = Compiler::acquire().expect("glslang could not be initialised");
 
@@ -96,13 +127,19 @@ fn main() {
         let Some(stage) = stage_of(path) else {
             continue;
         };
-        match compile(compiler, path, stage) {
-            Ok(words) => {
-                let name = path.file_name().expect("file name").to_string_lossy();
-                let out = out_dir.join(format!("{name}.spv"));
-                std::fs::write(&out, bytemuck_words(&words)).expect("write SPIR-V to OUT_DIR");
+        let name = path.file_name().expect("file name").to_string_lossy();
+        let mut variants = vec![(format!("{name}.spv"), &defines)];
+        if name == "patch.tese" {
+            variants.push((format!("{name}.capture.spv"), &capture_defines));
+        }
+        for (output, defines) in variants {
+            match compile(compiler, path, stage, defines) {
+                Ok(words) => {
+                    std::fs::write(out_dir.join(output), bytemuck_words(&words))
+                        .expect("write SPIR-V to OUT_DIR");
+                }
+                Err(message) => failures.push(message),
             }
-            Err(message) => failures.push(message),
         }
     }
     if !failures.is_empty() {

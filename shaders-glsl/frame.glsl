@@ -1,7 +1,7 @@
 // Per-frame uniforms shared by every stage: the camera and the point lights.
 // std140 layout; mirrored by `render::uniforms::FrameUniforms` on the CPU side.
 
-#define MAX_LIGHTS 8
+// MAX_LIGHTS is defined by build.rs from render::shader_constants (the Rust value).
 
 struct PointLight {
     vec4 position; // xyz: world position; w unused

@@ -7,6 +7,9 @@
 //               patches sharing an edge share those points, so they agree and no crack opens.
 // Patches whose control hull lies outside one clip plane are culled with zero outer levels
 // (the convex-hull property makes the hull a conservative bound of the surface).
+// It also computes, once per patch, the scale patch.tese evaluates derivatives at: one over
+// the diagonal of the control box (the CPU's `BezierPatch::size`), so the degeneracy
+// thresholds are fractions of the patch's size, as in geometry::tessellate.
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
 
@@ -14,9 +17,12 @@ layout(vertices = 16) out;
 
 layout(location = 0) in vec3 in_position[];
 layout(location = 0) out vec3 out_position[];
+// 1 / (diagonal of the control box), or 1 for a patch that is a point.
+layout(location = 1) patch out float out_unit;
 
+// TESSELLATION_OFFSET is defined by build.rs from render::patch_pipeline's Rust constant.
 layout(push_constant) uniform TessellationConstants {
-    layout(offset = 48) vec4 params; // x: fixed level (0 = adaptive), y: target edge px, zw: viewport px
+    layout(offset = TESSELLATION_OFFSET) vec4 params; // x: fixed level (0 = adaptive), y: target edge px, zw: viewport px
 } tess;
 
 const float MAX_LEVEL = 64.0; // every device supports at least 64 (maxTessellationGenerationLevel)
@@ -60,6 +66,15 @@ void main() {
     if (gl_InvocationID != 0) {
         return;
     }
+    // The control box's diagonal, min/max over the 16 points (exact operations, so the value
+    // does not depend on the order): the same bound for every vertex of the patch.
+    vec3 lo = in_position[0], hi = in_position[0];
+    for (int i = 1; i < 16; ++i) {
+        lo = min(lo, in_position[i]);
+        hi = max(hi, in_position[i]);
+    }
+    float size = distance(lo, hi);
+    out_unit = size > 0.0 ? 1.0 / size : 1.0;
     if (hull_outside_frustum()) {
         gl_TessLevelOuter[0] = 0.0;
         gl_TessLevelOuter[1] = 0.0;

@@ -3,6 +3,11 @@
 //! The loss is injected (`TESSERA_FAULT`, see `vk::fault`) at each call that can report it,
 //! early and late in the run, so the clean-up runs from every state the frame loop can be in.
 //! The surface half (`view` makes a new surface and goes on) is in `window.rs`.
+//!
+//! The binary injects faults only in debug builds or with the `fault-injection` feature (see
+//! `vk::fault`); these tests are built in the same profile, so they follow it.
+
+#![cfg(any(debug_assertions, feature = "fault-injection"))]
 
 #[path = "support/run.rs"]
 mod run;

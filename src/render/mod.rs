@@ -22,6 +22,7 @@ pub mod queries;
 pub mod readback;
 pub mod scene;
 pub mod scene_renderer;
+pub mod shader_constants;
 pub mod swapchain_target;
 pub mod target;
 pub mod uniforms;

@@ -4,6 +4,7 @@
 
 use super::lit_pipeline::{LitPipeline, LitPipelineDesc};
 use super::patches::{vertex_attributes, vertex_bindings, GpuPatches, CONTROL_POINTS};
+use super::shader_constants::TESSELLATION_OFFSET;
 use super::uniforms::MaterialConstants;
 use crate::spirv;
 use crate::vk::descriptors::DescriptorSetLayout;
@@ -29,7 +30,10 @@ pub struct TessellationConstants {
     params: [f32; 4],
 }
 
-const TESSELLATION_OFFSET: u32 = std::mem::size_of::<MaterialConstants>() as u32;
+const _: () = assert!(
+    TESSELLATION_OFFSET as usize == std::mem::size_of::<MaterialConstants>(),
+    "the tessellation constants follow the material's"
+);
 
 impl TessellationConstants {
     pub fn new(levels: Levels, viewport: vk::Extent2D) -> Self {

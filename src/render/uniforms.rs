@@ -4,8 +4,8 @@
 use bytemuck::{Pod, Zeroable};
 use glam::{Mat4, Vec3};
 
-/// Most point lights a frame can carry (`MAX_LIGHTS` in frame.glsl).
-pub const MAX_LIGHTS: usize = 8;
+/// Most point lights a frame can carry (`MAX_LIGHTS` in frame.glsl, defined from this value).
+pub use super::shader_constants::MAX_LIGHTS;
 
 /// A point light: position and linear colour.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -21,13 +21,20 @@
 //! failure promises, so the clean-up after an injected fault is the clean-up after a real one
 //! and runs under validation without messages. With no faults installed, [`inject`] is one
 //! atomic load.
+//!
+//! **Only in builds that ask for it**: debug builds (`debug_assertions`, what `cargo test`
+//! and `cargo build` make) and builds with the `fault-injection` feature. A release build
+//! without the feature compiles none of it: [`inject`] is a constant `None` the optimiser
+//! removes from the call sites, and a non-empty `TESSERA_FAULT` is refused with one line
+//! rather than silently ignored.
 
 use ash::vk;
-use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::OnceLock;
 
 /// The environment variable [`install_from_env`] reads.
 pub const ENV: &str = "TESSERA_FAULT";
+
+/// Whether this build can inject faults.
+pub const ENABLED: bool = cfg!(any(debug_assertions, feature = "fault-injection"));
 
 /// A call site that can fail on purpose.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -38,6 +45,7 @@ pub enum Point {
     Present,
 }
 
+#[cfg(any(debug_assertions, feature = "fault-injection"))]
 const POINTS: [(&str, Point); 4] = [
     ("submit", Point::Submit),
     ("wait", Point::Wait),
@@ -45,12 +53,14 @@ const POINTS: [(&str, Point); 4] = [
     ("present", Point::Present),
 ];
 
+#[cfg(any(debug_assertions, feature = "fault-injection"))]
 const RESULTS: [(&str, vk::Result); 3] = [
     ("device-lost", vk::Result::ERROR_DEVICE_LOST),
     ("surface-lost", vk::Result::ERROR_SURFACE_LOST_KHR),
     ("out-of-date", vk::Result::ERROR_OUT_OF_DATE_KHR),
 ];
 
+#[cfg(any(debug_assertions, feature = "fault-injection"))]
 #[derive(Debug, PartialEq)]
 struct Fault {
     point: Point,
@@ -59,9 +69,12 @@ struct Fault {
     result: vk::Result,
 }
 
-static FAULTS: OnceLock<Vec<Fault>> = OnceLock::new();
+#[cfg(any(debug_assertions, feature = "fault-injection"))]
+static FAULTS: std::sync::OnceLock<Vec<Fault>> = std::sync::OnceLock::new();
 /// Calls seen per point, counted only once faults are installed.
-static CALLS: [AtomicU64; 4] = [const { AtomicU64::new(0) }; 4];
+#[cfg(any(debug_assertions, feature = "fault-injection"))]
+static CALLS: [std::sync::atomic::AtomicU64; 4] =
+    [const { std::sync::atomic::AtomicU64::new(0) }; 4];
 
 /// Installs the faults `TESSERA_FAULT` names, if it is set. The error is one line.
 pub fn install_from_env() -> Result<(), String> {
@@ -73,6 +86,7 @@ pub fn install_from_env() -> Result<(), String> {
 
 /// Installs faults from a spec like `device-lost@submit:3,surface-lost@acquire:2`. Once per
 /// process; a second call is an error.
+#[cfg(any(debug_assertions, feature = "fault-injection"))]
 pub fn install(spec: &str) -> Result<(), String> {
     let faults = parse(spec).map_err(|e| format!("{ENV}={spec}: {e}"))?;
     log::info!("{ENV}: injecting {} fault(s): {spec}", faults.len());
@@ -81,6 +95,15 @@ pub fn install(spec: &str) -> Result<(), String> {
         .map_err(|_| format!("{ENV}: faults are already installed"))
 }
 
+/// A release build without `fault-injection`: there is nothing to install.
+#[cfg(not(any(debug_assertions, feature = "fault-injection")))]
+pub fn install(spec: &str) -> Result<(), String> {
+    Err(format!(
+        "{ENV}={spec}: this build has no fault injection (build with --features fault-injection)"
+    ))
+}
+
+#[cfg(any(debug_assertions, feature = "fault-injection"))]
 fn parse(spec: &str) -> Result<Vec<Fault>, String> {
     let expected = || {
         let results: Vec<_> = RESULTS.iter().map(|(name, _)| *name).collect();
@@ -116,10 +139,11 @@ fn parse(spec: &str) -> Result<Vec<Fault>, String> {
 }
 
 /// Counts one call through `point`; returns the failure to report if a fault fires on it.
+#[cfg(any(debug_assertions, feature = "fault-injection"))]
 pub fn inject(point: Point) -> Option<vk::Result> {
     let faults = FAULTS.get()?;
     let index = POINTS.iter().position(|(_, p)| *p == point)?;
-    let call = CALLS[index].fetch_add(1, Ordering::Relaxed) + 1;
+    let call = CALLS[index].fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
     let fault = faults.iter().find(|f| f.point == point && f.nth == call)?;
     log::info!(
         "{ENV}: {:?} injected at {point:?} call {call}",
@@ -128,7 +152,15 @@ pub fn inject(point: Point) -> Option<vk::Result> {
     Some(fault.result)
 }
 
+/// Never a fault: this build has no fault injection.
+#[cfg(not(any(debug_assertions, feature = "fault-injection")))]
+#[inline(always)]
+pub fn inject(_point: Point) -> Option<vk::Result> {
+    None
+}
+
 /// `real` unless a fault fires at `point`, in which case the fault's error.
+#[inline]
 pub fn after<T>(point: Point, real: Result<T, vk::Result>) -> Result<T, vk::Result> {
     match inject(point) {
         Some(result) => Err(result),
@@ -136,7 +168,7 @@ pub fn after<T>(point: Point, real: Result<T, vk::Result>) -> Result<T, vk::Resu
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, any(debug_assertions, feature = "fault-injection")))]
 mod tests {
     use super::*;
 

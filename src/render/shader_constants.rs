@@ -1,0 +1,11 @@
+//! Numbers the shaders and the Rust side must agree on, in one place. `build.rs` reads this
+//! file and hands every `pub const` to glslang as a `#define` of the same name, so a shader
+//! cannot be compiled against a different value (frame.glsl's `MAX_LIGHTS`, patch.tesc's
+//! push-constant offset). Keep each on one line: `pub const NAME: TYPE = INTEGER;`.
+
+/// Most point lights a frame can carry (`FrameUniforms::lights`).
+pub const MAX_LIGHTS: usize = 8;
+
+/// Byte offset of the tessellation constants in the patch pipeline's push-constant block:
+/// right after the 48 bytes of `MaterialConstants` (checked in `patch_pipeline`).
+pub const TESSELLATION_OFFSET: u32 = 48;
