@@ -38,7 +38,7 @@ layout(location = 3) out vec2 out_texcoord;
 #ifdef CAPTURE
 // Test builds only (patch.tese compiled again with CAPTURE defined): every evaluated vertex
 // is appended here, so a test can compare the edge vertices of neighbouring patches.
-layout(set = 2, binding = 0, std430) buffer Capture {
+layout(set = 1, binding = 0, std430) buffer Capture {
     uint count;
     uint capacity;
     uint pad0;

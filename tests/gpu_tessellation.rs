@@ -247,3 +247,183 @@ fn draw_options_match_the_scenes_they_stand_for() {
     }
     gpu.finish();
 }
+
+/// Pixels of `image` that are pinholes: much darker (> 24 levels, channel mean) than the same
+/// pixel of the dense CPU render *and* than their four neighbours, which match it. A crack
+/// between two patches lets the interior through a few MSAA samples of isolated pixels;
+/// silhouette or shading differences are not isolated and do not count.
+fn pinholes(image: &image::RgbaImage, cpu: &image::RgbaImage) -> Vec<(u32, u32)> {
+    let luma = |img: &image::RgbaImage, x: u32, y: u32| {
+        let p = img.get_pixel(x, y).0;
+        (f32::from(p[0]) + f32::from(p[1]) + f32::from(p[2])) / 3.0
+    };
+    let (w, h) = image.dimensions();
+    let mut found = Vec::new();
+    for y in 1..h - 1 {
+        for x in 1..w - 1 {
+            let here = luma(image, x, y);
+            let darker_than_cpu = luma(cpu, x, y) - here > 24.0;
+            let neighbours = [(x - 1, y), (x + 1, y), (x, y - 1), (x, y + 1)];
+            let isolated = neighbours.iter().all(|&(nx, ny)| {
+                luma(image, nx, ny) - here > 24.0
+                    && (luma(image, nx, ny) - luma(cpu, nx, ny)).abs() < 24.0
+            });
+            if darker_than_cpu && isolated {
+                found.push((x, y));
+            }
+        }
+    }
+    found
+}
+
+/// A measurement, not a pass/fail test (run with `--ignored --nocapture`): the pose where a
+/// dotted line of pinholes opened along the rim–body seam, 1024², 4× MSAA. Counts isolated
+/// dark pixels below the lid line (rows ≥ 450) of the GPU path, adaptive and at N = 64,
+/// against the N = 64 CPU mesh, and writes the marked images to target/test-output/. What
+/// proves shared edges crack-free is `shared_edges_are_evaluated_bit_identically`; what is
+/// left here are single samples lavapipe drops elsewhere (see docs/vulkan-study.md).
+#[test]
+#[ignore = "measurement: prints pinhole counts at the issue's pose"]
+fn pinholes_at_the_rim_body_pose() {
+    let Some(gpu) = gpu() else { return };
+    let pose = |mut desc: SceneDesc| {
+        desc.camera.position = Vec3::new(2.2, -4.0, 3.4);
+        desc.camera.target = Vec3::new(0.3, -0.3, 2.0);
+        desc
+    };
+    let (w, h) = (1024, 1024);
+    let samples = vk::SampleCountFlags::TYPE_4;
+    let cpu = render(
+        &gpu,
+        &pose(teapot_scene(
+            Geometry::Mesh(tessellate(&teapot(), 64)),
+            Vec3::ZERO,
+        )),
+        w,
+        h,
+        samples,
+    );
+    for (label, levels) in [
+        (
+            "adaptive 8 px",
+            Levels::Adaptive {
+                target_edge_px: 8.0,
+            },
+        ),
+        ("fixed 64", Levels::Fixed(64)),
+    ] {
+        let image = render(
+            &gpu,
+            &pose(teapot_scene(
+                Geometry::Patches {
+                    patches: teapot(),
+                    levels,
+                },
+                Vec3::ZERO,
+            )),
+            w,
+            h,
+            samples,
+        );
+        let below_lid: Vec<_> = pinholes(&image, &cpu)
+            .into_iter()
+            .filter(|&(_, y)| y >= 450)
+            .collect();
+        println!(
+            "GPU {label}: {} pinholes below the lid line: {below_lid:?}",
+            below_lid.len()
+        );
+        let mut marked = image.clone();
+        for &(x, y) in &below_lid {
+            for dx in 0..6.min(w - x) {
+                marked.put_pixel(x + dx, y, image::Rgba([255, 0, 255, 255]));
+            }
+        }
+        let name = format!("pinholes_{}.png", label.replace(' ', "_"));
+        marked.save(common::output_dir().join(name)).unwrap();
+    }
+    gpu.finish();
+}
+
+/// Every vertex on a patch boundary that another patch also generates (the same point of
+/// the surface, from the CPU's f64 evaluation) must sit at the same f32 position, bit for bit
+/// (±0 aside): otherwise the two triangles along the edge leave a gap the rasteriser can
+/// drop pixels through. Read back from the evaluation shader itself (`patch.tese` built with
+/// CAPTURE), at fixed levels and at the adaptive levels of the pinhole pose.
+#[test]
+fn shared_edges_are_evaluated_bit_identically() {
+    let Some(gpu) = gpu() else { return };
+    if !gpu.device.features.vertex_pipeline_stores_and_atomics {
+        eprintln!("skipping: no vertexPipelineStoresAndAtomics");
+        return;
+    }
+    let patches = teapot();
+    let mut camera = teapot_scene(Geometry::Mesh(Default::default()), Vec3::ZERO).camera;
+    camera.position = Vec3::new(2.2, -4.0, 3.4);
+    camera.target = Vec3::new(0.3, -0.3, 2.0);
+    let extent = vk::Extent2D {
+        width: 1024,
+        height: 1024,
+    };
+    for levels in [
+        Levels::Fixed(7),
+        Levels::Fixed(16),
+        Levels::Adaptive {
+            target_edge_px: 8.0,
+        },
+    ] {
+        let captured = tessera::render::patch_capture::capture_patch_vertices(
+            &gpu.device,
+            &patches,
+            levels,
+            &camera,
+            extent,
+            400_000,
+        )
+        .expect("capture");
+        // Boundary vertices with the exact point they stand for.
+        let mut boundary: Vec<(glam::DVec3, &tessera::render::patch_capture::CapturedVertex)> =
+            captured
+                .iter()
+                .filter(|c| c.uv.iter().any(|&t| t == 0.0 || t == 1.0))
+                .map(|c| {
+                    let exact =
+                        patches[c.patch as usize].position(f64::from(c.uv[0]), f64::from(c.uv[1]));
+                    (exact, c)
+                })
+                .collect();
+        boundary.sort_by(|a, b| a.0.x.total_cmp(&b.0.x));
+        let bits = |p: [f32; 3]| p.map(|x| if x == 0.0 { 0 } else { x.to_bits() });
+        let (mut pairs, mut mismatches, mut worst) = (0usize, 0usize, 0.0f32);
+        for (i, (exact, a)) in boundary.iter().enumerate() {
+            for (other, b) in &boundary[i + 1..] {
+                if other.x - exact.x > 1e-6 {
+                    break;
+                }
+                if a.patch == b.patch || (*other - *exact).length() > 1e-6 {
+                    continue;
+                }
+                pairs += 1;
+                if bits(a.position) != bits(b.position) {
+                    mismatches += 1;
+                    let d = glam::Vec3::from(a.position) - glam::Vec3::from(b.position);
+                    worst = worst.max(d.length());
+                }
+            }
+        }
+        println!(
+            "{levels:?}: {} vertices, {} on boundaries, {pairs} shared pairs, {mismatches} differ (worst {worst:e})",
+            captured.len(),
+            boundary.len()
+        );
+        assert!(
+            pairs > 500,
+            "{levels:?}: only {pairs} shared vertices found"
+        );
+        assert_eq!(
+            mismatches, 0,
+            "{levels:?}: {mismatches} of {pairs} shared edge vertices differ (worst by {worst:e})"
+        );
+    }
+    gpu.finish();
+}

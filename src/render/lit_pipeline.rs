@@ -89,6 +89,7 @@ impl LitPipeline {
                     color_format: desc.color_format,
                     depth_format: desc.depth_format,
                     samples: desc.samples,
+                    rasterizer_discard: false,
                 },
             )
         };

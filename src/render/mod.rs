@@ -15,6 +15,7 @@ pub mod mesh_pipeline;
 pub mod offscreen;
 pub mod overlay;
 pub mod pass;
+pub mod patch_capture;
 pub mod patch_pipeline;
 pub mod patches;
 pub mod presenter;

@@ -67,6 +67,7 @@ impl Overlay {
             device,
             &GraphicsPipelineDesc {
                 name: "overlay lines",
+                rasterizer_discard: false,
                 layout: &layout,
                 stages: &[
                     (vk::ShaderStageFlags::VERTEX, &vertex),

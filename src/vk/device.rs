@@ -41,6 +41,8 @@ pub struct OptionalFeatures {
     pub fill_mode_non_solid: bool,
     pub pipeline_statistics_query: bool,
     pub texture_compression_bc: bool,
+    /// Storage-buffer writes from vertex and tessellation stages (the shared-edge capture).
+    pub vertex_pipeline_stores_and_atomics: bool,
 }
 
 /// The logical device. Owns the allocator (freed before the device is destroyed) and keeps
@@ -187,13 +189,16 @@ impl Device {
             fill_mode_non_solid: supported.fill_mode_non_solid == vk::TRUE,
             pipeline_statistics_query: supported.pipeline_statistics_query == vk::TRUE,
             texture_compression_bc: supported.texture_compression_bc == vk::TRUE,
+            vertex_pipeline_stores_and_atomics: supported.vertex_pipeline_stores_and_atomics
+                == vk::TRUE,
         };
         let enabled = vk::PhysicalDeviceFeatures::default()
             .tessellation_shader(features.tessellation_shader)
             .sampler_anisotropy(features.sampler_anisotropy)
             .fill_mode_non_solid(features.fill_mode_non_solid)
             .pipeline_statistics_query(features.pipeline_statistics_query)
-            .texture_compression_bc(features.texture_compression_bc);
+            .texture_compression_bc(features.texture_compression_bc)
+            .vertex_pipeline_stores_and_atomics(features.vertex_pipeline_stores_and_atomics);
         // Vulkan 1.3 core: render without VkRenderPass objects and use the clearer
         // synchronization2 barriers. Both are required features of 1.3 devices.
         let mut vulkan13 = vk::PhysicalDeviceVulkan13Features::default()

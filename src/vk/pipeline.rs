@@ -111,6 +111,9 @@ pub struct GraphicsPipelineDesc<'a> {
     pub color_format: vk::Format,
     pub depth_format: vk::Format,
     pub samples: vk::SampleCountFlags,
+    /// Stop after the last geometry stage: for pipelines whose shaders only write buffers
+    /// (then `color_format` and `depth_format` may be `UNDEFINED`: no attachments).
+    pub rasterizer_discard: bool,
 }
 
 /// A `VkPipeline` for graphics.
@@ -152,6 +155,7 @@ impl Pipeline {
         // The projection flips nothing: the viewport has a negative height instead (core since
         // Vulkan 1.1), which keeps +Y up and counter-clockwise front faces as in the lecture's GL.
         let rasterization = vk::PipelineRasterizationStateCreateInfo::default()
+            .rasterizer_discard_enable(desc.rasterizer_discard)
             .polygon_mode(desc.polygon_mode)
             .cull_mode(desc.cull_mode)
             .front_face(vk::FrontFace::COUNTER_CLOCKWISE)
@@ -164,12 +168,16 @@ impl Pipeline {
             .depth_compare_op(vk::CompareOp::LESS);
         let blend_attachment = [vk::PipelineColorBlendAttachmentState::default()
             .color_write_mask(vk::ColorComponentFlags::RGBA)];
-        let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachment);
+        // No colour attachment at all when there is no colour format (a capture pipeline).
+        let has_color = desc.color_format != vk::Format::UNDEFINED;
+        let attachment_count = usize::from(has_color);
+        let blend = vk::PipelineColorBlendStateCreateInfo::default()
+            .attachments(&blend_attachment[..attachment_count]);
         let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
         let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
         let color_formats = [desc.color_format];
         let mut rendering = vk::PipelineRenderingCreateInfo::default()
-            .color_attachment_formats(&color_formats)
+            .color_attachment_formats(&color_formats[..attachment_count])
             .depth_attachment_format(desc.depth_format);
 
         let mut info = vk::GraphicsPipelineCreateInfo::default()
