@@ -66,6 +66,8 @@ struct QuadSpec {
     mirrored: bool,
     /// Without NORMAL (the loader computes face normals).
     no_normals: bool,
+    /// Texture coordinates run from `lo` to `hi` across the quad on both axes; default 0 to 1.
+    uv: Option<[f32; 2]>,
 }
 
 /// The meshes, nodes and scene of a row of `quads.len()` unit quads (y ∈ [−0.5, 0.5], z = 0),
@@ -83,7 +85,11 @@ fn quad_row(w: &mut Writer, quads: &[QuadSpec]) -> String {
             .iter()
             .map(|[x, y]| to_gltf([sign * (x0 + x), *y, 0.0]))
             .collect();
-        let st: Vec<[f32; 2]> = corners.iter().map(|[x, y]| [*x, 0.5 - y]).collect();
+        let [lo, hi] = q.uv.unwrap_or([0.0, 1.0]);
+        let st: Vec<[f32; 2]> = corners
+            .iter()
+            .map(|[x, y]| [lo + (hi - lo) * x, lo + (hi - lo) * (0.5 - y)])
+            .collect();
         let p = w.floats(&p, "VEC3");
         let mut attributes = format!("\"POSITION\":{p}");
         if !q.no_normals {
@@ -529,4 +535,241 @@ fn a_texture_shared_by_many_primitives_is_uploaded_once() {
         "24 primitives must hold one copy of each texture"
     );
     gpu.finish();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Samplers.
+
+/// The 2 × 2 sRGB texture the sampler test uses: row 0 red, green; row 1 blue, yellow.
+const CHECKER: [[[u8; 3]; 2]; 2] = [[[255, 0, 0], [0, 255, 0]], [[0, 0, 255], [255, 255, 0]]];
+
+fn checker_png() -> Vec<u8> {
+    let image = image::RgbImage::from_fn(2, 2, |x, y| image::Rgb(CHECKER[y as usize][x as usize]));
+    let mut bytes = Vec::new();
+    image
+        .write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            image::ImageFormat::Png,
+        )
+        .unwrap();
+    bytes
+}
+
+#[derive(Clone, Copy)]
+enum WrapMode {
+    Repeat,
+    Mirrored,
+    Clamp,
+}
+
+impl WrapMode {
+    fn gltf(self) -> u32 {
+        match self {
+            WrapMode::Repeat => 10497,
+            WrapMode::Mirrored => 33648,
+            WrapMode::Clamp => 33071,
+        }
+    }
+
+    /// Vulkan's wrap of integer texel coordinate `i` into `0..size` (spec, "Wrapping Operation").
+    fn texel(self, i: i64, size: i64) -> usize {
+        let wrapped = match self {
+            WrapMode::Repeat => i.rem_euclid(size),
+            WrapMode::Clamp => i.clamp(0, size - 1),
+            WrapMode::Mirrored => {
+                let a = i.rem_euclid(2 * size) - size;
+                let mirror = if a >= 0 { a } else { -(1 + a) };
+                size - 1 - mirror
+            }
+        };
+        wrapped as usize
+    }
+}
+
+/// Five quads over one 2 × 2 image: NEAREST with (REPEAT, MIRRORED_REPEAT), (CLAMP, REPEAT) and
+/// (MIRRORED_REPEAT, CLAMP) per axis over coordinates −1 to 2 (three repeats, 4 pixels a texel,
+/// no pixel centre on a texel edge), LINEAR with CLAMP over 0 to 1 (bilinear in linear light),
+/// and a fifth texture with the first one's sampler: five samplers in all, the 1 × 1 stand-ins'
+/// included, and one image upload.
+#[test]
+fn samplers_filter_and_wrap_per_axis() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("samplers");
+    let nearest = [
+        (WrapMode::Repeat, WrapMode::Mirrored),
+        (WrapMode::Clamp, WrapMode::Repeat),
+        (WrapMode::Mirrored, WrapMode::Clamp),
+    ];
+    let n = 5;
+    let quads: Vec<QuadSpec> = (0..n)
+        .map(|k| QuadSpec {
+            material: k,
+            uv: Some(if k == 3 { [0.0, 1.0] } else { [-1.0, 2.0] }),
+            ..Default::default()
+        })
+        .collect();
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let image = w.view(&checker_png(), None);
+    let mut samplers: Vec<String> = nearest
+        .iter()
+        .map(|(s, t)| {
+            format!(
+                "{{\"magFilter\":9728,\"minFilter\":9984,\"wrapS\":{},\"wrapT\":{}}}",
+                s.gltf(),
+                t.gltf()
+            )
+        })
+        .collect();
+    samplers.push("{\"magFilter\":9729,\"minFilter\":9729,\"wrapS\":33071,\"wrapT\":33071}".into());
+    let textures: Vec<String> = [0, 1, 2, 3, 0]
+        .iter()
+        .map(|s| format!("{{\"source\":0,\"sampler\":{s}}}"))
+        .collect();
+    let materials: Vec<String> = (0..n)
+        .map(|k| format!("{{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":{k}}}}}}}"))
+        .collect();
+    let rest = format!(
+        "{row},\"materials\":[{}],\"textures\":[{}],\"samplers\":[{}],\
+         \"images\":[{{\"bufferView\":{image},\"mimeType\":\"image/png\"}}]",
+        materials.join(","),
+        textures.join(","),
+        samplers.join(",")
+    );
+    std::fs::write(dir.join("samplers.glb"), w.glb(&rest)).unwrap();
+    let scene =
+        Scene::load(&write_scene(&dir, "samplers.glb", "")).unwrap_or_else(|e| panic!("{e}"));
+    let desc = prepare(&scene, DeviceSupport::of(&gpu.device)).expect("prepare");
+    let mut renderer = OffscreenRenderer::new(
+        &gpu.device,
+        &desc,
+        vk::Extent2D {
+            width: n as u32 * PX,
+            height: PX,
+        },
+        vk::SampleCountFlags::TYPE_1,
+    )
+    .expect("renderer");
+    assert_eq!(
+        renderer.sampler_count(),
+        5,
+        "4 distinct glTF samplers + the stand-ins' one"
+    );
+    // One image for all five textures: the descs share its levels, so it is uploaded once.
+    let levels = |k: usize| &desc.objects[k].base_color.as_ref().unwrap().levels;
+    assert!((1..n).all(|k| std::sync::Arc::ptr_eq(levels(0), levels(k))));
+    let actual = renderer.render(&desc).expect("render");
+    drop(renderer);
+    let linear = |x: usize, y: usize| srgb(CHECKER[y][x]);
+    assert_pixels("gltf_samplers", &actual, n, 2, |p, k| {
+        // Texture coordinates of this point, then texel space (2 texels across).
+        let x = p.x - f64::from(quad_x0(k, n));
+        let y = 0.5 - p.y;
+        let albedo = if k == 3 {
+            // Bilinear, clamped: texel centres at 0.5 and 1.5.
+            let (u, v) = (x * 2.0 - 0.5, y * 2.0 - 0.5);
+            let (i0, j0) = (u.floor(), v.floor());
+            let (a, b) = (u - i0, v - j0);
+            let at = |i: f64, j: f64| {
+                linear(
+                    WrapMode::Clamp.texel(i as i64, 2),
+                    WrapMode::Clamp.texel(j as i64, 2),
+                )
+            };
+            at(i0, j0) * (1.0 - a) * (1.0 - b)
+                + at(i0 + 1.0, j0) * a * (1.0 - b)
+                + at(i0, j0 + 1.0) * (1.0 - a) * b
+                + at(i0 + 1.0, j0 + 1.0) * a * b
+        } else {
+            let (ws, wt) = nearest[if k == 4 { 0 } else { k }];
+            let (s, t) = (-1.0 + 3.0 * x, -1.0 + 3.0 * y);
+            let (i, j) = ((s * 2.0).floor() as i64, (t * 2.0).floor() as i64);
+            linear(ws.texel(i, 2), wt.texel(j, 2))
+        };
+        shade(p, DVec3::Z, albedo)
+    });
+    gpu.finish();
+}
+
+/// Every glTF min filter maps to its (min filter, mip mode), a missing sampler or filter to
+/// trilinear REPEAT; a normal texture keeps its own sampler.
+#[test]
+fn every_min_filter_maps_to_its_mip_mode() {
+    use tessera::render::material::{Filter, Sampling, Wrap};
+    let dir = scratch("min-filters");
+    let cases = [
+        (Some(9728), Filter::Nearest, None),
+        (Some(9729), Filter::Linear, None),
+        (Some(9984), Filter::Nearest, Some(Filter::Nearest)),
+        (Some(9985), Filter::Linear, Some(Filter::Nearest)),
+        (Some(9986), Filter::Nearest, Some(Filter::Linear)),
+        (Some(9987), Filter::Linear, Some(Filter::Linear)),
+        (None, Filter::Linear, Some(Filter::Linear)),
+    ];
+    let n = cases.len();
+    let quads: Vec<QuadSpec> = (0..n)
+        .map(|material| QuadSpec {
+            material,
+            ..Default::default()
+        })
+        .collect();
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let image = w.view(&checker_png(), None);
+    let samplers: Vec<String> = cases
+        .iter()
+        .map(|(min, _, _)| match min {
+            Some(min) => format!("{{\"minFilter\":{min},\"wrapT\":33071}}"),
+            None => "{}".to_string(),
+        })
+        .collect();
+    let textures: Vec<String> = (0..n)
+        .map(|s| format!("{{\"source\":0,\"sampler\":{s}}}"))
+        .chain(["{\"source\":0}".to_string()])
+        .collect();
+    let materials: Vec<String> = (0..n)
+        .map(|k| {
+            format!(
+                "{{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":{k}}}}},\"normalTexture\":{{\"index\":{n}}}}}"
+            )
+        })
+        .collect();
+    let rest = format!(
+        "{row},\"materials\":[{}],\"textures\":[{}],\"samplers\":[{}],\
+         \"images\":[{{\"bufferView\":{image},\"mimeType\":\"image/png\"}}]",
+        materials.join(","),
+        textures.join(","),
+        samplers.join(",")
+    );
+    let model = tessera::app::gltf_load::load_bytes(
+        &w.glb(&rest),
+        &dir,
+        &tessera::app::gltf_load::GltfOptions {
+            tangents: tessera::geometry::tangents::TangentMethod::MikkTSpace,
+            normal_format: tessera::app::normal_source::StorageFormat::Rg8,
+            toksvig: false,
+        },
+    )
+    .expect("loads");
+    for (k, (min_filter, min, mip)) in cases.iter().enumerate() {
+        let primitive = &model.primitives[k];
+        let sampling = primitive.base_color.as_ref().unwrap().sampling;
+        let wrap_v = if min_filter.is_some() {
+            Wrap::ClampToEdge
+        } else {
+            Wrap::Repeat
+        };
+        assert_eq!(
+            sampling,
+            Sampling {
+                mag: Filter::Linear,
+                min: *min,
+                mip: *mip,
+                wrap_u: Wrap::Repeat,
+                wrap_v,
+            },
+            "minFilter {min_filter:?}"
+        );
+        assert_eq!(primitive.normal_sampling, Sampling::default());
+    }
 }

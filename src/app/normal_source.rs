@@ -3,7 +3,7 @@
 //! (so BC5 can fall back to RG8 where the device cannot sample it).
 
 use super::input_file;
-use crate::render::material::{NormalMapDesc, NormalMapFormat};
+use crate::render::material::{NormalMapDesc, NormalMapFormat, Sampling};
 use crate::texture::{
     self, Bc5Quality, DecodeOptions, MipChain, NormalFormat, NormalMap, NormalTexture,
 };
@@ -186,6 +186,7 @@ pub fn encode(
         uv_scale: spec.uv_scale,
         toksvig: spec.toksvig,
         max_anisotropy,
+        sampling: Sampling::default(),
     })
 }
 

@@ -207,11 +207,15 @@ fn gltf_objects(
                             done
                         }
                     };
-                    // The strength is the material's (a push constant), not the texture's.
-                    let strength = primitive.normal_scale;
-                    let with_strength = |map: render::material::NormalMapDesc| {
-                        render::material::NormalMapDesc { strength, ..map }
-                    };
+                    // The strength (a push constant) and the sampler are the material's, not the
+                    // image's.
+                    let (strength, sampling) = (primitive.normal_scale, primitive.normal_sampling);
+                    let with_strength =
+                        |map: render::material::NormalMapDesc| render::material::NormalMapDesc {
+                            strength,
+                            sampling,
+                            ..map
+                        };
                     (
                         Some(with_strength(main)),
                         others.into_iter().map(with_strength).collect(),

@@ -58,6 +58,8 @@ pub struct NormalMapDesc {
     pub toksvig: bool,
     /// Anisotropic filtering up to this many samples (1 = trilinear only).
     pub max_anisotropy: f32,
+    /// Filters and wrap modes (the length map is sampled the same way).
+    pub sampling: Sampling,
 }
 
 /// A base colour (albedo) texture: sRGB RGBA8, level 0 first, each level half the one above.
@@ -70,6 +72,105 @@ pub struct BaseColorDesc {
     pub levels: Arc<Vec<Vec<u8>>>,
     /// Anisotropic filtering up to this many samples (1 = trilinear only).
     pub max_anisotropy: f32,
+    /// Filters and wrap modes.
+    pub sampling: Sampling,
+}
+
+/// How a texture is filtered and wrapped (glTF's sampler). Anisotropy applies only to the fully
+/// linear (trilinear) case: asking for NEAREST anywhere means texels must stay visible.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Sampling {
+    pub mag: Filter,
+    pub min: Filter,
+    /// Between mip levels; `None`: level 0 only (glTF's NEAREST and LINEAR min filters).
+    pub mip: Option<Filter>,
+    pub wrap_u: Wrap,
+    pub wrap_v: Wrap,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Filter {
+    Nearest,
+    Linear,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Wrap {
+    Repeat,
+    MirroredRepeat,
+    ClampToEdge,
+}
+
+impl Default for Sampling {
+    /// Trilinear, repeating: what tessera's own maps use and glTF leaves to the renderer.
+    fn default() -> Self {
+        Self {
+            mag: Filter::Linear,
+            min: Filter::Linear,
+            mip: Some(Filter::Linear),
+            wrap_u: Wrap::Repeat,
+            wrap_v: Wrap::Repeat,
+        }
+    }
+}
+
+impl Filter {
+    fn vk(self) -> vk::Filter {
+        match self {
+            Filter::Nearest => vk::Filter::NEAREST,
+            Filter::Linear => vk::Filter::LINEAR,
+        }
+    }
+}
+
+impl Wrap {
+    fn vk(self) -> vk::SamplerAddressMode {
+        match self {
+            Wrap::Repeat => vk::SamplerAddressMode::REPEAT,
+            Wrap::MirroredRepeat => vk::SamplerAddressMode::MIRRORED_REPEAT,
+            Wrap::ClampToEdge => vk::SamplerAddressMode::CLAMP_TO_EDGE,
+        }
+    }
+}
+
+impl Sampling {
+    /// The Vulkan sampler. Without mips the LOD is clamped to 0.25, not 0: Vulkan picks the
+    /// min filter for λ > 0 only, so a clamp to 0 would magnify everything, while 0.25 still
+    /// rounds to level 0 with NEAREST mip selection. Anisotropy up to `max_anisotropy` (clamped
+    /// to the device limit) where the device has it and the sampling is trilinear.
+    pub fn create_info(
+        &self,
+        device: &Device,
+        max_anisotropy: f32,
+    ) -> vk::SamplerCreateInfo<'static> {
+        let trilinear = *self
+            == Sampling {
+                wrap_u: self.wrap_u,
+                wrap_v: self.wrap_v,
+                ..Sampling::default()
+            };
+        let anisotropy = trilinear && device.features.sampler_anisotropy && max_anisotropy > 1.0;
+        let (mipmap_mode, max_lod) = match self.mip {
+            Some(Filter::Nearest) => (vk::SamplerMipmapMode::NEAREST, vk::LOD_CLAMP_NONE),
+            Some(Filter::Linear) => (vk::SamplerMipmapMode::LINEAR, vk::LOD_CLAMP_NONE),
+            None => (vk::SamplerMipmapMode::NEAREST, 0.25),
+        };
+        vk::SamplerCreateInfo::default()
+            .mag_filter(self.mag.vk())
+            .min_filter(self.min.vk())
+            .mipmap_mode(mipmap_mode)
+            .address_mode_u(self.wrap_u.vk())
+            .address_mode_v(self.wrap_v.vk())
+            .address_mode_w(vk::SamplerAddressMode::REPEAT)
+            .anisotropy_enable(anisotropy)
+            .max_anisotropy(if anisotropy {
+                device.limits.max_sampler_anisotropy.min(max_anisotropy)
+            } else {
+                1.0
+            })
+            .min_lod(0.0)
+            .max_lod(max_lod)
+    }
 }
 
 /// Set 1 of the scene pipelines: binding 0 = normal map, binding 1 = Toksvig length map,
@@ -85,17 +186,10 @@ pub fn material_set_layout(device: &Arc<Device>) -> VkResult<DescriptorSetLayout
     DescriptorSetLayout::new(device, &[binding(0), binding(1), binding(2)])
 }
 
-/// A normal map and its length map, in GPU memory.
+/// A normal map and its length map, in GPU memory (sampled through one sampler).
 struct MaterialTextures {
     normal: Image,
     lengths: Image,
-    sampler: Sampler,
-}
-
-/// A base colour texture in GPU memory.
-struct BaseColorTexture {
-    image: Image,
-    sampler: Sampler,
 }
 
 /// What `Materials::new` needs of one object.
@@ -116,8 +210,9 @@ pub struct MaterialVariant {
     pub set: vk::DescriptorSet,
 }
 
-/// Per-object descriptor sets and push constants, and the textures they point at.
-/// Field order is destruction order: the pool (and with it the sets) before the images.
+/// Per-object descriptor sets and push constants, and the textures and samplers they point at.
+/// Field order is destruction order: the pool (and with it the sets) before the images and
+/// samplers.
 pub struct Materials {
     /// One per object, in scene order.
     pub constants: Vec<MaterialConstants>,
@@ -128,14 +223,73 @@ pub struct Materials {
     pub variants: Vec<Vec<MaterialVariant>>,
     _pool: DescriptorPool,
     _textures: Vec<MaterialTextures>,
-    _base_colors: Vec<BaseColorTexture>,
+    _base_colors: Vec<Image>,
     _flat: MaterialTextures,
-    _white: BaseColorTexture,
+    _white: Image,
+    /// One per distinct (sampling, anisotropy), shared by every texture that asks for it.
+    samplers: Vec<Sampler>,
+}
+
+/// Uploads and samplers made so far, each made once: keyed by the level data's `Arc` (and
+/// format) for images, by the sampling for samplers.
+struct Uploads<'a> {
+    device: &'a Arc<Device>,
+    commands: &'a CommandPool,
+    textures: Vec<MaterialTextures>,
+    texture_index: HashMap<(usize, NormalMapFormat), usize>,
+    base_colors: Vec<Image>,
+    base_color_index: HashMap<usize, usize>,
+    samplers: Vec<Sampler>,
+    sampler_index: HashMap<(Sampling, u32), usize>,
+}
+
+impl Uploads<'_> {
+    fn normal_map(&mut self, name: &str, map: &NormalMapDesc) -> VkResult<usize> {
+        let key = (Arc::as_ptr(&map.levels) as usize, map.format);
+        if let Some(&at) = self.texture_index.get(&key) {
+            return Ok(at);
+        }
+        self.textures
+            .push(upload_pair(self.device, self.commands, name, map)?);
+        self.texture_index.insert(key, self.textures.len() - 1);
+        Ok(self.textures.len() - 1)
+    }
+
+    fn base_color(&mut self, name: &str, texture: &BaseColorDesc) -> VkResult<usize> {
+        let key = Arc::as_ptr(&texture.levels) as usize;
+        if let Some(&at) = self.base_color_index.get(&key) {
+            return Ok(at);
+        }
+        self.base_colors.push(upload_base_color(
+            self.device,
+            self.commands,
+            name,
+            texture,
+        )?);
+        self.base_color_index
+            .insert(key, self.base_colors.len() - 1);
+        Ok(self.base_colors.len() - 1)
+    }
+
+    fn sampler(&mut self, sampling: Sampling, max_anisotropy: f32) -> VkResult<vk::Sampler> {
+        let key = (sampling, max_anisotropy.to_bits());
+        if let Some(&at) = self.sampler_index.get(&key) {
+            return Ok(self.samplers[at].raw);
+        }
+        let sampler = Sampler::from_info(
+            self.device,
+            &sampling.create_info(self.device, max_anisotropy),
+        )?;
+        self.samplers.push(sampler);
+        self.sampler_index.insert(key, self.samplers.len() - 1);
+        Ok(self.samplers[self.samplers.len() - 1].raw)
+    }
 }
 
 impl Materials {
-    /// Uploads every normal map and writes each object's sets. Runs at load time only, so
-    /// no descriptor is ever updated while a frame in flight may use it.
+    /// Uploads every distinct texture once, makes one sampler per distinct sampling, and
+    /// writes each object's sets. Runs at load time only, so no descriptor is ever updated
+    /// while a frame in flight may use it.
     pub fn new(
         device: &Arc<Device>,
         commands: &CommandPool,
@@ -155,83 +309,49 @@ impl Materials {
         }];
         let pool = DescriptorPool::new(device, count, &sizes)?;
 
-        // Each distinct texture is uploaded once, however many objects use it: descs holding
-        // the same level data (`Arc`), format and filtering share one image and sampler.
-        let mut textures = Vec::new();
-        let mut texture_index: HashMap<(usize, NormalMapFormat, u32), usize> = HashMap::new();
-        let mut base_colors = Vec::new();
-        let mut base_color_index: HashMap<(usize, u32), usize> = HashMap::new();
+        let mut uploads = Uploads {
+            device,
+            commands,
+            textures: Vec::new(),
+            texture_index: HashMap::new(),
+            base_colors: Vec::new(),
+            base_color_index: HashMap::new(),
+            samplers: Vec::new(),
+            sampler_index: HashMap::new(),
+        };
+        // The stand-ins are filtered as cheaply as possible (see `white_map`).
+        let plain = uploads.sampler(Sampling::default(), 1.0)?;
         let mut sets = Vec::with_capacity(objects.len());
         let mut constants = Vec::with_capacity(objects.len());
         let mut variants = Vec::with_capacity(objects.len());
         for object in objects {
-            let albedo_at = match object.base_color {
-                Some(texture) => {
-                    let key = (
-                        Arc::as_ptr(&texture.levels) as usize,
-                        texture.max_anisotropy.to_bits(),
-                    );
-                    Some(match base_color_index.get(&key) {
-                        Some(&at) => at,
-                        None => {
-                            base_colors.push(upload_base_color(
-                                device,
-                                commands,
-                                object.name,
-                                texture,
-                            )?);
-                            base_color_index.insert(key, base_colors.len() - 1);
-                            base_colors.len() - 1
-                        }
-                    })
-                }
+            let albedo = match object.base_color {
+                Some(texture) => Some((
+                    uploads.base_color(object.name, texture)?,
+                    uploads.sampler(texture.sampling, texture.max_anisotropy)?,
+                )),
                 None => None,
             };
             // One set per encoding of the normal map: bindings 0 and 1 differ, 2 is shared.
             let mut make_set =
                 |map: Option<&NormalMapDesc>| -> VkResult<(MaterialConstants, vk::DescriptorSet)> {
                     let set = pool.allocate(layout)?;
-                    let pair = match map {
+                    let (normal_view, lengths_view, sampler) = match map {
                         Some(map) => {
-                            let key = (
-                                Arc::as_ptr(&map.levels) as usize,
-                                map.format,
-                                map.max_anisotropy.to_bits(),
-                            );
-                            let at = match texture_index.get(&key) {
-                                Some(&at) => at,
-                                None => {
-                                    textures.push(upload_pair(device, commands, object.name, map)?);
-                                    texture_index.insert(key, textures.len() - 1);
-                                    textures.len() - 1
-                                }
-                            };
-                            &textures[at]
+                            let at = uploads.normal_map(object.name, map)?;
+                            let sampler = uploads.sampler(map.sampling, map.max_anisotropy)?;
+                            let pair = &uploads.textures[at];
+                            (pair.normal.view, pair.lengths.view, sampler)
                         }
-                        None => &flat,
+                        None => (flat.normal.view, flat.lengths.view, plain),
                     };
-                    let albedo = albedo_at.map_or(&white, |at| &base_colors[at]);
-                    write_combined_image_sampler(
-                        device,
-                        set,
-                        0,
-                        pair.normal.view,
-                        pair.sampler.raw,
-                    );
-                    write_combined_image_sampler(
-                        device,
-                        set,
-                        1,
-                        pair.lengths.view,
-                        pair.sampler.raw,
-                    );
-                    write_combined_image_sampler(
-                        device,
-                        set,
-                        2,
-                        albedo.image.view,
-                        albedo.sampler.raw,
-                    );
+                    let (albedo_view, albedo_sampler) = match albedo {
+                        Some((at, sampler)) => (uploads.base_colors[at].view, sampler),
+                        None => (white.view, plain),
+                    };
+                    write_combined_image_sampler(device, set, 0, normal_view, sampler);
+                    write_combined_image_sampler(device, set, 1, lengths_view, sampler);
+                    write_combined_image_sampler(device, set, 2, albedo_view, albedo_sampler);
                     let constants = MaterialConstants::new(object.material, map)
                         .with_base_color_texture(object.base_color.is_some());
                     Ok((constants, set))
@@ -262,11 +382,17 @@ impl Materials {
                 .collect(),
             variants,
             _pool: pool,
-            _textures: textures,
-            _base_colors: base_colors,
+            _textures: uploads.textures,
+            _base_colors: uploads.base_colors,
             _flat: flat,
             _white: white,
+            samplers: uploads.samplers,
         })
+    }
+
+    /// How many `VkSampler`s the materials use: one per distinct sampling.
+    pub fn sampler_count(&self) -> usize {
+        self.samplers.len()
     }
 
     /// Object `index`'s constants and set, with its normal map in `format` when it has that
@@ -297,7 +423,7 @@ impl Materials {
         maps + self
             ._base_colors
             .iter()
-            .map(|t| t.image.size_bytes)
+            .map(|image| image.size_bytes)
             .sum::<u64>()
     }
 }
@@ -314,6 +440,7 @@ fn flat_map() -> NormalMapDesc {
         uv_scale: Vec2::ONE,
         toksvig: false,
         max_anisotropy: 1.0,
+        sampling: Sampling::default(),
     }
 }
 
@@ -326,6 +453,7 @@ fn white_map() -> BaseColorDesc {
         height: 1,
         levels: Arc::new(vec![vec![255, 255, 255, 255]]),
         max_anisotropy: 1.0,
+        sampling: Sampling::default(),
     }
 }
 
@@ -334,7 +462,7 @@ fn upload_base_color(
     commands: &CommandPool,
     name: &str,
     texture: &BaseColorDesc,
-) -> VkResult<BaseColorTexture> {
+) -> VkResult<Image> {
     let levels: Vec<&[u8]> = texture.levels.iter().map(Vec::as_slice).collect();
     let image = upload_texture(
         device,
@@ -348,8 +476,7 @@ fn upload_base_color(
             levels: &levels,
         },
     )?;
-    let sampler = Sampler::trilinear_repeat(device, texture.max_anisotropy)?;
-    Ok(BaseColorTexture { image, sampler })
+    Ok(image)
 }
 
 fn upload_pair(
@@ -382,11 +509,5 @@ fn upload_pair(
             levels: &length_levels,
         },
     )?;
-    // One sampler per texture pair: filtering is a property of the material's map.
-    let sampler = Sampler::trilinear_repeat(device, map.max_anisotropy)?;
-    Ok(MaterialTextures {
-        normal,
-        lengths,
-        sampler,
-    })
+    Ok(MaterialTextures { normal, lengths })
 }

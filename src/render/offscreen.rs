@@ -101,6 +101,11 @@ impl OffscreenRenderer {
         self.scene.geometry_bytes()
     }
 
+    /// How many `VkSampler`s the scene's textures use: one per distinct filtering.
+    pub fn sampler_count(&self) -> usize {
+        self.scene.sampler_count()
+    }
+
     /// Bytes of GPU memory holding the scene's textures (each distinct one counted once).
     pub fn texture_bytes(&self) -> u64 {
         self.scene.texture_bytes()

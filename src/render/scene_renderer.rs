@@ -131,6 +131,11 @@ impl SceneRenderer {
         })
     }
 
+    /// How many `VkSampler`s the scene's textures use: one per distinct filtering.
+    pub fn sampler_count(&self) -> usize {
+        self.materials.sampler_count()
+    }
+
     /// Bytes of GPU memory holding the scene's textures: normal, length and base colour maps,
     /// each distinct one once (not the 1×1 stand-ins).
     pub fn texture_bytes(&self) -> u64 {

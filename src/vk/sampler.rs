@@ -12,6 +12,17 @@ pub struct Sampler {
 }
 
 impl Sampler {
+    /// A sampler as `info` describes it (the caller has checked anisotropy against the device).
+    pub fn from_info(device: &Arc<Device>, info: &vk::SamplerCreateInfo) -> VkResult<Self> {
+        // SAFETY: `info` is a complete create info with no extension chain, and the device
+        // outlives the sampler (this object holds an `Arc` to it and destroys the sampler first).
+        let raw = unsafe { device.raw.create_sampler(info, None) }.check("vkCreateSampler")?;
+        Ok(Self {
+            raw,
+            device: Arc::clone(device),
+        })
+    }
+
     /// Trilinear and repeating, and anisotropic up to `max_anisotropy` (clamped to the
     /// device limit) where the device has `samplerAnisotropy`: normal maps are seen at
     /// grazing angles on curved patches, where isotropic filtering blurs the bumps away

@@ -48,7 +48,7 @@ use crate::geometry::tangents::{
     area_weighted_normals, generate_tangents, normalize_robust, TangentMethod,
 };
 use crate::geometry::{Mesh, Vertex};
-use crate::render::material::BaseColorDesc;
+use crate::render::material::{BaseColorDesc, Filter, Sampling, Wrap};
 use crate::texture::{DecodeOptions, MipChain, NormalMap};
 
 /// Most nodes visited and primitives drawn per file: more is an absurd file, not a model.
@@ -93,6 +93,8 @@ pub struct GltfPrimitive {
     pub normal_map: Option<Arc<NormalMapSpec>>,
     /// The material's `normalTexture.scale`: the strength the map is applied with.
     pub normal_scale: f32,
+    /// The normal texture's sampler (the base colour's is in `base_color`).
+    pub normal_sampling: Sampling,
     /// Whether tangents came from the file (else generated, or unused without a normal map).
     pub file_tangents: bool,
     /// The material's `doubleSided` (false without a material, as glTF's default material).
@@ -358,7 +360,15 @@ impl Loader<'_> {
         // An image that cannot be decoded leaves its texture out (warned once per image).
         let base_color = match base_info {
             None => None,
-            Some((t, _)) => self.base_color(t)?,
+            Some((t, _)) => {
+                let sampling = self.sampling(t)?;
+                self.base_color(t)?
+                    .map(|desc| BaseColorDesc { sampling, ..desc })
+            }
+        };
+        let normal_sampling = match normal_info {
+            Some((t, _, _)) => self.sampling(t)?,
+            None => Sampling::default(),
         };
         let (normal_map, normal_scale) = match normal_info {
             None => (None, 1.0),
@@ -529,6 +539,7 @@ impl Loader<'_> {
             base_color,
             normal_map,
             normal_scale,
+            normal_sampling,
             file_tangents,
             double_sided: material.is_some_and(|m| m.double_sided),
         }))
@@ -604,6 +615,55 @@ impl Loader<'_> {
         let spec = Arc::new(self.normal_map_spec(i, &image)?);
         self.normal_maps.insert(i, spec.clone());
         Ok(Some(spec))
+    }
+
+    /// Texture `t`'s filters and wrap modes: its sampler's, with glTF's undefined filters as
+    /// trilinear and its default wrap REPEAT.
+    fn sampling(&self, t: usize) -> Result<Sampling, String> {
+        use gltf::json::texture::{MagFilter, MinFilter, WrappingMode};
+        let texture = self
+            .root
+            .textures
+            .get(t)
+            .ok_or_else(|| format!("texture {t} does not exist"))?;
+        let Some(s) = texture.sampler.map(|s| s.value()) else {
+            return Ok(Sampling::default());
+        };
+        let sampler = self
+            .root
+            .samplers
+            .get(s)
+            .ok_or_else(|| format!("texture {t}: sampler {s} does not exist"))?;
+        let mag = match sampler.mag_filter {
+            Some(Checked::Valid(MagFilter::Nearest)) => Filter::Nearest,
+            _ => Filter::Linear,
+        };
+        let (min, mip) = match sampler.min_filter {
+            Some(Checked::Valid(MinFilter::Nearest)) => (Filter::Nearest, None),
+            Some(Checked::Valid(MinFilter::Linear)) => (Filter::Linear, None),
+            Some(Checked::Valid(MinFilter::NearestMipmapNearest)) => {
+                (Filter::Nearest, Some(Filter::Nearest))
+            }
+            Some(Checked::Valid(MinFilter::LinearMipmapNearest)) => {
+                (Filter::Linear, Some(Filter::Nearest))
+            }
+            Some(Checked::Valid(MinFilter::NearestMipmapLinear)) => {
+                (Filter::Nearest, Some(Filter::Linear))
+            }
+            _ => (Filter::Linear, Some(Filter::Linear)),
+        };
+        let wrap = |mode: &Checked<WrappingMode>| match mode {
+            Checked::Valid(WrappingMode::ClampToEdge) => Wrap::ClampToEdge,
+            Checked::Valid(WrappingMode::MirroredRepeat) => Wrap::MirroredRepeat,
+            _ => Wrap::Repeat,
+        };
+        Ok(Sampling {
+            mag,
+            min,
+            mip,
+            wrap_u: wrap(&sampler.wrap_s),
+            wrap_v: wrap(&sampler.wrap_t),
+        })
     }
 
     /// The image index texture `t` samples.
@@ -770,6 +830,7 @@ pub fn base_color_desc(image: &image::RgbaImage) -> BaseColorDesc {
         height: image.height(),
         levels: Arc::new(levels),
         max_anisotropy: 1.0,
+        sampling: Sampling::default(),
     }
 }
 
