@@ -25,10 +25,17 @@ layout(set = 1, binding = 1) uniform sampler2D toksvig_length; // |Na| of the fi
 layout(set = 1, binding = 2) uniform sampler2D base_color;
 
 layout(push_constant) uniform MaterialConstants {
-    vec4 albedo_ambient;     // rgb: albedo (linear), a: ambient factor
-    vec4 specular_shininess; // x: specular strength, y: shininess exponent, z: 1 = Toksvig, w: 1 = base colour texture
-    vec4 normal_params;      // x: 0 none, 1 two-channel, 2 three-channel; y: strength; zw: uv scale
+    layout(offset = 0) vec4 albedo_ambient;      // rgb: albedo (linear), a: ambient factor
+    layout(offset = 16) vec2 specular_shininess; // x: specular strength, y: shininess exponent
+    layout(offset = 24) uint alpha;  // UNORM16 pair: base colour alpha factor, alpha cutoff
+    layout(offset = 28) uint flags;  // bit 0: Toksvig, bit 1: base colour texture, bits 2-3: alpha mode
+    layout(offset = 32) vec4 normal_params; // x: 0 none, 1 two-channel, 2 three-channel; y: strength; zw: uv scale
 } material;
+
+const uint FLAG_TOKSVIG = 1u;
+const uint FLAG_BASE_COLOR = 2u;
+const uint ALPHA_MASK = 1u;  // glTF alphaMode MASK: discard below the cutoff
+const uint ALPHA_BLEND = 2u; // glTF alphaMode BLEND: the pipeline blends with this alpha
 
 layout(location = 0) out vec4 out_color;
 
@@ -52,9 +59,17 @@ void main() {
         material.albedo_ambient.a,
         material.specular_shininess.x,
         material.specular_shininess.y);
-    if (material.specular_shininess.w > 0.5) {
+    vec2 alpha_cutoff = unpackUnorm2x16(material.alpha);
+    float alpha = alpha_cutoff.x;
+    if ((material.flags & FLAG_BASE_COLOR) != 0u) {
         // glTF's base colour: factor (in albedo) times the texture, at the unscaled coordinates.
-        m.albedo *= texture(base_color, in_texcoord).rgb;
+        vec4 texel = texture(base_color, in_texcoord);
+        m.albedo *= texel.rgb;
+        alpha *= texel.a;
+    }
+    uint alpha_mode = (material.flags >> 2) & 3u;
+    if (alpha_mode == ALPHA_MASK && alpha < alpha_cutoff.y) {
+        discard;
     }
 
     if (material.normal_params.x > 0.5) {
@@ -63,7 +78,7 @@ void main() {
         vec3 t = normalize(in_tangent.xyz - n * dot(n, in_tangent.xyz));
         vec3 b = cross(n, t) * in_tangent.w;
         n = normalize(mat3(t, b, n) * sample_surface_normal(uv));
-        if (material.specular_shininess.z > 0.5) {
+        if ((material.flags & FLAG_TOKSVIG) != 0u) {
             // Toksvig: a filtered normal shorter than 1 means the bumps under this pixel
             // disagree; widen the highlight accordingly, s' = ft * s with
             // ft = |Na| / (|Na| + s (1 - |Na|)), and keep its energy, scaling strength by
@@ -80,5 +95,5 @@ void main() {
         n = -n;
     }
     // The colour target is sRGB: the hardware encodes this linear value on store.
-    out_color = vec4(shade_blinn_phong(in_world_position, n, m), 1.0);
+    out_color = vec4(shade_blinn_phong(in_world_position, n, m), alpha_mode == ALPHA_BLEND ? alpha : 1.0);
 }

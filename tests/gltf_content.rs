@@ -68,22 +68,31 @@ struct QuadSpec {
     no_normals: bool,
     /// Texture coordinates run from `lo` to `hi` across the quad on both axes; default 0 to 1.
     uv: Option<[f32; 2]>,
+    /// Where in the row (default: its index), and at what height above z = 0.
+    slot: Option<usize>,
+    z: f32,
 }
 
 /// The meshes, nodes and scene of a row of `quads.len()` unit quads (y ∈ [−0.5, 0.5], z = 0),
 /// quad `k` one mesh and node, their accessors added to `w`. Texture coordinates: s = x − x0,
 /// t = 0.5 − y (t = 0 at the image's top), so the tangent is +X and the bitangent +Y.
 fn quad_row(w: &mut Writer, quads: &[QuadSpec]) -> String {
-    let n = quads.len();
+    let slot = |k: usize, q: &QuadSpec| q.slot.unwrap_or(k);
+    let slots = quads
+        .iter()
+        .enumerate()
+        .map(|(k, q)| slot(k, q) + 1)
+        .max()
+        .unwrap_or(0);
     let mut meshes = Vec::new();
     let mut nodes = Vec::new();
     for (k, q) in quads.iter().enumerate() {
-        let x0 = quad_x0(k, n);
+        let x0 = quad_x0(slot(k, q), slots);
         let corners = [[0.0, -0.5], [1.0, -0.5], [1.0, 0.5], [0.0, 0.5]];
         let sign = if q.mirrored { -1.0 } else { 1.0 };
         let p: Vec<[f32; 3]> = corners
             .iter()
-            .map(|[x, y]| to_gltf([sign * (x0 + x), *y, 0.0]))
+            .map(|[x, y]| to_gltf([sign * (x0 + x), *y, q.z]))
             .collect();
         let [lo, hi] = q.uv.unwrap_or([0.0, 1.0]);
         let st: Vec<[f32; 2]> = corners
@@ -118,7 +127,7 @@ fn quad_row(w: &mut Writer, quads: &[QuadSpec]) -> String {
         };
         nodes.push(format!("{{\"mesh\":{k}{scale}}}"));
     }
-    let roots: Vec<String> = (0..n).map(|k| k.to_string()).collect();
+    let roots: Vec<String> = (0..quads.len()).map(|k| k.to_string()).collect();
     format!(
         "\"meshes\":[{}],\"nodes\":[{}],\"scenes\":[{{\"nodes\":[{}]}}]",
         meshes.join(","),
@@ -772,4 +781,99 @@ fn every_min_filter_maps_to_its_mip_mode() {
         );
         assert_eq!(primitive.normal_sampling, Sampling::default());
     }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Alpha modes.
+
+/// Four slots: MASK (cutoff 0.5) over a texture whose left texel has alpha 0.2 and right 0.8;
+/// BLEND at alpha 0.5 over the background; BLEND in front of an opaque quad; and two BLEND
+/// quads stacked, listed nearest first, which only come out right drawn farthest first.
+#[test]
+fn mask_discards_and_blend_composites_back_to_front() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("alpha");
+    let texel = [[200u8, 120, 60, 51], [90, 160, 210, 204]];
+    let image = image::RgbaImage::from_fn(2, 1, |x, _| image::Rgba(texel[x as usize]));
+    let mut png = Vec::new();
+    image
+        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .unwrap();
+    // (slot, z, material)
+    let layout = [
+        (0, 0.0, 0),
+        (1, 0.0, 1),
+        (2, 0.0, 2),
+        (2, 0.5, 3),
+        (3, 0.6, 4),
+        (3, 0.3, 5),
+    ];
+    let quads: Vec<QuadSpec> = layout
+        .iter()
+        .map(|&(slot, z, material)| QuadSpec {
+            slot: Some(slot),
+            z,
+            material,
+            ..Default::default()
+        })
+        .collect();
+    let n = 4;
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let view = w.view(&png, None);
+    const BLEND_A: [f64; 4] = [0.9, 0.6, 0.3, 0.5];
+    const OPAQUE_B: [f64; 4] = [0.2, 0.5, 0.8, 1.0];
+    const NEAR_D: [f64; 4] = [0.8, 0.2, 0.2, 0.4];
+    const FAR_C: [f64; 4] = [0.2, 0.3, 0.9, 0.6];
+    let factor = |c: [f64; 4]| format!("[{},{},{},{}]", c[0], c[1], c[2], c[3]);
+    let blend = |c: [f64; 4]| {
+        format!(
+            "{{\"alphaMode\":\"BLEND\",\"pbrMetallicRoughness\":{{\"baseColorFactor\":{}}}}}",
+            factor(c)
+        )
+    };
+    let materials = [
+        "{\"alphaMode\":\"MASK\",\"pbrMetallicRoughness\":{\"baseColorTexture\":{\"index\":0}}}"
+            .to_string(),
+        blend(BLEND_A),
+        format!(
+            "{{\"pbrMetallicRoughness\":{{\"baseColorFactor\":{}}}}}",
+            factor(OPAQUE_B)
+        ),
+        blend(BLEND_A),
+        blend(NEAR_D),
+        blend(FAR_C),
+    ];
+    let rest = format!(
+        "{row},\"materials\":[{}],\"textures\":[{{\"source\":0,\"sampler\":0}}],\
+         \"samplers\":[{{\"magFilter\":9728,\"minFilter\":9728}}],\
+         \"images\":[{{\"bufferView\":{view},\"mimeType\":\"image/png\"}}]",
+        materials.join(",")
+    );
+    std::fs::write(dir.join("alpha.glb"), w.glb(&rest)).unwrap();
+    let scene = write_scene(&dir, "alpha.glb", "");
+    let (_, actual) = render(&gpu, &scene, n);
+    let rgb = |c: [f64; 4]| DVec3::new(c[0], c[1], c[2]);
+    let lit = |p: DVec3, z: f64, c: [f64; 4]| {
+        shade(DVec3::new(p.x, p.y, z), DVec3::Z, rgb(c)).clamp(DVec3::ZERO, DVec3::ONE)
+    };
+    let over = |dst: DVec3, src: DVec3, a: f64| src * a + dst * (1.0 - a);
+    assert_pixels("gltf_alpha", &actual, n, 2, |p, k| match k {
+        0 => {
+            let x = p.x - f64::from(quad_x0(0, n));
+            if x < 0.5 {
+                DVec3::ZERO // alpha 0.2 < 0.5: discarded
+            } else {
+                let t = texel[1];
+                shade(p, DVec3::Z, srgb([t[0], t[1], t[2]]))
+            }
+        }
+        1 => over(DVec3::ZERO, lit(p, 0.0, BLEND_A), BLEND_A[3]),
+        2 => over(lit(p, 0.0, OPAQUE_B), lit(p, 0.5, BLEND_A), BLEND_A[3]),
+        _ => {
+            let far = over(DVec3::ZERO, lit(p, 0.3, FAR_C), FAR_C[3]);
+            over(far, lit(p, 0.6, NEAR_D), NEAR_D[3])
+        }
+    });
+    gpu.finish();
 }

@@ -73,6 +73,7 @@ fn scene(normal_map: NormalMapDesc, height: f32) -> SceneDesc {
             normal_map_variants: Vec::new(),
             base_color: None,
             double_sided: true,
+            alpha: tessera::render::Alpha::default(),
         }],
     }
 }

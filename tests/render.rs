@@ -130,6 +130,7 @@ fn flat_patch_follows_the_lighting_formula_per_pixel() {
             normal_map_variants: Vec::new(),
             base_color: None,
             double_sided: true,
+            alpha: tessera::render::Alpha::default(),
         }],
     };
     let size = 64;

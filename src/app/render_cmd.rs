@@ -140,6 +140,7 @@ fn prepare_with(
             base_color: None,
             // Patches are open surfaces (the teapot has no lid seal): both sides by default.
             double_sided: object.double_sided.unwrap_or(true),
+            alpha: render::Alpha::default(),
         });
     }
     Ok(SceneDesc {
@@ -238,6 +239,7 @@ fn gltf_objects(
                     ..texture
                 }),
                 double_sided: object.double_sided.unwrap_or(primitive.double_sided),
+                alpha: primitive.alpha,
                 name,
             })
         })

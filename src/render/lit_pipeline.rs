@@ -39,6 +39,8 @@ pub struct LitPipelineDesc<'a> {
     pub samples: vk::SampleCountFlags,
     /// Also build the edges-only variant (where the device allows it).
     pub with_wireframe: bool,
+    /// Blend with the fragment's alpha and write no depth (glTF alphaMode BLEND).
+    pub blend: bool,
 }
 
 /// A lit scene pipeline, filled and maybe wireframe, and its layout. Field order is
@@ -77,6 +79,7 @@ impl LitPipeline {
                     // fragment shader flips n on the back), a single-sided one culls its back.
                     cull_mode: vk::CullModeFlags::NONE,
                     dynamic_cull_mode: true,
+                    blend: desc.blend,
                     color_format: desc.color_format,
                     depth_format: desc.depth_format,
                     samples: desc.samples,

@@ -6,7 +6,7 @@
 //! switch the lookups off. One pipeline layout then serves every object, and no pipeline variant
 //! is needed.
 
-use super::uniforms::{Material, MaterialConstants};
+use super::uniforms::{Alpha, Material, MaterialConstants};
 use crate::vk::commands::CommandPool;
 use crate::vk::descriptors::{write_combined_image_sampler, DescriptorPool, DescriptorSetLayout};
 use crate::vk::image::Image;
@@ -200,6 +200,7 @@ pub struct MaterialInput<'a> {
     pub base_color: Option<&'a BaseColorDesc>,
     /// The normal map in other formats, each with its own set (for format cycling).
     pub normal_map_variants: &'a [NormalMapDesc],
+    pub alpha: Alpha,
 }
 
 /// A material drawn with its normal map in another format: its constants and set.
@@ -353,7 +354,8 @@ impl Materials {
                     write_combined_image_sampler(device, set, 1, lengths_view, sampler);
                     write_combined_image_sampler(device, set, 2, albedo_view, albedo_sampler);
                     let constants = MaterialConstants::new(object.material, map)
-                        .with_base_color_texture(object.base_color.is_some());
+                        .with_base_color_texture(object.base_color.is_some())
+                        .with_alpha(object.alpha);
                     Ok((constants, set))
                 };
             let (main_constants, main_set) = make_set(object.normal_map)?;

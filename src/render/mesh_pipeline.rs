@@ -10,15 +10,20 @@ use crate::vk::{Device, VkResult};
 use ash::vk;
 use std::sync::Arc;
 
-/// A lit pipeline whose vertices come ready-made from the CPU tessellator.
+/// A lit pipeline whose vertices come ready-made from the CPU tessellator (or a glTF file),
+/// and its blending twin for translucent meshes.
 pub struct MeshPipeline {
     /// `lit.bind` before the draws.
     pub lit: LitPipeline,
+    /// Alpha-blended, no depth writes; built only for scenes with translucent meshes.
+    pub blended: Option<LitPipeline>,
 }
 
 impl MeshPipeline {
     /// `set_layouts`: set 0 = frame uniforms, set 1 = material (shared with the patch pipeline).
-    /// `with_wireframe` also builds the edges-only variant (where the device allows it).
+    /// `with_wireframe` also builds the edges-only variant (where the device allows it);
+    /// `with_blend` the blending pipeline.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         device: &Arc<Device>,
         set_layouts: &[&DescriptorSetLayout],
@@ -26,37 +31,45 @@ impl MeshPipeline {
         depth_format: vk::Format,
         samples: vk::SampleCountFlags,
         with_wireframe: bool,
+        with_blend: bool,
     ) -> VkResult<Self> {
         let vertex = ShaderModule::new(device, spirv!("mesh.vert"))?;
-        let lit = LitPipeline::new(
-            device,
-            &LitPipelineDesc {
-                set_layouts,
-                extra_push: None,
-                stages: &[(vk::ShaderStageFlags::VERTEX, &vertex)],
-                vertex_bindings: &vertex_bindings(),
-                vertex_attributes: &vertex_attributes(),
-                topology: vk::PrimitiveTopology::TRIANGLE_LIST,
-                patch_control_points: 0,
-                color_format,
-                depth_format,
-                samples,
-                with_wireframe,
-            },
-        )?;
-        Ok(Self { lit })
+        let stages = [(vk::ShaderStageFlags::VERTEX, &vertex)];
+        let (bindings, attributes) = (vertex_bindings(), vertex_attributes());
+        let desc = |blend| LitPipelineDesc {
+            set_layouts,
+            extra_push: None,
+            stages: &stages,
+            vertex_bindings: &bindings,
+            vertex_attributes: &attributes,
+            topology: vk::PrimitiveTopology::TRIANGLE_LIST,
+            patch_control_points: 0,
+            color_format,
+            depth_format,
+            samples,
+            with_wireframe,
+            blend,
+        };
+        let lit = LitPipeline::new(device, &desc(false))?;
+        let blended = if with_blend {
+            Some(LitPipeline::new(device, &desc(true))?)
+        } else {
+            None
+        };
+        Ok(Self { lit, blended })
     }
 
-    /// Draws one mesh with its material (constants and set 1); `lit.bind` came first.
+    /// Draws one mesh with its material (constants and set 1) through `lit` (this pipeline's
+    /// `lit` or `blended`), whose `bind` came first.
     pub fn draw(
-        &self,
+        lit: &LitPipeline,
         device: &Device,
         cmd: vk::CommandBuffer,
         mesh: &GpuMesh,
         material: &MaterialConstants,
         material_set: vk::DescriptorSet,
     ) {
-        self.lit.bind_material(device, cmd, material, material_set);
+        lit.bind_material(device, cmd, material, material_set);
         unsafe {
             device
                 .raw

@@ -26,4 +26,4 @@ pub use draw_options::DrawOptions;
 pub use offscreen::OffscreenRenderer;
 pub use patch_pipeline::Levels;
 pub use scene::{Geometry, ObjectDesc, SceneDesc};
-pub use uniforms::{Light, Material};
+pub use uniforms::{Alpha, AlphaMode, Light, Material};

@@ -155,6 +155,7 @@ impl OffscreenRenderer {
                     self.frame.descriptor_set,
                     extent,
                     &self.draw_options,
+                    scene.camera.position,
                 );
                 if let Some((overlay, visible)) = &self.overlay {
                     overlay.record(device, cmd, self.frame.descriptor_set, *visible);

@@ -86,6 +86,7 @@ impl PatchPipeline {
                 vertex_attributes: &vertex_attributes(),
                 topology: vk::PrimitiveTopology::PATCH_LIST,
                 patch_control_points: CONTROL_POINTS,
+                blend: false,
                 color_format,
                 depth_format,
                 samples,

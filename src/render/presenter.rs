@@ -325,7 +325,14 @@ impl Presenter {
             &target.attachments(index),
             input.background,
             |cmd| {
-                scene.record_draws(device, cmd, frame_set, extent, &input.draw);
+                scene.record_draws(
+                    device,
+                    cmd,
+                    frame_set,
+                    extent,
+                    &input.draw,
+                    input.camera.position,
+                );
                 if let Some(overlay) = overlay {
                     overlay.record(device, cmd, frame_set, input.overlays);
                 }

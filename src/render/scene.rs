@@ -4,7 +4,7 @@
 use super::camera::Camera;
 use super::material::{BaseColorDesc, NormalMapDesc};
 use super::patch_pipeline::Levels;
-use super::uniforms::{Light, Material};
+use super::uniforms::{Alpha, Light, Material};
 use crate::geometry::{BezierPatch, Mesh};
 use glam::Vec3;
 
@@ -32,6 +32,8 @@ pub struct ObjectDesc {
     /// Both faces drawn (the back lit with the normal reversed); `false` culls back faces, the
     /// counter-clockwise side being the front.
     pub double_sided: bool,
+    /// Opaque, alpha-tested or blended (meshes only: patches are always drawn opaque).
+    pub alpha: Alpha,
 }
 
 /// Where a surface's triangles come from.

@@ -8,11 +8,13 @@ use super::mesh_pipeline::MeshPipeline;
 use super::patch_pipeline::{Levels, PatchPipeline, TessellationConstants};
 use super::patches::GpuPatches;
 use super::scene::{Geometry, SceneDesc};
+use super::uniforms::AlphaMode;
 use crate::vk::buffer::UploadBatch;
 use crate::vk::commands::CommandPool;
 use crate::vk::descriptors::DescriptorSetLayout;
 use crate::vk::{Device, VkError, VkResult};
 use ash::vk;
+use glam::Vec3;
 use std::sync::Arc;
 
 /// An object's geometry in GPU memory.
@@ -28,6 +30,9 @@ pub struct SceneRenderer {
     objects: Vec<Drawable>,
     /// Per object, in scene order: draw back faces too.
     double_sided: Vec<bool>,
+    /// Per object, in scene order: the centre of its bounds if it is a blended mesh (drawn
+    /// last, farthest first), else `None`.
+    blended_centres: Vec<Option<Vec3>>,
     materials: Materials,
     mesh_pipeline: MeshPipeline,
     /// Only created when some object is evaluated on the GPU.
@@ -58,6 +63,16 @@ impl SceneRenderer {
     ) -> VkResult<Self> {
         let material_set_layout = material_set_layout(device)?;
         let set_layouts = [frame_set_layout, &material_set_layout];
+        let blended_centres: Vec<Option<Vec3>> = scene
+            .objects
+            .iter()
+            .map(|o| match &o.geometry {
+                Geometry::Mesh(mesh) if o.alpha.mode == AlphaMode::Blend => {
+                    Some(bounds_centre(mesh))
+                }
+                _ => None,
+            })
+            .collect();
         let mesh_pipeline = MeshPipeline::new(
             device,
             &set_layouts,
@@ -65,6 +80,7 @@ impl SceneRenderer {
             format.depth,
             format.samples,
             with_wireframe,
+            blended_centres.iter().any(Option::is_some),
         )?;
         let needs_patches = scene
             .objects
@@ -118,12 +134,14 @@ impl SceneRenderer {
                 normal_map: o.normal_map.as_ref(),
                 base_color: o.base_color.as_ref(),
                 normal_map_variants: &o.normal_map_variants,
+                alpha: o.alpha,
             })
             .collect();
         let materials = Materials::new(device, commands, &material_set_layout, &material_inputs)?;
         Ok(Self {
             objects,
             double_sided: scene.objects.iter().map(|o| o.double_sided).collect(),
+            blended_centres,
             materials,
             mesh_pipeline,
             patch_pipeline,
@@ -153,8 +171,8 @@ impl SceneRenderer {
             .sum()
     }
 
-    /// Records every object's draw as `options` say. The caller has begun rendering into a
-    /// target of `extent`.
+    /// Records every object's draw as `options` say, seen from `camera` (the eye position, for
+    /// ordering blended objects). The caller has begun rendering into a target of `extent`.
     pub fn record_draws(
         &self,
         device: &Device,
@@ -162,8 +180,10 @@ impl SceneRenderer {
         frame_set: vk::DescriptorSet,
         extent: vk::Extent2D,
         options: &DrawOptions,
+        camera: Vec3,
     ) {
-        // Draw meshes first, then patches, so each pipeline is bound once.
+        // Opaque meshes first, then patches, so each pipeline is bound once; blended meshes
+        // last, over everything opaque.
         let with_materials = || {
             self.objects.iter().enumerate().map(|(index, drawable)| {
                 let (constants, set) = self.materials.choose(index, options.normal_format);
@@ -178,10 +198,11 @@ impl SceneRenderer {
         self.mesh_pipeline
             .lit
             .bind(device, cmd, frame_set, options.wireframe);
-        for (drawable, constants, set, double_sided) in with_materials() {
-            if let Drawable::Mesh(mesh) = drawable {
-                self.mesh_pipeline.lit.set_sides(device, cmd, double_sided);
-                self.mesh_pipeline.draw(device, cmd, mesh, &constants, set);
+        let lit = &self.mesh_pipeline.lit;
+        for (index, (drawable, constants, set, double_sided)) in with_materials().enumerate() {
+            if let (Drawable::Mesh(mesh), None) = (drawable, self.blended_centres[index]) {
+                lit.set_sides(device, cmd, double_sided);
+                MeshPipeline::draw(lit, device, cmd, mesh, &constants, set);
             }
         }
         if let Some(pipeline) = &self.patch_pipeline {
@@ -195,5 +216,65 @@ impl SceneRenderer {
                 }
             }
         }
+        if let Some(blended) = &self.mesh_pipeline.blended {
+            blended.bind(device, cmd, frame_set, options.wireframe);
+            self.record_blended(device, cmd, blended, options, camera);
+        }
+    }
+
+    /// The blended meshes, farthest from `camera` first (by the centre of their bounds; ties in
+    /// scene order). Selection without allocating: each pass picks the farthest object not yet
+    /// drawn, O(n²) in the blended objects, which are few.
+    fn record_blended(
+        &self,
+        device: &Device,
+        cmd: vk::CommandBuffer,
+        blended: &super::lit_pipeline::LitPipeline,
+        options: &DrawOptions,
+        camera: Vec3,
+    ) {
+        // (distance, index) of the last object drawn; the next is the largest key below it.
+        let key = |index: usize, centre: Vec3| (centre.distance_squared(camera), index);
+        let below = |a: (f32, usize), b: (f32, usize)| a.0 < b.0 || (a.0 == b.0 && a.1 > b.1);
+        let mut last: Option<(f32, usize)> = None;
+        loop {
+            let next = self
+                .blended_centres
+                .iter()
+                .enumerate()
+                .filter_map(|(index, centre)| centre.map(|c| key(index, c)))
+                .filter(|&k| last.map_or(true, |l| below(k, l)))
+                .reduce(|best, k| if below(best, k) { k } else { best });
+            let Some(next) = next else { break };
+            last = Some(next);
+            let index = next.1;
+            let Drawable::Mesh(mesh) = &self.objects[index] else {
+                continue;
+            };
+            let (constants, set) = self.materials.choose(index, options.normal_format);
+            let constants = if options.normal_maps {
+                constants
+            } else {
+                constants.without_normal_map()
+            };
+            blended.set_sides(device, cmd, self.double_sided[index]);
+            MeshPipeline::draw(blended, device, cmd, mesh, &constants, set);
+        }
+    }
+}
+
+/// The centre of a mesh's axis-aligned bounds (the origin for an empty mesh).
+fn bounds_centre(mesh: &crate::geometry::Mesh) -> Vec3 {
+    let mut lo = Vec3::splat(f32::INFINITY);
+    let mut hi = Vec3::splat(f32::NEG_INFINITY);
+    for v in &mesh.vertices {
+        let p = Vec3::from_array(v.position);
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    if lo.x <= hi.x {
+        (lo + hi) / 2.0
+    } else {
+        Vec3::ZERO
     }
 }

@@ -60,13 +60,20 @@ pub struct Material {
     pub ambient: f32,
 }
 
-/// `MaterialConstants` push constants in mesh.frag: 48 bytes.
+/// `MaterialConstants` push constants in mesh.frag: 48 bytes (patch.tesc's constants start at
+/// 48, so this size is fixed: new switches go into `flags`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct MaterialConstants {
     albedo_ambient: [f32; 4],
-    /// x: specular strength, y: shininess, z: 1 = Toksvig on, w: 1 = base colour texture.
-    specular_shininess: [f32; 4],
+    /// x: specular strength, y: shininess.
+    specular_shininess: [f32; 2],
+    /// Base colour alpha factor (low 16 bits) and alpha cutoff (high 16), each UNORM16:
+    /// GLSL's `unpackUnorm2x16`.
+    alpha: u32,
+    /// Bit 0: Toksvig on; bit 1: base colour texture; bits 2–3: alpha mode (0 opaque, 1 mask,
+    /// 2 blend).
+    flags: u32,
     /// x: 0 = no normal map, 1 = two-channel (z rebuilt), 2 = three-channel;
     /// y: strength; zw: texture-coordinate scale.
     normal_map: [f32; 4],
@@ -95,20 +102,62 @@ impl MaterialConstants {
         };
         Self {
             albedo_ambient: m.color.extend(m.ambient).to_array(),
-            specular_shininess: [
-                m.specular,
-                m.shininess,
-                if toksvig { 1.0 } else { 0.0 },
-                0.0,
-            ],
+            specular_shininess: [m.specular, m.shininess],
+            alpha: unorm16(1.0),
+            flags: u32::from(toksvig),
             normal_map: [mode, strength, scale.x, scale.y],
         }
     }
 
     /// Sets whether the albedo is multiplied by the base colour texture (set 1, binding 2).
     pub fn with_base_color_texture(mut self, on: bool) -> Self {
-        self.specular_shininess[3] = if on { 1.0 } else { 0.0 };
+        self.flags = (self.flags & !2) | (u32::from(on) << 1);
         self
+    }
+
+    /// Sets the alpha mode, the base colour's alpha factor and (for MASK) the cutoff; both
+    /// are clamped to [0, 1] and stored to 1/65535.
+    pub fn with_alpha(mut self, alpha: Alpha) -> Self {
+        let (mode, cutoff) = match alpha.mode {
+            AlphaMode::Opaque => (0, 0.0),
+            AlphaMode::Mask { cutoff } => (1, cutoff),
+            AlphaMode::Blend => (2, 0.0),
+        };
+        self.alpha = unorm16(alpha.factor) | (unorm16(cutoff) << 16);
+        self.flags = (self.flags & !0b1100) | (mode << 2);
+        self
+    }
+}
+
+fn unorm16(v: f32) -> u32 {
+    (v.clamp(0.0, 1.0) * 65535.0).round() as u32
+}
+
+/// How a surface's alpha (base colour factor × texture alpha) is used: glTF's `alphaMode`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AlphaMode {
+    /// Alpha ignored.
+    Opaque,
+    /// Fragments with alpha below `cutoff` are discarded, the rest drawn opaque.
+    Mask { cutoff: f32 },
+    /// Blended over what is behind, in linear light, after every opaque object, back to front
+    /// by object, without depth writes.
+    Blend,
+}
+
+/// An object's alpha mode and its base colour alpha factor.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Alpha {
+    pub mode: AlphaMode,
+    pub factor: f32,
+}
+
+impl Default for Alpha {
+    fn default() -> Self {
+        Self {
+            mode: AlphaMode::Opaque,
+            factor: 1.0,
+        }
     }
 }
 
@@ -123,5 +172,24 @@ mod tests {
             64 + 16 + 16 + MAX_LIGHTS * 32
         );
         assert_eq!(std::mem::size_of::<MaterialConstants>(), 48);
+    }
+
+    #[test]
+    fn alpha_packs_as_unorm16_pairs() {
+        let m = Material {
+            color: glam::Vec3::ONE,
+            specular: 1.0,
+            shininess: 16.0,
+            ambient: 0.0,
+        };
+        let c = MaterialConstants::new(&m, None)
+            .with_base_color_texture(true)
+            .with_alpha(Alpha {
+                mode: AlphaMode::Mask { cutoff: 0.5 },
+                factor: 0.25,
+            });
+        assert_eq!(c.alpha, 16384 | (32768 << 16)); // round(0.25·65535), round(0.5·65535)
+        assert_eq!(c.flags, 0b0110);
+        assert_eq!(c.with_base_color_texture(false).flags, 0b0100);
     }
 }

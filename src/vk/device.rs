@@ -187,10 +187,12 @@ impl Device {
             .pipeline_statistics_query(features.pipeline_statistics_query)
             .texture_compression_bc(features.texture_compression_bc);
         // Vulkan 1.3 core: render without VkRenderPass objects and use the clearer
-        // synchronization2 barriers. Both are required features of 1.3 devices.
+        // synchronization2 barriers; `discard` in SPIR-V 1.6 is OpDemoteToHelperInvocation
+        // (mesh.frag's alpha mask). All three are required features of 1.3 devices.
         let mut vulkan13 = vk::PhysicalDeviceVulkan13Features::default()
             .dynamic_rendering(true)
-            .synchronization2(true);
+            .synchronization2(true)
+            .shader_demote_to_helper_invocation(true);
 
         let priorities = [1.0];
         let queue_info = [vk::DeviceQueueCreateInfo::default()

@@ -92,6 +92,9 @@ pub struct GraphicsPipelineDesc<'a> {
     /// The cull mode is set per draw (`vkCmdSetCullMode`, core in 1.3): one pipeline serves
     /// single- and double-sided surfaces.
     pub dynamic_cull_mode: bool,
+    /// Straight-alpha blending (`src·α + dst·(1 − α)`, in linear light on an sRGB target) and
+    /// no depth writes: for translucent surfaces drawn after the opaque ones.
+    pub blend: bool,
     pub color_format: vk::Format,
     pub depth_format: vk::Format,
     pub samples: vk::SampleCountFlags,
@@ -144,10 +147,17 @@ impl Pipeline {
             vk::PipelineMultisampleStateCreateInfo::default().rasterization_samples(desc.samples);
         let depth_stencil = vk::PipelineDepthStencilStateCreateInfo::default()
             .depth_test_enable(true)
-            .depth_write_enable(true)
+            .depth_write_enable(!desc.blend)
             .depth_compare_op(vk::CompareOp::LESS);
         let blend_attachment = [vk::PipelineColorBlendAttachmentState::default()
-            .color_write_mask(vk::ColorComponentFlags::RGBA)];
+            .color_write_mask(vk::ColorComponentFlags::RGBA)
+            .blend_enable(desc.blend)
+            .src_color_blend_factor(vk::BlendFactor::SRC_ALPHA)
+            .dst_color_blend_factor(vk::BlendFactor::ONE_MINUS_SRC_ALPHA)
+            .color_blend_op(vk::BlendOp::ADD)
+            .src_alpha_blend_factor(vk::BlendFactor::ONE)
+            .dst_alpha_blend_factor(vk::BlendFactor::ONE_MINUS_SRC_ALPHA)
+            .alpha_blend_op(vk::BlendOp::ADD)];
         let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachment);
         let dynamic_states = [
             vk::DynamicState::VIEWPORT,

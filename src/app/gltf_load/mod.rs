@@ -49,6 +49,7 @@ use crate::geometry::tangents::{
 };
 use crate::geometry::{Mesh, Vertex};
 use crate::render::material::{BaseColorDesc, Filter, Sampling, Wrap};
+use crate::render::{Alpha, AlphaMode};
 use crate::texture::{DecodeOptions, MipChain, NormalMap};
 
 /// Most nodes visited and primitives drawn per file: more is an absurd file, not a model.
@@ -99,6 +100,9 @@ pub struct GltfPrimitive {
     pub file_tangents: bool,
     /// The material's `doubleSided` (false without a material, as glTF's default material).
     pub double_sided: bool,
+    /// The material's `alphaMode` (and `alphaCutoff`, default 0.5) with the base colour
+    /// factor's alpha.
+    pub alpha: Alpha,
 }
 
 /// [`load`]'s whole error when the model file itself does not exist.
@@ -542,6 +546,20 @@ impl Loader<'_> {
             normal_sampling,
             file_tangents,
             double_sided: material.is_some_and(|m| m.double_sided),
+            alpha: Alpha {
+                mode: match material.map(|m| (&m.alpha_mode, m.alpha_cutoff)) {
+                    Some((Checked::Valid(gltf::json::material::AlphaMode::Mask), cutoff)) => {
+                        AlphaMode::Mask {
+                            cutoff: cutoff.map_or(0.5, |c| c.0),
+                        }
+                    }
+                    Some((Checked::Valid(gltf::json::material::AlphaMode::Blend), _)) => {
+                        AlphaMode::Blend
+                    }
+                    _ => AlphaMode::Opaque,
+                },
+                factor: base_color_factor.w,
+            },
         }))
     }
 
