@@ -13,9 +13,10 @@
 //! What is not drawn: primitive modes other than TRIANGLES, skins, morph targets, vertex colours,
 //! textures on texture coordinate sets other than 0, and files with `extensionsRequired`. Each such
 //! primitive (or file) is skipped and named in one warning line: drawing it without what it asks
-//! for would draw it wrong. Metallic-roughness,
-//! emission, occlusion, alpha modes and sampler wrap modes are ignored: tessera's lighting is the
-//! lecture's Blinn–Phong, with `specular`, `shininess` and `ambient` from the scene file.
+//! for would draw it wrong. Per primitive the loader keeps `doubleSided`, `alphaMode` /
+//! `alphaCutoff` and each texture's sampler (filters, mip mode, wrap per axis). Metallic-roughness,
+//! emission and occlusion are ignored: tessera's lighting is the lecture's Blinn–Phong, with
+//! `specular`, `shininess` and `ambient` from the scene file. docs/gltf.md is the user's view.
 //!
 //! The file is untrusted: [`access`] checks every number before reading, and nothing here indexes
 //! the document without `get`, so a malformed file is an error, never a panic.
