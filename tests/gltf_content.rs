@@ -66,24 +66,39 @@ struct QuadSpec {
     mirrored: bool,
     /// Without NORMAL (the loader computes face normals).
     no_normals: bool,
+    /// Texture coordinates run from `lo` to `hi` across the quad on both axes; default 0 to 1.
+    uv: Option<[f32; 2]>,
+    /// Where in the row (default: its index), and at what height above z = 0.
+    slot: Option<usize>,
+    z: f32,
 }
 
 /// The meshes, nodes and scene of a row of `quads.len()` unit quads (y ∈ [−0.5, 0.5], z = 0),
 /// quad `k` one mesh and node, their accessors added to `w`. Texture coordinates: s = x − x0,
 /// t = 0.5 − y (t = 0 at the image's top), so the tangent is +X and the bitangent +Y.
 fn quad_row(w: &mut Writer, quads: &[QuadSpec]) -> String {
-    let n = quads.len();
+    let slot = |k: usize, q: &QuadSpec| q.slot.unwrap_or(k);
+    let slots = quads
+        .iter()
+        .enumerate()
+        .map(|(k, q)| slot(k, q) + 1)
+        .max()
+        .unwrap_or(0);
     let mut meshes = Vec::new();
     let mut nodes = Vec::new();
     for (k, q) in quads.iter().enumerate() {
-        let x0 = quad_x0(k, n);
+        let x0 = quad_x0(slot(k, q), slots);
         let corners = [[0.0, -0.5], [1.0, -0.5], [1.0, 0.5], [0.0, 0.5]];
         let sign = if q.mirrored { -1.0 } else { 1.0 };
         let p: Vec<[f32; 3]> = corners
             .iter()
-            .map(|[x, y]| to_gltf([sign * (x0 + x), *y, 0.0]))
+            .map(|[x, y]| to_gltf([sign * (x0 + x), *y, q.z]))
             .collect();
-        let st: Vec<[f32; 2]> = corners.iter().map(|[x, y]| [*x, 0.5 - y]).collect();
+        let [lo, hi] = q.uv.unwrap_or([0.0, 1.0]);
+        let st: Vec<[f32; 2]> = corners
+            .iter()
+            .map(|[x, y]| [lo + (hi - lo) * x, lo + (hi - lo) * (0.5 - y)])
+            .collect();
         let p = w.floats(&p, "VEC3");
         let mut attributes = format!("\"POSITION\":{p}");
         if !q.no_normals {
@@ -112,7 +127,7 @@ fn quad_row(w: &mut Writer, quads: &[QuadSpec]) -> String {
         };
         nodes.push(format!("{{\"mesh\":{k}{scale}}}"));
     }
-    let roots: Vec<String> = (0..n).map(|k| k.to_string()).collect();
+    let roots: Vec<String> = (0..quads.len()).map(|k| k.to_string()).collect();
     format!(
         "\"meshes\":[{}],\"nodes\":[{}],\"scenes\":[{{\"nodes\":[{}]}}]",
         meshes.join(","),
@@ -528,5 +543,337 @@ fn a_texture_shared_by_many_primitives_is_uploaded_once() {
         bytes[0], bytes[1],
         "24 primitives must hold one copy of each texture"
     );
+    gpu.finish();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Samplers.
+
+/// The 2 × 2 sRGB texture the sampler test uses: row 0 red, green; row 1 blue, yellow.
+const CHECKER: [[[u8; 3]; 2]; 2] = [[[255, 0, 0], [0, 255, 0]], [[0, 0, 255], [255, 255, 0]]];
+
+fn checker_png() -> Vec<u8> {
+    let image = image::RgbImage::from_fn(2, 2, |x, y| image::Rgb(CHECKER[y as usize][x as usize]));
+    let mut bytes = Vec::new();
+    image
+        .write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            image::ImageFormat::Png,
+        )
+        .unwrap();
+    bytes
+}
+
+#[derive(Clone, Copy)]
+enum WrapMode {
+    Repeat,
+    Mirrored,
+    Clamp,
+}
+
+impl WrapMode {
+    fn gltf(self) -> u32 {
+        match self {
+            WrapMode::Repeat => 10497,
+            WrapMode::Mirrored => 33648,
+            WrapMode::Clamp => 33071,
+        }
+    }
+
+    /// Vulkan's wrap of integer texel coordinate `i` into `0..size` (spec, "Wrapping Operation").
+    fn texel(self, i: i64, size: i64) -> usize {
+        let wrapped = match self {
+            WrapMode::Repeat => i.rem_euclid(size),
+            WrapMode::Clamp => i.clamp(0, size - 1),
+            WrapMode::Mirrored => {
+                let a = i.rem_euclid(2 * size) - size;
+                let mirror = if a >= 0 { a } else { -(1 + a) };
+                size - 1 - mirror
+            }
+        };
+        wrapped as usize
+    }
+}
+
+/// Five quads over one 2 × 2 image: NEAREST with (REPEAT, MIRRORED_REPEAT), (CLAMP, REPEAT) and
+/// (MIRRORED_REPEAT, CLAMP) per axis over coordinates −1 to 2 (three repeats, 4 pixels a texel,
+/// no pixel centre on a texel edge), LINEAR with CLAMP over 0 to 1 (bilinear in linear light),
+/// and a fifth texture with the first one's sampler: five samplers in all, the 1 × 1 stand-ins'
+/// included, and one image upload.
+#[test]
+fn samplers_filter_and_wrap_per_axis() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("samplers");
+    let nearest = [
+        (WrapMode::Repeat, WrapMode::Mirrored),
+        (WrapMode::Clamp, WrapMode::Repeat),
+        (WrapMode::Mirrored, WrapMode::Clamp),
+    ];
+    let n = 5;
+    let quads: Vec<QuadSpec> = (0..n)
+        .map(|k| QuadSpec {
+            material: k,
+            uv: Some(if k == 3 { [0.0, 1.0] } else { [-1.0, 2.0] }),
+            ..Default::default()
+        })
+        .collect();
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let image = w.view(&checker_png(), None);
+    let mut samplers: Vec<String> = nearest
+        .iter()
+        .map(|(s, t)| {
+            format!(
+                "{{\"magFilter\":9728,\"minFilter\":9984,\"wrapS\":{},\"wrapT\":{}}}",
+                s.gltf(),
+                t.gltf()
+            )
+        })
+        .collect();
+    samplers.push("{\"magFilter\":9729,\"minFilter\":9729,\"wrapS\":33071,\"wrapT\":33071}".into());
+    let textures: Vec<String> = [0, 1, 2, 3, 0]
+        .iter()
+        .map(|s| format!("{{\"source\":0,\"sampler\":{s}}}"))
+        .collect();
+    let materials: Vec<String> = (0..n)
+        .map(|k| format!("{{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":{k}}}}}}}"))
+        .collect();
+    let rest = format!(
+        "{row},\"materials\":[{}],\"textures\":[{}],\"samplers\":[{}],\
+         \"images\":[{{\"bufferView\":{image},\"mimeType\":\"image/png\"}}]",
+        materials.join(","),
+        textures.join(","),
+        samplers.join(",")
+    );
+    std::fs::write(dir.join("samplers.glb"), w.glb(&rest)).unwrap();
+    let scene =
+        Scene::load(&write_scene(&dir, "samplers.glb", "")).unwrap_or_else(|e| panic!("{e}"));
+    let desc = prepare(&scene, DeviceSupport::of(&gpu.device)).expect("prepare");
+    let mut renderer = OffscreenRenderer::new(
+        &gpu.device,
+        &desc,
+        vk::Extent2D {
+            width: n as u32 * PX,
+            height: PX,
+        },
+        vk::SampleCountFlags::TYPE_1,
+    )
+    .expect("renderer");
+    assert_eq!(
+        renderer.sampler_count(),
+        5,
+        "4 distinct glTF samplers + the stand-ins' one"
+    );
+    // One image for all five textures: the descs share its levels, so it is uploaded once.
+    let levels = |k: usize| &desc.objects[k].base_color.as_ref().unwrap().levels;
+    assert!((1..n).all(|k| std::sync::Arc::ptr_eq(levels(0), levels(k))));
+    let actual = renderer.render(&desc).expect("render");
+    drop(renderer);
+    let linear = |x: usize, y: usize| srgb(CHECKER[y][x]);
+    assert_pixels("gltf_samplers", &actual, n, 2, |p, k| {
+        // Texture coordinates of this point, then texel space (2 texels across).
+        let x = p.x - f64::from(quad_x0(k, n));
+        let y = 0.5 - p.y;
+        let albedo = if k == 3 {
+            // Bilinear, clamped: texel centres at 0.5 and 1.5.
+            let (u, v) = (x * 2.0 - 0.5, y * 2.0 - 0.5);
+            let (i0, j0) = (u.floor(), v.floor());
+            let (a, b) = (u - i0, v - j0);
+            let at = |i: f64, j: f64| {
+                linear(
+                    WrapMode::Clamp.texel(i as i64, 2),
+                    WrapMode::Clamp.texel(j as i64, 2),
+                )
+            };
+            at(i0, j0) * (1.0 - a) * (1.0 - b)
+                + at(i0 + 1.0, j0) * a * (1.0 - b)
+                + at(i0, j0 + 1.0) * (1.0 - a) * b
+                + at(i0 + 1.0, j0 + 1.0) * a * b
+        } else {
+            let (ws, wt) = nearest[if k == 4 { 0 } else { k }];
+            let (s, t) = (-1.0 + 3.0 * x, -1.0 + 3.0 * y);
+            let (i, j) = ((s * 2.0).floor() as i64, (t * 2.0).floor() as i64);
+            linear(ws.texel(i, 2), wt.texel(j, 2))
+        };
+        shade(p, DVec3::Z, albedo)
+    });
+    gpu.finish();
+}
+
+/// Every glTF min filter maps to its (min filter, mip mode), a missing sampler or filter to
+/// trilinear REPEAT; a normal texture keeps its own sampler.
+#[test]
+fn every_min_filter_maps_to_its_mip_mode() {
+    use tessera::render::material::{Filter, Sampling, Wrap};
+    let dir = scratch("min-filters");
+    let cases = [
+        (Some(9728), Filter::Nearest, None),
+        (Some(9729), Filter::Linear, None),
+        (Some(9984), Filter::Nearest, Some(Filter::Nearest)),
+        (Some(9985), Filter::Linear, Some(Filter::Nearest)),
+        (Some(9986), Filter::Nearest, Some(Filter::Linear)),
+        (Some(9987), Filter::Linear, Some(Filter::Linear)),
+        (None, Filter::Linear, Some(Filter::Linear)),
+    ];
+    let n = cases.len();
+    let quads: Vec<QuadSpec> = (0..n)
+        .map(|material| QuadSpec {
+            material,
+            ..Default::default()
+        })
+        .collect();
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let image = w.view(&checker_png(), None);
+    let samplers: Vec<String> = cases
+        .iter()
+        .map(|(min, _, _)| match min {
+            Some(min) => format!("{{\"minFilter\":{min},\"wrapT\":33071}}"),
+            None => "{}".to_string(),
+        })
+        .collect();
+    let textures: Vec<String> = (0..n)
+        .map(|s| format!("{{\"source\":0,\"sampler\":{s}}}"))
+        .chain(["{\"source\":0}".to_string()])
+        .collect();
+    let materials: Vec<String> = (0..n)
+        .map(|k| {
+            format!(
+                "{{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":{k}}}}},\"normalTexture\":{{\"index\":{n}}}}}"
+            )
+        })
+        .collect();
+    let rest = format!(
+        "{row},\"materials\":[{}],\"textures\":[{}],\"samplers\":[{}],\
+         \"images\":[{{\"bufferView\":{image},\"mimeType\":\"image/png\"}}]",
+        materials.join(","),
+        textures.join(","),
+        samplers.join(",")
+    );
+    let model = tessera::scene::gltf_load::load_bytes(
+        &w.glb(&rest),
+        &dir,
+        &tessera::scene::gltf_load::GltfOptions {
+            tangents: tessera::geometry::tangents::TangentMethod::MikkTSpace,
+            normal_format: tessera::scene::normal_source::StorageFormat::Rg8,
+            toksvig: false,
+        },
+    )
+    .expect("loads");
+    for (k, (min_filter, min, mip)) in cases.iter().enumerate() {
+        let primitive = &model.primitives[k];
+        let sampling = primitive.base_color.as_ref().unwrap().sampling;
+        let wrap_v = if min_filter.is_some() {
+            Wrap::ClampToEdge
+        } else {
+            Wrap::Repeat
+        };
+        assert_eq!(
+            sampling,
+            Sampling {
+                mag: Filter::Linear,
+                min: *min,
+                mip: *mip,
+                wrap_u: Wrap::Repeat,
+                wrap_v,
+            },
+            "minFilter {min_filter:?}"
+        );
+        assert_eq!(primitive.normal_sampling, Sampling::default());
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Alpha modes.
+
+/// Four slots: MASK (cutoff 0.5) over a texture whose left texel has alpha 0.2 and right 0.8;
+/// BLEND at alpha 0.5 over the background; BLEND in front of an opaque quad; and two BLEND
+/// quads stacked, listed nearest first, which only come out right drawn farthest first.
+#[test]
+fn mask_discards_and_blend_composites_back_to_front() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("alpha");
+    let texel = [[200u8, 120, 60, 51], [90, 160, 210, 204]];
+    let image = image::RgbaImage::from_fn(2, 1, |x, _| image::Rgba(texel[x as usize]));
+    let mut png = Vec::new();
+    image
+        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .unwrap();
+    // (slot, z, material)
+    let layout = [
+        (0, 0.0, 0),
+        (1, 0.0, 1),
+        (2, 0.0, 2),
+        (2, 0.5, 3),
+        (3, 0.6, 4),
+        (3, 0.3, 5),
+    ];
+    let quads: Vec<QuadSpec> = layout
+        .iter()
+        .map(|&(slot, z, material)| QuadSpec {
+            slot: Some(slot),
+            z,
+            material,
+            ..Default::default()
+        })
+        .collect();
+    let n = 4;
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let view = w.view(&png, None);
+    const BLEND_A: [f64; 4] = [0.9, 0.6, 0.3, 0.5];
+    const OPAQUE_B: [f64; 4] = [0.2, 0.5, 0.8, 1.0];
+    const NEAR_D: [f64; 4] = [0.8, 0.2, 0.2, 0.4];
+    const FAR_C: [f64; 4] = [0.2, 0.3, 0.9, 0.6];
+    let factor = |c: [f64; 4]| format!("[{},{},{},{}]", c[0], c[1], c[2], c[3]);
+    let blend = |c: [f64; 4]| {
+        format!(
+            "{{\"alphaMode\":\"BLEND\",\"pbrMetallicRoughness\":{{\"baseColorFactor\":{}}}}}",
+            factor(c)
+        )
+    };
+    let materials = [
+        "{\"alphaMode\":\"MASK\",\"pbrMetallicRoughness\":{\"baseColorTexture\":{\"index\":0}}}"
+            .to_string(),
+        blend(BLEND_A),
+        format!(
+            "{{\"pbrMetallicRoughness\":{{\"baseColorFactor\":{}}}}}",
+            factor(OPAQUE_B)
+        ),
+        blend(BLEND_A),
+        blend(NEAR_D),
+        blend(FAR_C),
+    ];
+    let rest = format!(
+        "{row},\"materials\":[{}],\"textures\":[{{\"source\":0,\"sampler\":0}}],\
+         \"samplers\":[{{\"magFilter\":9728,\"minFilter\":9728}}],\
+         \"images\":[{{\"bufferView\":{view},\"mimeType\":\"image/png\"}}]",
+        materials.join(",")
+    );
+    std::fs::write(dir.join("alpha.glb"), w.glb(&rest)).unwrap();
+    let scene = write_scene(&dir, "alpha.glb", "");
+    let (_, actual) = render(&gpu, &scene, n);
+    let rgb = |c: [f64; 4]| DVec3::new(c[0], c[1], c[2]);
+    let lit = |p: DVec3, z: f64, c: [f64; 4]| {
+        shade(DVec3::new(p.x, p.y, z), DVec3::Z, rgb(c)).clamp(DVec3::ZERO, DVec3::ONE)
+    };
+    let over = |dst: DVec3, src: DVec3, a: f64| src * a + dst * (1.0 - a);
+    assert_pixels("gltf_alpha", &actual, n, 2, |p, k| match k {
+        0 => {
+            let x = p.x - f64::from(quad_x0(0, n));
+            if x < 0.5 {
+                DVec3::ZERO // alpha 0.2 < 0.5: discarded
+            } else {
+                let t = texel[1];
+                shade(p, DVec3::Z, srgb([t[0], t[1], t[2]]))
+            }
+        }
+        1 => over(DVec3::ZERO, lit(p, 0.0, BLEND_A), BLEND_A[3]),
+        2 => over(lit(p, 0.0, OPAQUE_B), lit(p, 0.5, BLEND_A), BLEND_A[3]),
+        _ => {
+            let far = over(DVec3::ZERO, lit(p, 0.3, FAR_C), FAR_C[3]);
+            over(far, lit(p, 0.6, NEAR_D), NEAR_D[3])
+        }
+    });
     gpu.finish();
 }

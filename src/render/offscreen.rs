@@ -101,6 +101,11 @@ impl OffscreenRenderer {
         self.scene.geometry_bytes()
     }
 
+    /// How many `VkSampler`s the scene's textures use: one per distinct filtering.
+    pub fn sampler_count(&self) -> usize {
+        self.scene.sampler_count()
+    }
+
     /// Bytes of GPU memory holding the scene's textures (each distinct one counted once).
     pub fn texture_bytes(&self) -> u64 {
         self.scene.texture_bytes()
@@ -158,6 +163,7 @@ impl OffscreenRenderer {
                         self.frame.descriptor_set,
                         extent,
                         &self.draw_options,
+                        scene.camera.position,
                     );
                     if let Some((overlay, visible)) = &self.overlay {
                         overlay.record(device, cmd, self.frame.descriptor_set, *visible);

@@ -126,6 +126,7 @@ fn prepare_with(
             base_color: None,
             // Patches are open surfaces (the teapot has no lid seal): both sides by default.
             double_sided: object.double_sided.unwrap_or(true),
+            alpha: render::Alpha::default(),
         });
     }
     Ok(SceneDesc {
@@ -172,11 +173,15 @@ fn gltf_objects(
                             done
                         }
                     };
-                    // The strength is the material's (a push constant), not the texture's.
-                    let strength = primitive.normal_scale;
-                    let with_strength = |map: render::material::NormalMapDesc| {
-                        render::material::NormalMapDesc { strength, ..map }
-                    };
+                    // The strength (a push constant) and the sampler are the material's, not the
+                    // image's.
+                    let (strength, sampling) = (primitive.normal_scale, primitive.normal_sampling);
+                    let with_strength =
+                        |map: render::material::NormalMapDesc| render::material::NormalMapDesc {
+                            strength,
+                            sampling,
+                            ..map
+                        };
                     (
                         Some(with_strength(main)),
                         others.into_iter().map(with_strength).collect(),
@@ -199,6 +204,7 @@ fn gltf_objects(
                     ..texture
                 }),
                 double_sided: object.double_sided.unwrap_or(primitive.double_sided),
+                alpha: primitive.alpha,
                 name,
             })
         })
