@@ -34,6 +34,7 @@ fn teapot_scene(geometry: Geometry, background: Vec3) -> SceneDesc {
         prefer_gpu_patches: false,
         bc5: false,
         max_anisotropy: 1.0,
+        cpu_device: false,
     };
     let mut desc = tessera::app::prepare(&scene, support).expect("prepare the default scene");
     desc.objects.truncate(1);

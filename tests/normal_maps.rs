@@ -86,7 +86,7 @@ fn spec(
     let map = texture::builtin(name, size).expect("built-in map");
     NormalMapSpec {
         label: name.into(),
-        source: NormalSource::Chain(MipChain::build(&map)),
+        source: NormalSource::Chain(MipChain::build(&map).into()),
         format,
         strength: 1.0,
         uv_scale,

@@ -102,12 +102,7 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
         check_frames_free(out, frames, args.overwrite)?;
     }
     let scene = load_scene(args.scene.as_deref())?;
-    let label = args
-        .scene
-        .as_ref()
-        .map_or("the built-in scene".to_string(), |p| {
-            p.display().to_string()
-        });
+    let label = super::render_cmd::scene_label(args.scene.as_deref());
     let Some(flight) = &scene.camera_path else {
         bail!("{label}: --frames needs a [camera.path] to fly");
     };
@@ -123,10 +118,11 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
         None
     };
     with_device(vulkan, |device| {
-        let mut desc = prepare(&scene, DeviceSupport::of(device))?;
+        let mut desc = prepare(&scene, DeviceSupport::of(device)).context(label.clone())?;
         let base = desc.camera;
         let mut renderer =
-            OffscreenRenderer::new(device, &desc, vk::Extent2D { width, height }, samples)?;
+            OffscreenRenderer::new(device, &desc, vk::Extent2D { width, height }, samples)
+                .context(label.clone())?;
         super::render_cmd::add_overlays(&mut renderer, &scene, &args.overlay)?;
         let mut sink = Sink::open(args, frames, apng.as_mut())?;
         let mut bar = ProgressBar::new(frames);

@@ -19,6 +19,21 @@ pub struct Cli {
     pub render: RenderArgs,
     #[command(flatten)]
     pub vulkan: VulkanArgs,
+    #[command(flatten)]
+    pub limits: LimitArgs,
+}
+
+/// What a scene may cost and read (docs/limits.md), for every subcommand.
+#[derive(Clone, Debug, Args)]
+pub struct LimitArgs {
+    /// Most CPU memory scene data may take (meshes, textures, their working copies), e.g. 4G;
+    /// also TESSERA_MEMORY_LIMIT. Default 2G.
+    #[arg(long, value_name = "SIZE", global = true, value_parser = super::budget::parse_bytes)]
+    pub memory_limit: Option<u64>,
+    /// Let glTF models read buffers and images outside their own directory (absolute paths,
+    /// `..`, symbolic links out of it).
+    #[arg(long, global = true)]
+    pub allow_outside_assets: bool,
 }
 
 #[derive(Debug, Subcommand)]

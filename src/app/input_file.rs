@@ -87,18 +87,35 @@ pub fn image_reader(bytes: &[u8]) -> std::io::Result<image::ImageReader<std::io:
     Ok(reader)
 }
 
+/// An image's size and the bytes its decoded pixels take, from its header alone (nothing is
+/// decoded): what a caller reserves before [`decode_image`]. The error is one line.
+pub fn image_size(bytes: &[u8]) -> Result<((u32, u32), u64), String> {
+    use image::ImageDecoder;
+    let reader = image_reader(bytes).map_err(|e| e.to_string())?;
+    if reader.format().is_none() {
+        return Err("is not an image tessera decodes (PNG)".into());
+    }
+    let decoder = reader.into_decoder().map_err(decode_error)?;
+    Ok((decoder.dimensions(), decoder.total_bytes()))
+}
+
 /// Decodes an image with the limits of [`image_reader`]; the error is one line.
 pub fn decode_image(bytes: &[u8]) -> Result<image::DynamicImage, String> {
     let reader = image_reader(bytes).map_err(|e| e.to_string())?;
     if reader.format().is_none() {
         return Err("is not an image tessera decodes (PNG)".into());
     }
-    reader.decode().map_err(|e| match e {
+    reader.decode().map_err(decode_error)
+}
+
+/// The end of a sentence about an image that failed to decode.
+fn decode_error(e: image::ImageError) -> String {
+    match e {
         image::ImageError::Limits(_) => format!(
             "is too large to decode (at most {MAX_IMAGE_DIMENSION}x{MAX_IMAGE_DIMENSION} pixels): {e}"
         ),
         e => format!("cannot be decoded: {e}"),
-    })
+    }
 }
 
 /// `text` with line breaks and other control characters (tab aside) escaped as Rust does (`\n`,
@@ -119,6 +136,19 @@ pub fn escape_controls(text: &str) -> std::borrow::Cow<'_, str> {
         }
     }
     out.into()
+}
+
+/// Most characters of a name or path from a file quoted in a message; longer ones are cut.
+pub const MAX_QUOTED_CHARS: usize = 80;
+
+/// `'text'` for a message: control characters escaped ([`escape_controls`]) and cut to
+/// [`MAX_QUOTED_CHARS`] with an ellipsis, so a 10,000-character name cannot flood the line.
+pub fn quoted(text: &str) -> String {
+    let escaped = escape_controls(text);
+    match escaped.char_indices().nth(MAX_QUOTED_CHARS) {
+        None => format!("'{escaped}'"),
+        Some((cut, _)) => format!("'{}…'", &escaped[..cut]),
+    }
 }
 
 /// [`read`] for text files.
@@ -150,6 +180,16 @@ mod tests {
             escape_controls("a\nb\rc\u{1b}[31m\u{2028}"),
             "a\\nb\\rc\\u{1b}[31m\\u{2028}"
         );
+    }
+
+    #[test]
+    fn quoted_names_are_one_line_and_cut() {
+        assert_eq!(quoted("teapot"), "'teapot'");
+        assert_eq!(quoted("a\nb"), "'a\\nb'");
+        let long = "ü".repeat(500);
+        let shown = quoted(&long);
+        assert_eq!(shown.chars().count(), MAX_QUOTED_CHARS + 3);
+        assert!(shown.ends_with("…'"));
     }
 
     #[test]

@@ -1,10 +1,13 @@
 //! The app layer: command line, scene files, export. Everything above `render`.
 
 mod animate_cmd;
+pub mod asset_path;
 pub mod atomic_file;
 mod bench_cmd;
+pub mod budget;
 pub mod camera_flight;
 pub mod cli;
+pub(crate) mod cost;
 pub mod export;
 mod export_cmd;
 mod flight;
@@ -33,6 +36,8 @@ use cli::{Cli, Command};
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     // Tests make the rare failure paths run on demand (see `vk::fault`).
     crate::vk::fault::install_from_env().map_err(anyhow::Error::msg)?;
+    budget::configure(cli.limits.memory_limit).map_err(anyhow::Error::msg)?;
+    asset_path::allow_outside(cli.limits.allow_outside_assets);
     match &cli.command {
         None => render(&cli.render, &cli.vulkan),
         Some(Command::Render(args)) => render(args, &cli.vulkan),

@@ -2,13 +2,15 @@
 //! file fails before any Vulkan work), encoded into the GPU format once the device is known
 //! (so BC5 can fall back to RG8 where the device cannot sample it).
 
+use super::budget;
 use super::input_file;
 use crate::render::material::{NormalMapDesc, NormalMapFormat};
 use crate::texture::{
     self, Bc5Quality, DecodeOptions, MipChain, NormalFormat, NormalMap, NormalTexture,
 };
 use glam::Vec2;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 
 /// Size of the built-in procedural maps (`builtin:bumps`, ...).
 pub const BUILTIN_SIZE: u32 = 512;
@@ -24,16 +26,17 @@ pub enum StorageFormat {
     Rgba8,
 }
 
-/// Where the texels came from.
+/// Where the texels came from. Shared ([`Arc`]): objects naming the same map (3,000 objects with
+/// `builtin:bumps`) hold one decoded chain, not one each.
 #[derive(Clone, Debug)]
 pub enum NormalSource {
     /// An image file or a built-in map, decoded to unit vectors with its mip chain.
-    Chain(MipChain),
+    Chain(Arc<MipChain>),
     /// A KTX2 file: its encoded levels (uploaded as they are when the format fits) and the
     /// chain rebuilt from its decoded level 0 (for Toksvig lengths, or re-encoding).
     Ktx2 {
-        texture: NormalTexture,
-        chain: MipChain,
+        texture: Arc<NormalTexture>,
+        chain: Arc<MipChain>,
     },
 }
 
@@ -49,14 +52,90 @@ pub struct NormalMapSpec {
     pub toksvig: bool,
 }
 
+impl NormalMapSpec {
+    /// Level 0's width and height.
+    pub fn size(&self) -> (u32, u32) {
+        let chain = match &self.source {
+            NormalSource::Chain(chain) | NormalSource::Ktx2 { chain, .. } => chain,
+        };
+        (chain.levels[0].width, chain.levels[0].height)
+    }
+}
+
 /// Loads `spec` (`builtin:NAME`, a `.ktx2`, or any image `image` reads) relative to
 /// `base_dir`. The error is a sentence naming the file; the caller prefixes the scene file.
+///
+/// Each distinct map (built-in name, or file by its canonical path, with `flip_green`) is
+/// decoded once per process and shared; its decoded texels and chain are drawn from the memory
+/// budget before they are allocated.
 pub fn load(spec: &str, flip_green: bool, base_dir: &Path) -> Result<NormalSource, String> {
+    let key = match spec.strip_prefix("builtin:") {
+        Some(_) => (PathBuf::from(spec), flip_green),
+        // Unresolvable paths are not cached: loading them reports why.
+        None => match base_dir.join(spec).canonicalize() {
+            Ok(path) => (path, flip_green),
+            Err(_) => return load_uncached(spec, flip_green, base_dir),
+        },
+    };
+    static LOADED: Mutex<Vec<((PathBuf, bool), NormalSource)>> = Mutex::new(Vec::new());
+    let cached = |loaded: &[((PathBuf, bool), NormalSource)]| {
+        loaded
+            .iter()
+            .find(|(k, _)| *k == key)
+            .map(|(_, source)| source.clone())
+    };
+    if let Some(source) = cached(&LOADED.lock().unwrap_or_else(|e| e.into_inner())) {
+        return Ok(source);
+    }
+    let source = load_uncached(spec, flip_green, base_dir)?;
+    LOADED
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .push((key, source.clone()));
+    Ok(source)
+}
+
+/// Bytes of a full chain of unit normals and lengths over `texels` level-0 texels: 16 bytes a
+/// texel, times 4/3 for the levels below (rounded up).
+pub fn chain_bytes(texels: u64) -> u64 {
+    let per_level0 = (std::mem::size_of::<glam::Vec3>() + std::mem::size_of::<f32>()) as u64;
+    texels.saturating_mul(per_level0).saturating_mul(4) / 3 + per_level0
+}
+
+/// Reserves what decoding a `width × height` map costs: the chain, kept while the map is in use
+/// (here: for the rest of the run), and the decoded working copies (`working` bytes, plus the
+/// unit-vector map the chain is built from), released when the returned reservation drops.
+pub(crate) fn reserve_decode(
+    spec: &str,
+    (width, height): (u32, u32),
+    working: u64,
+) -> Result<budget::Reservation, String> {
+    let texels = u64::from(width) * u64::from(height);
+    let chain = chain_bytes(texels);
+    let map = texels.saturating_mul(std::mem::size_of::<glam::Vec3>() as u64);
+    let what = format!("normal map '{spec}' ({width}x{height})");
+    let hint = "use a smaller map";
+    let total = budget::process().reserve_for(
+        chain.saturating_add(map).saturating_add(working),
+        &what,
+        "decoded texels and mips",
+        hint,
+    )?;
+    drop(total);
+    // Both parts fit; take them as two reservations, one to keep and one to give back.
+    budget::process()
+        .reserve_for(chain, &what, "mips", hint)?
+        .keep();
+    budget::process().reserve_for(map.saturating_add(working), &what, "decoded texels", hint)
+}
+
+fn load_uncached(spec: &str, flip_green: bool, base_dir: &Path) -> Result<NormalSource, String> {
     if let Some(name) = spec.strip_prefix("builtin:") {
+        let _working = reserve_decode(spec, (BUILTIN_SIZE, BUILTIN_SIZE), 0)?;
         let map = texture::builtin(name, BUILTIN_SIZE)
             .map_err(|e| format!("normal map '{spec}': {e}"))?;
         let map = if flip_green { flip(map) } else { map };
-        return Ok(NormalSource::Chain(MipChain::build(&map)));
+        return Ok(NormalSource::Chain(Arc::new(MipChain::build(&map))));
     }
     let path = base_dir.join(spec);
     let bytes = input_file::read(&path).map_err(|problem| {
@@ -76,9 +155,18 @@ pub fn load(spec: &str, flip_green: bool, base_dir: &Path) -> Result<NormalSourc
         }
         let texture =
             texture::ktx2_read::read(&bytes).map_err(|e| format!("normal map '{spec}': {e}"))?;
+        // The decoded xy pairs of level 0 (8 bytes a texel) are the working copy.
+        let xy_bytes = u64::from(texture.width) * u64::from(texture.height) * 8;
+        let _working = reserve_decode(spec, (texture.width, texture.height), xy_bytes)?;
         let chain = chain_of_level0(&texture).map_err(|e| format!("normal map '{spec}': {e}"))?;
-        return Ok(NormalSource::Ktx2 { texture, chain });
+        return Ok(NormalSource::Ktx2 {
+            texture: Arc::new(texture),
+            chain: Arc::new(chain),
+        });
     }
+    let (size, decoded_bytes) =
+        input_file::image_size(&bytes).map_err(|e| format!("normal map '{spec}' {e}"))?;
+    let _working = reserve_decode(spec, size, decoded_bytes)?;
     let image = input_file::decode_image(&bytes).map_err(|e| format!("normal map '{spec}' {e}"))?;
     let options = DecodeOptions {
         flip_green,
@@ -86,7 +174,8 @@ pub fn load(spec: &str, flip_green: bool, base_dir: &Path) -> Result<NormalSourc
     };
     let map =
         NormalMap::from_image(&image, options).map_err(|e| format!("normal map '{spec}': {e}"))?;
-    Ok(NormalSource::Chain(MipChain::build(&map)))
+    drop(image);
+    Ok(NormalSource::Chain(Arc::new(MipChain::build(&map))))
 }
 
 fn flip(mut map: NormalMap) -> NormalMap {
@@ -186,6 +275,42 @@ pub fn encode(
         toksvig: spec.toksvig,
         max_anisotropy,
     })
+}
+
+/// Encodings already made in one `prepare`, by decoded map and format: objects that share a map
+/// (3,000 objects with `builtin:bumps`) share the encoding work — BC5 takes a quarter of a second
+/// for a 512² chain — though each still gets its own copy of the bytes to upload.
+#[derive(Default)]
+pub struct EncodeCache {
+    done: Vec<((*const MipChain, StorageFormat), NormalMapDesc)>,
+}
+
+impl EncodeCache {
+    /// [`encode`], or a copy of an earlier encoding of the same map with `spec`'s own strength,
+    /// scale and filtering.
+    pub fn encode(
+        &mut self,
+        spec: &NormalMapSpec,
+        bc5_supported: bool,
+        max_anisotropy: f32,
+    ) -> Result<NormalMapDesc, String> {
+        let chain = match &spec.source {
+            NormalSource::Chain(chain) | NormalSource::Ktx2 { chain, .. } => Arc::as_ptr(chain),
+        };
+        let key = (chain, spec.format);
+        if let Some((_, done)) = self.done.iter().find(|(k, _)| *k == key) {
+            return Ok(NormalMapDesc {
+                strength: spec.strength,
+                uv_scale: spec.uv_scale,
+                toksvig: spec.toksvig,
+                max_anisotropy,
+                ..done.clone()
+            });
+        }
+        let desc = encode(spec, bc5_supported, max_anisotropy)?;
+        self.done.push((key, desc.clone()));
+        Ok(desc)
+    }
 }
 
 /// The three-channel encoding `rgb = n · 0.5 + 0.5` (alpha 255).

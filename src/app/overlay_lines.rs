@@ -153,6 +153,7 @@ mod tests {
             prefer_gpu_patches: false,
             bc5: false,
             max_anisotropy: 1.0,
+            cpu_device: false,
         };
         let camera = crate::app::prepare(&scene, support).unwrap().camera;
         let flight = crate::app::flight::ring(camera, 10.0).unwrap();

@@ -16,6 +16,13 @@ use ash::vk;
 use std::path::Path;
 use std::time::Instant;
 
+/// The scene's name for messages: its path, or "the built-in scene".
+pub fn scene_label(path: Option<&Path>) -> String {
+    path.map_or("the built-in scene".to_string(), |p| {
+        p.display().to_string()
+    })
+}
+
 /// Loads the scene named on the command line, or the built-in one.
 pub fn load_scene(path: Option<&Path>) -> anyhow::Result<Scene> {
     Ok(match path {
@@ -42,6 +49,9 @@ pub struct DeviceSupport {
     /// fragment code: a 64x48 windowed flight at 1x MSAA had frames of 0.3 to 9.7 s with it
     /// (p99 41 ms) and none over 5 ms without (p99 4.7 ms).
     pub max_anisotropy: f32,
+    /// A CPU implementation: its "device" memory is the process's own, so what is uploaded
+    /// counts against the memory budget again, and GPU tessellation runs at CPU speed.
+    pub cpu_device: bool,
 }
 
 /// Normal maps are seen at grazing angles on curved patches, where trilinear filtering alone
@@ -61,6 +71,7 @@ impl DeviceSupport {
             } else {
                 GPU_MAX_ANISOTROPY
             },
+            cpu_device: device.info.device_type == ash::vk::PhysicalDeviceType::CPU,
         }
     }
 }
@@ -83,6 +94,7 @@ fn encode_map(
     spec: &normal_source::NormalMapSpec,
     support: DeviceSupport,
     variants: bool,
+    cache: &mut normal_source::EncodeCache,
 ) -> Result<
     (
         render::material::NormalMapDesc,
@@ -90,13 +102,37 @@ fn encode_map(
     ),
     String,
 > {
-    let main = normal_source::encode(spec, support.bc5, support.max_anisotropy)?;
+    let main = encoded_map(spec, support, cache)?;
     let others = if variants {
         normal_source::encode_variants(spec, support.bc5, support.max_anisotropy)?
     } else {
         Vec::new()
     };
+    for other in &others {
+        let format = match other.format {
+            render::material::NormalMapFormat::Rg8 => normal_source::StorageFormat::Rg8,
+            render::material::NormalMapFormat::Bc5 => normal_source::StorageFormat::Bc5,
+            render::material::NormalMapFormat::Rgba8 => normal_source::StorageFormat::Rgba8,
+        };
+        super::cost::reserve_encoded_map((other.width, other.height), format, support.cpu_device)?;
+    }
     Ok((main, others))
+}
+
+/// `spec` encoded for the device, its cost drawn from the memory budget before the encoding.
+fn encoded_map(
+    spec: &normal_source::NormalMapSpec,
+    support: DeviceSupport,
+    cache: &mut normal_source::EncodeCache,
+) -> Result<render::material::NormalMapDesc, String> {
+    let format = match spec.format {
+        // `encode` falls back to RG8 where BC5 cannot be sampled.
+        normal_source::StorageFormat::Bc5 if !support.bc5 => normal_source::StorageFormat::Rg8,
+        format => format,
+    };
+    let size = spec.size();
+    super::cost::reserve_encoded_map(size, format, support.cpu_device)?;
+    cache.encode(spec, support.bc5, support.max_anisotropy)
 }
 
 fn prepare_with(
@@ -106,27 +142,32 @@ fn prepare_with(
 ) -> anyhow::Result<SceneDesc> {
     let camera = &scene.camera;
     let mut objects = Vec::with_capacity(scene.objects.len());
+    // Triangles the tessellation stages will generate each frame, over all objects so far.
+    let mut gpu_triangles = 0u64;
+    let mut encoded = normal_source::EncodeCache::default();
     for object in &scene.objects {
         if let Some(gltf) = &object.gltf {
-            objects.extend(gltf_objects(object, gltf, support, variants)?);
+            objects.extend(gltf_objects(object, gltf, support, variants, &mut encoded)?);
             continue;
         }
         let (normal_map, normal_map_variants) = match &object.normal_map {
             Some(spec) => {
-                let (main, others) = encode_map(spec, support, variants).map_err(|message| {
-                    anyhow::anyhow!(
-                        "object '{}': normal map '{}': {message}",
-                        object.name,
-                        spec.label
-                    )
-                })?;
+                let (main, others) =
+                    encode_map(spec, support, variants, &mut encoded).map_err(|message| {
+                        anyhow::anyhow!(
+                            "object '{}': normal map '{}': {message}",
+                            object.name,
+                            spec.label
+                        )
+                    })?;
                 (Some(main), others)
             }
             None => (None, Vec::new()),
         };
         objects.push(ObjectDesc {
             name: object.name.clone(),
-            geometry: geometry_of(object, support),
+            geometry: geometry_of(object, support, &mut gpu_triangles)
+                .map_err(|message| anyhow::anyhow!("object '{}': {message}", object.name))?,
             material: render::Material {
                 color: object.color,
                 specular: object.specular,
@@ -175,6 +216,7 @@ fn gltf_objects(
     gltf: &scene::GltfObject,
     support: DeviceSupport,
     variants: bool,
+    encoded: &mut normal_source::EncodeCache,
 ) -> anyhow::Result<Vec<ObjectDesc>> {
     gltf.model
         .primitives
@@ -184,7 +226,7 @@ fn gltf_objects(
             let (normal_map, normal_map_variants) = match &primitive.normal_map {
                 Some(spec) => {
                     let (main, others) =
-                        encode_map(spec, support, variants).map_err(|message| {
+                        encode_map(spec, support, variants, encoded).map_err(|message| {
                             anyhow::anyhow!(
                                 "object '{name}': gltf '{}': normal {}: {message}",
                                 gltf.label,
@@ -195,6 +237,9 @@ fn gltf_objects(
                 }
                 None => (None, Vec::new()),
             };
+            super::cost::reserve_drawn_mesh(&name, &primitive.mesh, support.cpu_device).map_err(
+                |message| anyhow::anyhow!("object '{name}': gltf '{}': {message}", gltf.label),
+            )?;
             Ok(ObjectDesc {
                 geometry: Geometry::Mesh(primitive.mesh.clone()),
                 material: render::Material {
@@ -216,8 +261,14 @@ fn gltf_objects(
 }
 
 /// Decides where an object's patches are evaluated. `evaluate = "gpu"` on a device or patch
-/// set the GPU path cannot take falls back to the CPU, with one log line saying so.
-fn geometry_of(object: &scene::Object, support: DeviceSupport) -> Geometry {
+/// set the GPU path cannot take falls back to the CPU, with one log line saying so. Either path
+/// is first checked against the budgets (`app::budget` for the CPU mesh, `app::cost` for the
+/// triangles the GPU would generate each frame); the error is one line without the object.
+fn geometry_of(
+    object: &scene::Object,
+    support: DeviceSupport,
+    gpu_triangles: &mut u64,
+) -> Result<Geometry, String> {
     let gpu_patches = support.tessellation_shaders;
     let bicubic = GpuPatches::supports(&object.patches);
     let use_gpu = match object.evaluate {
@@ -248,10 +299,11 @@ fn geometry_of(object: &scene::Object, support: DeviceSupport) -> Geometry {
             Some(target_edge_px) => Levels::Adaptive { target_edge_px },
             None => Levels::Fixed(object.tessellation),
         };
-        Geometry::Patches {
+        super::cost::check_gpu_patches(object, support.cpu_device, gpu_triangles)?;
+        Ok(Geometry::Patches {
             patches: object.patches.clone(),
             levels,
-        }
+        })
     } else {
         if object.adaptive_edge_px.is_some() {
             log::warn!(
@@ -260,7 +312,12 @@ fn geometry_of(object: &scene::Object, support: DeviceSupport) -> Geometry {
                 object.tessellation
             );
         }
-        Geometry::Mesh(tessellate(&object.patches, object.tessellation))
+        let reservation = super::cost::reserve_cpu_mesh(object, support.cpu_device)?;
+        reservation.keep();
+        Ok(Geometry::Mesh(tessellate(
+            &object.patches,
+            object.tessellation,
+        )))
     }
 }
 
@@ -305,10 +362,12 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
     let (width, height) = args.size;
     let samples = super::cli::sample_count(args.msaa);
 
+    let label = scene_label(args.scene.as_deref());
     let image = with_device(vulkan, |device| {
-        let desc = prepare(&scene, DeviceSupport::of(device))?;
+        let desc = prepare(&scene, DeviceSupport::of(device)).context(label.clone())?;
         let mut renderer =
-            OffscreenRenderer::new(device, &desc, vk::Extent2D { width, height }, samples)?;
+            OffscreenRenderer::new(device, &desc, vk::Extent2D { width, height }, samples)
+                .context(label)?;
         add_overlays(&mut renderer, &scene, &args.overlay)?;
         Ok(renderer.render(&desc)?)
     })?;

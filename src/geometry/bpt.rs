@@ -29,6 +29,18 @@ pub struct BptError {
     pub kind: BptErrorKind,
 }
 
+/// A token for an error message: quoted when it is number-like text (a typo in a real `.bpt`),
+/// else only described. A scene may name any file as its patches (`/etc/passwd`): its words must
+/// not end up in an error line.
+fn shown(token: &str) -> String {
+    let numeric = |c: char| c.is_ascii_digit() || matches!(c, '+' | '-' | '.' | 'e' | 'E');
+    if token.len() <= 32 && (token.chars().all(numeric) || token.parse::<f64>().is_ok()) {
+        format!("{token:?}")
+    } else {
+        "text that is not a number".to_string()
+    }
+}
+
 /// What went wrong, without the line number.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum BptErrorKind {
@@ -40,9 +52,9 @@ pub enum BptErrorKind {
         expected: usize,
         found: usize,
     },
-    #[error("expected a whole number ({what}), found {token:?}")]
+    #[error("expected a whole number ({what}), found {}", shown(.token))]
     NotAWholeNumber { what: &'static str, token: String },
-    #[error("expected a number, found {token:?}")]
+    #[error("expected a number, found {}", shown(.token))]
     NotANumber { token: String },
     #[error("{token:?} is not a finite number")]
     NotFinite { token: String },

@@ -123,16 +123,21 @@ pub fn resolve_uri(uri: &str, base_dir: &Path) -> Result<Vec<u8>, String> {
             .ok_or_else(|| "only base64 data: URIs are supported".to_string())?;
         return base64_decode(payload).ok_or_else(|| "bad base64 in data: URI".to_string());
     }
+    let shown = input_file::quoted(uri);
     if uri.contains("://") {
         return Err(format!(
-            "'{uri}': only relative file paths are loaded, not URLs"
+            "{shown}: only relative file paths are loaded, not URLs"
         ));
     }
-    let rel = percent_decode(uri).ok_or_else(|| format!("'{uri}': bad percent-encoding"))?;
-    let path = base_dir.join(&rel);
+    let rel = percent_decode(uri).ok_or_else(|| format!("{shown}: bad percent-encoding"))?;
+    let path = crate::app::asset_path::confine(base_dir, &rel)?;
+    let shown = input_file::quoted(&rel);
     input_file::read(&path).map_err(|problem| match problem {
-        InputError::NotFound => format!("'{rel}' not found (looked for '{}')", path.display()),
-        _ => format!("'{rel}' {problem}"),
+        InputError::NotFound => format!(
+            "{shown} not found (looked for {})",
+            input_file::quoted(&path.display().to_string())
+        ),
+        _ => format!("{shown} {problem}"),
     })
 }
 

@@ -138,6 +138,7 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
             skipped: Vec::new(),
         },
         total_vertices: 0,
+        held: Vec::new(),
     };
     loader.scene()?;
     Ok(loader.out)
@@ -155,6 +156,8 @@ struct Loader<'a> {
     images: HashMap<usize, ImageResult>,
     out: GltfModel,
     total_vertices: usize,
+    /// Memory-budget reservations for what lives until the model is loaded (decoded images).
+    held: Vec<crate::app::budget::Reservation>,
 }
 
 /// A primitive that cannot be drawn right: skipped with this reason.
@@ -331,7 +334,11 @@ impl Loader<'_> {
         let base_color = match base_info {
             None => None,
             Some((t, _)) => match self.texture_image(t)? {
-                Ok(image) => Some(base_color_desc(&image.to_rgba8())),
+                Ok(image) => {
+                    let size = (image.width(), image.height());
+                    let _working = crate::app::cost::reserve_base_colour(t, size)?;
+                    Some(base_color_desc(&image.to_rgba8()))
+                }
                 Err(why) => skip!("base colour texture: {why}"),
             },
         };
@@ -347,6 +354,14 @@ impl Loader<'_> {
                 }
             }
         };
+
+        // Its cost, from the accessors' counts, before any of it is read.
+        let count = |at: usize| root.accessors.get(at).map_or(0, |a| a.count.0);
+        let _working = crate::app::cost::reserve_gltf_primitive(
+            count(positions_at),
+            prim.indices
+                .map_or(count(positions_at), |at| count(at.value())),
+        )?;
 
         // Vertex data, every accessor checked.
         let f32_only: &[ComponentType] = &[ComponentType::F32];
@@ -529,6 +544,10 @@ impl Loader<'_> {
                 .to_vec(),
             (None, None) => return Err(format!("image {i} has neither uri nor bufferView")),
         };
+        if let Ok((size, decoded_bytes)) = input_file::image_size(&bytes) {
+            let held = crate::app::cost::reserve_gltf_image(i, size, decoded_bytes)?;
+            self.held.push(held);
+        }
         let decoded = decode_image(&bytes).map_err(|e| format!("image {i}: {e}"))?;
         self.images.insert(i, decoded.clone());
         Ok(decoded)
@@ -552,6 +571,11 @@ impl Loader<'_> {
                 &rgb
             }
         };
+        let _working = super::normal_source::reserve_decode(
+            &format!("texture {t}"),
+            (image.width(), image.height()),
+            0,
+        )?;
         let map = NormalMap::from_image(
             image,
             DecodeOptions {
@@ -562,7 +586,7 @@ impl Loader<'_> {
         .map_err(|e| format!("normal texture {t}: {e}"))?;
         Ok(NormalMapSpec {
             label: format!("texture {t}"),
-            source: NormalSource::Chain(MipChain::build(&map)),
+            source: NormalSource::Chain(MipChain::build(&map).into()),
             format: self.options.normal_format,
             strength: scale,
             uv_scale: glam::Vec2::ONE,
@@ -577,11 +601,9 @@ impl Loader<'_> {
 fn decode_image(bytes: &[u8]) -> Result<ImageResult, String> {
     let reader = input_file::image_reader(bytes).map_err(|e| e.to_string())?;
     if reader.format().is_none() {
-        let magic: Vec<String> = bytes.iter().take(4).map(|b| format!("{b:02x}")).collect();
-        return Ok(Err(format!(
-            "unknown image format (first bytes {}); tessera decodes PNG",
-            magic.join(" ")
-        )));
+        // Never the bytes themselves: the file may be anything (a URI allowed outside the
+        // model's directory can name any file), and its first bytes are its content.
+        return Ok(Err("not an image format tessera decodes (PNG)".into()));
     }
     match reader.decode() {
         Ok(image) => Ok(Ok(image)),
