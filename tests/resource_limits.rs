@@ -798,3 +798,39 @@ fn long_names_are_cut_in_messages() {
     assert_one_line_error(&output, &["leads out", "…"]);
     assert!(output.stderr.len() < 600, "{} bytes", output.stderr.len());
 }
+
+#[test]
+fn a_flat_16384_map_converts_within_the_budget() {
+    let dir = scratch("normalmap-16k");
+    let input = write(&dir, "flat.png", flat_normal_png(16384));
+    let out = dir.join("flat.ktx2");
+    let started = std::time::Instant::now();
+    let (output, peak) = run_measured(
+        tessera()
+            .args(["normalmap", "--format", "rg8", "-o"])
+            .arg(&out)
+            .arg(&input),
+    );
+    println!(
+        "16384² flat map to RG8: {:.1} s, peak {} MiB",
+        started.elapsed().as_secs_f64(),
+        peak / MIB
+    );
+    assert!(succeeded(&output));
+    // Pixels (768 MiB) and levels (683 MiB) at the most: under the 2 GiB budget, where the
+    // float chain alone was 5.3 GiB (10.7 GB resident before).
+    assert!(peak < 2048 * MIB, "peak resident {} MiB", peak / MIB);
+    // Every level of a flat map is the flat normal: (128, 128) in each RG8 pair.
+    let bytes = std::fs::read(&out).unwrap();
+    assert_eq!(
+        u32::from_le_bytes(bytes[40..44].try_into().unwrap()),
+        15,
+        "levels"
+    );
+    let (offset, length) = (
+        u64::from_le_bytes(bytes[80..88].try_into().unwrap()) as usize,
+        u64::from_le_bytes(bytes[88..96].try_into().unwrap()) as usize,
+    );
+    assert_eq!(length, 16384 * 16384 * 2);
+    assert!(bytes[offset..offset + length].iter().all(|&b| b == 128));
+}

@@ -10,22 +10,33 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
     let scene = load_scene(args.scene.as_deref())?;
     // Patches are tessellated at their `tessellation`; glTF objects export the meshes they loaded
     // (world space, so each primitive becomes one mesh under the usual Z-up-to-Y-up node).
-    let meshes: Vec<_> = scene
-        .objects
-        .iter()
-        .flat_map(|object| match &object.gltf {
-            Some(gltf) => gltf
-                .model
-                .primitives
-                .iter()
-                .map(|p| (format!("{} ({})", object.name, p.label), p.mesh.clone()))
-                .collect(),
-            None => vec![(
-                object.name.clone(),
-                tessellate(&object.patches, object.tessellation),
-            )],
-        })
-        .collect();
+    let mut meshes = Vec::new();
+    for object in &scene.objects {
+        match &object.gltf {
+            Some(gltf) => meshes.extend(
+                gltf.model
+                    .primitives
+                    .iter()
+                    .map(|p| (format!("{} ({})", object.name, p.label), p.mesh.clone())),
+            ),
+            None => {
+                // Drawn from the memory budget before the tessellator allocates.
+                super::cost::reserve_cpu_mesh(object, false)
+                    .map_err(|message| {
+                        anyhow::anyhow!(
+                            "{}: object '{}': {message}",
+                            super::render_cmd::scene_label(args.scene.as_deref()),
+                            object.name
+                        )
+                    })?
+                    .keep();
+                meshes.push((
+                    object.name.clone(),
+                    tessellate(&object.patches, object.tessellation),
+                ));
+            }
+        }
+    }
     write_glb(&meshes, &args.output)?;
     let vertices: usize = meshes.iter().map(|(_, m)| m.vertices.len()).sum();
     println!(

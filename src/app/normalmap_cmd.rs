@@ -2,11 +2,12 @@
 //! (RG8 or BC5, with a renormalised mip chain) that the renderer loads directly.
 
 use super::atomic_file::write_atomically;
+use super::budget;
 use super::input_file;
 use super::render_cmd::check_output;
-use crate::texture::{
-    ktx2, Bc5Quality, DecodeOptions, MipChain, NormalFormat, NormalMap, NormalTexture,
-};
+use crate::texture::mips::{level_count, level_size};
+use crate::texture::normal_map::for_each_row;
+use crate::texture::{ktx2, Bc5Quality, DecodeOptions, NormalFormat, NormalTexture};
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
@@ -47,16 +48,6 @@ pub fn run(args: &NormalMapArgs) -> anyhow::Result<()> {
     check_output(&args.output, "ktx2")?;
     let input = args.input.display();
     let bytes = input_file::read(&args.input).map_err(|e| anyhow::anyhow!("{input} {e}"))?;
-    let image = input_file::decode_image(&bytes).map_err(|e| anyhow::anyhow!("{input} {e}"))?;
-    let options = DecodeOptions {
-        flip_green: args.flip_green,
-        ..DecodeOptions::default()
-    };
-    let map = NormalMap::from_image(&image, options).with_context(|| input.to_string())?;
-    let mut chain = MipChain::build(&map);
-    if args.no_mips {
-        chain.levels.truncate(1);
-    }
     let format = match args.format {
         KtxFormat::Bc5 => NormalFormat::Bc5,
         KtxFormat::Rg8 => NormalFormat::Rg8,
@@ -66,8 +57,45 @@ pub fn run(args: &NormalMapArgs) -> anyhow::Result<()> {
     } else {
         Bc5Quality::Fast
     };
-    let texture =
-        NormalTexture::from_mips(&chain, format, quality).with_context(|| input.to_string())?;
+    // The decoded pixels and the encoded levels are all that is ever whole in memory (the mips
+    // are built from a few rows at a time); then the pixels go and the file's bytes come.
+    let ((width, height), pixel_bytes) =
+        input_file::image_size(&bytes).map_err(|e| anyhow::anyhow!("{input} {e}"))?;
+    let levels = if args.no_mips {
+        1
+    } else {
+        level_count(width, height)
+    };
+    let level_bytes: u64 = (0..levels)
+        .map(|level| {
+            let (w, h) = level_size(width, height, level);
+            format.level_bytes(w, h)
+        })
+        .sum();
+    let what = format!("{input} ({width}x{height})");
+    let reserve = |bytes: u64, of: &str| {
+        budget::process()
+            .reserve_for(bytes, &what, of, "use a smaller map")
+            .map_err(anyhow::Error::msg)
+    };
+    drop(reserve(
+        pixel_bytes + level_bytes,
+        "decoded pixels and encoded levels",
+    )?);
+    let pixels_reserved = reserve(pixel_bytes, "decoded pixels")?;
+    let _levels_reserved = reserve(level_bytes, "encoded levels")?;
+    let image = input_file::decode_image(&bytes).map_err(|e| anyhow::anyhow!("{input} {e}"))?;
+    let options = DecodeOptions {
+        flip_green: args.flip_green,
+        ..DecodeOptions::default()
+    };
+    let texture = NormalTexture::from_rows(width, height, format, quality, !args.no_mips, |push| {
+        for_each_row(&image, options, |row| push(row))
+    })
+    .with_context(|| input.to_string())?;
+    drop(image);
+    drop(pixels_reserved);
+    let _file_reserved = reserve(level_bytes, "KTX2 bytes")?;
     let bytes = ktx2::write(&texture).with_context(|| args.output.display().to_string())?;
     write_atomically(&args.output, &bytes)
         .with_context(|| format!("{}: cannot write", args.output.display()))?;

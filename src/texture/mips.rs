@@ -108,6 +108,117 @@ fn downsample(src: &MipLevel) -> MipLevel {
     }
 }
 
+/// The chain of [`MipChain::build`] made from level-0 rows as they arrive, each level's rows
+/// handed to a sink as soon as they are complete, holding at most three rows per level: a 16384²
+/// map's float chain is 5.3 GiB, its rows here 2 MiB. Same texels, bit for bit, as `build`
+/// (same footprints, same order of summation).
+pub struct RowPyramid {
+    /// Input side of each level that still has a level below it: level k's rows come in here.
+    levels: Vec<PendingLevel>,
+    width: u32,
+    height: u32,
+    rows_in: u32,
+}
+
+/// One level's rows that the next level's current row still needs.
+struct PendingLevel {
+    width: u32,
+    height: u32,
+    /// Rows received so far.
+    received: u32,
+    /// The next row of the level below to produce.
+    next_out: u32,
+    rows: Vec<(Vec<Vec3>, Vec<f32>)>,
+}
+
+impl RowPyramid {
+    /// A pyramid for a `width × height` level 0 with all its levels (`full`), or level 0 only.
+    pub fn new(width: u32, height: u32, full: bool) -> Self {
+        let count = if full { level_count(width, height) } else { 1 };
+        let levels = (0..count.saturating_sub(1))
+            .map(|level| {
+                let (w, h) = level_size(width, height, level);
+                PendingLevel {
+                    width: w,
+                    height: h,
+                    received: 0,
+                    next_out: 0,
+                    rows: Vec::new(),
+                }
+            })
+            .collect();
+        Self {
+            levels,
+            width,
+            height,
+            rows_in: 0,
+        }
+    }
+
+    /// Level 0's next row (`width` vectors, renormalised here as `build` does). `sink` gets
+    /// `(level, normals, lengths)` for every row this completes, level 0's first.
+    pub fn push_row(&mut self, row: &[Vec3], sink: &mut impl FnMut(u32, &[Vec3], &[f32])) {
+        assert!(
+            row.len() == self.width as usize && self.rows_in < self.height,
+            "row {} of {} texels for a {}x{} pyramid",
+            self.rows_in,
+            row.len(),
+            self.width,
+            self.height
+        );
+        self.rows_in += 1;
+        let normals: Vec<Vec3> = row
+            .iter()
+            .map(|n| n.try_normalize().unwrap_or(Vec3::Z))
+            .collect();
+        let lengths = vec![1.0; normals.len()];
+        self.feed(0, normals, lengths, sink);
+    }
+
+    fn feed(
+        &mut self,
+        level: usize,
+        normals: Vec<Vec3>,
+        lengths: Vec<f32>,
+        sink: &mut impl FnMut(u32, &[Vec3], &[f32]),
+    ) {
+        sink(level as u32, &normals, &lengths);
+        let Some(pending) = self.levels.get_mut(level) else {
+            return; // the 1×1 level (or level 0 without mips): nothing below
+        };
+        let row = pending.received;
+        pending.received += 1;
+        pending.rows.push((normals, lengths));
+        let out_height = (pending.height / 2).max(1);
+        let (y0, y1) = footprint(pending.next_out, pending.height, out_height);
+        if row != y1 {
+            return;
+        }
+        let out_width = (pending.width / 2).max(1);
+        let first = pending.received - pending.rows.len() as u32;
+        let mut out_normals = Vec::with_capacity(out_width as usize);
+        let mut out_lengths = Vec::with_capacity(out_width as usize);
+        for ox in 0..out_width {
+            let (x0, x1) = footprint(ox, pending.width, out_width);
+            let mut sum = Vec3::ZERO;
+            let mut count = 0u32;
+            for y in y0..=y1 {
+                let (normals, lengths) = &pending.rows[(y - first) as usize];
+                for x in x0..=x1 {
+                    sum += normals[x as usize] * lengths[x as usize];
+                    count += 1;
+                }
+            }
+            let mean = sum / count as f32;
+            out_lengths.push(mean.length().min(1.0));
+            out_normals.push(mean.try_normalize().unwrap_or(Vec3::Z));
+        }
+        pending.next_out += 1;
+        pending.rows.clear();
+        self.feed(level + 1, out_normals, out_lengths, sink);
+    }
+}
+
 /// Toksvig's factor `ft = |Na| / (|Na| + s·(1 − |Na|))`; the shader uses `ft·s` as the shininess
 /// and scales the specular term by `(1 + ft·s) / (1 + s)`. Returns 1 where the ratio is undefined
 /// (`|Na| = 0` with `s = 0`), which leaves the material unchanged.
@@ -141,6 +252,39 @@ mod tests {
         assert!((toksvig_factor(0.5, 1.0) - 0.5).abs() < 1e-6);
         // len 0.9, s 16: 0.9 / (0.9 + 1.6)
         assert!((toksvig_factor(0.9, 16.0) - 0.36).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_row_pyramid_makes_the_chain_build_makes_bit_for_bit() {
+        for (w, h) in [(1, 1), (4, 4), (5, 3), (7, 1), (1, 6), (13, 9), (32, 17)] {
+            let texels: Vec<Vec3> = (0..w * h)
+                .map(|i| {
+                    let t = i as f32 * 0.731;
+                    Vec3::new(t.sin(), (t * 1.3).cos(), 1.5 + (t * 0.2).sin())
+                })
+                .collect();
+            let map = NormalMap::from_texels(w, h, texels.clone()).unwrap();
+            let chain = MipChain::build(&map);
+            let mut streamed: Vec<MipLevel> = chain
+                .levels
+                .iter()
+                .map(|l| MipLevel {
+                    width: l.width,
+                    height: l.height,
+                    normals: Vec::new(),
+                    lengths: Vec::new(),
+                })
+                .collect();
+            let mut pyramid = RowPyramid::new(w, h, true);
+            for row in texels.chunks(w as usize) {
+                pyramid.push_row(row, &mut |level, normals, lengths| {
+                    let level = &mut streamed[level as usize];
+                    level.normals.extend_from_slice(normals);
+                    level.lengths.extend_from_slice(lengths);
+                });
+            }
+            assert_eq!(streamed, chain.levels, "{w}x{h}");
+        }
     }
 
     #[test]

@@ -26,7 +26,7 @@ pub use bc5::Bc5Quality;
 pub use builtin::{builtin, builtin_bumps, BUILTIN_NAMES};
 pub use error::{Ktx2Error, TextureError};
 pub use metrics::{angular_error, rg_psnr, AngularStats};
-pub use mips::{toksvig_factor, MipChain, MipLevel};
+pub use mips::{toksvig_factor, MipChain, MipLevel, RowPyramid};
 pub use normal_map::{DecodeOptions, NormalMap};
 pub use normal_texture::{NormalFormat, NormalTexture};
 

@@ -175,18 +175,9 @@ fn decode<T: Copy>(
             got: data.len(),
         });
     }
-    let green_sign = if options.flip_green { -1.0 } else { 1.0 };
     let texels = data
         .chunks_exact(channels)
-        .map(|px| {
-            let v = Vec3::new(
-                2.0 * to_unorm(px[0]) - 1.0,
-                green_sign * (2.0 * to_unorm(px[1]) - 1.0),
-                2.0 * to_unorm(px[2]) - 1.0,
-            );
-            // A (near) zero vector has no direction; "straight out" is the least surprising answer.
-            v.try_normalize().unwrap_or(Vec3::Z)
-        })
+        .map(|px| texel(px, &to_unorm, options))
         .collect();
     Ok(NormalMap {
         width,
@@ -195,9 +186,101 @@ fn decode<T: Copy>(
     })
 }
 
+/// One pixel's unit vector.
+fn texel<T: Copy>(px: &[T], to_unorm: &impl Fn(T) -> f32, options: DecodeOptions) -> Vec3 {
+    let green_sign = if options.flip_green { -1.0 } else { 1.0 };
+    let v = Vec3::new(
+        2.0 * to_unorm(px[0]) - 1.0,
+        green_sign * (2.0 * to_unorm(px[1]) - 1.0),
+        2.0 * to_unorm(px[2]) - 1.0,
+    );
+    // A (near) zero vector has no direction; "straight out" is the least surprising answer.
+    v.try_normalize().unwrap_or(Vec3::Z)
+}
+
+/// Decodes `image` a row at a time, top row first, each row's unit vectors handed to `row` and
+/// dropped: the same vectors as [`NormalMap::from_image`] without its 12 bytes a texel, for maps
+/// whose float copy would not fit in memory (a 16384² map: 3 GiB).
+pub fn for_each_row(
+    image: &DynamicImage,
+    options: DecodeOptions,
+    mut row: impl FnMut(&[Vec3]),
+) -> Result<(), TextureError> {
+    fn rows<T: Copy>(
+        (width, height): (u32, u32),
+        channels: usize,
+        data: &[T],
+        to_unorm: impl Fn(T) -> f32,
+        options: DecodeOptions,
+        row: &mut impl FnMut(&[Vec3]),
+    ) -> Result<(), TextureError> {
+        // Validate as the whole-map decoder does, on an empty map of the same shape.
+        if channels < 3 || channels > 4 {
+            return decode(width, height, channels, data, to_unorm, options).map(|_| ());
+        }
+        if width > options.max_dimension || height > options.max_dimension {
+            return Err(TextureError::TooLarge {
+                width,
+                height,
+                max: options.max_dimension,
+            });
+        }
+        let expected = texel_count(width, height)? * channels;
+        if data.len() != expected {
+            return Err(TextureError::DataLength {
+                width,
+                height,
+                channels,
+                expected,
+                got: data.len(),
+            });
+        }
+        let mut texels = Vec::with_capacity(width as usize);
+        for pixels in data.chunks_exact(width as usize * channels) {
+            texels.clear();
+            texels.extend(
+                pixels
+                    .chunks_exact(channels)
+                    .map(|px| texel(px, &to_unorm, options)),
+            );
+            row(&texels);
+        }
+        Ok(())
+    }
+    let size = (image.width(), image.height());
+    let u8_unorm = |b: u8| f32::from(b) / 255.0;
+    let u16_unorm = |v: u16| f32::from(v) / 65535.0;
+    match image {
+        DynamicImage::ImageRgb8(buf) => rows(size, 3, buf.as_raw(), u8_unorm, options, &mut row),
+        DynamicImage::ImageRgba8(buf) => rows(size, 4, buf.as_raw(), u8_unorm, options, &mut row),
+        DynamicImage::ImageRgb16(buf) => rows(size, 3, buf.as_raw(), u16_unorm, options, &mut row),
+        DynamicImage::ImageRgba16(buf) => rows(size, 4, buf.as_raw(), u16_unorm, options, &mut row),
+        DynamicImage::ImageRgb32F(buf) => rows(size, 3, buf.as_raw(), |v| v, options, &mut row),
+        DynamicImage::ImageRgba32F(buf) => rows(size, 4, buf.as_raw(), |v| v, options, &mut row),
+        other => Err(TextureError::NotRgb(format!("{:?}", other.color()))),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rows_decode_to_the_whole_map() {
+        let image = DynamicImage::ImageRgba8(image::RgbaImage::from_fn(5, 3, |x, y| {
+            image::Rgba([(x * 50) as u8, (y * 90) as u8, 200, 7])
+        }));
+        let options = DecodeOptions {
+            flip_green: true,
+            ..Default::default()
+        };
+        let whole = NormalMap::from_image(&image, options).unwrap();
+        let mut rows = Vec::new();
+        for_each_row(&image, options, |row| rows.extend_from_slice(row)).unwrap();
+        assert_eq!(rows, whole.texels);
+        let grey = DynamicImage::ImageLuma8(image::GrayImage::new(2, 2));
+        assert!(for_each_row(&grey, options, |_| {}).is_err());
+    }
 
     #[test]
     fn decodes_flat_blue_to_z() {

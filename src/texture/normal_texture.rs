@@ -4,7 +4,8 @@
 
 use super::bc5::{self, Bc5Quality};
 use super::error::{Ktx2Error, TextureError};
-use super::mips::{level_count, level_size, MipChain};
+use super::mips::{level_count, level_size, MipChain, RowPyramid};
+use super::normal_map::texel_count;
 use super::rg8;
 
 /// The two storage formats; both UNORM, never sRGB (the data are vectors, not colours).
@@ -101,6 +102,67 @@ impl NormalTexture {
         Ok(texture)
     }
 
+    /// [`from_mips`](NormalTexture::from_mips) of the chain of a `width × height` map given a
+    /// row at a time (`rows` calls its argument with each level-0 row, top first): the same
+    /// bytes, but only a few rows of each level are ever held as floats (`RowPyramid`), so the
+    /// memory is the encoded levels themselves. `mips`: all levels, or level 0 only.
+    pub fn from_rows(
+        width: u32,
+        height: u32,
+        format: NormalFormat,
+        quality: Bc5Quality,
+        mips: bool,
+        rows: impl FnOnce(&mut dyn FnMut(&[glam::Vec3])) -> Result<(), TextureError>,
+    ) -> Result<Self, TextureError> {
+        texel_count(width, height)?;
+        let count = if mips { level_count(width, height) } else { 1 } as usize;
+        let mut levels: Vec<Vec<u8>> = (0..count)
+            .map(|level| {
+                let (w, h) = level_size(width, height, level as u32);
+                Vec::with_capacity(format.level_bytes(w, h) as usize)
+            })
+            .collect();
+        // BC5 encodes 4×4 blocks: each level's rows wait here until four (or its last) are in.
+        let mut block_rows: Vec<(Vec<glam::Vec3>, u32)> = vec![(Vec::new(), 0); count];
+        let mut failed = None;
+        let mut pyramid = RowPyramid::new(width, height, mips);
+        let mut sink = |level: u32, normals: &[glam::Vec3], _lengths: &[f32]| {
+            let i = level as usize;
+            match format {
+                NormalFormat::Rg8 => levels[i].extend_from_slice(&rg8::encode(normals)),
+                NormalFormat::Bc5 => {
+                    let (w, h) = level_size(width, height, level);
+                    let (pending, rows_in) = &mut block_rows[i];
+                    pending.extend_from_slice(normals);
+                    *rows_in += 1;
+                    let done = *rows_in == h;
+                    let band = pending.len() / w as usize;
+                    if band == 4 || done {
+                        // The last band of an odd height repeats its last row, as `bc5::encode`
+                        // clamps to the level's last row.
+                        match bc5::encode(w, band as u32, pending, quality) {
+                            Ok(bytes) => levels[i].extend_from_slice(&bytes),
+                            Err(e) => failed = Some(e),
+                        }
+                        pending.clear();
+                    }
+                }
+            }
+        };
+        rows(&mut |row| pyramid.push_row(row, &mut sink))?;
+        if let Some(e) = failed {
+            return Err(e);
+        }
+        let texture = Self {
+            format,
+            width,
+            height,
+            levels,
+        };
+        texture.validate()?;
+        Ok(texture)
+    }
+
     /// Size of level `level`.
     pub fn level_size(&self, level: usize) -> (u32, u32) {
         level_size(
@@ -167,6 +229,43 @@ impl NormalTexture {
                 Ok(rg8::decode(data))
             }
             NormalFormat::Bc5 => bc5::decode_xy(w, h, data),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::texture::NormalMap;
+    use glam::Vec3;
+
+    #[test]
+    fn rows_encode_to_the_bytes_the_whole_chain_does() {
+        for (w, h) in [(1, 1), (5, 3), (9, 6), (16, 16), (3, 11)] {
+            let texels: Vec<Vec3> = (0..w * h)
+                .map(|i| {
+                    let t = i as f32 * 0.37;
+                    Vec3::new(t.sin() * 0.5, (t * 2.1).cos() * 0.5, 1.0)
+                })
+                .collect();
+            let map = NormalMap::from_texels(w, h, texels.clone()).unwrap();
+            let chain = MipChain::build(&map);
+            for format in [NormalFormat::Rg8, NormalFormat::Bc5] {
+                for mips in [true, false] {
+                    let mut whole =
+                        NormalTexture::from_mips(&chain, format, Bc5Quality::Fast).unwrap();
+                    if !mips {
+                        whole.levels.truncate(1);
+                    }
+                    let streamed =
+                        NormalTexture::from_rows(w, h, format, Bc5Quality::Fast, mips, |push| {
+                            texels.chunks(w as usize).for_each(|row| push(row));
+                            Ok(())
+                        })
+                        .unwrap();
+                    assert_eq!(streamed, whole, "{w}x{h} {format:?} mips {mips}");
+                }
+            }
         }
     }
 }
