@@ -215,7 +215,7 @@ pub fn for_each_row(
         row: &mut impl FnMut(&[Vec3]),
     ) -> Result<(), TextureError> {
         // Validate as the whole-map decoder does, on an empty map of the same shape.
-        if channels < 3 || channels > 4 {
+        if !(3..=4).contains(&channels) {
             return decode(width, height, channels, data, to_unorm, options).map(|_| ());
         }
         if width > options.max_dimension || height > options.max_dimension {

@@ -259,7 +259,7 @@ mod tests {
                     }
                     let streamed =
                         NormalTexture::from_rows(w, h, format, Bc5Quality::Fast, mips, |push| {
-                            texels.chunks(w as usize).for_each(|row| push(row));
+                            texels.chunks(w as usize).for_each(&mut *push);
                             Ok(())
                         })
                         .unwrap();
