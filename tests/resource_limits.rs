@@ -834,3 +834,21 @@ fn a_flat_16384_map_converts_within_the_budget() {
     assert_eq!(length, 16384 * 16384 * 2);
     assert!(bytes[offset..offset + length].iter().all(|&b| b == 128));
 }
+
+#[test]
+fn an_object_name_too_long_to_quote_is_refused() {
+    let dir = scratch("long-name");
+    let name = "n".repeat(5000);
+    write(
+        &dir,
+        "scene.toml",
+        objects(1, &format!("name = \"{name}\"\npatches = \"builtin:teapot\"")),
+    );
+    let output = tessera()
+        .args(["scene.toml", "-o", "out.png"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert_one_line_error(&output, &["scene.toml", "object[0]", "5000 characters"]);
+    assert!(output.stderr.len() < 300, "{} bytes", output.stderr.len());
+}

@@ -459,6 +459,14 @@ fn build(raw: RawScene, base_dir: &Path, file: &str) -> Result<Scene, SceneError
     let mut objects = Vec::with_capacity(raw.object.len());
     for (i, o) in raw.object.iter().enumerate() {
         let name = o.name.clone().unwrap_or_else(|| format!("object{i}"));
+        // Every message about the object quotes its name: a 10,000-character one would drown them.
+        let chars = name.chars().count();
+        if chars > input_file::MAX_QUOTED_CHARS {
+            return Err(invalid(format!(
+                "object[{i}]: name is {chars} characters long; at most {} are allowed",
+                input_file::MAX_QUOTED_CHARS
+            )));
+        }
         check_source_keys(o, i, &name).map_err(invalid)?;
         let (tessellation, adaptive) = match &o.tessellation {
             None => (16, false),
