@@ -62,6 +62,8 @@ pub fn run(args: &BenchArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
                 if evaluate == Evaluate::Gpu && !support.tessellation_shaders {
                     continue;
                 }
+                // Each level's scene is dropped before the next: so is its memory budget.
+                let _budget = super::budget::process().checkpoint();
                 let mut scene = Scene::builtin_default();
                 for object in &mut scene.objects {
                     object.tessellation = level;

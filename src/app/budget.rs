@@ -68,6 +68,23 @@ impl Drop for Reservation {
     }
 }
 
+/// The budget's state at one point: dropping it gives back everything reserved since, kept
+/// reservations included — for a caller that builds one scene after another and drops each
+/// before the next (`tessera bench`). Reservations still alive from before are untouched; none
+/// made since may outlive it.
+#[must_use = "dropping a checkpoint gives back at once what was reserved since"]
+#[derive(Debug)]
+pub struct Checkpoint {
+    budget: &'static Budget,
+    reserved: u64,
+}
+
+impl Drop for Checkpoint {
+    fn drop(&mut self) {
+        self.budget.reserved.store(self.reserved, Ordering::Relaxed);
+    }
+}
+
 /// Why a reservation was refused: the end of a sentence about the object ("... needs 1.9 GiB of
 /// vertices; the limit is 2 GiB — lower `tessellation` ...").
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -110,6 +127,14 @@ impl Budget {
 
     pub fn reserved(&self) -> u64 {
         self.reserved.load(Ordering::Relaxed)
+    }
+
+    /// See [`Checkpoint`].
+    pub fn checkpoint(&'static self) -> Checkpoint {
+        Checkpoint {
+            budget: self,
+            reserved: self.reserved(),
+        }
     }
 
     /// Reserves `bytes` if they fit under the limit with everything reserved so far.
@@ -273,5 +298,12 @@ mod tests {
         );
         // Nothing can overflow the count.
         assert!(BUDGET.reserve(u64::MAX).is_err());
+        // A checkpoint gives back what was kept after it.
+        {
+            let _scene = BUDGET.checkpoint();
+            BUDGET.reserve(500).unwrap().keep();
+            assert_eq!(BUDGET.reserved(), 900);
+        }
+        assert_eq!(BUDGET.reserved(), 400);
     }
 }

@@ -355,8 +355,15 @@ impl Loader<'_> {
             }
         };
 
-        // Its cost, from the accessors' counts, before any of it is read.
-        let count = |at: usize| root.accessors.get(at).map_or(0, |a| a.count.0);
+        // Its cost, from the accessors' counts, before any of it is read (a count past the
+        // accessor limit is left to the reader to report as malformed).
+        let count = |at: usize| {
+            root.accessors
+                .get(at)
+                .map(|a| a.count.0)
+                .filter(|&c| c <= access::MAX_ACCESSOR_COUNT)
+                .unwrap_or(0)
+        };
         let _working = crate::app::cost::reserve_gltf_primitive(
             count(positions_at),
             prim.indices
