@@ -23,6 +23,8 @@ use args::{Cli, Command};
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     // Tests make the rare failure paths run on demand (see `vk::fault`).
     tessera::vk::fault::install_from_env().map_err(anyhow::Error::msg)?;
+    tessera::scene::budget::configure(cli.limits.memory_limit).map_err(anyhow::Error::msg)?;
+    tessera::scene::asset_path::allow_outside(cli.limits.allow_outside_assets);
     match &cli.command {
         None => render(&cli.render, &cli.vulkan),
         Some(Command::Render(args)) => render(args, &cli.vulkan),

@@ -155,6 +155,7 @@ mod tests {
             prefer_gpu_patches: false,
             bc5: false,
             max_anisotropy: 1.0,
+            cpu_device: false,
         };
         let camera = tessera::scene::prepare(&scene, support).unwrap().camera;
         let flight = crate::cli::view::flight_choice::ring(camera, 10.0).unwrap();

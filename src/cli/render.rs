@@ -10,6 +10,13 @@ use tessera::render::OffscreenRenderer;
 use tessera::scene::output_file::{png_bytes, write_atomically};
 use tessera::scene::{prepare, DeviceSupport, Scene};
 
+/// The scene's name for messages: its path, or "the built-in scene".
+pub fn scene_label(path: Option<&Path>) -> String {
+    path.map_or("the built-in scene".to_string(), |p| {
+        p.display().to_string()
+    })
+}
+
 /// Loads the scene named on the command line, or the built-in one.
 pub fn load_scene(path: Option<&Path>) -> anyhow::Result<Scene> {
     Ok(match path {
@@ -59,10 +66,12 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
     let (width, height) = args.size;
     let samples = super::args::sample_count(args.msaa);
 
+    let label = scene_label(args.scene.as_deref());
     let image = with_device(vulkan, |device| {
-        let desc = prepare(&scene, DeviceSupport::of(device))?;
+        let desc = prepare(&scene, DeviceSupport::of(device)).context(label.clone())?;
         let mut renderer =
-            OffscreenRenderer::new(device, &desc, vk::Extent2D { width, height }, samples)?;
+            OffscreenRenderer::new(device, &desc, vk::Extent2D { width, height }, samples)
+                .context(label)?;
         add_overlays(&mut renderer, &scene, &args.overlay)?;
         Ok(renderer.render(&desc)?)
     })?;

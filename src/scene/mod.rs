@@ -57,7 +57,10 @@ use glam::{Vec2, Vec3};
 use serde::de::{self, Deserializer, IgnoredAny, SeqAccess, Visitor};
 use serde::Deserialize;
 
+pub mod asset_path;
+pub mod budget;
 pub mod camera_flight;
+pub mod cost;
 pub mod export;
 pub mod gltf_load;
 pub mod input_file;
@@ -454,6 +457,14 @@ fn build(raw: RawScene, base_dir: &Path, file: &str) -> Result<Scene, SceneError
     let mut objects = Vec::with_capacity(raw.object.len());
     for (i, o) in raw.object.iter().enumerate() {
         let name = o.name.clone().unwrap_or_else(|| format!("object{i}"));
+        // Every message about the object quotes its name: a 10,000-character one would drown them.
+        let chars = name.chars().count();
+        if chars > input_file::MAX_QUOTED_CHARS {
+            return Err(invalid(format!(
+                "object[{i}]: name is {chars} characters long; at most {} are allowed",
+                input_file::MAX_QUOTED_CHARS
+            )));
+        }
         check_source_keys(o, i, &name).map_err(invalid)?;
         let (tessellation, adaptive) = match &o.tessellation {
             None => (16, false),

@@ -168,6 +168,7 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
             warnings: Vec::new(),
         },
         total_vertices: 0,
+        held: Vec::new(),
     };
     loader.scene()?;
     Ok(loader.out)
@@ -189,6 +190,8 @@ struct Loader<'a> {
     normal_maps: HashMap<usize, Arc<NormalMapSpec>>,
     out: GltfModel,
     total_vertices: usize,
+    /// Memory-budget reservations for what lives until the model is loaded (decoded images).
+    held: Vec<crate::scene::budget::Reservation>,
 }
 
 /// A primitive that cannot be drawn right: skipped with this reason.
@@ -384,6 +387,21 @@ impl Loader<'_> {
                 (self.normal_map(t)?, scale)
             }
         };
+
+        // Its cost, from the accessors' counts, before any of it is read (a count past the
+        // accessor limit is left to the reader to report as malformed).
+        let count = |at: usize| {
+            root.accessors
+                .get(at)
+                .map(|a| a.count.0)
+                .filter(|&c| c <= access::MAX_ACCESSOR_COUNT)
+                .unwrap_or(0)
+        };
+        let _working = crate::scene::cost::reserve_gltf_primitive(
+            count(positions_at),
+            prim.indices
+                .map_or(count(positions_at), |at| count(at.value())),
+        )?;
 
         // Vertex data, every accessor checked.
         let f32_only: &[ComponentType] = &[ComponentType::F32];
@@ -590,12 +608,16 @@ impl Loader<'_> {
                 .to_vec(),
             (None, None) => return Err(format!("image {i} has neither uri nor bufferView")),
         };
+        if let Ok((size, decoded_bytes)) = input_file::image_size(&bytes) {
+            let held = crate::scene::cost::reserve_gltf_image(i, size, decoded_bytes)?;
+            self.held.push(held);
+        }
         let decoded = match decode_image(&bytes).map_err(|e| format!("image {i}: {e}"))? {
             Ok(image) => Some(Arc::new(image)),
             Err(why) => {
                 let name = match (&image.uri, image.buffer_view) {
                     (Some(uri), _) if uri.starts_with("data:") => "a data: URI".to_string(),
-                    (Some(uri), _) => format!("'{uri}'"),
+                    (Some(uri), _) => input_file::quoted(uri),
                     (None, view) => format!("bufferView {}", view.map_or(0, |v| v.value())),
                 };
                 self.out.warnings.push(format!(
@@ -617,6 +639,8 @@ impl Loader<'_> {
         let Some(image) = self.texture_image(t)? else {
             return Ok(None);
         };
+        // The RGBA8 copy and its mips, held while they are built (the budget's working set).
+        let _working = crate::scene::cost::reserve_base_colour(t, (image.width(), image.height()))?;
         let desc = base_color_desc(&image.to_rgba8());
         self.base_colors.insert(i, desc.clone());
         Ok(Some(desc))
@@ -711,6 +735,11 @@ impl Loader<'_> {
                 &rgb
             }
         };
+        let _working = super::normal_source::reserve_decode(
+            &format!("image {i}"),
+            (image.width(), image.height()),
+            0,
+        )?;
         let map = NormalMap::from_image(
             image,
             DecodeOptions {
@@ -721,7 +750,7 @@ impl Loader<'_> {
         .map_err(|e| format!("normal image {i}: {e}"))?;
         Ok(NormalMapSpec {
             label: format!("image {i}"),
-            source: NormalSource::Chain(MipChain::build(&map)),
+            source: NormalSource::Chain(MipChain::build(&map).into()),
             format: self.options.normal_format,
             strength: 1.0,
             uv_scale: glam::Vec2::ONE,
@@ -736,11 +765,9 @@ impl Loader<'_> {
 fn decode_image(bytes: &[u8]) -> Result<Result<image::DynamicImage, String>, String> {
     let reader = input_file::image_reader(bytes).map_err(|e| e.to_string())?;
     if reader.format().is_none() {
-        let magic: Vec<String> = bytes.iter().take(4).map(|b| format!("{b:02x}")).collect();
-        return Ok(Err(format!(
-            "unknown image format (first bytes {}); tessera decodes PNG and JPEG",
-            magic.join(" ")
-        )));
+        // Never the bytes themselves: the file may be anything (a URI allowed outside the
+        // model's directory can name any file), and its first bytes are its content.
+        return Ok(Err("not an image format tessera decodes (PNG, JPEG)".into()));
     }
     match reader.decode() {
         Ok(image) => Ok(Ok(image)),
