@@ -143,7 +143,18 @@ impl StagedFrames {
             } else {
                 // A hard link fails if `to` exists (a frame, or a link planted since the
                 // check before rendering); rename would silently replace it.
-                fs::hard_link(&from, &to).and_then(|()| fs::remove_file(&from))
+                match fs::hard_link(&from, &to) {
+                    Ok(()) => fs::remove_file(&from),
+                    // File systems without hard links (FAT, some network mounts): rename, after
+                    // checking (not atomically) that nothing is there.
+                    Err(e) if e.kind() != std::io::ErrorKind::AlreadyExists => {
+                        match fs::symlink_metadata(&to) {
+                            Ok(_) => Err(std::io::ErrorKind::AlreadyExists.into()),
+                            Err(_) => fs::rename(&from, &to),
+                        }
+                    }
+                    Err(e) => Err(e),
+                }
             };
             if let Err(e) = result {
                 for done in &moved {
