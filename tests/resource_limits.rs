@@ -842,7 +842,10 @@ fn an_object_name_too_long_to_quote_is_refused() {
     write(
         &dir,
         "scene.toml",
-        objects(1, &format!("name = \"{name}\"\npatches = \"builtin:teapot\"")),
+        objects(
+            1,
+            &format!("name = \"{name}\"\npatches = \"builtin:teapot\""),
+        ),
     );
     let output = tessera()
         .args(["scene.toml", "-o", "out.png"])

@@ -84,7 +84,8 @@ pub fn run(args: &ViewArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
     drop(instance);
 
     // Every normal map in all three formats, so the M key can cycle them without an upload.
-    let desc = prepare_for_viewer(&scene, DeviceSupport::of(&device))?;
+    let desc = prepare_for_viewer(&scene, DeviceSupport::of(&device))
+        .context(super::render_cmd::scene_label(args.scene.as_deref()))?;
     let flight = flight::choose(scene.camera_path.as_ref(), desc.camera, args.fly)?;
     let overlay = overlay_lines::build(&scene, flight.as_ref());
     let mut app = ViewApp::new(args.clone(), desc, flight, overlay, Arc::clone(&device));
