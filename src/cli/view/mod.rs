@@ -90,7 +90,7 @@ pub fn run(args: &ViewArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
 
     // Every normal map in all three formats, so the M key can cycle them without an upload.
     let desc = prepare_for_viewer(&scene, DeviceSupport::of(&device))
-        .context(super::render_cmd::scene_label(args.scene.as_deref()))?;
+        .context(crate::cli::render::scene_label(args.scene.as_deref()))?;
     let flight = flight::choose(scene.camera_path.as_ref(), desc.camera, args.fly)?;
     let overlay = overlay_lines::build(&scene, flight.as_ref());
     let mut app = ViewApp::new(args.clone(), desc, flight, overlay, Arc::clone(&device));
