@@ -4,6 +4,8 @@
 use super::debug::DebugNames;
 use super::error::{Check, VkError, VkResult};
 use super::instance::Instance;
+use super::pipeline_cache::{CacheKey, PipelineCache};
+use super::surface::Surface;
 use ash::vk;
 use gpu_allocator::vulkan::{
     Allocation, AllocationCreateDesc, AllocationScheme, Allocator, AllocatorCreateDesc,
@@ -57,6 +59,9 @@ pub struct Device {
     pub features: OptionalFeatures,
     /// Object names and command-buffer labels (no-ops without `VK_EXT_debug_utils`).
     pub debug: DebugNames,
+    /// Every pipeline is created through it; saved to the user's cache directory on drop.
+    /// `None` only while the device is dropped.
+    pipeline_cache: Option<PipelineCache>,
     allocator: ManuallyDrop<Mutex<Allocator>>,
     // Declared last: dropped after `Drop::drop` has destroyed the device.
     pub instance: Arc<Instance>,
@@ -124,6 +129,15 @@ fn graphics_queue_family(instance: &Instance, physical: vk::PhysicalDevice) -> O
         .map(|i| i as u32)
 }
 
+/// The physical device's properties (for the pipeline cache's key).
+fn physical_properties(
+    instance: &Instance,
+    physical: vk::PhysicalDevice,
+) -> vk::PhysicalDeviceProperties {
+    // SAFETY: `physical` came from this instance's enumeration.
+    unsafe { instance.raw.get_physical_device_properties(physical) }
+}
+
 fn type_rank(device_type: vk::PhysicalDeviceType) -> u32 {
     match device_type {
         vk::PhysicalDeviceType::DISCRETE_GPU => 0,
@@ -136,11 +150,33 @@ fn type_rank(device_type: vk::PhysicalDeviceType) -> u32 {
 
 impl Device {
     /// Chooses a physical device and creates the logical device, queue and allocator.
-    /// `extensions` are device extensions a caller needs (the swapchain, when windowed).
+    /// `extensions` are device extensions a caller needs (the swapchain, when windowed); a
+    /// device without them is not chosen.
     pub fn new(
         instance: &Arc<Instance>,
         choice: DeviceChoice,
         extensions: &[&'static std::ffi::CStr],
+    ) -> VkResult<Arc<Self>> {
+        Self::choose_and_create(instance, choice, extensions, None)
+    }
+
+    /// As [`Device::new`], choosing only among devices whose graphics queue can present to
+    /// `surface` (tessera renders and presents on one queue): on a machine with a GPU that
+    /// drives the display and one that does not, `view` gets the one that does.
+    pub fn new_for_surface(
+        instance: &Arc<Instance>,
+        choice: DeviceChoice,
+        extensions: &[&'static std::ffi::CStr],
+        surface: &Surface,
+    ) -> VkResult<Arc<Self>> {
+        Self::choose_and_create(instance, choice, extensions, Some(surface))
+    }
+
+    fn choose_and_create(
+        instance: &Arc<Instance>,
+        choice: DeviceChoice,
+        extensions: &[&'static std::ffi::CStr],
+        surface: Option<&Surface>,
     ) -> VkResult<Arc<Self>> {
         let candidates = list_physical_devices(instance)?;
         if candidates.is_empty() {
@@ -148,8 +184,26 @@ impl Device {
                 "the loader lists no physical devices".into(),
             ));
         }
-        let usable = |info: &PhysicalDeviceInfo| {
-            info.has_graphics_queue && info.api_version >= vk::API_VERSION_1_3
+        let has_extensions = |physical: vk::PhysicalDevice| {
+            // SAFETY: `physical` came from this instance's enumeration.
+            let offered = unsafe { instance.raw.enumerate_device_extension_properties(physical) }
+                .unwrap_or_default();
+            extensions.iter().all(|&wanted| {
+                offered
+                    .iter()
+                    .any(|e| e.extension_name_as_c_str() == Ok(wanted))
+            })
+        };
+        let presents = |physical: vk::PhysicalDevice| match surface {
+            None => true,
+            Some(surface) => graphics_queue_family(instance, physical)
+                .is_some_and(|family| surface.can_present_from(physical, family).unwrap_or(false)),
+        };
+        let usable = |physical: vk::PhysicalDevice, info: &PhysicalDeviceInfo| {
+            info.has_graphics_queue
+                && info.api_version >= vk::API_VERSION_1_3
+                && has_extensions(physical)
+                && presents(physical)
         };
         let (physical, info) = match choice {
             DeviceChoice::Index(index) => {
@@ -161,17 +215,21 @@ impl Device {
                             index,
                             count: candidates.len(),
                         })?;
-                if !usable(&info) {
+                if !usable(physical, &info) {
                     return Err(VkError::Unsupported(format!(
-                        "--device {index} ({}) lacks Vulkan 1.3 or a graphics queue",
-                        info.name
+                        "--device {index} ({}) lacks Vulkan 1.3 or a graphics queue{}",
+                        info.name,
+                        match surface {
+                            Some(_) => " that can present to this window",
+                            None => "",
+                        }
                     )));
                 }
                 (physical, info)
             }
             DeviceChoice::Best => candidates
                 .iter()
-                .filter(|(_, info)| usable(info))
+                .filter(|(physical, info)| usable(*physical, info))
                 .min_by_key(|(_, info)| (type_rank(info.device_type), info.index))
                 .cloned()
                 .ok_or_else(|| {
@@ -235,6 +293,16 @@ impl Device {
         // SAFETY: `physical` came from this instance's enumeration.
         let limits = unsafe { instance.raw.get_physical_device_properties(physical) }.limits;
 
+        let pipeline_cache =
+            match PipelineCache::load(&raw, CacheKey::of(&physical_properties(instance, physical)))
+            {
+                Ok(cache) => cache,
+                Err(err) => {
+                    // SAFETY: nothing has been created from the device yet.
+                    unsafe { raw.destroy_device(None) };
+                    return Err(err);
+                }
+            };
         let debug = DebugNames::new(
             instance
                 .debug_utils
@@ -251,8 +319,12 @@ impl Device {
         let allocator = match allocator {
             Ok(allocator) => allocator,
             Err(err) => {
-                // SAFETY: nothing has been created from the device yet.
-                unsafe { raw.destroy_device(None) };
+                // SAFETY: only the pipeline cache has been created from the device, and it is
+                // destroyed first.
+                unsafe {
+                    pipeline_cache.save_and_destroy(&raw);
+                    raw.destroy_device(None);
+                }
                 return Err(VkError::Memory {
                     what: "the allocator".into(),
                     bytes: 0,
@@ -276,9 +348,17 @@ impl Device {
             limits,
             features,
             debug,
+            pipeline_cache: Some(pipeline_cache),
             allocator: ManuallyDrop::new(Mutex::new(allocator)),
             instance: Arc::clone(instance),
         }))
+    }
+
+    /// The cache every pipeline is created through.
+    pub fn pipeline_cache(&self) -> vk::PipelineCache {
+        self.pipeline_cache
+            .as_ref()
+            .map_or(vk::PipelineCache::null(), |c| c.raw)
     }
 
     /// Names `handle` (an object of this device) for debuggers and validation messages.
@@ -372,6 +452,9 @@ impl Drop for Device {
         // makes sure no submitted work still references memory we are about to free.
         unsafe {
             let _ = self.raw.device_wait_idle();
+            if let Some(cache) = self.pipeline_cache.take() {
+                cache.save_and_destroy(&self.raw);
+            }
             ManuallyDrop::drop(&mut self.allocator);
             self.raw.destroy_device(None);
         }

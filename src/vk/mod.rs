@@ -20,6 +20,7 @@ pub mod fault;
 pub mod image;
 pub mod instance;
 pub mod pipeline;
+pub mod pipeline_cache;
 pub mod query;
 pub mod sampler;
 pub mod shader;

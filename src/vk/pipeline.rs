@@ -201,7 +201,7 @@ impl Pipeline {
         let pipelines = unsafe {
             device
                 .raw
-                .create_graphics_pipelines(vk::PipelineCache::null(), &[info], None)
+                .create_graphics_pipelines(device.pipeline_cache(), &[info], None)
         }
         .map_err(|(_, result)| result)
         .check("vkCreateGraphicsPipelines")?;

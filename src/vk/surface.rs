@@ -69,6 +69,22 @@ impl Surface {
         .check("vkGetPhysicalDeviceSurfaceSupportKHR")
     }
 
+    /// Whether queue family `family` of `physical` can present to this surface; for choosing
+    /// a device before it is created. For `Device`, which passes devices of this instance.
+    pub(super) fn can_present_from(
+        &self,
+        physical: vk::PhysicalDevice,
+        family: u32,
+    ) -> VkResult<bool> {
+        // SAFETY: `physical` was enumerated from the instance this surface belongs to, and
+        // `family` is one of its queue families.
+        unsafe {
+            self.loader
+                .get_physical_device_surface_support(physical, family, self.raw)
+        }
+        .check("vkGetPhysicalDeviceSurfaceSupportKHR")
+    }
+
     /// Current size limits, image counts, transforms and usages. Queried at every swapchain
     /// (re)creation: the extent changes with the window.
     pub fn capabilities(&self, device: &Device) -> VkResult<vk::SurfaceCapabilitiesKHR> {

@@ -157,7 +157,10 @@ impl Swapchain {
             .image_usage(usage)
             // One queue renders and presents, so the images are never shared between families.
             .image_sharing_mode(vk::SharingMode::EXCLUSIVE)
-            // Let the compositor rotate if the display is rotated; we render upright.
+            // `currentTransform` says the images already carry the display's rotation, so the
+            // presentation engine applies none. tessera renders upright, which is right for the
+            // identity transform desktops report; on a rotated (mobile) display the picture
+            // would come out rotated, and the projection would have to rotate instead.
             .pre_transform(capabilities.current_transform)
             .composite_alpha(composite_alpha)
             .present_mode(present_mode)
