@@ -217,12 +217,13 @@ impl Device {
                         })?;
                 if !usable(physical, &info) {
                     return Err(VkError::Unsupported(format!(
-                        "--device {index} ({}) lacks Vulkan 1.3 or a graphics queue{}",
+                        "--device {index} ({}) lacks Vulkan 1.3, a graphics queue{} or one of {:?}",
                         info.name,
                         match surface {
                             Some(_) => " that can present to this window",
                             None => "",
-                        }
+                        },
+                        extensions
                     )));
                 }
                 (physical, info)
@@ -233,7 +234,13 @@ impl Device {
                 .min_by_key(|(_, info)| (type_rank(info.device_type), info.index))
                 .cloned()
                 .ok_or_else(|| {
-                    VkError::NoDevice("no device offers Vulkan 1.3 with a graphics queue".into())
+                    VkError::NoDevice(format!(
+                        "no device offers Vulkan 1.3 with a graphics queue{} and {extensions:?}",
+                        match surface {
+                            Some(_) => " that can present to this window",
+                            None => "",
+                        }
+                    ))
                 })?,
         };
         let queue_family =

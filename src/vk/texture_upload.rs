@@ -116,12 +116,12 @@ pub fn upload_texture(
         })
         .collect();
     let raw = image.raw;
+    // Labelled with the texture's name (a NUL in it leaves the label empty).
+    let label = std::ffi::CString::new(format!("upload {name}")).unwrap_or_default();
     // SAFETY: for the three recording calls below, `cmd` is recording (submit_and_wait), outside
     // a rendering pass; `image` and `staging` outlive the wait submit_and_wait ends with; the
     // layouts are the image's: new (UNDEFINED), then TRANSFER_DST_OPTIMAL after the first
     // barrier; every region lies inside its level and inside the staging buffer.
-    // Labelled with the texture's name (a NUL in it leaves the label empty).
-    let label = std::ffi::CString::new(format!("upload {name}")).unwrap_or_default();
     pool.submit_and_wait(&label, |cmd| unsafe {
         barrier::images(
             device,
