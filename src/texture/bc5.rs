@@ -18,8 +18,8 @@ use super::normal_map::texel_count;
 /// Bytes per BC5 block.
 pub const BLOCK_BYTES: usize = 16;
 
-/// Encoder effort: `Fast` is the default (tens of Mpix/s); `High` adds neighbour search and a
-/// joint angular refinement of both channels.
+/// Encoder effort: `Fast` is the default (hundreds of Mpix/s on one core, eight blocks per SIMD
+/// pass); `High` adds neighbour search and a joint angular refinement of both channels.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Bc5Quality {
     #[default]
@@ -42,7 +42,7 @@ pub fn level_bytes(width: u32, height: u32) -> u64 {
 }
 
 /// Caps the rim weight: at `z → 0` the first-order model explodes while the real error is bounded.
-const MIN_Z2: f32 = 0.05;
+pub(crate) const MIN_Z2: f32 = 0.05;
 
 /// Encodes one level of unit normals (row by row, top first).
 pub fn encode(
@@ -62,6 +62,10 @@ pub fn encode(
     }
     let (bw, bh) = block_dims(width, height);
     let mut out = Vec::with_capacity(bw as usize * bh as usize * BLOCK_BYTES);
+    if quality == Bc5Quality::Fast {
+        super::bc5_batch::encode_level(width, height, normals, &mut out);
+        return Ok(out);
+    }
     let mut block = [Vec3::ZERO; 16];
     for by in 0..bh {
         for bx in 0..bw {
@@ -77,7 +81,13 @@ pub fn encode(
 }
 
 /// Encodes 16 unit normals (texel `4·y + x`) to one BC5 block.
+///
+/// `Fast` runs the batched encoder of [`encode`] (so a block encodes to the same bytes alone or in a
+/// level); `High` runs the per-block search with neighbours and the joint angular refinement.
 pub fn encode_block(block: &[Vec3; 16], quality: Bc5Quality) -> [u8; BLOCK_BYTES] {
+    if quality == Bc5Quality::Fast {
+        return super::bc5_batch::encode_block(block);
+    }
     let mut tx = [0.0f32; 16];
     let mut ty = [0.0f32; 16];
     let mut wx = [0.0f32; 16];
@@ -90,19 +100,9 @@ pub fn encode_block(block: &[Vec3; 16], quality: Bc5Quality) -> [u8; BLOCK_BYTES
         wx[i] = 1.0 + n.x * n.x * inv_z2;
         wy[i] = 1.0 + n.y * n.y * inv_z2;
     }
-    let effort = match quality {
-        Bc5Quality::Fast => Effort::FAST,
-        Bc5Quality::High => Effort::HIGH,
-    };
-    let fx = bc4::fit_block(&tx, &wx, effort);
-    let fy = bc4::fit_block(&ty, &wy, effort);
-    if quality == Bc5Quality::High {
-        return super::bc5_joint::refine(block, &tx, &ty, fx, fy);
-    }
-    let mut out = [0u8; BLOCK_BYTES];
-    out[..8].copy_from_slice(&bc4::pack_fit(&tx, &fx));
-    out[8..].copy_from_slice(&bc4::pack_fit(&ty, &fy));
-    out
+    let fx = bc4::fit_block(&tx, &wx, Effort::HIGH);
+    let fy = bc4::fit_block(&ty, &wy, Effort::HIGH);
+    super::bc5_joint::refine(block, &tx, &ty, fx, fy)
 }
 
 /// A component in [−1, 1] on the 0..255 endpoint scale (`(c + 1)/2 · 255`).

@@ -11,11 +11,13 @@
 
 pub mod bc4;
 pub mod bc5;
+mod bc5_batch;
 mod bc5_joint;
 pub mod builtin;
 pub mod error;
 pub mod ktx2;
 pub mod ktx2_read;
+mod lanes;
 pub mod metrics;
 pub mod mips;
 pub mod normal_map;

@@ -1,13 +1,20 @@
 //! BC5 normal-map encoders side by side: tessera (fast default and high quality), texpresso and
-//! intel_tex_2, on three procedural 1024² maps of different character. Prints a markdown table of
+//! intel_tex_2, on four procedural 1024² maps of different character. Prints a markdown table of
 //! angular error (source unit normal vs decoded, z-rebuilt, renormalised normal) and single-thread
 //! throughput. Every encoder's output is decoded by the same spec-exact BC4 decoder, and that decoder
 //! is cross-checked against texpresso's.
 //!
-//! Run: `cargo run --release` in this directory. Optional args: map size (default 1024).
+//! Speed is measured side by side: every round runs every encoder once on the same map, in turn,
+//! and the table gives each encoder's median over the rounds and the spread (min–max), so a noisy
+//! neighbour on a shared machine hits all of them alike.
+//!
+//! Run: `cargo run --release` in this directory. Optional args: map size (default 1024), rounds
+//! (default 7).
 
 use std::time::{Duration, Instant};
 
+use glam::Vec3;
+use tessera::texture::bc4::{self, Effort};
 use tessera::texture::{
     angular_error, bc5, builtin, rebuild_normal, rg8, rg_psnr, AngularStats, Bc5Quality,
 };
@@ -17,40 +24,104 @@ struct Row {
     encoder: &'static str,
     stats: AngularStats,
     psnr: f64,
-    mpix_s: Option<f64>,
+    /// Median, fastest and slowest round in Mpix/s.
+    mpix_s: Option<(f64, f64, f64)>,
 }
 
-/// Best-of-N wall time (N runs or until `budget` is spent), to keep noise from a shared machine down.
-fn time_best<T>(budget: Duration, max_runs: u32, mut f: impl FnMut() -> T) -> (T, Duration) {
-    let start = Instant::now();
-    let mut best = Duration::MAX;
-    let mut out = None;
-    for _ in 0..max_runs {
-        let t = Instant::now();
-        let r = f();
-        best = best.min(t.elapsed());
-        out = Some(r);
-        if start.elapsed() > budget {
-            break;
+/// The previous default encoder, one block at a time with SIMD across its 16 texels: BC4's
+/// `Effort::FAST` search per channel (public pieces of `tessera::texture::bc4`), kept here as the
+/// baseline the batched encoder is measured against.
+fn per_block_fast(size: u32, normals: &[Vec3]) -> Vec<u8> {
+    let (bw, bh) = bc5::block_dims(size, size);
+    let mut out = Vec::with_capacity(bw as usize * bh as usize * bc5::BLOCK_BYTES);
+    for by in 0..bh {
+        for bx in 0..bw {
+            let (mut tx, mut ty, mut wx, mut wy) = ([0.0f32; 16], [0.0; 16], [0.0; 16], [0.0; 16]);
+            for i in 0..16u32 {
+                let x = (bx * 4 + (i & 3)).min(size - 1);
+                let y = (by * 4 + (i >> 2)).min(size - 1);
+                let n = normals[(y * size + x) as usize];
+                let k = i as usize;
+                tx[k] = bc5::to_code_units(n.x);
+                ty[k] = bc5::to_code_units(n.y);
+                let inv_z2 = 1.0 / (n.z * n.z).max(0.05);
+                wx[k] = 1.0 + n.x * n.x * inv_z2;
+                wy[k] = 1.0 + n.y * n.y * inv_z2;
+            }
+            let fx = bc4::fit_block(&tx, &wx, Effort::FAST);
+            let fy = bc4::fit_block(&ty, &wy, Effort::FAST);
+            out.extend_from_slice(&bc4::pack_fit(&tx, &fx));
+            out.extend_from_slice(&bc4::pack_fit(&ty, &fy));
         }
     }
-    match out {
-        Some(r) => (r, best),
-        None => (f(), best),
+    out
+}
+
+/// An encoder under test: a name and a closure producing its BC5 bytes.
+type Encoder<'a> = (&'static str, Box<dyn Fn() -> Vec<u8> + 'a>);
+
+/// Runs every encoder once per round, in turn, for `rounds` rounds; returns each one's output and
+/// its round times sorted.
+fn interleaved(encoders: &[Encoder], rounds: usize) -> Vec<(Vec<u8>, Vec<Duration>)> {
+    let mut results: Vec<(Vec<u8>, Vec<Duration>)> = encoders
+        .iter()
+        .map(|(_, f)| (f(), Vec::new())) // warm-up, and the output that is measured
+        .collect();
+    for _ in 0..rounds {
+        for ((_, f), (_, times)) in encoders.iter().zip(&mut results) {
+            let t = Instant::now();
+            std::hint::black_box(f());
+            times.push(t.elapsed());
+        }
     }
+    for (_, times) in &mut results {
+        times.sort();
+    }
+    results
+}
+
+/// `profile MAP SIZE new|old CALLS`: one encoder only, for `perf record` or callgrind.
+fn profile(args: &[String]) -> Result<(), Box<dyn std::error::Error>> {
+    let map_name = args.first().map_or("bumps", String::as_str);
+    let size: u32 = args.get(1).map_or(Ok(1024), |s| s.parse())?;
+    let which = args.get(2).map_or("new", String::as_str);
+    let calls: u32 = args.get(3).map_or(Ok(1), |s| s.parse())?;
+    let map = builtin(map_name, size)?;
+    let start = Instant::now();
+    for _ in 0..calls {
+        let out = match which {
+            "old" => per_block_fast(size, &map.texels),
+            _ => bc5::encode(size, size, &map.texels, Bc5Quality::Fast)?,
+        };
+        std::hint::black_box(out);
+    }
+    let mpix = f64::from(size) * f64::from(size) * f64::from(calls) / 1e6;
+    println!(
+        "{which} on {map_name} {size}²: {:.1} Mpix/s",
+        mpix / start.elapsed().as_secs_f64()
+    );
+    Ok(())
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let size: u32 = match std::env::args().nth(1) {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    if args.first().map(String::as_str) == Some("profile") {
+        return profile(&args[1..]);
+    }
+    let size: u32 = match args.first() {
         Some(s) => s.parse()?,
         None => 1024,
+    };
+    let rounds: usize = match args.get(1) {
+        Some(s) => s.parse()?,
+        None => 7,
     };
     let pixels = f64::from(size) * f64::from(size);
     let mut rows = Vec::new();
     let mut decoder_max_diff = 0i32;
     let mut decoder_exact_when_truncating = true;
 
-    for map_name in ["smooth", "high-frequency", "hard-edged"] {
+    for map_name in ["smooth", "high-frequency", "hard-edged", "bumps"] {
         let map = builtin(map_name, size)?;
         // The peers take bytes: RG8 rounded to nearest, the best 8-bit input they can get.
         let rg = rg8::encode(&map.texels);
@@ -67,48 +138,64 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             mpix_s: None,
         });
 
-        let mut outputs: Vec<(&'static str, Vec<u8>, Duration)> = Vec::new();
-        let (fast, t) = time_best(Duration::from_secs(2), 5, || {
-            bc5::encode(size, size, &map.texels, Bc5Quality::Fast)
-        });
-        outputs.push(("tessera (default)", fast?, t));
         // Same bytes the peers get, so the search itself is compared on equal input.
         let from_bytes: Vec<_> = rg8::decode(&rg)
             .iter()
             .map(|&[x, y]| rebuild_normal(x, y))
             .collect();
-        let (fast8, t) = time_best(Duration::from_secs(2), 5, || {
-            bc5::encode(size, size, &from_bytes, Bc5Quality::Fast)
-        });
-        outputs.push(("tessera (default, 8-bit RG input)", fast8?, t));
-        let (hq, t) = time_best(Duration::ZERO, 1, || {
-            bc5::encode(size, size, &map.texels, Bc5Quality::High)
-        });
-        outputs.push(("tessera (high quality)", hq?, t));
-        let (tp, t) = time_best(Duration::from_secs(2), 5, || {
-            let mut out =
-                vec![0u8; texpresso::Format::Bc5.compressed_size(size as usize, size as usize)];
-            texpresso::Format::Bc5.compress(
-                &rgba,
-                size as usize,
-                size as usize,
-                texpresso::Params::default(),
-                &mut out,
-            );
-            out
-        });
-        outputs.push(("texpresso 2.0", tp, t));
-        let (it, t) = time_best(Duration::from_secs(2), 5, || {
-            intel_tex_2::bc5::compress_blocks(&intel_tex_2::RgSurface {
-                data: &rg,
-                width: size,
-                height: size,
-                stride: size * 2,
-            })
-        });
-        outputs.push(("intel_tex_2 0.5", it, t));
+        let texels = &map.texels;
+        let timed: Vec<Encoder> = vec![
+            (
+                "tessera (default)",
+                Box::new(|| bc5::encode(size, size, texels, Bc5Quality::Fast).unwrap()),
+            ),
+            (
+                "tessera (previous default, per block)",
+                Box::new(|| per_block_fast(size, texels)),
+            ),
+            (
+                "tessera (default, 8-bit RG input)",
+                Box::new(|| bc5::encode(size, size, &from_bytes, Bc5Quality::Fast).unwrap()),
+            ),
+            (
+                "texpresso 2.0",
+                Box::new(|| {
+                    let mut out = vec![
+                        0u8;
+                        texpresso::Format::Bc5.compressed_size(size as usize, size as usize)
+                    ];
+                    texpresso::Format::Bc5.compress(
+                        &rgba,
+                        size as usize,
+                        size as usize,
+                        texpresso::Params::default(),
+                        &mut out,
+                    );
+                    out
+                }),
+            ),
+            (
+                "intel_tex_2 0.5",
+                Box::new(|| {
+                    intel_tex_2::bc5::compress_blocks(&intel_tex_2::RgSurface {
+                        data: &rg,
+                        width: size,
+                        height: size,
+                        stride: size * 2,
+                    })
+                }),
+            ),
+        ];
+        let mut outputs: Vec<(&'static str, Vec<u8>, Option<Vec<Duration>>)> = timed
+            .iter()
+            .zip(interleaved(&timed, rounds))
+            .map(|((name, _), (data, times))| (*name, data, Some(times)))
+            .collect();
+        // High quality is far slower: one untimed run, for its error figures only.
+        let hq = bc5::encode(size, size, &map.texels, Bc5Quality::High)?;
+        outputs.insert(3, ("tessera (high quality)", hq, None));
 
-        for (name, data, t) in outputs {
+        for (name, data, times) in outputs {
             let xy = bc5::decode_xy(size, size, &data)?;
             // Cross-check our decoder against texpresso's (which truncates instead of rounding).
             let ours = bc5::decode_u8(size, size, &data)?;
@@ -133,16 +220,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 encoder: name,
                 stats: angular_error(&map.texels, &xy),
                 psnr: rg_psnr(&map.texels, &xy),
-                mpix_s: Some(pixels / t.as_secs_f64() / 1e6),
+                mpix_s: times.map(|t| {
+                    let rate = |d: Duration| pixels / d.as_secs_f64() / 1e6;
+                    (rate(t[t.len() / 2]), rate(t[0]), rate(t[t.len() - 1]))
+                }),
             });
         }
     }
 
-    println!("BC5 normal-map encoders, {size}×{size} procedural maps, single thread, angular error in degrees\n");
+    println!("BC5 normal-map encoders, {size}×{size} procedural maps, single thread, angular error in degrees;");
+    println!("speed: median of {rounds} interleaved rounds (slowest–fastest round)\n");
     println!("| map | encoder | mean | RMS | p99 | max | RG PSNR (dB) | Mpix/s |");
     println!("|---|---|---:|---:|---:|---:|---:|---:|");
     for r in &rows {
-        let speed = r.mpix_s.map_or("–".to_string(), |s| format!("{s:.1}"));
+        let speed = r.mpix_s.map_or("–".to_string(), |(median, fast, slow)| {
+            format!("{median:.1} ({slow:.0}–{fast:.0})")
+        });
         println!(
             "| {} | {} | {:.4} | {:.4} | {:.4} | {:.3} | {:.2} | {} |",
             r.map, r.encoder, r.stats.mean, r.stats.rms, r.stats.p99, r.stats.max, r.psnr, speed

@@ -1,0 +1,478 @@
+//! The default BC5 encoder, eight blocks at a time: block `l` of a batch lives in SIMD lane `l`.
+//!
+//! It makes the same choices as the per-block search in [`super::bc4`] at `Effort::FAST` — least
+//! squares from the min/max endpoints, the one-code-step palette for narrow blocks, the 6-value mode
+//! where texels reach near 0 or 255 — but data-dependent control flow becomes per-lane selects:
+//! every lane runs every refinement round and keeps the best result it has seen, so a lane can only
+//! end up at an equal or lower error than the early-exit loop would. Across blocks the work is the
+//! same instruction on eight different numbers, with no horizontal sums and no branches, which is
+//! what makes it several times faster than SIMD across the 16 texels of one block.
+//!
+//! No fused multiply-adds are used, so the AVX2 build (chosen at run time) and the portable build
+//! produce the same bytes.
+
+use glam::Vec3;
+
+use super::bc5::{BLOCK_BYTES, MIN_Z2};
+use super::lanes::{each_texel, F8, LANES, M8};
+
+/// Least-squares rounds after the first assignment (as `Effort::FAST`).
+const ITERATIONS: usize = 2;
+/// Try the 6-value mode on blocks reaching within this many codes of 0 or 255 (as `Effort::FAST`).
+const SIX_GATE: f32 = 16.0;
+/// The 6-value mode's interpolants span only texels this far from the exact 0/255 codes.
+const EDGE: f32 = 32.0;
+
+/// One channel of a batch: per texel (`4·y + x`), each lane's target in code units and its weight.
+struct Channel {
+    t: [F8; 16],
+    w: [F8; 16],
+    /// `Σ w` and `Σ w t` over the block: the 8-value mode's constant normal-equation terms.
+    sw: F8,
+    swt: F8,
+}
+
+impl Channel {
+    /// Targets `(c + 1)/2 · 255` and angular weights `1 + c²/z²` (see [`super::bc5`]).
+    #[inline(always)]
+    fn new(c: &[F8; 16], inv_z2: &[F8; 16]) -> Self {
+        let mut t = [F8::splat(0.0); 16];
+        let mut w = [F8::splat(0.0); 16];
+        let (mut sw, mut swt) = (F8::splat(0.0), F8::splat(0.0));
+        each_texel!(|i| {
+            t[i] = ((c[i].clamp(-1.0, 1.0) + F8::splat(1.0)) * F8::splat(127.5)).clamp(0.0, 255.0);
+            w[i] = F8::splat(1.0) + c[i] * c[i] * inv_z2[i];
+            sw = sw + w[i];
+            swt = swt + w[i] * t[i];
+        });
+        Self { t, w, sw, swt }
+    }
+}
+
+/// Each lane's endpoints (palette order, `lo ≤ hi`), mode, and weighted squared error.
+#[derive(Clone, Copy)]
+struct Choice {
+    lo: F8,
+    hi: F8,
+    six: M8,
+    err: F8,
+}
+
+impl Choice {
+    /// Takes `other` in the lanes of `mask`.
+    #[inline(always)]
+    fn take(&mut self, mask: M8, other: Choice) {
+        self.lo = F8::select(mask, other.lo, self.lo);
+        self.hi = F8::select(mask, other.hi, self.hi);
+        self.six = M8(std::array::from_fn(|l| {
+            if mask.0[l] != 0 {
+                other.six.0[l]
+            } else {
+                self.six.0[l]
+            }
+        }));
+        self.err = F8::select(mask, other.err, self.err);
+    }
+}
+
+/// One assignment pass for endpoints `(lo, hi)` in every lane: the weighted squared error of the
+/// nearest codes, and (with `FIT`) the least-squares endpoints for that assignment (the current ones
+/// where no texel uses an interpolant). See `bc4::pass_mode`, which this mirrors lane for lane,
+/// except that the sums run on palette positions `j` rather than fractions `j / steps` (one
+/// multiplication less per texel; the normal equations are scaled once at the end). Runs through
+/// [`Isa::pass`].
+#[inline(always)]
+fn pass_body<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> (F8, F8, F8) {
+    let steps = if SIX { 5.0 } else { 7.0 };
+    let zero = F8::splat(0.0);
+    let range = hi - lo;
+    let scale = zero.lt_select(range, F8::splat(steps) / range, zero);
+    let step = range * F8::splat(1.0 / steps);
+    let (mut err, mut swj, mut swjj, mut swjt) = (zero, zero, zero, zero);
+    let (mut sw, mut swt) = if SIX { (zero, zero) } else { (c.sw, c.swt) };
+    each_texel!(|i| {
+        let (t, w) = (c.t[i], c.w[i]);
+        let u = t - lo;
+        let j = (u * scale).clamp(0.0, steps).round();
+        let d = step * j - u;
+        let mut d2 = d * d;
+        let mut wl = w;
+        if SIX {
+            // The exact 0 and 255 codes take a texel when closer; it then drops out of the fit.
+            let top = F8::splat(255.0) - t;
+            let ext = (t * t).min(top * top);
+            let take = ext.lt(d2);
+            d2 = F8::select(take, ext, d2);
+            wl = F8::select(take, zero, w);
+            if FIT {
+                sw = sw + wl;
+                swt = swt + wl * t;
+            }
+        }
+        err = err + w * d2;
+        if FIT {
+            let wj = wl * j;
+            swj = swj + wj;
+            swjj = swjj + wj * j;
+            swjt = swjt + wj * t;
+        }
+    });
+    if !FIT {
+        return (err, lo, hi);
+    }
+    // Normal equations for v = lo·(1−f) + hi·f, f = j / steps, over the texels on an interpolant.
+    let inv_steps = F8::splat(1.0 / steps);
+    let (swf, swff, swft) = (
+        swj * inv_steps,
+        swjj * F8::splat(1.0 / (steps * steps)),
+        swjt * inv_steps,
+    );
+    let (a11, a01) = (swff, swf - swff);
+    let a00 = sw - swf - a01;
+    let (b1, b0) = (swft, swt - swft);
+    let det = a00 * a11 - a01 * a01;
+    let abs_det = det.max(zero - det);
+    let solvable = (F8::splat(1e-6) * (a00 * a11).max(F8::splat(1e-12))).lt(abs_det);
+    // Every interior texel on one palette entry: the best pair collapses onto their mean.
+    let mean = zero.lt_select(sw, swt / sw, lo);
+    let mean_hi = zero.lt_select(sw, mean, hi);
+    let next_lo = F8::select(solvable, (b0 * a11 - b1 * a01) / det, mean);
+    let next_hi = F8::select(solvable, (a00 * b1 - a01 * b0) / det, mean_hi);
+    (err, next_lo, next_hi)
+}
+
+/// Float endpoints to legal integer ones, as `bc4::round_pair`: floor/ceil for tiny ranges, nearest
+/// for wide ones, and an empty 8-value range widened by one code.
+#[inline(always)]
+fn round_pair<const SIX: bool>(lo: F8, hi: F8) -> (F8, F8) {
+    let lo = lo.clamp(0.0, 255.0);
+    let hi = hi.clamp(0.0, 255.0).max(lo);
+    let (mut l, mut h) = (lo.floor(), hi.ceil());
+    if !SIX {
+        let one = F8::splat(1.0);
+        let wide = (l + F8::splat(2.0)).le(h);
+        l = F8::select(wide, (lo + F8::splat(0.5)).floor(), l);
+        h = F8::select(wide, (hi + F8::splat(0.5)).floor(), h);
+        let empty = h.le(l);
+        let top = F8::splat(255.0).le(l);
+        l = F8::select(empty.and(top), F8::splat(254.0), l);
+        h = F8::select(empty, l + one, h);
+    }
+    (l, h)
+}
+
+/// Least squares from `[lo, hi]`: every lane runs all rounds and keeps its best.
+#[inline(always)]
+fn refine<I: Isa, const SIX: bool>(c: &Channel, lo: F8, hi: F8) -> Choice {
+    let (mut l, mut h) = round_pair::<SIX>(lo, hi);
+    let (err, mut next_lo, mut next_hi) = I::pass::<SIX, true>(c, l, h);
+    let six = M8([if SIX { u32::MAX } else { 0 }; LANES]);
+    let mut best = Choice {
+        lo: l,
+        hi: h,
+        six,
+        err,
+    };
+    for _ in 0..ITERATIONS {
+        (l, h) = round_pair::<SIX>(next_lo, next_hi);
+        let (err, nl, nh) = I::pass::<SIX, true>(c, l, h);
+        (next_lo, next_hi) = (nl, nh);
+        best.take(
+            err.lt(best.err),
+            Choice {
+                lo: l,
+                hi: h,
+                six,
+                err,
+            },
+        );
+    }
+    best
+}
+
+/// The endpoints and mode for one channel of every lane.
+#[inline(always)]
+fn fit<I: Isa>(c: &Channel) -> Choice {
+    let (mut min, mut max) = (c.t[0], c.t[0]);
+    for &t in &c.t[1..] {
+        min = min.min(t);
+        max = max.max(t);
+    }
+    let mut best = refine::<I, false>(c, min, max);
+
+    // A narrow block of byte-valued targets is hit exactly by a palette stepping one code at a
+    // time, which least squares on the narrow range never proposes.
+    let narrow = (max - min)
+        .le(F8::splat(7.0))
+        .and(F8::splat(0.0).lt(best.err));
+    if narrow.any() {
+        let lo = min.clamp(0.0, 255.0).floor().min(F8::splat(248.0));
+        let hi = lo + F8::splat(7.0);
+        let (err, _, _) = I::pass::<false, false>(c, lo, hi);
+        let six = M8([0; LANES]);
+        best.take(narrow.and(err.lt(best.err)), Choice { lo, hi, six, err });
+    }
+
+    // The 6-value mode pays off when some texels sit near 0 or 255 and the rest cluster.
+    let gate = min
+        .lt(F8::splat(SIX_GATE))
+        .or(F8::splat(255.0 - SIX_GATE).lt(max));
+    if gate.any() {
+        let (mut imin, mut imax) = (F8::splat(f32::MAX), F8::splat(f32::MIN));
+        for &t in &c.t {
+            let inner = F8::splat(EDGE).le(t).and(t.le(F8::splat(255.0 - EDGE)));
+            imin = F8::select(inner, imin.min(t), imin);
+            imax = F8::select(inner, imax.max(t), imax);
+        }
+        let six = refine::<I, true>(c, imin, imax);
+        best.take(gate.and(imin.le(imax)).and(six.err.lt(best.err)), six);
+    }
+    best
+}
+
+/// The chosen fit's 16 codes and endpoints packed into one BC4 block per lane, as `bc4::pack_fit`.
+#[inline(always)]
+fn pack_body(c: &Channel, fit: &Choice) -> [[u8; 8]; LANES] {
+    let zero = F8::splat(0.0);
+    let steps = F8::select(fit.six, F8::splat(5.0), F8::splat(7.0));
+    let range = fit.hi - fit.lo;
+    let scale = zero.lt_select(range, steps / range, zero);
+    let step = range / steps;
+    let mut bits_lo = [0u32; LANES]; // index bits 0..32
+    let mut bits_hi = [0u32; LANES]; // index bits 32..48
+    // Most batches have no lane in the 6-value mode: skip its code arithmetic then.
+    let any_six = fit.six.any();
+    each_texel!(|i| {
+        let t = c.t[i];
+        let j = ((t - fit.lo) * scale).clamp(0.0, 7.0).min(steps).round();
+        // 8-value mode: palette position j (0 = lo) is code (8 − j) mod 8 with 0 and 1 swapped.
+        let code8 = j.to_u32().map(|j| {
+            let code = 8u32.wrapping_sub(j) & 7;
+            code ^ u32::from(code < 2)
+        });
+        let code = if any_six {
+            // 6-value mode: code 0 at j = 0, 1 at j = 5, else j + 1; the exact 0 (code 6) and 255
+            // (code 7) win only when strictly closer, as in `pass`.
+            let d = (fit.lo + step * j - t).max(t - fit.lo - step * j);
+            let top = F8::splat(255.0) - t;
+            let interp = F8::select(
+                j.le(zero),
+                zero,
+                F8::select(F8::splat(5.0).le(j), F8::splat(1.0), j + F8::splat(1.0)),
+            );
+            let code6 = F8::select(
+                t.lt(d).and(t.le(top)),
+                F8::splat(6.0),
+                F8::select(top.lt(d), F8::splat(7.0), interp),
+            )
+            .to_u32();
+            std::array::from_fn(|l| {
+                if fit.six.0[l] != 0 {
+                    code6[l]
+                } else {
+                    code8[l]
+                }
+            })
+        } else {
+            code8
+        };
+        let shift = 3 * i as u32;
+        for l in 0..LANES {
+            if shift < 32 {
+                bits_lo[l] |= code[l] << shift;
+            }
+            if shift + 3 > 32 {
+                bits_hi[l] |= if shift >= 32 {
+                    code[l] << (shift - 32)
+                } else {
+                    code[l] >> (32 - shift)
+                };
+            }
+        }
+    });
+    let (lo, hi) = (fit.lo.to_u32(), fit.hi.to_u32());
+    std::array::from_fn(|l| {
+        let (e0, e1) = if fit.six.0[l] != 0 {
+            (lo[l], hi[l])
+        } else {
+            (hi[l], lo[l])
+        };
+        let word = u64::from(e0)
+            | u64::from(e1) << 8
+            | u64::from(bits_lo[l]) << 16
+            | u64::from(bits_hi[l]) << 48;
+        word.to_le_bytes()
+    })
+}
+
+/// The two hot kernels, compiled once per instruction set. They are the only out-of-line calls in
+/// a batch: everything else inlines into the entry point, which carries the target feature, while
+/// these bodies (16 texels unrolled) are too big to copy into each of their call sites.
+trait Isa {
+    fn pass<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> (F8, F8, F8);
+    fn pack(c: &Channel, fit: &Choice) -> [[u8; 8]; LANES];
+}
+
+/// Baseline x86-64 (SSE2) or any other target.
+struct Portable;
+
+impl Isa for Portable {
+    #[inline(never)]
+    fn pass<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> (F8, F8, F8) {
+        pass_body::<SIX, FIT>(c, lo, hi)
+    }
+    #[inline(never)]
+    fn pack(c: &Channel, fit: &Choice) -> [[u8; 8]; LANES] {
+        pack_body(c, fit)
+    }
+}
+
+/// AVX2: only ever used from [`encode_level_avx2`], after the CPU was found to support it.
+#[cfg(target_arch = "x86_64")]
+struct Avx2;
+
+#[cfg(target_arch = "x86_64")]
+impl Isa for Avx2 {
+    #[inline(always)]
+    fn pass<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> (F8, F8, F8) {
+        #[target_feature(enable = "avx2")]
+        #[inline(never)]
+        unsafe fn pass_avx2<const SIX: bool, const FIT: bool>(
+            c: &Channel,
+            lo: F8,
+            hi: F8,
+        ) -> (F8, F8, F8) {
+            pass_body::<SIX, FIT>(c, lo, hi)
+        }
+        // SAFETY: `Avx2` is only instantiated by `encode_level_avx2`, which runs after AVX2 was
+        // detected on this CPU.
+        unsafe { pass_avx2::<SIX, FIT>(c, lo, hi) }
+    }
+    #[inline(always)]
+    fn pack(c: &Channel, fit: &Choice) -> [[u8; 8]; LANES] {
+        #[target_feature(enable = "avx2")]
+        #[inline(never)]
+        unsafe fn pack_avx2(c: &Channel, fit: &Choice) -> [[u8; 8]; LANES] {
+            pack_body(c, fit)
+        }
+        // SAFETY: as for `pass`.
+        unsafe { pack_avx2(c, fit) }
+    }
+}
+
+/// Eight blocks of unit normals (per texel, per lane) to eight BC5 blocks.
+#[inline(always)]
+fn encode_batch<I: Isa>(x: &[F8; 16], y: &[F8; 16], z: &[F8; 16]) -> [[u8; BLOCK_BYTES]; LANES] {
+    let mut inv_z2 = [F8::splat(0.0); 16];
+    for i in 0..16 {
+        inv_z2[i] = F8::splat(1.0) / (z[i] * z[i]).max(F8::splat(MIN_Z2));
+    }
+    let (cx, cy) = (Channel::new(x, &inv_z2), Channel::new(y, &inv_z2));
+    let (red, green) = (I::pack(&cx, &fit::<I>(&cx)), I::pack(&cy, &fit::<I>(&cy)));
+    std::array::from_fn(|l| {
+        let mut block = [0u8; BLOCK_BYTES];
+        block[..8].copy_from_slice(&red[l]);
+        block[8..].copy_from_slice(&green[l]);
+        block
+    })
+}
+
+/// Encodes a whole level, appending its blocks (row by row) to `out`. Batches run along block rows;
+/// a row's last batch repeats its last block in the unused lanes. Edge blocks clamp their reads.
+#[inline(always)]
+fn encode_level_with<I: Isa>(width: u32, height: u32, normals: &[Vec3], out: &mut Vec<u8>) {
+    let (w, h) = (width as usize, height as usize);
+    let (bw, bh) = (w.div_ceil(4), h.div_ceil(4));
+    let zero = [F8::splat(0.0); 16];
+    for by in 0..bh {
+        let rows: [&[Vec3]; 4] = std::array::from_fn(|r| {
+            let y = (4 * by + r).min(h - 1);
+            &normals[y * w..(y + 1) * w]
+        });
+        for bx0 in (0..bw).step_by(LANES) {
+            let (mut x, mut y, mut z) = (zero, zero, zero);
+            if 4 * (bx0 + LANES) <= w {
+                // All eight blocks inside the level: fixed-size row slices, no clamps or checks.
+                for (r, row) in rows.iter().enumerate() {
+                    let row: &[Vec3; 4 * LANES] = row[4 * bx0..4 * (bx0 + LANES)]
+                        .try_into()
+                        .expect("slice of 4 × LANES texels");
+                    for l in 0..LANES {
+                        for c in 0..4 {
+                            let (n, i) = (row[4 * l + c], 4 * r + c);
+                            (x[i].0[l], y[i].0[l], z[i].0[l]) = (n.x, n.y, n.z);
+                        }
+                    }
+                }
+            } else {
+                for l in 0..LANES {
+                    let bx = (bx0 + l).min(bw - 1);
+                    for (r, row) in rows.iter().enumerate() {
+                        for c in 0..4 {
+                            let n = row[(4 * bx + c).min(w - 1)];
+                            let i = 4 * r + c;
+                            (x[i].0[l], y[i].0[l], z[i].0[l]) = (n.x, n.y, n.z);
+                        }
+                    }
+                }
+            }
+            let blocks = encode_batch::<I>(&x, &y, &z);
+            let live = LANES.min(bw - bx0);
+            for block in &blocks[..live] {
+                out.extend_from_slice(block);
+            }
+        }
+    }
+}
+
+/// The same code compiled for AVX2 (8-wide registers).
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn encode_level_avx2(width: u32, height: u32, normals: &[Vec3], out: &mut Vec<u8>) {
+    encode_level_with::<Avx2>(width, height, normals, out)
+}
+
+/// Encodes a level whose size and texel count the caller has checked (`normals` is
+/// `width × height`, both ≥ 1), appending the blocks to `out`.
+pub(crate) fn encode_level(width: u32, height: u32, normals: &[Vec3], out: &mut Vec<u8>) {
+    encode_level_variant(width, height, normals, out, true)
+}
+
+/// [`encode_level`], optionally forced onto the portable build (to test it on AVX2 machines).
+fn encode_level_variant(width: u32, height: u32, normals: &[Vec3], out: &mut Vec<u8>, best: bool) {
+    debug_assert_eq!(normals.len(), width as usize * height as usize);
+    #[cfg(target_arch = "x86_64")]
+    if best && is_x86_feature_detected!("avx2") {
+        // SAFETY: AVX2 was just detected on this CPU.
+        return unsafe { encode_level_avx2(width, height, normals, out) };
+    }
+    let _ = best; // only x86-64 has a choice
+    encode_level_with::<Portable>(width, height, normals, out)
+}
+
+/// One block (texel `4·y + x`), through the same lanes as a level, so both agree bit for bit.
+pub(crate) fn encode_block(block: &[Vec3; 16]) -> [u8; BLOCK_BYTES] {
+    let mut out = Vec::with_capacity(BLOCK_BYTES);
+    encode_level(4, 4, block, &mut out);
+    let mut b = [0u8; BLOCK_BYTES];
+    b.copy_from_slice(&out);
+    b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::texture::builtin;
+
+    #[test]
+    fn portable_and_avx2_builds_agree_bit_for_bit() {
+        let map = builtin("high-frequency", 72).unwrap();
+        let (mut best, mut portable) = (Vec::new(), Vec::new());
+        encode_level_variant(72, 72, &map.texels, &mut best, true);
+        encode_level_variant(72, 72, &map.texels, &mut portable, false);
+        assert_eq!(best, portable);
+    }
+}
