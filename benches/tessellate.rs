@@ -1,5 +1,14 @@
-//! Tessellation speed, side by side: the table-driven tessellator against the two textbook ways of
-//! evaluating a patch per vertex. Run with `cargo bench --bench tessellate`; prints markdown tables.
+//! Tessellation speed, side by side: the table-driven tessellator against its previous version (a
+//! frozen copy in `tessellate/baseline.rs`, whose meshes it must reproduce bit for bit), the
+//! write-only floor, and the two textbook ways of evaluating a patch per vertex. Run with
+//! `cargo bench --bench tessellate`; prints markdown tables.
+//!
+//! Timings interleave the contenders: each round runs every one once, and a table cell is the
+//! median over the rounds with the spread (fastest–slowest round) beside it, so noise from other
+//! processes hits all of them alike; compare the ratios.
+//!
+//! `cargo bench --bench tessellate -- profile new|old N CALLS [THREADS]` runs only one tessellator,
+//! for `perf record` or `valgrind --tool=callgrind` on the bench binary.
 //!
 //! All three produce the same mesh (position, normal, tangent, texcoord, indices); only the
 //! evaluation strategy differs:
@@ -9,6 +18,9 @@
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
+
+#[path = "tessellate/baseline.rs"]
+mod baseline;
 
 use glam::DVec3;
 use tessera::geometry::{
@@ -124,15 +136,13 @@ fn per_vertex_de_casteljau(patches: &[BezierPatch], segments: u32) -> Mesh {
     })
 }
 
-/// The floor under any tessellator: allocating and writing a mesh of the same size with trivial
-/// contents, so that the table shows how much of the time is the memory traffic itself.
-fn write_only(patches: &[BezierPatch], segments: u32) -> Mesh {
+/// The floor under any tessellator: writing a mesh of the same size with trivial contents into
+/// reused memory, so that the table shows how much of the time is the memory traffic itself.
+fn write_only_into(patches: &[BezierPatch], segments: u32, mesh: &mut Mesh) {
     let vertices = patches.len() * Mesh::vertices_per_patch(segments);
     let indices = patches.len() * Mesh::indices_per_patch(segments);
-    let mut mesh = Mesh {
-        vertices: Vec::with_capacity(vertices),
-        indices: Vec::with_capacity(indices),
-    };
+    mesh.vertices.clear();
+    mesh.indices.clear();
     mesh.vertices.extend((0..vertices).map(|k| Vertex {
         position: [k as f32, 0.0, 1.0],
         normal: [0.0, 0.0, 1.0],
@@ -140,31 +150,97 @@ fn write_only(patches: &[BezierPatch], segments: u32) -> Mesh {
         texcoord: [0.5, k as f32],
     }));
     mesh.indices.extend(0..indices as u32);
-    mesh
 }
 
-/// Median wall time of `runs` calls (after one warm-up call).
-fn median(runs: usize, mut f: impl FnMut() -> Mesh) -> Duration {
-    black_box(f());
-    let mut times: Vec<Duration> = (0..runs)
-        .map(|_| {
+/// Runs every contender once per round, in turn, for `rounds` rounds (after one warm-up call each);
+/// returns each one's round times, sorted.
+fn interleaved(rounds: usize, contenders: &mut [&mut dyn FnMut() -> Mesh]) -> Vec<Vec<Duration>> {
+    for f in contenders.iter_mut() {
+        black_box(f());
+    }
+    let mut times = vec![Vec::with_capacity(rounds); contenders.len()];
+    for _ in 0..rounds {
+        for (f, t) in contenders.iter_mut().zip(&mut times) {
             let start = Instant::now();
             let mesh = f();
-            let elapsed = start.elapsed();
+            t.push(start.elapsed());
             black_box(mesh);
-            elapsed
-        })
-        .collect();
-    times.sort();
-    times[runs / 2]
+        }
+    }
+    for t in &mut times {
+        t.sort();
+    }
+    times
 }
 
 fn ns_per_vertex(time: Duration, vertices: usize) -> f64 {
     time.as_nanos() as f64 / vertices as f64
 }
 
-fn main() {
+/// `median (fastest–slowest)` in ns per vertex.
+fn cell(times: &[Duration], vertices: usize) -> String {
+    let ns = |d: Duration| ns_per_vertex(d, vertices);
+    format!(
+        "{:.2} ({:.2}–{:.2})",
+        ns(times[times.len() / 2]),
+        ns(times[0]),
+        ns(times[times.len() - 1])
+    )
+}
+
+fn median_of(times: &[Duration]) -> Duration {
+    times[times.len() / 2]
+}
+
+/// Bitwise equality of two meshes (`PartialEq` on floats would let `-0.0 == 0.0` and fail on NaN).
+fn identical(a: &Mesh, b: &Mesh) -> bool {
+    let bits = |m: &Mesh| -> Vec<u32> { bytemuck::cast_slice(&m.vertices).to_vec() };
+    a.indices == b.indices && bits(a) == bits(b)
+}
+
+/// `profile new|old N CALLS [THREADS]`: one tessellator only, reusing one mesh, for a profiler.
+fn profile(args: &[String]) {
+    let which = args.first().map(String::as_str).unwrap_or("new");
+    let n: u32 = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(64);
+    let calls: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(100);
+    let threads: usize = args.get(3).and_then(|a| a.parse().ok()).unwrap_or(1);
     let patches = teapot();
+    let mut mesh = Mesh::default();
+    let start = Instant::now();
+    for _ in 0..calls {
+        match which {
+            "old" => baseline::tessellate_into(black_box(&patches), n, threads, &mut mesh),
+            _ => tessellate_into(black_box(&patches), n, threads, &mut mesh),
+        }
+        black_box(&mesh);
+    }
+    let vertices = calls * mesh.vertices.len();
+    println!(
+        "{which} N = {n}, {calls} calls, {threads} thread(s): {:.3} ns/vertex",
+        ns_per_vertex(start.elapsed(), vertices)
+    );
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    if let Some(at) = args.iter().position(|a| a == "profile") {
+        return profile(&args[at + 1..]);
+    }
+    let patches = teapot();
+
+    // The previous tessellator must produce the same bits, serial and parallel, at every N shape
+    // (block-aligned rows, a partial last block, N = 1).
+    let many: Vec<BezierPatch> = (0..64).flat_map(|_| patches.iter().cloned()).collect();
+    for n in [1, 2, 7, 8, 9, 15, 16, 17, 31, 32, 63, 64] {
+        assert!(
+            identical(&tessellate(&patches, n), &baseline::tessellate(&patches, n)),
+            "N = {n}: the mesh differs from the previous tessellator's"
+        );
+    }
+    assert!(identical(
+        &tessellate_parallel(&many, 16, 2),
+        &baseline::tessellate(&many, 16)
+    ));
 
     // The baselines must produce the same mesh, else the comparison would be meaningless.
     for n in [8, 17] {
@@ -186,70 +262,130 @@ fn main() {
             assert!(worst < 1e-4, "{name} differs from tessellate by {worst}");
         }
     }
+    println!("Meshes bit-identical to the previous tessellator at N = 1..64 (serial and 2 threads).\n");
 
     println!(
-        "Teapot (32 bicubic patches), one thread, median ns per vertex (everything written):\n"
+        "Teapot (32 bicubic patches), one thread, ns per vertex (everything written), median \
+         (fastest–slowest) of interleaved rounds; the output mesh is reused (`tessellate_into`):\n"
     );
     println!(
-        "| N | vertices | tessellate | naive Bernstein | de Casteljau | naive / tessellate \
-         | de Casteljau / tessellate | write-only floor |"
+        "| N | vertices | tessellate | previous | previous / now | write-only floor \
+         | now / floor | naive Bernstein | de Casteljau |"
     );
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|");
-    for (n, fast_runs, slow_runs) in [(8u32, 2001, 51), (32, 201, 11), (64, 101, 7)] {
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for (n, rounds, slow_runs) in [(8u32, 2001, 51), (32, 201, 11), (64, 101, 7)] {
         let p = black_box(&patches);
         let vertices = patches.len() * Mesh::vertices_per_patch(n);
-        let fast = ns_per_vertex(median(fast_runs, || tessellate(p, black_box(n))), vertices);
-        let naive = ns_per_vertex(
-            median(slow_runs, || naive_bernstein(p, black_box(n))),
-            vertices,
+        let (mut now, mut before, mut floor) = (Mesh::default(), Mesh::default(), Mesh::default());
+        let times = interleaved(
+            rounds,
+            &mut [
+                &mut || {
+                    tessellate_into(p, black_box(n), 1, &mut now);
+                    Mesh::default()
+                },
+                &mut || {
+                    baseline::tessellate_into(p, black_box(n), 1, &mut before);
+                    Mesh::default()
+                },
+                &mut || {
+                    write_only_into(p, black_box(n), &mut floor);
+                    Mesh::default()
+                },
+            ],
         );
-        let casteljau = ns_per_vertex(
-            median(slow_runs, || per_vertex_de_casteljau(p, black_box(n))),
-            vertices,
+        let slow = interleaved(
+            slow_runs,
+            &mut [
+                &mut || naive_bernstein(p, black_box(n)),
+                &mut || per_vertex_de_casteljau(p, black_box(n)),
+            ],
         );
-        let floor = ns_per_vertex(median(fast_runs, || write_only(p, black_box(n))), vertices);
+        let ratio = |a: &[Duration], b: &[Duration]| {
+            median_of(a).as_secs_f64() / median_of(b).as_secs_f64()
+        };
         println!(
-            "| {n} | {vertices} | {fast:.2} | {naive:.1} | {casteljau:.1} | {:.1}× | {:.1}× | {floor:.2} |",
-            naive / fast,
-            casteljau / fast
+            "| {n} | {vertices} | {} | {} | {:.2}× | {} | {:.2}× | {:.1} | {:.1} |",
+            cell(&times[0], vertices),
+            cell(&times[1], vertices),
+            ratio(&times[1], &times[0]),
+            cell(&times[2], vertices),
+            ratio(&times[0], &times[2]),
+            ns_per_vertex(median_of(&slow[0]), vertices),
+            ns_per_vertex(median_of(&slow[1]), vertices),
         );
     }
 
-    let many: Vec<BezierPatch> = (0..64).flat_map(|_| patches.iter().cloned()).collect();
     let n = 32;
     let vertices = many.len() * Mesh::vertices_per_patch(n);
     println!(
-        "\nTeapot × 64 ({} patches) at N = {n}, {vertices} vertices, `tessellate_parallel`:\n",
+        "\nTeapot × 64 ({} patches) at N = {n}, {vertices} vertices, `tessellate_parallel`, ms, median \
+         (fastest–slowest) of 11 interleaved rounds:\n",
         many.len()
     );
-    println!("| threads | output memory | ms | ns/vertex | speed-up vs 1 thread |");
-    println!("|---:|---|---:|---:|---:|");
-    let mut one = 0.0;
-    let mut reused = Mesh::default();
-    for (threads, fresh) in [(1, true), (2, true), (1, false), (2, false)] {
-        let t = median(11, || {
-            if fresh {
-                tessellate_parallel(black_box(&many), n, threads)
-            } else {
-                // Reuse one mesh's memory; hand back an empty mesh so nothing is freed in the loop.
-                tessellate_into(black_box(&many), n, threads, &mut reused);
-                black_box(&reused);
+    println!("| output memory | 1 thread | 2 threads | speed-up | previous, 1 thread | previous, 2 threads | previous speed-up |");
+    println!("|---|---:|---:|---:|---:|---:|---:|");
+    let m = black_box(&many);
+    let ms = |t: &[Duration]| {
+        format!(
+            "{:.2} ({:.2}–{:.2})",
+            median_of(t).as_secs_f64() * 1e3,
+            t[0].as_secs_f64() * 1e3,
+            t[t.len() - 1].as_secs_f64() * 1e3
+        )
+    };
+    let fresh = interleaved(
+        11,
+        &mut [
+            &mut || tessellate_parallel(m, n, 1),
+            &mut || tessellate_parallel(m, n, 2),
+            &mut || {
+                let mut mesh = Mesh::default();
+                baseline::tessellate_into(m, n, 1, &mut mesh);
+                mesh
+            },
+            &mut || {
+                let mut mesh = Mesh::default();
+                baseline::tessellate_into(m, n, 2, &mut mesh);
+                mesh
+            },
+        ],
+    );
+    let mut reused: [Mesh; 4] = Default::default();
+    let [r0, r1, r2, r3] = &mut reused;
+    let kept = interleaved(
+        11,
+        &mut [
+            &mut || {
+                tessellate_into(m, n, 1, r0);
                 Mesh::default()
-            }
-        });
-        let ms = t.as_secs_f64() * 1e3;
-        if threads == 1 {
-            one = ms;
-        }
-        let memory = if fresh {
-            "fresh `Vec`s"
-        } else {
-            "reused (`tessellate_into`)"
+            },
+            &mut || {
+                tessellate_into(m, n, 2, r1);
+                Mesh::default()
+            },
+            &mut || {
+                baseline::tessellate_into(m, n, 1, r2);
+                Mesh::default()
+            },
+            &mut || {
+                baseline::tessellate_into(m, n, 2, r3);
+                Mesh::default()
+            },
+        ],
+    );
+    for (memory, t) in [("fresh `Vec`s", &fresh), ("reused (`tessellate_into`)", &kept)] {
+        let speedup = |one: &[Duration], two: &[Duration]| {
+            median_of(one).as_secs_f64() / median_of(two).as_secs_f64()
         };
         println!(
-            "| {threads} | {memory} | {ms:.2} | {:.2} | {:.2}× |",
-            ns_per_vertex(t, vertices),
-            one / ms
+            "| {memory} | {} | {} | {:.2}× | {} | {} | {:.2}× |",
+            ms(&t[0]),
+            ms(&t[1]),
+            speedup(&t[0], &t[1]),
+            ms(&t[2]),
+            ms(&t[3]),
+            speedup(&t[2], &t[3]),
         );
     }
 }

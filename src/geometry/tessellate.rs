@@ -80,6 +80,49 @@ const FALLBACK_NORMAL: f32 = 1e-5;
 /// Same for the tangent's length `|Pu|` at unit size (a fraction of `size`).
 const FALLBACK_TANGENT: f32 = 1e-5;
 
+/// A patch's degrees in `u` and `v`, either fixed at compile time or read at run time. The row
+/// contraction is generic over it: with [`Bicubic`] (the teapot's, and the common case) its loops
+/// over control points have constant trip counts and unroll, their bounds checks vanish, and the
+/// `f64` accumulators stay in registers instead of on the stack. Both kinds run the same
+/// operations in the same order, so they produce the same bits.
+trait Degrees: Copy {
+    fn u(self) -> usize;
+    fn v(self) -> usize;
+}
+
+/// Degree 3 in both directions.
+#[derive(Clone, Copy)]
+struct Bicubic;
+
+impl Degrees for Bicubic {
+    #[inline(always)]
+    fn u(self) -> usize {
+        3
+    }
+    #[inline(always)]
+    fn v(self) -> usize {
+        3
+    }
+}
+
+/// Any degrees, read from the patch.
+#[derive(Clone, Copy)]
+struct AnyDegrees {
+    u: usize,
+    v: usize,
+}
+
+impl Degrees for AnyDegrees {
+    #[inline(always)]
+    fn u(self) -> usize {
+        self.u
+    }
+    #[inline(always)]
+    fn v(self) -> usize {
+        self.v
+    }
+}
+
 /// Bernstein polynomials of one degree sampled at `t_k = k / N`, `k = 0..=N`.
 struct SampledBasis {
     degree: usize,
@@ -239,6 +282,9 @@ struct Block {
 /// Position, partials, normal and tangent for block `b` of the current row: everything per vertex.
 #[inline(always)]
 fn block<const AVX2: bool>(s: &Scratch, bu: &SampledBasis, b: usize, floors: (f32, f32)) -> Block {
+    // The degree comes from the table, at run time even where the caller knows it: with a constant
+    // trip count LLVM unrolls these loops and then vectorises the unrolled sums badly (scalar FMAs
+    // on single lanes), while the rolled loops run one 8-lane FMA per step.
     let d = bu.degree;
     let weights = &bu.blocks[b * (d + 1)..(b + 1) * (d + 1)];
     let lowered = &bu.lowered_blocks[b * d..(b + 1) * d];
@@ -281,10 +327,42 @@ fn block<const AVX2: bool>(s: &Scratch, bu: &SampledBasis, b: usize, floors: (f3
     }
 }
 
+/// Recomputes the lanes in `fix` (bit `l` for lane `l`) of block `b` on row `v` exactly in `f64`,
+/// position included, so that all copies of a degenerate point round to the same `f32` (the `f32`
+/// sum `Σ B_c q` is `q` only to an ulp).
+#[cold]
+#[inline(never)]
+fn fix_degenerate(
+    mut blk: Block,
+    mut fix: u32,
+    patch: &BezierPatch,
+    b: usize,
+    v: f64,
+    segments: usize,
+) -> Block {
+    while fix != 0 {
+        let l = fix.trailing_zeros() as usize;
+        fix &= fix - 1;
+        let u = (b * LANES + l) as f64 / segments as f64;
+        let f = patch.frame(u, v);
+        let lanes = [
+            (&mut blk.p, patch.position(u, v)),
+            (&mut blk.n, f.n),
+            (&mut blk.t, f.t),
+        ];
+        for (target, value) in lanes {
+            (target[0][l], target[1][l], target[2][l]) =
+                (value.x as f32, value.y as f32, value.z as f32);
+        }
+    }
+    blk
+}
+
 /// Tessellates one patch into its `(N + 1)²` vertices and `6 N²` indices; `base` is the index of its
 /// first vertex in the whole mesh.
 #[inline(always)]
-fn tessellate_patch<const AVX2: bool>(
+fn tessellate_patch<const AVX2: bool, D: Degrees>(
+    degrees: D,
     patch: &BezierPatch,
     tables: &Tables,
     s: &mut Scratch,
@@ -294,13 +372,15 @@ fn tessellate_patch<const AVX2: bool>(
 ) {
     let segments = tables.segments;
     let samples = segments + 1;
-    let (m, n) = (patch.degree_u, patch.degree_v);
+    let (m, n) = (degrees.u(), degrees.v());
+    debug_assert_eq!((m, n), (patch.degree_u, patch.degree_v));
     let cols = m + 1;
     assert_eq!(
         patch.points.len(),
         cols * (n + 1),
         "BezierPatch with inconsistent fields (use BezierPatch::new)"
     );
+    let points = &patch.points[..cols * (n + 1)];
     let bu = tables.basis(m);
     let bv = tables.basis(n);
 
@@ -317,9 +397,9 @@ fn tessellate_patch<const AVX2: bool>(
 
     // The control net of ∂P/∂v (at unit size), once per patch: n (P[r+1][c] − P[r][c]).
     s.dv_net.clear();
-    s.dv_net.extend(
-        (0..n * cols).map(|i| (patch.points[i + cols] - patch.points[i]) * (n as f64 * unit)),
-    );
+    s.dv_net
+        .extend((0..n * cols).map(|i| (points[i + cols] - points[i]) * (n as f64 * unit)));
+    let dv_net = &s.dv_net[..n * cols];
     let to_f32 = |p: DVec3| p.as_vec3().to_array();
 
     for (j, row) in vertices.chunks_exact_mut(samples).enumerate() {
@@ -332,12 +412,12 @@ fn tessellate_patch<const AVX2: bool>(
             // Summed from zero in row order, so at v = 0 and v = 1 (weights exactly 1 and 0) the
             // curve's control points are the net's rows bit for bit.
             let mut q = DVec3::ZERO;
-            for (r, &w) in wv.iter().enumerate() {
-                q += patch.points[r * cols + c] * w;
+            for r in 0..n + 1 {
+                q += points[r * cols + c] * wv[r];
             }
             let mut qv = DVec3::ZERO;
-            for (r, &w) in wv1.iter().enumerate() {
-                qv += s.dv_net[r * cols + c] * w;
+            for r in 0..n {
+                qv += dv_net[r * cols + c] * wv1[r];
             }
             s.q64.push(q);
             s.qv64.push(qv);
@@ -374,24 +454,12 @@ fn tessellate_patch<const AVX2: bool>(
                 }
             }
             // The rare remaining degenerate samples (a collapsed column's end, a doubly degenerate
-            // corner): recompute exactly in f64, position included, so that all copies of a
-            // degenerate point round to the same f32 (the f32 sum Σ B_c q is q only to an ulp).
+            // corner) are recomputed exactly.
             let live = (1u32 << out.len()) - 1;
-            let mut fix = blk.degenerate & live;
-            while fix != 0 {
-                let l = fix.trailing_zeros() as usize;
-                fix &= fix - 1;
-                let u = (b * LANES + l) as f64 / segments as f64;
-                let f = patch.frame(u, v);
-                let lanes = [
-                    (&mut blk.p, patch.position(u, v)),
-                    (&mut blk.n, f.n),
-                    (&mut blk.t, f.t),
-                ];
-                for (target, value) in lanes {
-                    (target[0][l], target[1][l], target[2][l]) =
-                        (value.x as f32, value.y as f32, value.z as f32);
-                }
+            if blk.degenerate & live != 0 {
+                // Out of line and by value, so the common block never leaves registers.
+                let fix = blk.degenerate & live;
+                blk = fix_degenerate(blk, fix, patch, b, v, segments);
             }
             // Interleave the lanes into the vertex layout. A full block is written through a
             // fixed-size array: with constant lane indices the compiler can turn the transpose
@@ -452,7 +520,13 @@ fn tessellate_range_with<const AVX2: bool>(
         .zip(indices.chunks_exact_mut(per_i));
     for (i, (patch, (v, ix))) in patches.iter().zip(chunks).enumerate() {
         let base = first_vertex + (i * per_v) as u32;
-        tessellate_patch::<AVX2>(patch, tables, &mut scratch, base, v, ix);
+        match (patch.degree_u, patch.degree_v) {
+            (3, 3) => tessellate_patch::<AVX2, _>(Bicubic, patch, tables, &mut scratch, base, v, ix),
+            (u, v_deg) => {
+                let degrees = AnyDegrees { u, v: v_deg };
+                tessellate_patch::<AVX2, _>(degrees, patch, tables, &mut scratch, base, v, ix)
+            }
+        }
     }
 }
 
