@@ -521,7 +521,9 @@ fn tessellate_range_with<const AVX2: bool>(
     for (i, (patch, (v, ix))) in patches.iter().zip(chunks).enumerate() {
         let base = first_vertex + (i * per_v) as u32;
         match (patch.degree_u, patch.degree_v) {
-            (3, 3) => tessellate_patch::<AVX2, _>(Bicubic, patch, tables, &mut scratch, base, v, ix),
+            (3, 3) => {
+                tessellate_patch::<AVX2, _>(Bicubic, patch, tables, &mut scratch, base, v, ix)
+            }
             (u, v_deg) => {
                 let degrees = AnyDegrees { u, v: v_deg };
                 tessellate_patch::<AVX2, _>(degrees, patch, tables, &mut scratch, base, v, ix)
@@ -724,10 +726,17 @@ fn tessellate_with(
         }
     } else {
         std::thread::scope(|scope| {
-            for (g, (group, (v, i))) in work.enumerate() {
+            // The calling thread takes the first group itself rather than waiting idle: one
+            // spawn fewer, and with two threads half the start-up latency.
+            let mut work = work.enumerate();
+            let own = work.next();
+            for (g, (group, (v, i))) in work {
                 let tables = &tables;
                 let first = first_vertex(g);
                 scope.spawn(move || tessellate_range(group, tables, first, v, i, variant));
+            }
+            if let Some((g, (group, (v, i)))) = own {
+                tessellate_range(group, &tables, first_vertex(g), v, i, variant);
             }
         });
     }
@@ -767,6 +776,43 @@ mod tests {
                     .map(|(x, y)| (x - y).abs())
                     .fold(0.0, f32::max);
                 assert!(worst < 2e-6, "N={segments}: {a:?} vs {b:?}");
+            }
+        }
+    }
+
+    /// One patch through `tessellate_patch` with the given degree handling: vertex bits, indices.
+    fn one_patch<D: Degrees>(
+        degrees: D,
+        patch: &BezierPatch,
+        segments: usize,
+    ) -> (Vec<u32>, Vec<u32>) {
+        let tables = Tables::new(std::slice::from_ref(patch), segments);
+        let n = segments as u32;
+        let mut v = vec![MaybeUninit::<Vertex>::uninit(); Mesh::vertices_per_patch(n)];
+        let mut i = vec![MaybeUninit::<u32>::uninit(); Mesh::indices_per_patch(n)];
+        let mut scratch = Scratch::default();
+        tessellate_patch::<false, D>(degrees, patch, &tables, &mut scratch, 7, &mut v, &mut i);
+        // SAFETY: `tessellate_patch` writes every element of both slices (see `tessellate_with`).
+        let (v, i): (Vec<Vertex>, Vec<u32>) = unsafe {
+            (
+                v.into_iter().map(|x| x.assume_init()).collect(),
+                i.into_iter().map(|x| x.assume_init()).collect(),
+            )
+        };
+        (bytemuck::cast_slice(&v).to_vec(), i)
+    }
+
+    #[test]
+    fn bicubic_specialisation_matches_the_generic_path_bit_for_bit() {
+        // The unrolled row contraction must be an optimisation only: same operations, same order.
+        for patch in teapot().iter().step_by(3) {
+            for segments in [1, 7, 8, 9, 16] {
+                let generic = one_patch(AnyDegrees { u: 3, v: 3 }, patch, segments);
+                assert_eq!(
+                    one_patch(Bicubic, patch, segments),
+                    generic,
+                    "N = {segments}"
+                );
             }
         }
     }
