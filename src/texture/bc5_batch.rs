@@ -200,6 +200,16 @@ fn fit<I: Isa>(c: &Channel) -> Choice {
     }
     let mut best = refine::<I, false>(c, min, max);
 
+    // Blocks whose extremes sit on the endpoints can do no better than rounding those extremes to
+    // whole codes (what plain 8-bit storage does). A palette widened by a fifth of the range on
+    // each side puts them on interpolants 1 and 6 instead, where integer endpoints land within a
+    // fraction of a code: it wins on hard edges, whose channels hold two values far apart.
+    let spread = (max - min) * F8::splat(0.2);
+    let (lo, hi) = round_pair::<false>(min - spread, max + spread);
+    let (err, _, _) = I::pass::<false, false>(c, lo, hi);
+    let six = M8([0; LANES]);
+    best.take(err.lt(best.err), Choice { lo, hi, six, err });
+
     // A narrow block of byte-valued targets is hit exactly by a palette stepping one code at a
     // time, which least squares on the narrow range never proposes.
     let narrow = (max - min)
@@ -240,7 +250,7 @@ fn pack_body(c: &Channel, fit: &Choice) -> [[u8; 8]; LANES] {
     let step = range / steps;
     let mut bits_lo = [0u32; LANES]; // index bits 0..32
     let mut bits_hi = [0u32; LANES]; // index bits 32..48
-    // Most batches have no lane in the 6-value mode: skip its code arithmetic then.
+                                     // Most batches have no lane in the 6-value mode: skip its code arithmetic then.
     let any_six = fit.six.any();
     each_texel!(|i| {
         let t = c.t[i];
