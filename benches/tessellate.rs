@@ -262,7 +262,9 @@ fn main() {
             assert!(worst < 1e-4, "{name} differs from tessellate by {worst}");
         }
     }
-    println!("Meshes bit-identical to the previous tessellator at N = 1..64 (serial and 2 threads).\n");
+    println!(
+        "Meshes bit-identical to the previous tessellator at N = 1..64 (serial and 2 threads).\n"
+    );
 
     println!(
         "Teapot (32 bicubic patches), one thread, ns per vertex (everything written), median \
@@ -296,10 +298,9 @@ fn main() {
         );
         let slow = interleaved(
             slow_runs,
-            &mut [
-                &mut || naive_bernstein(p, black_box(n)),
-                &mut || per_vertex_de_casteljau(p, black_box(n)),
-            ],
+            &mut [&mut || naive_bernstein(p, black_box(n)), &mut || {
+                per_vertex_de_casteljau(p, black_box(n))
+            }],
         );
         let ratio = |a: &[Duration], b: &[Duration]| {
             median_of(a).as_secs_f64() / median_of(b).as_secs_f64()
@@ -374,7 +375,10 @@ fn main() {
             },
         ],
     );
-    for (memory, t) in [("fresh `Vec`s", &fresh), ("reused (`tessellate_into`)", &kept)] {
+    for (memory, t) in [
+        ("fresh `Vec`s", &fresh),
+        ("reused (`tessellate_into`)", &kept),
+    ] {
         let speedup = |one: &[Duration], two: &[Duration]| {
             median_of(one).as_secs_f64() / median_of(two).as_secs_f64()
         };

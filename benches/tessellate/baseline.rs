@@ -606,4 +606,3 @@ fn tessellate_with(
         indices.set_len(total_i);
     }
 }
-

@@ -5,6 +5,10 @@
 //! (`if a < b { x } else { y }`), never as `f32::min`/`clamp`/`round`, whose NaN and saturation
 //! rules would keep the loops scalar.
 
+// Lane loops index their inputs and output by the same lane on purpose: the plain index form is
+// what LLVM reliably turns into one SIMD instruction.
+#![allow(clippy::needless_range_loop)]
+
 use std::ops::{Add, Div, Mul, Sub};
 
 /// Lanes per batch: 8 × f32 is one AVX register.
@@ -37,7 +41,11 @@ impl F8 {
     pub fn lt_select(self, other: F8, a: F8, b: F8) -> F8 {
         let mut r = [0.0; LANES];
         for l in 0..LANES {
-            r[l] = if self.0[l] < other.0[l] { a.0[l] } else { b.0[l] };
+            r[l] = if self.0[l] < other.0[l] {
+                a.0[l]
+            } else {
+                b.0[l]
+            };
         }
         F8(r)
     }
@@ -222,7 +230,19 @@ mod tests {
 
     #[test]
     fn clamp_sends_nan_to_the_low_bound() {
-        let v = F8([f32::NAN, -1.0, 300.0, 7.0, 0.0, 255.0, f32::INFINITY, f32::NEG_INFINITY]);
-        assert_eq!(v.clamp(0.0, 255.0).0, [0.0, 0.0, 255.0, 7.0, 0.0, 255.0, 255.0, 0.0]);
+        let v = F8([
+            f32::NAN,
+            -1.0,
+            300.0,
+            7.0,
+            0.0,
+            255.0,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        ]);
+        assert_eq!(
+            v.clamp(0.0, 255.0).0,
+            [0.0, 0.0, 255.0, 7.0, 0.0, 255.0, 255.0, 0.0]
+        );
     }
 }

@@ -162,7 +162,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 Box::new(|| {
                     let mut out = vec![
                         0u8;
-                        texpresso::Format::Bc5.compressed_size(size as usize, size as usize)
+                        texpresso::Format::Bc5
+                            .compressed_size(size as usize, size as usize)
                     ];
                     texpresso::Format::Bc5.compress(
                         &rgba,
