@@ -80,6 +80,49 @@ const FALLBACK_NORMAL: f32 = 1e-5;
 /// Same for the tangent's length `|Pu|` at unit size (a fraction of `size`).
 const FALLBACK_TANGENT: f32 = 1e-5;
 
+/// A patch's degrees in `u` and `v`, either fixed at compile time or read at run time. The row
+/// contraction is generic over it: with [`Bicubic`] (the teapot's, and the common case) its loops
+/// over control points have constant trip counts and unroll, their bounds checks vanish, and the
+/// `f64` accumulators stay in registers instead of on the stack. Both kinds run the same
+/// operations in the same order, so they produce the same bits.
+trait Degrees: Copy {
+    fn u(self) -> usize;
+    fn v(self) -> usize;
+}
+
+/// Degree 3 in both directions.
+#[derive(Clone, Copy)]
+struct Bicubic;
+
+impl Degrees for Bicubic {
+    #[inline(always)]
+    fn u(self) -> usize {
+        3
+    }
+    #[inline(always)]
+    fn v(self) -> usize {
+        3
+    }
+}
+
+/// Any degrees, read from the patch.
+#[derive(Clone, Copy)]
+struct AnyDegrees {
+    u: usize,
+    v: usize,
+}
+
+impl Degrees for AnyDegrees {
+    #[inline(always)]
+    fn u(self) -> usize {
+        self.u
+    }
+    #[inline(always)]
+    fn v(self) -> usize {
+        self.v
+    }
+}
+
 /// Bernstein polynomials of one degree sampled at `t_k = k / N`, `k = 0..=N`.
 struct SampledBasis {
     degree: usize,
@@ -239,6 +282,9 @@ struct Block {
 /// Position, partials, normal and tangent for block `b` of the current row: everything per vertex.
 #[inline(always)]
 fn block<const AVX2: bool>(s: &Scratch, bu: &SampledBasis, b: usize, floors: (f32, f32)) -> Block {
+    // The degree comes from the table, at run time even where the caller knows it: with a constant
+    // trip count LLVM unrolls these loops and then vectorises the unrolled sums badly (scalar FMAs
+    // on single lanes), while the rolled loops run one 8-lane FMA per step.
     let d = bu.degree;
     let weights = &bu.blocks[b * (d + 1)..(b + 1) * (d + 1)];
     let lowered = &bu.lowered_blocks[b * d..(b + 1) * d];
@@ -281,10 +327,42 @@ fn block<const AVX2: bool>(s: &Scratch, bu: &SampledBasis, b: usize, floors: (f3
     }
 }
 
+/// Recomputes the lanes in `fix` (bit `l` for lane `l`) of block `b` on row `v` exactly in `f64`,
+/// position included, so that all copies of a degenerate point round to the same `f32` (the `f32`
+/// sum `Σ B_c q` is `q` only to an ulp).
+#[cold]
+#[inline(never)]
+fn fix_degenerate(
+    mut blk: Block,
+    mut fix: u32,
+    patch: &BezierPatch,
+    b: usize,
+    v: f64,
+    segments: usize,
+) -> Block {
+    while fix != 0 {
+        let l = fix.trailing_zeros() as usize;
+        fix &= fix - 1;
+        let u = (b * LANES + l) as f64 / segments as f64;
+        let f = patch.frame(u, v);
+        let lanes = [
+            (&mut blk.p, patch.position(u, v)),
+            (&mut blk.n, f.n),
+            (&mut blk.t, f.t),
+        ];
+        for (target, value) in lanes {
+            (target[0][l], target[1][l], target[2][l]) =
+                (value.x as f32, value.y as f32, value.z as f32);
+        }
+    }
+    blk
+}
+
 /// Tessellates one patch into its `(N + 1)²` vertices and `6 N²` indices; `base` is the index of its
 /// first vertex in the whole mesh.
 #[inline(always)]
-fn tessellate_patch<const AVX2: bool>(
+fn tessellate_patch<const AVX2: bool, D: Degrees>(
+    degrees: D,
     patch: &BezierPatch,
     tables: &Tables,
     s: &mut Scratch,
@@ -294,13 +372,15 @@ fn tessellate_patch<const AVX2: bool>(
 ) {
     let segments = tables.segments;
     let samples = segments + 1;
-    let (m, n) = (patch.degree_u, patch.degree_v);
+    let (m, n) = (degrees.u(), degrees.v());
+    debug_assert_eq!((m, n), (patch.degree_u, patch.degree_v));
     let cols = m + 1;
     assert_eq!(
         patch.points.len(),
         cols * (n + 1),
         "BezierPatch with inconsistent fields (use BezierPatch::new)"
     );
+    let points = &patch.points[..cols * (n + 1)];
     let bu = tables.basis(m);
     let bv = tables.basis(n);
 
@@ -317,9 +397,9 @@ fn tessellate_patch<const AVX2: bool>(
 
     // The control net of ∂P/∂v (at unit size), once per patch: n (P[r+1][c] − P[r][c]).
     s.dv_net.clear();
-    s.dv_net.extend(
-        (0..n * cols).map(|i| (patch.points[i + cols] - patch.points[i]) * (n as f64 * unit)),
-    );
+    s.dv_net
+        .extend((0..n * cols).map(|i| (points[i + cols] - points[i]) * (n as f64 * unit)));
+    let dv_net = &s.dv_net[..n * cols];
     let to_f32 = |p: DVec3| p.as_vec3().to_array();
 
     for (j, row) in vertices.chunks_exact_mut(samples).enumerate() {
@@ -332,12 +412,12 @@ fn tessellate_patch<const AVX2: bool>(
             // Summed from zero in row order, so at v = 0 and v = 1 (weights exactly 1 and 0) the
             // curve's control points are the net's rows bit for bit.
             let mut q = DVec3::ZERO;
-            for (r, &w) in wv.iter().enumerate() {
-                q += patch.points[r * cols + c] * w;
+            for r in 0..n + 1 {
+                q += points[r * cols + c] * wv[r];
             }
             let mut qv = DVec3::ZERO;
-            for (r, &w) in wv1.iter().enumerate() {
-                qv += s.dv_net[r * cols + c] * w;
+            for r in 0..n {
+                qv += dv_net[r * cols + c] * wv1[r];
             }
             s.q64.push(q);
             s.qv64.push(qv);
@@ -374,24 +454,12 @@ fn tessellate_patch<const AVX2: bool>(
                 }
             }
             // The rare remaining degenerate samples (a collapsed column's end, a doubly degenerate
-            // corner): recompute exactly in f64, position included, so that all copies of a
-            // degenerate point round to the same f32 (the f32 sum Σ B_c q is q only to an ulp).
+            // corner) are recomputed exactly.
             let live = (1u32 << out.len()) - 1;
-            let mut fix = blk.degenerate & live;
-            while fix != 0 {
-                let l = fix.trailing_zeros() as usize;
-                fix &= fix - 1;
-                let u = (b * LANES + l) as f64 / segments as f64;
-                let f = patch.frame(u, v);
-                let lanes = [
-                    (&mut blk.p, patch.position(u, v)),
-                    (&mut blk.n, f.n),
-                    (&mut blk.t, f.t),
-                ];
-                for (target, value) in lanes {
-                    (target[0][l], target[1][l], target[2][l]) =
-                        (value.x as f32, value.y as f32, value.z as f32);
-                }
+            if blk.degenerate & live != 0 {
+                // Out of line and by value, so the common block never leaves registers.
+                let fix = blk.degenerate & live;
+                blk = fix_degenerate(blk, fix, patch, b, v, segments);
             }
             // Interleave the lanes into the vertex layout. A full block is written through a
             // fixed-size array: with constant lane indices the compiler can turn the transpose
@@ -452,7 +520,15 @@ fn tessellate_range_with<const AVX2: bool>(
         .zip(indices.chunks_exact_mut(per_i));
     for (i, (patch, (v, ix))) in patches.iter().zip(chunks).enumerate() {
         let base = first_vertex + (i * per_v) as u32;
-        tessellate_patch::<AVX2>(patch, tables, &mut scratch, base, v, ix);
+        match (patch.degree_u, patch.degree_v) {
+            (3, 3) => {
+                tessellate_patch::<AVX2, _>(Bicubic, patch, tables, &mut scratch, base, v, ix)
+            }
+            (u, v_deg) => {
+                let degrees = AnyDegrees { u, v: v_deg };
+                tessellate_patch::<AVX2, _>(degrees, patch, tables, &mut scratch, base, v, ix)
+            }
+        }
     }
 }
 
@@ -650,10 +726,17 @@ fn tessellate_with(
         }
     } else {
         std::thread::scope(|scope| {
-            for (g, (group, (v, i))) in work.enumerate() {
+            // The calling thread takes the first group itself rather than waiting idle: one
+            // spawn fewer, and with two threads half the start-up latency.
+            let mut work = work.enumerate();
+            let own = work.next();
+            for (g, (group, (v, i))) in work {
                 let tables = &tables;
                 let first = first_vertex(g);
                 scope.spawn(move || tessellate_range(group, tables, first, v, i, variant));
+            }
+            if let Some((g, (group, (v, i)))) = own {
+                tessellate_range(group, &tables, first_vertex(g), v, i, variant);
             }
         });
     }
@@ -693,6 +776,43 @@ mod tests {
                     .map(|(x, y)| (x - y).abs())
                     .fold(0.0, f32::max);
                 assert!(worst < 2e-6, "N={segments}: {a:?} vs {b:?}");
+            }
+        }
+    }
+
+    /// One patch through `tessellate_patch` with the given degree handling: vertex bits, indices.
+    fn one_patch<D: Degrees>(
+        degrees: D,
+        patch: &BezierPatch,
+        segments: usize,
+    ) -> (Vec<u32>, Vec<u32>) {
+        let tables = Tables::new(std::slice::from_ref(patch), segments);
+        let n = segments as u32;
+        let mut v = vec![MaybeUninit::<Vertex>::uninit(); Mesh::vertices_per_patch(n)];
+        let mut i = vec![MaybeUninit::<u32>::uninit(); Mesh::indices_per_patch(n)];
+        let mut scratch = Scratch::default();
+        tessellate_patch::<false, D>(degrees, patch, &tables, &mut scratch, 7, &mut v, &mut i);
+        // SAFETY: `tessellate_patch` writes every element of both slices (see `tessellate_with`).
+        let (v, i): (Vec<Vertex>, Vec<u32>) = unsafe {
+            (
+                v.into_iter().map(|x| x.assume_init()).collect(),
+                i.into_iter().map(|x| x.assume_init()).collect(),
+            )
+        };
+        (bytemuck::cast_slice(&v).to_vec(), i)
+    }
+
+    #[test]
+    fn bicubic_specialisation_matches_the_generic_path_bit_for_bit() {
+        // The unrolled row contraction must be an optimisation only: same operations, same order.
+        for patch in teapot().iter().step_by(3) {
+            for segments in [1, 7, 8, 9, 16] {
+                let generic = one_patch(AnyDegrees { u: 3, v: 3 }, patch, segments);
+                assert_eq!(
+                    one_patch(Bicubic, patch, segments),
+                    generic,
+                    "N = {segments}"
+                );
             }
         }
     }
