@@ -1,12 +1,13 @@
 //! The default BC5 encoder, eight blocks at a time: block `l` of a batch lives in SIMD lane `l`.
 //!
-//! It makes the same choices as the per-block search in [`super::bc4`] at `Effort::FAST` — least
-//! squares from the min/max endpoints, the one-code-step palette for narrow blocks, the 6-value mode
-//! where texels reach near 0 or 255 — but data-dependent control flow becomes per-lane selects:
-//! every lane runs every refinement round and keeps the best result it has seen, so a lane can only
-//! end up at an equal or lower error than the early-exit loop would. Across blocks the work is the
-//! same instruction on eight different numbers, with no horizontal sums and no branches, which is
-//! what makes it several times faster than SIMD across the 16 texels of one block.
+//! It runs the search of the per-block code in [`super::bc4`] at `Effort::FAST` — least squares
+//! from the min/max endpoints, the one-code-step palette for narrow blocks, the 6-value mode where
+//! texels reach near 0 or 255 — plus a widened-range candidate for hard edges (see [`fit`]). Data-
+//! dependent control flow becomes per-lane selects: every lane runs every refinement round and
+//! keeps the best result it has seen, so it tries (up to float rounding in the sums) every
+//! candidate the early-exit loop would, and more. Across blocks the work is the same instruction on
+//! eight different numbers, with no horizontal sums and no branches, which is what makes it several
+//! times faster than SIMD across the 16 texels of one block.
 //!
 //! No fused multiply-adds are used, so the AVX2 build (chosen at run time) and the portable build
 //! produce the same bytes.
