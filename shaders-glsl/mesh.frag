@@ -28,12 +28,13 @@ layout(push_constant) uniform MaterialConstants {
     layout(offset = 0) vec4 albedo_ambient;      // rgb: albedo (linear), a: ambient factor
     layout(offset = 16) vec2 specular_shininess; // x: specular strength, y: shininess exponent
     layout(offset = 24) uint alpha;  // UNORM16 pair: base colour alpha factor, alpha cutoff
-    layout(offset = 28) uint flags;  // bit 0: Toksvig, bit 1: base colour texture, bits 2-3: alpha mode
+    layout(offset = 28) uint flags;  // bit 0: Toksvig, bit 1: base colour texture, bits 2-3: alpha mode, bit 4: unlit
     layout(offset = 32) vec4 normal_params; // x: 0 none, 1 two-channel, 2 three-channel; y: strength; zw: uv scale
 } material;
 
 const uint FLAG_TOKSVIG = 1u;
 const uint FLAG_BASE_COLOR = 2u;
+const uint FLAG_UNLIT = 16u; // KHR_materials_unlit: the albedo as it is
 const uint ALPHA_MASK = 1u;  // glTF alphaMode MASK: discard below the cutoff
 const uint ALPHA_BLEND = 2u; // glTF alphaMode BLEND: the pipeline blends with this alpha
 
@@ -95,5 +96,6 @@ void main() {
         n = -n;
     }
     // The colour target is sRGB: the hardware encodes this linear value on store.
-    out_color = vec4(shade_blinn_phong(in_world_position, n, m), alpha_mode == ALPHA_BLEND ? alpha : 1.0);
+    vec3 color = (material.flags & FLAG_UNLIT) != 0u ? m.albedo : shade_blinn_phong(in_world_position, n, m);
+    out_color = vec4(color, alpha_mode == ALPHA_BLEND ? alpha : 1.0);
 }

@@ -877,3 +877,96 @@ fn mask_discards_and_blend_composites_back_to_front() {
     });
     gpu.finish();
 }
+
+// ---------------------------------------------------------------------------------------------
+// Materials: metallic-roughness as Blinn-Phong, unlit, scene keys over the material.
+
+fn shade_with(p: DVec3, albedo: DVec3, specular: f64, shininess: f64) -> DVec3 {
+    common::Shading {
+        camera: DVec3::new(0.0, 0.0, 4.0),
+        lights: vec![(DVec3::from_array(LIGHT.0), DVec3::from_array(LIGHT.1))],
+        albedo,
+        specular,
+        shininess,
+        ambient: AMBIENT,
+    }
+    .color(p, DVec3::Z)
+}
+
+/// docs/gltf.md's mapping, restated: α = roughness², s = 2/α² − 2, specular F0·(s + 8)/8 with
+/// F0 = 0.04 + 0.96·metallic; the diffuse term keeps the base colour.
+fn blinn_phong(metallic: f64, roughness: f64) -> (f64, f64) {
+    let a = roughness * roughness;
+    let s = (2.0 / (a * a) - 2.0).clamp(1.0, 1024.0);
+    ((0.04 + 0.96 * metallic) * (s + 8.0) / 8.0, s)
+}
+
+/// Four quads: a rough dielectric, a metal, an unlit material (the file requires
+/// KHR_materials_unlit, which must not skip it) and no material (the scene's terms). Then the
+/// same with `specular` and `shininess` written on the object, which override the materials.
+#[test]
+fn metallic_roughness_maps_to_blinn_phong_and_unlit_draws_the_base_colour() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("materials");
+    const BASE: [f64; 3] = [0.9, 0.5, 0.3];
+    const UNLIT: [f64; 3] = [0.9, 0.3, 0.1];
+    let n = 4;
+    let quads: Vec<QuadSpec> = (0..n)
+        .map(|material| QuadSpec {
+            material,
+            ..Default::default()
+        })
+        .collect();
+    let mut w = Writer::default();
+    let mut row = quad_row(&mut w, &quads);
+    // Quad 3 has no material.
+    row = row.replace(",\"material\":3", "");
+    let [r, g, b] = BASE;
+    let [ur, ug, ub] = UNLIT;
+    let rest = format!(
+        "{row},\"extensionsUsed\":[\"KHR_materials_unlit\"],\"extensionsRequired\":[\"KHR_materials_unlit\"],\
+         \"materials\":[\
+           {{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[{r},{g},{b},1],\"metallicFactor\":0,\"roughnessFactor\":0.5}}}},\
+           {{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[{r},{g},{b},1],\"metallicFactor\":1,\"roughnessFactor\":0.7}}}},\
+           {{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[{ur},{ug},{ub},1]}},\"extensions\":{{\"KHR_materials_unlit\":{{}}}}}}]"
+    );
+    std::fs::write(dir.join("materials.glb"), w.glb(&rest)).unwrap();
+    let ([lx, ly, lz], [cr, cg, cb]) = LIGHT;
+    let scene_text = |keys: &str| {
+        format!(
+            "background = [0, 0, 0]\n[camera]\nposition = [0, 0, 4]\ntarget = [0, 0, 0]\nup = [0, 1, 0]\n\
+             projection = \"orthographic\"\nheight = 1\nnear = 0.5\nfar = 10\n\
+             [[light]]\nposition = [{lx}, {ly}, {lz}]\ncolor = [{cr}, {cg}, {cb}]\n\
+             [[object]]\ngltf = \"materials.glb\"\nambient = {AMBIENT}\n{keys}"
+        )
+    };
+    let base = DVec3::from_array(BASE);
+    for (keys, name) in [
+        ("", "gltf_materials"),
+        ("specular = 0.3\nshininess = 16\n", "gltf_materials_keys"),
+    ] {
+        let scene = dir.join("scene.toml");
+        std::fs::write(&scene, scene_text(keys)).unwrap();
+        let (_, actual) = render(&gpu, &scene, n);
+        let given = !keys.is_empty();
+        assert_pixels(name, &actual, n, 2, |p, k| match k {
+            0 | 1 => {
+                let (specular, shininess) = if k == 0 {
+                    blinn_phong(0.0, 0.5)
+                } else {
+                    blinn_phong(1.0, 0.7)
+                };
+                let (specular, shininess) = if given {
+                    (0.3, 16.0)
+                } else {
+                    (specular, shininess)
+                };
+                shade_with(p, base, specular, shininess)
+            }
+            2 => DVec3::from_array(UNLIT),
+            // No material: white, the scene's terms (defaults 1 and 16, or the keys).
+            _ => shade_with(p, DVec3::ONE, if given { 0.3 } else { 1.0 }, 16.0),
+        });
+    }
+    gpu.finish();
+}

@@ -74,6 +74,7 @@ fn scene(normal_map: NormalMapDesc, height: f32) -> SceneDesc {
             base_color: None,
             double_sided: true,
             alpha: tessera::render::Alpha::default(),
+            unlit: false,
         }],
     }
 }

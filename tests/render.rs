@@ -131,6 +131,7 @@ fn flat_patch_follows_the_lighting_formula_per_pixel() {
             base_color: None,
             double_sided: true,
             alpha: tessera::render::Alpha::default(),
+            unlit: false,
         }],
     };
     let size = 64;

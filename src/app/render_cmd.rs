@@ -141,6 +141,7 @@ fn prepare_with(
             // Patches are open surfaces (the teapot has no lid seal): both sides by default.
             double_sided: object.double_sided.unwrap_or(true),
             alpha: render::Alpha::default(),
+            unlit: false,
         });
     }
     Ok(SceneDesc {
@@ -226,11 +227,22 @@ fn gltf_objects(
             };
             Ok(ObjectDesc {
                 geometry: Geometry::Mesh(primitive.mesh.clone()),
-                material: render::Material {
-                    color: object.color * primitive.base_color_factor.truncate(),
-                    specular: object.specular,
-                    shininess: object.shininess,
-                    ambient: object.ambient,
+                // The material's metallic-roughness terms, unless the scene writes `specular` /
+                // `shininess` on the object (or the primitive has no material).
+                material: {
+                    let lit = primitive.lit;
+                    render::Material {
+                        color: object.color * primitive.base_color_factor.truncate(),
+                        specular: match lit {
+                            Some(l) if !object.specular_given => l.specular,
+                            _ => object.specular,
+                        },
+                        shininess: match lit {
+                            Some(l) if !object.shininess_given => l.shininess,
+                            _ => object.shininess,
+                        },
+                        ambient: object.ambient,
+                    }
                 },
                 normal_map,
                 normal_map_variants,
@@ -240,6 +252,7 @@ fn gltf_objects(
                 }),
                 double_sided: object.double_sided.unwrap_or(primitive.double_sided),
                 alpha: primitive.alpha,
+                unlit: primitive.unlit,
                 name,
             })
         })

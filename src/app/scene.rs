@@ -29,8 +29,8 @@
 //! | `[[object]]` `target_edge_px` | adaptive only: on-screen length of a segment, pixels | 8 | 0.5 to 1000 |
 //! | `[[object]]` `evaluate` | `"auto"`, `"cpu"` (tessellate on the CPU) or `"gpu"` (tessellation shaders) | `"auto"` | |
 //! | `[[object]]` `color` | albedo (glTF: a tint times the base colour) | `[0.8, 0.8, 0.8]` (glTF: `[1, 1, 1]`) | each ≥ 0 |
-//! | `[[object]]` `specular` | specular weight | 1 | ≥ 0 |
-//! | `[[object]]` `shininess` | specular exponent | 16 | > 0 |
+//! | `[[object]]` `specular` | specular weight (glTF: replaces what the materials' metallic-roughness maps to) | 1 (glTF: the material's) | ≥ 0 |
+//! | `[[object]]` `shininess` | specular exponent (glTF: as `specular`) | 16 (glTF: the material's) | > 0 |
 //! | `[[object]]` `ambient` | ambient weight (times albedo) | 0 | ≥ 0 |
 //! | `[[object]]` `normal_map` | tangent-space map: an image file, a `.ktx2`, or `builtin:bumps` (also `builtin:smooth`, `builtin:high-frequency`, `builtin:hard-edged`, `builtin:flat`), relative to the scene file | none | |
 //! | `[[object]]` `normal_format` | GPU storage: `"bc5"`, `"rg8"` (both rebuild z) or `"rgba8"` | `"bc5"` | |
@@ -133,6 +133,10 @@ pub struct Object {
     /// `double_sided = true | false` if the scene says; otherwise patches are double-sided and
     /// glTF primitives follow their material.
     pub double_sided: Option<bool>,
+    /// Whether `specular` / `shininess` were written in the scene: on a glTF object they then
+    /// override what its materials' metallic-roughness maps to.
+    pub specular_given: bool,
+    pub shininess_given: bool,
 }
 
 /// A glTF object's model and the `gltf` value that named it (for messages).
@@ -251,6 +255,8 @@ impl Scene {
                 ambient: 0.05,
                 normal_map: Some(builtin_normal_map("builtin:bumps", Vec2::ONE)),
                 double_sided: None,
+                specular_given: true,
+                shininess_given: true,
             }],
             background: DEFAULT_BACKGROUND,
             camera_path: None,
@@ -525,6 +531,8 @@ fn build(raw: RawScene, base_dir: &Path, file: &str) -> Result<Scene, SceneError
             ambient: o.ambient.unwrap_or(0.0),
             normal_map: None,
             double_sided: o.double_sided,
+            specular_given: o.specular.is_some(),
+            shininess_given: o.shininess.is_some(),
         });
     }
     let camera_path = c

@@ -201,6 +201,7 @@ pub struct MaterialInput<'a> {
     /// The normal map in other formats, each with its own set (for format cycling).
     pub normal_map_variants: &'a [NormalMapDesc],
     pub alpha: Alpha,
+    pub unlit: bool,
 }
 
 /// A material drawn with its normal map in another format: its constants and set.
@@ -355,7 +356,8 @@ impl Materials {
                     write_combined_image_sampler(device, set, 2, albedo_view, albedo_sampler);
                     let constants = MaterialConstants::new(object.material, map)
                         .with_base_color_texture(object.base_color.is_some())
-                        .with_alpha(object.alpha);
+                        .with_alpha(object.alpha)
+                        .with_unlit(object.unlit);
                     Ok((constants, set))
                 };
             let (main_constants, main_set) = make_set(object.normal_map)?;

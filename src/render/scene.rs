@@ -34,6 +34,8 @@ pub struct ObjectDesc {
     pub double_sided: bool,
     /// Opaque, alpha-tested or blended (meshes only: patches are always drawn opaque).
     pub alpha: Alpha,
+    /// Draw the albedo (colour × base colour texture) as it is, without lighting.
+    pub unlit: bool,
 }
 
 /// Where a surface's triangles come from.

@@ -135,6 +135,7 @@ impl SceneRenderer {
                 base_color: o.base_color.as_ref(),
                 normal_map_variants: &o.normal_map_variants,
                 alpha: o.alpha,
+                unlit: o.unlit,
             })
             .collect();
         let materials = Materials::new(device, commands, &material_set_layout, &material_inputs)?;

@@ -72,7 +72,7 @@ pub struct MaterialConstants {
     /// GLSL's `unpackUnorm2x16`.
     alpha: u32,
     /// Bit 0: Toksvig on; bit 1: base colour texture; bits 2–3: alpha mode (0 opaque, 1 mask,
-    /// 2 blend).
+    /// 2 blend); bit 4: unlit.
     flags: u32,
     /// x: 0 = no normal map, 1 = two-channel (z rebuilt), 2 = three-channel;
     /// y: strength; zw: texture-coordinate scale.
@@ -125,6 +125,14 @@ impl MaterialConstants {
         };
         self.alpha = unorm16(alpha.factor) | (unorm16(cutoff) << 16);
         self.flags = (self.flags & !0b1100) | (mode << 2);
+        self
+    }
+}
+
+impl MaterialConstants {
+    /// Sets whether the albedo is drawn as it is (glTF `KHR_materials_unlit`).
+    pub fn with_unlit(mut self, on: bool) -> Self {
+        self.flags = (self.flags & !0b1_0000) | (u32::from(on) << 4);
         self
     }
 }

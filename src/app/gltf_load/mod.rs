@@ -14,9 +14,9 @@
 //! textures on texture coordinate sets other than 0, and files with `extensionsRequired`. Each such
 //! primitive (or file) is skipped and named in one warning line: drawing it without what it asks
 //! for would draw it wrong. Per primitive the loader keeps `doubleSided`, `alphaMode` /
-//! `alphaCutoff` and each texture's sampler (filters, mip mode, wrap per axis). Metallic-roughness,
-//! emission and occlusion are ignored: tessera's lighting is the lecture's Blinn–Phong, with
-//! `specular`, `shininess` and `ambient` from the scene file. docs/gltf.md is the user's view.
+//! `alphaCutoff`, each texture's sampler (filters, mip mode, wrap per axis), `KHR_materials_unlit`
+//! and the metallic-roughness factors as Blinn-Phong terms ([`blinn_phong_of`]). Emission,
+//! occlusion and the metallic-roughness texture are ignored. docs/gltf.md is the user's view.
 //!
 //! The file is untrusted: [`access`] checks every number before reading, and nothing here indexes
 //! the document without `get`, so a malformed file is an error, never a panic.
@@ -52,6 +52,9 @@ use crate::geometry::{Mesh, Vertex};
 use crate::render::material::{BaseColorDesc, Filter, Sampling, Wrap};
 use crate::render::{Alpha, AlphaMode};
 use crate::texture::{DecodeOptions, MipChain, NormalMap};
+
+/// Extensions a file may require and still be drawn right.
+pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &["KHR_materials_unlit"];
 
 /// Most nodes visited and primitives drawn per file: more is an absurd file, not a model.
 pub const MAX_NODES: usize = 1 << 16;
@@ -104,6 +107,43 @@ pub struct GltfPrimitive {
     /// The material's `alphaMode` (and `alphaCutoff`, default 0.5) with the base colour
     /// factor's alpha.
     pub alpha: Alpha,
+    /// Metallic-roughness as Blinn-Phong terms ([`blinn_phong_of`]); `None` for a primitive
+    /// without a material, which takes the scene object's terms.
+    pub lit: Option<BlinnPhongTerms>,
+    /// `KHR_materials_unlit`: the base colour is drawn as it is, without lighting.
+    pub unlit: bool,
+}
+
+/// What a metallic-roughness material becomes in the lecture's Blinn-Phong model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BlinnPhongTerms {
+    pub specular: f32,
+    pub shininess: f32,
+}
+
+/// glTF metallic-roughness (the factors; `metallicRoughnessTexture` is not sampled) as
+/// Blinn-Phong, with α = roughness²:
+///
+/// - shininess `s = 2 / α² − 2`, clamped to [1, 1024]: the Blinn-Phong exponent whose lobe
+///   matches a Beckmann distribution of roughness α (Walter et al. 2007);
+/// - specular `F0 · (s + 8) / 8` with `F0 = 0.04 + 0.96 · metallic`: normalised Blinn-Phong
+///   (its lobe integrates to F0 whatever the exponent), with the dielectric 4 % reflectance;
+///   tessera's highlight is white, so a metal's tint cannot go there: it keeps its base colour
+///   in the diffuse term (without an environment to reflect, a metal with no diffuse term
+///   would draw black but for its highlights).
+pub fn blinn_phong_of(metallic: f32, roughness: f32) -> BlinnPhongTerms {
+    let (metallic, roughness) = (metallic.clamp(0.0, 1.0), roughness.clamp(0.0, 1.0));
+    let alpha = roughness * roughness;
+    let shininess = if alpha > 0.0 {
+        (2.0 / (alpha * alpha) - 2.0).clamp(1.0, 1024.0)
+    } else {
+        1024.0
+    };
+    let f0 = 0.04 + 0.96 * metallic;
+    BlinnPhongTerms {
+        specular: f0 * (shininess + 8.0) / 8.0,
+        shininess,
+    }
 }
 
 /// [`load`]'s whole error when the model file itself does not exist.
@@ -143,12 +183,18 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
             root.asset.version
         ));
     }
-    if !root.extensions_required.is_empty() {
+    let unsupported: Vec<&str> = root
+        .extensions_required
+        .iter()
+        .map(String::as_str)
+        .filter(|e| !SUPPORTED_REQUIRED_EXTENSIONS.contains(e))
+        .collect();
+    if !unsupported.is_empty() {
         return Ok(GltfModel {
             primitives: Vec::new(),
             skipped: vec![format!(
                 "the whole file: required extensions {} are not supported",
-                root.extensions_required.join(", ")
+                unsupported.join(", ")
             )],
             warnings: Vec::new(),
         });
@@ -547,6 +593,13 @@ impl Loader<'_> {
             normal_sampling,
             file_tangents,
             double_sided: material.is_some_and(|m| m.double_sided),
+            lit: material.map(|m| {
+                let pbr = &m.pbr_metallic_roughness;
+                blinn_phong_of(pbr.metallic_factor.0, pbr.roughness_factor.0)
+            }),
+            unlit: material
+                .and_then(|m| m.extensions.as_ref())
+                .is_some_and(|e| e.others.contains_key("KHR_materials_unlit")),
             alpha: Alpha {
                 mode: match material.map(|m| (&m.alpha_mode, m.alpha_cutoff)) {
                     Some((Checked::Valid(gltf::json::material::AlphaMode::Mask), cutoff)) => {
