@@ -23,6 +23,9 @@ layout(set = 1, binding = 0) uniform sampler2D normal_map;
 layout(set = 1, binding = 1) uniform sampler2D toksvig_length; // |Na| of the filtered normal
 // sRGB format: the sampler returns linear colour (a 1x1 white for objects without one).
 layout(set = 1, binding = 2) uniform sampler2D base_color;
+// glTF emissiveFactor x emissiveTexture, and occlusion (red, strength baked in): both sRGB.
+layout(set = 1, binding = 3) uniform sampler2D emissive;
+layout(set = 1, binding = 4) uniform sampler2D occlusion;
 
 layout(push_constant) uniform MaterialConstants {
     layout(offset = 0) vec4 albedo_ambient;      // rgb: albedo (linear), a: ambient factor
@@ -35,6 +38,8 @@ layout(push_constant) uniform MaterialConstants {
 const uint FLAG_TOKSVIG = 1u;
 const uint FLAG_BASE_COLOR = 2u;
 const uint FLAG_UNLIT = 16u; // KHR_materials_unlit: the albedo as it is
+const uint FLAG_EMISSIVE = 32u;
+const uint FLAG_OCCLUSION = 64u;
 const uint ALPHA_MASK = 1u;  // glTF alphaMode MASK: discard below the cutoff
 const uint ALPHA_BLEND = 2u; // glTF alphaMode BLEND: the pipeline blends with this alpha
 
@@ -96,6 +101,12 @@ void main() {
         n = -n;
     }
     // The colour target is sRGB: the hardware encodes this linear value on store.
+    if ((material.flags & FLAG_OCCLUSION) != 0u) {
+        m.ambient *= texture(occlusion, in_texcoord).r;
+    }
     vec3 color = (material.flags & FLAG_UNLIT) != 0u ? m.albedo : shade_blinn_phong(in_world_position, n, m);
+    if ((material.flags & FLAG_EMISSIVE) != 0u) {
+        color += texture(emissive, in_texcoord).rgb;
+    }
     out_color = vec4(color, alpha_mode == ALPHA_BLEND ? alpha : 1.0);
 }

@@ -970,3 +970,75 @@ fn metallic_roughness_maps_to_blinn_phong_and_unlit_draws_the_base_colour() {
     }
     gpu.finish();
 }
+
+/// Emission added after lighting (a factor alone, and factor × texture) and occlusion scaling
+/// the ambient term (strength 1 and 0.5).
+#[test]
+fn emissive_is_added_and_occlusion_scales_the_ambient_term() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("emissive");
+    const EMISSIVE_FACTOR: [f64; 3] = [0.2, 0.1, 0.0];
+    const EMISSIVE_TEXEL: [u8; 3] = [64, 128, 32];
+    const OCCLUSION_RED: u8 = 64;
+    let n = 4;
+    let quads: Vec<QuadSpec> = (0..n)
+        .map(|material| QuadSpec {
+            material,
+            ..Default::default()
+        })
+        .collect();
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let emissive = w.view(&gltf_writer::png(4, 4, EMISSIVE_TEXEL), None);
+    let occlusion = w.view(&gltf_writer::png(4, 4, [OCCLUSION_RED, 200, 10]), None);
+    let [er, eg, eb] = EMISSIVE_FACTOR;
+    let rest = format!(
+        "{row},\"materials\":[\
+           {{\"emissiveFactor\":[{er},{eg},{eb}]}},\
+           {{\"emissiveFactor\":[1,1,1],\"emissiveTexture\":{{\"index\":0}}}},\
+           {{\"occlusionTexture\":{{\"index\":1}}}},\
+           {{\"occlusionTexture\":{{\"index\":1,\"strength\":0.5}}}}],\
+         \"textures\":[{{\"source\":0}},{{\"source\":1}}],\
+         \"images\":[{{\"bufferView\":{emissive},\"mimeType\":\"image/png\"}},\
+           {{\"bufferView\":{occlusion},\"mimeType\":\"image/png\"}}]"
+    );
+    std::fs::write(dir.join("emissive.glb"), w.glb(&rest)).unwrap();
+    let ambient = 0.6;
+    let scene = write_scene(&dir, "emissive.glb", "");
+    let text = std::fs::read_to_string(&scene).unwrap().replace(
+        &format!("ambient = {AMBIENT}"),
+        &format!("ambient = {ambient}"),
+    );
+    std::fs::write(&scene, text).unwrap();
+    let (_, actual) = render(&gpu, &scene, n);
+    // The baked occlusion texel is sRGB-encoded and decoded back on the GPU.
+    let occluded = |strength: f64| {
+        let o = 1.0 + strength * (f64::from(OCCLUSION_RED) / 255.0 - 1.0);
+        srgb_to_linear(linear_to_srgb8(o))
+    };
+    let lit = |p: DVec3, ambient: f64| {
+        common::Shading {
+            camera: DVec3::new(0.0, 0.0, 4.0),
+            lights: vec![(DVec3::from_array(LIGHT.0), DVec3::from_array(LIGHT.1))],
+            albedo: DVec3::ONE,
+            specular: SPECULAR,
+            shininess: SHININESS,
+            ambient,
+        }
+        .color(p, DVec3::Z)
+    };
+    let emitted = |e: [u8; 3]| srgb(e);
+    // The factor alone is baked as a 1 × 1 sRGB texel too.
+    let factor_texel = [
+        linear_to_srgb8(EMISSIVE_FACTOR[0]),
+        linear_to_srgb8(EMISSIVE_FACTOR[1]),
+        linear_to_srgb8(EMISSIVE_FACTOR[2]),
+    ];
+    assert_pixels("gltf_emissive", &actual, n, 2, |p, k| match k {
+        0 => lit(p, ambient) + emitted(factor_texel),
+        1 => lit(p, ambient) + emitted(EMISSIVE_TEXEL),
+        2 => lit(p, ambient * occluded(1.0)),
+        _ => lit(p, ambient * occluded(0.5)),
+    });
+    gpu.finish();
+}

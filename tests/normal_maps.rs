@@ -75,6 +75,8 @@ fn scene(normal_map: NormalMapDesc, height: f32) -> SceneDesc {
             double_sided: true,
             alpha: tessera::render::Alpha::default(),
             unlit: false,
+            emissive: None,
+            occlusion: None,
         }],
     }
 }

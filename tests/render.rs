@@ -132,6 +132,8 @@ fn flat_patch_follows_the_lighting_formula_per_pixel() {
             double_sided: true,
             alpha: tessera::render::Alpha::default(),
             unlit: false,
+            emissive: None,
+            occlusion: None,
         }],
     };
     let size = 64;

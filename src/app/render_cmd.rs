@@ -142,6 +142,8 @@ fn prepare_with(
             double_sided: object.double_sided.unwrap_or(true),
             alpha: render::Alpha::default(),
             unlit: false,
+            emissive: None,
+            occlusion: None,
         });
     }
     Ok(SceneDesc {
@@ -253,6 +255,8 @@ fn gltf_objects(
                 double_sided: object.double_sided.unwrap_or(primitive.double_sided),
                 alpha: primitive.alpha,
                 unlit: primitive.unlit,
+                emissive: primitive.emissive.clone(),
+                occlusion: primitive.occlusion.clone(),
                 name,
             })
         })

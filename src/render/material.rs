@@ -174,7 +174,8 @@ impl Sampling {
 }
 
 /// Set 1 of the scene pipelines: binding 0 = normal map, binding 1 = Toksvig length map,
-/// binding 2 = base colour texture.
+/// binding 2 = base colour texture, binding 3 = emissive colour, binding 4 = ambient occlusion
+/// (both stored like base colours: sRGB RGBA8, see `ObjectDesc`).
 pub fn material_set_layout(device: &Arc<Device>) -> VkResult<DescriptorSetLayout> {
     let binding = |index| {
         vk::DescriptorSetLayoutBinding::default()
@@ -183,7 +184,10 @@ pub fn material_set_layout(device: &Arc<Device>) -> VkResult<DescriptorSetLayout
             .descriptor_count(1)
             .stage_flags(vk::ShaderStageFlags::FRAGMENT)
     };
-    DescriptorSetLayout::new(device, &[binding(0), binding(1), binding(2)])
+    DescriptorSetLayout::new(
+        device,
+        &[binding(0), binding(1), binding(2), binding(3), binding(4)],
+    )
 }
 
 /// A normal map and its length map, in GPU memory (sampled through one sampler).
@@ -202,6 +206,8 @@ pub struct MaterialInput<'a> {
     pub normal_map_variants: &'a [NormalMapDesc],
     pub alpha: Alpha,
     pub unlit: bool,
+    pub emissive: Option<&'a BaseColorDesc>,
+    pub occlusion: Option<&'a BaseColorDesc>,
 }
 
 /// A material drawn with its normal map in another format: its constants and set.
@@ -307,7 +313,7 @@ impl Materials {
             .max(1) as u32;
         let sizes = [vk::DescriptorPoolSize {
             ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-            descriptor_count: 3 * count,
+            descriptor_count: 5 * count,
         }];
         let pool = DescriptorPool::new(device, count, &sizes)?;
 
@@ -327,13 +333,18 @@ impl Materials {
         let mut constants = Vec::with_capacity(objects.len());
         let mut variants = Vec::with_capacity(objects.len());
         for object in objects {
-            let albedo = match object.base_color {
-                Some(texture) => Some((
-                    uploads.base_color(object.name, texture)?,
-                    uploads.sampler(texture.sampling, texture.max_anisotropy)?,
-                )),
-                None => None,
+            let mut colour_texture = |texture: Option<&BaseColorDesc>| -> VkResult<_> {
+                Ok(match texture {
+                    Some(texture) => Some((
+                        uploads.base_color(object.name, texture)?,
+                        uploads.sampler(texture.sampling, texture.max_anisotropy)?,
+                    )),
+                    None => None,
+                })
             };
+            let albedo = colour_texture(object.base_color)?;
+            let emissive = colour_texture(object.emissive)?;
+            let occlusion = colour_texture(object.occlusion)?;
             // One set per encoding of the normal map: bindings 0 and 1 differ, 2 is shared.
             let mut make_set =
                 |map: Option<&NormalMapDesc>| -> VkResult<(MaterialConstants, vk::DescriptorSet)> {
@@ -347,17 +358,27 @@ impl Materials {
                         }
                         None => (flat.normal.view, flat.lengths.view, plain),
                     };
-                    let (albedo_view, albedo_sampler) = match albedo {
+                    // Stand-in for a missing texture: the white 1×1 (its lookup is switched off).
+                    let view_of = |texture: Option<(usize, vk::Sampler)>| match texture {
                         Some((at, sampler)) => (uploads.base_colors[at].view, sampler),
                         None => (white.view, plain),
                     };
+                    let (albedo_view, albedo_sampler) = view_of(albedo);
+                    let (emissive_view, emissive_sampler) = view_of(emissive);
+                    let (occlusion_view, occlusion_sampler) = view_of(occlusion);
                     write_combined_image_sampler(device, set, 0, normal_view, sampler);
                     write_combined_image_sampler(device, set, 1, lengths_view, sampler);
                     write_combined_image_sampler(device, set, 2, albedo_view, albedo_sampler);
+                    write_combined_image_sampler(device, set, 3, emissive_view, emissive_sampler);
+                    write_combined_image_sampler(device, set, 4, occlusion_view, occlusion_sampler);
                     let constants = MaterialConstants::new(object.material, map)
                         .with_base_color_texture(object.base_color.is_some())
                         .with_alpha(object.alpha)
-                        .with_unlit(object.unlit);
+                        .with_unlit(object.unlit)
+                        .with_emissive_and_occlusion(
+                            object.emissive.is_some(),
+                            object.occlusion.is_some(),
+                        );
                     Ok((constants, set))
                 };
             let (main_constants, main_set) = make_set(object.normal_map)?;

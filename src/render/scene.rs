@@ -36,6 +36,12 @@ pub struct ObjectDesc {
     pub alpha: Alpha,
     /// Draw the albedo (colour × base colour texture) as it is, without lighting.
     pub unlit: bool,
+    /// Linear colour added to the lit result (glTF `emissiveFactor` × `emissiveTexture`, baked
+    /// into one sRGB texture).
+    pub emissive: Option<BaseColorDesc>,
+    /// The ambient term's factor in its red channel (glTF `occlusionTexture` with its
+    /// `strength` baked in), sRGB-encoded like a base colour so it is filtered in linear light.
+    pub occlusion: Option<BaseColorDesc>,
 }
 
 /// Where a surface's triangles come from.

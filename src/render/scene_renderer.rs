@@ -136,6 +136,8 @@ impl SceneRenderer {
                 normal_map_variants: &o.normal_map_variants,
                 alpha: o.alpha,
                 unlit: o.unlit,
+                emissive: o.emissive.as_ref(),
+                occlusion: o.occlusion.as_ref(),
             })
             .collect();
         let materials = Materials::new(device, commands, &material_set_layout, &material_inputs)?;

@@ -72,7 +72,7 @@ pub struct MaterialConstants {
     /// GLSL's `unpackUnorm2x16`.
     alpha: u32,
     /// Bit 0: Toksvig on; bit 1: base colour texture; bits 2–3: alpha mode (0 opaque, 1 mask,
-    /// 2 blend); bit 4: unlit.
+    /// 2 blend); bit 4: unlit; bit 5: emissive texture; bit 6: occlusion texture.
     flags: u32,
     /// x: 0 = no normal map, 1 = two-channel (z rebuilt), 2 = three-channel;
     /// y: strength; zw: texture-coordinate scale.
@@ -133,6 +133,14 @@ impl MaterialConstants {
     /// Sets whether the albedo is drawn as it is (glTF `KHR_materials_unlit`).
     pub fn with_unlit(mut self, on: bool) -> Self {
         self.flags = (self.flags & !0b1_0000) | (u32::from(on) << 4);
+        self
+    }
+
+    /// Sets whether an emissive colour texture is added (set 1, binding 3) and an occlusion
+    /// texture scales the ambient term (binding 4).
+    pub fn with_emissive_and_occlusion(mut self, emissive: bool, occlusion: bool) -> Self {
+        self.flags =
+            (self.flags & !0b110_0000) | (u32::from(emissive) << 5) | (u32::from(occlusion) << 6);
         self
     }
 }

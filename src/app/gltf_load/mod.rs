@@ -15,8 +15,9 @@
 //! primitive (or file) is skipped and named in one warning line: drawing it without what it asks
 //! for would draw it wrong. Per primitive the loader keeps `doubleSided`, `alphaMode` /
 //! `alphaCutoff`, each texture's sampler (filters, mip mode, wrap per axis), `KHR_materials_unlit`
-//! and the metallic-roughness factors as Blinn-Phong terms ([`blinn_phong_of`]). Emission,
-//! occlusion and the metallic-roughness texture are ignored. docs/gltf.md is the user's view.
+//! the metallic-roughness factors as Blinn-Phong terms ([`blinn_phong_of`]), and emission and
+//! occlusion baked into textures ([`baked`]). The metallic-roughness texture is ignored.
+//! docs/gltf.md is the user's view.
 //!
 //! The file is untrusted: [`access`] checks every number before reading, and nothing here indexes
 //! the document without `get`, so a malformed file is an error, never a panic.
@@ -32,6 +33,7 @@
 //! them lit with the normal reversed.
 
 pub mod access;
+pub mod baked;
 
 use access::Expect;
 use glam::{Mat3, Mat4, Quat, Vec3, Vec4};
@@ -112,6 +114,10 @@ pub struct GltfPrimitive {
     pub lit: Option<BlinnPhongTerms>,
     /// `KHR_materials_unlit`: the base colour is drawn as it is, without lighting.
     pub unlit: bool,
+    /// `emissiveFactor` × `emissiveTexture` (see `baked`); `None` where the factor is black.
+    pub emissive: Option<BaseColorDesc>,
+    /// `occlusionTexture` with its strength baked in (see `baked`).
+    pub occlusion: Option<BaseColorDesc>,
 }
 
 /// What a metallic-roughness material becomes in the lecture's Blinn-Phong model.
@@ -208,6 +214,8 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
         images: HashMap::new(),
         base_colors: HashMap::new(),
         normal_maps: HashMap::new(),
+        emissives: HashMap::new(),
+        occlusions: HashMap::new(),
         out: GltfModel {
             primitives: Vec::new(),
             skipped: Vec::new(),
@@ -233,6 +241,9 @@ struct Loader<'a> {
     /// both ways gets both; the sRGB and the vector interpretation differ).
     base_colors: HashMap<usize, BaseColorDesc>,
     normal_maps: HashMap<usize, Arc<NormalMapSpec>>,
+    /// Baked once per (image, factor) and (image, strength).
+    emissives: HashMap<(usize, [u32; 3]), BaseColorDesc>,
+    occlusions: HashMap<(usize, u32), BaseColorDesc>,
     out: GltfModel,
     total_vertices: usize,
 }
@@ -417,6 +428,11 @@ impl Loader<'_> {
                     .map(|desc| BaseColorDesc { sampling, ..desc })
             }
         };
+        let has_uv0 = attr.contains_key(&Semantic::TexCoords(0));
+        let (emissive, occlusion) = match material {
+            Some(mat) => (self.emissive(mat, has_uv0)?, self.occlusion(mat, has_uv0)?),
+            None => (None, None),
+        };
         let normal_sampling = match normal_info {
             Some((t, _, _)) => self.sampling(t)?,
             None => Sampling::default(),
@@ -600,6 +616,8 @@ impl Loader<'_> {
             unlit: material
                 .and_then(|m| m.extensions.as_ref())
                 .is_some_and(|e| e.others.contains_key("KHR_materials_unlit")),
+            emissive,
+            occlusion,
             alpha: Alpha {
                 mode: match material.map(|m| (&m.alpha_mode, m.alpha_cutoff)) {
                     Some((Checked::Valid(gltf::json::material::AlphaMode::Mask), cutoff)) => {
@@ -659,6 +677,94 @@ impl Loader<'_> {
         };
         self.images.insert(i, decoded.clone());
         Ok(decoded)
+    }
+
+    /// The material's emission: its factor times its texture (on TEXCOORD_0; a texture on
+    /// another set, or an image that cannot be decoded, leaves the factor alone, with a warning).
+    fn emissive(
+        &mut self,
+        mat: &gltf::json::Material,
+        has_uv0: bool,
+    ) -> Result<Option<BaseColorDesc>, String> {
+        let factor = mat.emissive_factor.0;
+        if !factor.iter().all(|c| c.is_finite()) {
+            return Err("emissiveFactor is not finite".into());
+        }
+        if factor == [0.0; 3] {
+            return Ok(None);
+        }
+        let texture = match &mat.emissive_texture {
+            Some(info) if info.tex_coord == 0 && has_uv0 => {
+                let t = info.index.value();
+                let key = (self.image_of(t)?, factor.map(f32::to_bits));
+                if let Some(done) = self.emissives.get(&key) {
+                    return Ok(Some(BaseColorDesc {
+                        sampling: self.sampling(t)?,
+                        ..done.clone()
+                    }));
+                }
+                match self.texture_image(t)? {
+                    Some(image) => {
+                        let desc = baked::emissive(factor, Some(&image.to_rgba8()));
+                        self.emissives.insert(key, desc.clone());
+                        return Ok(Some(BaseColorDesc {
+                            sampling: self.sampling(t)?,
+                            ..desc
+                        }));
+                    }
+                    None => None,
+                }
+            }
+            Some(info) => {
+                self.out.warnings.push(format!(
+                    "an emissiveTexture on TEXCOORD_{} is drawn as its factor alone",
+                    info.tex_coord
+                ));
+                None
+            }
+            None => None,
+        };
+        Ok(Some(baked::emissive(factor, texture)))
+    }
+
+    /// The material's occlusion texture with its strength baked in (TEXCOORD_0 only; otherwise
+    /// left out with a warning).
+    fn occlusion(
+        &mut self,
+        mat: &gltf::json::Material,
+        has_uv0: bool,
+    ) -> Result<Option<BaseColorDesc>, String> {
+        let Some(info) = &mat.occlusion_texture else {
+            return Ok(None);
+        };
+        if info.tex_coord != 0 || !has_uv0 {
+            self.out.warnings.push(format!(
+                "an occlusionTexture on TEXCOORD_{} is left out",
+                info.tex_coord
+            ));
+            return Ok(None);
+        }
+        let strength = info.strength.0;
+        if !strength.is_finite() {
+            return Err(format!(
+                "occlusionTexture strength {strength} is not finite"
+            ));
+        }
+        let t = info.index.value();
+        let sampling = self.sampling(t)?;
+        let key = (self.image_of(t)?, strength.to_bits());
+        if let Some(done) = self.occlusions.get(&key) {
+            return Ok(Some(BaseColorDesc {
+                sampling,
+                ..done.clone()
+            }));
+        }
+        let Some(image) = self.texture_image(t)? else {
+            return Ok(None);
+        };
+        let desc = baked::occlusion(strength, &image.to_rgba8());
+        self.occlusions.insert(key, desc.clone());
+        Ok(Some(BaseColorDesc { sampling, ..desc }))
     }
 
     /// Texture `t`'s image as a base colour, mip-mapped once per image.
