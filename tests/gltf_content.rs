@@ -1042,3 +1042,51 @@ fn emissive_is_added_and_occlusion_scales_the_ambient_term() {
     });
     gpu.finish();
 }
+
+// ---------------------------------------------------------------------------------------------
+// Morph targets at their default weights.
+
+/// A triangle with two position targets: the mesh's weights [0.5, 0.25] apply where the node
+/// has none, the node's [1, 0] where it has them; normal deltas are applied and renormalised;
+/// one warning says animation is not played.
+#[test]
+fn morph_targets_are_drawn_at_their_default_weights() {
+    let dir = scratch("morph");
+    let mut w = Writer::default();
+    let p = w.floats(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], "VEC3");
+    let nrm = w.floats(&[[0.0, 0.0, 1.0]; 3], "VEC3");
+    let up = w.floats(&[[0.0, 0.0, 2.0]; 3], "VEC3");
+    let right = w.floats(&[[4.0, 0.0, 0.0]; 3], "VEC3");
+    let tilt = w.floats(&[[1.0, 0.0, -1.0]; 3], "VEC3");
+    let rest = format!(
+        "\"meshes\":[{{\"primitives\":[{{\"attributes\":{{\"POSITION\":{p},\"NORMAL\":{nrm}}},\
+           \"targets\":[{{\"POSITION\":{up},\"NORMAL\":{tilt}}},{{\"POSITION\":{right}}}]}}],\"weights\":[0.5,0.25]}}],\
+         \"nodes\":[{{\"mesh\":0}},{{\"mesh\":0,\"weights\":[1,0]}}],\"scenes\":[{{\"nodes\":[0,1]}}]"
+    );
+    let model = tessera::app::gltf_load::load_bytes(
+        &w.glb(&rest),
+        &dir,
+        &tessera::app::gltf_load::GltfOptions {
+            tangents: tessera::geometry::tangents::TangentMethod::MikkTSpace,
+            normal_format: tessera::app::normal_source::StorageFormat::Rg8,
+            toksvig: false,
+        },
+    )
+    .expect("loads");
+    assert_eq!(model.primitives.len(), 2, "{:?}", model.skipped);
+    assert_eq!(model.warnings.len(), 1, "{:?}", model.warnings);
+    assert!(model.warnings[0].contains("animation is not played"));
+    // glTF (x, y, z) is tessera (x, −z, y).
+    let world = |g: [f32; 3]| glam::Vec3::new(g[0], -g[2], g[1]);
+    for (primitive, (wu, wr)) in model.primitives.iter().zip([(0.5, 0.25), (1.0, 0.0)]) {
+        let v = &primitive.mesh.vertices;
+        let expected = world([0.0 + 4.0 * wr, 0.0, 2.0 * wu]);
+        assert!(
+            (glam::Vec3::from_array(v[0].position) - expected).length() < 1e-6,
+            "{:?} vs {expected}",
+            v[0].position
+        );
+        let normal = world([wu, 0.0, 1.0 - wu]).normalize();
+        assert!((glam::Vec3::from_array(v[0].normal) - normal).length() < 1e-6);
+    }
+}

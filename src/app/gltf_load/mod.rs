@@ -10,7 +10,10 @@
 //! format, or damaged data) is one warning naming it, and every texture that uses it falls back to
 //! none (the base colour factor alone, the vertex normals): the primitive is still drawn.
 //!
-//! What is not drawn: primitive modes other than TRIANGLES, skins, morph targets, vertex colours,
+//! Morph targets are applied at their default weights (POSITION and NORMAL deltas), with one
+//! warning that animation is not played.
+//!
+//! What is not drawn: primitive modes other than TRIANGLES, skins, vertex colours,
 //! textures on texture coordinate sets other than 0, and files with `extensionsRequired`. Each such
 //! primitive (or file) is skipped and named in one warning line: drawing it without what it asks
 //! for would draw it wrong. Per primitive the loader keeps `doubleSided`, `alphaMode` /
@@ -215,6 +218,7 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
         base_colors: HashMap::new(),
         normal_maps: HashMap::new(),
         emissives: HashMap::new(),
+        morphed: false,
         occlusions: HashMap::new(),
         out: GltfModel {
             primitives: Vec::new(),
@@ -224,6 +228,11 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
         total_vertices: 0,
     };
     loader.scene()?;
+    if loader.morphed || !root.animations.is_empty() {
+        loader.out.warnings.push(
+            "animation is not played: morph targets are drawn at their default weights".into(),
+        );
+    }
     Ok(loader.out)
 }
 
@@ -243,6 +252,8 @@ struct Loader<'a> {
     normal_maps: HashMap<usize, Arc<NormalMapSpec>>,
     /// Baked once per (image, factor) and (image, strength).
     emissives: HashMap<(usize, [u32; 3]), BaseColorDesc>,
+    /// Some drawn primitive has morph targets (for the one warning about animation).
+    morphed: bool,
     occlusions: HashMap<(usize, u32), BaseColorDesc>,
     out: GltfModel,
     total_vertices: usize,
@@ -294,7 +305,7 @@ impl Loader<'_> {
                         .skipped
                         .push(format!("node {n}: skinned meshes are not supported"));
                 } else {
-                    self.mesh(mesh.value(), world)?;
+                    self.mesh(mesh.value(), world, node.weights.as_deref())?;
                 }
             }
             for child in node.children.iter().flatten().rev() {
@@ -304,7 +315,8 @@ impl Loader<'_> {
         Ok(())
     }
 
-    fn mesh(&mut self, m: usize, world: Mat4) -> Result<(), String> {
+    /// `weights`: the node's morph weights, which take precedence over the mesh's.
+    fn mesh(&mut self, m: usize, world: Mat4, weights: Option<&[f32]>) -> Result<(), String> {
         let mesh = self
             .root
             .meshes
@@ -315,7 +327,7 @@ impl Loader<'_> {
                 return Err(format!("more than {MAX_PRIMITIVES} primitives"));
             }
             let label = format!("mesh {m} primitive {p}");
-            match self.primitive(m, p, world) {
+            match self.primitive(m, p, world, weights) {
                 Ok(Ok(primitive)) => self
                     .out
                     .primitives
@@ -333,6 +345,7 @@ impl Loader<'_> {
         m: usize,
         p: usize,
         world: Mat4,
+        weights: Option<&[f32]>,
     ) -> Result<Result<GltfPrimitive, Skip>, String> {
         let root = self.root;
         let prim = &root.meshes[m].primitives[p];
@@ -343,9 +356,6 @@ impl Loader<'_> {
             Checked::Valid(Mode::Triangles) => {}
             Checked::Valid(mode) => skip!("mode {mode:?} (only TRIANGLES)"),
             Checked::Invalid => skip!("unknown primitive mode"),
-        }
-        if prim.targets.as_ref().is_some_and(|t| !t.is_empty()) {
-            skip!("morph targets are not supported");
         }
         let mut attr = HashMap::new();
         for (semantic, accessor) in &prim.attributes {
@@ -495,6 +505,39 @@ impl Loader<'_> {
         ] {
             if let Some(v) = v {
                 same_count(what, v)?;
+            }
+        }
+        // Morph targets at their default weights (the node's, else the mesh's, else 0): the
+        // shape every viewer shows without animation. Normal deltas are renormalised below.
+        let (mut positions, mut normals) = (positions, normals);
+        let targets = prim.targets.as_deref().unwrap_or(&[]);
+        if !targets.is_empty() {
+            self.morphed = true;
+            let weights = weights.or(root.meshes[m].weights.as_deref());
+            for (i, target) in targets.iter().enumerate() {
+                let w = weights.and_then(|w| w.get(i)).copied().unwrap_or(0.0);
+                if !w.is_finite() {
+                    return Err(format!("morph weight {i} is not finite"));
+                }
+                if w == 0.0 {
+                    continue;
+                }
+                let add = |at: usize, what: &'static str, to: &mut Vec<[f32; 4]>| {
+                    let delta = read(at, what, &[Type::Vec3], f32_only)?;
+                    same_count(what, &delta)?;
+                    for (v, d) in to.iter_mut().zip(&delta) {
+                        for c in 0..3 {
+                            v[c] += w * d[c];
+                        }
+                    }
+                    Ok::<(), String>(())
+                };
+                if let Some(at) = target.positions {
+                    add(at.value(), "morph target POSITION", &mut positions)?;
+                }
+                if let (Some(at), Some(normals)) = (target.normals, normals.as_mut()) {
+                    add(at.value(), "morph target NORMAL", normals)?;
+                }
             }
         }
         let mut indices = match prim.indices {
