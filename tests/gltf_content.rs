@@ -1090,3 +1090,90 @@ fn morph_targets_are_drawn_at_their_default_weights() {
         assert!((glam::Vec3::from_array(v[0].normal) - normal).length() < 1e-6);
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Sparse accessors.
+
+/// Sparse POSITION accessors, with a base bufferView (one vertex replaced) and without one (zeros
+/// with two vertices set), load to the substituted values; indices that do not increase or reach
+/// past the count are one-line errors.
+#[test]
+fn sparse_accessors_substitute_their_values() {
+    let dir = scratch("sparse");
+    let build = |indices: [u16; 2]| {
+        let mut w = Writer::default();
+        let base = w.floats(&[[0.0, 0.0, 0.0], [9.0, 9.0, 9.0], [0.0, 1.0, 0.0]], "VEC3");
+        let values = w.view(
+            &[[1.0f32, 0.0, 0.0], [0.0, 1.0, 0.0]]
+                .iter()
+                .flatten()
+                .flat_map(|f| f.to_le_bytes())
+                .collect::<Vec<_>>(),
+            None,
+        );
+        let index_bytes: Vec<u8> = indices.iter().flat_map(|i| i.to_le_bytes()).collect();
+        let index_view = w.view(&index_bytes, None);
+        let one = w.view(&1u16.to_le_bytes(), None);
+        // Accessor `base` + 1: the base with vertex 1 replaced by the first value.
+        w.accessors.push(format!(
+            "{{\"bufferView\":0,\"componentType\":5126,\"count\":3,\"type\":\"VEC3\",\"min\":[0,0,0],\"max\":[1,1,0],\
+             \"sparse\":{{\"count\":1,\"indices\":{{\"bufferView\":{one},\"componentType\":5123}},\
+             \"values\":{{\"bufferView\":{values},\"byteOffset\":0}}}}}}"
+        ));
+        // Accessor `base` + 2: zeros with vertices `indices` set.
+        w.accessors.push(format!(
+            "{{\"componentType\":5126,\"count\":3,\"type\":\"VEC3\",\"min\":[0,0,0],\"max\":[1,1,0],\
+             \"sparse\":{{\"count\":2,\"indices\":{{\"bufferView\":{index_view},\"componentType\":5123}},\
+             \"values\":{{\"bufferView\":{values}}}}}}}"
+        ));
+        let (a, b) = (base + 1, base + 2);
+        let rest = format!(
+            "\"meshes\":[{{\"primitives\":[{{\"attributes\":{{\"POSITION\":{a}}}}},{{\"attributes\":{{\"POSITION\":{b}}}}}]}}],\
+             \"nodes\":[{{\"mesh\":0}}],\"scenes\":[{{\"nodes\":[0]}}]"
+        );
+        w.glb(&rest)
+    };
+    let options = tessera::app::gltf_load::GltfOptions {
+        tangents: tessera::geometry::tangents::TangentMethod::MikkTSpace,
+        normal_format: tessera::app::normal_source::StorageFormat::Rg8,
+        toksvig: false,
+    };
+    let model = tessera::app::gltf_load::load_bytes(&build([1, 2]), &dir, &options).expect("loads");
+    assert_eq!(model.primitives.len(), 2, "{:?}", model.skipped);
+    // glTF (x, y, z) is tessera (x, −z, y).
+    let world = |g: [f32; 3]| [g[0], -g[2], g[1]];
+    let positions = |k: usize| -> Vec<[f32; 3]> {
+        model.primitives[k]
+            .mesh
+            .vertices
+            .iter()
+            .map(|v| v.position)
+            .collect()
+    };
+    let expected = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]].map(world);
+    let close = |a: &[[f32; 3]]| {
+        a.iter()
+            .zip(&expected)
+            .all(|(a, e)| (glam::Vec3::from_array(*a) - glam::Vec3::from_array(*e)).length() < 1e-6)
+    };
+    assert!(close(&positions(0)), "{:?}", positions(0));
+    assert!(close(&positions(1)), "{:?}", positions(1));
+    // Damage: every truncation and every byte inverted loads or fails with one line, no panic.
+    let good = build([1, 2]);
+    for cut in 0..good.len() {
+        if let Err(e) = tessera::app::gltf_load::load_bytes(&good[..cut], &dir, &options) {
+            assert!(!e.contains('\n'), "{e}");
+        }
+    }
+    for at in 0..good.len() {
+        let mut bad = good.clone();
+        bad[at] ^= 0xFF;
+        if let Err(e) = tessera::app::gltf_load::load_bytes(&bad, &dir, &options) {
+            assert!(!e.contains('\n'), "{e}");
+        }
+    }
+    for (indices, needle) in [([2, 1], "must increase"), ([1, 3], "not below count")] {
+        let e = tessera::app::gltf_load::load_bytes(&build(indices), &dir, &options).unwrap_err();
+        assert!(e.contains(needle) && !e.contains('\n'), "{e}");
+    }
+}

@@ -13,6 +13,9 @@ use std::path::Path;
 /// Most elements one accessor may have: 2^26 (64 M) is far beyond any real model and keeps a
 /// hostile count from turning into a multi-gigabyte allocation.
 pub const MAX_ACCESSOR_COUNT: u64 = 1 << 26;
+/// Most elements of an accessor without a bufferView (all zeros until its sparse values): a
+/// few bytes of JSON must not allocate gigabytes of zeros.
+pub const MAX_ZERO_ACCESSOR_COUNT: u64 = 1 << 20;
 
 const GLB_MAGIC: &[u8; 4] = b"glTF";
 const CHUNK_JSON: u32 = 0x4E4F_534A;
@@ -229,8 +232,9 @@ pub struct Expect {
 /// Checks, in order: it exists; its type and component type are among `expect`'s; its count is
 /// 1..=`MAX_ACCESSOR_COUNT`; its offset is a multiple of the component size; its view's stride is at
 /// least the element size (and a multiple of the component size); the last element ends inside the
-/// view; the view lies inside its buffer. Sparse accessors and accessors without a view are
-/// refused.
+/// view; the view lies inside its buffer. Sparse values replace elements (indices strictly
+/// increasing, below the count, values checked like the base); an accessor without a view is zeros
+/// under its sparse values (at most `MAX_ZERO_ACCESSOR_COUNT` elements), and refused without them.
 pub fn read_accessor(
     root: &Root,
     buffers: &[Vec<u8>],
@@ -266,9 +270,6 @@ pub fn read_accessor(
             if expect.normalized_ints { "" } else { "not " }
         )));
     }
-    if a.sparse.is_some() {
-        return Err(at("sparse accessors are not supported".into()));
-    }
     let count = a.count.0;
     if count == 0 || count > MAX_ACCESSOR_COUNT {
         return Err(at(format!(
@@ -276,16 +277,118 @@ pub fn read_accessor(
         )));
     }
     let comps = type_.multiplicity() as u64;
+    let norm = a.normalized;
+    // Without a bufferView an accessor is all zeros, which only sparse values make useful.
+    let mut out = match a.buffer_view.map(|v| v.value()) {
+        Some(view_index) => {
+            let offset = a.byte_offset.map_or(0, |o| o.0);
+            read_view(
+                root, buffers, view_index, offset, count, comps, component, norm,
+            )
+            .map_err(at)?
+        }
+        None if a.sparse.is_none() => {
+            return Err(at(
+                "an accessor without a bufferView or sparse values is all zeros".into(),
+            ))
+        }
+        None if count > MAX_ZERO_ACCESSOR_COUNT => {
+            return Err(at(format!(
+                "count {count} without a bufferView is more than {MAX_ZERO_ACCESSOR_COUNT}"
+            )))
+        }
+        None => vec![[0.0; 4]; count as usize],
+    };
+    if let Some(sparse) = &a.sparse {
+        let n = sparse.count.0;
+        if n == 0 || n > count {
+            return Err(at(format!("sparse count {n} is outside 1..={count}")));
+        }
+        let indices = sparse_indices(root, buffers, &sparse.indices, n).map_err(at)?;
+        if let Some(w) = indices.windows(2).find(|w| w[0] >= w[1]) {
+            return Err(at(format!(
+                "sparse indices must increase ({} then {})",
+                w[0], w[1]
+            )));
+        }
+        if let Some(&last) = indices.last().filter(|&&i| u64::from(i) >= count) {
+            return Err(at(format!(
+                "sparse index {last} is not below count {count}"
+            )));
+        }
+        let values = read_view(
+            root,
+            buffers,
+            sparse.values.buffer_view.value(),
+            sparse.values.byte_offset.0,
+            n,
+            comps,
+            component,
+            norm,
+        )
+        .map_err(|e| at(format!("sparse values: {e}")))?;
+        for (&i, v) in indices.iter().zip(values) {
+            out[i as usize] = v;
+        }
+    }
+    Ok(out)
+}
+
+/// The sparse substitution's indices: `n` unsigned integers, tightly packed in their view.
+fn sparse_indices(
+    root: &Root,
+    buffers: &[Vec<u8>],
+    indices: &json::accessor::sparse::Indices,
+    n: u64,
+) -> Result<Vec<u32>, String> {
+    let size: u64 = match indices.component_type {
+        Checked::Valid(json::accessor::IndexComponentType(c)) => match c {
+            ComponentType::U8 => 1,
+            ComponentType::U16 => 2,
+            ComponentType::U32 => 4,
+            _ => return Err("sparse indices must be unsigned integers".into()),
+        },
+        Checked::Invalid => return Err("sparse indices must be unsigned integers".into()),
+    };
+    let view = indices.buffer_view.value();
+    let bytes = view_bytes(root, buffers, view).map_err(|e| format!("sparse indices: {e}"))?;
+    let offset = indices.byte_offset.0;
+    let end = n
+        .checked_mul(size)
+        .and_then(|v| v.checked_add(offset))
+        .filter(|&e| e <= bytes.len() as u64)
+        .ok_or_else(|| {
+            format!(
+                "sparse indices: {n} of {size} bytes from offset {offset} run past bufferView {view} ({} bytes)",
+                bytes.len()
+            )
+        })?;
+    Ok(bytes[offset as usize..end as usize]
+        .chunks_exact(size as usize)
+        .map(|b| match b.len() {
+            1 => u32::from(b[0]),
+            2 => u32::from(u16::from_le_bytes([b[0], b[1]])),
+            _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]),
+        })
+        .collect())
+}
+
+/// `count` elements of `comps` components from bufferView `view_index` at `offset`, with the
+/// view's stride (tightly packed without one): every offset checked before a byte is read.
+#[allow(clippy::too_many_arguments)]
+fn read_view(
+    root: &Root,
+    buffers: &[Vec<u8>],
+    view_index: usize,
+    offset: u64,
+    count: u64,
+    comps: u64,
+    component: ComponentType,
+    norm: bool,
+) -> Result<Vec<[f32; 4]>, String> {
+    let at = |m: String| m; // the caller names the accessor
     let csize = component.size() as u64;
     let elem = comps * csize;
-    let offset = a.byte_offset.map_or(0, |o| o.0);
-    // Without a bufferView an accessor is all zeros, which only sparse accessors (not supported)
-    // make useful; refusing it also keeps a few bytes of JSON from allocating a gigabyte of zeros.
-    let Some(view_index) = a.buffer_view.map(|v| v.value()) else {
-        return Err(at(
-            "accessors without a bufferView (all zeros) are not supported".into(),
-        ));
-    };
     let view = root
         .buffer_views
         .get(view_index)
@@ -320,7 +423,6 @@ pub fn read_accessor(
         )));
     }
     let mut out = Vec::with_capacity(count as usize);
-    let norm = a.normalized;
     for e in 0..count {
         let base = (offset + e * stride) as usize;
         let mut v = [0.0f32; 4];
