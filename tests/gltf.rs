@@ -576,17 +576,12 @@ fn unsupported_features_are_skipped_and_named() {
     std::fs::write(dir.join("m.gltf"), w.json(Some("m.bin"), &rest)).unwrap();
     std::fs::write(dir.join("m.bin"), &w.bin).unwrap();
     let model = gltf_load::load(&dir.join("m.gltf"), &options()).expect("loads");
-    // Drawn: the plain triangle and the morphed one (its weights default to 0).
-    assert_eq!(model.primitives.len(), 2, "{:?}", model.skipped);
+    // Drawn: the plain triangle, the TEXCOORD_1 one, the morphed one (its weights default to 0)
+    // and the two with KHR_texture_transform.
+    assert_eq!(model.primitives.len(), 5, "{:?}", model.skipped);
     let skipped = model.skipped.join("; ");
     println!("{skipped}");
-    for needle in [
-        "primitive 1: mode Lines",
-        "COLOR_0",
-        "TEXCOORD_1",
-        "primitive 5: KHR_texture_transform",
-        "primitive 6: KHR_texture_transform",
-    ] {
+    for needle in ["primitive 1: mode Lines", "COLOR_0"] {
         assert!(skipped.contains(needle), "{skipped} lacks {needle}");
     }
     // A flat triangle without normals gets its face normal: it lies in glTF z = 0 facing +Z, which

@@ -1177,3 +1177,62 @@ fn sparse_accessors_substitute_their_values() {
         assert!(e.contains(needle) && !e.contains('\n'), "{e}");
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Texture coordinate sets and KHR_texture_transform.
+
+/// A base colour texture on TEXCOORD_1 (via the extension's texCoord override) with an offset,
+/// rotation and scale: the mesh's coordinates are TEXCOORD_1 transformed by the extension's
+/// T · R · S. A primitive whose two textures disagree is skipped, saying why.
+#[test]
+fn texture_transform_and_texcoord_1_are_applied_to_the_coordinates() {
+    let dir = scratch("texture-transform");
+    let mut w = Writer::default();
+    let p = w.floats(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], "VEC3");
+    let uv0 = w.floats(&[[9.0, 9.0]; 3], "VEC2");
+    let uv1 = w.floats(&[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], "VEC2");
+    let image = w.view(&checker_png(), None);
+    let transform = "\"KHR_texture_transform\":{\"offset\":[0.5,0.25],\"rotation\":1.5707964,\"scale\":[2,3],\"texCoord\":1}";
+    let rest = format!(
+        "\"meshes\":[{{\"primitives\":[\
+           {{\"attributes\":{{\"POSITION\":{p},\"TEXCOORD_0\":{uv0},\"TEXCOORD_1\":{uv1}}},\"material\":0}},\
+           {{\"attributes\":{{\"POSITION\":{p},\"TEXCOORD_0\":{uv0},\"TEXCOORD_1\":{uv1}}},\"material\":1}}]}}],\
+         \"materials\":[\
+           {{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":0,\"extensions\":{{{transform}}}}}}}}},\
+           {{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":0,\"extensions\":{{{transform}}}}}}},\
+             \"normalTexture\":{{\"index\":0}}}}],\
+         \"extensionsUsed\":[\"KHR_texture_transform\"],\"textures\":[{{\"source\":0}}],\
+         \"images\":[{{\"bufferView\":{image},\"mimeType\":\"image/png\"}}],\
+         \"nodes\":[{{\"mesh\":0}}],\"scenes\":[{{\"nodes\":[0]}}]"
+    );
+    let model = tessera::app::gltf_load::load_bytes(
+        &w.glb(&rest),
+        &dir,
+        &tessera::app::gltf_load::GltfOptions {
+            tangents: tessera::geometry::tangents::TangentMethod::MikkTSpace,
+            normal_format: tessera::app::normal_source::StorageFormat::Rg8,
+            toksvig: false,
+        },
+    )
+    .expect("loads");
+    assert_eq!(model.primitives.len(), 1, "{:?}", model.skipped);
+    // T · R(90°) · S on (u, v): (3v + 0.5, −2u + 0.25).
+    let uvs: Vec<[f32; 2]> = model.primitives[0]
+        .mesh
+        .vertices
+        .iter()
+        .map(|v| v.texcoord)
+        .collect();
+    for (got, want) in uvs.iter().zip([[0.5, 0.25], [0.5, -1.75], [3.5, 0.25]]) {
+        assert!(
+            (got[0] - want[0]).abs() < 1e-5 && (got[1] - want[1]).abs() < 1e-5,
+            "{uvs:?}"
+        );
+    }
+    assert_eq!(model.skipped.len(), 1);
+    assert!(
+        model.skipped[0].contains("primitive 1") && model.skipped[0].contains("normal texture"),
+        "{}",
+        model.skipped[0]
+    );
+}

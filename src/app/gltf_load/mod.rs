@@ -13,8 +13,11 @@
 //! Morph targets are applied at their default weights (POSITION and NORMAL deltas), with one
 //! warning that animation is not played.
 //!
-//! What is not drawn: primitive modes other than TRIANGLES, skins, vertex colours,
-//! textures on texture coordinate sets other than 0, and files with `extensionsRequired`. Each such
+//! Texture coordinate sets and `KHR_texture_transform` are applied to the mesh's coordinates
+//! ([`uv`]): one set and transform per primitive.
+//!
+//! What is not drawn: primitive modes other than TRIANGLES, skins, vertex colours, textures of
+//! one primitive that disagree on coordinates, and files requiring unsupported extensions. Each such
 //! primitive (or file) is skipped and named in one warning line: drawing it without what it asks
 //! for would draw it wrong. Per primitive the loader keeps `doubleSided`, `alphaMode` /
 //! `alphaCutoff`, each texture's sampler (filters, mip mode, wrap per axis), `KHR_materials_unlit`
@@ -37,6 +40,7 @@
 
 pub mod access;
 pub mod baked;
+pub mod uv;
 
 use access::Expect;
 use glam::{Mat3, Mat4, Quat, Vec3, Vec4};
@@ -391,20 +395,32 @@ impl Loader<'_> {
         if !base_color_factor.is_finite() {
             return Err("baseColorFactor is not finite".into());
         }
-        if let Some(mat) = material {
-            let base = mat.pbr_metallic_roughness.base_color_texture.as_ref();
-            let moved = base
-                .and_then(|t| t.extensions.as_ref())
-                .is_some_and(|e| e.texture_transform.is_some())
-                || mat
-                    .normal_texture
-                    .as_ref()
-                    .and_then(|t| t.extensions.as_ref())
-                    .is_some_and(|e| e.others.contains_key("KHR_texture_transform"));
-            if moved {
-                skip!("KHR_texture_transform on its textures is not supported");
+        // One coordinate set and transform for all the primitive's textures (see `uv`).
+        let readings = match material {
+            Some(mat) => uv::texture_readings(mat)?,
+            None => Vec::new(),
+        };
+        let (uv_set, uv_transform) = match readings.first() {
+            None => (0, uv::UvTransform::IDENTITY),
+            Some(&(_, set, transform)) => {
+                if let Some((what, other, _)) = readings
+                    .iter()
+                    .find(|(_, s, t)| (*s, *t) != (set, transform))
+                {
+                    skip!(
+                        "its {what} texture reads TEXCOORD_{other} or a KHR_texture_transform unlike its {} texture (tessera applies one per primitive)",
+                        readings[0].0
+                    );
+                }
+                if !attr.contains_key(&Semantic::TexCoords(set)) {
+                    skip!(
+                        "its {} texture needs TEXCOORD_{set}, which it lacks",
+                        readings[0].0
+                    );
+                }
+                (set, transform)
             }
-        }
+        };
         let base_info = material.and_then(|mat| {
             mat.pbr_metallic_roughness
                 .base_color_texture
@@ -416,19 +432,6 @@ impl Loader<'_> {
                 .as_ref()
                 .map(|t| (t.index.value(), t.tex_coord, t.scale))
         });
-        for (what, info) in [
-            ("base colour", base_info),
-            ("normal", normal_info.map(|(i, c, _)| (i, c))),
-        ] {
-            if let Some((_, set)) = info {
-                if set != 0 {
-                    skip!("its {what} texture uses TEXCOORD_{set} (only TEXCOORD_0)");
-                }
-                if !attr.contains_key(&Semantic::TexCoords(0)) {
-                    skip!("its {what} texture needs TEXCOORD_0, which it lacks");
-                }
-            }
-        }
         // An image that cannot be decoded leaves its texture out (warned once per image).
         let base_color = match base_info {
             None => None,
@@ -438,9 +441,9 @@ impl Loader<'_> {
                     .map(|desc| BaseColorDesc { sampling, ..desc })
             }
         };
-        let has_uv0 = attr.contains_key(&Semantic::TexCoords(0));
+        let has_uv = attr.contains_key(&Semantic::TexCoords(uv_set));
         let (emissive, occlusion) = match material {
-            Some(mat) => (self.emissive(mat, has_uv0)?, self.occlusion(mat, has_uv0)?),
+            Some(mat) => (self.emissive(mat, has_uv)?, self.occlusion(mat, has_uv)?),
             None => (None, None),
         };
         let normal_sampling = match normal_info {
@@ -489,19 +492,31 @@ impl Loader<'_> {
             Some(&at) => Some(read(at, "TANGENT", &[Type::Vec4], f32_only)?),
             None => None,
         };
-        let texcoords = match attr.get(&Semantic::TexCoords(0)) {
+        let uv_name = ["TEXCOORD_0", "TEXCOORD_1", "TEXCOORD_2", "TEXCOORD_3"]
+            .get(uv_set as usize)
+            .copied()
+            .unwrap_or("TEXCOORD_n");
+        let texcoords = match attr.get(&Semantic::TexCoords(uv_set)) {
             Some(&at) => Some(read(
                 at,
-                "TEXCOORD_0",
+                uv_name,
                 &[Type::Vec2],
                 &[ComponentType::F32, ComponentType::U8, ComponentType::U16],
             )?),
             None => None,
         };
+        let texcoords = texcoords.map(|uvs| {
+            uvs.into_iter()
+                .map(|t| {
+                    let [u, v] = uv_transform.apply([t[0], t[1]]);
+                    [u, v, 0.0, 0.0]
+                })
+                .collect::<Vec<_>>()
+        });
         for (what, v) in [
             ("NORMAL", &normals),
             ("TANGENT", &tangents),
-            ("TEXCOORD_0", &texcoords),
+            (uv_name, &texcoords),
         ] {
             if let Some(v) = v {
                 same_count(what, v)?;
@@ -594,7 +609,7 @@ impl Loader<'_> {
         }
         if let Some(i) = texcoords.iter().flatten().position(|t| !sane(&t[..2])) {
             return Err(format!(
-                "vertex {i}: TEXCOORD_0 is beyond ±{MAX_COORDINATE:e}"
+                "vertex {i}: {uv_name} is beyond ±{MAX_COORDINATE:e}"
             ));
         }
         // glTF: without normals, compute them and ignore any tangents.
@@ -722,12 +737,12 @@ impl Loader<'_> {
         Ok(decoded)
     }
 
-    /// The material's emission: its factor times its texture (on TEXCOORD_0; a texture on
-    /// another set, or an image that cannot be decoded, leaves the factor alone, with a warning).
+    /// The material's emission: its factor times its texture (a texture whose coordinates the
+    /// primitive lacks, or an image that cannot be decoded, leaves the factor alone).
     fn emissive(
         &mut self,
         mat: &gltf::json::Material,
-        has_uv0: bool,
+        has_uv: bool,
     ) -> Result<Option<BaseColorDesc>, String> {
         let factor = mat.emissive_factor.0;
         if !factor.iter().all(|c| c.is_finite()) {
@@ -737,7 +752,7 @@ impl Loader<'_> {
             return Ok(None);
         }
         let texture = match &mat.emissive_texture {
-            Some(info) if info.tex_coord == 0 && has_uv0 => {
+            Some(info) if has_uv => {
                 let t = info.index.value();
                 let key = (self.image_of(t)?, factor.map(f32::to_bits));
                 if let Some(done) = self.emissives.get(&key) {
@@ -770,17 +785,17 @@ impl Loader<'_> {
         Ok(Some(baked::emissive(factor, texture)))
     }
 
-    /// The material's occlusion texture with its strength baked in (TEXCOORD_0 only; otherwise
-    /// left out with a warning).
+    /// The material's occlusion texture with its strength baked in (left out, with a warning,
+    /// where the primitive lacks its coordinates).
     fn occlusion(
         &mut self,
         mat: &gltf::json::Material,
-        has_uv0: bool,
+        has_uv: bool,
     ) -> Result<Option<BaseColorDesc>, String> {
         let Some(info) = &mat.occlusion_texture else {
             return Ok(None);
         };
-        if info.tex_coord != 0 || !has_uv0 {
+        if !has_uv {
             self.out.warnings.push(format!(
                 "an occlusionTexture on TEXCOORD_{} is left out",
                 info.tex_coord
