@@ -1236,3 +1236,39 @@ fn texture_transform_and_texcoord_1_are_applied_to_the_coordinates() {
         model.skipped[0]
     );
 }
+
+// ---------------------------------------------------------------------------------------------
+// Messages.
+
+/// Skip reasons come grouped by kind with a count (one line per kind, at most three places
+/// named), and a scene whose glTF objects all draw nothing is an error, not an empty image.
+#[test]
+fn skips_are_grouped_and_a_scene_with_nothing_to_draw_is_an_error() {
+    let skipped: Vec<String> = (0..5)
+        .map(|p| format!("mesh 0 primitive {p}: mode Lines (only TRIANGLES)"))
+        .chain(["mesh 1 primitive 0: vertex colours (COLOR_0) are not supported".to_string()])
+        .collect();
+    let groups = tessera::app::gltf_load::grouped_skips(&skipped);
+    assert_eq!(
+        groups,
+        [
+            "mode Lines (only TRIANGLES) [5×: mesh 0 primitive 0, mesh 0 primitive 1, mesh 0 primitive 2 and 2 more]",
+            "vertex colours (COLOR_0) are not supported [1×: mesh 1 primitive 0]",
+        ]
+    );
+
+    let dir = scratch("nothing");
+    let mut w = Writer::default();
+    let p = w.floats(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], "VEC3");
+    let rest = format!(
+        "\"meshes\":[{{\"primitives\":[{{\"attributes\":{{\"POSITION\":{p}}},\"mode\":1}}]}}],\
+         \"nodes\":[{{\"mesh\":0}}],\"scenes\":[{{\"nodes\":[0]}}]"
+    );
+    std::fs::write(dir.join("lines.glb"), w.glb(&rest)).unwrap();
+    let scene = write_scene(&dir, "lines.glb", "");
+    let e = Scene::load(&scene).unwrap_err().to_string();
+    assert!(
+        e.contains("scene.toml") && e.contains("nothing to draw") && !e.contains('\n'),
+        "{e}"
+    );
+}

@@ -558,6 +558,18 @@ fn build(raw: RawScene, base_dir: &Path, file: &str) -> Result<Scene, SceneError
         object.patches = load_patches(patches, &object.name, base_dir, file)?;
         object.normal_map = normal_map_of(raw_object, &object.name, base_dir).map_err(invalid)?;
     }
+    // Patch objects always have patches; a scene of glTF objects that all drew nothing would
+    // render an empty image.
+    let drawable = |o: &Object| {
+        o.gltf
+            .as_ref()
+            .map_or(true, |g| !g.model.primitives.is_empty())
+    };
+    if !scene.objects.iter().any(drawable) {
+        return Err(invalid(
+            "nothing to draw: every glTF primitive was skipped (the warnings above say why)".into(),
+        ));
+    }
     Ok(scene)
 }
 
@@ -640,11 +652,9 @@ fn load_gltf(
             format!("object '{object}': gltf '{}': {problem}", path.display())
         })
     })?;
-    if !model.skipped.is_empty() {
-        log::warn!(
-            "{file}: object '{object}': gltf '{spec}': skipped what tessera cannot draw right: {}",
-            model.skipped.join("; ")
-        );
+    // One line per kind of reason, with a count, however many primitives share it.
+    for group in gltf_load::grouped_skips(&model.skipped) {
+        log::warn!("{file}: object '{object}': gltf '{spec}': skipped {group}");
     }
     for warning in &model.warnings {
         log::warn!("{file}: object '{object}': gltf '{spec}': {warning}");

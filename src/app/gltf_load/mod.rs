@@ -159,6 +159,35 @@ pub fn blinn_phong_of(metallic: f32, roughness: f32) -> BlinnPhongTerms {
     }
 }
 
+/// Skip reasons ("mesh 2 primitive 0: mode Lines (only TRIANGLES)") grouped by reason, one line
+/// each in order of first appearance, with a count and at most three places: "mode Lines (only
+/// TRIANGLES) [4×: mesh 2 primitive 0, mesh 2 primitive 1, mesh 5 primitive 0 and 1 more]".
+pub fn grouped_skips(skipped: &[String]) -> Vec<String> {
+    let mut groups: Vec<(&str, Vec<&str>)> = Vec::new();
+    for line in skipped {
+        let (place, why) = line.split_once(": ").unwrap_or(("", line.as_str()));
+        match groups.iter_mut().find(|(w, _)| *w == why) {
+            Some((_, places)) => places.push(place),
+            None => groups.push((why, vec![place])),
+        }
+    }
+    groups
+        .into_iter()
+        .map(|(why, places)| {
+            let mut list = places
+                .iter()
+                .take(3)
+                .copied()
+                .collect::<Vec<_>>()
+                .join(", ");
+            if places.len() > 3 {
+                list += &format!(" and {} more", places.len() - 3);
+            }
+            format!("{why} [{}×: {list}]", places.len())
+        })
+        .collect()
+}
+
 /// [`load`]'s whole error when the model file itself does not exist.
 pub const NOT_FOUND: &str = "not found";
 
