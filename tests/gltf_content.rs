@@ -894,11 +894,15 @@ fn shade_with(p: DVec3, albedo: DVec3, specular: f64, shininess: f64) -> DVec3 {
 }
 
 /// docs/gltf.md's mapping, restated: α = roughness², s = 2/α² − 2, specular F0·(s + 8)/8 with
-/// F0 = 0.04 + 0.96·metallic; the diffuse term keeps the base colour.
-fn blinn_phong(metallic: f64, roughness: f64) -> (f64, f64) {
+/// F0 = 0.04 + 0.96·metallic, diffuse × (1 − metallic).
+fn blinn_phong(metallic: f64, roughness: f64) -> (f64, f64, f64) {
     let a = roughness * roughness;
     let s = (2.0 / (a * a) - 2.0).clamp(1.0, 1024.0);
-    ((0.04 + 0.96 * metallic) * (s + 8.0) / 8.0, s)
+    (
+        1.0 - metallic,
+        (0.04 + 0.96 * metallic) * (s + 8.0) / 8.0,
+        s,
+    )
 }
 
 /// Four quads: a rough dielectric, a metal, an unlit material (the file requires
@@ -951,17 +955,17 @@ fn metallic_roughness_maps_to_blinn_phong_and_unlit_draws_the_base_colour() {
         let given = !keys.is_empty();
         assert_pixels(name, &actual, n, 2, |p, k| match k {
             0 | 1 => {
-                let (specular, shininess) = if k == 0 {
+                let (diffuse, specular, shininess) = if k == 0 {
                     blinn_phong(0.0, 0.5)
                 } else {
                     blinn_phong(1.0, 0.7)
                 };
-                let (specular, shininess) = if given {
-                    (0.3, 16.0)
+                let (diffuse, specular, shininess) = if given {
+                    (1.0, 0.3, 16.0)
                 } else {
-                    (specular, shininess)
+                    (diffuse, specular, shininess)
                 };
-                shade_with(p, base, specular, shininess)
+                shade_with(p, base * diffuse, specular, shininess)
             }
             2 => DVec3::from_array(UNLIT),
             // No material: white, the scene's terms (defaults 1 and 16, or the keys).

@@ -229,20 +229,20 @@ fn gltf_objects(
             };
             Ok(ObjectDesc {
                 geometry: Geometry::Mesh(primitive.mesh.clone()),
-                // The material's metallic-roughness terms, unless the scene writes `specular` /
-                // `shininess` on the object (or the primitive has no material).
+                // The material's metallic-roughness terms, unless the scene writes `specular` or
+                // `shininess` on the object (then the scene's terms replace the whole mapping),
+                // or the primitive has no material; unlit draws the base colour as it is.
                 material: {
-                    let lit = primitive.lit;
+                    let mapped = primitive
+                        .lit
+                        .filter(|_| !object.specular_given && !object.shininess_given)
+                        .filter(|_| !primitive.unlit);
                     render::Material {
-                        color: object.color * primitive.base_color_factor.truncate(),
-                        specular: match lit {
-                            Some(l) if !object.specular_given => l.specular,
-                            _ => object.specular,
-                        },
-                        shininess: match lit {
-                            Some(l) if !object.shininess_given => l.shininess,
-                            _ => object.shininess,
-                        },
+                        color: object.color
+                            * primitive.base_color_factor.truncate()
+                            * mapped.map_or(1.0, |l| l.diffuse),
+                        specular: mapped.map_or(object.specular, |l| l.specular),
+                        shininess: mapped.map_or(object.shininess, |l| l.shininess),
                         ambient: object.ambient,
                     }
                 },

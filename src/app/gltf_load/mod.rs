@@ -130,20 +130,21 @@ pub struct GltfPrimitive {
 /// What a metallic-roughness material becomes in the lecture's Blinn-Phong model.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BlinnPhongTerms {
+    /// Multiplies the albedo: a metal reflects no diffuse light.
+    pub diffuse: f32,
     pub specular: f32,
     pub shininess: f32,
 }
 
-/// glTF metallic-roughness (the factors; `metallicRoughnessTexture` is not sampled) as
-/// Blinn-Phong, with α = roughness²:
+/// glTF metallic-roughness (the factors, times the mean of `metallicRoughnessTexture` where there
+/// is one: it is not sampled per pixel) as Blinn-Phong, with α = roughness²:
 ///
 /// - shininess `s = 2 / α² − 2`, clamped to [1, 1024]: the Blinn-Phong exponent whose lobe
 ///   matches a Beckmann distribution of roughness α (Walter et al. 2007);
 /// - specular `F0 · (s + 8) / 8` with `F0 = 0.04 + 0.96 · metallic`: normalised Blinn-Phong
 ///   (its lobe integrates to F0 whatever the exponent), with the dielectric 4 % reflectance;
-///   tessera's highlight is white, so a metal's tint cannot go there: it keeps its base colour
-///   in the diffuse term (without an environment to reflect, a metal with no diffuse term
-///   would draw black but for its highlights).
+///   tessera's highlight is white, so a metal's tint is lost;
+/// - diffuse `1 − metallic` (the light a metal reflects is all in the highlight).
 pub fn blinn_phong_of(metallic: f32, roughness: f32) -> BlinnPhongTerms {
     let (metallic, roughness) = (metallic.clamp(0.0, 1.0), roughness.clamp(0.0, 1.0));
     let alpha = roughness * roughness;
@@ -154,6 +155,7 @@ pub fn blinn_phong_of(metallic: f32, roughness: f32) -> BlinnPhongTerms {
     };
     let f0 = 0.04 + 0.96 * metallic;
     BlinnPhongTerms {
+        diffuse: 1.0 - metallic,
         specular: f0 * (shininess + 8.0) / 8.0,
         shininess,
     }
@@ -696,10 +698,20 @@ impl Loader<'_> {
             normal_sampling,
             file_tangents,
             double_sided: material.is_some_and(|m| m.double_sided),
-            lit: material.map(|m| {
-                let pbr = &m.pbr_metallic_roughness;
-                blinn_phong_of(pbr.metallic_factor.0, pbr.roughness_factor.0)
-            }),
+            lit: match material {
+                Some(m) => {
+                    let pbr = &m.pbr_metallic_roughness;
+                    let [metal, rough] = match &pbr.metallic_roughness_texture {
+                        Some(t) => self.mean_metal_rough(t.index.value())?,
+                        None => [1.0, 1.0],
+                    };
+                    Some(blinn_phong_of(
+                        pbr.metallic_factor.0 * metal,
+                        pbr.roughness_factor.0 * rough,
+                    ))
+                }
+                None => None,
+            },
             unlit: material
                 .and_then(|m| m.extensions.as_ref())
                 .is_some_and(|e| e.others.contains_key("KHR_materials_unlit")),
@@ -929,6 +941,22 @@ impl Loader<'_> {
             wrap_u: wrap(&sampler.wrap_s),
             wrap_v: wrap(&sampler.wrap_t),
         })
+    }
+
+    /// The mean metalness (blue) and roughness (green) of texture `t`'s image, `[1, 1]` (the
+    /// factors alone) where it cannot be decoded.
+    fn mean_metal_rough(&mut self, t: usize) -> Result<[f32; 2], String> {
+        let Some(image) = self.texture_image(t)? else {
+            return Ok([1.0, 1.0]);
+        };
+        let rgb = image.to_rgb8();
+        let (mut g, mut b) = (0u64, 0u64);
+        for p in rgb.pixels() {
+            g += u64::from(p[1]);
+            b += u64::from(p[2]);
+        }
+        let n = (u64::from(rgb.width()) * u64::from(rgb.height())).max(1) as f32 * 255.0;
+        Ok([b as f32 / n, g as f32 / n])
     }
 
     /// The image index texture `t` samples.
