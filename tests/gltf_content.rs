@@ -877,3 +877,403 @@ fn mask_discards_and_blend_composites_back_to_front() {
     });
     gpu.finish();
 }
+
+// ---------------------------------------------------------------------------------------------
+// Materials: metallic-roughness as Blinn-Phong, unlit, scene keys over the material.
+
+fn shade_with(p: DVec3, albedo: DVec3, specular: f64, shininess: f64) -> DVec3 {
+    common::Shading {
+        camera: DVec3::new(0.0, 0.0, 4.0),
+        lights: vec![(DVec3::from_array(LIGHT.0), DVec3::from_array(LIGHT.1))],
+        albedo,
+        specular,
+        shininess,
+        ambient: AMBIENT,
+    }
+    .color(p, DVec3::Z)
+}
+
+/// docs/gltf.md's mapping, restated: α = roughness², s = 2/α² − 2, specular F0·(s + 8)/8 with
+/// F0 = 0.04 + 0.96·metallic, diffuse × (1 − metallic).
+fn blinn_phong(metallic: f64, roughness: f64) -> (f64, f64, f64) {
+    let a = roughness * roughness;
+    let s = (2.0 / (a * a) - 2.0).clamp(1.0, 1024.0);
+    (
+        1.0 - metallic,
+        (0.04 + 0.96 * metallic) * (s + 8.0) / 8.0,
+        s,
+    )
+}
+
+/// Four quads: a rough dielectric, a metal, an unlit material (the file requires
+/// KHR_materials_unlit, which must not skip it) and no material (the scene's terms). Then the
+/// same with `specular` and `shininess` written on the object, which override the materials.
+#[test]
+fn metallic_roughness_maps_to_blinn_phong_and_unlit_draws_the_base_colour() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("materials");
+    const BASE: [f64; 3] = [0.9, 0.5, 0.3];
+    const UNLIT: [f64; 3] = [0.9, 0.3, 0.1];
+    let n = 4;
+    let quads: Vec<QuadSpec> = (0..n)
+        .map(|material| QuadSpec {
+            material,
+            ..Default::default()
+        })
+        .collect();
+    let mut w = Writer::default();
+    let mut row = quad_row(&mut w, &quads);
+    // Quad 3 has no material.
+    row = row.replace(",\"material\":3", "");
+    let [r, g, b] = BASE;
+    let [ur, ug, ub] = UNLIT;
+    let rest = format!(
+        "{row},\"extensionsUsed\":[\"KHR_materials_unlit\"],\"extensionsRequired\":[\"KHR_materials_unlit\"],\
+         \"materials\":[\
+           {{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[{r},{g},{b},1],\"metallicFactor\":0,\"roughnessFactor\":0.5}}}},\
+           {{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[{r},{g},{b},1],\"metallicFactor\":1,\"roughnessFactor\":0.7}}}},\
+           {{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[{ur},{ug},{ub},1]}},\"extensions\":{{\"KHR_materials_unlit\":{{}}}}}}]"
+    );
+    std::fs::write(dir.join("materials.glb"), w.glb(&rest)).unwrap();
+    let ([lx, ly, lz], [cr, cg, cb]) = LIGHT;
+    let scene_text = |keys: &str| {
+        format!(
+            "background = [0, 0, 0]\n[camera]\nposition = [0, 0, 4]\ntarget = [0, 0, 0]\nup = [0, 1, 0]\n\
+             projection = \"orthographic\"\nheight = 1\nnear = 0.5\nfar = 10\n\
+             [[light]]\nposition = [{lx}, {ly}, {lz}]\ncolor = [{cr}, {cg}, {cb}]\n\
+             [[object]]\ngltf = \"materials.glb\"\nambient = {AMBIENT}\n{keys}"
+        )
+    };
+    let base = DVec3::from_array(BASE);
+    for (keys, name) in [
+        ("", "gltf_materials"),
+        ("specular = 0.3\nshininess = 16\n", "gltf_materials_keys"),
+    ] {
+        let scene = dir.join("scene.toml");
+        std::fs::write(&scene, scene_text(keys)).unwrap();
+        let (_, actual) = render(&gpu, &scene, n);
+        let given = !keys.is_empty();
+        assert_pixels(name, &actual, n, 2, |p, k| match k {
+            0 | 1 => {
+                let (diffuse, specular, shininess) = if k == 0 {
+                    blinn_phong(0.0, 0.5)
+                } else {
+                    blinn_phong(1.0, 0.7)
+                };
+                let (diffuse, specular, shininess) = if given {
+                    (1.0, 0.3, 16.0)
+                } else {
+                    (diffuse, specular, shininess)
+                };
+                shade_with(p, base * diffuse, specular, shininess)
+            }
+            2 => DVec3::from_array(UNLIT),
+            // No material: white, the scene's terms (defaults 1 and 16, or the keys).
+            _ => shade_with(p, DVec3::ONE, if given { 0.3 } else { 1.0 }, 16.0),
+        });
+    }
+    gpu.finish();
+}
+
+/// Emission added after lighting (a factor alone, and factor × texture) and occlusion scaling
+/// the ambient term (strength 1 and 0.5).
+#[test]
+fn emissive_is_added_and_occlusion_scales_the_ambient_term() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("emissive");
+    const EMISSIVE_FACTOR: [f64; 3] = [0.2, 0.1, 0.0];
+    const EMISSIVE_TEXEL: [u8; 3] = [64, 128, 32];
+    const OCCLUSION_RED: u8 = 64;
+    let n = 4;
+    let quads: Vec<QuadSpec> = (0..n)
+        .map(|material| QuadSpec {
+            material,
+            ..Default::default()
+        })
+        .collect();
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let emissive = w.view(&gltf_writer::png(4, 4, EMISSIVE_TEXEL), None);
+    let occlusion = w.view(&gltf_writer::png(4, 4, [OCCLUSION_RED, 200, 10]), None);
+    let [er, eg, eb] = EMISSIVE_FACTOR;
+    let rest = format!(
+        "{row},\"materials\":[\
+           {{\"emissiveFactor\":[{er},{eg},{eb}]}},\
+           {{\"emissiveFactor\":[1,1,1],\"emissiveTexture\":{{\"index\":0}}}},\
+           {{\"occlusionTexture\":{{\"index\":1}}}},\
+           {{\"occlusionTexture\":{{\"index\":1,\"strength\":0.5}}}}],\
+         \"textures\":[{{\"source\":0}},{{\"source\":1}}],\
+         \"images\":[{{\"bufferView\":{emissive},\"mimeType\":\"image/png\"}},\
+           {{\"bufferView\":{occlusion},\"mimeType\":\"image/png\"}}]"
+    );
+    std::fs::write(dir.join("emissive.glb"), w.glb(&rest)).unwrap();
+    let ambient = 0.6;
+    let scene = write_scene(&dir, "emissive.glb", "");
+    let text = std::fs::read_to_string(&scene).unwrap().replace(
+        &format!("ambient = {AMBIENT}"),
+        &format!("ambient = {ambient}"),
+    );
+    std::fs::write(&scene, text).unwrap();
+    let (_, actual) = render(&gpu, &scene, n);
+    // The baked occlusion texel is sRGB-encoded and decoded back on the GPU.
+    let occluded = |strength: f64| {
+        let o = 1.0 + strength * (f64::from(OCCLUSION_RED) / 255.0 - 1.0);
+        srgb_to_linear(linear_to_srgb8(o))
+    };
+    let lit = |p: DVec3, ambient: f64| {
+        common::Shading {
+            camera: DVec3::new(0.0, 0.0, 4.0),
+            lights: vec![(DVec3::from_array(LIGHT.0), DVec3::from_array(LIGHT.1))],
+            albedo: DVec3::ONE,
+            specular: SPECULAR,
+            shininess: SHININESS,
+            ambient,
+        }
+        .color(p, DVec3::Z)
+    };
+    let emitted = |e: [u8; 3]| srgb(e);
+    // The factor alone is baked as a 1 × 1 sRGB texel too.
+    let factor_texel = [
+        linear_to_srgb8(EMISSIVE_FACTOR[0]),
+        linear_to_srgb8(EMISSIVE_FACTOR[1]),
+        linear_to_srgb8(EMISSIVE_FACTOR[2]),
+    ];
+    assert_pixels("gltf_emissive", &actual, n, 2, |p, k| match k {
+        0 => lit(p, ambient) + emitted(factor_texel),
+        1 => lit(p, ambient) + emitted(EMISSIVE_TEXEL),
+        2 => lit(p, ambient * occluded(1.0)),
+        _ => lit(p, ambient * occluded(0.5)),
+    });
+    gpu.finish();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Morph targets at their default weights.
+
+/// A triangle with two position targets: the mesh's weights [0.5, 0.25] apply where the node
+/// has none, the node's [1, 0] where it has them; normal deltas are applied and renormalised;
+/// one warning says animation is not played.
+#[test]
+fn morph_targets_are_drawn_at_their_default_weights() {
+    let dir = scratch("morph");
+    let mut w = Writer::default();
+    let p = w.floats(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], "VEC3");
+    let nrm = w.floats(&[[0.0, 0.0, 1.0]; 3], "VEC3");
+    let up = w.floats(&[[0.0, 0.0, 2.0]; 3], "VEC3");
+    let right = w.floats(&[[4.0, 0.0, 0.0]; 3], "VEC3");
+    let tilt = w.floats(&[[1.0, 0.0, -1.0]; 3], "VEC3");
+    let rest = format!(
+        "\"meshes\":[{{\"primitives\":[{{\"attributes\":{{\"POSITION\":{p},\"NORMAL\":{nrm}}},\
+           \"targets\":[{{\"POSITION\":{up},\"NORMAL\":{tilt}}},{{\"POSITION\":{right}}}]}}],\"weights\":[0.5,0.25]}}],\
+         \"nodes\":[{{\"mesh\":0}},{{\"mesh\":0,\"weights\":[1,0]}}],\"scenes\":[{{\"nodes\":[0,1]}}]"
+    );
+    let model = tessera::scene::gltf_load::load_bytes(
+        &w.glb(&rest),
+        &dir,
+        &tessera::scene::gltf_load::GltfOptions {
+            tangents: tessera::geometry::tangents::TangentMethod::MikkTSpace,
+            normal_format: tessera::scene::normal_source::StorageFormat::Rg8,
+            toksvig: false,
+        },
+    )
+    .expect("loads");
+    assert_eq!(model.primitives.len(), 2, "{:?}", model.skipped);
+    assert_eq!(model.warnings.len(), 1, "{:?}", model.warnings);
+    assert!(model.warnings[0].contains("animation is not played"));
+    // glTF (x, y, z) is tessera (x, −z, y).
+    let world = |g: [f32; 3]| glam::Vec3::new(g[0], -g[2], g[1]);
+    for (primitive, (wu, wr)) in model.primitives.iter().zip([(0.5, 0.25), (1.0, 0.0)]) {
+        let v = &primitive.mesh.vertices;
+        let expected = world([0.0 + 4.0 * wr, 0.0, 2.0 * wu]);
+        assert!(
+            (glam::Vec3::from_array(v[0].position) - expected).length() < 1e-6,
+            "{:?} vs {expected}",
+            v[0].position
+        );
+        let normal = world([wu, 0.0, 1.0 - wu]).normalize();
+        assert!((glam::Vec3::from_array(v[0].normal) - normal).length() < 1e-6);
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Sparse accessors.
+
+/// Sparse POSITION accessors, with a base bufferView (one vertex replaced) and without one (zeros
+/// with two vertices set), load to the substituted values; indices that do not increase or reach
+/// past the count are one-line errors.
+#[test]
+fn sparse_accessors_substitute_their_values() {
+    let dir = scratch("sparse");
+    let build = |indices: [u16; 2]| {
+        let mut w = Writer::default();
+        let base = w.floats(&[[0.0, 0.0, 0.0], [9.0, 9.0, 9.0], [0.0, 1.0, 0.0]], "VEC3");
+        let values = w.view(
+            &[[1.0f32, 0.0, 0.0], [0.0, 1.0, 0.0]]
+                .iter()
+                .flatten()
+                .flat_map(|f| f.to_le_bytes())
+                .collect::<Vec<_>>(),
+            None,
+        );
+        let index_bytes: Vec<u8> = indices.iter().flat_map(|i| i.to_le_bytes()).collect();
+        let index_view = w.view(&index_bytes, None);
+        let one = w.view(&1u16.to_le_bytes(), None);
+        // Accessor `base` + 1: the base with vertex 1 replaced by the first value.
+        w.accessors.push(format!(
+            "{{\"bufferView\":0,\"componentType\":5126,\"count\":3,\"type\":\"VEC3\",\"min\":[0,0,0],\"max\":[1,1,0],\
+             \"sparse\":{{\"count\":1,\"indices\":{{\"bufferView\":{one},\"componentType\":5123}},\
+             \"values\":{{\"bufferView\":{values},\"byteOffset\":0}}}}}}"
+        ));
+        // Accessor `base` + 2: zeros with vertices `indices` set.
+        w.accessors.push(format!(
+            "{{\"componentType\":5126,\"count\":3,\"type\":\"VEC3\",\"min\":[0,0,0],\"max\":[1,1,0],\
+             \"sparse\":{{\"count\":2,\"indices\":{{\"bufferView\":{index_view},\"componentType\":5123}},\
+             \"values\":{{\"bufferView\":{values}}}}}}}"
+        ));
+        let (a, b) = (base + 1, base + 2);
+        let rest = format!(
+            "\"meshes\":[{{\"primitives\":[{{\"attributes\":{{\"POSITION\":{a}}}}},{{\"attributes\":{{\"POSITION\":{b}}}}}]}}],\
+             \"nodes\":[{{\"mesh\":0}}],\"scenes\":[{{\"nodes\":[0]}}]"
+        );
+        w.glb(&rest)
+    };
+    let options = tessera::scene::gltf_load::GltfOptions {
+        tangents: tessera::geometry::tangents::TangentMethod::MikkTSpace,
+        normal_format: tessera::scene::normal_source::StorageFormat::Rg8,
+        toksvig: false,
+    };
+    let model =
+        tessera::scene::gltf_load::load_bytes(&build([1, 2]), &dir, &options).expect("loads");
+    assert_eq!(model.primitives.len(), 2, "{:?}", model.skipped);
+    // glTF (x, y, z) is tessera (x, −z, y).
+    let world = |g: [f32; 3]| [g[0], -g[2], g[1]];
+    let positions = |k: usize| -> Vec<[f32; 3]> {
+        model.primitives[k]
+            .mesh
+            .vertices
+            .iter()
+            .map(|v| v.position)
+            .collect()
+    };
+    let expected = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]].map(world);
+    let close = |a: &[[f32; 3]]| {
+        a.iter()
+            .zip(&expected)
+            .all(|(a, e)| (glam::Vec3::from_array(*a) - glam::Vec3::from_array(*e)).length() < 1e-6)
+    };
+    assert!(close(&positions(0)), "{:?}", positions(0));
+    assert!(close(&positions(1)), "{:?}", positions(1));
+    // Damage: every truncation and every byte inverted loads or fails with one line, no panic.
+    let good = build([1, 2]);
+    for cut in 0..good.len() {
+        if let Err(e) = tessera::scene::gltf_load::load_bytes(&good[..cut], &dir, &options) {
+            assert!(!e.contains('\n'), "{e}");
+        }
+    }
+    for at in 0..good.len() {
+        let mut bad = good.clone();
+        bad[at] ^= 0xFF;
+        if let Err(e) = tessera::scene::gltf_load::load_bytes(&bad, &dir, &options) {
+            assert!(!e.contains('\n'), "{e}");
+        }
+    }
+    for (indices, needle) in [([2, 1], "must increase"), ([1, 3], "not below count")] {
+        let e = tessera::scene::gltf_load::load_bytes(&build(indices), &dir, &options).unwrap_err();
+        assert!(e.contains(needle) && !e.contains('\n'), "{e}");
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Texture coordinate sets and KHR_texture_transform.
+
+/// A base colour texture on TEXCOORD_1 (via the extension's texCoord override) with an offset,
+/// rotation and scale: the mesh's coordinates are TEXCOORD_1 transformed by the extension's
+/// T · R · S. A primitive whose two textures disagree is skipped, saying why.
+#[test]
+fn texture_transform_and_texcoord_1_are_applied_to_the_coordinates() {
+    let dir = scratch("texture-transform");
+    let mut w = Writer::default();
+    let p = w.floats(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], "VEC3");
+    let uv0 = w.floats(&[[9.0, 9.0]; 3], "VEC2");
+    let uv1 = w.floats(&[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], "VEC2");
+    let image = w.view(&checker_png(), None);
+    let transform = "\"KHR_texture_transform\":{\"offset\":[0.5,0.25],\"rotation\":1.5707964,\"scale\":[2,3],\"texCoord\":1}";
+    let rest = format!(
+        "\"meshes\":[{{\"primitives\":[\
+           {{\"attributes\":{{\"POSITION\":{p},\"TEXCOORD_0\":{uv0},\"TEXCOORD_1\":{uv1}}},\"material\":0}},\
+           {{\"attributes\":{{\"POSITION\":{p},\"TEXCOORD_0\":{uv0},\"TEXCOORD_1\":{uv1}}},\"material\":1}}]}}],\
+         \"materials\":[\
+           {{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":0,\"extensions\":{{{transform}}}}}}}}},\
+           {{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":0,\"extensions\":{{{transform}}}}}}},\
+             \"normalTexture\":{{\"index\":0}}}}],\
+         \"extensionsUsed\":[\"KHR_texture_transform\"],\"textures\":[{{\"source\":0}}],\
+         \"images\":[{{\"bufferView\":{image},\"mimeType\":\"image/png\"}}],\
+         \"nodes\":[{{\"mesh\":0}}],\"scenes\":[{{\"nodes\":[0]}}]"
+    );
+    let model = tessera::scene::gltf_load::load_bytes(
+        &w.glb(&rest),
+        &dir,
+        &tessera::scene::gltf_load::GltfOptions {
+            tangents: tessera::geometry::tangents::TangentMethod::MikkTSpace,
+            normal_format: tessera::scene::normal_source::StorageFormat::Rg8,
+            toksvig: false,
+        },
+    )
+    .expect("loads");
+    assert_eq!(model.primitives.len(), 1, "{:?}", model.skipped);
+    // T · R(90°) · S on (u, v): (3v + 0.5, −2u + 0.25).
+    let uvs: Vec<[f32; 2]> = model.primitives[0]
+        .mesh
+        .vertices
+        .iter()
+        .map(|v| v.texcoord)
+        .collect();
+    for (got, want) in uvs.iter().zip([[0.5, 0.25], [0.5, -1.75], [3.5, 0.25]]) {
+        assert!(
+            (got[0] - want[0]).abs() < 1e-5 && (got[1] - want[1]).abs() < 1e-5,
+            "{uvs:?}"
+        );
+    }
+    assert_eq!(model.skipped.len(), 1);
+    assert!(
+        model.skipped[0].contains("primitive 1") && model.skipped[0].contains("normal texture"),
+        "{}",
+        model.skipped[0]
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Messages.
+
+/// Skip reasons come grouped by kind with a count (one line per kind, at most three places
+/// named), and a scene whose glTF objects all draw nothing is an error, not an empty image.
+#[test]
+fn skips_are_grouped_and_a_scene_with_nothing_to_draw_is_an_error() {
+    let skipped: Vec<String> = (0..5)
+        .map(|p| format!("mesh 0 primitive {p}: mode Lines (only TRIANGLES)"))
+        .chain(["mesh 1 primitive 0: vertex colours (COLOR_0) are not supported".to_string()])
+        .collect();
+    let groups = tessera::scene::gltf_load::grouped_skips(&skipped);
+    assert_eq!(
+        groups,
+        [
+            "mode Lines (only TRIANGLES) [5×: mesh 0 primitive 0, mesh 0 primitive 1, mesh 0 primitive 2 and 2 more]",
+            "vertex colours (COLOR_0) are not supported [1×: mesh 1 primitive 0]",
+        ]
+    );
+
+    let dir = scratch("nothing");
+    let mut w = Writer::default();
+    let p = w.floats(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], "VEC3");
+    let rest = format!(
+        "\"meshes\":[{{\"primitives\":[{{\"attributes\":{{\"POSITION\":{p}}},\"mode\":1}}]}}],\
+         \"nodes\":[{{\"mesh\":0}}],\"scenes\":[{{\"nodes\":[0]}}]"
+    );
+    std::fs::write(dir.join("lines.glb"), w.glb(&rest)).unwrap();
+    let scene = write_scene(&dir, "lines.glb", "");
+    let e = Scene::load(&scene).unwrap_err().to_string();
+    assert!(
+        e.contains("scene.toml") && e.contains("nothing to draw") && !e.contains('\n'),
+        "{e}"
+    );
+}

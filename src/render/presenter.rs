@@ -557,13 +557,13 @@ impl Drop for Presenter {
 /// it. The same choice `Swapchain::new` makes, made up front so the pipelines can be built
 /// before the first swapchain (the window may start minimised).
 fn presentable_format(device: &Device, surface: &Surface) -> VkResult<vk::Format> {
-    if !surface.supported_by(device)? {
+    if !surface.supported_by(device.physical, device.queue_family)? {
         return Err(VkError::Unsupported(format!(
             "{}: its graphics queue cannot present to this window",
             device.info.name
         )));
     }
-    Ok(swapchain::choose_format(&surface.formats(device)?)
+    Ok(swapchain::choose_format(&surface.formats(device.physical)?)
         .ok_or_else(|| VkError::Unsupported("the surface offers no formats".into()))?
         .format)
 }

@@ -33,8 +33,8 @@
 //! | `[[object]]` `target_edge_px` | adaptive only: on-screen length of a segment, pixels | 8 | 0.5 to 1000 |
 //! | `[[object]]` `evaluate` | `"auto"`, `"cpu"` (tessellate on the CPU) or `"gpu"` (tessellation shaders) | `"auto"` | |
 //! | `[[object]]` `color` | albedo (glTF: a tint times the base colour) | `[0.8, 0.8, 0.8]` (glTF: `[1, 1, 1]`) | each ≥ 0 |
-//! | `[[object]]` `specular` | specular weight | 1 | ≥ 0 |
-//! | `[[object]]` `shininess` | specular exponent | 16 | > 0 |
+//! | `[[object]]` `specular` | specular weight (glTF: replaces what the materials' metallic-roughness maps to) | 1 (glTF: the material's) | ≥ 0 |
+//! | `[[object]]` `shininess` | specular exponent (glTF: as `specular`) | 16 (glTF: the material's) | > 0 |
 //! | `[[object]]` `ambient` | ambient weight (times albedo) | 0 | ≥ 0 |
 //! | `[[object]]` `normal_map` | tangent-space map: an image file, a `.ktx2`, or `builtin:bumps` (also `builtin:smooth`, `builtin:high-frequency`, `builtin:hard-edged`, `builtin:flat`), relative to the scene file | none | |
 //! | `[[object]]` `normal_format` | GPU storage: `"bc5"`, `"rg8"` (both rebuild z) or `"rgba8"` | `"bc5"` | |
@@ -124,6 +124,10 @@ pub struct Object {
     /// `double_sided = true | false` if the scene says; otherwise patches are double-sided and
     /// glTF primitives follow their material.
     pub double_sided: Option<bool>,
+    /// Whether `specular` / `shininess` were written in the scene: on a glTF object they then
+    /// override what its materials' metallic-roughness maps to.
+    pub specular_given: bool,
+    pub shininess_given: bool,
 }
 
 /// A glTF object's model and the `gltf` value that named it (for messages).
@@ -242,6 +246,8 @@ impl Scene {
                 ambient: 0.05,
                 normal_map: Some(builtin_normal_map("builtin:bumps", Vec2::ONE)),
                 double_sided: None,
+                specular_given: true,
+                shininess_given: true,
             }],
             background: DEFAULT_BACKGROUND,
             camera_path: None,
@@ -524,6 +530,8 @@ fn build(raw: RawScene, base_dir: &Path, file: &str) -> Result<Scene, SceneError
             ambient: o.ambient.unwrap_or(0.0),
             normal_map: None,
             double_sided: o.double_sided,
+            specular_given: o.specular.is_some(),
+            shininess_given: o.shininess.is_some(),
         });
     }
     let camera_path = c
@@ -548,6 +556,18 @@ fn build(raw: RawScene, base_dir: &Path, file: &str) -> Result<Scene, SceneError
         let patches = raw_object.patches.as_deref().unwrap_or_default();
         object.patches = load_patches(patches, &object.name, base_dir, file)?;
         object.normal_map = normal_map_of(raw_object, &object.name, base_dir).map_err(invalid)?;
+    }
+    // Patch objects always have patches; a scene of glTF objects that all drew nothing would
+    // render an empty image.
+    let drawable = |o: &Object| {
+        o.gltf
+            .as_ref()
+            .map_or(true, |g| !g.model.primitives.is_empty())
+    };
+    if !scene.objects.iter().any(drawable) {
+        return Err(invalid(
+            "nothing to draw: every glTF primitive was skipped (the warnings above say why)".into(),
+        ));
     }
     Ok(scene)
 }
@@ -631,11 +651,9 @@ fn load_gltf(
             format!("object '{object}': gltf '{}': {problem}", path.display())
         })
     })?;
-    if !model.skipped.is_empty() {
-        log::warn!(
-            "{file}: object '{object}': gltf '{spec}': skipped what tessera cannot draw right: {}",
-            model.skipped.join("; ")
-        );
+    // One line per kind of reason, with a count, however many primitives share it.
+    for group in gltf_load::grouped_skips(&model.skipped) {
+        log::warn!("{file}: object '{object}': gltf '{spec}': skipped {group}");
     }
     for warning in &model.warnings {
         log::warn!("{file}: object '{object}': gltf '{spec}': {warning}");

@@ -161,6 +161,9 @@ fn prepare_with(
             // Patches are open surfaces (the teapot has no lid seal): both sides by default.
             double_sided: object.double_sided.unwrap_or(true),
             alpha: render::Alpha::default(),
+            unlit: false,
+            emissive: None,
+            occlusion: None,
         });
     }
     Ok(SceneDesc {
@@ -230,11 +233,22 @@ fn gltf_objects(
             )?;
             Ok(ObjectDesc {
                 geometry: Geometry::Mesh(primitive.mesh.clone()),
-                material: render::Material {
-                    color: object.color * primitive.base_color_factor.truncate(),
-                    specular: object.specular,
-                    shininess: object.shininess,
-                    ambient: object.ambient,
+                // The material's metallic-roughness terms, unless the scene writes `specular` or
+                // `shininess` on the object (then the scene's terms replace the whole mapping),
+                // or the primitive has no material; unlit draws the base colour as it is.
+                material: {
+                    let mapped = primitive
+                        .lit
+                        .filter(|_| !object.specular_given && !object.shininess_given)
+                        .filter(|_| !primitive.unlit);
+                    render::Material {
+                        color: object.color
+                            * primitive.base_color_factor.truncate()
+                            * mapped.map_or(1.0, |l| l.diffuse),
+                        specular: mapped.map_or(object.specular, |l| l.specular),
+                        shininess: mapped.map_or(object.shininess, |l| l.shininess),
+                        ambient: object.ambient,
+                    }
                 },
                 normal_map,
                 normal_map_variants,
@@ -244,6 +258,9 @@ fn gltf_objects(
                 }),
                 double_sided: object.double_sided.unwrap_or(primitive.double_sided),
                 alpha: primitive.alpha,
+                unlit: primitive.unlit,
+                emissive: primitive.emissive.clone(),
+                occlusion: primitive.occlusion.clone(),
                 name,
             })
         })

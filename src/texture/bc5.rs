@@ -9,6 +9,9 @@
 //! Edge blocks of sizes that are not multiples of 4 replicate the last row/column (clamped reads):
 //! those texels decode to something harmless and the real ones are fitted unchanged.
 
+/// The default encoder, eight blocks a SIMD pass.
+mod batch;
+
 use glam::Vec3;
 
 use super::bc4::{self, Effort};
@@ -63,7 +66,7 @@ pub fn encode(
     let (bw, bh) = block_dims(width, height);
     let mut out = Vec::with_capacity(bw as usize * bh as usize * BLOCK_BYTES);
     if quality == Bc5Quality::Fast {
-        super::bc5_batch::encode_level(width, height, normals, &mut out);
+        batch::encode_level(width, height, normals, &mut out);
         return Ok(out);
     }
     let mut block = [Vec3::ZERO; 16];
@@ -86,7 +89,7 @@ pub fn encode(
 /// level); `High` runs the per-block search with neighbours and the joint angular refinement.
 pub fn encode_block(block: &[Vec3; 16], quality: Bc5Quality) -> [u8; BLOCK_BYTES] {
     if quality == Bc5Quality::Fast {
-        return super::bc5_batch::encode_block(block);
+        return batch::encode_block(block);
     }
     let mut tx = [0.0f32; 16];
     let mut ty = [0.0f32; 16];

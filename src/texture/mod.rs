@@ -11,7 +11,6 @@
 
 pub mod bc4;
 pub mod bc5;
-mod bc5_batch;
 mod bc5_joint;
 pub mod builtin;
 pub mod error;

@@ -4,7 +4,6 @@
 //! The surface holds an `Arc<Instance>`, so it is destroyed before the instance; the window it
 //! was made from must outlive it (the app drops its renderer before its window).
 
-use super::device::Device;
 use super::error::{Check, VkResult};
 use super::instance::Instance;
 use ash::vk;
@@ -55,22 +54,16 @@ impl Surface {
         })
     }
 
-    /// Whether the device's queue can present to this surface. tessera uses one queue for
-    /// everything, so a device whose graphics queue cannot present is not usable for `view`.
-    pub fn supported_by(&self, device: &Device) -> VkResult<bool> {
-        // SAFETY: the surface and the device's physical device come from one live instance.
-        unsafe {
-            self.loader.get_physical_device_surface_support(
-                device.physical,
-                device.queue_family,
-                self.raw,
-            )
-        }
-        .check("vkGetPhysicalDeviceSurfaceSupportKHR")
+    /// Whether queue family `queue_family` of `physical` can present to this surface. tessera
+    /// uses one queue for everything, so a device whose graphics queue cannot present is not
+    /// usable for `view`. (The surface takes the physical device, not a `Device`: devices are
+    /// chosen by what their surfaces support, so this module sits below `device`.)
+    pub fn supported_by(&self, physical: vk::PhysicalDevice, queue_family: u32) -> VkResult<bool> {
+        self.can_present_from(physical, queue_family)
     }
 
     /// Whether queue family `family` of `physical` can present to this surface; for choosing
-    /// a device before it is created. For `Device`, which passes devices of this instance.
+    /// a device before it is created, and for a created one through `supported_by`.
     pub(super) fn can_present_from(
         &self,
         physical: vk::PhysicalDevice,
@@ -87,29 +80,32 @@ impl Surface {
 
     /// Current size limits, image counts, transforms and usages. Queried at every swapchain
     /// (re)creation: the extent changes with the window.
-    pub fn capabilities(&self, device: &Device) -> VkResult<vk::SurfaceCapabilitiesKHR> {
-        // SAFETY: as in `supported_by`.
+    pub fn capabilities(
+        &self,
+        physical: vk::PhysicalDevice,
+    ) -> VkResult<vk::SurfaceCapabilitiesKHR> {
+        // SAFETY: `physical` comes from the instance this surface belongs to, which is live.
         unsafe {
             self.loader
-                .get_physical_device_surface_capabilities(device.physical, self.raw)
+                .get_physical_device_surface_capabilities(physical, self.raw)
         }
         .check("vkGetPhysicalDeviceSurfaceCapabilitiesKHR")
     }
 
-    pub fn formats(&self, device: &Device) -> VkResult<Vec<vk::SurfaceFormatKHR>> {
-        // SAFETY: as in `supported_by`.
+    pub fn formats(&self, physical: vk::PhysicalDevice) -> VkResult<Vec<vk::SurfaceFormatKHR>> {
+        // SAFETY: as in `capabilities`.
         unsafe {
             self.loader
-                .get_physical_device_surface_formats(device.physical, self.raw)
+                .get_physical_device_surface_formats(physical, self.raw)
         }
         .check("vkGetPhysicalDeviceSurfaceFormatsKHR")
     }
 
-    pub fn present_modes(&self, device: &Device) -> VkResult<Vec<vk::PresentModeKHR>> {
-        // SAFETY: as in `supported_by`.
+    pub fn present_modes(&self, physical: vk::PhysicalDevice) -> VkResult<Vec<vk::PresentModeKHR>> {
+        // SAFETY: as in `capabilities`.
         unsafe {
             self.loader
-                .get_physical_device_surface_present_modes(device.physical, self.raw)
+                .get_physical_device_surface_present_modes(physical, self.raw)
         }
         .check("vkGetPhysicalDeviceSurfacePresentModesKHR")
     }

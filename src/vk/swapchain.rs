@@ -121,15 +121,17 @@ impl Swapchain {
         request: &SwapchainRequest,
         old: Option<&Swapchain>,
     ) -> VkResult<Option<Self>> {
-        let capabilities = surface.capabilities(device)?;
+        let capabilities = surface.capabilities(device.physical)?;
         let extent = choose_extent(&capabilities, request.window_extent);
         if extent.width == 0 || extent.height == 0 {
             return Ok(None);
         }
-        let format = choose_format(&surface.formats(device)?)
+        let format = choose_format(&surface.formats(device.physical)?)
             .ok_or_else(|| VkError::Unsupported("the surface offers no formats".into()))?;
-        let present_mode =
-            choose_present_mode(&surface.present_modes(device)?, request.present_mode);
+        let present_mode = choose_present_mode(
+            &surface.present_modes(device.physical)?,
+            request.present_mode,
+        );
         let usage = vk::ImageUsageFlags::COLOR_ATTACHMENT
             | (request.optional_usage & capabilities.supported_usage_flags);
         // Opaque if possible: the window shows the frame, not what lies behind it.

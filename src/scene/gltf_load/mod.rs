@@ -10,13 +10,20 @@
 //! format, or damaged data) is one warning naming it, and every texture that uses it falls back to
 //! none (the base colour factor alone, the vertex normals): the primitive is still drawn.
 //!
-//! What is not drawn: primitive modes other than TRIANGLES, skins, morph targets, vertex colours,
-//! textures on texture coordinate sets other than 0, and files with `extensionsRequired`. Each such
+//! Morph targets are applied at their default weights (POSITION and NORMAL deltas), with one
+//! warning that animation is not played.
+//!
+//! Texture coordinate sets and `KHR_texture_transform` are applied to the mesh's coordinates
+//! ([`uv`]): one set and transform per primitive.
+//!
+//! What is not drawn: primitive modes other than TRIANGLES, skins, vertex colours, textures of
+//! one primitive that disagree on coordinates, and files requiring unsupported extensions. Each such
 //! primitive (or file) is skipped and named in one warning line: drawing it without what it asks
 //! for would draw it wrong. Per primitive the loader keeps `doubleSided`, `alphaMode` /
-//! `alphaCutoff` and each texture's sampler (filters, mip mode, wrap per axis). Metallic-roughness,
-//! emission and occlusion are ignored: tessera's lighting is the lecture's Blinn–Phong, with
-//! `specular`, `shininess` and `ambient` from the scene file. docs/gltf.md is the user's view.
+//! `alphaCutoff`, each texture's sampler (filters, mip mode, wrap per axis), `KHR_materials_unlit`
+//! the metallic-roughness factors as Blinn-Phong terms ([`blinn_phong_of`]), and emission and
+//! occlusion baked into textures ([`baked`]). The metallic-roughness texture is ignored.
+//! docs/gltf.md is the user's view.
 //!
 //! The file is untrusted: [`access`] checks every number before reading, and nothing here indexes
 //! the document without `get`, so a malformed file is an error, never a panic.
@@ -32,6 +39,8 @@
 //! them lit with the normal reversed.
 
 pub mod access;
+pub mod baked;
+pub mod uv;
 
 use access::Expect;
 use glam::{Mat3, Mat4, Quat, Vec3, Vec4};
@@ -52,6 +61,9 @@ use crate::geometry::{Mesh, Vertex};
 use crate::render::material::{BaseColorDesc, Filter, Sampling, Wrap};
 use crate::render::{Alpha, AlphaMode};
 use crate::texture::{DecodeOptions, MipChain, NormalMap};
+
+/// Extensions a file may require and still be drawn right.
+pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &["KHR_materials_unlit"];
 
 /// Most nodes visited and primitives drawn per file: more is an absurd file, not a model.
 pub const MAX_NODES: usize = 1 << 16;
@@ -104,6 +116,78 @@ pub struct GltfPrimitive {
     /// The material's `alphaMode` (and `alphaCutoff`, default 0.5) with the base colour
     /// factor's alpha.
     pub alpha: Alpha,
+    /// Metallic-roughness as Blinn-Phong terms ([`blinn_phong_of`]); `None` for a primitive
+    /// without a material, which takes the scene object's terms.
+    pub lit: Option<BlinnPhongTerms>,
+    /// `KHR_materials_unlit`: the base colour is drawn as it is, without lighting.
+    pub unlit: bool,
+    /// `emissiveFactor` × `emissiveTexture` (see `baked`); `None` where the factor is black.
+    pub emissive: Option<BaseColorDesc>,
+    /// `occlusionTexture` with its strength baked in (see `baked`).
+    pub occlusion: Option<BaseColorDesc>,
+}
+
+/// What a metallic-roughness material becomes in the lecture's Blinn-Phong model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BlinnPhongTerms {
+    /// Multiplies the albedo: a metal reflects no diffuse light.
+    pub diffuse: f32,
+    pub specular: f32,
+    pub shininess: f32,
+}
+
+/// glTF metallic-roughness (the factors, times the mean of `metallicRoughnessTexture` where there
+/// is one: it is not sampled per pixel) as Blinn-Phong, with α = roughness²:
+///
+/// - shininess `s = 2 / α² − 2`, clamped to [1, 1024]: the Blinn-Phong exponent whose lobe
+///   matches a Beckmann distribution of roughness α (Walter et al. 2007);
+/// - specular `F0 · (s + 8) / 8` with `F0 = 0.04 + 0.96 · metallic`: normalised Blinn-Phong
+///   (its lobe integrates to F0 whatever the exponent), with the dielectric 4 % reflectance;
+///   tessera's highlight is white, so a metal's tint is lost;
+/// - diffuse `1 − metallic` (the light a metal reflects is all in the highlight).
+pub fn blinn_phong_of(metallic: f32, roughness: f32) -> BlinnPhongTerms {
+    let (metallic, roughness) = (metallic.clamp(0.0, 1.0), roughness.clamp(0.0, 1.0));
+    let alpha = roughness * roughness;
+    let shininess = if alpha > 0.0 {
+        (2.0 / (alpha * alpha) - 2.0).clamp(1.0, 1024.0)
+    } else {
+        1024.0
+    };
+    let f0 = 0.04 + 0.96 * metallic;
+    BlinnPhongTerms {
+        diffuse: 1.0 - metallic,
+        specular: f0 * (shininess + 8.0) / 8.0,
+        shininess,
+    }
+}
+
+/// Skip reasons ("mesh 2 primitive 0: mode Lines (only TRIANGLES)") grouped by reason, one line
+/// each in order of first appearance, with a count and at most three places: "mode Lines (only
+/// TRIANGLES) [4×: mesh 2 primitive 0, mesh 2 primitive 1, mesh 5 primitive 0 and 1 more]".
+pub fn grouped_skips(skipped: &[String]) -> Vec<String> {
+    let mut groups: Vec<(&str, Vec<&str>)> = Vec::new();
+    for line in skipped {
+        let (place, why) = line.split_once(": ").unwrap_or(("", line.as_str()));
+        match groups.iter_mut().find(|(w, _)| *w == why) {
+            Some((_, places)) => places.push(place),
+            None => groups.push((why, vec![place])),
+        }
+    }
+    groups
+        .into_iter()
+        .map(|(why, places)| {
+            let mut list = places
+                .iter()
+                .take(3)
+                .copied()
+                .collect::<Vec<_>>()
+                .join(", ");
+            if places.len() > 3 {
+                list += &format!(" and {} more", places.len() - 3);
+            }
+            format!("{why} [{}×: {list}]", places.len())
+        })
+        .collect()
 }
 
 /// [`load`]'s whole error when the model file itself does not exist.
@@ -143,12 +227,18 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
             root.asset.version
         ));
     }
-    if !root.extensions_required.is_empty() {
+    let unsupported: Vec<&str> = root
+        .extensions_required
+        .iter()
+        .map(String::as_str)
+        .filter(|e| !SUPPORTED_REQUIRED_EXTENSIONS.contains(e))
+        .collect();
+    if !unsupported.is_empty() {
         return Ok(GltfModel {
             primitives: Vec::new(),
             skipped: vec![format!(
                 "the whole file: required extensions {} are not supported",
-                root.extensions_required.join(", ")
+                unsupported.join(", ")
             )],
             warnings: Vec::new(),
         });
@@ -162,6 +252,9 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
         images: HashMap::new(),
         base_colors: HashMap::new(),
         normal_maps: HashMap::new(),
+        emissives: HashMap::new(),
+        morphed: false,
+        occlusions: HashMap::new(),
         out: GltfModel {
             primitives: Vec::new(),
             skipped: Vec::new(),
@@ -171,6 +264,11 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
         held: Vec::new(),
     };
     loader.scene()?;
+    if loader.morphed || !root.animations.is_empty() {
+        loader.out.warnings.push(
+            "animation is not played: morph targets are drawn at their default weights".into(),
+        );
+    }
     Ok(loader.out)
 }
 
@@ -188,6 +286,11 @@ struct Loader<'a> {
     /// both ways gets both; the sRGB and the vector interpretation differ).
     base_colors: HashMap<usize, BaseColorDesc>,
     normal_maps: HashMap<usize, Arc<NormalMapSpec>>,
+    /// Baked once per (image, factor) and (image, strength).
+    emissives: HashMap<(usize, [u32; 3]), BaseColorDesc>,
+    /// Some drawn primitive has morph targets (for the one warning about animation).
+    morphed: bool,
+    occlusions: HashMap<(usize, u32), BaseColorDesc>,
     out: GltfModel,
     total_vertices: usize,
     /// Memory-budget reservations for what lives until the model is loaded (decoded images).
@@ -240,7 +343,7 @@ impl Loader<'_> {
                         .skipped
                         .push(format!("node {n}: skinned meshes are not supported"));
                 } else {
-                    self.mesh(mesh.value(), world)?;
+                    self.mesh(mesh.value(), world, node.weights.as_deref())?;
                 }
             }
             for child in node.children.iter().flatten().rev() {
@@ -250,7 +353,8 @@ impl Loader<'_> {
         Ok(())
     }
 
-    fn mesh(&mut self, m: usize, world: Mat4) -> Result<(), String> {
+    /// `weights`: the node's morph weights, which take precedence over the mesh's.
+    fn mesh(&mut self, m: usize, world: Mat4, weights: Option<&[f32]>) -> Result<(), String> {
         let mesh = self
             .root
             .meshes
@@ -261,7 +365,7 @@ impl Loader<'_> {
                 return Err(format!("more than {MAX_PRIMITIVES} primitives"));
             }
             let label = format!("mesh {m} primitive {p}");
-            match self.primitive(m, p, world) {
+            match self.primitive(m, p, world, weights) {
                 Ok(Ok(primitive)) => self
                     .out
                     .primitives
@@ -279,6 +383,7 @@ impl Loader<'_> {
         m: usize,
         p: usize,
         world: Mat4,
+        weights: Option<&[f32]>,
     ) -> Result<Result<GltfPrimitive, Skip>, String> {
         let root = self.root;
         let prim = &root.meshes[m].primitives[p];
@@ -289,9 +394,6 @@ impl Loader<'_> {
             Checked::Valid(Mode::Triangles) => {}
             Checked::Valid(mode) => skip!("mode {mode:?} (only TRIANGLES)"),
             Checked::Invalid => skip!("unknown primitive mode"),
-        }
-        if prim.targets.as_ref().is_some_and(|t| !t.is_empty()) {
-            skip!("morph targets are not supported");
         }
         let mut attr = HashMap::new();
         for (semantic, accessor) in &prim.attributes {
@@ -327,20 +429,32 @@ impl Loader<'_> {
         if !base_color_factor.is_finite() {
             return Err("baseColorFactor is not finite".into());
         }
-        if let Some(mat) = material {
-            let base = mat.pbr_metallic_roughness.base_color_texture.as_ref();
-            let moved = base
-                .and_then(|t| t.extensions.as_ref())
-                .is_some_and(|e| e.texture_transform.is_some())
-                || mat
-                    .normal_texture
-                    .as_ref()
-                    .and_then(|t| t.extensions.as_ref())
-                    .is_some_and(|e| e.others.contains_key("KHR_texture_transform"));
-            if moved {
-                skip!("KHR_texture_transform on its textures is not supported");
+        // One coordinate set and transform for all the primitive's textures (see `uv`).
+        let readings = match material {
+            Some(mat) => uv::texture_readings(mat)?,
+            None => Vec::new(),
+        };
+        let (uv_set, uv_transform) = match readings.first() {
+            None => (0, uv::UvTransform::IDENTITY),
+            Some(&(_, set, transform)) => {
+                if let Some((what, other, _)) = readings
+                    .iter()
+                    .find(|(_, s, t)| (*s, *t) != (set, transform))
+                {
+                    skip!(
+                        "its {what} texture reads TEXCOORD_{other} or a KHR_texture_transform unlike its {} texture (tessera applies one per primitive)",
+                        readings[0].0
+                    );
+                }
+                if !attr.contains_key(&Semantic::TexCoords(set)) {
+                    skip!(
+                        "its {} texture needs TEXCOORD_{set}, which it lacks",
+                        readings[0].0
+                    );
+                }
+                (set, transform)
             }
-        }
+        };
         let base_info = material.and_then(|mat| {
             mat.pbr_metallic_roughness
                 .base_color_texture
@@ -352,19 +466,6 @@ impl Loader<'_> {
                 .as_ref()
                 .map(|t| (t.index.value(), t.tex_coord, t.scale))
         });
-        for (what, info) in [
-            ("base colour", base_info),
-            ("normal", normal_info.map(|(i, c, _)| (i, c))),
-        ] {
-            if let Some((_, set)) = info {
-                if set != 0 {
-                    skip!("its {what} texture uses TEXCOORD_{set} (only TEXCOORD_0)");
-                }
-                if !attr.contains_key(&Semantic::TexCoords(0)) {
-                    skip!("its {what} texture needs TEXCOORD_0, which it lacks");
-                }
-            }
-        }
         // An image that cannot be decoded leaves its texture out (warned once per image).
         let base_color = match base_info {
             None => None,
@@ -373,6 +474,11 @@ impl Loader<'_> {
                 self.base_color(t)?
                     .map(|desc| BaseColorDesc { sampling, ..desc })
             }
+        };
+        let has_uv = attr.contains_key(&Semantic::TexCoords(uv_set));
+        let (emissive, occlusion) = match material {
+            Some(mat) => (self.emissive(mat, has_uv)?, self.occlusion(mat, has_uv)?),
+            None => (None, None),
         };
         let normal_sampling = match normal_info {
             Some((t, _, _)) => self.sampling(t)?,
@@ -435,22 +541,67 @@ impl Loader<'_> {
             Some(&at) => Some(read(at, "TANGENT", &[Type::Vec4], f32_only)?),
             None => None,
         };
-        let texcoords = match attr.get(&Semantic::TexCoords(0)) {
+        let uv_name = ["TEXCOORD_0", "TEXCOORD_1", "TEXCOORD_2", "TEXCOORD_3"]
+            .get(uv_set as usize)
+            .copied()
+            .unwrap_or("TEXCOORD_n");
+        let texcoords = match attr.get(&Semantic::TexCoords(uv_set)) {
             Some(&at) => Some(read(
                 at,
-                "TEXCOORD_0",
+                uv_name,
                 &[Type::Vec2],
                 &[ComponentType::F32, ComponentType::U8, ComponentType::U16],
             )?),
             None => None,
         };
+        let texcoords = texcoords.map(|uvs| {
+            uvs.into_iter()
+                .map(|t| {
+                    let [u, v] = uv_transform.apply([t[0], t[1]]);
+                    [u, v, 0.0, 0.0]
+                })
+                .collect::<Vec<_>>()
+        });
         for (what, v) in [
             ("NORMAL", &normals),
             ("TANGENT", &tangents),
-            ("TEXCOORD_0", &texcoords),
+            (uv_name, &texcoords),
         ] {
             if let Some(v) = v {
                 same_count(what, v)?;
+            }
+        }
+        // Morph targets at their default weights (the node's, else the mesh's, else 0): the
+        // shape every viewer shows without animation. Normal deltas are renormalised below.
+        let (mut positions, mut normals) = (positions, normals);
+        let targets = prim.targets.as_deref().unwrap_or(&[]);
+        if !targets.is_empty() {
+            self.morphed = true;
+            let weights = weights.or(root.meshes[m].weights.as_deref());
+            for (i, target) in targets.iter().enumerate() {
+                let w = weights.and_then(|w| w.get(i)).copied().unwrap_or(0.0);
+                if !w.is_finite() {
+                    return Err(format!("morph weight {i} is not finite"));
+                }
+                if w == 0.0 {
+                    continue;
+                }
+                let add = |at: usize, what: &'static str, to: &mut Vec<[f32; 4]>| {
+                    let delta = read(at, what, &[Type::Vec3], f32_only)?;
+                    same_count(what, &delta)?;
+                    for (v, d) in to.iter_mut().zip(&delta) {
+                        for c in 0..3 {
+                            v[c] += w * d[c];
+                        }
+                    }
+                    Ok::<(), String>(())
+                };
+                if let Some(at) = target.positions {
+                    add(at.value(), "morph target POSITION", &mut positions)?;
+                }
+                if let (Some(at), Some(normals)) = (target.normals, normals.as_mut()) {
+                    add(at.value(), "morph target NORMAL", normals)?;
+                }
             }
         }
         let mut indices = match prim.indices {
@@ -507,7 +658,7 @@ impl Loader<'_> {
         }
         if let Some(i) = texcoords.iter().flatten().position(|t| !sane(&t[..2])) {
             return Err(format!(
-                "vertex {i}: TEXCOORD_0 is beyond ±{MAX_COORDINATE:e}"
+                "vertex {i}: {uv_name} is beyond ±{MAX_COORDINATE:e}"
             ));
         }
         // glTF: without normals, compute them and ignore any tangents.
@@ -565,6 +716,25 @@ impl Loader<'_> {
             normal_sampling,
             file_tangents,
             double_sided: material.is_some_and(|m| m.double_sided),
+            lit: match material {
+                Some(m) => {
+                    let pbr = &m.pbr_metallic_roughness;
+                    let [metal, rough] = match &pbr.metallic_roughness_texture {
+                        Some(t) => self.mean_metal_rough(t.index.value())?,
+                        None => [1.0, 1.0],
+                    };
+                    Some(blinn_phong_of(
+                        pbr.metallic_factor.0 * metal,
+                        pbr.roughness_factor.0 * rough,
+                    ))
+                }
+                None => None,
+            },
+            unlit: material
+                .and_then(|m| m.extensions.as_ref())
+                .is_some_and(|e| e.others.contains_key("KHR_materials_unlit")),
+            emissive,
+            occlusion,
             alpha: Alpha {
                 mode: match material.map(|m| (&m.alpha_mode, m.alpha_cutoff)) {
                     Some((Checked::Valid(gltf::json::material::AlphaMode::Mask), cutoff)) => {
@@ -628,6 +798,94 @@ impl Loader<'_> {
         };
         self.images.insert(i, decoded.clone());
         Ok(decoded)
+    }
+
+    /// The material's emission: its factor times its texture (a texture whose coordinates the
+    /// primitive lacks, or an image that cannot be decoded, leaves the factor alone).
+    fn emissive(
+        &mut self,
+        mat: &gltf::json::Material,
+        has_uv: bool,
+    ) -> Result<Option<BaseColorDesc>, String> {
+        let factor = mat.emissive_factor.0;
+        if !factor.iter().all(|c| c.is_finite()) {
+            return Err("emissiveFactor is not finite".into());
+        }
+        if factor == [0.0; 3] {
+            return Ok(None);
+        }
+        let texture = match &mat.emissive_texture {
+            Some(info) if has_uv => {
+                let t = info.index.value();
+                let key = (self.image_of(t)?, factor.map(f32::to_bits));
+                if let Some(done) = self.emissives.get(&key) {
+                    return Ok(Some(BaseColorDesc {
+                        sampling: self.sampling(t)?,
+                        ..done.clone()
+                    }));
+                }
+                match self.texture_image(t)? {
+                    Some(image) => {
+                        let desc = baked::emissive(factor, Some(&image.to_rgba8()));
+                        self.emissives.insert(key, desc.clone());
+                        return Ok(Some(BaseColorDesc {
+                            sampling: self.sampling(t)?,
+                            ..desc
+                        }));
+                    }
+                    None => None,
+                }
+            }
+            Some(info) => {
+                self.out.warnings.push(format!(
+                    "an emissiveTexture on TEXCOORD_{} is drawn as its factor alone",
+                    info.tex_coord
+                ));
+                None
+            }
+            None => None,
+        };
+        Ok(Some(baked::emissive(factor, texture)))
+    }
+
+    /// The material's occlusion texture with its strength baked in (left out, with a warning,
+    /// where the primitive lacks its coordinates).
+    fn occlusion(
+        &mut self,
+        mat: &gltf::json::Material,
+        has_uv: bool,
+    ) -> Result<Option<BaseColorDesc>, String> {
+        let Some(info) = &mat.occlusion_texture else {
+            return Ok(None);
+        };
+        if !has_uv {
+            self.out.warnings.push(format!(
+                "an occlusionTexture on TEXCOORD_{} is left out",
+                info.tex_coord
+            ));
+            return Ok(None);
+        }
+        let strength = info.strength.0;
+        if !strength.is_finite() {
+            return Err(format!(
+                "occlusionTexture strength {strength} is not finite"
+            ));
+        }
+        let t = info.index.value();
+        let sampling = self.sampling(t)?;
+        let key = (self.image_of(t)?, strength.to_bits());
+        if let Some(done) = self.occlusions.get(&key) {
+            return Ok(Some(BaseColorDesc {
+                sampling,
+                ..done.clone()
+            }));
+        }
+        let Some(image) = self.texture_image(t)? else {
+            return Ok(None);
+        };
+        let desc = baked::occlusion(strength, &image.to_rgba8());
+        self.occlusions.insert(key, desc.clone());
+        Ok(Some(BaseColorDesc { sampling, ..desc }))
     }
 
     /// Texture `t`'s image as a base colour, mip-mapped once per image.
@@ -707,6 +965,22 @@ impl Loader<'_> {
             wrap_u: wrap(&sampler.wrap_s),
             wrap_v: wrap(&sampler.wrap_t),
         })
+    }
+
+    /// The mean metalness (blue) and roughness (green) of texture `t`'s image, `[1, 1]` (the
+    /// factors alone) where it cannot be decoded.
+    fn mean_metal_rough(&mut self, t: usize) -> Result<[f32; 2], String> {
+        let Some(image) = self.texture_image(t)? else {
+            return Ok([1.0, 1.0]);
+        };
+        let rgb = image.to_rgb8();
+        let (mut g, mut b) = (0u64, 0u64);
+        for p in rgb.pixels() {
+            g += u64::from(p[1]);
+            b += u64::from(p[2]);
+        }
+        let n = (u64::from(rgb.width()) * u64::from(rgb.height())).max(1) as f32 * 255.0;
+        Ok([b as f32 / n, g as f32 / n])
     }
 
     /// The image index texture `t` samples.

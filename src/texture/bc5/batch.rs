@@ -1,6 +1,6 @@
 //! The default BC5 encoder, eight blocks at a time: block `l` of a batch lives in SIMD lane `l`.
 //!
-//! It runs the search of the per-block code in [`super::bc4`] at `Effort::FAST` — least squares
+//! It runs the search of the per-block code in [`crate::texture::bc4`] at `Effort::FAST` — least squares
 //! from the min/max endpoints, the one-code-step palette for narrow blocks, the 6-value mode where
 //! texels reach near 0 or 255 — plus a widened-range candidate for hard edges (see [`fit`]). Data-
 //! dependent control flow becomes per-lane selects: every lane runs every refinement round and
@@ -14,8 +14,8 @@
 
 use glam::Vec3;
 
-use super::bc5::{BLOCK_BYTES, MIN_Z2};
-use super::lanes::{each_texel, F8, LANES, M8};
+use super::{BLOCK_BYTES, MIN_Z2};
+use crate::texture::lanes::{each_texel, F8, LANES, M8};
 
 /// Least-squares rounds after the first assignment (as `Effort::FAST`).
 const ITERATIONS: usize = 2;
@@ -34,7 +34,7 @@ struct Channel {
 }
 
 impl Channel {
-    /// Targets `(c + 1)/2 · 255` and angular weights `1 + c²/z²` (see [`super::bc5`]).
+    /// Targets `(c + 1)/2 · 255` and angular weights `1 + c²/z²` (see [`super`]).
     #[inline(always)]
     fn new(c: &[F8; 16], inv_z2: &[F8; 16]) -> Self {
         let mut t = [F8::splat(0.0); 16];
