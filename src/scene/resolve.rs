@@ -1,0 +1,394 @@
+//! From the schema to the model: defaults applied, keys that would have no effect rejected,
+//! every value checked (`validate`), and the files the scene names loaded — `.bpt` patches,
+//! glTF models, normal maps — the slow part, last.
+
+use glam::{Vec2, Vec3};
+use std::path::Path;
+
+use super::gltf_load::{self, GltfOptions};
+use super::input_file;
+use super::normal_source::{self, NormalMapSpec, StorageFormat};
+use super::schema::*;
+use super::validate::validate;
+use super::*;
+use crate::geometry::tangents::TangentMethod;
+use crate::geometry::{parse_bpt, teapot, BezierPatch};
+
+/// Applies defaults, rejects keys without effect, validates, then loads the patches (the slow part, last).
+pub(super) fn build(raw: RawScene, base_dir: &Path, file: &str) -> Result<Scene, SceneError> {
+    let invalid = |message: String| SceneError::Invalid {
+        file: file.to_string(),
+        message,
+    };
+    let c = raw.camera;
+    let projection = match c.projection.as_deref().unwrap_or("perspective") {
+        "perspective" => {
+            if let Some(h) = c.height {
+                return Err(invalid(format!(
+                    "camera.height = {h} has no effect on a perspective camera \
+                     (remove it, or set projection = \"orthographic\")"
+                )));
+            }
+            Projection::Perspective {
+                fov_y_deg: c.fov_y_deg.unwrap_or(45.0),
+            }
+        }
+        "orthographic" => {
+            if let Some(fov) = c.fov_y_deg {
+                return Err(invalid(format!(
+                    "camera.fov_y_deg = {fov} has no effect on an orthographic camera \
+                     (remove it, or set projection = \"perspective\")"
+                )));
+            }
+            let height = c.height.ok_or_else(|| {
+                invalid("camera.height is required when projection = \"orthographic\"".to_string())
+            })?;
+            Projection::Orthographic { height }
+        }
+        other => {
+            return Err(invalid(format!(
+                "camera.projection must be \"perspective\" or \"orthographic\" (got \"{other}\")"
+            )))
+        }
+    };
+    let camera = Camera {
+        position: c.position.0,
+        target: c.target.map_or(Vec3::ZERO, |v| v.0),
+        up: c.up.map_or(Vec3::Z, |v| v.0),
+        projection,
+        near: c.near.unwrap_or(0.1),
+        far: c.far.unwrap_or(100.0),
+    };
+    let lights = raw
+        .light
+        .iter()
+        .map(|l| Light {
+            position: l.position.0,
+            color: l.color.as_ref().map_or(Vec3::ONE, |v| v.0),
+        })
+        .collect();
+    let mut objects = Vec::with_capacity(raw.object.len());
+    for (i, o) in raw.object.iter().enumerate() {
+        let name = o.name.clone().unwrap_or_else(|| format!("object{i}"));
+        // Every message about the object quotes its name: a 10,000-character one would drown them.
+        let chars = name.chars().count();
+        if chars > input_file::MAX_QUOTED_CHARS {
+            return Err(invalid(format!(
+                "object[{i}]: name is {chars} characters long; at most {} are allowed",
+                input_file::MAX_QUOTED_CHARS
+            )));
+        }
+        check_source_keys(o, i, &name).map_err(invalid)?;
+        let (tessellation, adaptive) = match &o.tessellation {
+            None => (16, false),
+            Some(RawTessellation::Segments(n)) => (
+                u32::try_from(*n)
+                    .ok()
+                    .filter(|t| TESSELLATION_RANGE.contains(t))
+                    .ok_or_else(|| invalid(tessellation_message(&name, *n)))?,
+                false,
+            ),
+            Some(RawTessellation::Mode(mode)) if mode == "adaptive" => (16, true),
+            Some(RawTessellation::Mode(other)) => {
+                return Err(invalid(format!(
+                    "object '{name}': tessellation must be a number of segments or \"adaptive\" (got \"{other}\")"
+                )))
+            }
+        };
+        let adaptive_edge_px = match (adaptive, o.target_edge_px) {
+            (true, px) => Some(px.unwrap_or(DEFAULT_TARGET_EDGE_PX)),
+            (false, None) => None,
+            (false, Some(_)) => {
+                return Err(invalid(format!(
+                "object '{name}': target_edge_px has no effect without tessellation = \"adaptive\""
+            )))
+            }
+        };
+        let evaluate = match o.evaluate.as_deref().unwrap_or("auto") {
+            "auto" => Evaluate::Auto,
+            "cpu" => Evaluate::Cpu,
+            "gpu" => Evaluate::Gpu,
+            other => {
+                return Err(invalid(format!(
+                "object '{name}': evaluate must be \"auto\", \"cpu\" or \"gpu\" (got \"{other}\")"
+            )))
+            }
+        };
+        if adaptive && evaluate == Evaluate::Cpu {
+            return Err(invalid(format!(
+                "object '{name}': tessellation = \"adaptive\" needs the GPU (evaluate = \"gpu\" or \"auto\")"
+            )));
+        }
+        objects.push(Object {
+            name,
+            patches: Vec::new(),
+            gltf: None,
+            tessellation,
+            adaptive_edge_px,
+            evaluate,
+            color: o
+                .color
+                .as_ref()
+                .map_or(Vec3::splat(if o.gltf.is_some() { 1.0 } else { 0.8 }), |v| {
+                    v.0
+                }),
+            specular: o.specular.unwrap_or(1.0),
+            shininess: o.shininess.unwrap_or(16.0),
+            ambient: o.ambient.unwrap_or(0.0),
+            normal_map: None,
+            double_sided: o.double_sided,
+            specular_given: o.specular.is_some(),
+            shininess_given: o.shininess.is_some(),
+        });
+    }
+    let camera_path = c
+        .path
+        .as_ref()
+        .map(RawCameraPath::build)
+        .transpose()
+        .map_err(invalid)?;
+    let mut scene = Scene {
+        camera,
+        lights,
+        objects,
+        background: raw.background.map_or(DEFAULT_BACKGROUND, |v| v.0),
+        camera_path,
+    };
+    validate(&scene).map_err(invalid)?;
+    for (object, raw_object) in scene.objects.iter_mut().zip(&raw.object) {
+        if let Some(spec) = &raw_object.gltf {
+            object.gltf = Some(load_gltf(raw_object, spec, &object.name, base_dir, file)?);
+            continue;
+        }
+        let patches = raw_object.patches.as_deref().unwrap_or_default();
+        object.patches = load_patches(patches, &object.name, base_dir, file)?;
+        object.normal_map = normal_map_of(raw_object, &object.name, base_dir).map_err(invalid)?;
+    }
+    // Patch objects always have patches; a scene of glTF objects that all drew nothing would
+    // render an empty image.
+    let drawable = |o: &Object| {
+        o.gltf
+            .as_ref()
+            .map_or(true, |g| !g.model.primitives.is_empty())
+    };
+    if !scene.objects.iter().any(drawable) {
+        return Err(invalid(
+            "nothing to draw: every glTF primitive was skipped (the warnings above say why)".into(),
+        ));
+    }
+    Ok(scene)
+}
+
+/// Exactly one of `patches` and `gltf`, and no key that has no effect on the one chosen.
+pub(super) fn check_source_keys(o: &RawObject, index: usize, name: &str) -> Result<(), String> {
+    match (&o.patches, &o.gltf) {
+        (Some(_), Some(_)) => {
+            return Err(format!(
+                "object '{name}': patches and gltf are exclusive (an object is one or the other)"
+            ))
+        }
+        (None, None) => {
+            return Err(format!(
+                "missing key 'patches' (or 'gltf' for a glTF model) in object[{index}] ('{name}')"
+            ))
+        }
+        (Some(_), None) => {
+            if o.tangents.is_some() {
+                return Err(format!(
+                    "object '{name}': tangents has no effect on patches (their frames are exact); it applies to gltf"
+                ));
+            }
+        }
+        (None, Some(_)) => {
+            let stray = [
+                ("tessellation", o.tessellation.is_some()),
+                ("target_edge_px", o.target_edge_px.is_some()),
+                ("evaluate", o.evaluate.is_some()),
+                ("normal_map", o.normal_map.is_some()),
+                ("normal_strength", o.normal_strength.is_some()),
+                ("uv_scale", o.uv_scale.is_some()),
+                ("flip_green", o.flip_green.is_some()),
+            ];
+            if let Some((key, _)) = stray.iter().find(|(_, present)| *present) {
+                return Err(format!(
+                    "object '{name}': {key} has no effect on a gltf object (its meshes and materials come from the file)"
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Loads a `gltf` object's model with its `tangents`, `normal_format` and `toksvig` keys. What the
+/// model has that tessera cannot draw right is skipped and named in one warning line.
+pub(super) fn load_gltf(
+    o: &RawObject,
+    spec: &str,
+    object: &str,
+    base_dir: &Path,
+    file: &str,
+) -> Result<GltfObject, SceneError> {
+    let invalid = |message: String| SceneError::Invalid {
+        file: file.to_string(),
+        message,
+    };
+    let tangents = match o.tangents.as_deref().unwrap_or("mikktspace") {
+        "mikktspace" => TangentMethod::MikkTSpace,
+        "lengyel" => TangentMethod::Lengyel,
+        other => {
+            return Err(invalid(format!(
+            "object '{object}': tangents must be \"mikktspace\" or \"lengyel\" (got \"{other}\")"
+        )))
+        }
+    };
+    let normal_format = parse_normal_format(o.normal_format.as_deref(), object).map_err(invalid)?;
+    let options = GltfOptions {
+        tangents,
+        normal_format,
+        toksvig: o.toksvig.unwrap_or(true),
+    };
+    let path = base_dir.join(spec);
+    let model = gltf_load::load(&path, &options).map_err(|problem| {
+        invalid(if problem == gltf_load::NOT_FOUND {
+            format!(
+                "object '{object}': gltf '{spec}' not found (looked for '{}')",
+                path.display()
+            )
+        } else {
+            format!("object '{object}': gltf '{}': {problem}", path.display())
+        })
+    })?;
+    // One line per kind of reason, with a count, however many primitives share it.
+    for group in gltf_load::grouped_skips(&model.skipped) {
+        log::warn!("{file}: object '{object}': gltf '{spec}': skipped {group}");
+    }
+    for warning in &model.warnings {
+        log::warn!("{file}: object '{object}': gltf '{spec}': {warning}");
+    }
+    if model.primitives.is_empty() {
+        log::warn!("{file}: object '{object}': gltf '{spec}' has nothing to draw");
+    }
+    Ok(GltfObject {
+        label: spec.to_string(),
+        model,
+    })
+}
+
+pub(super) fn parse_normal_format(
+    value: Option<&str>,
+    object: &str,
+) -> Result<StorageFormat, String> {
+    match value.unwrap_or("bc5") {
+        "bc5" => Ok(StorageFormat::Bc5),
+        "rg8" => Ok(StorageFormat::Rg8),
+        "rgba8" => Ok(StorageFormat::Rgba8),
+        other => Err(format!(
+            "object '{object}': normal_format must be \"bc5\", \"rg8\" or \"rgba8\" (got \"{other}\")"
+        )),
+    }
+}
+
+/// The object's normal-map keys, checked, with the map loaded and decoded. Keys that only
+/// modify a normal map are errors when there is none: they would silently do nothing.
+pub(super) fn normal_map_of(
+    o: &RawObject,
+    object: &str,
+    base_dir: &Path,
+) -> Result<Option<NormalMapSpec>, String> {
+    let Some(spec) = &o.normal_map else {
+        let stray = [
+            ("normal_format", o.normal_format.is_some()),
+            ("normal_strength", o.normal_strength.is_some()),
+            ("uv_scale", o.uv_scale.is_some()),
+            ("flip_green", o.flip_green.is_some()),
+            ("toksvig", o.toksvig.is_some()),
+        ];
+        return match stray.iter().find(|(_, present)| *present) {
+            Some((key, _)) => Err(format!(
+                "object '{object}': {key} has no effect without normal_map"
+            )),
+            None => Ok(None),
+        };
+    };
+    let format = parse_normal_format(o.normal_format.as_deref(), object)?;
+    let strength = o.normal_strength.unwrap_or(1.0);
+    if !(0.0..=10.0).contains(&strength) {
+        return Err(format!(
+            "object '{object}': normal_strength must be in 0..=10 (got {strength})"
+        ));
+    }
+    let uv_scale = Vec2::from_array(o.uv_scale.unwrap_or([1.0, 1.0]));
+    if !uv_scale.is_finite() || uv_scale.min_element() <= 0.0 {
+        return Err(format!(
+            "object '{object}': uv_scale must be two numbers > 0 (got {uv_scale})"
+        ));
+    }
+    let source = normal_source::load(spec, o.flip_green.unwrap_or(false), base_dir)
+        .map_err(|message| format!("object '{object}': {message}"))?;
+    Ok(Some(NormalMapSpec {
+        label: spec.clone(),
+        source,
+        format,
+        strength,
+        uv_scale,
+        toksvig: o.toksvig.unwrap_or(true),
+    }))
+}
+
+/// A built-in procedural map as the default scene uses it (BC5, Toksvig on).
+pub(super) fn builtin_normal_map(spec: &str, uv_scale: Vec2) -> NormalMapSpec {
+    NormalMapSpec {
+        label: spec.to_string(),
+        source: normal_source::load(spec, false, Path::new("."))
+            .expect("built-in normal maps always load"),
+        format: StorageFormat::Bc5,
+        strength: 1.0,
+        uv_scale,
+        toksvig: true,
+    }
+}
+
+pub(super) fn tessellation_message(object: &str, got: i64) -> String {
+    let (lo, hi) = TESSELLATION_RANGE.into_inner();
+    format!("object '{object}': tessellation must be in {lo}..={hi} (got {got})")
+}
+
+/// Resolves an object's `patches` value: a built-in name, or a `.bpt` file relative to `base_dir`.
+pub(super) fn load_patches(
+    spec: &str,
+    object: &str,
+    base_dir: &Path,
+    file: &str,
+) -> Result<Vec<BezierPatch>, SceneError> {
+    let invalid = |message: String| SceneError::Invalid {
+        file: file.to_string(),
+        message,
+    };
+    if spec.starts_with("builtin:") {
+        return match spec {
+            BUILTIN_TEAPOT => Ok(teapot()),
+            _ => Err(invalid(format!(
+                "object '{object}': unknown built-in patches '{spec}' (available: {BUILTIN_TEAPOT})"
+            ))),
+        };
+    }
+    let path = base_dir.join(spec);
+    let text = input_file::read_text(&path).map_err(|problem| {
+        invalid(format!(
+            "object '{object}': patches file '{spec}' {problem} (looked for '{}')",
+            path.display()
+        ))
+    })?;
+    let patches = parse_bpt(&text).map_err(|error| SceneError::Patches {
+        file: file.to_string(),
+        object: object.to_string(),
+        bpt: spec.to_string(),
+        error,
+    })?;
+    if patches.is_empty() {
+        return Err(invalid(format!(
+            "object '{object}': patches file '{spec}' contains no patches"
+        )));
+    }
+    Ok(patches)
+}
