@@ -1,7 +1,7 @@
 //! Replays the committed fuzz corpus, `tests/fuzz-corpus/<target>/`, through the same checks the
 //! libFuzzer targets run (`tests/support/fuzz_checks.rs`), so every input that once found a crash,
 //! hang or out-of-memory (named `crash-…`, `timeout-…`, `oom-…`) and the minimised coverage corpus
-//! are re-run by `cargo test`, without libFuzzer or a nightly toolchain. See README, Fuzzing.
+//! are re-run by `cargo test`, without libFuzzer or a nightly toolchain. See docs/testing.md, Fuzzing.
 
 #[path = "support/fuzz_checks.rs"]
 mod fuzz_checks;

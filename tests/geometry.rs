@@ -281,7 +281,7 @@ fn patches_match_definition_bounds_and_finite_differences() {
                 let f = patch.frame(u, v);
                 assert!((f.t.length() - 1.0).abs() < 1e-12 && f.t.dot(f.n).abs() < 1e-12);
                 assert!((f.b - f.n.cross(f.t)).length() < 1e-15 && f.w == 1.0);
-                // T follows Pu, B follows Pv (B points toward increasing v, DESIGN.md).
+                // T follows Pu, B follows Pv (B points toward increasing v, docs/conventions.md).
                 assert!(f.t.dot(pu) > 0.0 && f.b.dot(pv) > 0.0);
             }
         }

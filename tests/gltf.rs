@@ -2,8 +2,8 @@
 //!
 //! - A mirrored-UV quad pair with a known normal map (the idea of Khronos' NormalTangentMirrorTest),
 //!   in four encodings (MikkTSpace, Lengyel, no normals + non-indexed + GLB-embedded images, file
-//!   tangents under a mirroring node), lit on the GPU and checked pixel by pixel against DESIGN.md's
-//!   formula: both halves must tilt their normals the way the map says.
+//!   tangents under a mirroring node), lit on the GPU and checked pixel by pixel against the lighting
+//!   formula of docs/conventions.md: both halves must tilt their normals the way the map says.
 //! - MikkTSpace and Lengyel tangents agree on a smooth, unmirrored patch mesh (CPU).
 //! - Bad files: one-line errors naming the file; arbitrary byte damage never panics.
 //! - `tessera export` output loads back and renders the same image as the patches.

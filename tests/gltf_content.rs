@@ -1,6 +1,6 @@
 //! Real glTF content, each feature on a crafted file whose image is computable: a row of flat unit
 //! quads facing the camera (tessera +Z), an orthographic camera looking straight down, one point
-//! light, NEAREST-sized flat textures, so every pixel is DESIGN.md's formula on known albedo and
+//! light, NEAREST-sized flat textures, so every pixel is the lighting formula of docs/conventions.md on known albedo and
 //! normal (or a known colour) and is compared per pixel.
 
 mod common;
@@ -180,7 +180,7 @@ fn pixel_point(i: u32, j: u32, n: usize) -> DVec3 {
     )
 }
 
-/// DESIGN.md's formula with the scene's light and material keys.
+/// the lighting formula of docs/conventions.md with the scene's light and material keys.
 fn shade(p: DVec3, n: DVec3, albedo: DVec3) -> DVec3 {
     common::Shading {
         // The shader takes the view vector from the camera position, orthographic or not.

@@ -164,7 +164,7 @@ fn shade(p: DVec3, n: DVec3, camera: DVec3) -> DVec3 {
 /// A 32×32 map magnified onto a 64×64 image: each pixel centre sits a quarter texel from
 /// four texel centres, so the magnification filter blends them with weights 3/4 and 1/4
 /// (magnification: no mip level, no anisotropy to model). The CPU filters the stored
-/// texels the same way, decodes them as the shader does and applies DESIGN.md's formula;
+/// texels the same way, decodes them as the shader does and applies the lighting formula of docs/conventions.md;
 /// every pixel must match to within 3 sRGB levels (8-bit filter weights, float precision).
 /// A half-texel shift, a flipped axis or a wrong decode moves pixels by tens of levels.
 #[test]

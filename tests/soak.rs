@@ -2,7 +2,7 @@
 //! and validation on, so exit 0 means no validation message and no object left at device
 //! destruction; and memory after warm-up and at the end (tessera's Rust heap and GPU memory,
 //! exactly; the process's heap and resident pages, loosely), whose growth is bounded.
-//! The long runs (10,000 frames each) and their figures are in the README.
+//! The long runs (10,000 frames each) and their figures are in docs/robustness.md.
 
 #[path = "support/run.rs"]
 mod run;
@@ -21,7 +21,7 @@ const MAX_RUST_HEAP_GROWTH_BYTES: f64 = 4096.0;
 /// GPU memory handed out to resources: exact, and nothing is created per frame.
 const MAX_GPU_MEMORY_GROWTH_BYTES: f64 = 0.0;
 /// The whole process's malloc heap, the driver's included: lavapipe holds a ~5.5 MiB piece of
-/// state at some quiet points and not at others (see `app::memory`).
+/// state at some quiet points and not at others (see `cli::memory`).
 const MAX_PROCESS_HEAP_GROWTH_MIB: f64 = 8.0;
 /// Resident pages: the process heap's swing plus glibc's arena trimming.
 const MAX_RESIDENT_GROWTH_MIB: f64 = 16.0;

@@ -124,7 +124,7 @@ pub fn build(scene: &Scene, flight: Option<&CameraFlight>) -> OverlayLines {
             let p = Vec3::from(v.position);
             let n = Vec3::from(v.normal).normalize_or_zero();
             let t = Vec3::new(v.tangent[0], v.tangent[1], v.tangent[2]).normalize_or_zero();
-            // DESIGN.md: B = w · N × T (w = +1 for patches).
+            // docs/conventions.md: B = w · N × T (w = +1 for patches).
             let b = v.tangent[3] * n.cross(t);
             line(lines, p, p + length * t, T);
             line(lines, p, p + length * b, B);

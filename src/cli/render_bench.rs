@@ -9,7 +9,7 @@
 //!
 //! The camera moves every frame — along the scene's `[camera.path]` at 60 frames a second, or
 //! else once round the target every 360 frames — so a long run is also the soak test: the
-//! memory figures of `app::memory` at a baseline frame and at the end are printed, and with
+//! memory figures of `cli::memory` at a baseline frame and at the end are printed, and with
 //! `--validate` any message, leak reports at device destruction included, fails the run.
 
 use super::args::{RenderArgs, VulkanArgs};

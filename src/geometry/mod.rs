@@ -5,7 +5,7 @@
 //! sums), [`patch`] (tensor-product surfaces, normals, tangent frames),
 //! [`tessellate`](mod@tessellate) (fast sampling into a mesh), [`bpt`] (the file format), and
 //! [`camera_path`] (the lecture's camera flight through keys).
-//! Conventions (Z-up, `u` along a row, `(s, t) = (u, 1 − v)`) are in DESIGN.md.
+//! Conventions (Z-up, `u` along a row, `(s, t) = (u, 1 − v)`) are in docs/conventions.md.
 
 pub mod bernstein;
 pub mod bpt;

@@ -1,6 +1,6 @@
 //! Tensor-product Bézier patches of any degree `m × n`, and their tangent frames.
 //!
-//! `P(u, v) = Σ_r Σ_c B_r^n(v) B_c^m(u) P[r][c]` (DESIGN.md): `u` runs along a row of control points,
+//! `P(u, v) = Σ_r Σ_c B_r^n(v) B_c^m(u) P[r][c]` (docs/conventions.md): `u` runs along a row of control points,
 //! `v` from row to row, so the net is stored row-major, `n + 1` rows of `m + 1` points.
 //! Read the inner sum as a curve: for fixed `v`, contracting the rows with `B(v)` leaves an ordinary
 //! degree-`m` Bézier curve in `u` (the lecture's "second summation is just a Bézier curve").
@@ -230,7 +230,7 @@ impl BezierPatch {
         diagonals.try_normalize().unwrap_or(DVec3::Z)
     }
 
-    /// The tangent frame of DESIGN.md: `T = normalize(Pu − N (N·Pu))`, `B = N × T`, `w = +1`.
+    /// The tangent frame of docs/conventions.md: `T = normalize(Pu − N (N·Pu))`, `B = N × T`, `w = +1`.
     ///
     /// Where `Pu` vanishes (a collapsed edge) the tangent is taken the same way as the normal: from
     /// the first-order change of `Pu` stepping inward, `a Puu + b Puv`, which is the direction `Pu`

@@ -11,7 +11,7 @@
 //!   without TANGENT, so tessera's frames match the ones the normal map was baked against.
 //!
 //! Texture-coordinate convention. Normal maps are OpenGL/glTF style: their Y is *up in the image*
-//! (DESIGN.md), while a glTF `t` grows *down* the image. Both generators are therefore fed
+//! (docs/conventions.md), while a glTF `t` grows *down* the image. Both generators are therefore fed
 //! `(s, 1 − t)`, so the bitangent they build points up the image and `B = cross(N, T.xyz) · w` is the
 //! map's Y. (Feeding raw `t` would flip every `w`; three.js's `negateSign` does the same fix.)
 //!

@@ -15,7 +15,7 @@ pub enum Projection {
     Orthographic { height: f32 },
 }
 
-/// A camera placed in the world (Z-up by default, DESIGN.md).
+/// A camera placed in the world (Z-up by default, docs/conventions.md).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
     pub position: Vec3,

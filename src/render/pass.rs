@@ -68,7 +68,7 @@ pub unsafe fn record_scene(
         attachments.extent.width as f32,
         attachments.extent.height as f32,
     );
-    // Negative height flips Y so that +Y in clip space is up in the image (DESIGN.md: upright PNGs).
+    // Negative height flips Y so that +Y in clip space is up in the image (docs/conventions.md: upright PNGs).
     let viewport = vk::Viewport {
         x: 0.0,
         y: h,

@@ -7,7 +7,7 @@ use crate::vk::{Device, VkError, VkResult};
 use ash::vk;
 use std::sync::Arc;
 
-/// sRGB so the hardware encodes linear shader output on store (DESIGN.md: PNGs hold sRGB).
+/// sRGB so the hardware encodes linear shader output on store (docs/conventions.md: PNGs hold sRGB).
 pub const COLOR_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
 
 /// Picks a depth format the device can render to. D16 is the only one the spec guarantees,

@@ -50,7 +50,7 @@ impl FrameUniforms {
     }
 }
 
-/// A surface's response to light (DESIGN.md's lighting formula).
+/// A surface's response to light (the lighting formula of docs/conventions.md).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Material {
     /// Linear albedo.

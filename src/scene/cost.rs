@@ -1,6 +1,6 @@
 //! What a scene's objects will cost to build and draw, worked out from their counts before
 //! anything is allocated, and checked against the limits: memory against the process's
-//! [`budget`](super::budget), work per frame against [`MAX_GPU_TRIANGLES_PER_FRAME`].
+//! [`super::budget`], work per frame against [`MAX_GPU_TRIANGLES_PER_FRAME`].
 //!
 //! Each check returns the end of a one-line error ("tessellation 256 needs 1.9 GiB of vertices
 //! and indices; the limit is 2 GiB … — lower `tessellation` or use `evaluate = \"gpu\"`"); the

@@ -3,15 +3,15 @@
 //! [`SceneDesc`](crate::render::SceneDesc) once the device is known.
 //!
 //! This file holds the model. A scene file (TOML) becomes one in two steps: serde reads the text
-//! into the `Raw*` structs of [`schema`], whose optional keys are `Option`s and whose tables deny
+//! into the `Raw*` structs of `schema`, whose optional keys are `Option`s and whose tables deny
 //! unknown keys (a misspelt key is an error that names it, never a silent default); then
-//! [`resolve`] applies the defaults, rejects keys that would have no effect, checks every value
-//! ([`validate`]) and loads the files the scene names. toml's own errors are rewritten by
-//! [`toml_error`]. Every error is one line naming the file, so a CLI can print it as is.
+//! `resolve` applies the defaults, rejects keys that would have no effect, checks every value
+//! (`validate`) and loads the files the scene names. toml's own errors are rewritten by
+//! `toml_error`. Every error is one line naming the file, so a CLI can print it as is.
 //! `examples/scene.toml` uses every key.
 //!
 //! Colours are linear RGB (the colour target is sRGB; the hardware encodes on store). The world is Z-up,
-//! as in `DESIGN.md`.
+//! as in `docs/conventions.md`.
 //!
 //! | key | meaning | default | valid |
 //! |-----|---------|---------|-------|

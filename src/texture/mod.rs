@@ -4,9 +4,9 @@
 //! mip chain of renormalised averages that keeps each average's length for Toksvig ([`mips`]), stored
 //! in two channels ([`rg8`] or [`bc5`], built on the single-channel [`bc4`] block codec) as a
 //! [`NormalTexture`], and written to / read from KTX 2.0 ([`ktx2`], [`ktx2_read`]). [`metrics`]
-//! measures what the two-channel storage cost in degrees; [`builtin`] makes analytic test maps.
+//! measures what the two-channel storage cost in degrees; [`builtin`](mod@builtin) makes analytic test maps.
 //!
-//! Convention (DESIGN.md): OpenGL/glTF tangent space, X right (+s), Y up (toward the image top),
+//! Convention (docs/conventions.md): OpenGL/glTF tangent space, X right (+s), Y up (toward the image top),
 //! decode `x = 2r − 1, y = 2g − 1, z = sqrt(max(0, 1 − x² − y²))`, UNORM never sRGB.
 
 pub mod bc4;

@@ -27,7 +27,7 @@ impl Gpu {
 }
 
 /// Opens the best device with validation. Without a driver the test is skipped, unless
-/// `CI` is set: CI must never pass by skipping GPU tests (DESIGN.md, Testing).
+/// `CI` is set: CI must never pass by skipping GPU tests (docs/testing.md).
 pub fn gpu() -> Option<Gpu> {
     let _ = env_logger::builder()
         .is_test(true)
@@ -151,7 +151,7 @@ pub fn srgb_to_linear(c: u8) -> f64 {
     }
 }
 
-/// DESIGN.md's lighting formula evaluated on the CPU in f64: the one reference every GPU
+/// the lighting formula of docs/conventions.md evaluated on the CPU in f64: the one reference every GPU
 /// lighting test compares pixels against.
 pub struct Shading {
     pub camera: glam::DVec3,

@@ -1,7 +1,7 @@
 //! Which camera flight `tessera view` flies: the scene's `[camera.path]` if it has one, else
 //! with `--fly SECONDS` a ring made here from the scene camera — six keys at its distance and
 //! height around its target, alternately raised — on a closed C¹ Bézier path (centripetal
-//! Catmull–Rom tangents) at constant speed. Either way it is an `app::camera_flight` flight,
+//! Catmull–Rom tangents) at constant speed. Either way it is an `scene::camera_flight` flight,
 //! the same one `tessera render --frames` renders.
 
 use glam::DVec3;

@@ -13,7 +13,7 @@ const MAX_PITCH: f32 = 1.5;
 /// Distance factor per scroll line.
 const ZOOM_PER_LINE: f32 = 0.9;
 
-/// Spherical coordinates of the eye around the target, Z-up (DESIGN.md).
+/// Spherical coordinates of the eye around the target, Z-up (docs/conventions.md).
 #[derive(Clone, Copy, Debug)]
 pub struct Orbit {
     scene: Camera,
