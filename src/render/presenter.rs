@@ -245,7 +245,7 @@ impl Presenter {
     /// Whether `draw(.., screenshot: true)` can work: the swapchain images can be copied from.
     /// True before the first swapchain (the request asks for it; most surfaces grant it).
     pub fn screenshots_supported(&self) -> bool {
-        self.target.as_ref().map_or(true, |t| {
+        self.target.as_ref().is_none_or(|t| {
             t.swapchain
                 .usage
                 .contains(vk::ImageUsageFlags::TRANSFER_SRC)

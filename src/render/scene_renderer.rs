@@ -272,7 +272,7 @@ impl SceneRenderer {
                 .iter()
                 .enumerate()
                 .filter_map(|(index, centre)| centre.map(|c| key(index, c)))
-                .filter(|&k| last.map_or(true, |l| below(k, l)))
+                .filter(|&k| last.is_none_or(|l| below(k, l)))
                 .reduce(|best, k| if below(best, k) { k } else { best });
             let Some(next) = next else { break };
             last = Some(next);

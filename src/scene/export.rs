@@ -144,7 +144,7 @@ fn check(name: &str, mesh: &Mesh) -> Result<(), ExportError> {
     if mesh.indices.is_empty() || mesh.vertices.is_empty() {
         return Err(ExportError::Empty { name: name.into() });
     }
-    if mesh.indices.len() % 3 != 0 {
+    if !mesh.indices.len().is_multiple_of(3) {
         return Err(ExportError::NotTriangles {
             name: name.into(),
             count: mesh.indices.len(),
@@ -336,7 +336,7 @@ fn assemble_glb(mut json: Vec<u8>, mut bin: Vec<u8>) -> Vec<u8> {
 }
 
 fn pad_to_4(bytes: &mut Vec<u8>, fill: u8) {
-    while bytes.len() % 4 != 0 {
+    while !bytes.len().is_multiple_of(4) {
         bytes.push(fill);
     }
 }

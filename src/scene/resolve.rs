@@ -169,7 +169,7 @@ pub(super) fn build(raw: RawScene, base_dir: &Path, file: &str) -> Result<Scene,
     let drawable = |o: &Object| {
         o.gltf
             .as_ref()
-            .map_or(true, |g| !g.model.primitives.is_empty())
+            .is_none_or(|g| !g.model.primitives.is_empty())
     };
     if !scene.objects.iter().any(drawable) {
         return Err(invalid(

@@ -399,7 +399,7 @@ fn read_view(
         .get(view_index)
         .ok_or_else(|| at(format!("bufferView {view_index} does not exist")))?;
     let bytes = view_bytes(root, buffers, view_index).map_err(at)?;
-    if offset % csize != 0 {
+    if !offset.is_multiple_of(csize) {
         return Err(at(format!(
             "byteOffset {offset} is not a multiple of {csize}"
         )));
@@ -407,7 +407,7 @@ fn read_view(
     let stride = match view.byte_stride {
         Some(s) => {
             let s = s.0 as u64;
-            if s < elem || s % csize != 0 || !(4..=252).contains(&s) {
+            if s < elem || !s.is_multiple_of(csize) || !(4..=252).contains(&s) {
                 return Err(at(format!(
                     "byteStride {s} does not fit {elem}-byte elements"
                 )));
