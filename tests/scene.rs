@@ -291,7 +291,6 @@ fn wrong_types() {
 
 #[test]
 fn missing_required_keys() {
-    assert_error(OBJECT, &["missing key 'camera'"]);
     assert_error(
         &format!("[camera]\nnear = 1\n{OBJECT}"),
         &["missing key 'position' in [camera] (line 1)"],
@@ -305,6 +304,31 @@ fn missing_required_keys() {
         &["missing key 'patches'", "object[0]"],
     );
     assert_error(&doc("", "", ""), &["at least one [[object]]"]);
+}
+
+/// Without `[camera]` the camera frames the objects, and without lights either the default
+/// two lights are placed around it; lights the file gives are kept.
+#[test]
+fn a_scene_without_a_camera_frames_its_objects() {
+    let scene = Scene::from_toml(OBJECT, Path::new("."), "s.toml").expect("no [camera] is valid");
+    // The teapot's surface spans x -3..3.525, y -2..2, z 0..3.15.
+    let target = scene.camera.target;
+    assert!(
+        (-3.0..=3.525).contains(&target.x)
+            && (-2.0..=2.0).contains(&target.y)
+            && (0.0..=3.15).contains(&target.z),
+        "the camera looks at {target}, outside the teapot"
+    );
+    assert!((scene.camera.position - target).length() > 4.0);
+    assert_eq!(scene.lights.len(), 2);
+    let lit = Scene::from_toml(
+        &format!("[[light]]\nposition = [0, 0, 9]\n{OBJECT}"),
+        Path::new("."),
+        "s.toml",
+    )
+    .expect("lights without a camera");
+    assert_eq!(lit.lights.len(), 1);
+    assert_eq!(lit.lights[0].position, Vec3::new(0.0, 0.0, 9.0));
 }
 
 #[test]

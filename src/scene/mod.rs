@@ -16,7 +16,8 @@
 //! | key | meaning | default | valid |
 //! |-----|---------|---------|-------|
 //! | `background` | clear colour `[r, g, b]` | `[0.02, 0.02, 0.03]` | each ≥ 0 |
-//! | `[camera]` `position` | eye point `[x, y, z]` | required | ≠ `target` |
+//! | `[camera]` | the view; without it the camera frames the objects (and, with no `[[light]]` either, the default lights light them) | framed | |
+//! | `[camera]` `position` | eye point `[x, y, z]` | required in `[camera]` | ≠ `target` |
 //! | `[camera]` `target` | point looked at | `[0, 0, 0]` | |
 //! | `[camera]` `up` | up direction | `[0, 0, 1]` | not parallel to `target − position` |
 //! | `[camera]` `projection` | `"perspective"` or `"orthographic"` | `"perspective"` | |
@@ -59,6 +60,7 @@ pub mod budget;
 pub mod camera_flight;
 pub mod cost;
 pub mod export;
+pub mod framing;
 pub mod gltf_load;
 pub mod input_file;
 pub mod normal_source;
@@ -191,8 +193,25 @@ pub enum SceneError {
 
 impl Scene {
     /// Reads and validates a scene file; `.bpt` paths in it are relative to the file's directory.
+    /// A model instead of a scene (`.glb`, `.gltf`, `.bpt`) is opened as a scene of that one
+    /// object, framed by a default camera and lit by the default lights (see [`framing`]).
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
         let file = path.display().to_string();
+        if let Some(key) = model_key(path) {
+            let name = path
+                .file_name()
+                .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+            let stem = path
+                .file_stem()
+                .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+            let text = format!(
+                "[[object]]\nname = {}\n{key} = {}\n",
+                toml_string(&stem),
+                toml_string(&name)
+            );
+            let base_dir = path.parent().unwrap_or(Path::new(""));
+            return Scene::from_toml(&text, base_dir, &file);
+        }
         let text = input_file::read_text(path).map_err(|error| SceneError::Read {
             file: file.clone(),
             error,
@@ -256,6 +275,32 @@ impl Scene {
             camera_path: None,
         }
     }
+}
+
+/// The object key a model file is opened under: `gltf` or `patches`; `None` for a scene file.
+fn model_key(path: &Path) -> Option<&'static str> {
+    let extension = path.extension()?.to_str()?.to_ascii_lowercase();
+    match extension.as_str() {
+        "glb" | "gltf" => Some("gltf"),
+        "bpt" => Some("patches"),
+        _ => None,
+    }
+}
+
+/// `text` as a TOML basic string.
+fn toml_string(text: &str) -> String {
+    let mut out = String::with_capacity(text.len() + 2);
+    out.push('"');
+    for c in text.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            c if c.is_control() => out.push_str(&format!("\\u{:04X}", c as u32)),
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
 }
 
 const DEFAULT_BACKGROUND: Vec3 = Vec3::new(0.02, 0.02, 0.03);

@@ -20,44 +20,11 @@ pub(super) fn build(raw: RawScene, base_dir: &Path, file: &str) -> Result<Scene,
         file: file.to_string(),
         message,
     };
-    let c = raw.camera;
-    let projection = match c.projection.as_deref().unwrap_or("perspective") {
-        "perspective" => {
-            if let Some(h) = c.height {
-                return Err(invalid(format!(
-                    "camera.height = {h} has no effect on a perspective camera \
-                     (remove it, or set projection = \"orthographic\")"
-                )));
-            }
-            Projection::Perspective {
-                fov_y_deg: c.fov_y_deg.unwrap_or(45.0),
-            }
-        }
-        "orthographic" => {
-            if let Some(fov) = c.fov_y_deg {
-                return Err(invalid(format!(
-                    "camera.fov_y_deg = {fov} has no effect on an orthographic camera \
-                     (remove it, or set projection = \"perspective\")"
-                )));
-            }
-            let height = c.height.ok_or_else(|| {
-                invalid("camera.height is required when projection = \"orthographic\"".to_string())
-            })?;
-            Projection::Orthographic { height }
-        }
-        other => {
-            return Err(invalid(format!(
-                "camera.projection must be \"perspective\" or \"orthographic\" (got \"{other}\")"
-            )))
-        }
-    };
-    let camera = Camera {
-        position: c.position.0,
-        target: c.target.map_or(Vec3::ZERO, |v| v.0),
-        up: c.up.map_or(Vec3::Z, |v| v.0),
-        projection,
-        near: c.near.unwrap_or(0.1),
-        far: c.far.unwrap_or(100.0),
+    let camera = match &raw.camera {
+        Some(c) => camera_of(c).map_err(invalid)?,
+        // Replaced by a camera that frames the objects once they are loaded; this one only has
+        // to pass `validate`.
+        None => super::framing::camera_for(Vec3::ZERO, Vec3::ONE),
     };
     let lights = raw
         .light
@@ -141,9 +108,10 @@ pub(super) fn build(raw: RawScene, base_dir: &Path, file: &str) -> Result<Scene,
             shininess_given: o.shininess.is_some(),
         });
     }
-    let camera_path = c
-        .path
+    let camera_path = raw
+        .camera
         .as_ref()
+        .and_then(|c| c.path.as_ref())
         .map(RawCameraPath::build)
         .transpose()
         .map_err(invalid)?;
@@ -176,7 +144,59 @@ pub(super) fn build(raw: RawScene, base_dir: &Path, file: &str) -> Result<Scene,
             "nothing to draw: every glTF primitive was skipped (the warnings above say why)".into(),
         ));
     }
+    if raw.camera.is_none() {
+        let (lo, hi) = super::framing::bounds(&scene.objects).ok_or_else(|| {
+            invalid("no [camera], and nothing with a finite position to frame".into())
+        })?;
+        scene.camera = super::framing::camera_for(lo, hi);
+        // Neither a camera nor lights: the built-in scene's lights, placed around the new camera.
+        if scene.lights.is_empty() {
+            scene.lights = super::framing::lights_for(&scene.camera);
+        }
+    }
     Ok(scene)
+}
+
+/// `[camera]`: its projection checked (keys that would have no effect are errors).
+fn camera_of(c: &RawCamera) -> Result<Camera, String> {
+    let projection = match c.projection.as_deref().unwrap_or("perspective") {
+        "perspective" => {
+            if let Some(h) = c.height {
+                return Err(format!(
+                    "camera.height = {h} has no effect on a perspective camera \
+                     (remove it, or set projection = \"orthographic\")"
+                ));
+            }
+            Projection::Perspective {
+                fov_y_deg: c.fov_y_deg.unwrap_or(45.0),
+            }
+        }
+        "orthographic" => {
+            if let Some(fov) = c.fov_y_deg {
+                return Err(format!(
+                    "camera.fov_y_deg = {fov} has no effect on an orthographic camera \
+                     (remove it, or set projection = \"perspective\")"
+                ));
+            }
+            let height = c.height.ok_or_else(|| {
+                "camera.height is required when projection = \"orthographic\"".to_string()
+            })?;
+            Projection::Orthographic { height }
+        }
+        other => {
+            return Err(format!(
+                "camera.projection must be \"perspective\" or \"orthographic\" (got \"{other}\")"
+            ))
+        }
+    };
+    Ok(Camera {
+        position: c.position.0,
+        target: c.target.as_ref().map_or(Vec3::ZERO, |v| v.0),
+        up: c.up.as_ref().map_or(Vec3::Z, |v| v.0),
+        projection,
+        near: c.near.unwrap_or(0.1),
+        far: c.far.unwrap_or(100.0),
+    })
 }
 
 /// Exactly one of `patches` and `gltf`, and no key that has no effect on the one chosen.

@@ -15,8 +15,8 @@ use super::camera_flight::RawCameraPath;
 pub(super) struct RawScene {
     /// `background = [r, g, b]`: clear colour, linear, each ≥ 0. Default `[0.02, 0.02, 0.03]`.
     pub(super) background: Option<V3>,
-    /// `[camera]`: required.
-    pub(super) camera: RawCamera,
+    /// `[camera]`: without it the camera frames everything drawn (`scene::framing`).
+    pub(super) camera: Option<RawCamera>,
     /// `[[light]]`: 0 to 8 point lights. None is allowed (only `ambient` then lights the scene).
     #[serde(default)]
     pub(super) light: Vec<RawLight>,
