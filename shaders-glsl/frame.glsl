@@ -10,7 +10,7 @@ struct PointLight {
 
 layout(set = 0, binding = 0, std140) uniform FrameUniforms {
     mat4 view_proj;
-    vec4 camera_position; // xyz; used for v even with an orthographic camera (DESIGN.md)
+    vec4 camera_position; // xyz; used for v even with an orthographic camera (docs/conventions.md)
     uvec4 light_count;    // x
     PointLight lights[MAX_LIGHTS];
 } frame;

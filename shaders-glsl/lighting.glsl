@@ -1,4 +1,4 @@
-// The lecture's lighting model, per fragment, in linear space (DESIGN.md, "Lighting"):
+// The lecture's lighting model, per fragment, in linear space (docs/conventions.md, "Lighting"):
 //   l = normalize(light.position - p)   v = normalize(camera.position - p)   h = normalize(l + v)
 //   c += light.color * step(0, n.l) * (albedo * (n.l) + specular * pow(max(n.h, 0), shininess))
 //   c += ambient * albedo

@@ -35,6 +35,11 @@ layout(push_constant) uniform MaterialConstants {
     layout(offset = 32) vec4 normal_params; // x: 0 none, 1 two-channel, 2 three-channel; y: strength; zw: uv scale
 } material;
 
+// Specialization constant: false in the pipeline variant for materials that sample no texture
+// (render::lit_pipeline's `plain`). Every texture path below is guarded by it, so that variant
+// has none; the push-constant flags still choose per draw in the textured one.
+layout(constant_id = 0) const bool TEXTURED = true;
+
 const uint FLAG_TOKSVIG = 1u;
 const uint FLAG_BASE_COLOR = 2u;
 const uint FLAG_UNLIT = 16u; // KHR_materials_unlit: the albedo as it is
@@ -45,7 +50,7 @@ const uint ALPHA_BLEND = 2u; // glTF alphaMode BLEND: the pipeline blends with t
 
 layout(location = 0) out vec4 out_color;
 
-// Tangent-space normal from the map (DESIGN.md): x = 2r - 1, y = 2g - 1, and for the
+// Tangent-space normal from the map (docs/conventions.md): x = 2r - 1, y = 2g - 1, and for the
 // two-channel formats z = sqrt(max(0, 1 - x^2 - y^2)). Strength scales x, y before z.
 vec3 sample_surface_normal(vec2 uv) {
     vec4 texel = texture(normal_map, uv);
@@ -67,7 +72,7 @@ void main() {
         material.specular_shininess.y);
     vec2 alpha_cutoff = unpackUnorm2x16(material.alpha);
     float alpha = alpha_cutoff.x;
-    if ((material.flags & FLAG_BASE_COLOR) != 0u) {
+    if (TEXTURED && (material.flags & FLAG_BASE_COLOR) != 0u) {
         // glTF's base colour: factor (in albedo) times the texture, at the unscaled coordinates.
         vec4 texel = texture(base_color, in_texcoord);
         m.albedo *= texel.rgb;
@@ -78,7 +83,7 @@ void main() {
         discard;
     }
 
-    if (material.normal_params.x > 0.5) {
+    if (TEXTURED && material.normal_params.x > 0.5) {
         vec2 uv = in_texcoord * material.normal_params.zw;
         // Surface frame (t, b, n) with n in the third column (one of the lecture's errata).
         vec3 t = normalize(in_tangent.xyz - n * dot(n, in_tangent.xyz));
@@ -101,11 +106,11 @@ void main() {
         n = -n;
     }
     // The colour target is sRGB: the hardware encodes this linear value on store.
-    if ((material.flags & FLAG_OCCLUSION) != 0u) {
+    if (TEXTURED && (material.flags & FLAG_OCCLUSION) != 0u) {
         m.ambient *= texture(occlusion, in_texcoord).r;
     }
     vec3 color = (material.flags & FLAG_UNLIT) != 0u ? m.albedo : shade_blinn_phong(in_world_position, n, m);
-    if ((material.flags & FLAG_EMISSIVE) != 0u) {
+    if (TEXTURED && (material.flags & FLAG_EMISSIVE) != 0u) {
         color += texture(emissive, in_texcoord).rgb;
     }
     out_color = vec4(color, alpha_mode == ALPHA_BLEND ? alpha : 1.0);

@@ -1,6 +1,6 @@
 #version 460
 // Tessellation control for bicubic Bézier patches (16 control points, row-major: row r
-// is v, column c is u, as in DESIGN.md). Chooses how finely each patch is cut:
+// is v, column c is u, as in docs/conventions.md). Chooses how finely each patch is cut:
 //   - fixed:    every level = params.x (the CPU path's segments per edge), or
 //   - adaptive: each outer level from *that edge's four control points only*: the length
 //               of their projected polygon in pixels over the target edge length. Two

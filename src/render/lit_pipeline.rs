@@ -45,10 +45,22 @@ pub struct LitPipelineDesc<'a> {
 
 /// A lit scene pipeline, filled and maybe wireframe, and its layout. Field order is
 /// destruction order.
+///
+/// mesh.frag's texture paths (base colour, normal map and Toksvig, emissive, occlusion) are
+/// switched per draw by the material's push constants; `plain` is the same pipeline with the
+/// specialization constant `TEXTURED` false, so the driver compiles them out. A CPU driver
+/// runs texture lookups inside branches that are false for the whole draw (llvmpipe does), so
+/// untextured materials draw through `plain`: on lavapipe that took a quarter off the CPU time
+/// of a plain teapot's frame (`tessera bench --reference`, docs/benchmarks.md).
 pub struct LitPipeline {
     pub pipelines: FillModes,
+    /// Filled only: wireframe draws always take the textured variant.
+    pub plain: Pipeline,
     pub layout: PipelineLayout,
 }
+
+/// `TEXTURED`, constant_id 0 of mesh.frag.
+const TEXTURED_CONSTANT_ID: u32 = 0;
 
 impl LitPipeline {
     pub fn new(device: &Arc<Device>, desc: &LitPipelineDesc) -> VkResult<Self> {
@@ -71,10 +83,22 @@ impl LitPipeline {
             .copied()
             .chain([(vk::ShaderStageFlags::FRAGMENT, &fragment)])
             .collect();
-        let make = |polygon_mode| {
+        let entries = [vk::SpecializationMapEntry {
+            constant_id: TEXTURED_CONSTANT_ID,
+            offset: 0,
+            size: std::mem::size_of::<vk::Bool32>(),
+        }];
+        let (yes, no): (vk::Bool32, vk::Bool32) = (vk::TRUE, vk::FALSE);
+        let with_textures = vk::SpecializationInfo::default()
+            .map_entries(&entries)
+            .data(bytemuck::bytes_of(&yes));
+        let without_textures = vk::SpecializationInfo::default()
+            .map_entries(&entries)
+            .data(bytemuck::bytes_of(&no));
+        let make_with = |polygon_mode, constants: &vk::SpecializationInfo, variant: &str| {
             let name = match polygon_mode {
-                vk::PolygonMode::LINE => format!("{first_stage} + mesh.frag (wireframe)"),
-                _ => format!("{first_stage} + mesh.frag"),
+                vk::PolygonMode::LINE => format!("{first_stage} + mesh.frag{variant} (wireframe)"),
+                _ => format!("{first_stage} + mesh.frag{variant}"),
             };
             Pipeline::graphics(
                 device,
@@ -82,6 +106,7 @@ impl LitPipeline {
                     name: &name,
                     layout: &layout,
                     stages: &stages,
+                    specialization: Some((vk::ShaderStageFlags::FRAGMENT, constants)),
                     vertex_bindings: desc.vertex_bindings,
                     vertex_attributes: desc.vertex_attributes,
                     topology: desc.topology,
@@ -99,8 +124,43 @@ impl LitPipeline {
                 },
             )
         };
-        let pipelines = FillModes::new(device, desc.with_wireframe, make)?;
-        Ok(Self { pipelines, layout })
+        let pipelines = FillModes::new(device, desc.with_wireframe, |mode| {
+            make_with(mode, &with_textures, "")
+        })?;
+        let plain = make_with(vk::PolygonMode::FILL, &without_textures, " (untextured)")?;
+        Ok(Self {
+            pipelines,
+            plain,
+            layout,
+        })
+    }
+
+    /// Binds the variant `material` needs — `plain` when it samples no texture and the draw is
+    /// filled — unless `bound` says it is bound already; call before each draw after `bind`.
+    ///
+    /// # Safety
+    /// As [`LitPipeline::bind`].
+    pub unsafe fn bind_variant(
+        &self,
+        device: &Device,
+        cmd: vk::CommandBuffer,
+        wireframe: bool,
+        material: &MaterialConstants,
+        bound: &mut Option<bool>,
+    ) {
+        let textured = wireframe || material.samples_textures();
+        if *bound == Some(textured) {
+            return;
+        }
+        let pipeline = if textured {
+            self.pipelines.get(wireframe)
+        } else {
+            &self.plain
+        };
+        // SAFETY: the caller's contract; both variants share `self.layout`, so the sets and
+        // push constants bound through it stay bound (compatible layouts).
+        unsafe { pipeline.bind(device, cmd) };
+        *bound = Some(textured);
     }
 
     /// Binds the pipeline (the wireframe variant if asked for and built) and the frame's

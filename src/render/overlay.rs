@@ -68,6 +68,7 @@ impl Overlay {
             &GraphicsPipelineDesc {
                 name: "overlay lines",
                 rasterizer_discard: false,
+                specialization: None,
                 layout: &layout,
                 stages: &[
                     (vk::ShaderStageFlags::VERTEX, &vertex),

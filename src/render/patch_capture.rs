@@ -105,6 +105,7 @@ pub fn capture_patch_vertices(
             dynamic_cull_mode: false,
             blend: false,
             rasterizer_discard: true,
+            specialization: None,
         },
     )?;
 

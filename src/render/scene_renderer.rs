@@ -212,10 +212,13 @@ impl SceneRenderer {
                     .lit
                     .bind(device, cmd, frame_set, options.wireframe);
                 let lit = &self.mesh_pipeline.lit;
+                // `bind` bound the textured variant; untextured materials switch to `plain`.
+                let mut textured = Some(true);
                 for (index, (drawable, constants, set, double_sided)) in
                     with_materials().enumerate()
                 {
                     if let (Drawable::Mesh(mesh), None) = (drawable, self.blended_centres[index]) {
+                        lit.bind_variant(device, cmd, options.wireframe, &constants, &mut textured);
                         lit.set_sides(device, cmd, double_sided);
                         MeshPipeline::draw(lit, device, cmd, mesh, &constants, set);
                     }
@@ -226,8 +229,16 @@ impl SceneRenderer {
                     .debug
                     .labelled(cmd, c"patches (GPU tessellation)", || {
                         pipeline.lit.bind(device, cmd, frame_set, options.wireframe);
+                        let mut textured = Some(true);
                         for (drawable, constants, set, double_sided) in with_materials() {
                             if let Drawable::Patches(patches, levels) = drawable {
+                                pipeline.lit.bind_variant(
+                                    device,
+                                    cmd,
+                                    options.wireframe,
+                                    &constants,
+                                    &mut textured,
+                                );
                                 pipeline.lit.set_sides(device, cmd, double_sided);
                                 let levels = options.gpu_levels.map_or(*levels, Levels::Fixed);
                                 let tessellation = TessellationConstants::new(levels, extent);

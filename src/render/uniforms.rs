@@ -117,6 +117,13 @@ impl MaterialConstants {
         }
     }
 
+    /// Whether mesh.frag samples any texture for this material: a normal map, the base
+    /// colour, emissive or occlusion (Toksvig reads only with a normal map).
+    pub fn samples_textures(&self) -> bool {
+        const TEXTURE_FLAGS: u32 = 2 | 32 | 64; // base colour, emissive, occlusion
+        self.normal_map[0] > 0.5 || self.flags & TEXTURE_FLAGS != 0
+    }
+
     /// Sets whether the albedo is multiplied by the base colour texture (set 1, binding 2).
     pub fn with_base_color_texture(mut self, on: bool) -> Self {
         self.flags = (self.flags & !2) | (u32::from(on) << 1);

@@ -101,6 +101,9 @@ pub struct GraphicsPipelineDesc<'a> {
     pub layout: &'a PipelineLayout,
     /// (stage, module); every module's entry point is `main`.
     pub stages: &'a [(vk::ShaderStageFlags, &'a ShaderModule)],
+    /// Specialization constants for one of the stages: values fixed when the pipeline is
+    /// created, so the driver's compiler folds them like literals (dead branches go).
+    pub specialization: Option<(vk::ShaderStageFlags, &'a vk::SpecializationInfo<'a>)>,
     pub vertex_bindings: &'a [vk::VertexInputBindingDescription],
     pub vertex_attributes: &'a [vk::VertexInputAttributeDescription],
     pub topology: vk::PrimitiveTopology,
@@ -137,10 +140,16 @@ impl Pipeline {
             .stages
             .iter()
             .map(|(stage, module)| {
-                vk::PipelineShaderStageCreateInfo::default()
+                let info = vk::PipelineShaderStageCreateInfo::default()
                     .stage(*stage)
                     .module(module.raw)
-                    .name(c"main")
+                    .name(c"main");
+                match desc.specialization {
+                    Some((for_stage, constants)) if for_stage == *stage => {
+                        info.specialization_info(constants)
+                    }
+                    _ => info,
+                }
             })
             .collect();
         let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
