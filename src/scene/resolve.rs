@@ -9,7 +9,7 @@ use super::gltf_load::{self, GltfOptions};
 use super::input_file;
 use super::normal_source::{self, NormalMapSpec, StorageFormat};
 use super::schema::*;
-use super::validate::validate;
+use super::validate::{tessellation_message, validate};
 use super::*;
 use crate::geometry::tangents::TangentMethod;
 use crate::geometry::{parse_bpt, teapot, BezierPatch};
@@ -366,11 +366,6 @@ pub(super) fn builtin_normal_map(spec: &str, uv_scale: Vec2) -> NormalMapSpec {
         uv_scale,
         toksvig: true,
     }
-}
-
-pub(super) fn tessellation_message(object: &str, got: i64) -> String {
-    let (lo, hi) = TESSELLATION_RANGE.into_inner();
-    format!("object '{object}': tessellation must be in {lo}..={hi} (got {got})")
 }
 
 /// Resolves an object's `patches` value: a built-in name, or a `.bpt` file relative to `base_dir`.

@@ -3,7 +3,6 @@
 
 use glam::Vec3;
 
-use super::resolve::tessellation_message;
 use super::*;
 
 /// Range checks on a scene with defaults applied; the message names the key. Patches are not looked at.
@@ -126,4 +125,9 @@ pub(super) fn color(key: &str, v: Vec3) -> Result<(), String> {
         return Err(format!("{key} must be >= 0 in every channel (got {v})"));
     }
     Ok(())
+}
+
+pub(super) fn tessellation_message(object: &str, got: i64) -> String {
+    let (lo, hi) = TESSELLATION_RANGE.into_inner();
+    format!("object '{object}': tessellation must be in {lo}..={hi} (got {got})")
 }
