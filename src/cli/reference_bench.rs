@@ -11,6 +11,7 @@
 //! *is* CPU work, and that figure barely moves when other programs compete for the cores.
 
 use super::args::{BenchArgs, VulkanArgs};
+use super::bench::median;
 use super::gpu::with_device;
 use super::reference_loop::ReferenceLoop;
 use super::render_bench::turning;
@@ -34,11 +35,6 @@ struct Row {
     reference_cpu_ms: Option<f64>,
     mean_difference: f64,
     max_difference: u8,
-}
-
-fn median(mut values: Vec<f64>) -> f64 {
-    values.sort_by(f64::total_cmp);
-    values[values.len() / 2]
 }
 
 pub fn run(args: &BenchArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
