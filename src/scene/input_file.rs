@@ -156,9 +156,50 @@ pub fn read_text(path: &Path) -> Result<String, InputError> {
     String::from_utf8(read(path)?).map_err(|_| InputError::NotUtf8)
 }
 
+/// `path` as a message shows it: `.` components dropped and each `dir/..` pair folded
+/// (`scenes/../models/a.glb` → `models/a.glb`), without touching the file system, so a path
+/// that does not exist is shown the same way. A leading `..` that cannot fold stays.
+pub fn display_path(path: &Path) -> String {
+    use std::path::Component;
+    let mut parts: Vec<Component> = Vec::new();
+    for component in path.components() {
+        match component {
+            Component::CurDir => {}
+            Component::ParentDir => match parts.last() {
+                Some(Component::Normal(_)) => {
+                    parts.pop();
+                }
+                // `/..` is `/`; a leading `..` is kept.
+                Some(Component::RootDir | Component::Prefix(_)) => {}
+                _ => parts.push(component),
+            },
+            other => parts.push(other),
+        }
+    }
+    if parts.is_empty() {
+        return ".".to_string();
+    }
+    parts
+        .iter()
+        .collect::<std::path::PathBuf>()
+        .display()
+        .to_string()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn displayed_paths_fold_dot_and_dot_dot() {
+        let shown = |p: &str| display_path(Path::new(p));
+        assert_eq!(shown("scenes/../src/teapot.bpt"), "src/teapot.bpt");
+        assert_eq!(shown("./a/./b/../c.glb"), "a/c.glb");
+        assert_eq!(shown("../up/x.png"), "../up/x.png");
+        assert_eq!(shown("a/../../x"), "../x");
+        assert_eq!(shown("/../etc"), "/etc");
+        assert_eq!(shown("a/.."), ".");
+    }
 
     #[test]
     fn devices_and_directories_are_refused_without_reading() {

@@ -141,7 +141,7 @@ fn load_uncached(spec: &str, flip_green: bool, base_dir: &Path) -> Result<Normal
     let bytes = input_file::read(&path).map_err(|problem| {
         format!(
             "normal map '{spec}' {problem} (looked for '{}')",
-            path.display()
+            input_file::display_path(&path)
         )
     })?;
     let is_ktx2 = path

@@ -272,10 +272,13 @@ pub(super) fn load_gltf(
         invalid(if problem == gltf_load::NOT_FOUND {
             format!(
                 "object '{object}': gltf '{spec}' not found (looked for '{}')",
-                path.display()
+                input_file::display_path(&path)
             )
         } else {
-            format!("object '{object}': gltf '{}': {problem}", path.display())
+            format!(
+                "object '{object}': gltf '{}': {problem}",
+                input_file::display_path(&path)
+            )
         })
     })?;
     // One line per kind of reason, with a count, however many primitives share it.
@@ -391,7 +394,7 @@ pub(super) fn load_patches(
     let text = input_file::read_text(&path).map_err(|problem| {
         invalid(format!(
             "object '{object}': patches file '{spec}' {problem} (looked for '{}')",
-            path.display()
+            input_file::display_path(&path)
         ))
     })?;
     let patches = parse_bpt(&text).map_err(|error| SceneError::Patches {

@@ -138,7 +138,7 @@ pub fn resolve_uri(uri: &str, base_dir: &Path) -> Result<Vec<u8>, String> {
     input_file::read(&path).map_err(|problem| match problem {
         InputError::NotFound => format!(
             "{shown} not found (looked for {})",
-            input_file::quoted(&path.display().to_string())
+            input_file::quoted(&input_file::display_path(&path))
         ),
         _ => format!("{shown} {problem}"),
     })
