@@ -93,7 +93,7 @@ pub fn image_size(bytes: &[u8]) -> Result<((u32, u32), u64), String> {
     use image::ImageDecoder;
     let reader = image_reader(bytes).map_err(|e| e.to_string())?;
     if reader.format().is_none() {
-        return Err("is not an image tessera decodes (PNG)".into());
+        return Err("is not an image tessera decodes (PNG, JPEG)".into());
     }
     let decoder = reader.into_decoder().map_err(decode_error)?;
     Ok((decoder.dimensions(), decoder.total_bytes()))
@@ -103,7 +103,7 @@ pub fn image_size(bytes: &[u8]) -> Result<((u32, u32), u64), String> {
 pub fn decode_image(bytes: &[u8]) -> Result<image::DynamicImage, String> {
     let reader = image_reader(bytes).map_err(|e| e.to_string())?;
     if reader.format().is_none() {
-        return Err("is not an image tessera decodes (PNG)".into());
+        return Err("is not an image tessera decodes (PNG, JPEG)".into());
     }
     reader.decode().map_err(decode_error)
 }
