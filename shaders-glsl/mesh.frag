@@ -31,8 +31,11 @@ layout(push_constant) uniform MaterialConstants {
     layout(offset = 0) vec4 albedo_ambient;      // rgb: albedo (linear), a: ambient factor
     layout(offset = 16) vec2 specular_shininess; // x: specular strength, y: shininess exponent
     layout(offset = 24) uint alpha;  // UNORM16 pair: base colour alpha factor, alpha cutoff
-    layout(offset = 28) uint flags;  // bit 0: Toksvig, bit 1: base colour texture, bits 2-3: alpha mode, bit 4: unlit
-    layout(offset = 32) vec4 normal_params; // x: 0 none, 1 two-channel, 2 three-channel; y: strength; zw: uv scale
+    // bit 0: Toksvig, 1: base colour texture, 2-3: alpha mode, 4: unlit, 5: emissive,
+    // 6: occlusion, 7-8: normal map (0 none, 1 two channels, z rebuilt; 2 three channels)
+    layout(offset = 28) uint flags;
+    layout(offset = 32) vec2 normal_uv_scale;
+    layout(offset = 40) float normal_strength;
 } material;
 
 // Specialization constant: false in the pipeline variant for materials that sample no texture
@@ -45,6 +48,8 @@ const uint FLAG_BASE_COLOR = 2u;
 const uint FLAG_UNLIT = 16u; // KHR_materials_unlit: the albedo as it is
 const uint FLAG_EMISSIVE = 32u;
 const uint FLAG_OCCLUSION = 64u;
+const uint NORMAL_MAP_SHIFT = 7u;
+const uint NORMAL_MAP_THREE_CHANNELS = 2u;
 const uint ALPHA_MASK = 1u;  // glTF alphaMode MASK: discard below the cutoff
 const uint ALPHA_BLEND = 2u; // glTF alphaMode BLEND: the pipeline blends with this alpha
 
@@ -54,8 +59,8 @@ layout(location = 0) out vec4 out_color;
 // two-channel formats z = sqrt(max(0, 1 - x^2 - y^2)). Strength scales x, y before z.
 vec3 sample_surface_normal(vec2 uv) {
     vec4 texel = texture(normal_map, uv);
-    vec2 xy = (texel.rg * 2.0 - 1.0) * material.normal_params.y;
-    if (material.normal_params.x > 1.5) {
+    vec2 xy = (texel.rg * 2.0 - 1.0) * material.normal_strength;
+    if (((material.flags >> NORMAL_MAP_SHIFT) & 3u) == NORMAL_MAP_THREE_CHANNELS) {
         float z = texel.b * 2.0 - 1.0;
         return normalize(vec3(xy, z));
     }
@@ -83,8 +88,8 @@ void main() {
         discard;
     }
 
-    if (TEXTURED && material.normal_params.x > 0.5) {
-        vec2 uv = in_texcoord * material.normal_params.zw;
+    if (TEXTURED && ((material.flags >> NORMAL_MAP_SHIFT) & 3u) != 0u) {
+        vec2 uv = in_texcoord * material.normal_uv_scale;
         // Surface frame (t, b, n) with n in the third column (one of the lecture's errata).
         vec3 t = normalize(in_tangent.xyz - n * dot(n, in_tangent.xyz));
         vec3 b = cross(n, t) * in_tangent.w;

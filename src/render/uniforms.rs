@@ -85,26 +85,33 @@ pub struct MaterialConstants {
     /// GLSL's `unpackUnorm2x16`.
     alpha: u32,
     /// Bit 0: Toksvig on; bit 1: base colour texture; bits 2–3: alpha mode (0 opaque, 1 mask,
-    /// 2 blend); bit 4: unlit; bit 5: emissive texture; bit 6: occlusion texture.
+    /// 2 blend); bit 4: unlit; bit 5: emissive texture; bit 6: occlusion texture; bits 7–8:
+    /// normal map (0 none, 1 two channels with z rebuilt, 2 three channels).
     flags: u32,
-    /// x: 0 = no normal map, 1 = two-channel (z rebuilt), 2 = three-channel;
-    /// y: strength; zw: texture-coordinate scale.
-    normal_map: [f32; 4],
+    /// Texture-coordinate scale of the normal map (repeats across a patch).
+    normal_uv_scale: [f32; 2],
+    /// Scales the map's x, y before z is rebuilt.
+    normal_strength: f32,
+    _padding: f32,
 }
+
+/// `flags` bits 7–8: which normal map the shader reads.
+const NORMAL_MAP_SHIFT: u32 = 7;
+const NORMAL_MAP_MASK: u32 = 0b11 << NORMAL_MAP_SHIFT;
 
 impl MaterialConstants {
     /// The same material with its normal map switched off (the shader's mode 0).
     pub fn without_normal_map(&self) -> Self {
         let mut constants = *self;
-        constants.normal_map[0] = 0.0;
+        constants.flags &= !NORMAL_MAP_MASK;
         constants
     }
 
     pub fn new(m: &Material, normal_map: Option<NormalMapping>) -> Self {
         let (mode, strength, scale, toksvig) = match normal_map {
-            None => (0.0, 1.0, glam::Vec2::ONE, false),
+            None => (0, 1.0, glam::Vec2::ONE, false),
             Some(map) => {
-                let mode = if map.three_channel { 2.0 } else { 1.0 };
+                let mode = if map.three_channel { 2 } else { 1 };
                 (mode, map.strength, map.uv_scale, map.toksvig)
             }
         };
@@ -112,8 +119,10 @@ impl MaterialConstants {
             albedo_ambient: m.color.extend(m.ambient).to_array(),
             specular_shininess: [m.specular, m.shininess],
             alpha: unorm16(1.0),
-            flags: u32::from(toksvig),
-            normal_map: [mode, strength, scale.x, scale.y],
+            flags: u32::from(toksvig) | (mode << NORMAL_MAP_SHIFT),
+            normal_uv_scale: scale.to_array(),
+            normal_strength: strength,
+            _padding: 0.0,
         }
     }
 
@@ -121,7 +130,7 @@ impl MaterialConstants {
     /// colour, emissive or occlusion (Toksvig reads only with a normal map).
     pub fn samples_textures(&self) -> bool {
         const TEXTURE_FLAGS: u32 = 2 | 32 | 64; // base colour, emissive, occlusion
-        self.normal_map[0] > 0.5 || self.flags & TEXTURE_FLAGS != 0
+        self.flags & (TEXTURE_FLAGS | NORMAL_MAP_MASK) != 0
     }
 
     /// Sets whether the albedo is multiplied by the base colour texture (set 1, binding 2).
