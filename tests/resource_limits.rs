@@ -607,8 +607,8 @@ fn objects_sharing_a_built_in_map_share_its_decoding_and_draw_the_same() {
     }
     // The same teapot drawn 300 times over itself is the one teapot.
     assert!(images[0] == images[1], "300 copies drew something else");
-    // Each object still holds its own encoded copy (512² BC5 with lengths, ~0.7 MiB, three times
-    // over on a CPU device), but not its own decoded chain (5.3 MiB each: 1.6 GiB for 300).
+    // The objects share one decoded chain (5.3 MiB each would be 1.6 GiB for 300) and one
+    // encoding; what grows with the count is each object's mesh and material set.
     assert!(
         peaks[1] < peaks[0] + 1024 * MIB,
         "300 objects took {} MiB more than one",

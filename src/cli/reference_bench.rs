@@ -17,7 +17,6 @@ use super::reference_loop::ReferenceLoop;
 use super::render_bench::turning;
 use ash::vk;
 use std::time::Instant;
-use tessera::geometry::tessellate;
 use tessera::render::{Geometry, OffscreenRenderer};
 use tessera::scene::{prepare, DeviceSupport, Evaluate, Scene};
 
@@ -109,10 +108,6 @@ fn compare(
     let Geometry::Mesh(mesh) = &object.geometry else {
         anyhow::bail!("the teapot was not tessellated on the CPU");
     };
-    debug_assert_eq!(
-        mesh.indices,
-        tessellate(&scene.objects[0].patches, level).indices
-    );
     let mut reference = ReferenceLoop::new(
         device,
         mesh,

@@ -37,11 +37,6 @@ pub const LIGHTS: usize = 2;
 const COLOR_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
 const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 
-/// A buffer or image's memory: one allocation each (there are six).
-struct Memory {
-    memory: vk::DeviceMemory,
-}
-
 /// What the loop draws with, in creation order; `Drop` destroys it in reverse.
 pub struct ReferenceLoop<'d> {
     device: &'d Device,
@@ -49,8 +44,8 @@ pub struct ReferenceLoop<'d> {
     samples: vk::SampleCountFlags,
     index_count: u32,
     lights: [Light; LIGHTS],
-    buffers: Vec<(vk::Buffer, Memory)>,
-    images: Vec<(vk::Image, vk::ImageView, Memory)>,
+    buffers: Vec<(vk::Buffer, vk::DeviceMemory)>,
+    images: Vec<(vk::Image, vk::ImageView, vk::DeviceMemory)>,
     layout: vk::PipelineLayout,
     pipeline: vk::Pipeline,
     pool: vk::CommandPool,
@@ -196,7 +191,7 @@ impl<'d> ReferenceLoop<'d> {
             }
         };
         self.buffers.push((buffer, memory));
-        let memory = self.buffers.last().expect("just pushed").1.memory;
+        let memory = self.buffers.last().expect("just pushed").1;
         // SAFETY: the memory is the size the buffer asked for, unbound and unmapped; the copy
         // writes `bytes.len()` bytes into a mapping at least that long, and the memory is
         // coherent, so no flush is needed before the GPU reads it.
@@ -250,7 +245,7 @@ impl<'d> ReferenceLoop<'d> {
         };
         // SAFETY: binding fresh memory of the required size; the view matches the image.
         let view = unsafe {
-            raw.bind_image_memory(image, memory.memory, 0)
+            raw.bind_image_memory(image, memory, 0)
                 .and_then(|()| {
                     raw.create_image_view(
                         &vk::ImageViewCreateInfo::default()
@@ -274,7 +269,7 @@ impl<'d> ReferenceLoop<'d> {
         &self,
         requirements: vk::MemoryRequirements,
         wanted: vk::MemoryPropertyFlags,
-    ) -> anyhow::Result<Memory> {
+    ) -> anyhow::Result<vk::DeviceMemory> {
         // SAFETY: the physical device belongs to this instance.
         let properties = unsafe {
             self.device
@@ -299,7 +294,7 @@ impl<'d> ReferenceLoop<'d> {
                 None,
             )?
         };
-        Ok(Memory { memory })
+        Ok(memory)
     }
 
     fn pipeline(&mut self, cull_back_faces: bool, material: &Material) -> anyhow::Result<()> {
@@ -648,7 +643,7 @@ impl<'d> ReferenceLoop<'d> {
     /// One frame, read back as an image (top row first, as tessera's PNGs).
     pub fn render(&mut self, camera: &Camera) -> anyhow::Result<image::RgbaImage> {
         self.draw(camera, true)?;
-        let memory = self.buffers[READBACK].1.memory;
+        let memory = self.buffers[READBACK].1;
         let len = self.extent.width as usize * self.extent.height as usize * 4;
         // SAFETY: the fence has signalled after the copy and its host barrier, the memory is
         // coherent and at least `len` bytes, and nothing else maps it.
@@ -683,11 +678,11 @@ impl Drop for ReferenceLoop<'_> {
             for (image, view, memory) in self.images.drain(..).rev() {
                 raw.destroy_image_view(view, None);
                 raw.destroy_image(image, None);
-                raw.free_memory(memory.memory, None);
+                raw.free_memory(memory, None);
             }
             for (buffer, memory) in self.buffers.drain(..).rev() {
                 raw.destroy_buffer(buffer, None);
-                raw.free_memory(memory.memory, None);
+                raw.free_memory(memory, None);
             }
         }
     }

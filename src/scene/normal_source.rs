@@ -278,39 +278,56 @@ pub fn encode(
     })
 }
 
-/// Encodings already made in one `prepare`, by decoded map and format: objects that share a map
-/// (3,000 objects with `builtin:bumps`) share the encoding work — BC5 takes a quarter of a second
-/// for a 512² chain — though each still gets its own copy of the bytes to upload.
+/// A map's encoding for the device and, for viewers, its other formats (`encode_variants`).
+pub type Encoded = (NormalMapDesc, Vec<NormalMapDesc>);
+
+/// Encodings already made in one `prepare`, by decoded map, format and whether the variants were
+/// made too: objects and glTF primitives that share a map (3,000 objects with `builtin:bumps`,
+/// 24 quads on one texture) share the encoding work — BC5 takes a quarter of a second for a 512²
+/// chain — and its bytes (`NormalMapDesc` holds its levels in `Arc`s, and the renderer uploads
+/// each distinct level set once).
 #[derive(Default)]
 pub struct EncodeCache {
-    done: Vec<((*const MipChain, StorageFormat), NormalMapDesc)>,
+    done: Vec<(EncodeKey, Encoded)>,
 }
 
+type EncodeKey = (*const MipChain, StorageFormat, bool);
+
 impl EncodeCache {
-    /// [`encode`], or a copy of an earlier encoding of the same map with `spec`'s own strength,
-    /// scale and filtering.
-    pub fn encode(
-        &mut self,
-        spec: &NormalMapSpec,
-        bc5_supported: bool,
-        max_anisotropy: f32,
-    ) -> Result<NormalMapDesc, String> {
+    fn key(spec: &NormalMapSpec, variants: bool) -> EncodeKey {
         let chain = match &spec.source {
             NormalSource::Chain(chain) | NormalSource::Ktx2 { chain, .. } => Arc::as_ptr(chain),
         };
-        let key = (chain, spec.format);
-        if let Some((_, done)) = self.done.iter().find(|(k, _)| *k == key) {
-            return Ok(NormalMapDesc {
-                strength: spec.strength,
-                uv_scale: spec.uv_scale,
-                toksvig: spec.toksvig,
-                max_anisotropy,
-                ..done.clone()
-            });
+        (chain, spec.format, variants)
+    }
+
+    /// An earlier encoding of `spec`'s map, with `spec`'s own strength, scale and Toksvig.
+    pub fn get(&self, spec: &NormalMapSpec, variants: bool) -> Option<Encoded> {
+        let key = Self::key(spec, variants);
+        let (_, (main, others)) = self.done.iter().find(|(k, _)| *k == key)?;
+        let own = |desc: &NormalMapDesc| NormalMapDesc {
+            strength: spec.strength,
+            uv_scale: spec.uv_scale,
+            toksvig: spec.toksvig,
+            ..desc.clone()
+        };
+        Some((own(main), others.iter().map(own).collect()))
+    }
+
+    /// Keeps `encoded` as the encoding of `spec`'s map.
+    pub fn insert(&mut self, spec: &NormalMapSpec, variants: bool, encoded: &Encoded) {
+        self.done.push((Self::key(spec, variants), encoded.clone()));
+    }
+}
+
+impl StorageFormat {
+    /// The storage format a renderer-side map is in.
+    pub fn of(format: NormalMapFormat) -> Self {
+        match format {
+            NormalMapFormat::Rg8 => StorageFormat::Rg8,
+            NormalMapFormat::Bc5 => StorageFormat::Bc5,
+            NormalMapFormat::Rgba8 => StorageFormat::Rgba8,
         }
-        let desc = encode(spec, bc5_supported, max_anisotropy)?;
-        self.done.push((key, desc.clone()));
-        Ok(desc)
     }
 }
 

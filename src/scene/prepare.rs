@@ -10,8 +10,6 @@ use crate::render::patches::GpuPatches;
 use crate::render::{self, Geometry, Levels, ObjectDesc, SceneDesc};
 use crate::vk::texture_upload::can_sample_linear;
 use crate::vk::Device;
-use std::collections::HashMap;
-use std::sync::Arc;
 
 /// What the device can do that changes how a scene is prepared.
 #[derive(Clone, Copy, Debug)]
@@ -42,18 +40,14 @@ const GPU_MAX_ANISOTROPY: f32 = 16.0;
 
 impl DeviceSupport {
     pub fn of(device: &Device) -> Self {
+        let cpu_device = device.info.device_type == ash::vk::PhysicalDeviceType::CPU;
         Self {
             tessellation_shaders: device.features.tessellation_shader,
-            prefer_gpu_patches: device.features.tessellation_shader
-                && device.info.device_type != ash::vk::PhysicalDeviceType::CPU,
+            prefer_gpu_patches: device.features.tessellation_shader && !cpu_device,
             bc5: device.features.texture_compression_bc
                 && can_sample_linear(device, ash::vk::Format::BC5_UNORM_BLOCK),
-            max_anisotropy: if device.info.device_type == ash::vk::PhysicalDeviceType::CPU {
-                1.0
-            } else {
-                GPU_MAX_ANISOTROPY
-            },
-            cpu_device: device.info.device_type == ash::vk::PhysicalDeviceType::CPU,
+            max_anisotropy: if cpu_device { 1.0 } else { GPU_MAX_ANISOTROPY },
+            cpu_device,
         }
     }
 }
@@ -71,50 +65,37 @@ pub fn prepare_for_viewer(scene: &Scene, support: DeviceSupport) -> anyhow::Resu
     prepare_with(scene, support, true)
 }
 
-/// The main map and, with `variants`, the same map in the other formats.
+/// The main map and, with `variants`, the same map in the other formats: from `cache` when an
+/// object before this one had the same map, else encoded here, its cost drawn from the memory
+/// budget first (once per distinct encoding: the copies share their bytes).
 fn encode_map(
     spec: &normal_source::NormalMapSpec,
     support: DeviceSupport,
     variants: bool,
     cache: &mut normal_source::EncodeCache,
-) -> Result<
-    (
-        render::material::NormalMapDesc,
-        Vec<render::material::NormalMapDesc>,
-    ),
-    String,
-> {
-    let main = encoded_map(spec, support, cache)?;
+) -> Result<normal_source::Encoded, String> {
+    if let Some(done) = cache.get(spec, variants) {
+        return Ok(done);
+    }
+    let format = match spec.format {
+        // `encode` falls back to RG8 where BC5 cannot be sampled.
+        normal_source::StorageFormat::Bc5 if !support.bc5 => normal_source::StorageFormat::Rg8,
+        format => format,
+    };
+    super::cost::reserve_encoded_map(spec.size(), format, support.cpu_device)?;
+    let main = normal_source::encode(spec, support.bc5, support.max_anisotropy)?;
     let others = if variants {
         normal_source::encode_variants(spec, support.bc5, support.max_anisotropy)?
     } else {
         Vec::new()
     };
     for other in &others {
-        let format = match other.format {
-            render::material::NormalMapFormat::Rg8 => normal_source::StorageFormat::Rg8,
-            render::material::NormalMapFormat::Bc5 => normal_source::StorageFormat::Bc5,
-            render::material::NormalMapFormat::Rgba8 => normal_source::StorageFormat::Rgba8,
-        };
+        let format = normal_source::StorageFormat::of(other.format);
         super::cost::reserve_encoded_map((other.width, other.height), format, support.cpu_device)?;
     }
-    Ok((main, others))
-}
-
-/// `spec` encoded for the device, its cost drawn from the memory budget before the encoding.
-fn encoded_map(
-    spec: &normal_source::NormalMapSpec,
-    support: DeviceSupport,
-    cache: &mut normal_source::EncodeCache,
-) -> Result<render::material::NormalMapDesc, String> {
-    let format = match spec.format {
-        // `encode` falls back to RG8 where BC5 cannot be sampled.
-        normal_source::StorageFormat::Bc5 if !support.bc5 => normal_source::StorageFormat::Rg8,
-        format => format,
-    };
-    let size = spec.size();
-    super::cost::reserve_encoded_map(size, format, support.cpu_device)?;
-    cache.encode(spec, support.bc5, support.max_anisotropy)
+    let encoded = (main, others);
+    cache.insert(spec, variants, &encoded);
+    Ok(encoded)
 }
 
 fn prepare_with(
@@ -176,8 +157,8 @@ fn prepare_with(
 
 /// A glTF object's primitives, one drawable each (an object has one material; a model has one per
 /// primitive): meshes as loaded, albedo = the object's `color` × the base colour factor, the normal
-/// texture encoded in the object's `normal_format` once per image (the primitives' descs share
-/// its levels, so the renderer uploads it once too).
+/// texture encoded in the object's `normal_format` once per image (`encode_map`'s cache: the
+/// primitives' descs share its levels, so the renderer uploads it once too).
 fn gltf_objects(
     object: &Object,
     gltf: &GltfObject,
@@ -185,11 +166,6 @@ fn gltf_objects(
     variants: bool,
     cache: &mut normal_source::EncodeCache,
 ) -> anyhow::Result<Vec<ObjectDesc>> {
-    type Encoded = (
-        render::material::NormalMapDesc,
-        Vec<render::material::NormalMapDesc>,
-    );
-    let mut encoded: HashMap<*const normal_source::NormalMapSpec, Encoded> = HashMap::new();
     gltf.model
         .primitives
         .iter()
@@ -197,21 +173,14 @@ fn gltf_objects(
             let name = format!("{} ({})", object.name, primitive.label);
             let (normal_map, normal_map_variants) = match &primitive.normal_map {
                 Some(spec) => {
-                    let (main, others) = match encoded.get(&Arc::as_ptr(spec)) {
-                        Some(done) => done.clone(),
-                        None => {
-                            let done =
-                                encode_map(spec, support, variants, cache).map_err(|message| {
-                                    anyhow::anyhow!(
-                                        "object '{name}': gltf '{}': normal {}: {message}",
-                                        gltf.label,
-                                        spec.label
-                                    )
-                                })?;
-                            encoded.insert(Arc::as_ptr(spec), done.clone());
-                            done
-                        }
-                    };
+                    let (main, others) =
+                        encode_map(spec, support, variants, cache).map_err(|message| {
+                            anyhow::anyhow!(
+                                "object '{name}': gltf '{}': normal {}: {message}",
+                                gltf.label,
+                                spec.label
+                            )
+                        })?;
                     // The strength (a push constant) and the sampler are the material's, not the
                     // image's.
                     let (strength, sampling) = (primitive.normal_scale, primitive.normal_sampling);

@@ -76,23 +76,23 @@ fn reading(
 pub fn texture_readings(mat: &Material) -> Result<Vec<(&'static str, u32, UvTransform)>, String> {
     const KEY: &str = "KHR_texture_transform";
     let mut out = Vec::new();
-    if let Some(t) = &mat.pbr_metallic_roughness.base_color_texture {
-        let e = t.extensions.as_ref();
-        let (set, tr) = reading(
-            t.tex_coord,
-            e.and_then(|e| e.texture_transform.as_ref()),
-            None,
-        )?;
-        out.push(("base colour", set, tr));
-    }
-    if let Some(t) = &mat.emissive_texture {
-        let e = t.extensions.as_ref();
-        let (set, tr) = reading(
-            t.tex_coord,
-            e.and_then(|e| e.texture_transform.as_ref()),
-            None,
-        )?;
-        out.push(("emissive", set, tr));
+    // Plain texture infos: the gltf crate parses their KHR_texture_transform itself.
+    let plain = [
+        (
+            "base colour",
+            &mat.pbr_metallic_roughness.base_color_texture,
+        ),
+        ("emissive", &mat.emissive_texture),
+    ];
+    for (what, info) in plain {
+        if let Some(t) = info {
+            let transform = t
+                .extensions
+                .as_ref()
+                .and_then(|e| e.texture_transform.as_ref());
+            let (set, tr) = reading(t.tex_coord, transform, None)?;
+            out.push((what, set, tr));
+        }
     }
     if let Some(t) = &mat.normal_texture {
         let raw = t.extensions.as_ref().and_then(|e| e.others.get(KEY));
