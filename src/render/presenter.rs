@@ -230,6 +230,19 @@ impl Presenter {
         }
     }
 
+    /// Bytes of device memory the current swapchain's attachments occupy (MSAA colour and
+    /// depth, shared by all its images); zero before the first frame.
+    pub fn attachment_bytes(&self) -> u64 {
+        self.target
+            .as_ref()
+            .map_or(0, SwapchainTarget::attachment_bytes)
+    }
+
+    /// How many images the current swapchain has; zero before the first frame.
+    pub fn swapchain_image_count(&self) -> usize {
+        self.target.as_ref().map_or(0, |t| t.swapchain.images.len())
+    }
+
     /// The present mode in use (the requested one when the surface offers it, else FIFO).
     pub fn present_mode(&self) -> vk::PresentModeKHR {
         self.target

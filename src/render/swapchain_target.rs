@@ -1,6 +1,14 @@
-//! The swapchain as a render target: per swapchain image, the multisampled colour and depth
-//! attachments sized to it and the semaphore its present waits on, plus the layout
-//! transitions that bring a presentable image into a frame and hand it back.
+//! The swapchain as a render target: one multisampled colour and one depth attachment that
+//! every frame draws into, per swapchain image the semaphore its present waits on, and the
+//! layout transitions that bring a presentable image into a frame and hand it back.
+//!
+//! The attachments are shared by all swapchain images, not one set per image: a frame's
+//! samples are resolved into its swapchain image before the frame ends, so nothing of them
+//! outlives the frame. Two frames in flight do touch the same attachments, but on one queue:
+//! the barrier at the start of each frame orders its clear after every earlier submission's
+//! depth writes and resolve reads (write-after-write, write-after-read), which is what the
+//! per-image sets needed anyway. With three swapchain images this is a third of the memory
+//! (at 1920×1080 and 4× MSAA, 66 MiB instead of 199 MiB).
 //!
 //! Everything here is sized to one swapchain and is recreated with it, so it is retired with
 //! it too: the presenter keeps a retired `SwapchainTarget` until the GPU is done with it.
@@ -16,21 +24,17 @@ use crate::vk::{Device, VkResult};
 use ash::vk;
 use std::sync::Arc;
 
-/// What one swapchain image renders with.
-struct ImageTarget {
-    /// The multisampled image the samples are drawn into (resolved into the swapchain image).
-    msaa_color: Option<Image>,
-    depth: Image,
-    /// Signalled by the frame that renders into this image; its present waits on it. One per
-    /// *image*, not per frame in flight: a present may still be waiting on it when the next
-    /// frame starts, and only re-acquiring this same image proves that wait is over.
-    rendered: Semaphore,
-}
-
-/// A swapchain and the attachments and semaphores that go with its images.
+/// A swapchain, the attachments its frames draw with and the semaphores of its images.
 /// Field order is destruction order: our images and semaphores, then the swapchain.
 pub struct SwapchainTarget {
-    images: Vec<ImageTarget>,
+    /// The multisampled image the samples are drawn into (resolved into the swapchain image);
+    /// `None` at one sample, where the pass draws into the swapchain image itself.
+    msaa_color: Option<Image>,
+    depth: Image,
+    /// Per swapchain image: signalled by the frame that renders into it; its present waits on
+    /// it. One per *image*, not per frame in flight: a present may still be waiting on it when
+    /// the next frame starts, and only re-acquiring this same image proves that wait is over.
+    rendered: Vec<Semaphore>,
     pub swapchain: Swapchain,
 }
 
@@ -42,34 +46,29 @@ impl SwapchainTarget {
         depth_format: vk::Format,
     ) -> VkResult<Self> {
         let extent = swapchain.extent;
-        let color_format = swapchain.format.format;
-        let images = swapchain
-            .images
-            .iter()
-            .enumerate()
-            .map(|(i, _)| {
-                let msaa_color = msaa_color_image(
-                    device,
-                    &format!("swapchain image {i} colour (MSAA)"),
-                    extent,
-                    color_format,
-                    samples,
-                )?;
-                let depth = depth_image(
-                    device,
-                    &format!("swapchain image {i} depth"),
-                    extent,
-                    depth_format,
-                    samples,
-                )?;
-                Ok(ImageTarget {
-                    msaa_color,
-                    depth,
-                    rendered: Semaphore::new(device, &format!("swapchain image {i} rendered"))?,
-                })
-            })
+        let msaa_color = msaa_color_image(
+            device,
+            "swapchain colour (MSAA)",
+            extent,
+            swapchain.format.format,
+            samples,
+        )?;
+        let depth = depth_image(device, "swapchain depth", extent, depth_format, samples)?;
+        let rendered = (0..swapchain.images.len())
+            .map(|i| Semaphore::new(device, &format!("swapchain image {i} rendered")))
             .collect::<VkResult<Vec<_>>>()?;
-        Ok(Self { images, swapchain })
+        Ok(Self {
+            msaa_color,
+            depth,
+            rendered,
+            swapchain,
+        })
+    }
+
+    /// Bytes of device memory the attachments occupy (the swapchain's own images, which the
+    /// presentation engine allocates, are not counted).
+    pub fn attachment_bytes(&self) -> u64 {
+        self.depth.size_bytes + self.msaa_color.as_ref().map_or(0, |m| m.size_bytes)
     }
 
     pub fn extent(&self) -> vk::Extent2D {
@@ -78,18 +77,17 @@ impl SwapchainTarget {
 
     /// The semaphore image `index`'s present waits on.
     pub fn rendered_semaphore(&self, index: u32) -> vk::Semaphore {
-        self.images[index as usize].rendered.raw
+        self.rendered[index as usize].raw
     }
 
     /// The views a frame into image `index` renders with, for `pass::record_scene`.
     pub fn attachments(&self, index: u32) -> Attachments {
-        let image = &self.images[index as usize];
         let swapchain_view = self.swapchain.views[index as usize];
         Attachments {
             extent: self.extent(),
-            color: image.msaa_color.as_ref().map_or(swapchain_view, |m| m.view),
-            resolve: image.msaa_color.as_ref().map(|_| swapchain_view),
-            depth: image.depth.view,
+            color: self.msaa_color.as_ref().map_or(swapchain_view, |m| m.view),
+            resolve: self.msaa_color.as_ref().map(|_| swapchain_view),
+            depth: self.depth.view,
         }
     }
 
@@ -101,7 +99,6 @@ impl SwapchainTarget {
     /// that will be submitted waiting on image `index`'s acquire semaphore at
     /// COLOR_ATTACHMENT_OUTPUT; `self` stays alive until `cmd` has finished executing.
     pub unsafe fn record_begin(&self, device: &Device, cmd: vk::CommandBuffer, index: u32) {
-        let image = &self.images[index as usize];
         let mut transitions = [ImageTransition {
             image: self.swapchain.images[index as usize],
             aspect: vk::ImageAspectFlags::COLOR,
@@ -116,11 +113,13 @@ impl SwapchainTarget {
             dst_stage: vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
             dst_access: vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
         }; 3];
-        // The depth buffer was written by this image's previous frame (write-after-write).
-        transitions[1] = depth_into_attachment(image.depth.raw);
-        let count = match &image.msaa_color {
+        // The depth buffer was written by the previous frame, whichever image it drew into,
+        // and that frame may still be executing (write-after-write).
+        transitions[1] = depth_into_attachment(self.depth.raw);
+        let count = match &self.msaa_color {
             Some(msaa) => {
-                // The MSAA image was written by this image's previous frame (write-after-write).
+                // The MSAA image was written, and read by the resolve, by the previous frame
+                // (write-after-write; the stage also covers the resolve's read).
                 transitions[2] = ImageTransition {
                     image: msaa.raw,
                     src_access: vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,

@@ -650,6 +650,15 @@ impl ViewApp {
             );
         }
         let extent = presenter.extent();
+        let _ = writeln!(
+            report,
+            "bench: attachments {:.1} MiB at {}x{}, {}x MSAA (one colour and one depth, shared by {} swapchain images)",
+            presenter.attachment_bytes() as f64 / (1 << 20) as f64,
+            extent.width,
+            extent.height,
+            self.args.msaa,
+            presenter.swapchain_image_count()
+        );
         if let (Some(frames), Some(cpu)) =
             (self.frame_times.summary(), self.record_submit.summary())
         {
