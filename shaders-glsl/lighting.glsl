@@ -4,6 +4,10 @@
 //   c += ambient * albedo
 // `n` must be unit length; callers re-normalise interpolated normals (one of the lecture's errata).
 
+// How many of frame.lights to add up: a specialization constant, the scene's light count
+// (render::lit_pipeline says why it is not a uniform).
+layout(constant_id = 1) const uint LIGHT_COUNT = 1u;
+
 struct Material {
     vec3 albedo;
     float ambient;
@@ -14,7 +18,7 @@ struct Material {
 vec3 shade_blinn_phong(vec3 p, vec3 n, Material m) {
     vec3 v = normalize(frame.camera_position.xyz - p);
     vec3 c = m.ambient * m.albedo;
-    for (uint i = 0u; i < frame.light_count.x; ++i) {
+    for (uint i = 0u; i < LIGHT_COUNT; ++i) {
         vec3 l = normalize(frame.lights[i].position.xyz - p);
         vec3 h = normalize(l + v);
         float n_dot_l = dot(n, l);

@@ -220,6 +220,42 @@ fn rendering_twice_is_deterministic_and_hazard_free() {
     gpu.finish();
 }
 
+/// How many lights mesh.frag adds up is a specialization constant of the scene's pipelines:
+/// moved lights draw, but a frame with another number of lights is refused with a message,
+/// not drawn with the wrong count.
+#[test]
+fn a_frame_with_another_light_count_is_refused() {
+    let Some(gpu) = gpu() else { return };
+    let mut desc =
+        tessera::scene::prepare(&Scene::builtin_default(), DeviceSupport::of(&gpu.device))
+            .expect("prepare the default scene");
+    assert_eq!(
+        desc.lights.len(),
+        2,
+        "the built-in scene has a key and a fill light"
+    );
+    let mut renderer = OffscreenRenderer::new(
+        &gpu.device,
+        &desc,
+        extent(32, 32),
+        vk::SampleCountFlags::TYPE_1,
+    )
+    .expect("renderer");
+    let before = renderer.render(&desc).expect("the scene's own lights");
+    desc.lights[0].position += Vec3::new(0.0, 3.0, 0.0);
+    let moved = renderer.render(&desc).expect("moved lights");
+    assert!(before != moved, "moving the key light changed nothing");
+    desc.lights.pop();
+    let error = renderer.render(&desc).expect_err("one light fewer");
+    assert_eq!(
+        error.to_string(),
+        "the frame has 1 light(s), but the scene was prepared with 2: build a new renderer to \
+         change how many lights there are"
+    );
+    drop(renderer);
+    gpu.finish();
+}
+
 /// The validation counter is live: a leaked fence is reported when the device is destroyed.
 /// (Without this, "zero validation messages" in the other tests could be vacuous.)
 #[test]

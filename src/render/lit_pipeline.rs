@@ -1,9 +1,11 @@
 //! What the two scene pipelines — CPU-tessellated meshes and GPU-evaluated patches — share:
 //! one layout (set 0 frame uniforms, set 1 material, the material's push constants at offset 0
 //! plus whatever a stage adds after them), mesh.frag's lighting, the cull mode set per draw
-//! (double-sided surfaces draw both faces, single-sided ones cull back faces), and a wireframe
-//! variant built at load time.
+//! (double-sided surfaces draw both faces, single-sided ones cull back faces), a wireframe
+//! variant built at load time, and the specialization constants that shape mesh.frag: whether
+//! it samples textures, and how many lights it loops over.
 
+use super::target::TargetFormat;
 use super::uniforms::MaterialConstants;
 use crate::spirv;
 use crate::vk::descriptors::DescriptorSetLayout;
@@ -34,9 +36,9 @@ pub struct LitPipelineDesc<'a> {
     pub topology: vk::PrimitiveTopology,
     /// For `PATCH_LIST`; 0 otherwise.
     pub patch_control_points: u32,
-    pub color_format: vk::Format,
-    pub depth_format: vk::Format,
-    pub samples: vk::SampleCountFlags,
+    pub target: TargetFormat,
+    /// How many of the frame's lights mesh.frag loops over: the scene's light count.
+    pub light_count: u32,
     /// Also build the edges-only variant (where the device allows it).
     pub with_wireframe: bool,
     /// Blend with the fragment's alpha and write no depth (glTF alphaMode BLEND).
@@ -59,8 +61,34 @@ pub struct LitPipeline {
     pub layout: PipelineLayout,
 }
 
-/// `TEXTURED`, constant_id 0 of mesh.frag.
-const TEXTURED_CONSTANT_ID: u32 = 0;
+/// mesh.frag's specialization constants, in constant_id order: `TEXTURED` (0) and
+/// `LIGHT_COUNT` (1, in lighting.glsl).
+///
+/// The light count is a constant of the pipeline, not a uniform, because llvmpipe runs a loop
+/// whose bound it cannot see as a loop over SIMD lanes with masks and per-lane uniform
+/// loads; with the bound known it unrolls it. Reading the count from the frame uniforms cost a
+/// plain teapot's frame about 1.8× the CPU time of the same frame with a constant bound
+/// (`tessera bench --reference`, docs/benchmarks.md). A scene's lights are fixed when its
+/// renderer is built, so nothing is lost.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct FragmentConstants {
+    textured: vk::Bool32,
+    light_count: u32,
+}
+
+const FRAGMENT_CONSTANT_ENTRIES: [vk::SpecializationMapEntry; 2] = [
+    vk::SpecializationMapEntry {
+        constant_id: 0,
+        offset: std::mem::offset_of!(FragmentConstants, textured) as u32,
+        size: std::mem::size_of::<vk::Bool32>(),
+    },
+    vk::SpecializationMapEntry {
+        constant_id: 1,
+        offset: std::mem::offset_of!(FragmentConstants, light_count) as u32,
+        size: std::mem::size_of::<u32>(),
+    },
+];
 
 impl LitPipeline {
     pub fn new(device: &Arc<Device>, desc: &LitPipelineDesc) -> VkResult<Self> {
@@ -83,18 +111,17 @@ impl LitPipeline {
             .copied()
             .chain([(vk::ShaderStageFlags::FRAGMENT, &fragment)])
             .collect();
-        let entries = [vk::SpecializationMapEntry {
-            constant_id: TEXTURED_CONSTANT_ID,
-            offset: 0,
-            size: std::mem::size_of::<vk::Bool32>(),
-        }];
-        let (yes, no): (vk::Bool32, vk::Bool32) = (vk::TRUE, vk::FALSE);
+        let constants = |textured| FragmentConstants {
+            textured,
+            light_count: desc.light_count,
+        };
+        let (textured, untextured) = (constants(vk::TRUE), constants(vk::FALSE));
         let with_textures = vk::SpecializationInfo::default()
-            .map_entries(&entries)
-            .data(bytemuck::bytes_of(&yes));
+            .map_entries(&FRAGMENT_CONSTANT_ENTRIES)
+            .data(bytemuck::bytes_of(&textured));
         let without_textures = vk::SpecializationInfo::default()
-            .map_entries(&entries)
-            .data(bytemuck::bytes_of(&no));
+            .map_entries(&FRAGMENT_CONSTANT_ENTRIES)
+            .data(bytemuck::bytes_of(&untextured));
         let make_with = |polygon_mode, constants: &vk::SpecializationInfo, variant: &str| {
             let name = match polygon_mode {
                 vk::PolygonMode::LINE => format!("{first_stage} + mesh.frag{variant} (wireframe)"),
@@ -117,9 +144,9 @@ impl LitPipeline {
                     cull_mode: vk::CullModeFlags::NONE,
                     dynamic_cull_mode: true,
                     blend: desc.blend,
-                    color_format: desc.color_format,
-                    depth_format: desc.depth_format,
-                    samples: desc.samples,
+                    color_format: desc.target.color,
+                    depth_format: desc.target.depth,
+                    samples: desc.target.samples,
                     rasterizer_discard: false,
                 },
             )

@@ -2,6 +2,7 @@
 
 use super::lit_pipeline::{LitPipeline, LitPipelineDesc};
 use super::mesh::{vertex_attributes, vertex_bindings, GpuMesh};
+use super::target::TargetFormat;
 use super::uniforms::MaterialConstants;
 use crate::spirv;
 use crate::vk::descriptors::DescriptorSetLayout;
@@ -22,14 +23,13 @@ pub struct MeshPipeline {
 impl MeshPipeline {
     /// `set_layouts`: set 0 = frame uniforms, set 1 = material (shared with the patch pipeline).
     /// `with_wireframe` also builds the edges-only variant (where the device allows it);
-    /// `with_blend` the blending pipeline.
-    #[allow(clippy::too_many_arguments)]
+    /// `with_blend` the blending pipeline. `light_count`: the scene's lights (a
+    /// specialization constant of mesh.frag).
     pub fn new(
         device: &Arc<Device>,
         set_layouts: &[&DescriptorSetLayout],
-        color_format: vk::Format,
-        depth_format: vk::Format,
-        samples: vk::SampleCountFlags,
+        target: TargetFormat,
+        light_count: u32,
         with_wireframe: bool,
         with_blend: bool,
     ) -> VkResult<Self> {
@@ -44,9 +44,8 @@ impl MeshPipeline {
             vertex_attributes: &attributes,
             topology: vk::PrimitiveTopology::TRIANGLE_LIST,
             patch_control_points: 0,
-            color_format,
-            depth_format,
-            samples,
+            target,
+            light_count,
             with_wireframe,
             blend,
         };

@@ -121,6 +121,7 @@ impl OffscreenRenderer {
     /// readback buffer (what `render` returns). Without it this is the frame a benchmark
     /// times: record, submit, wait — nothing created or allocated.
     pub fn draw(&mut self, scene: &SceneDesc, read_back: bool) -> VkResult<FrameReport> {
+        self.scene.check_lights(&scene.lights)?;
         let started = Instant::now();
         let extent = self.target.extent();
         let aspect = extent.width as f32 / extent.height as f32;

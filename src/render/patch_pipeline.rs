@@ -5,6 +5,7 @@
 use super::lit_pipeline::{LitPipeline, LitPipelineDesc};
 use super::patches::{vertex_attributes, vertex_bindings, GpuPatches, CONTROL_POINTS};
 use super::shader_constants::TESSELLATION_OFFSET;
+use super::target::TargetFormat;
 use super::uniforms::MaterialConstants;
 use crate::spirv;
 use crate::vk::descriptors::DescriptorSetLayout;
@@ -58,9 +59,8 @@ impl PatchPipeline {
     pub fn new(
         device: &Arc<Device>,
         set_layouts: &[&DescriptorSetLayout],
-        color_format: vk::Format,
-        depth_format: vk::Format,
-        samples: vk::SampleCountFlags,
+        target: TargetFormat,
+        light_count: u32,
         with_wireframe: bool,
     ) -> VkResult<Self> {
         if !device.features.tessellation_shader {
@@ -91,9 +91,8 @@ impl PatchPipeline {
                 topology: vk::PrimitiveTopology::PATCH_LIST,
                 patch_control_points: CONTROL_POINTS,
                 blend: false,
-                color_format,
-                depth_format,
-                samples,
+                target,
+                light_count,
                 with_wireframe,
             },
         )?;

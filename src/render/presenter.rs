@@ -277,6 +277,7 @@ impl Presenter {
         input: &FrameInput,
         screenshot: bool,
     ) -> VkResult<(FrameOutcome, Option<image::RgbaImage>)> {
+        self.scene.check_lights(input.lights)?;
         if self.surface_lost {
             return Ok((FrameOutcome::SurfaceLost, None));
         }

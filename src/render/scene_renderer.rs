@@ -8,7 +8,9 @@ use super::mesh_pipeline::MeshPipeline;
 use super::patch_pipeline::{Levels, PatchPipeline, TessellationConstants};
 use super::patches::GpuPatches;
 use super::scene::{Geometry, SceneDesc};
-use super::uniforms::AlphaMode;
+use super::shader_constants::MAX_LIGHTS;
+pub use super::target::TargetFormat;
+use super::uniforms::{AlphaMode, Light};
 use crate::vk::buffer::UploadBatch;
 use crate::vk::commands::CommandPool;
 use crate::vk::descriptors::DescriptorSetLayout;
@@ -37,16 +39,10 @@ pub struct SceneRenderer {
     mesh_pipeline: MeshPipeline,
     /// Only created when some object is evaluated on the GPU.
     patch_pipeline: Option<PatchPipeline>,
+    /// How many lights the pipelines were specialised for: every frame must bring as many.
+    light_count: u32,
     // Outlives the pipelines and sets made with it.
     _material_set_layout: DescriptorSetLayout,
-}
-
-/// The formats and sample count of the target the scene renders into.
-#[derive(Clone, Copy, Debug)]
-pub struct TargetFormat {
-    pub color: vk::Format,
-    pub depth: vk::Format,
-    pub samples: vk::SampleCountFlags,
 }
 
 impl SceneRenderer {
@@ -73,12 +69,12 @@ impl SceneRenderer {
                 _ => None,
             })
             .collect();
+        let light_count = scene.lights.len().min(MAX_LIGHTS) as u32;
         let mesh_pipeline = MeshPipeline::new(
             device,
             &set_layouts,
-            format.color,
-            format.depth,
-            format.samples,
+            format,
+            light_count,
             with_wireframe,
             blended_centres.iter().any(Option::is_some),
         )?;
@@ -90,9 +86,8 @@ impl SceneRenderer {
             Some(PatchPipeline::new(
                 device,
                 &set_layouts,
-                format.color,
-                format.depth,
-                format.samples,
+                format,
+                light_count,
                 with_wireframe,
             )?)
         } else {
@@ -149,8 +144,23 @@ impl SceneRenderer {
             materials,
             mesh_pipeline,
             patch_pipeline,
+            light_count,
             _material_set_layout: material_set_layout,
         })
+    }
+
+    /// Checks that a frame brings the lights the pipelines were specialised for: as many as
+    /// the scene this renderer was built from (lights may move, but not come or go).
+    pub fn check_lights(&self, lights: &[Light]) -> VkResult<()> {
+        let count = lights.len().min(MAX_LIGHTS) as u32;
+        if count == self.light_count {
+            return Ok(());
+        }
+        Err(VkError::Unsupported(format!(
+            "the frame has {count} light(s), but the scene was prepared with {}: build a new \
+             renderer to change how many lights there are",
+            self.light_count
+        )))
     }
 
     /// How many `VkSampler`s the scene's textures use: one per distinct filtering.

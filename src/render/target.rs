@@ -104,6 +104,14 @@ pub fn depth_into_attachment(image: vk::Image) -> ImageTransition {
     }
 }
 
+/// The formats and sample count of the target a scene renders into.
+#[derive(Clone, Copy, Debug)]
+pub struct TargetFormat {
+    pub color: vk::Format,
+    pub depth: vk::Format,
+    pub samples: vk::SampleCountFlags,
+}
+
 /// The images one frame draws into.
 pub struct OffscreenTarget {
     /// Single-sample result: what is read back (or, with MSAA, what the samples resolve into).

@@ -21,13 +21,13 @@ struct GpuLight {
     color: [f32; 4],
 }
 
-/// `FrameUniforms` in frame.glsl: 352 bytes, std140.
+/// `FrameUniforms` in frame.glsl: 336 bytes, std140. How many lights are used is not here but
+/// a specialization constant of the pipelines (`render::lit_pipeline`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct FrameUniforms {
     view_proj: [[f32; 4]; 4],
     camera_position: [f32; 4],
-    light_count: [u32; 4],
     lights: [GpuLight; MAX_LIGHTS],
 }
 
@@ -44,7 +44,6 @@ impl FrameUniforms {
         Self {
             view_proj: view_proj.to_cols_array_2d(),
             camera_position: camera_position.extend(1.0).to_array(),
-            light_count: [lights.len().min(MAX_LIGHTS) as u32, 0, 0, 0],
             lights: gpu_lights,
         }
     }
