@@ -199,11 +199,22 @@ impl Device {
             Some(surface) => graphics_queue_family(instance, physical)
                 .is_some_and(|family| surface.can_present_from(physical, family).unwrap_or(false)),
         };
+        // Why a device cannot be used, the first reason found; `None` when it can.
+        let unusable = |physical: vk::PhysicalDevice, info: &PhysicalDeviceInfo| {
+            if info.api_version < vk::API_VERSION_1_3 {
+                Some("lacks Vulkan 1.3".to_string())
+            } else if !info.has_graphics_queue {
+                Some("has no graphics queue".to_string())
+            } else if !has_extensions(physical) {
+                Some(format!("lacks one of {extensions:?}"))
+            } else if !presents(physical) {
+                Some("cannot present to this window (its graphics queue has no present support for the surface)".to_string())
+            } else {
+                None
+            }
+        };
         let usable = |physical: vk::PhysicalDevice, info: &PhysicalDeviceInfo| {
-            info.has_graphics_queue
-                && info.api_version >= vk::API_VERSION_1_3
-                && has_extensions(physical)
-                && presents(physical)
+            unusable(physical, info).is_none()
         };
         let (physical, info) = match choice {
             DeviceChoice::Index(index) => {
@@ -215,15 +226,10 @@ impl Device {
                             index,
                             count: candidates.len(),
                         })?;
-                if !usable(physical, &info) {
+                if let Some(reason) = unusable(physical, &info) {
                     return Err(VkError::Unsupported(format!(
-                        "--device {index} ({}) lacks Vulkan 1.3, a graphics queue{} or one of {:?}",
-                        info.name,
-                        match surface {
-                            Some(_) => " that can present to this window",
-                            None => "",
-                        },
-                        extensions
+                        "--device {index} ({}) {reason}; `tessera info` lists the devices",
+                        info.name
                     )));
                 }
                 (physical, info)

@@ -17,6 +17,7 @@
 pub mod flight_choice;
 pub mod free_camera;
 mod resize_storm;
+mod viewer_scene;
 
 use crate::cli::args::{PresentMode, ViewArgs, VulkanArgs};
 use crate::cli::frame_stats::{ms, FrameTimes, Slowest};
@@ -26,7 +27,6 @@ use crate::cli::overlay_lines;
 use crate::cli::render::{check_output, load_scene};
 use anyhow::Context;
 use ash::vk;
-use flight_choice as flight;
 use free_camera::Orbit;
 use raw_window_handle::{HasDisplayHandle, HasWindowHandle};
 use resize_storm::{Step, MINIMISED_FOR, PATIENCE_FRAMES};
@@ -35,12 +35,12 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tessera::render::overlay::{Layer, LAYERS};
 use tessera::render::presenter::{FrameInput, FrameOutcome, Presenter, PresenterOptions};
-use tessera::render::{Camera, DrawOptions, Geometry, Levels, SceneDesc};
-use tessera::scene::camera_flight::CameraFlight;
+use tessera::render::{Camera, DrawOptions, Geometry, Levels};
 use tessera::scene::output_file::{png_bytes, write_atomically};
-use tessera::scene::{prepare_for_viewer, DeviceSupport};
+use tessera::scene::{DeviceSupport, Scene};
 use tessera::vk::surface::{required_instance_extensions, Surface};
 use tessera::vk::{Device, DeviceChoice, Instance, InstanceOptions};
+use viewer_scene::ViewerScene;
 use winit::application::ApplicationHandler;
 use winit::dpi::{PhysicalPosition, PhysicalSize};
 use winit::event::{ElementState, MouseButton, MouseScrollDelta, StartCause, WindowEvent};
@@ -77,6 +77,8 @@ pub fn run(args: &ViewArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
         .as_raw();
 
     // As `gpu::with_device`, plus the surface's instance extensions and the swapchain.
+    // The device is chosen once the window exists (`open_window`): only then can it be asked
+    // whether it presents to the window's surface.
     let instance = Instance::new(&InstanceOptions {
         validation: validation_requested(vulkan),
         extensions: required_instance_extensions(display)?,
@@ -85,20 +87,12 @@ pub fn run(args: &ViewArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
     let choice = vulkan
         .device
         .map_or(DeviceChoice::Best, DeviceChoice::Index);
-    let device = Device::new(&instance, choice, &[ash::khr::swapchain::NAME])?;
-    drop(instance);
-
-    // Every normal map in all three formats, so the M key can cycle them without an upload.
-    let desc = prepare_for_viewer(&scene, DeviceSupport::of(&device))
-        .context(crate::cli::render::scene_label(args.scene.as_deref()))?;
-    let flight = flight::choose(scene.camera_path.as_ref(), desc.camera, args.fly)?;
-    let overlay = overlay_lines::build(&scene, flight.as_ref());
-    let mut app = ViewApp::new(args.clone(), desc, flight, overlay, Arc::clone(&device));
+    let mut app = ViewApp::new(args.clone(), scene, instance, choice);
     let looped = event_loop.run_app(&mut app);
-    // Normally done in `exiting`; here too in case the loop ended another way.
+    // Normally done in `exiting`; here too in case the loop ended another way. The device
+    // (held by `Running` and the instance by the app) is destroyed here, before the count.
     app.running = None;
     let ViewApp { error, report, .. } = app;
-    drop(device);
     let messages = counter.count();
     if messages > 0 {
         anyhow::bail!("the Vulkan validation layer reported {messages} message(s) (printed above)");
@@ -112,10 +106,14 @@ pub fn run(args: &ViewArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
 }
 
 /// What exists while the window does. Field order is destruction order: the presenter (and
-/// with it the surface) goes before the window the surface belongs to.
+/// with it the surface) goes before the window the surface belongs to; the device, chosen for
+/// that surface, after both.
 struct Running {
     presenter: Presenter,
     window: Window,
+    device: Arc<Device>,
+    /// What is drawn: the scene prepared for `device`.
+    shown: ViewerScene,
 }
 
 /// The scripted resize storm's progress.
@@ -133,15 +131,15 @@ struct Storm {
 
 struct ViewApp {
     args: ViewArgs,
-    desc: SceneDesc,
-    device: Arc<Device>,
+    /// The scene as loaded, prepared for the device once there is one (`open_window`).
+    scene: Scene,
+    /// Held until the device is created from it (which then holds it).
+    instance: Arc<Instance>,
+    device_choice: DeviceChoice,
     running: Option<Running>,
-    /// The camera flight (`[camera.path]` or `--fly`), else the scene camera stands still.
-    flight: Option<CameraFlight>,
     /// The free camera, from the first drag or scroll until Backspace/R.
     orbit: Option<Orbit>,
-    /// Lines uploaded with the presenter, and which layers are shown.
-    overlay: tessera::render::overlay::OverlayLines,
+    /// Which overlay layers are shown.
     overlays: [bool; LAYERS],
     /// N: normal maps, W: wireframe, +/-: GPU tessellation level.
     draw: DrawOptions,
@@ -178,10 +176,9 @@ struct ViewApp {
 impl ViewApp {
     fn new(
         args: ViewArgs,
-        desc: SceneDesc,
-        flight: Option<CameraFlight>,
-        overlay: tessera::render::overlay::OverlayLines,
-        device: Arc<Device>,
+        scene: Scene,
+        instance: Arc<Instance>,
+        device_choice: DeviceChoice,
     ) -> Self {
         let start_time = args.time;
         let overlays = overlay_lines::visible_layers(&args.overlay);
@@ -195,14 +192,13 @@ impl ViewApp {
             finished: false,
         });
         Self {
-            flight,
             orbit: None,
-            overlay,
             overlays,
             draw: DrawOptions::default(),
             args,
-            desc,
-            device,
+            scene,
+            instance,
+            device_choice,
             running: None,
             dragging: false,
             cursor: None,
@@ -245,7 +241,20 @@ impl ViewApp {
                     .with_inner_size(PhysicalSize::new(width, height)),
             )
             .context("cannot create a window")?;
-        let surface = surface_for(&self.device, &window)?;
+        let surface = surface_for(&self.instance, &window)?;
+        let device = Device::new_for_surface(
+            &self.instance,
+            self.device_choice,
+            &[ash::khr::swapchain::NAME],
+            &surface,
+        )?;
+        let label = crate::cli::render::scene_label(self.args.scene.as_deref());
+        let shown = ViewerScene::new(
+            &self.scene,
+            &label,
+            DeviceSupport::of(&device),
+            self.args.fly,
+        )?;
         let size = window.inner_size();
         let options = PresenterOptions {
             present_mode: match self.args.present {
@@ -259,10 +268,15 @@ impl ViewApp {
                 height: size.height,
             },
         };
-        let mut presenter = Presenter::new(&self.device, surface, &self.desc, &options)?;
-        presenter.set_overlay(&self.overlay)?;
+        let mut presenter = Presenter::new(&device, surface, &shown.desc, &options)?;
+        presenter.set_overlay(&shown.overlay)?;
         window.request_redraw();
-        self.running = Some(Running { presenter, window });
+        self.running = Some(Running {
+            presenter,
+            window,
+            device,
+            shown,
+        });
         Ok(())
     }
 
@@ -308,14 +322,14 @@ impl ViewApp {
         let screenshot =
             self.screenshot_requested || (last_frame && self.args.screenshot.is_some());
         let camera = self.camera();
+        let running = self.running.as_mut().expect("checked above");
         let input = FrameInput {
             camera: &camera,
-            lights: &self.desc.lights,
-            background: self.desc.background,
+            lights: &running.shown.desc.lights,
+            background: running.shown.desc.background,
             overlays: self.overlays,
             draw: self.draw,
         };
-        let running = self.running.as_mut().expect("checked above");
         let (outcome, image) = running.presenter.draw(&input, screenshot)?;
         let record_submit = match outcome {
             FrameOutcome::Presented { record_submit } => record_submit,
@@ -330,7 +344,7 @@ impl ViewApp {
             }
             // The window is still there: make it a new surface and go on drawing.
             FrameOutcome::SurfaceLost => {
-                let surface = surface_for(&self.device, &running.window)?;
+                let surface = surface_for(&running.device.instance, &running.window)?;
                 running.presenter.replace_surface(surface)?;
                 running.window.request_redraw();
                 return Ok(());
@@ -342,8 +356,9 @@ impl ViewApp {
             // Once (reading /proc allocates, which the steady state otherwise never does), with
             // the GPU idle so that no submission's transient driver memory is counted: that one
             // frame loses its overlap with the next.
-            self.device.wait_idle()?;
-            self.memory_baseline = memory::usage(&self.device);
+            let device = &self.running.as_ref().expect("checked above").device;
+            device.wait_idle()?;
+            self.memory_baseline = memory::usage(device);
         }
         if self.presented > WARMUP_FRAMES {
             if let Some(last) = self.last_frame_at {
@@ -393,11 +408,15 @@ impl ViewApp {
 
     /// The camera to draw with: the free camera if the user took over, else the flight's at
     /// the current time, else the scene's.
+    /// Before the window exists (no scene prepared yet) it is the loaded scene's camera.
     fn camera(&self) -> Camera {
-        match (&self.orbit, &self.flight) {
+        let Some(shown) = self.running.as_ref().map(|r| &r.shown) else {
+            return self.scene.camera;
+        };
+        match (&self.orbit, &shown.flight) {
             (Some(orbit), _) => orbit.camera(),
-            (None, Some(flight)) => flight.camera_at(&self.desc.camera, self.clock),
-            (None, None) => self.desc.camera,
+            (None, Some(flight)) => flight.camera_at(&shown.desc.camera, self.clock),
+            (None, None) => shown.desc.camera,
         }
     }
 
@@ -563,8 +582,13 @@ impl ViewApp {
     /// where they lack that variant, e.g. BC5 on a device that cannot sample it).
     fn cycle_normal_format(&mut self) {
         use tessera::render::material::NormalMapFormat::{Bc5, Rg8, Rgba8};
+        let Some(running) = &self.running else {
+            return;
+        };
         let current = self.draw.normal_format.or_else(|| {
-            self.desc
+            running
+                .shown
+                .desc
                 .objects
                 .iter()
                 .find_map(|o| o.normal_map.as_ref().map(|m| m.format))
@@ -581,15 +605,23 @@ impl ViewApp {
     /// One segment per edge more or fewer for GPU-evaluated patches, from the first such
     /// object's level (CPU-tessellated meshes keep theirs: that would be a new upload).
     fn step_levels(&mut self, delta: i32) {
+        let Some(running) = &self.running else {
+            return;
+        };
         let current = self.draw.gpu_levels.or_else(|| {
-            self.desc.objects.iter().find_map(|o| match o.geometry {
-                Geometry::Patches {
-                    levels: Levels::Fixed(n),
-                    ..
-                } => Some(n),
-                Geometry::Patches { .. } => Some(16),
-                Geometry::Mesh(_) => None,
-            })
+            running
+                .shown
+                .desc
+                .objects
+                .iter()
+                .find_map(|o| match o.geometry {
+                    Geometry::Patches {
+                        levels: Levels::Fixed(n),
+                        ..
+                    } => Some(n),
+                    Geometry::Patches { .. } => Some(16),
+                    Geometry::Mesh(_) => None,
+                })
         });
         let Some(current) = current else {
             log::warn!("+/-: no object is tessellated on the GPU; nothing to change");
@@ -603,7 +635,11 @@ impl ViewApp {
     fn toggle(&mut self, layer: Layer) {
         let shown = &mut self.overlays[layer as usize];
         *shown = !*shown;
-        if *shown && self.overlay.layers[layer as usize].is_empty() {
+        let empty = self
+            .running
+            .as_ref()
+            .is_none_or(|r| r.shown.overlay.layers[layer as usize].is_empty());
+        if *shown && empty {
             log::warn!("{layer:?}: nothing to show (no [camera.path] and no --fly)");
         }
     }
@@ -636,11 +672,11 @@ impl ViewApp {
             return;
         }
         // At the same quiet point as the baseline; a device that cannot get there has no figure.
-        let quiet = self
+        let quiet = running
             .device
             .wait_idle()
             .map_err(|err| log::warn!("no memory figure: {err}"));
-        let end = quiet.ok().and_then(|()| memory::usage(&self.device));
+        let end = quiet.ok().and_then(|()| memory::usage(&running.device));
         if let Some((start, end)) = self.memory_baseline.zip(end) {
             let baseline = memory::baseline_frame(self.args.frames);
             let _ = writeln!(
@@ -762,11 +798,12 @@ impl ApplicationHandler for ViewApp {
 }
 
 /// A Vulkan surface for `window`.
-fn surface_for(device: &Device, window: &Window) -> anyhow::Result<Surface> {
-    // SAFETY: the surface lives in the presenter, which `Running` drops before the window.
+fn surface_for(instance: &Arc<Instance>, window: &Window) -> anyhow::Result<Surface> {
+    // SAFETY: the surface lives in the presenter, which `Running` drops before the window
+    // (or, when no device can present to it, is dropped in `open_window` before the window).
     Ok(unsafe {
         Surface::new(
-            &device.instance,
+            instance,
             window.display_handle()?.as_raw(),
             window.window_handle()?.as_raw(),
         )
