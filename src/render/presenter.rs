@@ -100,6 +100,14 @@ struct Retired {
     retired_at: u64,
 }
 
+/// A scene replaced by [`Presenter::replace_scene`] and the number of the first frame
+/// submitted without it.
+struct RetiredScene {
+    // Only held: dropping it destroys the old scene's buffers, textures and pipelines.
+    _scene: SceneRenderer,
+    retired_at: u64,
+}
+
 /// The swapchain frame loop. Field order is destruction order, after `Drop::drop` has waited
 /// for the GPU: swapchains, frame state, pipelines, command pool, surface, device.
 pub struct Presenter {
@@ -108,6 +116,7 @@ pub struct Presenter {
     screenshot: Option<Buffer>,
     frames: Vec<FrameSlot>,
     overlay: Option<Overlay>,
+    retired_scenes: Vec<RetiredScene>,
     scene: SceneRenderer,
     // Outlives the pipelines and the sets created with it.
     _frame_set_layout: DescriptorSetLayout,
@@ -168,6 +177,7 @@ impl Presenter {
             screenshot: None,
             frames,
             overlay: None,
+            retired_scenes: Vec::new(),
             scene,
             _frame_set_layout: frame_set_layout,
             _commands: commands,
@@ -212,6 +222,33 @@ impl Presenter {
             format,
             lines,
         )?);
+        Ok(())
+    }
+
+    /// Draws `scene` from the next frame on (a live reload, a file dropped onto the window).
+    /// The new scene is uploaded and its pipelines built beside the old one, which frames in
+    /// flight may still be drawing: it is destroyed once the fences of those frames have
+    /// signalled (`destroy_finished_scenes`), without waiting for the device here. The upload
+    /// itself waits for its own transfer, as at creation.
+    pub fn replace_scene(&mut self, scene: &SceneDesc) -> VkResult<()> {
+        let format = TargetFormat {
+            color: self.color_format,
+            depth: self.depth_format,
+            samples: self.samples,
+        };
+        let new = SceneRenderer::new(
+            &self.device,
+            &self._commands,
+            &self._frame_set_layout,
+            format,
+            scene,
+            true,
+        )?;
+        let old = std::mem::replace(&mut self.scene, new);
+        self.retired_scenes.push(RetiredScene {
+            _scene: old,
+            retired_at: self.frame_number,
+        });
         Ok(())
     }
 
@@ -280,6 +317,7 @@ impl Presenter {
         // uniforms and acquire semaphore are reused.
         self.frames[slot_index].done.wait()?;
         self.destroy_finished_retirees();
+        self.destroy_finished_scenes();
         // Before acquiring: an image once acquired must be submitted and presented.
         if screenshot {
             self.prepare_screenshot_buffer()?;
@@ -335,9 +373,10 @@ impl Presenter {
         // submitted waiting on this image's acquire semaphore at COLOR_ATTACHMENT_OUTPUT. What
         // it references lives long enough: the target's images, until the swapchain retires
         // and `destroy_finished_retirees` finds every frame that used them done; the scene,
-        // overlay, frame set and screenshot buffer, until this slot's fence is waited on
-        // again (before any of them is replaced: `set_overlay` and the screenshot path wait,
-        // and `Drop` idles the device).
+        // until `replace_scene` retires it and `destroy_finished_scenes` finds the frames
+        // that drew it done; the overlay, frame set and screenshot buffer, until this slot's
+        // fence is waited on again (before any of them is replaced: `set_overlay` and the
+        // screenshot path wait, and `Drop` idles the device).
         unsafe {
             commands::begin(device, cmd)?;
             target.record_begin(device, cmd, index);
@@ -492,6 +531,17 @@ impl Presenter {
         let now = self.frame_number;
         self.retired
             .retain(|r| now < r.retired_at + FRAMES_IN_FLIGHT as u64 + 1);
+    }
+
+    /// Destroys replaced scenes no frame in flight draws. A scene replaced before frame F was
+    /// last drawn by frame F − 1. When frame n starts, its slot's fence has just shown frame
+    /// n − FRAMES_IN_FLIGHT complete, and every earlier frame's fence was waited on before it
+    /// (slots are waited in order). So at n ≥ F + FRAMES_IN_FLIGHT − 1 frame F − 1 is done and
+    /// no command buffer that references the old scene is pending.
+    fn destroy_finished_scenes(&mut self) {
+        let now = self.frame_number;
+        self.retired_scenes
+            .retain(|r| now + 1 < r.retired_at + FRAMES_IN_FLIGHT as u64);
     }
 
     /// A host-visible buffer for one frame of the current extent (made on the first
