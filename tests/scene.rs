@@ -714,3 +714,121 @@ fn normal_map_keys() {
         }
     }
 }
+
+/// A minimal glTF: one triangle whose positions are in an external `.bin` (36 bytes).
+fn triangle_gltf(buffer_uri: &str) -> String {
+    format!(
+        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
+"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}}}}]}}],
+"accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}}],
+"bufferViews":[{{"buffer":0,"byteLength":36}}],
+"buffers":[{{"uri":"{buffer_uri}","byteLength":36}}]}}"#
+    )
+}
+
+#[test]
+fn source_files_are_every_file_the_scene_was_read_from() {
+    let dir = TempDir::new("source-files");
+    dir.write("pot.bpt", &teapot_bpt());
+    let mut map = image::RgbImage::new(4, 4);
+    map.pixels_mut()
+        .for_each(|p| *p = image::Rgb([128, 128, 255]));
+    std::fs::create_dir_all(dir.0.join("maps")).expect("create maps/");
+    map.save(dir.0.join("maps/flat.png"))
+        .expect("write the map");
+    let positions: Vec<u8> = [0f32, 0., 0., 1., 0., 0., 0., 1., 0.]
+        .iter()
+        .flat_map(|v| v.to_le_bytes())
+        .collect();
+    std::fs::write(dir.0.join("tri.bin"), positions).expect("write the buffer");
+    dir.write("tri.gltf", &triangle_gltf("tri.bin"));
+    let scene_path = dir.write(
+        "scene.toml",
+        "[[object]]\npatches = \"pot.bpt\"\nnormal_map = \"maps/flat.png\"\n\n\
+         [[object]]\npatches = \"builtin:teapot\"\nnormal_map = \"builtin:bumps\"\n\n\
+         [[object]]\ngltf = \"tri.gltf\"\n",
+    );
+    let scene = Scene::load(&scene_path).expect("the scene loads");
+    let expected: Vec<PathBuf> = [
+        "scene.toml",
+        "pot.bpt",
+        "maps/flat.png",
+        "tri.gltf",
+        "tri.bin",
+    ]
+    .iter()
+    .map(|name| dir.0.join(name))
+    .collect();
+    assert_eq!(scene.source_files(), expected.as_slice());
+
+    // A model opened on its own is its one file (and its buffers); the built-in scene has none.
+    let model = Scene::load(&dir.0.join("tri.gltf")).expect("the model loads");
+    assert_eq!(
+        model.source_files(),
+        [dir.0.join("tri.gltf"), dir.0.join("tri.bin")].as_slice()
+    );
+    assert!(Scene::builtin_default().source_files().is_empty());
+}
+
+#[test]
+fn a_normal_map_put_on_a_scene_reaches_every_patch_object() {
+    let dir = TempDir::new("set-normal-map");
+    let mut map = image::RgbImage::new(8, 8);
+    map.pixels_mut()
+        .for_each(|p| *p = image::Rgb([200, 128, 220]));
+    let path = dir.0.join("tilted.png");
+    map.save(&path).expect("write the map");
+    let mut scene = parse(&format!(
+        "{OBJECT}\n{OBJECT}normal_format = \"rg8\"\nnormal_map = \"builtin:bumps\"\n"
+    ))
+    .expect("the scene parses");
+    scene.set_normal_map(&path).expect("the map loads");
+    for object in &scene.objects {
+        let spec = object
+            .normal_map
+            .as_ref()
+            .expect("every patch object has the map");
+        assert_eq!(spec.label, "tilted.png");
+        assert_eq!(spec.size(), (8, 8));
+    }
+    // The object that had a map keeps how it was stored.
+    use tessera::scene::normal_source::StorageFormat;
+    assert_eq!(
+        scene.objects[0].normal_map.as_ref().map(|m| m.format),
+        Some(StorageFormat::Bc5)
+    );
+    assert_eq!(
+        scene.objects[1].normal_map.as_ref().map(|m| m.format),
+        Some(StorageFormat::Rg8)
+    );
+    assert_eq!(scene.source_files().last(), Some(&path));
+
+    let error = scene
+        .set_normal_map(&dir.0.join("missing.png"))
+        .expect_err("a missing map is an error");
+    assert!(
+        error.contains("missing.png") && !error.contains('\n'),
+        "{error}"
+    );
+}
+
+#[test]
+fn a_normal_map_saved_again_is_decoded_again() {
+    let dir = TempDir::new("map-saved-again");
+    let path = dir.0.join("map.png");
+    let scene_text = "[[object]]\npatches = \"builtin:teapot\"\nnormal_map = \"map.png\"\n";
+    let size_now = || {
+        let scene = Scene::from_toml(scene_text, &dir.0, LABEL).expect("the scene loads");
+        scene.objects[0].normal_map.as_ref().map(|m| m.size())
+    };
+    image::RgbImage::new(4, 4)
+        .save(&path)
+        .expect("write the map");
+    assert_eq!(size_now(), Some((4, 4)));
+    assert_eq!(size_now(), Some((4, 4)), "loaded again, from the cache");
+    // What a live reload sees: the same path, new contents.
+    image::RgbImage::new(8, 8)
+        .save(&path)
+        .expect("rewrite the map");
+    assert_eq!(size_now(), Some((8, 8)), "a stale decoded map was reused");
+}

@@ -140,6 +140,14 @@ pub struct ViewArgs {
     /// included), then exit.
     #[arg(long, value_name = "N", hide = true)]
     pub resize_storm: Option<u32>,
+    /// Scripting aid (a real drag and drop cannot be scripted under Xvfb): after FRAMES
+    /// presented frames, handle PATH exactly as a file dropped onto the window. Repeatable.
+    #[arg(long, value_name = "FRAMES:PATH", value_parser = parse_drop, hide = true)]
+    pub drop_after: Vec<(u64, PathBuf)>,
+    /// Scripting aid: exit once N reloads or opened files (good or bad) have been handled and
+    /// one frame drawn after the last (that frame is `--screenshot`'s).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..), hide = true)]
+    pub exit_after_reloads: Option<u32>,
 }
 
 /// `--overlay`: line layers drawn over the scene.
@@ -201,6 +209,16 @@ fn parse_time(text: &str) -> Result<f64, String> {
             "'{text}': the time must be a number of seconds >= 0"
         )),
     }
+}
+
+fn parse_drop(text: &str) -> Result<(u64, PathBuf), String> {
+    let (frames, path) = text
+        .split_once(':')
+        .ok_or_else(|| format!("'{text}' is not FRAMES:PATH"))?;
+    let frames = frames
+        .parse::<u64>()
+        .map_err(|_| format!("'{frames}': FRAMES must be a whole number of frames"))?;
+    Ok((frames, PathBuf::from(path)))
 }
 
 fn parse_period(text: &str) -> Result<f64, String> {

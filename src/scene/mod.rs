@@ -51,7 +51,7 @@
 //! At least one `[[object]]` is required. Every number must be finite. A key that would have no effect
 //! (`height` on a perspective camera, `fov_y_deg` on an orthographic one) is an error.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use glam::{Vec2, Vec3};
 
@@ -63,6 +63,7 @@ pub mod export;
 pub mod framing;
 pub mod gltf_load;
 pub mod input_file;
+mod normal_override;
 pub mod normal_source;
 pub mod output_file;
 mod prepare;
@@ -101,6 +102,8 @@ pub struct Scene {
     pub background: Vec3,
     /// `[camera.path]`: where the camera flies over time (animations, `view`).
     pub camera_path: Option<CameraFlight>,
+    /// Every file the scene was read from; see [`Scene::source_files`].
+    source_files: Vec<PathBuf>,
 }
 
 /// A patch surface with its tessellation level and material, or a glTF model.
@@ -217,7 +220,17 @@ impl Scene {
             error,
         })?;
         let base_dir = path.parent().unwrap_or(Path::new(""));
-        Scene::from_toml(&text, base_dir, &file)
+        let mut scene = Scene::from_toml(&text, base_dir, &file)?;
+        scene.source_files.insert(0, path.to_path_buf());
+        Ok(scene)
+    }
+
+    /// Every file the scene was read from: the scene file (when loaded with [`Scene::load`]),
+    /// each `.bpt`, each normal-map image or `.ktx2`, each glTF file with the buffers and images
+    /// it names — what a viewer watches to reload the scene when one of them is saved. Paths are
+    /// as resolved against the scene's directory (relative where it was); built-in data has none.
+    pub fn source_files(&self) -> &[PathBuf] {
+        &self.source_files
     }
 
     /// Parses scene text. `base_dir` resolves `.bpt` paths; `file_label` starts every error message.
@@ -273,6 +286,7 @@ impl Scene {
             }],
             background: DEFAULT_BACKGROUND,
             camera_path: None,
+            source_files: Vec::new(),
         }
     }
 }

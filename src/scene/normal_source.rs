@@ -65,20 +65,29 @@ impl NormalMapSpec {
 /// Loads `spec` (`builtin:NAME`, a `.ktx2`, or any image `image` reads) relative to
 /// `base_dir`. The error is a sentence naming the file; the caller prefixes the scene file.
 ///
-/// Each distinct map (built-in name, or file by its canonical path, with `flip_green`) is
-/// decoded once per process and shared; its decoded texels and chain are drawn from the memory
-/// budget before they are allocated.
+/// Each distinct map (built-in name, or file by its canonical path and modification stamp,
+/// with `flip_green`) is decoded once per process and shared; its decoded texels and chain are
+/// drawn from the memory budget before they are allocated. A file saved again (a viewer's live
+/// reload) has a new stamp: it is decoded again and replaces its old entry.
 pub fn load(spec: &str, flip_green: bool, base_dir: &Path) -> Result<NormalSource, String> {
     let key = match spec.strip_prefix("builtin:") {
-        Some(_) => (PathBuf::from(spec), flip_green),
+        Some(_) => CacheKey {
+            path: PathBuf::from(spec),
+            stamp: None,
+            flip_green,
+        },
         // Unresolvable paths are not cached: loading them reports why.
         None => match base_dir.join(spec).canonicalize() {
-            Ok(path) => (path, flip_green),
+            Ok(path) => CacheKey {
+                stamp: file_stamp(&path),
+                path,
+                flip_green,
+            },
             Err(_) => return load_uncached(spec, flip_green, base_dir),
         },
     };
-    static LOADED: Mutex<Vec<((PathBuf, bool), NormalSource)>> = Mutex::new(Vec::new());
-    let cached = |loaded: &[((PathBuf, bool), NormalSource)]| {
+    static LOADED: Mutex<Vec<(CacheKey, NormalSource)>> = Mutex::new(Vec::new());
+    let cached = |loaded: &[(CacheKey, NormalSource)]| {
         loaded
             .iter()
             .find(|(k, _)| *k == key)
@@ -88,11 +97,24 @@ pub fn load(spec: &str, flip_green: bool, base_dir: &Path) -> Result<NormalSourc
         return Ok(source);
     }
     let source = load_uncached(spec, flip_green, base_dir)?;
-    LOADED
-        .lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .push((key, source.clone()));
+    let mut loaded = LOADED.lock().unwrap_or_else(|e| e.into_inner());
+    loaded.retain(|(k, _)| (&k.path, k.flip_green) != (&key.path, key.flip_green));
+    loaded.push((key, source.clone()));
     Ok(source)
+}
+
+/// What a decoded map is cached under.
+#[derive(PartialEq)]
+struct CacheKey {
+    path: PathBuf,
+    /// The file's modification time and length; `None` for built-in maps.
+    stamp: Option<(Option<std::time::SystemTime>, u64)>,
+    flip_green: bool,
+}
+
+fn file_stamp(path: &Path) -> Option<(Option<std::time::SystemTime>, u64)> {
+    let metadata = std::fs::metadata(path).ok()?;
+    Some((metadata.modified().ok(), metadata.len()))
 }
 
 /// Bytes of a full chain of unit normals and lengths over `texels` level-0 texels: 16 bytes a

@@ -121,16 +121,26 @@ pub(super) fn build(raw: RawScene, base_dir: &Path, file: &str) -> Result<Scene,
         objects,
         background: raw.background.map_or(DEFAULT_BACKGROUND, |v| v.0),
         camera_path,
+        source_files: Vec::new(),
     };
     validate(&scene).map_err(invalid)?;
     for (object, raw_object) in scene.objects.iter_mut().zip(&raw.object) {
         if let Some(spec) = &raw_object.gltf {
-            object.gltf = Some(load_gltf(raw_object, spec, &object.name, base_dir, file)?);
+            let gltf = load_gltf(raw_object, spec, &object.name, base_dir, file)?;
+            scene.source_files.push(base_dir.join(spec));
+            scene.source_files.extend_from_slice(&gltf.model.files);
+            object.gltf = Some(gltf);
             continue;
         }
         let patches = raw_object.patches.as_deref().unwrap_or_default();
         object.patches = load_patches(patches, &object.name, base_dir, file)?;
         object.normal_map = normal_map_of(raw_object, &object.name, base_dir).map_err(invalid)?;
+        let named = [Some(patches), raw_object.normal_map.as_deref()];
+        for spec in named.into_iter().flatten() {
+            if !spec.starts_with("builtin:") {
+                scene.source_files.push(base_dir.join(spec));
+            }
+        }
     }
     // Patch objects always have patches; a scene of glTF objects that all drew nothing would
     // render an empty image.

@@ -11,11 +11,20 @@
 //! title shows the frame time. A fully hidden (occluded) window is not drawn, like a
 //! minimised one.
 //!
+//! Live reload: the scene file and every file it was read from are watched (`file_watch`); a
+//! save reloads the scene on another thread (`reload_thread`) and the presenter swaps it in
+//! (`Presenter::replace_scene`), the free camera kept where it is. A file that does not load is
+//! one line on stderr and the last good scene stays. A file dropped onto the window opens the
+//! same way (`dropped`).
+//!
 //! Validation works as in the headless commands (`gpu::with_device`): any message, leak
 //! reports at destruction included, makes the command fail after everything is dropped.
 
+mod dropped;
+mod file_watch;
 pub mod flight_choice;
 pub mod free_camera;
+mod reload_thread;
 mod resize_storm;
 mod viewer_scene;
 
@@ -29,6 +38,7 @@ use anyhow::Context;
 use ash::vk;
 use free_camera::Orbit;
 use raw_window_handle::{HasDisplayHandle, HasWindowHandle};
+use reload_thread::{Cause, Loaded, Reloader};
 use resize_storm::{Step, MINIMISED_FOR, PATIENCE_FRAMES};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -44,7 +54,7 @@ use viewer_scene::ViewerScene;
 use winit::application::ApplicationHandler;
 use winit::dpi::{PhysicalPosition, PhysicalSize};
 use winit::event::{ElementState, MouseButton, MouseScrollDelta, StartCause, WindowEvent};
-use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
+use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop, EventLoopProxy};
 use winit::keyboard::{KeyCode, PhysicalKey};
 use winit::window::{Window, WindowId};
 
@@ -61,7 +71,7 @@ pub fn run(args: &ViewArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
         check_output(path, "png")?;
     }
     let scene = load_scene(args.scene.as_deref())?;
-    let event_loop = EventLoop::new().map_err(|error| {
+    let event_loop = EventLoop::with_user_event().build().map_err(|error| {
         // winit's message starts with its own source location; keep the reason only.
         let text = error.to_string();
         let reason = text
@@ -87,11 +97,13 @@ pub fn run(args: &ViewArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
     let choice = vulkan
         .device
         .map_or(DeviceChoice::Best, DeviceChoice::Index);
-    let mut app = ViewApp::new(args.clone(), scene, instance, choice);
+    let wake = event_loop.create_proxy();
+    let mut app = ViewApp::new(args.clone(), scene, instance, choice, wake);
     let looped = event_loop.run_app(&mut app);
     // Normally done in `exiting`; here too in case the loop ended another way. The device
     // (held by `Running` and the instance by the app) is destroyed here, before the count.
     app.running = None;
+    app.reloader = None;
     let ViewApp { error, report, .. } = app;
     let messages = counter.count();
     if messages > 0 {
@@ -129,14 +141,32 @@ struct Storm {
     finished: bool,
 }
 
+/// The user event that wakes the loop: the reload thread has a result.
+struct ReloadDone;
+
 struct ViewApp {
     args: ViewArgs,
-    /// The scene as loaded, prepared for the device once there is one (`open_window`).
-    scene: Scene,
+    /// The scene as loaded at start, until it is prepared for the device (`open_window`).
+    scene: Option<Scene>,
     /// Held until the device is created from it (which then holds it).
     instance: Arc<Instance>,
     device_choice: DeviceChoice,
     running: Option<Running>,
+    /// Live reload and dropped files; started with the window.
+    reloader: Option<Reloader>,
+    wake: EventLoopProxy<ReloadDone>,
+    /// Why the last reload or dropped file failed; cleared by the next one that loads.
+    reload_error: Option<String>,
+    /// Reloads and opened files handled (good or bad), for `--exit-after-reloads`.
+    reloads_handled: u32,
+    /// When the save (or drop) that the scene swapped in last came from, until its first frame.
+    new_scene_since: Option<Instant>,
+    /// Save (or drop) to first frame of the new scene, per scene swapped in.
+    reload_latencies: Vec<Duration>,
+    /// What the scene swapped in last was loaded from, for the line its first frame prints.
+    loaded_label: String,
+    /// `--drop-after` entries already handled.
+    drops_done: usize,
     /// The free camera, from the first drag or scroll until Backspace/R.
     orbit: Option<Orbit>,
     /// Which overlay layers are shown.
@@ -179,6 +209,7 @@ impl ViewApp {
         scene: Scene,
         instance: Arc<Instance>,
         device_choice: DeviceChoice,
+        wake: EventLoopProxy<ReloadDone>,
     ) -> Self {
         let start_time = args.time;
         let overlays = overlay_lines::visible_layers(&args.overlay);
@@ -196,10 +227,18 @@ impl ViewApp {
             overlays,
             draw: DrawOptions::default(),
             args,
-            scene,
+            scene: Some(scene),
             instance,
             device_choice,
             running: None,
+            reloader: None,
+            wake,
+            reload_error: None,
+            reloads_handled: 0,
+            new_scene_since: None,
+            reload_latencies: Vec::new(),
+            loaded_label: String::new(),
+            drops_done: 0,
             dragging: false,
             cursor: None,
             // `--time`: a fixed moment of the flight, shown until space resumes it.
@@ -249,12 +288,11 @@ impl ViewApp {
             &surface,
         )?;
         let label = crate::cli::render::scene_label(self.args.scene.as_deref());
-        let shown = ViewerScene::new(
-            &self.scene,
-            &label,
-            DeviceSupport::of(&device),
-            self.args.fly,
-        )?;
+        let scene = self.scene.take().context("the window is opened once")?;
+        let support = DeviceSupport::of(&device);
+        let shown = ViewerScene::new(&scene, &label, support, self.args.fly)?;
+        self.start_reloader(&scene, support)?;
+        drop(scene);
         let size = window.inner_size();
         let options = PresenterOptions {
             present_mode: match self.args.present {
@@ -280,6 +318,107 @@ impl ViewApp {
         Ok(())
     }
 
+    /// Watches the files `scene` was read from (and handles dropped files from now on).
+    fn start_reloader(&mut self, scene: &Scene, support: DeviceSupport) -> anyhow::Result<()> {
+        let wake = self.wake.clone();
+        let files = scene.source_files();
+        let (reloader, warning) = Reloader::start(
+            self.args.scene.as_deref(),
+            files,
+            support,
+            self.args.fly,
+            move || {
+                // Only fails once the loop has exited, when nothing is waiting for it.
+                let _ = wake.send_event(ReloadDone);
+            },
+        )
+        .context("cannot start the reload thread")?;
+        match warning {
+            Some(warning) => log::warn!("{warning}"),
+            None if !files.is_empty() => {
+                println!("view: watching {} file(s) for changes", files.len());
+            }
+            None => {}
+        }
+        self.reloader = Some(reloader);
+        Ok(())
+    }
+
+    /// Swaps in what the reload thread finished (called when it wakes the loop).
+    fn take_loaded(&mut self) -> anyhow::Result<()> {
+        while let Some(loaded) = self.reloader.as_ref().and_then(Reloader::try_recv) {
+            self.show_loaded(loaded)?;
+        }
+        Ok(())
+    }
+
+    fn show_loaded(&mut self, loaded: Loaded) -> anyhow::Result<()> {
+        let Some(running) = &mut self.running else {
+            return Ok(());
+        };
+        self.reloads_handled += 1;
+        let shown = match loaded.outcome {
+            Ok(shown) => shown,
+            Err(message) => {
+                self.reload_failed(message);
+                return Ok(());
+            }
+        };
+        // A scene the GPU cannot take (out of memory, say) is a bad file like any other.
+        let swapped = running
+            .presenter
+            .replace_scene(&shown.desc)
+            .and_then(|()| running.presenter.set_overlay(&shown.overlay));
+        if let Err(error) = swapped {
+            self.reload_failed(format!("{}: {error}", loaded.label));
+            return Ok(());
+        }
+        running.shown = shown;
+        if loaded.cause == Cause::Opened {
+            // A new scene or model opens framed by its own camera, as from the command line.
+            self.orbit = None;
+        }
+        self.reload_error = None;
+        self.new_scene_since = Some(loaded.since);
+        self.loaded_label = loaded.label;
+        running.window.request_redraw();
+        Ok(())
+    }
+
+    /// A reload or dropped file that cannot be shown: one line on stderr, kept for the title
+    /// (and the HUD); what is on screen stays.
+    fn reload_failed(&mut self, message: String) {
+        eprintln!("tessera: {message} (the last good scene stays on screen)");
+        self.reload_error = Some(message);
+        if let Some(running) = &self.running {
+            running.window.request_redraw();
+        }
+    }
+
+    /// A file dropped onto the window. `--drop-after` calls this same function.
+    fn dropped_file(&mut self, path: &std::path::Path) {
+        match (dropped::open_for(path), &self.reloader) {
+            (Ok(open), Some(reloader)) => reloader.open(open),
+            (Err(message), _) => {
+                self.reloads_handled += 1;
+                self.reload_failed(message);
+            }
+            (Ok(_), None) => log::warn!("{}: dropped before the window was ready", path.display()),
+        }
+    }
+
+    /// `--drop-after`: the drops due after `self.presented` frames.
+    fn scripted_drops(&mut self) {
+        while let Some((frames, path)) = self.args.drop_after.get(self.drops_done) {
+            if *frames > self.presented {
+                return;
+            }
+            let path = path.clone();
+            self.drops_done += 1;
+            self.dropped_file(&path);
+        }
+    }
+
     /// A new inner size, from the window system or the storm. 0×0 is a minimised window:
     /// rendering pauses (no redraw is asked for) until a non-zero size arrives.
     fn resized(&mut self, size: PhysicalSize<u32>) {
@@ -301,6 +440,11 @@ impl ViewApp {
 
     /// Whether the frame about to be drawn is the last one.
     fn last_frame(&self) -> bool {
+        if let Some(reloads) = self.args.exit_after_reloads {
+            if self.reloads_handled >= reloads {
+                return true;
+            }
+        }
         match &self.storm {
             Some(storm) => storm.finished,
             None => self.args.frames.is_some_and(|n| self.presented + 1 >= n),
@@ -321,7 +465,9 @@ impl ViewApp {
         let last_frame = self.last_frame();
         let screenshot =
             self.screenshot_requested || (last_frame && self.args.screenshot.is_some());
-        let camera = self.camera();
+        let Some(camera) = self.camera() else {
+            return Ok(());
+        };
         let running = self.running.as_mut().expect("checked above");
         let input = FrameInput {
             camera: &camera,
@@ -352,6 +498,16 @@ impl ViewApp {
         };
 
         self.presented += 1;
+        if let Some(since) = self.new_scene_since.take() {
+            let latency = since.elapsed();
+            self.reload_latencies.push(latency);
+            println!(
+                "view: {} on screen {} after the save or drop",
+                self.loaded_label,
+                ms(latency)
+            );
+        }
+        self.scripted_drops();
         if self.args.bench && self.presented == memory::baseline_frame(self.args.frames) {
             // Once (reading /proc allocates, which the steady state otherwise never does), with
             // the GPU idle so that no submission's transient driver memory is counted: that one
@@ -408,22 +564,20 @@ impl ViewApp {
 
     /// The camera to draw with: the free camera if the user took over, else the flight's at
     /// the current time, else the scene's.
-    /// Before the window exists (no scene prepared yet) it is the loaded scene's camera.
-    fn camera(&self) -> Camera {
-        let Some(shown) = self.running.as_ref().map(|r| &r.shown) else {
-            return self.scene.camera;
-        };
-        match (&self.orbit, &shown.flight) {
+    /// `None` before the window (and with it the prepared scene) exists.
+    fn camera(&self) -> Option<Camera> {
+        let shown = &self.running.as_ref()?.shown;
+        Some(match (&self.orbit, &shown.flight) {
             (Some(orbit), _) => orbit.camera(),
             (None, Some(flight)) => flight.camera_at(&shown.desc.camera, self.clock),
             (None, None) => shown.desc.camera,
-        }
+        })
     }
 
     /// The free camera, made from the camera shown now at the first drag or scroll.
-    fn orbit(&mut self) -> &mut Orbit {
-        let shown = self.camera();
-        self.orbit.get_or_insert_with(|| Orbit::new(shown))
+    fn orbit(&mut self) -> Option<&mut Orbit> {
+        let shown = self.camera()?;
+        Some(self.orbit.get_or_insert_with(|| Orbit::new(shown)))
     }
 
     /// `tessera-screenshot-N.png` in the working directory, N the first free number.
@@ -457,7 +611,7 @@ impl ViewApp {
         self.title.clear();
         let _ = write!(
             self.title,
-            "tessera — {:.2} ms ({:.0} fps) — {}x{} {:?}{}{}",
+            "tessera — {:.2} ms ({:.0} fps) — {}x{} {:?}{}{}{}",
             frame * 1e3,
             1.0 / frame,
             extent.width,
@@ -469,6 +623,11 @@ impl ViewApp {
                 ""
             },
             if self.paused { " — paused" } else { "" },
+            if self.reload_error.is_some() {
+                " — reload failed (see the terminal)"
+            } else {
+                ""
+            },
         );
         running.window.set_title(&self.title);
         self.title_at = now;
@@ -671,6 +830,16 @@ impl ViewApp {
         if !self.args.bench {
             return;
         }
+        if let Some(max) = self.reload_latencies.iter().max() {
+            let _ = writeln!(
+                report,
+                "bench: reload latency (save or drop to the first frame of the new scene): {} reload(s), last {}, max {} ({} ms of it settling)",
+                self.reload_latencies.len(),
+                ms(*self.reload_latencies.last().unwrap_or(max)),
+                ms(*max),
+                reload_thread::SETTLE.as_millis()
+            );
+        }
         // At the same quiet point as the baseline; a device that cannot get there has no figure.
         let quiet = running
             .device
@@ -717,7 +886,7 @@ impl ViewApp {
     }
 }
 
-impl ApplicationHandler for ViewApp {
+impl ApplicationHandler<ReloadDone> for ViewApp {
     fn resumed(&mut self, event_loop: &ActiveEventLoop) {
         // Called again after a suspend on some platforms; the window then already exists.
         if self.running.is_some() || self.error.is_some() {
@@ -725,6 +894,12 @@ impl ApplicationHandler for ViewApp {
         }
         event_loop.set_control_flow(ControlFlow::Wait);
         if let Err(error) = self.open_window(event_loop) {
+            self.fail(event_loop, error);
+        }
+    }
+
+    fn user_event(&mut self, event_loop: &ActiveEventLoop, _: ReloadDone) {
+        if let Err(error) = self.take_loaded() {
             self.fail(event_loop, error);
         }
     }
@@ -775,22 +950,30 @@ impl ApplicationHandler for ViewApp {
             } => self.dragging = state == ElementState::Pressed,
             WindowEvent::CursorMoved { position, .. } => {
                 if let (true, Some(last)) = (self.dragging, self.cursor) {
-                    self.orbit()
-                        .drag((position.x - last.x) as f32, (position.y - last.y) as f32);
+                    if let Some(orbit) = self.orbit() {
+                        orbit.drag((position.x - last.x) as f32, (position.y - last.y) as f32);
+                    }
                 }
                 self.cursor = Some(position);
             }
             WindowEvent::CursorLeft { .. } => self.cursor = None,
-            WindowEvent::MouseWheel { delta, .. } => self.orbit().zoom(match delta {
-                MouseScrollDelta::LineDelta(_, lines) => lines,
-                MouseScrollDelta::PixelDelta(pixels) => pixels.y as f32 / 40.0,
-            }),
+            WindowEvent::MouseWheel { delta, .. } => {
+                if let Some(orbit) = self.orbit() {
+                    orbit.zoom(match delta {
+                        MouseScrollDelta::LineDelta(_, lines) => lines,
+                        MouseScrollDelta::PixelDelta(pixels) => pixels.y as f32 / 40.0,
+                    });
+                }
+            }
+            WindowEvent::DroppedFile(path) => self.dropped_file(&path),
             _ => {}
         }
     }
 
     fn exiting(&mut self, _event_loop: &ActiveEventLoop) {
         self.write_report();
+        // Stops the watcher and the reload thread (after a load in progress, if any).
+        self.reloader = None;
         // The presenter waits for the GPU, then destroys the swapchain and surface; the
         // window goes after them, while the event loop (and its display connection) lives.
         self.running = None;

@@ -8,7 +8,7 @@ use crate::scene::input_file::{self, InputError};
 use gltf::json::accessor::{ComponentType, Type};
 use gltf::json::validation::Checked;
 use gltf::json::{self, Root};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Most elements one accessor may have: 2^26 (64 M) is far beyond any real model and keeps a
 /// hostile count from turning into a multi-gigabyte allocation.
@@ -87,11 +87,13 @@ pub fn container(bytes: &[u8]) -> Result<Container<'_>, String> {
 }
 
 /// Loads every buffer's bytes: the BIN chunk, an external file relative to `base_dir`, or a
-/// base64 `data:` URI. Each must hold at least its declared `byteLength`.
+/// base64 `data:` URI. Each must hold at least its declared `byteLength`. The external files
+/// read are added to `files`.
 pub fn load_buffers(
     root: &Root,
     bin: Option<&[u8]>,
     base_dir: &Path,
+    files: &mut Vec<PathBuf>,
 ) -> Result<Vec<Vec<u8>>, String> {
     let mut out = Vec::with_capacity(root.buffers.len());
     for (i, buffer) in root.buffers.iter().enumerate() {
@@ -105,7 +107,9 @@ pub fn load_buffers(
                     ))
                 }
             },
-            Some(uri) => resolve_uri(uri, base_dir).map_err(|e| format!("buffer {i}: {e}"))?,
+            Some(uri) => {
+                resolve_uri(uri, base_dir, files).map_err(|e| format!("buffer {i}: {e}"))?
+            }
         };
         if (data.len() as u64) < declared {
             return Err(format!(
@@ -118,8 +122,13 @@ pub fn load_buffers(
     Ok(out)
 }
 
-/// The bytes a URI names: `data:...;base64,...`, or a relative file path (percent-decoded).
-pub fn resolve_uri(uri: &str, base_dir: &Path) -> Result<Vec<u8>, String> {
+/// The bytes a URI names: `data:...;base64,...`, or a relative file path (percent-decoded),
+/// which is then added to `files` (found or not: a watcher wants to see it appear).
+pub fn resolve_uri(
+    uri: &str,
+    base_dir: &Path,
+    files: &mut Vec<PathBuf>,
+) -> Result<Vec<u8>, String> {
     if let Some(rest) = uri.strip_prefix("data:") {
         let (_, payload) = rest
             .split_once(";base64,")
@@ -134,6 +143,7 @@ pub fn resolve_uri(uri: &str, base_dir: &Path) -> Result<Vec<u8>, String> {
     }
     let rel = percent_decode(uri).ok_or_else(|| format!("{shown}: bad percent-encoding"))?;
     let path = crate::scene::asset_path::confine(base_dir, &rel)?;
+    files.push(path.clone());
     let shown = input_file::quoted(&rel);
     input_file::read(&path).map_err(|problem| match problem {
         InputError::NotFound => format!(

@@ -49,7 +49,7 @@ use gltf::json::mesh::{Mode, Semantic};
 use gltf::json::validation::Checked;
 use gltf::json::Root;
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use super::input_file::{self, MAX_IMAGE_DIMENSION};
@@ -90,6 +90,9 @@ pub struct GltfModel {
     /// What is drawn differently from the file, one line each: an image that cannot be decoded
     /// is named once, however many textures use it.
     pub warnings: Vec<String>,
+    /// The external files read besides the `.gltf` itself (buffers and images named by URI),
+    /// for a viewer that reloads the model when one of them changes.
+    pub files: Vec<PathBuf>,
 }
 
 /// One primitive: a world-space (Z-up) mesh with its material.
@@ -241,9 +244,11 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
                 unsupported.join(", ")
             )],
             warnings: Vec::new(),
+            files: Vec::new(),
         });
     }
-    let buffers = access::load_buffers(&root, container.bin, base_dir)?;
+    let mut files = Vec::new();
+    let buffers = access::load_buffers(&root, container.bin, base_dir, &mut files)?;
     let mut loader = Loader {
         root: &root,
         buffers: &buffers,
@@ -259,6 +264,7 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
             primitives: Vec::new(),
             skipped: Vec::new(),
             warnings: Vec::new(),
+            files,
         },
         total_vertices: 0,
         held: Vec::new(),
@@ -770,9 +776,8 @@ impl Loader<'_> {
             .get(i)
             .ok_or_else(|| format!("texture {t}: image {i} does not exist"))?;
         let bytes = match (&image.uri, image.buffer_view) {
-            (Some(uri), _) => {
-                access::resolve_uri(uri, self.base_dir).map_err(|e| format!("image {i}: {e}"))?
-            }
+            (Some(uri), _) => access::resolve_uri(uri, self.base_dir, &mut self.out.files)
+                .map_err(|e| format!("image {i}: {e}"))?,
             (None, Some(view)) => access::view_bytes(self.root, self.buffers, view.value())
                 .map_err(|e| format!("image {i}: {e}"))?
                 .to_vec(),
