@@ -832,3 +832,42 @@ fn a_normal_map_saved_again_is_decoded_again() {
         .expect("rewrite the map");
     assert_eq!(size_now(), Some((8, 8)), "a stale decoded map was reused");
 }
+
+#[test]
+fn a_reload_reuses_the_encodings_of_maps_that_did_not_change() {
+    use tessera::scene::normal_source::EncodeCache;
+    use tessera::scene::{prepare_for_viewer_reusing, DeviceSupport};
+    let support = DeviceSupport {
+        tessellation_shaders: false,
+        prefer_gpu_patches: false,
+        bc5: true,
+        max_anisotropy: 1.0,
+        cpu_device: false,
+    };
+    let with_map = |shininess: u32| {
+        parse(&format!(
+            "{OBJECT}tessellation = 2\nshininess = {shininess}\nnormal_map = \"builtin:bumps\"\n"
+        ))
+        .expect("the scene parses")
+    };
+    let levels = |desc: &tessera::render::SceneDesc| {
+        let map = desc.objects[0].normal_map.as_ref().expect("the map");
+        std::sync::Arc::clone(&map.levels)
+    };
+    let mut cache = EncodeCache::default();
+    let first = prepare_for_viewer_reusing(&with_map(16), support, &mut cache).expect("prepare");
+    // A reload with another shininess: the same decoded map, so the very same encoded bytes.
+    let second = prepare_for_viewer_reusing(&with_map(40), support, &mut cache).expect("prepare");
+    assert!(std::sync::Arc::ptr_eq(&levels(&first), &levels(&second)));
+    assert_eq!(second.objects[0].material.shininess, 40.0);
+    // A scene without the map lets the cache forget it: the next one with it encodes anew.
+    let without = parse(&format!("{OBJECT}tessellation = 2\n")).expect("the scene parses");
+    prepare_for_viewer_reusing(&without, support, &mut cache).expect("prepare");
+    let third = prepare_for_viewer_reusing(&with_map(16), support, &mut cache).expect("prepare");
+    assert!(!std::sync::Arc::ptr_eq(&levels(&first), &levels(&third)));
+    assert_eq!(
+        *levels(&first),
+        *levels(&third),
+        "the same map encodes to the same bytes"
+    );
+}

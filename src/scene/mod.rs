@@ -74,7 +74,7 @@ mod validate;
 
 /// The camera and lights of a scene are the renderer's own types: one model from the file to the GPU.
 pub use crate::render::{Camera, Light, Projection};
-pub use prepare::{prepare, prepare_for_viewer, DeviceSupport};
+pub use prepare::{prepare, prepare_for_viewer, prepare_for_viewer_reusing, DeviceSupport};
 
 use crate::geometry::{teapot, BezierPatch, BptError};
 use camera_flight::{CameraFlight, RawCameraPath};

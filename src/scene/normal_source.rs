@@ -308,25 +308,48 @@ pub type Encoded = (NormalMapDesc, Vec<NormalMapDesc>);
 /// 24 quads on one texture) share the encoding work — BC5 takes a quarter of a second for a 512²
 /// chain — and its bytes (`NormalMapDesc` holds its levels in `Arc`s, and the renderer uploads
 /// each distinct level set once).
+///
+/// A viewer that reloads keeps one cache across its `prepare`s (`prepare_for_viewer_reusing`):
+/// a map whose file did not change is the same decoded chain (`load`'s cache), so it is not
+/// encoded — nor its cost drawn from the memory budget — again. Each entry holds its chain, so
+/// the address it is keyed by cannot be reused by another map while the entry exists.
 #[derive(Default)]
 pub struct EncodeCache {
-    done: Vec<(EncodeKey, Encoded)>,
+    done: Vec<Entry>,
 }
 
-type EncodeKey = (*const MipChain, StorageFormat, bool);
+struct Entry {
+    key: EncodeKey,
+    _chain: Arc<MipChain>,
+    encoded: Encoded,
+    /// Used since the last [`EncodeCache::keep_only_used`].
+    used: bool,
+}
+
+/// The chain's address (only compared: the entry holds the chain), format and variants.
+type EncodeKey = (usize, StorageFormat, bool);
 
 impl EncodeCache {
+    fn chain(spec: &NormalMapSpec) -> &Arc<MipChain> {
+        match &spec.source {
+            NormalSource::Chain(chain) | NormalSource::Ktx2 { chain, .. } => chain,
+        }
+    }
+
     fn key(spec: &NormalMapSpec, variants: bool) -> EncodeKey {
-        let chain = match &spec.source {
-            NormalSource::Chain(chain) | NormalSource::Ktx2 { chain, .. } => Arc::as_ptr(chain),
-        };
-        (chain, spec.format, variants)
+        (
+            Arc::as_ptr(Self::chain(spec)) as usize,
+            spec.format,
+            variants,
+        )
     }
 
     /// An earlier encoding of `spec`'s map, with `spec`'s own strength, scale and Toksvig.
-    pub fn get(&self, spec: &NormalMapSpec, variants: bool) -> Option<Encoded> {
+    pub fn get(&mut self, spec: &NormalMapSpec, variants: bool) -> Option<Encoded> {
         let key = Self::key(spec, variants);
-        let (_, (main, others)) = self.done.iter().find(|(k, _)| *k == key)?;
+        let entry = self.done.iter_mut().find(|e| e.key == key)?;
+        entry.used = true;
+        let (main, others) = &entry.encoded;
         let own = |desc: &NormalMapDesc| NormalMapDesc {
             strength: spec.strength,
             uv_scale: spec.uv_scale,
@@ -338,7 +361,21 @@ impl EncodeCache {
 
     /// Keeps `encoded` as the encoding of `spec`'s map.
     pub fn insert(&mut self, spec: &NormalMapSpec, variants: bool, encoded: &Encoded) {
-        self.done.push((Self::key(spec, variants), encoded.clone()));
+        self.done.push(Entry {
+            key: Self::key(spec, variants),
+            _chain: Arc::clone(Self::chain(spec)),
+            encoded: encoded.clone(),
+            used: true,
+        });
+    }
+
+    /// Forgets the encodings not used since the last call: after a reload, the maps the new
+    /// scene no longer has.
+    pub fn keep_only_used(&mut self) {
+        self.done.retain(|e| e.used);
+        for entry in &mut self.done {
+            entry.used = false;
+        }
     }
 }
 

@@ -65,6 +65,19 @@ pub fn prepare_for_viewer(scene: &Scene, support: DeviceSupport) -> anyhow::Resu
     prepare_with(scene, support, true)
 }
 
+/// `prepare_for_viewer` with an encode cache kept from one call to the next (a viewer's live
+/// reload): maps that did not change are not encoded again. The cache then holds the encodings
+/// of this scene's maps only.
+pub fn prepare_for_viewer_reusing(
+    scene: &Scene,
+    support: DeviceSupport,
+    cache: &mut normal_source::EncodeCache,
+) -> anyhow::Result<SceneDesc> {
+    let desc = prepare_cached(scene, support, true, cache)?;
+    cache.keep_only_used();
+    Ok(desc)
+}
+
 /// The main map and, with `variants`, the same map in the other formats: from `cache` when an
 /// object before this one had the same map, else encoded here, its cost drawn from the memory
 /// budget first (once per distinct encoding: the copies share their bytes).
@@ -103,19 +116,32 @@ fn prepare_with(
     support: DeviceSupport,
     variants: bool,
 ) -> anyhow::Result<SceneDesc> {
+    prepare_cached(
+        scene,
+        support,
+        variants,
+        &mut normal_source::EncodeCache::default(),
+    )
+}
+
+fn prepare_cached(
+    scene: &Scene,
+    support: DeviceSupport,
+    variants: bool,
+    encoded: &mut normal_source::EncodeCache,
+) -> anyhow::Result<SceneDesc> {
     let mut objects = Vec::with_capacity(scene.objects.len());
     // Triangles the tessellation stages will generate each frame, over all objects so far.
     let mut gpu_triangles = 0u64;
-    let mut encoded = normal_source::EncodeCache::default();
     for object in &scene.objects {
         if let Some(gltf) = &object.gltf {
-            objects.extend(gltf_objects(object, gltf, support, variants, &mut encoded)?);
+            objects.extend(gltf_objects(object, gltf, support, variants, encoded)?);
             continue;
         }
         let (normal_map, normal_map_variants) = match &object.normal_map {
             Some(spec) => {
                 let (main, others) =
-                    encode_map(spec, support, variants, &mut encoded).map_err(|message| {
+                    encode_map(spec, support, variants, encoded).map_err(|message| {
                         anyhow::anyhow!(
                             "object '{}': normal map '{}': {message}",
                             object.name,

@@ -46,6 +46,7 @@ use std::time::{Duration, Instant};
 use tessera::render::overlay::{Layer, LAYERS};
 use tessera::render::presenter::{FrameInput, FrameOutcome, Presenter, PresenterOptions};
 use tessera::render::{Camera, DrawOptions, Geometry, Levels};
+use tessera::scene::normal_source::EncodeCache;
 use tessera::scene::output_file::{png_bytes, write_atomically};
 use tessera::scene::{DeviceSupport, Scene};
 use tessera::vk::surface::{required_instance_extensions, Surface};
@@ -290,8 +291,9 @@ impl ViewApp {
         let label = crate::cli::render::scene_label(self.args.scene.as_deref());
         let scene = self.scene.take().context("the window is opened once")?;
         let support = DeviceSupport::of(&device);
-        let shown = ViewerScene::new(&scene, &label, support, self.args.fly)?;
-        self.start_reloader(&scene, support)?;
+        let mut encoded = EncodeCache::default();
+        let shown = ViewerScene::new(&scene, &label, support, self.args.fly, &mut encoded)?;
+        self.start_reloader(&scene, support, encoded)?;
         drop(scene);
         let size = window.inner_size();
         let options = PresenterOptions {
@@ -319,7 +321,13 @@ impl ViewApp {
     }
 
     /// Watches the files `scene` was read from (and handles dropped files from now on).
-    fn start_reloader(&mut self, scene: &Scene, support: DeviceSupport) -> anyhow::Result<()> {
+    /// `encoded` holds the encodings of the scene's normal maps, for reloads to reuse.
+    fn start_reloader(
+        &mut self,
+        scene: &Scene,
+        support: DeviceSupport,
+        encoded: EncodeCache,
+    ) -> anyhow::Result<()> {
         let wake = self.wake.clone();
         let files = scene.source_files();
         let (reloader, warning) = Reloader::start(
@@ -327,6 +335,7 @@ impl ViewApp {
             files,
             support,
             self.args.fly,
+            encoded,
             move || {
                 // Only fails once the loop has exited, when nothing is waiting for it.
                 let _ = wake.send_event(ReloadDone);

@@ -16,6 +16,7 @@ use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 use tessera::scene::input_file::display_path;
+use tessera::scene::normal_source::EncodeCache;
 use tessera::scene::{DeviceSupport, Scene};
 
 /// How long the watched files must stay quiet before a reload: an editor's save is several
@@ -77,13 +78,14 @@ pub struct Reloader {
 impl Reloader {
     /// Starts watching `files` (what the scene at `scene`, shown now, was read from; `None` is
     /// the built-in scene). Scenes are prepared for a device with `support`, flown with `fly`
-    /// (`--fly`). `wake` runs on the reload thread after each result is sent. Without a file
+    /// (`--fly`), reusing the normal-map encodings in `encoded`. `wake` runs on the reload thread after each result is sent. Without a file
     /// watcher (the system refuses one) opened files still load; the returned warning says so.
     pub fn start(
         scene: Option<&Path>,
         files: &[PathBuf],
         support: DeviceSupport,
         fly: Option<f64>,
+        encoded: EncodeCache,
         wake: impl Fn() + Send + 'static,
     ) -> std::io::Result<(Self, Option<String>)> {
         let (sender, inbox) = mpsc::channel();
@@ -106,6 +108,7 @@ impl Reloader {
             },
             support,
             fly,
+            encoded,
             inbox,
             outbox,
             wake: Box::new(wake),
@@ -150,6 +153,8 @@ struct Worker {
     source: Source,
     support: DeviceSupport,
     fly: Option<f64>,
+    /// The encodings of the shown scene's normal maps (`ViewerScene::new`).
+    encoded: EncodeCache,
     inbox: Receiver<Message>,
     outbox: Sender<Loaded>,
     wake: Box<dyn Fn() + Send>,
@@ -237,7 +242,7 @@ impl Worker {
     }
 
     /// Loads and prepares `source`: the scene to show and the files it was read from.
-    fn load(&self, source: &Source) -> Result<(ViewerScene, Vec<PathBuf>), String> {
+    fn load(&mut self, source: &Source) -> Result<(ViewerScene, Vec<PathBuf>), String> {
         let mut scene = match &source.scene {
             Some(path) => Scene::load(path).map_err(|error| error.to_string())?,
             None => Scene::builtin_default(),
@@ -246,7 +251,7 @@ impl Worker {
             scene.set_normal_map(map)?;
         }
         let label = scene_label(source.scene.as_deref());
-        let shown = ViewerScene::new(&scene, &label, self.support, self.fly)
+        let shown = ViewerScene::new(&scene, &label, self.support, self.fly, &mut self.encoded)
             .map_err(|error| format!("{error:#}").replace('\n', " "))?;
         Ok((shown, scene.source_files().to_vec()))
     }

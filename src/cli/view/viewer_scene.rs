@@ -9,7 +9,8 @@ use anyhow::Context;
 use tessera::render::overlay::OverlayLines;
 use tessera::render::SceneDesc;
 use tessera::scene::camera_flight::CameraFlight;
-use tessera::scene::{prepare_for_viewer, DeviceSupport, Scene};
+use tessera::scene::normal_source::EncodeCache;
+use tessera::scene::{prepare_for_viewer_reusing, DeviceSupport, Scene};
 
 /// What the viewer draws of one scene.
 pub struct ViewerScene {
@@ -23,14 +24,17 @@ pub struct ViewerScene {
 
 impl ViewerScene {
     /// Prepares `scene` (`label` names it in errors) for a device with `support`; `fly` is
-    /// `--fly`'s period.
+    /// `--fly`'s period. `encoded` is kept from one scene to the next, so that a reload does
+    /// not encode again the normal maps that did not change.
     pub fn new(
         scene: &Scene,
         label: &str,
         support: DeviceSupport,
         fly: Option<f64>,
+        encoded: &mut EncodeCache,
     ) -> anyhow::Result<Self> {
-        let desc = prepare_for_viewer(scene, support).with_context(|| label.to_string())?;
+        let desc = prepare_for_viewer_reusing(scene, support, encoded)
+            .with_context(|| label.to_string())?;
         let flight = flight::choose(scene.camera_path.as_ref(), desc.camera, fly)?;
         let overlay = overlay_lines::build(scene, flight.as_ref());
         Ok(Self {
