@@ -255,6 +255,42 @@ fn a_saved_scene_is_on_screen_without_a_restart() {
 }
 
 #[test]
+fn a_saved_patch_file_reloads_the_scene_that_names_it() {
+    let Some(display) = ready() else { return };
+    let dir = scratch("live-reload-bpt");
+    std::fs::copy(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/teapot.bpt"),
+        dir.join("pot.bpt"),
+    )
+    .expect("copy the teapot");
+    let scene = dir.join("scene.toml");
+    let text = scene_text(BLUE, "").replace("builtin:teapot", "pot.bpt");
+    std::fs::write(&scene, text).expect("write the scene");
+    let scene_arg = scene.to_str().expect("UTF-8 path");
+    let before = render(&scene, &dir.join("before.png"));
+    let mut viewer = Viewer::start(&display, &dir, &[scene_arg, "--exit-after-reloads", "1"]);
+    viewer.wait_stdout("watching 2 file(s)");
+    // One bilinear sheet instead of the teapot, saved as editors save.
+    let sheet = "1\n1 1\n-2 -2 0\n2 -2 0\n-2 2 2\n2 2 2\n";
+    let temporary = dir.join("pot.bpt.saving");
+    std::fs::write(&temporary, sheet).expect("write the new patches");
+    std::fs::rename(&temporary, dir.join("pot.bpt")).expect("rename it over the old one");
+    viewer.wait_stdout("on screen");
+    let (shown, _, stderr) = viewer.finish();
+    assert!(stderr.is_empty(), "{stderr:?}");
+    let expected = render(&scene, &dir.join("after.png"));
+    assert!(
+        mean_difference(&before, &expected) > 1.0,
+        "the new patches must change the picture for this test to mean anything"
+    );
+    let difference = mean_difference(&shown, &expected);
+    assert!(
+        difference < 1.0,
+        "after the .bpt was saved the view differs from `render` of the scene by {difference}"
+    );
+}
+
+#[test]
 fn a_broken_save_keeps_the_last_good_scene_until_a_good_one() {
     let Some(display) = ready() else { return };
     let dir = scratch("live-reload-broken");
