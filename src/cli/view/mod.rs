@@ -354,33 +354,33 @@ impl ViewApp {
     }
 
     /// Swaps in what the reload thread finished (called when it wakes the loop).
-    fn take_loaded(&mut self) -> anyhow::Result<()> {
+    fn take_loaded(&mut self) {
         while let Some(loaded) = self.reloader.as_ref().and_then(Reloader::try_recv) {
-            self.show_loaded(loaded)?;
+            self.show_loaded(loaded);
         }
-        Ok(())
     }
 
-    fn show_loaded(&mut self, loaded: Loaded) -> anyhow::Result<()> {
+    /// Draws a loaded scene from the next frame on, or reports why it cannot be.
+    fn show_loaded(&mut self, loaded: Loaded) {
         let Some(running) = &mut self.running else {
-            return Ok(());
+            return;
         };
         self.reloads_handled += 1;
         let shown = match loaded.outcome {
             Ok(shown) => shown,
-            Err(message) => {
-                self.reload_failed(message);
-                return Ok(());
-            }
+            Err(message) => return self.reload_failed(message),
         };
         // A scene the GPU cannot take (out of memory, say) is a bad file like any other.
-        let swapped = running
-            .presenter
-            .replace_scene(&shown.desc)
-            .and_then(|()| running.presenter.set_overlay(&shown.overlay));
-        if let Err(error) = swapped {
-            self.reload_failed(format!("{}: {error}", loaded.label));
-            return Ok(());
+        if let Err(error) = running.presenter.replace_scene(&shown.desc) {
+            return self.reload_failed(format!("{}: {error}", loaded.label));
+        }
+        // The scene is in; without its lines the old overlay stays, which is worth a warning
+        // but not the scene.
+        if let Err(error) = running.presenter.set_overlay(&shown.overlay) {
+            log::warn!(
+                "{}: the overlay lines were not updated: {error}",
+                loaded.label
+            );
         }
         running.shown = shown;
         if loaded.cause == Cause::Opened {
@@ -391,7 +391,6 @@ impl ViewApp {
         self.new_scene_since = Some(loaded.since);
         self.loaded_label = loaded.label;
         running.window.request_redraw();
-        Ok(())
     }
 
     /// A reload or dropped file that cannot be shown: one line on stderr, kept for the title
@@ -842,7 +841,7 @@ impl ViewApp {
         if let Some(max) = self.reload_latencies.iter().max() {
             let _ = writeln!(
                 report,
-                "bench: reload latency (save or drop to the first frame of the new scene): {} reload(s), last {}, max {} ({} ms of it settling)",
+                "bench: reload latency (save or drop to the first frame of the new scene): {} reload(s), last {}, max {} (a save's includes {} ms of settling)",
                 self.reload_latencies.len(),
                 ms(*self.reload_latencies.last().unwrap_or(max)),
                 ms(*max),
@@ -907,10 +906,8 @@ impl ApplicationHandler<ReloadDone> for ViewApp {
         }
     }
 
-    fn user_event(&mut self, event_loop: &ActiveEventLoop, _: ReloadDone) {
-        if let Err(error) = self.take_loaded() {
-            self.fail(event_loop, error);
-        }
+    fn user_event(&mut self, _event_loop: &ActiveEventLoop, _: ReloadDone) {
+        self.take_loaded();
     }
 
     fn new_events(&mut self, event_loop: &ActiveEventLoop, cause: StartCause) {
