@@ -29,13 +29,7 @@ fn teapot_scene(geometry: Geometry, background: Vec3) -> SceneDesc {
     // No normal map: this test compares geometry paths, and flat shading shows cracks best.
     let mut scene = Scene::builtin_default();
     scene.objects[0].normal_map = None;
-    let support = DeviceSupport {
-        tessellation_shaders: false,
-        prefer_gpu_patches: false,
-        bc5: false,
-        max_anisotropy: 1.0,
-        cpu_device: false,
-    };
+    let support = DeviceSupport::unlimited(false);
     let mut desc = tessera::scene::prepare(&scene, support).expect("prepare the default scene");
     desc.objects.truncate(1);
     desc.objects[0].geometry = geometry;

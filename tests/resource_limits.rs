@@ -107,6 +107,50 @@ fn frames_failing_part_way_leave_nothing_behind() {
     );
 }
 
+#[test]
+fn ctrl_c_during_frames_stops_cleanly_and_leaves_nothing() {
+    if !has_vulkan() {
+        return;
+    }
+    let dir = scratch("frames-sigint");
+    let scene = write(&dir, "flight.toml", FLIGHT);
+    let frames = dir.join("frames");
+    std::fs::create_dir(&frames).unwrap();
+    let keep = write(&frames, "notes.txt", "mine\n");
+    let child = tessera()
+        .arg(&scene)
+        .args(["--frames", "5000", "--size", "32x24", "--msaa", "1", "-o"])
+        .arg(&frames)
+        .stderr(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // A frame in the staging directory: the loop (and its handler) is running.
+    let started = std::time::Instant::now();
+    let staged_frame = || {
+        files_under(&frames)
+            .iter()
+            .any(|p| p.extension().is_some_and(|e| e == "png"))
+    };
+    while !staged_frame() {
+        assert!(started.elapsed().as_secs() < 60, "no frame staged in 60 s");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    // SAFETY: `child` is our own, not yet waited for: its pid names it.
+    assert_eq!(
+        unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) },
+        0
+    );
+    let output = child.wait_with_output().unwrap();
+    assert_one_line_error(
+        &output,
+        &["flight.toml", "interrupted after", "of 5000 frames"],
+    );
+    // The handled signal ends the run as an error, not as a kill.
+    assert_eq!(output.status.code(), Some(1));
+    assert_eq!(files_under(&frames), [keep], "frames or staging left");
+}
+
 // --- The memory and work budgets ---------------------------------------------------------
 
 /// Runs `command` to its end and returns its output with its peak resident memory in bytes: the
@@ -408,6 +452,10 @@ struct Bomb {
     gltf: Option<fn(&Path)>,
     args: Vec<&'static str>,
     env_limit: Option<&'static str>,
+    /// Other variables: a stated device heap, a frame-time limit.
+    env: &'static [(&'static str, &'static str)],
+    /// Seconds the refusal may take (generous: a debug build on two shared cores).
+    seconds_under: f64,
     /// Words the one error line must contain.
     needles: Vec<&'static str>,
     /// Peak resident memory the run must stay under.
@@ -437,6 +485,9 @@ fn bombs() -> Vec<Bomb> {
             gltf: None,
             args: render.clone(),
             env_limit: Some("512M"),
+            env: &[],
+            // Every object's cost is counted before the first is tessellated (9 s before).
+            seconds_under: 3.0,
             needles: vec![
                 "scene.toml",
                 "object",
@@ -459,6 +510,8 @@ fn bombs() -> Vec<Bomb> {
             gltf: None,
             args: render.clone(),
             env_limit: None,
+            env: &[],
+            seconds_under: 60.0,
             needles: vec![
                 "scene.toml",
                 "tessellation 256 of 3000 patches",
@@ -477,6 +530,8 @@ fn bombs() -> Vec<Bomb> {
             gltf: None,
             args: render.clone(),
             env_limit: None,
+            env: &[],
+            seconds_under: 60.0,
             needles: vec!["scene.toml", "triangles a frame", "reasonable time"],
             peak_under: 600 * MIB,
             gpu: true,
@@ -494,6 +549,8 @@ fn bombs() -> Vec<Bomb> {
             gltf: None,
             args: render.clone(),
             env_limit: None,
+            env: &[],
+            seconds_under: 60.0,
             needles: vec![
                 "scene.toml",
                 "flat.png",
@@ -510,6 +567,8 @@ fn bombs() -> Vec<Bomb> {
             gltf: Some(|dir| instanced_gltf(dir, 4095, 16384)),
             args: [render.clone(), vec!["--memory-limit", "256M"]].concat(),
             env_limit: None,
+            env: &[],
+            seconds_under: 60.0,
             needles: vec![
                 "scene.toml",
                 "model.gltf",
@@ -525,6 +584,8 @@ fn bombs() -> Vec<Bomb> {
             gltf: Some(|dir| shared_indices_gltf(dir, 999_999, 1024)),
             args: [render.clone(), vec!["--memory-limit", "512M"]].concat(),
             env_limit: None,
+            env: &[],
+            seconds_under: 60.0,
             needles: vec![
                 "scene.toml",
                 "model.gltf",
@@ -533,6 +594,70 @@ fn bombs() -> Vec<Bomb> {
             ],
             peak_under: 512 * MIB + 300 * MIB,
             gpu: false,
+        },
+        Bomb {
+            label: "a teapot at 128 on the CPU (36 MiB of mesh) with a 32 MiB device heap",
+            files: scene(objects(
+                1,
+                "patches = \"builtin:teapot\"\ntessellation = 128\nevaluate = \"cpu\"",
+            )),
+            gltf: None,
+            args: render.clone(),
+            env_limit: None,
+            env: &[("TESSERA_DEVICE_HEAP_LIMIT", "32M")],
+            seconds_under: 3.0,
+            needles: vec![
+                "scene.toml",
+                "object 'object0'",
+                "tessellation 128 of 32 patches needs 36 MiB of device memory",
+                "the device's heap is 32 MiB",
+            ],
+            peak_under: 200 * MIB,
+            gpu: true,
+        },
+        Bomb {
+            label: "a 16384x16384 target at 4x on a 1 GiB device heap",
+            files: scene(objects(1, "patches = \"builtin:teapot\"\ntessellation = 2")),
+            gltf: None,
+            args: vec![
+                "scene.toml",
+                "--size",
+                "16384x16384",
+                "--msaa",
+                "4",
+                "-o",
+                "out.png",
+            ],
+            env_limit: None,
+            env: &[("TESSERA_DEVICE_HEAP_LIMIT", "1G")],
+            seconds_under: 3.0,
+            needles: vec![
+                "scene.toml",
+                "the 16384x16384 render target at 4x MSAA needs 10 GiB of device memory",
+                "the device's heap is 1 GiB",
+            ],
+            peak_under: 200 * MIB,
+            gpu: true,
+        },
+        Bomb {
+            label: "3 teapots at 256 on the CPU against a 10 s frame",
+            files: scene(objects(
+                3,
+                "patches = \"builtin:teapot\"\ntessellation = 256\nevaluate = \"cpu\"",
+            )),
+            gltf: None,
+            args: render.clone(),
+            env_limit: None,
+            env: &[("TESSERA_FRAME_TIME_LIMIT", "10")],
+            seconds_under: 3.0,
+            needles: vec![
+                "scene.toml",
+                "tessellation 256 of 32 patches brings the scene to 12.6 M triangles",
+                "a frame on a CPU device",
+                "the limit is 10 s (TESSERA_FRAME_TIME_LIMIT raises it)",
+            ],
+            peak_under: 600 * MIB,
+            gpu: true,
         },
     ]
 }
@@ -558,12 +683,17 @@ fn inputs_that_would_cost_gigabytes_or_minutes_are_refused_in_one_line() {
             Some(limit) => command.env("TESSERA_MEMORY_LIMIT", limit),
             None => command.env_remove("TESSERA_MEMORY_LIMIT"),
         };
+        for variable in ["TESSERA_DEVICE_HEAP_LIMIT", "TESSERA_FRAME_TIME_LIMIT"] {
+            command.env_remove(variable);
+        }
+        command.envs(bomb.env.iter().copied());
         let started = std::time::Instant::now();
         let (output, peak) = run_measured(&mut command);
+        let seconds = started.elapsed().as_secs_f64();
         println!(
             "{}: {:.1} s, peak {} MiB: {}",
             bomb.label,
-            started.elapsed().as_secs_f64(),
+            seconds,
             peak / MIB,
             String::from_utf8_lossy(&output.stderr).trim()
         );
@@ -574,6 +704,12 @@ fn inputs_that_would_cost_gigabytes_or_minutes_are_refused_in_one_line() {
             bomb.label,
             peak / MIB,
             bomb.peak_under / MIB
+        );
+        assert!(
+            seconds < bomb.seconds_under,
+            "{}: refused after {seconds:.1} s, over {} s",
+            bomb.label,
+            bomb.seconds_under
         );
         assert_eq!(files_under(&dir), before, "{}: files changed", bomb.label);
     }
@@ -836,22 +972,41 @@ fn a_flat_16384_map_converts_within_the_budget() {
 }
 
 #[test]
-fn an_object_name_too_long_to_quote_is_refused() {
+fn an_object_name_too_long_to_quote_is_cut_in_messages() {
     let dir = scratch("long-name");
     let name = "n".repeat(5000);
-    write(
-        &dir,
-        "scene.toml",
+    let object = |extra: &str| {
         objects(
             1,
-            &format!("name = \"{name}\"\npatches = \"builtin:teapot\""),
-        ),
-    );
+            &format!("name = \"{name}\"\npatches = \"builtin:teapot\"\ntessellation = 2{extra}"),
+        )
+    };
+    // A long name is a name like any other: the scene renders.
+    if has_vulkan() {
+        write(&dir, "good.toml", object(""));
+        let output = tessera()
+            .args([
+                "good.toml",
+                "--size",
+                "32x24",
+                "--msaa",
+                "1",
+                "-o",
+                "out.png",
+            ])
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        assert!(succeeded(&output));
+    }
+    // Where a message quotes it, it is cut to 80 characters and an ellipsis.
+    write(&dir, "bad.toml", object("\nshininess = 0"));
     let output = tessera()
-        .args(["scene.toml", "-o", "out.png"])
+        .args(["bad.toml", "-o", "out.png"])
         .current_dir(&dir)
         .output()
         .unwrap();
-    assert_one_line_error(&output, &["scene.toml", "object[0]", "5000 characters"]);
+    let cut = format!("object '{}…': shininess must be > 0", "n".repeat(80));
+    assert_one_line_error(&output, &["bad.toml", &cut]);
     assert!(output.stderr.len() < 300, "{} bytes", output.stderr.len());
 }

@@ -1,6 +1,7 @@
 //! `tessera render SCENE --frames N --fps F -o DIR/` (or `-o flight.png --apng`): the camera
 //! flight of `[camera.path]` rendered offscreen, frame by frame, with one renderer (nothing is
-//! re-created between frames), and a progress bar on stderr.
+//! re-created between frames), and a progress bar on stderr. Ctrl-C stops it after the frame
+//! being drawn, with nothing written (`interrupt`).
 
 use super::args::{RenderArgs, VulkanArgs};
 use super::gpu::with_device;
@@ -118,7 +119,10 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
         None
     };
     with_device(vulkan, |device| {
-        let mut desc = prepare(&scene, DeviceSupport::of(device)).context(label.clone())?;
+        let support = DeviceSupport::of(device)
+            .with_target((width, height), args.msaa)
+            .context(label.clone())?;
+        let mut desc = prepare(&scene, support).context(label.clone())?;
         let base = desc.camera;
         let mut renderer =
             OffscreenRenderer::new(device, &desc, vk::Extent2D { width, height }, samples)
@@ -126,7 +130,13 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
         super::render::add_overlays(&mut renderer, &scene, &args.overlay)?;
         let mut sink = Sink::open(args, frames, apng.as_mut())?;
         let bar = progress_bar(frames);
+        super::interrupt::catch_next_sigint();
         for frame in 0..frames {
+            if super::interrupt::interrupted() {
+                // Dropping the sink (and the APNG's temporary file, after `with_device`)
+                // removes every frame staged so far.
+                bail!("{label}: interrupted after {frame} of {frames} frames; nothing was written");
+            }
             desc.camera = flight.camera_at(&base, f64::from(frame) / fps);
             let image = renderer.render(&desc)?;
             sink.push(frame, &image)?;

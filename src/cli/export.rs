@@ -24,9 +24,9 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
                 tessera::scene::cost::reserve_cpu_mesh(object, false)
                     .map_err(|message| {
                         anyhow::anyhow!(
-                            "{}: object '{}': {message}",
+                            "{}: object {}: {message}",
                             super::render::scene_label(args.scene.as_deref()),
-                            object.name
+                            tessera::scene::input_file::quoted(&object.name)
                         )
                     })?
                     .keep();

@@ -8,6 +8,7 @@ mod export;
 mod frame_stats;
 mod gpu;
 mod info;
+mod interrupt;
 mod memory;
 mod normalmap;
 mod overlay_lines;

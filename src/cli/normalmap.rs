@@ -41,10 +41,8 @@ pub fn run(args: &NormalMapArgs) -> anyhow::Result<()> {
         })
         .sum();
     let what = format!("{input} ({width}x{height})");
-    let reserve = |bytes: u64, of: &str| {
-        budget::process()
-            .reserve_for(bytes, &what, of, "use a smaller map")
-            .map_err(anyhow::Error::msg)
+    let reserve = |bytes: u64, of: &'static str| {
+        budget::process().reserve_for(bytes, &what, of, "use a smaller map")
     };
     drop(reserve(
         pixel_bytes + level_bytes,

@@ -150,13 +150,7 @@ mod tests {
             still.layers[Layer::TangentFrames as usize].len(),
             32 * 49 * 6
         );
-        let support = tessera::scene::DeviceSupport {
-            tessellation_shaders: false,
-            prefer_gpu_patches: false,
-            bc5: false,
-            max_anisotropy: 1.0,
-            cpu_device: false,
-        };
+        let support = tessera::scene::DeviceSupport::unlimited(false);
         let camera = tessera::scene::prepare(&scene, support).unwrap().camera;
         let flight = crate::cli::view::flight_choice::ring(camera, 10.0).unwrap();
         let flown = build(&scene, Some(&flight));

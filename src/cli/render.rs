@@ -68,7 +68,10 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
 
     let label = scene_label(args.scene.as_deref());
     let image = with_device(vulkan, |device| {
-        let desc = prepare(&scene, DeviceSupport::of(device)).context(label.clone())?;
+        let support = DeviceSupport::of(device)
+            .with_target((width, height), args.msaa)
+            .context(label.clone())?;
+        let desc = prepare(&scene, support).context(label.clone())?;
         let mut renderer =
             OffscreenRenderer::new(device, &desc, vk::Extent2D { width, height }, samples)
                 .context(label)?;

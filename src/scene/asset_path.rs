@@ -22,14 +22,32 @@ pub fn allow_outside(allow: bool) {
 
 /// The path to read for the (percent-decoded) relative URI `uri` of a model in `base_dir`, under
 /// the process's policy. The error is one line naming the URI and the rule.
-pub fn confine(base_dir: &Path, uri: &str) -> Result<PathBuf, String> {
+pub fn confine(base_dir: &Path, uri: &str) -> Result<PathBuf, Outside> {
     resolve(base_dir, uri, ALLOW_OUTSIDE.load(Ordering::Relaxed))
+}
+
+/// A URI that names a file outside the model's directory, and how it does.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum Outside {
+    #[error("{} is an absolute path; a model's files must be inside its directory {HOW_TO_ALLOW}", quoted(.0))]
+    Absolute(String),
+    #[error("{} leads out of the model's directory {HOW_TO_ALLOW}", quoted(.0))]
+    Above(String),
+    #[error("{} leads out of the model's directory through a symbolic link {HOW_TO_ALLOW}", quoted(.0))]
+    ThroughLink(String),
+}
+
+/// For the glTF loader, whose errors are still lines of text.
+impl From<Outside> for String {
+    fn from(outside: Outside) -> String {
+        outside.to_string()
+    }
 }
 
 const HOW_TO_ALLOW: &str = "(--allow-outside-assets permits it)";
 
 /// [`confine`] with the policy given.
-pub fn resolve(base_dir: &Path, uri: &str, allow_outside: bool) -> Result<PathBuf, String> {
+pub fn resolve(base_dir: &Path, uri: &str, allow_outside: bool) -> Result<PathBuf, Outside> {
     let base_dir = if base_dir.as_os_str().is_empty() {
         Path::new(".")
     } else {
@@ -41,10 +59,7 @@ pub fn resolve(base_dir: &Path, uri: &str, allow_outside: bool) -> Result<PathBu
     }
     let relative = Path::new(uri);
     if relative.has_root() || relative.is_absolute() {
-        return Err(format!(
-            "{} is an absolute path; a model's files must be inside its directory {HOW_TO_ALLOW}",
-            quoted(uri)
-        ));
+        return Err(Outside::Absolute(uri.to_string()));
     }
     // Lexically: never above the directory, at any point of the path.
     let mut depth = 0i64;
@@ -56,10 +71,7 @@ pub fn resolve(base_dir: &Path, uri: &str, allow_outside: bool) -> Result<PathBu
             Component::RootDir | Component::Prefix(_) => depth = -1,
         }
         if depth < 0 {
-            return Err(format!(
-                "{} leads out of the model's directory {HOW_TO_ALLOW}",
-                quoted(uri)
-            ));
+            return Err(Outside::Above(uri.to_string()));
         }
     }
     // Through links: what the path really names must be under what the directory really is.
@@ -68,10 +80,7 @@ pub fn resolve(base_dir: &Path, uri: &str, allow_outside: bool) -> Result<PathBu
         return Ok(joined);
     };
     if !real.starts_with(&real_base) {
-        return Err(format!(
-            "{} leads out of the model's directory through a symbolic link {HOW_TO_ALLOW}",
-            quoted(uri)
-        ));
+        return Err(Outside::ThroughLink(uri.to_string()));
     }
     // The path that was checked, so a link swapped in after the check is not followed.
     Ok(real)
@@ -104,7 +113,7 @@ mod tests {
             ("textures/../../secret", "leads out"),
             ("leak.png", "symbolic link"),
         ] {
-            let error = inside(uri).unwrap_err();
+            let error = inside(uri).unwrap_err().to_string();
             assert!(error.contains(why), "{uri}: {error}");
             assert!(error.contains("--allow-outside-assets"), "{error}");
         }

@@ -173,12 +173,52 @@ impl Budget {
         &'static self,
         bytes: u64,
         what: &str,
-        of: &str,
-        hint: &str,
-    ) -> Result<Reservation, String> {
-        self.reserve(bytes)
-            .map_err(|over| format!("{what} needs {} of {of}; {over} — {hint}", human(over.need)))
+        of: &'static str,
+        hint: &'static str,
+    ) -> Result<Reservation, Refused> {
+        self.reserve(bytes).map_err(|over| Refused {
+            what: what.to_string(),
+            of,
+            over,
+            hint,
+        })
     }
+}
+
+/// A reservation refused, with what it was for: "tessellation 256 of 32 patches needs 1.9 GiB
+/// of vertices and indices; the limit is 2 GiB (…) — lower `tessellation`".
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{what} needs {} of {of}; {over} — {hint}", human(.over.need))]
+pub struct Refused {
+    /// The thing that would have been built ("tessellation 256 of 32 patches").
+    pub what: String,
+    /// What its bytes are ("vertices and indices").
+    pub of: &'static str,
+    pub over: OverBudget,
+    /// What the user can change.
+    pub hint: &'static str,
+}
+
+/// For the layers that still speak in `String` errors (the glTF loader): the line as it prints.
+impl From<Refused> for String {
+    fn from(refused: Refused) -> String {
+        refused.to_string()
+    }
+}
+
+/// A limit that does not read as a size.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("'{text}' is not a size (e.g. 512M, 2G, 1.5GiB)")]
+pub struct NotASize {
+    pub text: String,
+}
+
+/// [`LIMIT_VARIABLE`] set to something that is not a size.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{variable}: {error}")]
+pub struct BadVariable {
+    pub variable: &'static str,
+    pub error: NotASize,
 }
 
 /// `bytes` for a message: "1.9 GiB", "716 MiB", "12 KiB", "300 B".
@@ -199,8 +239,10 @@ pub fn human(bytes: u64) -> String {
 
 /// Parses a limit: a number of bytes with an optional unit K, M, G or T (powers of 1024; `KiB`,
 /// `MB`, `g` are read the same way), e.g. `512M`, `2G`, `1.5GiB`, `1000000`.
-pub fn parse_bytes(text: &str) -> Result<u64, String> {
-    let bad = || format!("'{text}' is not a size (e.g. 512M, 2G, 1.5GiB)");
+pub fn parse_bytes(text: &str) -> Result<u64, NotASize> {
+    let bad = || NotASize {
+        text: text.to_string(),
+    };
     let trimmed = text.trim();
     let split = trimmed
         .find(|c: char| !(c.is_ascii_digit() || c == '.'))
@@ -224,11 +266,14 @@ pub fn parse_bytes(text: &str) -> Result<u64, String> {
 }
 
 /// Sets the process's limit from `--memory-limit` (when given) or [`LIMIT_VARIABLE`].
-pub fn configure(flag: Option<u64>) -> Result<(), String> {
+pub fn configure(flag: Option<u64>) -> Result<(), BadVariable> {
     let limit = match flag {
         Some(bytes) => bytes,
         None => match std::env::var(LIMIT_VARIABLE) {
-            Ok(text) => parse_bytes(&text).map_err(|e| format!("{LIMIT_VARIABLE}: {e}"))?,
+            Ok(text) => parse_bytes(&text).map_err(|error| BadVariable {
+                variable: LIMIT_VARIABLE,
+                error,
+            })?,
             Err(_) => DEFAULT_LIMIT,
         },
     };
@@ -289,7 +334,8 @@ mod tests {
                 "vertices",
                 "lower `tessellation`",
             )
-            .unwrap_err();
+            .unwrap_err()
+            .to_string();
         assert_eq!(
             line,
             "tessellation 256 needs 2 GiB of vertices; the limit is 1000 B \

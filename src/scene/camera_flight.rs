@@ -2,6 +2,7 @@
 //! artist-chosen keys on a C¹ piecewise cubic Bézier path (`geometry::camera_path`), at
 //! constant speed by default, looking at a point or along the path.
 
+use crate::geometry::camera_path::PathError;
 use crate::geometry::{CameraPath, PathMode, PathOptions};
 use crate::render::Camera;
 use glam::{DVec3, Vec3};
@@ -50,34 +51,58 @@ pub struct CameraFlight {
     pub look: Option<Look>,
 }
 
+/// Why a `[camera.path]` cannot be flown; the message names the key that is wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FlightError {
+    #[error("camera.path.tangents has no effect with interpolation = \"linear\"")]
+    TangentsOnLinear,
+    #[error("camera.path.{key} must be {expected} (got \"{got}\")")]
+    NotOneOf {
+        key: &'static str,
+        expected: &'static str,
+        got: String,
+    },
+    #[error("camera.path.keys needs at least one key")]
+    NoKeys,
+    /// The path itself cannot be built from the keys and times.
+    #[error("camera.path: {0}")]
+    Path(#[from] PathError),
+    #[error("camera.path: give times or duration_s, not both (times set the duration)")]
+    TimesAndDuration,
+    #[error("camera.path.duration_s must be > 0 (got {0})")]
+    Duration(f64),
+    #[error("camera.path: look_at and look_along = true exclude each other")]
+    LookAtAndAlong,
+}
+
 impl RawCameraPath {
     /// Checks every key and builds the path; the message names the key that is wrong.
-    pub fn build(&self) -> Result<CameraFlight, String> {
+    pub fn build(&self) -> Result<CameraFlight, FlightError> {
         let mode = match (
             self.interpolation.as_deref().unwrap_or("bezier"),
             self.tangents.as_deref(),
         ) {
             ("linear", None) => PathMode::Linear,
-            ("linear", Some(_)) => {
-                return Err(
-                    "camera.path.tangents has no effect with interpolation = \"linear\"".into(),
-                )
-            }
+            ("linear", Some(_)) => return Err(FlightError::TangentsOnLinear),
             ("bezier", None | Some("centripetal")) => PathMode::Centripetal,
             ("bezier", Some("catmull-rom")) => PathMode::CatmullRom,
             ("bezier", Some(other)) => {
-                return Err(format!(
-                "camera.path.tangents must be \"centripetal\" or \"catmull-rom\" (got \"{other}\")"
-            ))
+                return Err(FlightError::NotOneOf {
+                    key: "tangents",
+                    expected: "\"centripetal\" or \"catmull-rom\"",
+                    got: other.to_string(),
+                })
             }
             (other, _) => {
-                return Err(format!(
-                    "camera.path.interpolation must be \"bezier\" or \"linear\" (got \"{other}\")"
-                ))
+                return Err(FlightError::NotOneOf {
+                    key: "interpolation",
+                    expected: "\"bezier\" or \"linear\"",
+                    got: other.to_string(),
+                })
             }
         };
         if self.keys.is_empty() {
-            return Err("camera.path.keys needs at least one key".into());
+            return Err(FlightError::NoKeys);
         }
         let closed = self.closed.unwrap_or(false);
         let keys: Vec<DVec3> = self.keys.iter().map(|&k| DVec3::from_array(k)).collect();
@@ -88,15 +113,9 @@ impl RawCameraPath {
                 closed,
                 times: self.times.clone(),
             },
-        )
-        .map_err(|e| format!("camera.path: {e}"))?;
+        )?;
         let duration_s = match (&self.times, self.duration_s) {
-            (Some(_), Some(_)) => {
-                return Err(
-                    "camera.path: give times or duration_s, not both (times set the duration)"
-                        .into(),
-                )
-            }
+            (Some(_), Some(_)) => return Err(FlightError::TimesAndDuration),
             (Some(times), None) => {
                 times.last().copied().unwrap_or(0.0) - times.first().copied().unwrap_or(0.0)
             }
@@ -104,14 +123,10 @@ impl RawCameraPath {
             (None, None) => 10.0,
         };
         if !(duration_s.is_finite() && duration_s > 0.0) {
-            return Err(format!(
-                "camera.path.duration_s must be > 0 (got {duration_s})"
-            ));
+            return Err(FlightError::Duration(duration_s));
         }
         let look = match (self.look_at, self.look_along) {
-            (Some(_), Some(true)) => {
-                return Err("camera.path: look_at and look_along = true exclude each other".into())
-            }
+            (Some(_), Some(true)) => return Err(FlightError::LookAtAndAlong),
             (Some(p), _) => Some(Look::At(Vec3::from_array(p))),
             (None, Some(true)) => Some(Look::Along),
             (None, _) => None,
@@ -184,6 +199,7 @@ mod tests {
         toml::from_str::<RawCameraPath>(text)
             .map_err(|e| e.message().to_string())?
             .build()
+            .map_err(|e| e.to_string())
     }
 
     fn base() -> Camera {

@@ -1,12 +1,14 @@
 //! What a scene's objects will cost to build and draw, worked out from their counts before
-//! anything is allocated, and checked against the limits: memory against the process's
-//! [`super::budget`], work per frame against [`MAX_GPU_TRIANGLES_PER_FRAME`].
+//! anything is allocated, and checked against the limits: CPU memory against the process's
+//! [`super::budget`], uploads and the render target against the device's heap
+//! ([`DeviceMemory`]), work per frame against [`MAX_GPU_TRIANGLES_PER_FRAME`] and
+//! [`FrameWork`].
 //!
 //! Each check returns the end of a one-line error ("tessellation 256 needs 1.9 GiB of vertices
 //! and indices; the limit is 2 GiB … — lower `tessellation` or use `evaluate = \"gpu\"`"); the
 //! caller puts the file and the object in front.
 
-use super::budget::{self, Reservation};
+use super::budget::{self, human, Refused, Reservation};
 use super::normal_source::StorageFormat;
 use super::Object;
 use crate::geometry::{Mesh, Vertex};
@@ -33,13 +35,26 @@ pub fn drawn_mesh_bytes(bytes: u64, cpu_device: bool) -> u64 {
     bytes.saturating_mul(copies)
 }
 
-/// Reserves the CPU-tessellated mesh of `object` (and its uploads on a CPU device).
-pub fn reserve_cpu_mesh(object: &Object, cpu_device: bool) -> Result<Reservation, String> {
+/// Bytes of `object`'s patches tessellated on the CPU at its level.
+pub fn cpu_mesh_bytes(object: &Object) -> u64 {
     let patches = object.patches.len() as u64;
     let n = object.tessellation;
     let vertices = patches.saturating_mul(Mesh::vertices_per_patch(n) as u64);
     let indices = patches.saturating_mul(Mesh::indices_per_patch(n) as u64);
-    let bytes = drawn_mesh_bytes(mesh_bytes(vertices, indices), cpu_device);
+    mesh_bytes(vertices, indices)
+}
+
+/// Triangles of `object`'s patches tessellated on the CPU at its level.
+pub fn cpu_mesh_triangles(object: &Object) -> u64 {
+    let patches = object.patches.len() as u64;
+    patches.saturating_mul(Mesh::indices_per_patch(object.tessellation) as u64) / 3
+}
+
+/// Reserves the CPU-tessellated mesh of `object` (and its uploads on a CPU device).
+pub fn reserve_cpu_mesh(object: &Object, cpu_device: bool) -> Result<Reservation, Refused> {
+    let patches = object.patches.len() as u64;
+    let n = object.tessellation;
+    let bytes = drawn_mesh_bytes(cpu_mesh_bytes(object), cpu_device);
     let hint = if crate::render::patches::GpuPatches::supports(&object.patches) {
         "lower `tessellation` or use `evaluate = \"gpu\"`"
     } else {
@@ -69,35 +84,95 @@ pub fn check_gpu_patches(
     object: &Object,
     cpu_device: bool,
     per_frame: &mut u64,
-) -> Result<(), String> {
+) -> Result<(), TooMuchWork> {
     let level = match object.adaptive_edge_px {
         Some(_) => MAX_GPU_LEVEL,
         None => u64::from(object.tessellation).min(MAX_GPU_LEVEL),
     };
     let triangles = (object.patches.len() as u64).saturating_mul(2 * level * level);
     *per_frame = per_frame.saturating_add(triangles);
-    let (limit, device) = if cpu_device {
-        (
-            MAX_CPU_DEVICE_TESSELLATED_TRIANGLES_PER_FRAME,
-            "a CPU device",
-        )
+    let limit = if cpu_device {
+        MAX_CPU_DEVICE_TESSELLATED_TRIANGLES_PER_FRAME
     } else {
-        (MAX_GPU_TRIANGLES_PER_FRAME, "the GPU")
+        MAX_GPU_TRIANGLES_PER_FRAME
     };
     if *per_frame > limit {
-        let what = match object.adaptive_edge_px {
-            Some(_) => "adaptive tessellation (up to level 64)".to_string(),
-            None => format!("tessellation {}", object.tessellation),
-        };
-        return Err(format!(
-            "{what} of {} patches brings the scene to {} triangles a frame; \
-             the limit on {device} is {} (it would not finish in reasonable time) — lower `tessellation`",
-            object.patches.len(),
-            millions(*per_frame),
-            millions(limit)
-        ));
+        return Err(TooMuchWork::TessellatedTriangles {
+            adaptive: object.adaptive_edge_px.is_some(),
+            level: object.tessellation,
+            patches: object.patches.len(),
+            per_frame: *per_frame,
+            limit,
+            cpu_device,
+        });
     }
     Ok(())
+}
+
+/// A frame that would not finish in reasonable time.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TooMuchWork {
+    /// The tessellation stages would generate more than the device's limit a frame.
+    #[error(
+        "{} of {patches} patches brings the scene to {} triangles a frame; \
+         the limit on {} is {} (it would not finish in reasonable time) — lower `tessellation`",
+        tessellation_words(*.adaptive, *.level),
+        millions(*.per_frame),
+        device_words(*.cpu_device),
+        millions(*.limit)
+    )]
+    TessellatedTriangles {
+        adaptive: bool,
+        level: u32,
+        patches: usize,
+        per_frame: u64,
+        limit: u64,
+        cpu_device: bool,
+    },
+    /// Mesh triangles and covered samples estimated beyond [`FrameWork`]'s limit.
+    #[error(
+        "{what} brings the scene to {} triangles over {} samples a frame, about {:.0} s a frame \
+         on {}; the limit is {:.0} s ({FRAME_TIME_VARIABLE} raises it) — {hint}",
+        count(*.triangles),
+        count(*.samples),
+        .seconds,
+        device_words(*.cpu_device),
+        .limit_seconds
+    )]
+    FrameTime {
+        what: String,
+        triangles: u64,
+        samples: u64,
+        seconds: f64,
+        limit_seconds: f64,
+        cpu_device: bool,
+        hint: &'static str,
+    },
+}
+
+fn tessellation_words(adaptive: bool, level: u32) -> String {
+    if adaptive {
+        "adaptive tessellation (up to level 64)".to_string()
+    } else {
+        format!("tessellation {level}")
+    }
+}
+
+fn device_words(cpu_device: bool) -> &'static str {
+    if cpu_device {
+        "a CPU device"
+    } else {
+        "the GPU"
+    }
+}
+
+/// "8.4 M", or the number itself below 100,000.
+fn count(n: u64) -> String {
+    if n < 100_000 {
+        n.to_string()
+    } else {
+        millions(n)
+    }
 }
 
 /// "8.4 M".
@@ -130,7 +205,7 @@ pub fn reserve_encoded_map(
     (width, height): (u32, u32),
     format: StorageFormat,
     cpu_device: bool,
-) -> Result<(), String> {
+) -> Result<(), Refused> {
     let bytes = drawn_mesh_bytes(encoded_map_bytes(width, height, format), cpu_device);
     let hint = match format {
         StorageFormat::Bc5 => "use a smaller map, or fewer objects with their own copy of it",
@@ -149,7 +224,7 @@ pub fn reserve_encoded_map(
 
 /// Reserves a glTF primitive's mesh as `prepare` copies it for drawing (and its uploads on a CPU
 /// device), for the rest of the run.
-pub fn reserve_drawn_mesh(label: &str, mesh: &Mesh, cpu_device: bool) -> Result<(), String> {
+pub fn reserve_drawn_mesh(label: &str, mesh: &Mesh, cpu_device: bool) -> Result<(), Refused> {
     let bytes = drawn_mesh_bytes(
         mesh_bytes(mesh.vertices.len() as u64, mesh.indices.len() as u64),
         cpu_device,
@@ -170,7 +245,7 @@ pub fn reserve_drawn_mesh(label: &str, mesh: &Mesh, cpu_device: bool) -> Result<
 /// four floats, the transformed positions and normals, a tangent generator's copy of the mesh),
 /// released when the returned reservation drops. Counted per primitive *instance*: a mesh that
 /// 16,384 nodes instance is built, and costs, 16,384 times.
-pub fn reserve_gltf_primitive(vertices: u64, indices: u64) -> Result<Reservation, String> {
+pub fn reserve_gltf_primitive(vertices: u64, indices: u64) -> Result<Reservation, Refused> {
     const WORKING_PER_VERTEX: u64 = 4 * 16 + 2 * 12;
     let mesh = mesh_bytes(vertices, indices);
     let working = vertices
@@ -196,7 +271,7 @@ pub fn reserve_gltf_image(
     image: usize,
     (width, height): (u32, u32),
     bytes: u64,
-) -> Result<Reservation, String> {
+) -> Result<Reservation, Refused> {
     budget::process().reserve_for(
         bytes,
         &format!("image {image} ({width}x{height})"),
@@ -211,7 +286,7 @@ pub fn reserve_gltf_image(
 pub fn reserve_base_colour(
     texture: usize,
     (width, height): (u32, u32),
-) -> Result<Reservation, String> {
+) -> Result<Reservation, Refused> {
     let texels = u64::from(width) * u64::from(height);
     let levels = texels.saturating_mul(4).saturating_mul(4) / 3 + 4;
     let working = texels.saturating_mul(16 + 4);
@@ -227,4 +302,231 @@ pub fn reserve_base_colour(
         .reserve_for(levels.saturating_mul(2), &what, "mips", hint)?
         .keep();
     budget::process().reserve_for(working, &what, "working copies", hint)
+}
+
+/// Any limit a scene's object can exceed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CostError {
+    #[error(transparent)]
+    Memory(#[from] Refused),
+    #[error(transparent)]
+    DeviceHeap(#[from] OverDeviceHeap),
+    #[error(transparent)]
+    Work(#[from] TooMuchWork),
+}
+
+/// Bytes of patches handed to the tessellation stages: 16 control points of 3 floats each.
+pub fn gpu_patch_bytes(patches: u64) -> u64 {
+    patches.saturating_mul(16 * 12)
+}
+
+/// The environment variable that states a smaller device heap than the driver reports (for
+/// sharing a GPU, or for testing the check on lavapipe, whose heap is the host's RAM).
+pub const DEVICE_HEAP_VARIABLE: &str = "TESSERA_DEVICE_HEAP_LIMIT";
+
+/// Bytes a device-local heap must hold: counted up as a scene is planned, object by object,
+/// and refused at the first object that takes the total past the heap — before anything is
+/// uploaded, where running out would be a `VK_ERROR_OUT_OF_DEVICE_MEMORY` half-way through.
+#[derive(Debug, Clone, Copy)]
+pub struct DeviceMemory {
+    pub heap: u64,
+    /// Counted so far: the render target, then the objects before this one.
+    pub needed: u64,
+}
+
+/// An upload that does not fit in the device's heap.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "{what} needs {} of device memory; the device's heap is {}{}",
+    human(*.need),
+    human(*.heap),
+    taken_words(*.taken)
+)]
+pub struct OverDeviceHeap {
+    pub what: String,
+    pub need: u64,
+    pub heap: u64,
+    /// Already counted for the render target and the objects before.
+    pub taken: u64,
+}
+
+fn taken_words(taken: u64) -> String {
+    if taken == 0 {
+        String::new()
+    } else {
+        format!(
+            ", {} of it taken by the render target and the objects before",
+            human(taken)
+        )
+    }
+}
+
+impl DeviceMemory {
+    pub fn new(heap: u64) -> Self {
+        Self { heap, needed: 0 }
+    }
+
+    /// Counts `bytes` for `what`, or refuses them if the heap cannot hold them too.
+    pub fn add(&mut self, bytes: u64, what: impl FnOnce() -> String) -> Result<(), OverDeviceHeap> {
+        let total = self.needed.saturating_add(bytes);
+        if total > self.heap {
+            return Err(OverDeviceHeap {
+                what: what(),
+                need: bytes,
+                heap: self.heap,
+                taken: self.needed,
+            });
+        }
+        self.needed = total;
+        Ok(())
+    }
+}
+
+/// The device heap a scene is checked against: the driver's largest device-local heap, or
+/// [`DEVICE_HEAP_VARIABLE`] where that is set and smaller.
+pub fn device_heap(reported: u64) -> u64 {
+    std::env::var(DEVICE_HEAP_VARIABLE)
+        .ok()
+        .and_then(|text| budget::parse_bytes(&text).ok())
+        .map_or(reported, |stated| stated.min(reported))
+}
+
+/// Bytes of an offscreen render target of `width × height` at `samples` per pixel: the
+/// multisampled colour and depth attachments (4 bytes a sample each), the single-sampled
+/// resolve image and the readback buffer (4 bytes a pixel each).
+pub fn render_target_bytes(width: u32, height: u32, samples: u32) -> u64 {
+    let pixels = u64::from(width) * u64::from(height);
+    let samples = u64::from(samples.max(1));
+    let multisampled = if samples > 1 { 4 * samples } else { 0 };
+    pixels.saturating_mul(multisampled + 4 * samples + 4 + 4)
+}
+
+/// The environment variable that sets [`FrameWork`]'s limit, in seconds.
+pub const FRAME_TIME_VARIABLE: &str = "TESSERA_FRAME_TIME_LIMIT";
+
+/// The longest a frame may be estimated to take, by default.
+pub const DEFAULT_FRAME_SECONDS: f64 = 60.0;
+
+/// Rasterization rates a frame's time is estimated from. The CPU figures are lavapipe's on two
+/// shared cores (Mesa 22.3, llvmpipe), measured end to end through `tessera render`: one teapot
+/// tessellated on the CPU at N = 256 (4.2 M triangles) took 5.2 s longer than at N = 128 (1 M),
+/// about 1 M triangles a second; at N = 8, 4096x4096 at 4x MSAA (67 M samples) took 25 s
+/// against 0.4 s at 320x240, about 3 M samples a second. The GPU figures are far below what a
+/// desktop GPU does (billions of triangles, tens of billions of samples a second): on a GPU the
+/// check only refuses scenes that are absurd anywhere.
+const CPU_DEVICE_TRIANGLES_PER_S: f64 = 1e6;
+const CPU_DEVICE_SAMPLES_PER_S: f64 = 3e6;
+const GPU_TRIANGLES_PER_S: f64 = 2e8;
+const GPU_SAMPLES_PER_S: f64 = 2e9;
+
+/// The work of drawing one frame of mesh triangles (CPU-tessellated patches and glTF
+/// primitives) into a target of `samples` samples, estimated conservatively as each triangle
+/// set up once plus every sample shaded once (covered pixels are not known before drawing; a
+/// full target is the bound for one layer of surfaces).
+#[derive(Debug, Clone, Copy)]
+pub struct FrameWork {
+    pub triangles: u64,
+    pub samples: u64,
+    pub cpu_device: bool,
+    pub limit_seconds: f64,
+}
+
+impl FrameWork {
+    pub fn new(samples: u64, cpu_device: bool, limit_seconds: f64) -> Self {
+        Self {
+            triangles: 0,
+            samples,
+            cpu_device,
+            limit_seconds,
+        }
+    }
+
+    /// Seconds a frame of the triangles counted so far is estimated to take.
+    pub fn seconds(&self) -> f64 {
+        let (triangles_per_s, samples_per_s) = if self.cpu_device {
+            (CPU_DEVICE_TRIANGLES_PER_S, CPU_DEVICE_SAMPLES_PER_S)
+        } else {
+            (GPU_TRIANGLES_PER_S, GPU_SAMPLES_PER_S)
+        };
+        self.triangles as f64 / triangles_per_s + self.samples as f64 / samples_per_s
+    }
+
+    /// Counts `triangles` more for `what`, or refuses them if the frame would take too long.
+    pub fn add(
+        &mut self,
+        triangles: u64,
+        what: impl FnOnce() -> String,
+        hint: &'static str,
+    ) -> Result<(), TooMuchWork> {
+        self.triangles = self.triangles.saturating_add(triangles);
+        let seconds = self.seconds();
+        if seconds > self.limit_seconds {
+            return Err(TooMuchWork::FrameTime {
+                what: what(),
+                triangles: self.triangles,
+                samples: self.samples,
+                seconds,
+                limit_seconds: self.limit_seconds,
+                cpu_device: self.cpu_device,
+                hint,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The frame-time limit: [`FRAME_TIME_VARIABLE`] in seconds where set (and a positive number),
+/// else [`DEFAULT_FRAME_SECONDS`].
+pub fn frame_seconds_limit() -> f64 {
+    std::env::var(FRAME_TIME_VARIABLE)
+        .ok()
+        .and_then(|text| text.trim().parse::<f64>().ok())
+        .filter(|s| *s > 0.0)
+        .unwrap_or(DEFAULT_FRAME_SECONDS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_device_heap_refuses_the_object_that_overflows_it() {
+        let mut heap = DeviceMemory::new(1000);
+        heap.add(600, || "first".into()).unwrap();
+        let refused = heap.add(500, || "second".into()).unwrap_err();
+        assert_eq!(
+            refused.to_string(),
+            "second needs 500 B of device memory; the device's heap is 1000 B, \
+             600 B of it taken by the render target and the objects before"
+        );
+        assert_eq!(heap.needed, 600, "a refused object is not counted");
+        heap.add(400, || "third".into()).unwrap();
+        assert!(heap.add(u64::MAX, || "huge".into()).is_err());
+    }
+
+    #[test]
+    fn a_render_target_counts_every_attachment() {
+        // 4x: colour and depth at 16 bytes a pixel each, resolve and readback at 4 each.
+        assert_eq!(render_target_bytes(10, 10, 4), 100 * (16 + 16 + 4 + 4));
+        // 1x: no multisampled colour; depth, resolve and readback.
+        assert_eq!(render_target_bytes(10, 10, 1), 100 * (4 + 4 + 4));
+    }
+
+    #[test]
+    fn frame_time_adds_triangles_to_the_samples() {
+        let mut frame = FrameWork::new(3_000_000, true, 60.0);
+        assert!((frame.seconds() - 1.0).abs() < 1e-9);
+        frame.add(58_000_000, || "meshes".into(), "hint").unwrap();
+        let refused = frame.add(2_000_000, || "more".into(), "hint").unwrap_err();
+        assert!(matches!(
+            refused,
+            TooMuchWork::FrameTime {
+                triangles: 60_000_000,
+                ..
+            }
+        ));
+        // The same scene on a GPU is nowhere near its limit.
+        let mut gpu = FrameWork::new(3_000_000, false, 60.0);
+        gpu.add(60_000_000, || "meshes".into(), "hint").unwrap();
+    }
 }

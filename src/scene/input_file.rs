@@ -87,35 +87,50 @@ pub fn image_reader(bytes: &[u8]) -> std::io::Result<image::ImageReader<std::io:
     Ok(reader)
 }
 
-/// An image's size and the bytes its decoded pixels take, from its header alone (nothing is
-/// decoded): what a caller reserves before [`decode_image`]. The error is one line.
-pub fn image_size(bytes: &[u8]) -> Result<((u32, u32), u64), String> {
-    use image::ImageDecoder;
-    let reader = image_reader(bytes).map_err(|e| e.to_string())?;
-    if reader.format().is_none() {
-        return Err("is not an image tessera decodes (PNG, JPEG)".into());
+/// Why an image file could not be decoded. Renders as the end of a sentence about the file
+/// ("'x.png' is not an image tessera decodes"), so callers prefix the name.
+#[derive(Debug, thiserror::Error)]
+pub enum ImageError {
+    #[error("is not an image tessera decodes (PNG, JPEG)")]
+    UnknownFormat,
+    #[error("cannot be read: {0}")]
+    Read(#[from] std::io::Error),
+    #[error(
+        "is too large to decode (at most {MAX_IMAGE_DIMENSION}x{MAX_IMAGE_DIMENSION} pixels): {0}"
+    )]
+    TooLarge(image::ImageError),
+    #[error("cannot be decoded: {0}")]
+    Undecodable(image::ImageError),
+}
+
+impl From<image::ImageError> for ImageError {
+    fn from(e: image::ImageError) -> Self {
+        match e {
+            image::ImageError::Limits(_) => ImageError::TooLarge(e),
+            e => ImageError::Undecodable(e),
+        }
     }
-    let decoder = reader.into_decoder().map_err(decode_error)?;
+}
+
+/// An image's size and the bytes its decoded pixels take, from its header alone (nothing is
+/// decoded): what a caller reserves before [`decode_image`].
+pub fn image_size(bytes: &[u8]) -> Result<((u32, u32), u64), ImageError> {
+    use image::ImageDecoder;
+    let reader = image_reader(bytes)?;
+    if reader.format().is_none() {
+        return Err(ImageError::UnknownFormat);
+    }
+    let decoder = reader.into_decoder()?;
     Ok((decoder.dimensions(), decoder.total_bytes()))
 }
 
-/// Decodes an image with the limits of [`image_reader`]; the error is one line.
-pub fn decode_image(bytes: &[u8]) -> Result<image::DynamicImage, String> {
-    let reader = image_reader(bytes).map_err(|e| e.to_string())?;
+/// Decodes an image with the limits of [`image_reader`].
+pub fn decode_image(bytes: &[u8]) -> Result<image::DynamicImage, ImageError> {
+    let reader = image_reader(bytes)?;
     if reader.format().is_none() {
-        return Err("is not an image tessera decodes (PNG, JPEG)".into());
+        return Err(ImageError::UnknownFormat);
     }
-    reader.decode().map_err(decode_error)
-}
-
-/// The end of a sentence about an image that failed to decode.
-fn decode_error(e: image::ImageError) -> String {
-    match e {
-        image::ImageError::Limits(_) => format!(
-            "is too large to decode (at most {MAX_IMAGE_DIMENSION}x{MAX_IMAGE_DIMENSION} pixels): {e}"
-        ),
-        e => format!("cannot be decoded: {e}"),
-    }
+    Ok(reader.decode()?)
 }
 
 /// `text` with line breaks and other control characters (tab aside) escaped as Rust does (`\n`,

@@ -68,12 +68,15 @@ pub mod output_file;
 mod prepare;
 mod resolve;
 mod schema;
+mod schema_keys;
 mod toml_error;
 mod validate;
 
 /// The camera and lights of a scene are the renderer's own types: one model from the file to the GPU.
 pub use crate::render::{Camera, Light, Projection};
-pub use prepare::{prepare, prepare_for_viewer, DeviceSupport};
+pub use prepare::{prepare, prepare_for_viewer, DeviceSupport, TargetCost};
+pub use resolve::ResolveError;
+pub use validate::ValueError;
 
 use crate::geometry::{teapot, BezierPatch, BptError};
 use camera_flight::{CameraFlight, RawCameraPath};
@@ -173,14 +176,17 @@ pub enum SceneError {
     #[error("{}: {}", esc(.file), esc(.message))]
     Syntax { file: String, message: String },
     /// Well-formed, but a value is out of range, contradicts another, or names no patch data.
-    #[error("{}: {}", esc(.file), esc(.message))]
-    Invalid { file: String, message: String },
+    #[error("{}: {}", esc(.file), esc(&.problem.to_string()))]
+    Invalid {
+        file: String,
+        problem: Box<ResolveError>,
+    },
     /// A `.bpt` file was found but does not parse. Displays the `.bpt` file first: that is where to look.
     #[error(
-        "{}: {} (patches of object '{}' in {})",
+        "{}: {} (patches of object {} in {})",
         esc(.bpt),
         esc(&one_line(&.error.to_string())),
-        esc(.object),
+        esc(&input_file::quoted(.object)),
         esc(.file)
     )]
     Patches {
@@ -402,6 +408,23 @@ mod tests {
         );
         assert!(
             e.starts_with("s.toml: unknown key 'foo' in [camera] (line 1)"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn unknown_keys_are_found_from_the_schema() {
+        // In a nested table, and as a table of its own: the key list is the schema's.
+        let e = err("[camera]\nposition = [5, -5, 3]\n[camera.path]\nkeys = [[1, 2, 3]]\nspeed = 2\n[[object]]\npatches = 'builtin:teapot'\n");
+        assert!(
+            e.starts_with(
+                "s.toml: unknown key 'speed' in [camera.path] (line 5); expected one of keys, times"
+            ),
+            "{e}"
+        );
+        let e = err("[camera]\nposition = [5, -5, 3]\n[camera.lens]\nf = 1\n[[object]]\npatches = 'builtin:teapot'\n");
+        assert!(
+            e.starts_with("s.toml: unknown key 'lens' in [camera] (line 3)"),
             "{e}"
         );
     }

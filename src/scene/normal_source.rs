@@ -55,20 +55,59 @@ pub struct NormalMapSpec {
 impl NormalMapSpec {
     /// Level 0's width and height.
     pub fn size(&self) -> (u32, u32) {
-        let chain = match &self.source {
-            NormalSource::Chain(chain) | NormalSource::Ktx2 { chain, .. } => chain,
-        };
+        let chain = self.chain();
         (chain.levels[0].width, chain.levels[0].height)
+    }
+
+    /// The decoded chain, shared by every spec that names the same map.
+    pub fn chain(&self) -> &Arc<MipChain> {
+        match &self.source {
+            NormalSource::Chain(chain) | NormalSource::Ktx2 { chain, .. } => chain,
+        }
     }
 }
 
+/// Why a normal map could not be loaded: each names the map (the scene's `normal_map` value).
+#[derive(Debug, thiserror::Error)]
+pub enum NormalMapError {
+    /// Its decoded texels would not fit in the memory budget (the line names the map).
+    #[error(transparent)]
+    OverBudget(#[from] budget::Refused),
+    #[error("normal map '{spec}' {problem} (looked for '{looked}')")]
+    Unreadable {
+        spec: String,
+        problem: input_file::InputError,
+        looked: String,
+    },
+    #[error("normal map '{spec}' {error}")]
+    Image {
+        spec: String,
+        error: input_file::ImageError,
+    },
+    #[error(
+        "normal map '{spec}': flip_green applies when converting an image; a .ktx2 is already converted"
+    )]
+    FlipGreenOnKtx2 { spec: String },
+    #[error("normal map '{spec}': {error}")]
+    Ktx2 {
+        spec: String,
+        error: texture::Ktx2Error,
+    },
+    /// A built-in name that does not exist, or texels the decoder refuses.
+    #[error("normal map '{spec}': {error}")]
+    Texels {
+        spec: String,
+        error: texture::TextureError,
+    },
+}
+
 /// Loads `spec` (`builtin:NAME`, a `.ktx2`, or any image `image` reads) relative to
-/// `base_dir`. The error is a sentence naming the file; the caller prefixes the scene file.
+/// `base_dir`. The error names the file; the caller prefixes the scene file.
 ///
 /// Each distinct map (built-in name, or file by its canonical path, with `flip_green`) is
 /// decoded once per process and shared; its decoded texels and chain are drawn from the memory
 /// budget before they are allocated.
-pub fn load(spec: &str, flip_green: bool, base_dir: &Path) -> Result<NormalSource, String> {
+pub fn load(spec: &str, flip_green: bool, base_dir: &Path) -> Result<NormalSource, NormalMapError> {
     let key = match spec.strip_prefix("builtin:") {
         Some(_) => (PathBuf::from(spec), flip_green),
         // Unresolvable paths are not cached: loading them reports why.
@@ -109,7 +148,7 @@ pub(crate) fn reserve_decode(
     spec: &str,
     (width, height): (u32, u32),
     working: u64,
-) -> Result<budget::Reservation, String> {
+) -> Result<budget::Reservation, budget::Refused> {
     let texels = u64::from(width) * u64::from(height);
     let chain = chain_bytes(texels);
     let map = texels.saturating_mul(std::mem::size_of::<glam::Vec3>() as u64);
@@ -129,52 +168,62 @@ pub(crate) fn reserve_decode(
     budget::process().reserve_for(map.saturating_add(working), &what, "decoded texels", hint)
 }
 
-fn load_uncached(spec: &str, flip_green: bool, base_dir: &Path) -> Result<NormalSource, String> {
+fn load_uncached(
+    spec: &str,
+    flip_green: bool,
+    base_dir: &Path,
+) -> Result<NormalSource, NormalMapError> {
+    let texels = |error| NormalMapError::Texels {
+        spec: spec.to_string(),
+        error,
+    };
+    let image = |error| NormalMapError::Image {
+        spec: spec.to_string(),
+        error,
+    };
     if let Some(name) = spec.strip_prefix("builtin:") {
         let _working = reserve_decode(spec, (BUILTIN_SIZE, BUILTIN_SIZE), 0)?;
-        let map = texture::builtin(name, BUILTIN_SIZE)
-            .map_err(|e| format!("normal map '{spec}': {e}"))?;
+        let map = texture::builtin(name, BUILTIN_SIZE).map_err(texels)?;
         let map = if flip_green { flip(map) } else { map };
         return Ok(NormalSource::Chain(Arc::new(MipChain::build(&map))));
     }
     let path = base_dir.join(spec);
-    let bytes = input_file::read(&path).map_err(|problem| {
-        format!(
-            "normal map '{spec}' {problem} (looked for '{}')",
-            input_file::display_path(&path)
-        )
+    let bytes = input_file::read(&path).map_err(|problem| NormalMapError::Unreadable {
+        spec: spec.to_string(),
+        problem,
+        looked: input_file::display_path(&path),
     })?;
     let is_ktx2 = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("ktx2"));
     if is_ktx2 {
         if flip_green {
-            return Err(format!(
-                "normal map '{spec}': flip_green applies when converting an image; a .ktx2 is already converted"
-            ));
+            return Err(NormalMapError::FlipGreenOnKtx2 {
+                spec: spec.to_string(),
+            });
         }
-        let texture =
-            texture::ktx2_read::read(&bytes).map_err(|e| format!("normal map '{spec}': {e}"))?;
+        let texture = texture::ktx2_read::read(&bytes).map_err(|error| NormalMapError::Ktx2 {
+            spec: spec.to_string(),
+            error,
+        })?;
         // The decoded xy pairs of level 0 (8 bytes a texel) are the working copy.
         let xy_bytes = u64::from(texture.width) * u64::from(texture.height) * 8;
         let _working = reserve_decode(spec, (texture.width, texture.height), xy_bytes)?;
-        let chain = chain_of_level0(&texture).map_err(|e| format!("normal map '{spec}': {e}"))?;
+        let chain = chain_of_level0(&texture).map_err(texels)?;
         return Ok(NormalSource::Ktx2 {
             texture: Arc::new(texture),
             chain: Arc::new(chain),
         });
     }
-    let (size, decoded_bytes) =
-        input_file::image_size(&bytes).map_err(|e| format!("normal map '{spec}' {e}"))?;
+    let (size, decoded_bytes) = input_file::image_size(&bytes).map_err(image)?;
     let _working = reserve_decode(spec, size, decoded_bytes)?;
-    let image = input_file::decode_image(&bytes).map_err(|e| format!("normal map '{spec}' {e}"))?;
+    let decoded = input_file::decode_image(&bytes).map_err(image)?;
     let options = DecodeOptions {
         flip_green,
         ..DecodeOptions::default()
     };
-    let map =
-        NormalMap::from_image(&image, options).map_err(|e| format!("normal map '{spec}': {e}"))?;
-    drop(image);
+    let map = NormalMap::from_image(&decoded, options).map_err(texels)?;
+    drop(decoded);
     Ok(NormalSource::Chain(Arc::new(MipChain::build(&map))))
 }
 
@@ -206,7 +255,7 @@ pub fn encode(
     spec: &NormalMapSpec,
     bc5_supported: bool,
     max_anisotropy: f32,
-) -> Result<NormalMapDesc, String> {
+) -> Result<NormalMapDesc, texture::TextureError> {
     let mut format = spec.format;
     if format == StorageFormat::Bc5 && !bc5_supported {
         log::warn!(
@@ -232,14 +281,10 @@ pub fn encode(
             texture.levels.clone()
         }
         (_, StorageFormat::Rg8) => {
-            NormalTexture::from_mips(chain, NormalFormat::Rg8, Bc5Quality::Fast)
-                .map_err(|e| e.to_string())?
-                .levels
+            NormalTexture::from_mips(chain, NormalFormat::Rg8, Bc5Quality::Fast)?.levels
         }
         (_, StorageFormat::Bc5) => {
-            NormalTexture::from_mips(chain, NormalFormat::Bc5, Bc5Quality::Fast)
-                .map_err(|e| e.to_string())?
-                .levels
+            NormalTexture::from_mips(chain, NormalFormat::Bc5, Bc5Quality::Fast)?.levels
         }
         (_, StorageFormat::Rgba8) => chain
             .levels
@@ -346,7 +391,7 @@ pub fn encode_variants(
     spec: &NormalMapSpec,
     bc5_supported: bool,
     max_anisotropy: f32,
-) -> Result<Vec<NormalMapDesc>, String> {
+) -> Result<Vec<NormalMapDesc>, texture::TextureError> {
     let mut formats = vec![StorageFormat::Rg8, StorageFormat::Rgba8];
     if bc5_supported {
         formats.push(StorageFormat::Bc5);

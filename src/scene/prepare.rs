@@ -2,6 +2,8 @@
 //! the GPU's tessellation stages (per its `evaluate` key), and every normal map encoded into the
 //! GPU format the device can sample. The one place where the scene model meets the device.
 
+use super::cost;
+use super::input_file::quoted;
 use super::normal_source;
 use super::{Evaluate, GltfObject, Object, Scene};
 use crate::geometry::tessellate;
@@ -32,6 +34,21 @@ pub struct DeviceSupport {
     /// A CPU implementation: its "device" memory is the process's own, so what is uploaded
     /// counts against the memory budget again, and GPU tessellation runs at CPU speed.
     pub cpu_device: bool,
+    /// Bytes of the largest device-local heap ([`cost::device_heap`]): the scene's uploads
+    /// and the render target must fit in it together. `u64::MAX` where unknown.
+    pub device_heap: u64,
+    /// The render target drawn into, once [`DeviceSupport::with_target`] has named it: its
+    /// bytes come off the heap first, and its samples enter the frame-time estimate.
+    pub target: Option<TargetCost>,
+    /// The longest a frame may be estimated to take, seconds ([`cost::frame_seconds_limit`]).
+    pub frame_seconds: f64,
+}
+
+/// What a render target costs: bytes on the device and samples shaded a frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TargetCost {
+    pub bytes: u64,
+    pub samples: u64,
 }
 
 /// Normal maps are seen at grazing angles on curved patches, where trilinear filtering alone
@@ -48,7 +65,44 @@ impl DeviceSupport {
                 && can_sample_linear(device, ash::vk::Format::BC5_UNORM_BLOCK),
             max_anisotropy: if cpu_device { 1.0 } else { GPU_MAX_ANISOTROPY },
             cpu_device,
+            device_heap: cost::device_heap(device.device_local_heap_bytes()),
+            target: None,
+            frame_seconds: cost::frame_seconds_limit(),
         }
+    }
+
+    /// A device with no limits stated: for code that prepares a scene without drawing it.
+    pub fn unlimited(cpu_device: bool) -> Self {
+        Self {
+            tessellation_shaders: false,
+            prefer_gpu_patches: false,
+            bc5: false,
+            max_anisotropy: 1.0,
+            cpu_device,
+            device_heap: u64::MAX,
+            target: None,
+            frame_seconds: f64::INFINITY,
+        }
+    }
+
+    /// The same device drawing into a `width × height` target at `samples` per pixel: refused
+    /// here if the target alone does not fit in the device's heap.
+    pub fn with_target(
+        self,
+        (width, height): (u32, u32),
+        samples: u32,
+    ) -> Result<Self, cost::OverDeviceHeap> {
+        let bytes = cost::render_target_bytes(width, height, samples);
+        cost::DeviceMemory::new(self.device_heap).add(bytes, || {
+            format!("the {width}x{height} render target at {samples}x MSAA")
+        })?;
+        Ok(Self {
+            target: Some(TargetCost {
+                bytes,
+                samples: u64::from(width) * u64::from(height) * u64::from(samples.max(1)),
+            }),
+            ..self
+        })
     }
 }
 
@@ -66,23 +120,18 @@ pub fn prepare_for_viewer(scene: &Scene, support: DeviceSupport) -> anyhow::Resu
 }
 
 /// The main map and, with `variants`, the same map in the other formats: from `cache` when an
-/// object before this one had the same map, else encoded here, its cost drawn from the memory
-/// budget first (once per distinct encoding: the copies share their bytes).
+/// object before this one had the same map, else encoded here. The main encoding's memory was
+/// reserved by [`plan`]; the variants' is drawn from the budget here (once per distinct
+/// encoding: the copies share their bytes).
 fn encode_map(
     spec: &normal_source::NormalMapSpec,
     support: DeviceSupport,
     variants: bool,
     cache: &mut normal_source::EncodeCache,
-) -> Result<normal_source::Encoded, String> {
+) -> anyhow::Result<normal_source::Encoded> {
     if let Some(done) = cache.get(spec, variants) {
         return Ok(done);
     }
-    let format = match spec.format {
-        // `encode` falls back to RG8 where BC5 cannot be sampled.
-        normal_source::StorageFormat::Bc5 if !support.bc5 => normal_source::StorageFormat::Rg8,
-        format => format,
-    };
-    super::cost::reserve_encoded_map(spec.size(), format, support.cpu_device)?;
     let main = normal_source::encode(spec, support.bc5, support.max_anisotropy)?;
     let others = if variants {
         normal_source::encode_variants(spec, support.bc5, support.max_anisotropy)?
@@ -91,11 +140,195 @@ fn encode_map(
     };
     for other in &others {
         let format = normal_source::StorageFormat::of(other.format);
-        super::cost::reserve_encoded_map((other.width, other.height), format, support.cpu_device)?;
+        cost::reserve_encoded_map((other.width, other.height), format, support.cpu_device)?;
     }
     let encoded = (main, others);
     cache.insert(spec, variants, &encoded);
     Ok(encoded)
+}
+
+/// Where an object's patches are turned into triangles.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Placement {
+    /// The tessellation stages, at the object's fixed or adaptive levels.
+    Gpu,
+    /// `geometry::tessellate`, uploaded as a mesh.
+    Cpu,
+}
+
+/// The format a map is encoded in on this device: `encode` falls back to RG8 where BC5
+/// cannot be sampled.
+fn effective_format(
+    spec: &normal_source::NormalMapSpec,
+    support: DeviceSupport,
+) -> normal_source::StorageFormat {
+    match spec.format {
+        normal_source::StorageFormat::Bc5 if !support.bc5 => normal_source::StorageFormat::Rg8,
+        format => format,
+    }
+}
+
+/// Everything the scene will cost, counted before any object is built: each CPU mesh,
+/// glTF mesh copy and distinct encoded map reserved from the memory budget (kept for the run),
+/// the triangles GPU tessellation generates a frame, every upload (and the render target)
+/// against the device's heap, and the mesh triangles and target samples against the frame
+/// time. A scene over a limit is refused at the first object that takes it over, having built
+/// nothing — where tessellating the objects before it could take many seconds.
+fn plan(scene: &Scene, support: DeviceSupport) -> anyhow::Result<Vec<Option<Placement>>> {
+    let mut device = cost::DeviceMemory::new(support.device_heap);
+    device.needed = support.target.map_or(0, |target| target.bytes);
+    let mut frame = cost::FrameWork::new(
+        support.target.map_or(0, |target| target.samples),
+        support.cpu_device,
+        support.frame_seconds,
+    );
+    let mut gpu_triangles = 0u64;
+    let mut maps = MapsCounted::default();
+    let mut placements = Vec::with_capacity(scene.objects.len());
+    for object in &scene.objects {
+        let name = quoted(&object.name);
+        if let Some(gltf) = &object.gltf {
+            plan_gltf(object, gltf, support, &mut device, &mut frame, &mut maps)?;
+            placements.push(None);
+            continue;
+        }
+        let placement = placement_of(object, support);
+        plan_patches(
+            object,
+            placement,
+            support,
+            (&mut device, &mut frame, &mut gpu_triangles),
+        )
+        .map_err(|e| anyhow::anyhow!("object {name}: {e}"))?;
+        if let Some(spec) = &object.normal_map {
+            maps.count(spec, support, &mut device).map_err(|e| {
+                anyhow::anyhow!("object {name}: normal map {}: {e}", quoted(&spec.label))
+            })?;
+        }
+        placements.push(Some(placement));
+    }
+    Ok(placements)
+}
+
+/// The normal maps counted so far: each distinct encoding once, in CPU memory and on the device
+/// (the objects' descs share its bytes, and the renderer uploads each distinct level set once).
+#[derive(Default)]
+struct MapsCounted {
+    encodings: Vec<(
+        *const crate::texture::MipChain,
+        normal_source::StorageFormat,
+    )>,
+}
+
+impl MapsCounted {
+    fn count(
+        &mut self,
+        spec: &normal_source::NormalMapSpec,
+        support: DeviceSupport,
+        device: &mut cost::DeviceMemory,
+    ) -> Result<(), cost::CostError> {
+        let format = effective_format(spec, support);
+        let (width, height) = spec.size();
+        let key = (std::sync::Arc::as_ptr(spec.chain()), format);
+        if self.encodings.contains(&key) {
+            return Ok(());
+        }
+        cost::reserve_encoded_map((width, height), format, support.cpu_device)?;
+        device.add(cost::encoded_map_bytes(width, height, format), || {
+            format!("its {width}x{height} {format:?} encoding")
+        })?;
+        self.encodings.push(key);
+        Ok(())
+    }
+}
+
+/// A patch object's share of the limits (see [`plan`]).
+fn plan_patches(
+    object: &Object,
+    placement: Placement,
+    support: DeviceSupport,
+    (device, frame, gpu_triangles): (&mut cost::DeviceMemory, &mut cost::FrameWork, &mut u64),
+) -> Result<(), cost::CostError> {
+    let patches = object.patches.len();
+    let what = || format!("tessellation {} of {patches} patches", object.tessellation);
+    match placement {
+        Placement::Gpu => {
+            cost::check_gpu_patches(object, support.cpu_device, gpu_triangles)?;
+            device.add(cost::gpu_patch_bytes(patches as u64), || {
+                format!("{patches} patches")
+            })?;
+        }
+        Placement::Cpu => {
+            cost::reserve_cpu_mesh(object, support.cpu_device)?.keep();
+            device.add(cost::cpu_mesh_bytes(object), what)?;
+            let hint = if GpuPatches::supports(&object.patches) {
+                "lower `tessellation` or use `evaluate = \"gpu\"`"
+            } else {
+                "lower `tessellation`"
+            };
+            frame.add(cost::cpu_mesh_triangles(object), what, hint)?;
+        }
+    }
+    Ok(())
+}
+
+/// A glTF object's share of the limits (see [`plan`]): each primitive's mesh as `prepare`
+/// copies it for drawing, its triangles, and each distinct texture's levels on the device.
+fn plan_gltf(
+    object: &Object,
+    gltf: &GltfObject,
+    support: DeviceSupport,
+    device: &mut cost::DeviceMemory,
+    frame: &mut cost::FrameWork,
+    maps: &mut MapsCounted,
+) -> anyhow::Result<()> {
+    let mut textures: Vec<*const Vec<Vec<u8>>> = Vec::new();
+    for primitive in &gltf.model.primitives {
+        let name = format!("{} ({})", object.name, primitive.label);
+        let refused = |e: cost::CostError| {
+            anyhow::anyhow!("object {}: gltf '{}': {e}", quoted(&name), gltf.label)
+        };
+        let mesh = &primitive.mesh;
+        cost::reserve_drawn_mesh(&name, mesh, support.cpu_device).map_err(|e| refused(e.into()))?;
+        let what = || format!("{name} ({} vertices)", mesh.vertices.len());
+        let bytes = cost::mesh_bytes(mesh.vertices.len() as u64, mesh.indices.len() as u64);
+        device.add(bytes, what).map_err(|e| refused(e.into()))?;
+        frame
+            .add(
+                mesh.indices.len() as u64 / 3,
+                what,
+                "simplify the model, or draw fewer instances of it",
+            )
+            .map_err(|e| refused(e.into()))?;
+        let images = [
+            &primitive.base_color,
+            &primitive.emissive,
+            &primitive.occlusion,
+        ];
+        for texture in images.into_iter().flatten() {
+            let levels = std::sync::Arc::as_ptr(&texture.levels);
+            if textures.contains(&levels) {
+                continue;
+            }
+            textures.push(levels);
+            let bytes = texture.levels.iter().map(|l| l.len() as u64).sum();
+            let (width, height) = (texture.width, texture.height);
+            device
+                .add(bytes, || format!("a {width}x{height} texture"))
+                .map_err(|e| refused(e.into()))?;
+        }
+        if let Some(spec) = &primitive.normal_map {
+            maps.count(spec, support, device).map_err(|e| {
+                anyhow::anyhow!(
+                    "object {}: gltf '{}': normal {}: {e}",
+                    quoted(&name),
+                    gltf.label,
+                    spec.label
+                )
+            })?;
+        }
+    }
+    Ok(())
 }
 
 fn prepare_with(
@@ -103,23 +336,24 @@ fn prepare_with(
     support: DeviceSupport,
     variants: bool,
 ) -> anyhow::Result<SceneDesc> {
+    let placements = plan(scene, support)?;
     let mut objects = Vec::with_capacity(scene.objects.len());
-    // Triangles the tessellation stages will generate each frame, over all objects so far.
-    let mut gpu_triangles = 0u64;
     let mut encoded = normal_source::EncodeCache::default();
-    for object in &scene.objects {
-        if let Some(gltf) = &object.gltf {
-            objects.extend(gltf_objects(object, gltf, support, variants, &mut encoded)?);
+    for (object, placement) in scene.objects.iter().zip(placements) {
+        let Some(placement) = placement else {
+            if let Some(gltf) = &object.gltf {
+                objects.extend(gltf_objects(object, gltf, support, variants, &mut encoded)?);
+            }
             continue;
-        }
+        };
         let (normal_map, normal_map_variants) = match &object.normal_map {
             Some(spec) => {
                 let (main, others) =
                     encode_map(spec, support, variants, &mut encoded).map_err(|message| {
                         anyhow::anyhow!(
-                            "object '{}': normal map '{}': {message}",
-                            object.name,
-                            spec.label
+                            "object {}: normal map {}: {message}",
+                            quoted(&object.name),
+                            quoted(&spec.label)
                         )
                     })?;
                 (Some(main), others)
@@ -128,8 +362,7 @@ fn prepare_with(
         };
         objects.push(ObjectDesc {
             name: object.name.clone(),
-            geometry: geometry_of(object, support, &mut gpu_triangles)
-                .map_err(|message| anyhow::anyhow!("object '{}': {message}", object.name))?,
+            geometry: geometry_of(object, placement),
             material: render::Material {
                 color: object.color,
                 specular: object.specular,
@@ -176,7 +409,8 @@ fn gltf_objects(
                     let (main, others) =
                         encode_map(spec, support, variants, cache).map_err(|message| {
                             anyhow::anyhow!(
-                                "object '{name}': gltf '{}': normal {}: {message}",
+                                "object {}: gltf '{}': normal {}: {message}",
+                                quoted(&name),
                                 gltf.label,
                                 spec.label
                             )
@@ -197,9 +431,6 @@ fn gltf_objects(
                 }
                 None => (None, Vec::new()),
             };
-            super::cost::reserve_drawn_mesh(&name, &primitive.mesh, support.cpu_device).map_err(
-                |message| anyhow::anyhow!("object '{name}': gltf '{}': {message}", gltf.label),
-            )?;
             Ok(ObjectDesc {
                 geometry: Geometry::Mesh(primitive.mesh.clone()),
                 // The material's metallic-roughness terms, unless the scene writes `specular` or
@@ -237,16 +468,11 @@ fn gltf_objects(
 }
 
 /// Decides where an object's patches are evaluated. `evaluate = "gpu"` on a device or patch
-/// set the GPU path cannot take falls back to the CPU, with one log line saying so. Either path
-/// is first checked against the budgets (`scene::budget` for the CPU mesh, `scene::cost` for the
-/// triangles the GPU would generate each frame); the error is one line without the object.
-fn geometry_of(
-    object: &Object,
-    support: DeviceSupport,
-    gpu_triangles: &mut u64,
-) -> Result<Geometry, String> {
+/// set the GPU path cannot take falls back to the CPU, with one log line saying so.
+fn placement_of(object: &Object, support: DeviceSupport) -> Placement {
     let gpu_patches = support.tessellation_shaders;
     let bicubic = GpuPatches::supports(&object.patches);
+    let name = quoted(&object.name);
     let use_gpu = match object.evaluate {
         Evaluate::Cpu => false,
         // Adaptive levels exist only on the GPU path: asking for them is asking for it.
@@ -258,41 +484,38 @@ fn geometry_of(
         Evaluate::Gpu => {
             if !gpu_patches {
                 log::warn!(
-                    "object '{}': the device has no tessellation shaders; tessellating on the CPU",
-                    object.name
+                    "object {name}: the device has no tessellation shaders; tessellating on the CPU"
                 );
             } else if !bicubic {
                 log::warn!(
-                    "object '{}': only bicubic patches run on the GPU; tessellating on the CPU",
-                    object.name
+                    "object {name}: only bicubic patches run on the GPU; tessellating on the CPU"
                 );
             }
             gpu_patches && bicubic
         }
     };
     if use_gpu {
-        let levels = match object.adaptive_edge_px {
-            Some(target_edge_px) => Levels::Adaptive { target_edge_px },
-            None => Levels::Fixed(object.tessellation),
-        };
-        super::cost::check_gpu_patches(object, support.cpu_device, gpu_triangles)?;
-        Ok(Geometry::Patches {
+        return Placement::Gpu;
+    }
+    if object.adaptive_edge_px.is_some() {
+        log::warn!(
+            "object {name}: adaptive tessellation needs the GPU path; using {} segments on the CPU",
+            object.tessellation
+        );
+    }
+    Placement::Cpu
+}
+
+/// The object's geometry where [`plan`] placed it (and counted its cost).
+fn geometry_of(object: &Object, placement: Placement) -> Geometry {
+    match placement {
+        Placement::Gpu => Geometry::Patches {
             patches: object.patches.clone(),
-            levels,
-        })
-    } else {
-        if object.adaptive_edge_px.is_some() {
-            log::warn!(
-                "object '{}': adaptive tessellation needs the GPU path; using {} segments on the CPU",
-                object.name,
-                object.tessellation
-            );
-        }
-        let reservation = super::cost::reserve_cpu_mesh(object, support.cpu_device)?;
-        reservation.keep();
-        Ok(Geometry::Mesh(tessellate(
-            &object.patches,
-            object.tessellation,
-        )))
+            levels: match object.adaptive_edge_px {
+                Some(target_edge_px) => Levels::Adaptive { target_edge_px },
+                None => Levels::Fixed(object.tessellation),
+            },
+        },
+        Placement::Cpu => Geometry::Mesh(tessellate(&object.patches, object.tessellation)),
     }
 }

@@ -7,18 +7,112 @@ use std::path::Path;
 
 use super::gltf_load::{self, GltfOptions};
 use super::input_file;
+use super::input_file::quoted;
 use super::normal_source::{self, NormalMapSpec, StorageFormat};
 use super::schema::*;
-use super::validate::{tessellation_message, validate};
+use super::validate::{object_key, tessellation_error, validate, ValueError};
 use super::*;
 use crate::geometry::tangents::TangentMethod;
 use crate::geometry::{parse_bpt, teapot, BezierPatch};
 
+/// Why a well-formed scene is not valid: a value out of range, a key without effect, a file it
+/// names that is missing or empty. Displays as the end of the scene file's line.
+#[derive(Debug, thiserror::Error)]
+pub enum ResolveError {
+    #[error(transparent)]
+    Value(#[from] ValueError),
+    /// A choice among names: `camera.projection`, `evaluate`, `tangents`, `normal_format`, ...
+    #[error("{key} must be {expected} (got \"{got}\")")]
+    NotOneOf {
+        key: String,
+        expected: &'static str,
+        got: String,
+    },
+    #[error(
+        "camera.{key} = {value} has no effect on a {projection} camera \
+         (remove it, or set projection = \"{other}\")"
+    )]
+    CameraKeyWithoutEffect {
+        key: &'static str,
+        value: f32,
+        projection: &'static str,
+        other: &'static str,
+    },
+    #[error("camera.height is required when projection = \"orthographic\"")]
+    OrthographicWithoutHeight,
+    /// A key that would silently do nothing (`why` says on what).
+    #[error("object {}: {key} has no effect {why}", quoted(.object))]
+    KeyWithoutEffect {
+        object: String,
+        key: &'static str,
+        why: &'static str,
+    },
+    #[error(
+        "object {}: tessellation = \"adaptive\" needs the GPU (evaluate = \"gpu\" or \"auto\")",
+        quoted(.0)
+    )]
+    AdaptiveOnCpu(String),
+    #[error(
+        "object {}: patches and gltf are exclusive (an object is one or the other)",
+        quoted(.0)
+    )]
+    PatchesAndGltf(String),
+    #[error(
+        "missing key 'patches' (or 'gltf' for a glTF model) in object[{index}] ({})",
+        quoted(.object)
+    )]
+    NoSource { index: usize, object: String },
+    #[error("object {}: uv_scale must be two numbers > 0 (got {value})", quoted(.object))]
+    UvScale { object: String, value: Vec2 },
+    #[error("object {}: gltf '{spec}' not found (looked for '{looked}')", quoted(.object))]
+    GltfNotFound {
+        object: String,
+        spec: String,
+        looked: String,
+    },
+    /// The glTF loader's own one-line reason.
+    #[error("object {}: gltf '{path}': {problem}", quoted(.object))]
+    Gltf {
+        object: String,
+        path: String,
+        problem: String,
+    },
+    /// The normal-map loader's own reason, which names the map.
+    #[error("object {}: {problem}", quoted(.object))]
+    NormalMap {
+        object: String,
+        problem: normal_source::NormalMapError,
+    },
+    #[error(
+        "object {}: unknown built-in patches '{spec}' (available: {BUILTIN_TEAPOT})",
+        quoted(.object)
+    )]
+    UnknownBuiltin { object: String, spec: String },
+    #[error(
+        "object {}: patches file '{spec}' {problem} (looked for '{looked}')",
+        quoted(.object)
+    )]
+    PatchesUnreadable {
+        object: String,
+        spec: String,
+        problem: input_file::InputError,
+        looked: String,
+    },
+    #[error("object {}: patches file '{spec}' contains no patches", quoted(.object))]
+    NoPatches { object: String, spec: String },
+    #[error("nothing to draw: every glTF primitive was skipped (the warnings above say why)")]
+    NothingToDraw,
+    #[error("no [camera], and nothing with a finite position to frame")]
+    NothingToFrame,
+    #[error(transparent)]
+    Flight(#[from] super::camera_flight::FlightError),
+}
+
 /// Applies defaults, rejects keys without effect, validates, then loads the patches (the slow part, last).
 pub(super) fn build(raw: RawScene, base_dir: &Path, file: &str) -> Result<Scene, SceneError> {
-    let invalid = |message: String| SceneError::Invalid {
+    let invalid = |problem: ResolveError| SceneError::Invalid {
         file: file.to_string(),
-        message,
+        problem: Box::new(problem),
     };
     let camera = match &raw.camera {
         Some(c) => camera_of(c).map_err(invalid)?,
@@ -36,15 +130,8 @@ pub(super) fn build(raw: RawScene, base_dir: &Path, file: &str) -> Result<Scene,
         .collect();
     let mut objects = Vec::with_capacity(raw.object.len());
     for (i, o) in raw.object.iter().enumerate() {
+        // Any length: messages quote it cut (`input_file::quoted`).
         let name = o.name.clone().unwrap_or_else(|| format!("object{i}"));
-        // Every message about the object quotes its name: a 10,000-character one would drown them.
-        let chars = name.chars().count();
-        if chars > input_file::MAX_QUOTED_CHARS {
-            return Err(invalid(format!(
-                "object[{i}]: name is {chars} characters long; at most {} are allowed",
-                input_file::MAX_QUOTED_CHARS
-            )));
-        }
         check_source_keys(o, i, &name).map_err(invalid)?;
         let (tessellation, adaptive) = match &o.tessellation {
             None => (16, false),
@@ -52,23 +139,27 @@ pub(super) fn build(raw: RawScene, base_dir: &Path, file: &str) -> Result<Scene,
                 u32::try_from(*n)
                     .ok()
                     .filter(|t| TESSELLATION_RANGE.contains(t))
-                    .ok_or_else(|| invalid(tessellation_message(&name, *n)))?,
+                    .ok_or_else(|| invalid(tessellation_error(&name, *n).into()))?,
                 false,
             ),
             Some(RawTessellation::Mode(mode)) if mode == "adaptive" => (16, true),
             Some(RawTessellation::Mode(other)) => {
-                return Err(invalid(format!(
-                    "object '{name}': tessellation must be a number of segments or \"adaptive\" (got \"{other}\")"
-                )))
+                return Err(invalid(ResolveError::NotOneOf {
+                    key: object_key(&name, "tessellation"),
+                    expected: "a number of segments or \"adaptive\"",
+                    got: other.clone(),
+                }))
             }
         };
         let adaptive_edge_px = match (adaptive, o.target_edge_px) {
             (true, px) => Some(px.unwrap_or(DEFAULT_TARGET_EDGE_PX)),
             (false, None) => None,
             (false, Some(_)) => {
-                return Err(invalid(format!(
-                "object '{name}': target_edge_px has no effect without tessellation = \"adaptive\""
-            )))
+                return Err(invalid(ResolveError::KeyWithoutEffect {
+                    object: name,
+                    key: "target_edge_px",
+                    why: "without tessellation = \"adaptive\"",
+                }))
             }
         };
         let evaluate = match o.evaluate.as_deref().unwrap_or("auto") {
@@ -76,15 +167,15 @@ pub(super) fn build(raw: RawScene, base_dir: &Path, file: &str) -> Result<Scene,
             "cpu" => Evaluate::Cpu,
             "gpu" => Evaluate::Gpu,
             other => {
-                return Err(invalid(format!(
-                "object '{name}': evaluate must be \"auto\", \"cpu\" or \"gpu\" (got \"{other}\")"
-            )))
+                return Err(invalid(ResolveError::NotOneOf {
+                    key: object_key(&name, "evaluate"),
+                    expected: "\"auto\", \"cpu\" or \"gpu\"",
+                    got: other.to_string(),
+                }))
             }
         };
         if adaptive && evaluate == Evaluate::Cpu {
-            return Err(invalid(format!(
-                "object '{name}': tessellation = \"adaptive\" needs the GPU (evaluate = \"gpu\" or \"auto\")"
-            )));
+            return Err(invalid(ResolveError::AdaptiveOnCpu(name)));
         }
         objects.push(Object {
             name,
@@ -114,7 +205,7 @@ pub(super) fn build(raw: RawScene, base_dir: &Path, file: &str) -> Result<Scene,
         .and_then(|c| c.path.as_ref())
         .map(RawCameraPath::build)
         .transpose()
-        .map_err(invalid)?;
+        .map_err(|e| invalid(e.into()))?;
     let mut scene = Scene {
         camera,
         lights,
@@ -122,7 +213,7 @@ pub(super) fn build(raw: RawScene, base_dir: &Path, file: &str) -> Result<Scene,
         background: raw.background.map_or(DEFAULT_BACKGROUND, |v| v.0),
         camera_path,
     };
-    validate(&scene).map_err(invalid)?;
+    validate(&scene).map_err(|e| invalid(e.into()))?;
     for (object, raw_object) in scene.objects.iter_mut().zip(&raw.object) {
         if let Some(spec) = &raw_object.gltf {
             object.gltf = Some(load_gltf(raw_object, spec, &object.name, base_dir, file)?);
@@ -140,14 +231,11 @@ pub(super) fn build(raw: RawScene, base_dir: &Path, file: &str) -> Result<Scene,
             .is_none_or(|g| !g.model.primitives.is_empty())
     };
     if !scene.objects.iter().any(drawable) {
-        return Err(invalid(
-            "nothing to draw: every glTF primitive was skipped (the warnings above say why)".into(),
-        ));
+        return Err(invalid(ResolveError::NothingToDraw));
     }
     if raw.camera.is_none() {
-        let (lo, hi) = super::framing::bounds(&scene.objects).ok_or_else(|| {
-            invalid("no [camera], and nothing with a finite position to frame".into())
-        })?;
+        let (lo, hi) = super::framing::bounds(&scene.objects)
+            .ok_or_else(|| invalid(ResolveError::NothingToFrame))?;
         scene.camera = super::framing::camera_for(lo, hi);
         // Neither a camera nor lights: the built-in scene's lights, placed around the new camera.
         if scene.lights.is_empty() {
@@ -158,35 +246,39 @@ pub(super) fn build(raw: RawScene, base_dir: &Path, file: &str) -> Result<Scene,
 }
 
 /// `[camera]`: its projection checked (keys that would have no effect are errors).
-fn camera_of(c: &RawCamera) -> Result<Camera, String> {
+fn camera_of(c: &RawCamera) -> Result<Camera, ResolveError> {
     let projection = match c.projection.as_deref().unwrap_or("perspective") {
         "perspective" => {
-            if let Some(h) = c.height {
-                return Err(format!(
-                    "camera.height = {h} has no effect on a perspective camera \
-                     (remove it, or set projection = \"orthographic\")"
-                ));
+            if let Some(value) = c.height {
+                return Err(ResolveError::CameraKeyWithoutEffect {
+                    key: "height",
+                    value,
+                    projection: "perspective",
+                    other: "orthographic",
+                });
             }
             Projection::Perspective {
                 fov_y_deg: c.fov_y_deg.unwrap_or(45.0),
             }
         }
         "orthographic" => {
-            if let Some(fov) = c.fov_y_deg {
-                return Err(format!(
-                    "camera.fov_y_deg = {fov} has no effect on an orthographic camera \
-                     (remove it, or set projection = \"perspective\")"
-                ));
+            if let Some(value) = c.fov_y_deg {
+                return Err(ResolveError::CameraKeyWithoutEffect {
+                    key: "fov_y_deg",
+                    value,
+                    projection: "orthographic",
+                    other: "perspective",
+                });
             }
-            let height = c.height.ok_or_else(|| {
-                "camera.height is required when projection = \"orthographic\"".to_string()
-            })?;
+            let height = c.height.ok_or(ResolveError::OrthographicWithoutHeight)?;
             Projection::Orthographic { height }
         }
         other => {
-            return Err(format!(
-                "camera.projection must be \"perspective\" or \"orthographic\" (got \"{other}\")"
-            ))
+            return Err(ResolveError::NotOneOf {
+                key: "camera.projection".into(),
+                expected: "\"perspective\" or \"orthographic\"",
+                got: other.to_string(),
+            })
         }
     };
     Ok(Camera {
@@ -200,23 +292,26 @@ fn camera_of(c: &RawCamera) -> Result<Camera, String> {
 }
 
 /// Exactly one of `patches` and `gltf`, and no key that has no effect on the one chosen.
-pub(super) fn check_source_keys(o: &RawObject, index: usize, name: &str) -> Result<(), String> {
+pub(super) fn check_source_keys(
+    o: &RawObject,
+    index: usize,
+    name: &str,
+) -> Result<(), ResolveError> {
     match (&o.patches, &o.gltf) {
-        (Some(_), Some(_)) => {
-            return Err(format!(
-                "object '{name}': patches and gltf are exclusive (an object is one or the other)"
-            ))
-        }
+        (Some(_), Some(_)) => return Err(ResolveError::PatchesAndGltf(name.to_string())),
         (None, None) => {
-            return Err(format!(
-                "missing key 'patches' (or 'gltf' for a glTF model) in object[{index}] ('{name}')"
-            ))
+            return Err(ResolveError::NoSource {
+                index,
+                object: name.to_string(),
+            })
         }
         (Some(_), None) => {
             if o.tangents.is_some() {
-                return Err(format!(
-                    "object '{name}': tangents has no effect on patches (their frames are exact); it applies to gltf"
-                ));
+                return Err(ResolveError::KeyWithoutEffect {
+                    object: name.to_string(),
+                    key: "tangents",
+                    why: "on patches (their frames are exact); it applies to gltf",
+                });
             }
         }
         (None, Some(_)) => {
@@ -230,9 +325,11 @@ pub(super) fn check_source_keys(o: &RawObject, index: usize, name: &str) -> Resu
                 ("flip_green", o.flip_green.is_some()),
             ];
             if let Some((key, _)) = stray.iter().find(|(_, present)| *present) {
-                return Err(format!(
-                    "object '{name}': {key} has no effect on a gltf object (its meshes and materials come from the file)"
-                ));
+                return Err(ResolveError::KeyWithoutEffect {
+                    object: name.to_string(),
+                    key,
+                    why: "on a gltf object (its meshes and materials come from the file)",
+                });
             }
         }
     }
@@ -248,17 +345,19 @@ pub(super) fn load_gltf(
     base_dir: &Path,
     file: &str,
 ) -> Result<GltfObject, SceneError> {
-    let invalid = |message: String| SceneError::Invalid {
+    let invalid = |problem: ResolveError| SceneError::Invalid {
         file: file.to_string(),
-        message,
+        problem: Box::new(problem),
     };
     let tangents = match o.tangents.as_deref().unwrap_or("mikktspace") {
         "mikktspace" => TangentMethod::MikkTSpace,
         "lengyel" => TangentMethod::Lengyel,
         other => {
-            return Err(invalid(format!(
-            "object '{object}': tangents must be \"mikktspace\" or \"lengyel\" (got \"{other}\")"
-        )))
+            return Err(invalid(ResolveError::NotOneOf {
+                key: object_key(object, "tangents"),
+                expected: "\"mikktspace\" or \"lengyel\"",
+                got: other.to_string(),
+            }))
         }
     };
     let normal_format = parse_normal_format(o.normal_format.as_deref(), object).map_err(invalid)?;
@@ -270,26 +369,29 @@ pub(super) fn load_gltf(
     let path = base_dir.join(spec);
     let model = gltf_load::load(&path, &options).map_err(|problem| {
         invalid(if problem == gltf_load::NOT_FOUND {
-            format!(
-                "object '{object}': gltf '{spec}' not found (looked for '{}')",
-                input_file::display_path(&path)
-            )
+            ResolveError::GltfNotFound {
+                object: object.to_string(),
+                spec: spec.to_string(),
+                looked: input_file::display_path(&path),
+            }
         } else {
-            format!(
-                "object '{object}': gltf '{}': {problem}",
-                input_file::display_path(&path)
-            )
+            ResolveError::Gltf {
+                object: object.to_string(),
+                path: input_file::display_path(&path),
+                problem,
+            }
         })
     })?;
     // One line per kind of reason, with a count, however many primitives share it.
+    let shown = quoted(object);
     for group in gltf_load::grouped_skips(&model.skipped) {
-        log::warn!("{file}: object '{object}': gltf '{spec}': skipped {group}");
+        log::warn!("{file}: object {shown}: gltf '{spec}': skipped {group}");
     }
     for warning in &model.warnings {
-        log::warn!("{file}: object '{object}': gltf '{spec}': {warning}");
+        log::warn!("{file}: object {shown}: gltf '{spec}': {warning}");
     }
     if model.primitives.is_empty() {
-        log::warn!("{file}: object '{object}': gltf '{spec}' has nothing to draw");
+        log::warn!("{file}: object {shown}: gltf '{spec}' has nothing to draw");
     }
     Ok(GltfObject {
         label: spec.to_string(),
@@ -300,14 +402,16 @@ pub(super) fn load_gltf(
 pub(super) fn parse_normal_format(
     value: Option<&str>,
     object: &str,
-) -> Result<StorageFormat, String> {
+) -> Result<StorageFormat, ResolveError> {
     match value.unwrap_or("bc5") {
         "bc5" => Ok(StorageFormat::Bc5),
         "rg8" => Ok(StorageFormat::Rg8),
         "rgba8" => Ok(StorageFormat::Rgba8),
-        other => Err(format!(
-            "object '{object}': normal_format must be \"bc5\", \"rg8\" or \"rgba8\" (got \"{other}\")"
-        )),
+        other => Err(ResolveError::NotOneOf {
+            key: object_key(object, "normal_format"),
+            expected: "\"bc5\", \"rg8\" or \"rgba8\"",
+            got: other.to_string(),
+        }),
     }
 }
 
@@ -317,7 +421,7 @@ pub(super) fn normal_map_of(
     o: &RawObject,
     object: &str,
     base_dir: &Path,
-) -> Result<Option<NormalMapSpec>, String> {
+) -> Result<Option<NormalMapSpec>, ResolveError> {
     let Some(spec) = &o.normal_map else {
         let stray = [
             ("normal_format", o.normal_format.is_some()),
@@ -327,27 +431,38 @@ pub(super) fn normal_map_of(
             ("toksvig", o.toksvig.is_some()),
         ];
         return match stray.iter().find(|(_, present)| *present) {
-            Some((key, _)) => Err(format!(
-                "object '{object}': {key} has no effect without normal_map"
-            )),
+            Some((key, _)) => Err(ResolveError::KeyWithoutEffect {
+                object: object.to_string(),
+                key,
+                why: "without normal_map",
+            }),
             None => Ok(None),
         };
     };
     let format = parse_normal_format(o.normal_format.as_deref(), object)?;
     let strength = o.normal_strength.unwrap_or(1.0);
     if !(0.0..=10.0).contains(&strength) {
-        return Err(format!(
-            "object '{object}': normal_strength must be in 0..=10 (got {strength})"
-        ));
+        return Err(ValueError::OutOfRange {
+            key: object_key(object, "normal_strength"),
+            range: "0..=10".into(),
+            value: strength.to_string(),
+        }
+        .into());
     }
     let uv_scale = Vec2::from_array(o.uv_scale.unwrap_or([1.0, 1.0]));
     if !uv_scale.is_finite() || uv_scale.min_element() <= 0.0 {
-        return Err(format!(
-            "object '{object}': uv_scale must be two numbers > 0 (got {uv_scale})"
-        ));
+        return Err(ResolveError::UvScale {
+            object: object.to_string(),
+            value: uv_scale,
+        });
     }
-    let source = normal_source::load(spec, o.flip_green.unwrap_or(false), base_dir)
-        .map_err(|message| format!("object '{object}': {message}"))?;
+    let source =
+        normal_source::load(spec, o.flip_green.unwrap_or(false), base_dir).map_err(|problem| {
+            ResolveError::NormalMap {
+                object: object.to_string(),
+                problem,
+            }
+        })?;
     Ok(Some(NormalMapSpec {
         label: spec.clone(),
         source,
@@ -378,24 +493,27 @@ pub(super) fn load_patches(
     base_dir: &Path,
     file: &str,
 ) -> Result<Vec<BezierPatch>, SceneError> {
-    let invalid = |message: String| SceneError::Invalid {
+    let invalid = |problem: ResolveError| SceneError::Invalid {
         file: file.to_string(),
-        message,
+        problem: Box::new(problem),
     };
     if spec.starts_with("builtin:") {
         return match spec {
             BUILTIN_TEAPOT => Ok(teapot()),
-            _ => Err(invalid(format!(
-                "object '{object}': unknown built-in patches '{spec}' (available: {BUILTIN_TEAPOT})"
-            ))),
+            _ => Err(invalid(ResolveError::UnknownBuiltin {
+                object: object.to_string(),
+                spec: spec.to_string(),
+            })),
         };
     }
     let path = base_dir.join(spec);
     let text = input_file::read_text(&path).map_err(|problem| {
-        invalid(format!(
-            "object '{object}': patches file '{spec}' {problem} (looked for '{}')",
-            input_file::display_path(&path)
-        ))
+        invalid(ResolveError::PatchesUnreadable {
+            object: object.to_string(),
+            spec: spec.to_string(),
+            problem,
+            looked: input_file::display_path(&path),
+        })
     })?;
     let patches = parse_bpt(&text).map_err(|error| SceneError::Patches {
         file: file.to_string(),
@@ -404,9 +522,10 @@ pub(super) fn load_patches(
         error,
     })?;
     if patches.is_empty() {
-        return Err(invalid(format!(
-            "object '{object}': patches file '{spec}' contains no patches"
-        )));
+        return Err(invalid(ResolveError::NoPatches {
+            object: object.to_string(),
+            spec: spec.to_string(),
+        }));
     }
     Ok(patches)
 }

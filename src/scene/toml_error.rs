@@ -1,6 +1,8 @@
 //! toml's errors, rewritten for the scene file's author: one line, the key's path, the problem in
 //! the file's words (keys and tables, not serde's fields and maps) and the line number.
 
+use super::schema_keys::keys_of;
+
 /// Turns toml's multi-line error (source excerpt, carets) into one line: the key's path, the problem in
 /// the scene file's words (keys, not serde's "fields"), and the line number computed from the span.
 pub(super) fn describe_toml_error(text: &str, err: &toml::de::Error) -> String {
@@ -21,26 +23,23 @@ pub(super) fn describe_toml_error(text: &str, err: &toml::de::Error) -> String {
     // Up to the end of the error's line: a missing key's span starts at its table's header.
     let table = enclosing_table(&text[..line_end], prefix);
 
-    if let Some(rest) = message.strip_prefix("unknown field `") {
-        let (key, expected) = rest.split_once('`').unwrap_or((rest, ""));
-        let expected = expected.trim_start_matches(',').trim().replace('`', "");
-        let hint = if expected.is_empty() {
-            String::new()
-        } else {
-            format!("; {expected}")
-        };
-        // An unknown table's span is its own header: it is unknown in the table above it.
-        let table = match table_header(&text[line_start..line_end]) {
-            Some((name, _)) => match name.rsplit_once('.') {
-                Some((parent, _)) => Table::Named(parent.to_string()),
-                None => Table::Top,
-            },
-            None => table,
-        };
-        return format!(
-            "unknown key '{key}' {} (line {line_no}){hint}",
-            table.location()
-        );
+    // An unknown key: the key at the error's span is not one its table accepts (the schema's own
+    // list, `schema_keys`), whatever words serde or toml used for it.
+    if let Some((key, table)) = key_at_span(text, span.clone(), line_start, line_end, table.clone())
+    {
+        if let Some(keys) = keys_of(&table.schema_path()) {
+            if !keys.contains(&key.as_str()) {
+                let hint = match keys {
+                    [] => String::new(),
+                    [one] => format!("; expected {one}"),
+                    many => format!("; expected one of {}", many.join(", ")),
+                };
+                return format!(
+                    "unknown key '{key}' {} (line {line_no}){hint}",
+                    table.location()
+                );
+            }
+        }
     }
     if let Some(rest) = message.strip_prefix("missing field `") {
         let key = rest.trim_end_matches('`');
@@ -67,8 +66,43 @@ pub(super) fn describe_toml_error(text: &str, err: &toml::de::Error) -> String {
     }
 }
 
+/// The key an error's span covers, with the table it is in: a `key` followed by `=` (in a table
+/// or an inline table), or on a `[header]` line its table, whose last part is a key of the table
+/// above it. `None` where the span is a value.
+fn key_at_span(
+    text: &str,
+    span: std::ops::Range<usize>,
+    line_start: usize,
+    line_end: usize,
+    table: Table,
+) -> Option<(String, Table)> {
+    let start = span.start.min(text.len());
+    let end = span.end.clamp(start, text.len());
+    let raw = text.get(start..end)?.trim();
+    // A span over several lines is a whole table (a key missing from it), not a key.
+    if raw.contains('\n') {
+        return None;
+    }
+    let followed_by_equals = text[end..].trim_start().starts_with('=');
+    let header = table_header(&text[line_start..line_end]);
+    if let Some((name, _)) = header.filter(|_| !raw.contains('=') && !followed_by_equals) {
+        let (parent, key) = match name.rsplit_once('.') {
+            Some((parent, key)) => (Table::Named(parent.to_string()), key.to_string()),
+            None => (Table::Top, name),
+        };
+        return Some((key, parent));
+    }
+    let key = match raw.split_once('=') {
+        Some((key, _)) => key,
+        None if followed_by_equals => raw,
+        None => return None,
+    };
+    let key = key.trim().trim_matches(|c| c == '"' || c == '\'');
+    (!key.is_empty()).then(|| (key.to_string(), table))
+}
+
 /// Which table an error position is in, found from the last `[header]` above it (or an inline table).
-#[derive(Debug, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub(super) enum Table {
     Top,
     Named(String),
@@ -83,6 +117,14 @@ impl Table {
             Table::Top => "at the top level".to_string(),
             Table::Named(name) => format!("in [{name}]"),
             Table::ArrayElement(name, i) => format!("in {name}[{i}]"),
+        }
+    }
+
+    /// The table's name in the schema (`schema_keys::keys_of`): "", "camera", "object".
+    fn schema_path(&self) -> String {
+        match self {
+            Table::Top => String::new(),
+            Table::Named(name) | Table::ArrayElement(name, _) => name.clone(),
         }
     }
 

@@ -444,6 +444,25 @@ impl Device {
         let _ = unsafe { self.raw.device_wait_idle() };
     }
 
+    /// Bytes of the largest device-local memory heap: what a scene's uploads and render target
+    /// must fit into (a discrete GPU's VRAM; on lavapipe or an integrated GPU, a share of the
+    /// host's RAM, as the driver reports it).
+    pub fn device_local_heap_bytes(&self) -> u64 {
+        // SAFETY: `physical` belongs to the instance this device holds alive.
+        let properties = unsafe {
+            self.instance
+                .raw
+                .get_physical_device_memory_properties(self.physical)
+        };
+        properties
+            .memory_heaps_as_slice()
+            .iter()
+            .filter(|heap| heap.flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL))
+            .map(|heap| heap.size)
+            .max()
+            .unwrap_or(0)
+    }
+
     /// Format properties, for choosing formats (sRGB targets, depth, BC5) at run time.
     pub fn format_properties(&self, format: vk::Format) -> vk::FormatProperties {
         // SAFETY: `physical` belongs to the instance this device holds alive.

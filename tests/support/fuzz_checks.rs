@@ -249,7 +249,7 @@ fn check_texture(texture: &NormalTexture) {
 pub fn normal_map(data: &[u8]) {
     let image = match input_file::decode_image(data) {
         Ok(image) => image,
-        Err(message) => return assert_one_line("image error", &message),
+        Err(error) => return assert_one_line("image error", &error.to_string()),
     };
     let (w, h) = (image.width(), image.height());
     assert!(w > 0 && h > 0, "decoded a {w}x{h} image");
