@@ -10,6 +10,19 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
     let scene = load_scene(args.scene.as_deref())?;
     // Patches are tessellated at their `tessellation`; glTF objects export the meshes they loaded
     // (world space, so each primitive becomes one mesh under the usual Z-up-to-Y-up node).
+    // Every patch object's mesh is drawn from the memory budget before the first is
+    // tessellated, so a scene over the limit is refused without building any.
+    for object in scene.objects.iter().filter(|o| o.gltf.is_none()) {
+        tessera::scene::cost::reserve_cpu_mesh(object, false)
+            .map_err(|message| {
+                anyhow::anyhow!(
+                    "{}: object {}: {message}",
+                    super::render::scene_label(args.scene.as_deref()),
+                    tessera::scene::input_file::quoted(&object.name)
+                )
+            })?
+            .keep();
+    }
     let mut meshes = Vec::new();
     for object in &scene.objects {
         match &object.gltf {
@@ -19,22 +32,10 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
                     .iter()
                     .map(|p| (format!("{} ({})", object.name, p.label), p.mesh.clone())),
             ),
-            None => {
-                // Drawn from the memory budget before the tessellator allocates.
-                tessera::scene::cost::reserve_cpu_mesh(object, false)
-                    .map_err(|message| {
-                        anyhow::anyhow!(
-                            "{}: object {}: {message}",
-                            super::render::scene_label(args.scene.as_deref()),
-                            tessera::scene::input_file::quoted(&object.name)
-                        )
-                    })?
-                    .keep();
-                meshes.push((
-                    object.name.clone(),
-                    tessellate(&object.patches, object.tessellation),
-                ));
-            }
+            None => meshes.push((
+                object.name.clone(),
+                tessellate(&object.patches, object.tessellation),
+            )),
         }
     }
     write_glb(&meshes, &args.output)?;

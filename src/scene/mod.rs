@@ -430,6 +430,17 @@ mod tests {
     }
 
     #[test]
+    fn missing_keys_are_found_from_the_schema() {
+        // Under a header and in an inline table, the required key is the schema's.
+        let e = err("[camera]\nnear = 0.5\n[[object]]\npatches = 'builtin:teapot'\n");
+        assert_eq!(e, "s.toml: missing key 'position' in [camera] (line 1)");
+        let e = err("camera = { target = [0, 0, 0] }\n[[object]]\npatches = 'builtin:teapot'\n");
+        assert_eq!(e, "s.toml: missing key 'position' in [camera] (line 1)");
+        let e = err("[[light]]\ncolor = [1, 1, 1]\n[[object]]\npatches = 'builtin:teapot'\n");
+        assert_eq!(e, "s.toml: missing key 'position' in light[0] (line 1)");
+    }
+
+    #[test]
     fn syntax_error_is_one_line() {
         let e = err("[camera\nposition = [1, 2, 3]\n");
         assert!(

@@ -2,7 +2,8 @@
 //! derive hands a struct's field names to `Deserializer::deserialize_struct`, so a deserializer
 //! that only records them gives the list without a copy that could drift from the schema.
 //! `toml_error` uses it to tell an unknown key from any other error without reading serde's or
-//! toml's wording.
+//! toml's wording. The same trick with an empty table finds the key a table cannot do without:
+//! serde's derive asks the error type for `missing_field(name)`, which records the name.
 
 use serde::de::{self, Deserialize, Visitor};
 use std::fmt;
@@ -20,6 +21,80 @@ pub(super) fn keys_of(path: &str) -> Option<&'static [&'static str]> {
         "light" => Some(fields::<RawLight>()),
         "object" => Some(fields::<RawObject>()),
         _ => None,
+    }
+}
+
+/// The first key a table named `path` (as in [`keys_of`]) requires, if any.
+pub(super) fn required_of(path: &str) -> Option<&'static str> {
+    match path {
+        "" => required::<RawScene>(),
+        "camera" => required::<RawCamera>(),
+        "camera.path" => required::<RawCameraPath>(),
+        "light" => required::<RawLight>(),
+        "object" => required::<RawObject>(),
+        _ => None,
+    }
+}
+
+/// The first field `T` cannot be built without: what its derive reports for an empty table.
+fn required<T: for<'de> Deserialize<'de>>() -> Option<&'static str> {
+    match T::deserialize(EmptyTable) {
+        Err(Missing(field)) => field,
+        Ok(_) => None,
+    }
+}
+
+/// A deserializer that offers every struct an empty table.
+struct EmptyTable;
+
+/// The field serde's derive found missing (`None`: any other failure).
+#[derive(Debug)]
+struct Missing(Option<&'static str>);
+
+impl fmt::Display for Missing {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("missing field recorded")
+    }
+}
+
+impl std::error::Error for Missing {}
+
+impl de::Error for Missing {
+    fn custom<T: fmt::Display>(_: T) -> Self {
+        Missing(None)
+    }
+
+    fn missing_field(field: &'static str) -> Self {
+        Missing(Some(field))
+    }
+}
+
+impl<'de> de::MapAccess<'de> for EmptyTable {
+    type Error = Missing;
+
+    fn next_key_seed<K: de::DeserializeSeed<'de>>(
+        &mut self,
+        _: K,
+    ) -> Result<Option<K::Value>, Missing> {
+        Ok(None)
+    }
+
+    fn next_value_seed<V: de::DeserializeSeed<'de>>(&mut self, _: V) -> Result<V::Value, Missing> {
+        Err(Missing(None))
+    }
+}
+
+impl<'de> de::Deserializer<'de> for EmptyTable {
+    type Error = Missing;
+
+    fn deserialize_any<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, Missing> {
+        visitor.visit_map(EmptyTable)
+    }
+
+    serde::forward_to_deserialize_any! {
+        bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes byte_buf
+        option unit unit_struct newtype_struct seq tuple tuple_struct map struct enum identifier
+        ignored_any
     }
 }
 
@@ -94,5 +169,14 @@ mod tests {
         assert!(keys_of("light").unwrap().contains(&"color"));
         assert!(keys_of("object").unwrap().contains(&"tessellation"));
         assert_eq!(keys_of("lights"), None);
+    }
+
+    #[test]
+    fn required_keys_are_the_ones_without_a_default() {
+        assert_eq!(required_of(""), None);
+        assert_eq!(required_of("camera"), Some("position"));
+        assert_eq!(required_of("camera.path"), Some("keys"));
+        assert_eq!(required_of("light"), Some("position"));
+        assert_eq!(required_of("object"), None);
     }
 }

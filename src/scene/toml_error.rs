@@ -1,11 +1,13 @@
 //! toml's errors, rewritten for the scene file's author: one line, the key's path, the problem in
 //! the file's words (keys and tables, not serde's fields and maps) and the line number.
 
-use super::schema_keys::keys_of;
+use super::schema_keys::{keys_of, required_of};
 
 /// Turns toml's multi-line error (source excerpt, carets) into one line: the key's path, the problem in
 /// the scene file's words (keys, not serde's "fields"), and the line number computed from the span.
 pub(super) fn describe_toml_error(text: &str, err: &toml::de::Error) -> String {
+    // serde's names for the expected types said in TOML's words: the one part of the message
+    // still taken from serde's wording (unknown and missing keys come from the schema itself).
     let message = one_line(err.message())
         .replace("expected f32", "expected a number")
         .replace("expected i64", "expected an integer")
@@ -41,12 +43,17 @@ pub(super) fn describe_toml_error(text: &str, err: &toml::de::Error) -> String {
             }
         }
     }
-    if let Some(rest) = message.strip_prefix("missing field `") {
-        let key = rest.trim_end_matches('`');
-        // A missing top-level key has an empty span at 0: a line number would point nowhere useful.
-        if span.is_empty() {
-            return format!("missing key '{key}' at the top level");
-        }
+    // A key missing from a table: the error is at the table itself (its header, or an inline
+    // table's brace), and the table in the file lacks the key its type requires
+    // (`schema_keys::required_of`).
+    if let Some((key, table)) = missing_key(
+        text,
+        span.clone(),
+        prefix,
+        line_start,
+        line_end,
+        table.clone(),
+    ) {
         return format!("missing key '{key}' {} (line {line_no})", table.location());
     }
     if let Some(key) = key_before_value(prefix) {
@@ -79,8 +86,8 @@ fn key_at_span(
     let start = span.start.min(text.len());
     let end = span.end.clamp(start, text.len());
     let raw = text.get(start..end)?.trim();
-    // A span over several lines is a whole table (a key missing from it), not a key.
-    if raw.contains('\n') {
+    // A span over several lines, or an inline table, is a whole table (a key missing from it).
+    if raw.contains('\n') || raw.starts_with('{') {
         return None;
     }
     let followed_by_equals = text[end..].trim_start().starts_with('=');
@@ -99,6 +106,38 @@ fn key_at_span(
     };
     let key = key.trim().trim_matches(|c| c == '"' || c == '\'');
     (!key.is_empty()).then(|| (key.to_string(), table))
+}
+
+/// The key required by the table an error's span is at (a `[header]`, or an inline table's
+/// `{`) that the table in the file lacks, with that table.
+fn missing_key(
+    text: &str,
+    span: std::ops::Range<usize>,
+    prefix: &str,
+    line_start: usize,
+    line_end: usize,
+    table: Table,
+) -> Option<(&'static str, Table)> {
+    let start = span.start.min(text.len());
+    let at_brace = text[start..].starts_with('{');
+    let table = match key_before_value(prefix) {
+        Some(key) if at_brace => match table {
+            Table::Top => Table::Named(key.to_string()),
+            other => Table::Named(format!("{}{key}", other.path())),
+        },
+        _ if table_header(&text[line_start..line_end]).is_some() => table,
+        _ => return None,
+    };
+    let required = required_of(&table.schema_path())?;
+    let document: toml::Table = text.parse().ok()?;
+    let in_file = match &table {
+        Table::Top => Some(&document),
+        Table::Named(name) => name
+            .split('.')
+            .try_fold(&document, |at, part| at.get(part)?.as_table()),
+        Table::ArrayElement(name, i) => document.get(name)?.as_array()?.get(*i)?.as_table(),
+    }?;
+    (!in_file.contains_key(required)).then_some((required, table))
 }
 
 /// Which table an error position is in, found from the last `[header]` above it (or an inline table).
