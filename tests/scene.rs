@@ -838,11 +838,8 @@ fn a_reload_reuses_the_encodings_of_maps_that_did_not_change() {
     use tessera::scene::normal_source::EncodeCache;
     use tessera::scene::{prepare_for_viewer_reusing, DeviceSupport};
     let support = DeviceSupport {
-        tessellation_shaders: false,
-        prefer_gpu_patches: false,
         bc5: true,
-        max_anisotropy: 1.0,
-        cpu_device: false,
+        ..DeviceSupport::unlimited(false)
     };
     let with_map = |shininess: u32| {
         parse(&format!(

@@ -208,7 +208,7 @@ mod tests {
     fn sizes_match_the_glsl_blocks() {
         assert_eq!(
             std::mem::size_of::<FrameUniforms>(),
-            64 + 16 + 16 + MAX_LIGHTS * 32
+            64 + 16 + MAX_LIGHTS * 32
         );
         assert_eq!(std::mem::size_of::<MaterialConstants>(), 48);
     }
