@@ -17,6 +17,7 @@ layout(location = 0) in vec3 in_world_position;
 layout(location = 1) in vec3 in_normal;
 layout(location = 2) in vec4 in_tangent; // xyz: T, w: handedness
 layout(location = 3) in vec2 in_texcoord;
+layout(location = 4) in vec4 in_color; // linear vertex colour (glTF COLOR_0), else white
 
 // Set 1: the object's material textures (a 1x1 flat map for objects without one).
 layout(set = 1, binding = 0) uniform sampler2D normal_map;
@@ -76,7 +77,9 @@ void main() {
         material.specular_shininess.x,
         material.specular_shininess.y);
     vec2 alpha_cutoff = unpackUnorm2x16(material.alpha);
-    float alpha = alpha_cutoff.x;
+    // glTF's base colour: factor × texture × vertex colour, alpha likewise.
+    m.albedo *= in_color.rgb;
+    float alpha = alpha_cutoff.x * in_color.a;
     if (TEXTURED && (material.flags & FLAG_BASE_COLOR) != 0u) {
         // glTF's base colour: factor (in albedo) times the texture, at the unscaled coordinates.
         vec4 texel = texture(base_color, in_texcoord);

@@ -8,16 +8,20 @@ layout(location = 0) in vec3 in_position;
 layout(location = 1) in vec3 in_normal;
 layout(location = 2) in vec4 in_tangent; // xyz: T, w: handedness (+1 for patches)
 layout(location = 3) in vec2 in_texcoord;
+// Linear RGBA (glTF COLOR_0), UNORM16; white for meshes without colours (a stride-0 binding).
+layout(location = 4) in vec4 in_color;
 
 layout(location = 0) out vec3 out_world_position;
 layout(location = 1) out vec3 out_normal;
 layout(location = 2) out vec4 out_tangent;
 layout(location = 3) out vec2 out_texcoord;
+layout(location = 4) out vec4 out_color;
 
 void main() {
     out_world_position = in_position;
     out_normal = in_normal;
     out_tangent = in_tangent;
     out_texcoord = in_texcoord;
+    out_color = in_color;
     gl_Position = frame.view_proj * vec4(in_position, 1.0);
 }

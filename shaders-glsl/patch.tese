@@ -34,6 +34,7 @@ layout(location = 0) out vec3 out_world_position;
 layout(location = 1) out vec3 out_normal;
 layout(location = 2) out vec4 out_tangent;
 layout(location = 3) out vec2 out_texcoord;
+layout(location = 4) out vec4 out_color; // mesh.frag's vertex colour: patches have none
 
 #ifdef CAPTURE
 // Test builds only (patch.tese compiled again with CAPTURE defined): every evaluated vertex
@@ -251,6 +252,7 @@ void main() {
     out_normal = n;
     out_tangent = vec4(t, 1.0);
     out_texcoord = vec2(u, 1.0 - v);
+    out_color = vec4(1.0);
     gl_Position = frame.view_proj * vec4(position, 1.0);
 
 #ifdef CAPTURE

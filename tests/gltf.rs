@@ -576,14 +576,12 @@ fn unsupported_features_are_skipped_and_named() {
     std::fs::write(dir.join("m.gltf"), w.json(Some("m.bin"), &rest)).unwrap();
     std::fs::write(dir.join("m.bin"), &w.bin).unwrap();
     let model = gltf_load::load(&dir.join("m.gltf"), &options()).expect("loads");
-    // Drawn: the plain triangle, the TEXCOORD_1 one, the morphed one (its weights default to 0)
-    // and the two with KHR_texture_transform.
-    assert_eq!(model.primitives.len(), 5, "{:?}", model.skipped);
+    // Drawn: the plain triangle, the COLOR_0 one, the TEXCOORD_1 one, the morphed one (its
+    // weights default to 0) and the two with KHR_texture_transform.
+    assert_eq!(model.primitives.len(), 6, "{:?}", model.skipped);
     let skipped = model.skipped.join("; ");
     println!("{skipped}");
-    for needle in ["primitive 1: mode Lines", "COLOR_0"] {
-        assert!(skipped.contains(needle), "{skipped} lacks {needle}");
-    }
+    assert_eq!(skipped, "mesh 0 primitive 1: mode Lines (only TRIANGLES)");
     // A flat triangle without normals gets its face normal: it lies in glTF z = 0 facing +Z, which
     // the Y-up → Z-up turn makes tessera's −Y.
     let n = model.primitives[0].mesh.vertices[0].normal;

@@ -71,6 +71,18 @@ struct QuadSpec {
     /// Where in the row (default: its index), and at what height above z = 0.
     slot: Option<usize>,
     z: f32,
+    /// COLOR_0 at each corner.
+    color: Option<QuadColor>,
+}
+
+/// A quad's COLOR_0: its accessor's component type (5126 float, 5121 normalized byte, 5123
+/// normalized short) and type (VEC3 or VEC4), and its value at quad-local (x ∈ [0, 1],
+/// y ∈ [−0.5, 0.5]); unsigned values are written as `round(v · max)`.
+#[derive(Clone, Copy)]
+struct QuadColor {
+    component_type: u32,
+    type_: &'static str,
+    at: fn(f64, f64) -> [f64; 4],
 }
 
 /// The meshes, nodes and scene of a row of `quads.len()` unit quads (y ∈ [−0.5, 0.5], z = 0),
@@ -108,6 +120,20 @@ fn quad_row(w: &mut Writer, quads: &[QuadSpec]) -> String {
         }
         let t = w.floats(&st, "VEC2");
         attributes += &format!(",\"TEXCOORD_0\":{t}");
+        if let Some(color) = q.color {
+            let values: Vec<[f32; 4]> = corners
+                .iter()
+                .map(|&[x, y]| (color.at)(f64::from(x), f64::from(y)).map(|c| c as f32))
+                .collect();
+            let rgb: Vec<[f32; 3]> = values.iter().map(|c| [c[0], c[1], c[2]]).collect();
+            let at = match (color.component_type, color.type_) {
+                (5126, "VEC3") => w.floats(&rgb, "VEC3"),
+                (5126, _) => w.floats(&values, "VEC4"),
+                (ct, "VEC3") => w.unorm(&rgb, "VEC3", ct),
+                (ct, _) => w.unorm(&values, "VEC4", ct),
+            };
+            attributes += &format!(",\"COLOR_0\":{at}");
+        }
         let ccw: [u16; 6] = [0, 1, 2, 0, 2, 3];
         let reversed = q.back != q.mirrored;
         let order: Vec<u16> = if reversed {
@@ -1276,4 +1302,166 @@ fn skips_are_grouped_and_a_scene_with_nothing_to_draw_is_an_error() {
         e.contains("scene.toml") && e.contains("nothing to draw") && !e.contains('\n'),
         "{e}"
     );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Vertex colours (COLOR_0).
+
+/// Corner values in steps of 1/255, linear in (x, y): the quad's two triangles interpolate them
+/// to the same plane, and bytes and shorts hold them exactly.
+fn byte_steps(x: f64, y: f64) -> [f64; 4] {
+    [
+        (255.0 - 155.0 * x) / 255.0,
+        128.0 / 255.0,
+        (50.0 + 100.0 * (y + 0.5)) / 255.0,
+        1.0,
+    ]
+}
+
+/// Four quads, each colour type once: float VEC3 times an opaque base colour factor; normalized
+/// unsigned byte VEC4 (its alpha times the factor's) under BLEND; normalized unsigned short VEC4
+/// under MASK, alpha rising from 0.2 to 0.8 across the quad (its left half discarded); normalized
+/// unsigned byte VEC3 (padded to 4 bytes) times a base colour texture. Every pixel is the
+/// lighting formula on factor × texture × the interpolated colour.
+#[test]
+fn vertex_colors_multiply_the_base_colour_and_alpha() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("colors");
+    const FACTOR: [f64; 3] = [0.8, 1.0, 0.6];
+    const BLEND_FACTOR_ALPHA: f64 = 0.8;
+    const TEXEL: [u8; 3] = [200, 120, 60];
+    fn float_ramp(x: f64, y: f64) -> [f64; 4] {
+        [0.2 + 0.8 * x, 0.3 + 0.6 * (y + 0.5), 0.9 - 0.5 * x, 1.0]
+    }
+    fn translucent(_: f64, _: f64) -> [f64; 4] {
+        [200.0 / 255.0, 100.0 / 255.0, 50.0 / 255.0, 128.0 / 255.0]
+    }
+    fn alpha_ramp(x: f64, _: f64) -> [f64; 4] {
+        [0.4, 0.7, 0.2, 0.2 + 0.6 * x]
+    }
+    let colors = [
+        QuadColor {
+            component_type: 5126,
+            type_: "VEC3",
+            at: float_ramp,
+        },
+        QuadColor {
+            component_type: 5121,
+            type_: "VEC4",
+            at: translucent,
+        },
+        QuadColor {
+            component_type: 5123,
+            type_: "VEC4",
+            at: alpha_ramp,
+        },
+        QuadColor {
+            component_type: 5121,
+            type_: "VEC3",
+            at: byte_steps,
+        },
+    ];
+    let quads: Vec<QuadSpec> = colors
+        .iter()
+        .enumerate()
+        .map(|(material, &color)| QuadSpec {
+            material,
+            color: Some(color),
+            ..Default::default()
+        })
+        .collect();
+    let n = quads.len();
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let view = w.view(&gltf_writer::png(1, 1, TEXEL), None);
+    let [fr, fg, fb] = FACTOR;
+    let rest = format!(
+        "{row},\"materials\":[\
+           {{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[{fr},{fg},{fb},1]}}}},\
+           {{\"alphaMode\":\"BLEND\",\"pbrMetallicRoughness\":{{\"baseColorFactor\":[1,1,1,{BLEND_FACTOR_ALPHA}]}}}},\
+           {{\"alphaMode\":\"MASK\"}},\
+           {{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":0}}}}}}],\
+         \"textures\":[{{\"source\":0}}],\
+         \"images\":[{{\"bufferView\":{view},\"mimeType\":\"image/png\"}}]"
+    );
+    std::fs::write(dir.join("colors.glb"), w.glb(&rest)).unwrap();
+    let scene = write_scene(&dir, "colors.glb", "");
+    let (desc, actual) = render(&gpu, &scene, n);
+    assert!(desc.objects.iter().all(|o| o.vertex_colors.is_some()));
+    let rgb = |c: [f64; 4]| DVec3::new(c[0], c[1], c[2]);
+    assert_pixels("gltf_vertex_colors", &actual, n, 2, |p, k| {
+        let (x, y) = (p.x - f64::from(quad_x0(k, n)), p.y);
+        match k {
+            0 => shade(
+                p,
+                DVec3::Z,
+                DVec3::from_array(FACTOR) * rgb(float_ramp(x, y)),
+            ),
+            1 => {
+                let c = translucent(x, y);
+                let lit = shade(p, DVec3::Z, rgb(c)).clamp(DVec3::ZERO, DVec3::ONE);
+                lit * (c[3] * BLEND_FACTOR_ALPHA)
+            }
+            2 if alpha_ramp(x, y)[3] < 0.5 => DVec3::ZERO,
+            2 => shade(p, DVec3::Z, rgb(alpha_ramp(x, y))),
+            _ => shade(p, DVec3::Z, srgb(TEXEL) * rgb(byte_steps(x, y))),
+        }
+    });
+    gpu.finish();
+}
+
+/// Where generating tangents splits vertices (a UV mirror seam through shared vertices), each
+/// split vertex keeps its colour: every vertex's colour is still the function of its position
+/// that the file's colours were.
+#[test]
+fn vertex_colors_follow_vertices_split_for_tangents() {
+    let dir = scratch("colors-split");
+    let mut w = Writer::default();
+    // Two triangles sharing vertices 0 and 2; vertex 3 mirrors vertex 1's u across x = 0.
+    let positions = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [-1.0, 0.0, 0.0],
+    ];
+    let uvs = [[0.0, 1.0], [1.0, 1.0], [0.0, 0.0], [1.0, 1.0]];
+    let color_of = |p: [f32; 3]| [(p[0] + 1.0) / 2.0, p[1], 0.25, 1.0];
+    let p = w.floats(&positions, "VEC3");
+    let t = w.floats(&uvs, "VEC2");
+    let c = w.floats(&positions.map(color_of), "VEC4");
+    let i = w.indices(&[0, 1, 2, 0, 2, 3]);
+    let view = w.view(&gltf_writer::png(1, 1, [128, 128, 255]), None);
+    let rest = format!(
+        "\"meshes\":[{{\"primitives\":[{{\"attributes\":{{\"POSITION\":{p},\"TEXCOORD_0\":{t},\"COLOR_0\":{c}}},\
+           \"indices\":{i},\"material\":0}}]}}],\
+         \"materials\":[{{\"normalTexture\":{{\"index\":0}}}}],\"textures\":[{{\"source\":0}}],\
+         \"images\":[{{\"bufferView\":{view},\"mimeType\":\"image/png\"}}],\
+         \"nodes\":[{{\"mesh\":0}}],\"scenes\":[{{\"nodes\":[0]}}]"
+    );
+    for tangents in [
+        tessera::geometry::tangents::TangentMethod::MikkTSpace,
+        tessera::geometry::tangents::TangentMethod::Lengyel,
+    ] {
+        let model = tessera::scene::gltf_load::load_bytes(
+            &w.glb(&rest),
+            &dir,
+            &tessera::scene::gltf_load::GltfOptions {
+                tangents,
+                normal_format: tessera::scene::normal_source::StorageFormat::Rg8,
+                toksvig: false,
+            },
+        )
+        .expect("loads");
+        let primitive = &model.primitives[0];
+        let vertices = &primitive.mesh.vertices;
+        assert!(vertices.len() > 4, "{tangents:?}: the seam splits vertices");
+        let colors = primitive.vertex_colors.as_ref().expect("colours");
+        assert_eq!(colors.len(), vertices.len());
+        for (v, &color) in vertices.iter().zip(colors) {
+            // Back from tessera's Z-up to the file's Y-up: (x, y, z) was (x, −z, y).
+            let file = [v.position[0], v.position[2], -v.position[1]];
+            let expected = color_of(file).map(|c| (c * 65535.0).round() as u16);
+            assert_eq!(color, expected, "{tangents:?}: vertex at {file:?}");
+        }
+    }
 }

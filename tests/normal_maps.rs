@@ -68,6 +68,7 @@ fn scene(normal_map: NormalMapDesc, height: f32) -> SceneDesc {
         objects: vec![ObjectDesc {
             name: "plane".into(),
             geometry: Geometry::Mesh(tessellate(&[flat_patch()], 4)),
+            vertex_colors: None,
             material: material(),
             normal_map: Some(normal_map),
             normal_map_variants: Vec::new(),

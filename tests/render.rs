@@ -125,6 +125,7 @@ fn flat_patch_follows_the_lighting_formula_per_pixel() {
         objects: vec![ObjectDesc {
             name: "plane".into(),
             geometry: Geometry::Mesh(tessellate(&[patch], 4)),
+            vertex_colors: None,
             material,
             normal_map: None,
             normal_map_variants: Vec::new(),

@@ -31,6 +31,8 @@ pub struct LitPipelineDesc<'a> {
     pub stages: &'a [(vk::ShaderStageFlags, &'a ShaderModule)],
     pub vertex_bindings: &'a [vk::VertexInputBindingDescription],
     pub vertex_attributes: &'a [vk::VertexInputAttributeDescription],
+    /// Strides set per draw (meshes: the colour binding's is 0 for meshes without colours).
+    pub dynamic_vertex_stride: bool,
     pub topology: vk::PrimitiveTopology,
     /// For `PATCH_LIST`; 0 otherwise.
     pub patch_control_points: u32,
@@ -116,6 +118,7 @@ impl LitPipeline {
                     // fragment shader flips n on the back), a single-sided one culls its back.
                     cull_mode: vk::CullModeFlags::NONE,
                     dynamic_cull_mode: true,
+                    dynamic_vertex_stride: desc.dynamic_vertex_stride,
                     blend: desc.blend,
                     color_format: desc.color_format,
                     depth_format: desc.depth_format,

@@ -1,4 +1,11 @@
-//! Triangle meshes on the GPU: one vertex buffer and one index buffer per mesh.
+//! Triangle meshes on the GPU: one vertex buffer and one index buffer per mesh, and for meshes
+//! with vertex colours (glTF `COLOR_0`) a second vertex buffer of them.
+//!
+//! Why a second binding rather than a colour in `geometry::Vertex`: few meshes have colours
+//! (tessellated patches never do), and a field in the interleaved vertex would cost every vertex
+//! of every mesh 8 more bytes (48 → 56, +17 %). In a binding of its own a colour costs only the
+//! meshes that have one; the others bind [`WHITE`] with a stride of 0 (the stride is dynamic
+//! state, core in Vulkan 1.3), so every vertex reads the same white element.
 
 use crate::geometry::{Mesh, Vertex};
 use crate::vk::buffer::{Buffer, UploadBatch};
@@ -6,21 +13,49 @@ use crate::vk::VkResult;
 use ash::vk;
 use std::mem::offset_of;
 
+/// One vertex colour: linear RGBA as UNORM16. Not 8 bits: a linear 8-bit channel steps from 0
+/// to 1/255, which the sRGB target shows as 0 → 13 of 255 (visible bands in dark gradients);
+/// 16 bits hold glTF's unsigned byte and short colours exactly and float ones to 1/65535.
+pub type VertexColor = [u16; 4];
+
+/// What a vertex without a colour reads: opaque white, which multiplies nothing.
+pub const WHITE: VertexColor = [u16::MAX; 4];
+
+/// The vertex-colour binding's stride in meshes that have colours.
+const COLOR_STRIDE: vk::DeviceSize = std::mem::size_of::<VertexColor>() as vk::DeviceSize;
+
 /// A mesh whose vertices and indices live in GPU memory.
 pub struct GpuMesh {
     pub vertices: Buffer,
+    /// One [`VertexColor`] per vertex, for meshes that have colours.
+    pub colors: Option<Buffer>,
     pub indices: Buffer,
     pub index_count: u32,
 }
 
 impl GpuMesh {
     /// Queues the mesh's upload on `batch`; the buffers are usable after `batch.finish()`.
-    pub fn upload(batch: &mut UploadBatch<'_>, name: &str, mesh: &Mesh) -> VkResult<Self> {
+    /// `colors`, where given, has one entry per vertex.
+    pub fn upload(
+        batch: &mut UploadBatch<'_>,
+        name: &str,
+        mesh: &Mesh,
+        colors: Option<&[VertexColor]>,
+    ) -> VkResult<Self> {
+        debug_assert!(colors.is_none_or(|c| c.len() == mesh.vertices.len()));
         let vertices = batch.buffer(
             &format!("{name} vertices"),
             bytemuck::cast_slice(&mesh.vertices),
             vk::BufferUsageFlags::VERTEX_BUFFER,
         )?;
+        let colors = match colors {
+            Some(colors) => Some(batch.buffer(
+                &format!("{name} vertex colours"),
+                bytemuck::cast_slice(colors),
+                vk::BufferUsageFlags::VERTEX_BUFFER,
+            )?),
+            None => None,
+        };
         let indices = batch.buffer(
             &format!("{name} indices"),
             bytemuck::cast_slice(&mesh.indices),
@@ -28,28 +63,46 @@ impl GpuMesh {
         )?;
         Ok(Self {
             vertices,
+            colors,
             indices,
             index_count: mesh.indices.len() as u32,
         })
     }
 
+    /// The buffer and stride for the colour binding: the mesh's colours, or `white` (one
+    /// [`WHITE`]) read by every vertex.
+    pub fn color_binding(&self, white: &Buffer) -> (vk::Buffer, vk::DeviceSize) {
+        match &self.colors {
+            Some(colors) => (colors.raw, COLOR_STRIDE),
+            None => (white.raw, 0),
+        }
+    }
+
     /// Bytes of GPU memory the mesh's buffers hold.
     pub fn size_bytes(&self) -> u64 {
-        self.vertices.size + self.indices.size
+        self.vertices.size + self.colors.as_ref().map_or(0, |c| c.size) + self.indices.size
     }
 }
 
-/// One interleaved binding of `geometry::Vertex` (48 bytes).
-pub fn vertex_bindings() -> [vk::VertexInputBindingDescription; 1] {
-    [vk::VertexInputBindingDescription {
-        binding: 0,
-        stride: std::mem::size_of::<Vertex>() as u32,
-        input_rate: vk::VertexInputRate::VERTEX,
-    }]
+/// Binding 0: interleaved `geometry::Vertex` (48 bytes); binding 1: [`VertexColor`] (its stride
+/// is set per draw, [`GpuMesh::color_binding`]).
+pub fn vertex_bindings() -> [vk::VertexInputBindingDescription; 2] {
+    [
+        vk::VertexInputBindingDescription {
+            binding: 0,
+            stride: std::mem::size_of::<Vertex>() as u32,
+            input_rate: vk::VertexInputRate::VERTEX,
+        },
+        vk::VertexInputBindingDescription {
+            binding: 1,
+            stride: COLOR_STRIDE as u32,
+            input_rate: vk::VertexInputRate::VERTEX,
+        },
+    ]
 }
 
-/// Locations 0..3 of mesh.vert: position, normal, tangent (with w), texcoord.
-pub fn vertex_attributes() -> [vk::VertexInputAttributeDescription; 4] {
+/// Locations 0..4 of mesh.vert: position, normal, tangent (with w), texcoord; colour.
+pub fn vertex_attributes() -> [vk::VertexInputAttributeDescription; 5] {
     let attribute = |location, format, offset: usize| vk::VertexInputAttributeDescription {
         location,
         binding: 0,
@@ -69,5 +122,11 @@ pub fn vertex_attributes() -> [vk::VertexInputAttributeDescription; 4] {
             offset_of!(Vertex, tangent),
         ),
         attribute(3, vk::Format::R32G32_SFLOAT, offset_of!(Vertex, texcoord)),
+        vk::VertexInputAttributeDescription {
+            location: 4,
+            binding: 1,
+            format: vk::Format::R16G16B16A16_UNORM,
+            offset: 0,
+        },
     ]
 }

@@ -4,6 +4,7 @@ use super::lit_pipeline::{LitPipeline, LitPipelineDesc};
 use super::mesh::{vertex_attributes, vertex_bindings, GpuMesh};
 use super::uniforms::MaterialConstants;
 use crate::spirv;
+use crate::vk::buffer::Buffer;
 use crate::vk::descriptors::DescriptorSetLayout;
 use crate::vk::shader::ShaderModule;
 use crate::vk::{Device, VkResult};
@@ -42,6 +43,7 @@ impl MeshPipeline {
             stages: &stages,
             vertex_bindings: &bindings,
             vertex_attributes: &attributes,
+            dynamic_vertex_stride: true,
             topology: vk::PrimitiveTopology::TRIANGLE_LIST,
             patch_control_points: 0,
             color_format,
@@ -60,25 +62,36 @@ impl MeshPipeline {
     }
 
     /// Draws one mesh with its material (constants and set 1) through `lit` (this pipeline's
-    /// `lit` or `blended`), whose `bind` came first.
+    /// `lit` or `blended`), whose `bind` came first; `white` (one `mesh::WHITE`) is the colour
+    /// of meshes without vertex colours.
     ///
     /// # Safety
-    /// As [`LitPipeline::bind_material`], and `mesh` stays alive until `cmd` has finished
-    /// executing.
+    /// As [`LitPipeline::bind_material`], and `mesh` and `white` stay alive until `cmd` has
+    /// finished executing.
     pub unsafe fn draw(
         lit: &LitPipeline,
         device: &Device,
         cmd: vk::CommandBuffer,
         mesh: &GpuMesh,
+        white: &Buffer,
         material: &MaterialConstants,
         material_set: vk::DescriptorSet,
     ) {
-        // SAFETY: the caller's contract; the indices were built for these vertices.
+        let (colors, color_stride) = mesh.color_binding(white);
+        let vertex_stride = std::mem::size_of::<crate::geometry::Vertex>() as vk::DeviceSize;
+        // SAFETY: the caller's contract; the indices were built for these vertices, the colour
+        // buffer has one element per vertex or a stride of 0; the pipeline's strides are dynamic,
+        // so both are given here.
         unsafe {
             lit.bind_material(device, cmd, material, material_set);
-            device
-                .raw
-                .cmd_bind_vertex_buffers(cmd, 0, &[mesh.vertices.raw], &[0]);
+            device.raw.cmd_bind_vertex_buffers2(
+                cmd,
+                0,
+                &[mesh.vertices.raw, colors],
+                &[0, 0],
+                None,
+                Some(&[vertex_stride, color_stride]),
+            );
             device
                 .raw
                 .cmd_bind_index_buffer(cmd, mesh.indices.raw, 0, vk::IndexType::UINT32);

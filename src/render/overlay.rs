@@ -98,6 +98,7 @@ impl Overlay {
                 polygon_mode: vk::PolygonMode::FILL,
                 cull_mode: vk::CullModeFlags::NONE,
                 dynamic_cull_mode: false,
+                dynamic_vertex_stride: false,
                 blend: false,
                 color_format: format.color,
                 depth_format: format.depth,

@@ -103,6 +103,7 @@ pub fn capture_patch_vertices(
             depth_format: vk::Format::UNDEFINED,
             samples: vk::SampleCountFlags::TYPE_1,
             dynamic_cull_mode: false,
+            dynamic_vertex_stride: false,
             blend: false,
             rasterizer_discard: true,
             specialization: None,

@@ -88,6 +88,7 @@ impl PatchPipeline {
                 ],
                 vertex_bindings: &vertex_bindings(),
                 vertex_attributes: &vertex_attributes(),
+                dynamic_vertex_stride: false,
                 topology: vk::PrimitiveTopology::PATCH_LIST,
                 patch_control_points: CONTROL_POINTS,
                 blend: false,

@@ -3,6 +3,7 @@
 
 use super::camera::Camera;
 use super::material::{BaseColorDesc, NormalMapDesc};
+use super::mesh::VertexColor;
 use super::patch_pipeline::Levels;
 use super::uniforms::{Alpha, Light, Material};
 use crate::geometry::{BezierPatch, Mesh};
@@ -21,6 +22,9 @@ pub struct SceneDesc {
 pub struct ObjectDesc {
     pub name: String,
     pub geometry: Geometry,
+    /// Per vertex of a `Geometry::Mesh`, linear RGBA multiplying the albedo and alpha (glTF
+    /// `COLOR_0`); `None` is white.
+    pub vertex_colors: Option<Vec<VertexColor>>,
     pub material: Material,
     /// A tangent-space normal map, applied in the fragment shader.
     pub normal_map: Option<NormalMapDesc>,

@@ -3,13 +3,13 @@
 
 use super::draw_options::DrawOptions;
 use super::material::{material_set_layout, MaterialInput, Materials};
-use super::mesh::GpuMesh;
+use super::mesh::{GpuMesh, WHITE};
 use super::mesh_pipeline::MeshPipeline;
 use super::patch_pipeline::{Levels, PatchPipeline, TessellationConstants};
 use super::patches::GpuPatches;
 use super::scene::{Geometry, SceneDesc};
 use super::uniforms::AlphaMode;
-use crate::vk::buffer::UploadBatch;
+use crate::vk::buffer::{Buffer, UploadBatch};
 use crate::vk::commands::CommandPool;
 use crate::vk::descriptors::DescriptorSetLayout;
 use crate::vk::{Device, VkError, VkResult};
@@ -33,6 +33,8 @@ pub struct SceneRenderer {
     /// Per object, in scene order: the centre of its bounds if it is a blended mesh (drawn
     /// last, farthest first), else `None`.
     blended_centres: Vec<Option<Vec3>>,
+    /// One `mesh::WHITE`: the colour binding of meshes without vertex colours.
+    white_vertex_color: Buffer,
     materials: Materials,
     mesh_pipeline: MeshPipeline,
     /// Only created when some object is evaluated on the GPU.
@@ -105,9 +107,12 @@ impl SceneRenderer {
             .iter()
             .map(|object| {
                 let drawable = match &object.geometry {
-                    Geometry::Mesh(mesh) => {
-                        Drawable::Mesh(GpuMesh::upload(&mut batch, &object.name, mesh)?)
-                    }
+                    Geometry::Mesh(mesh) => Drawable::Mesh(GpuMesh::upload(
+                        &mut batch,
+                        &object.name,
+                        mesh,
+                        object.vertex_colors.as_deref(),
+                    )?),
                     Geometry::Patches { patches, levels } => {
                         if !GpuPatches::supports(patches) {
                             return Err(VkError::Unsupported(format!(
@@ -124,7 +129,12 @@ impl SceneRenderer {
                 Ok(drawable)
             })
             .collect::<VkResult<Vec<_>>>()?;
-        // SAFETY: every buffer the batch returned is held in `objects`.
+        let white_vertex_color = batch.buffer(
+            "white vertex colour",
+            bytemuck::cast_slice(&[WHITE]),
+            vk::BufferUsageFlags::VERTEX_BUFFER,
+        )?;
+        // SAFETY: every buffer the batch returned is held in `objects` or `white_vertex_color`.
         unsafe { batch.finish(commands) }?;
         let material_inputs: Vec<_> = scene
             .objects
@@ -146,6 +156,7 @@ impl SceneRenderer {
             objects,
             double_sided: scene.objects.iter().map(|o| o.double_sided).collect(),
             blended_centres,
+            white_vertex_color,
             materials,
             mesh_pipeline,
             patch_pipeline,
@@ -220,7 +231,15 @@ impl SceneRenderer {
                     if let (Drawable::Mesh(mesh), None) = (drawable, self.blended_centres[index]) {
                         lit.bind_variant(device, cmd, options.wireframe, &constants, &mut textured);
                         lit.set_sides(device, cmd, double_sided);
-                        MeshPipeline::draw(lit, device, cmd, mesh, &constants, set);
+                        MeshPipeline::draw(
+                            lit,
+                            device,
+                            cmd,
+                            mesh,
+                            &self.white_vertex_color,
+                            &constants,
+                            set,
+                        );
                     }
                 }
             });
@@ -300,7 +319,15 @@ impl SceneRenderer {
             // SAFETY: the caller's contract; the mesh and its material set are owned by `self`.
             unsafe {
                 blended.set_sides(device, cmd, self.double_sided[index]);
-                MeshPipeline::draw(blended, device, cmd, mesh, &constants, set);
+                MeshPipeline::draw(
+                    blended,
+                    device,
+                    cmd,
+                    mesh,
+                    &self.white_vertex_color,
+                    &constants,
+                    set,
+                );
             }
         }
     }

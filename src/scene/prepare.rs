@@ -130,6 +130,7 @@ fn prepare_with(
             name: object.name.clone(),
             geometry: geometry_of(object, support, &mut gpu_triangles)
                 .map_err(|message| anyhow::anyhow!("object '{}': {message}", object.name))?,
+            vertex_colors: None,
             material: render::Material {
                 color: object.color,
                 specular: object.specular,
@@ -202,6 +203,7 @@ fn gltf_objects(
             )?;
             Ok(ObjectDesc {
                 geometry: Geometry::Mesh(primitive.mesh.clone()),
+                vertex_colors: primitive.vertex_colors.clone(),
                 // The material's metallic-roughness terms, unless the scene writes `specular` or
                 // `shininess` on the object (then the scene's terms replace the whole mapping),
                 // or the primitive has no material; unlit draws the base colour as it is.

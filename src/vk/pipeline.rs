@@ -115,6 +115,9 @@ pub struct GraphicsPipelineDesc<'a> {
     /// The cull mode is set per draw (`vkCmdSetCullMode`, core in 1.3): one pipeline serves
     /// single- and double-sided surfaces.
     pub dynamic_cull_mode: bool,
+    /// Vertex binding strides are set per draw (`vkCmdBindVertexBuffers2`, core in 1.3): a stride
+    /// of 0 lets one constant element stand in for an attribute a mesh does not have.
+    pub dynamic_vertex_stride: bool,
     /// Straight-alpha blending (`src·α + dst·(1 − α)`, in linear light on an sRGB target) and
     /// no depth writes: for translucent surfaces drawn after the opaque ones.
     pub blend: bool,
@@ -196,14 +199,14 @@ impl Pipeline {
         let attachment_count = usize::from(has_color);
         let blend = vk::PipelineColorBlendStateCreateInfo::default()
             .attachments(&blend_attachment[..attachment_count]);
-        let dynamic_states = [
-            vk::DynamicState::VIEWPORT,
-            vk::DynamicState::SCISSOR,
-            vk::DynamicState::CULL_MODE,
-        ];
-        let dynamic_count = if desc.dynamic_cull_mode { 3 } else { 2 };
-        let dynamic = vk::PipelineDynamicStateCreateInfo::default()
-            .dynamic_states(&dynamic_states[..dynamic_count]);
+        let mut dynamic_states = vec![vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
+        if desc.dynamic_cull_mode {
+            dynamic_states.push(vk::DynamicState::CULL_MODE);
+        }
+        if desc.dynamic_vertex_stride {
+            dynamic_states.push(vk::DynamicState::VERTEX_INPUT_BINDING_STRIDE);
+        }
+        let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
         let color_formats = [desc.color_format];
         let mut rendering = vk::PipelineRenderingCreateInfo::default()
             .color_attachment_formats(&color_formats[..attachment_count])

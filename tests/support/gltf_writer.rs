@@ -59,6 +59,37 @@ impl Writer {
         self.accessors.len() - 1
     }
 
+    /// `data` (each component in 0..=1) as normalized unsigned bytes (`component_type` 5121) or
+    /// shorts (5123), `round(v · max)`; elements padded to a multiple of 4 bytes, glTF's rule for
+    /// vertex attributes (a `byteStride` says so where the element is shorter).
+    pub fn unorm<const N: usize>(
+        &mut self,
+        data: &[[f32; N]],
+        type_: &str,
+        component_type: u32,
+    ) -> usize {
+        let size = if component_type == 5121 { 1 } else { 2 };
+        let element = N * size;
+        let stride = element.next_multiple_of(4);
+        let mut bytes = Vec::new();
+        for v in data {
+            for &c in v {
+                if size == 1 {
+                    bytes.push((c * 255.0).round() as u8);
+                } else {
+                    bytes.extend_from_slice(&((c * 65535.0).round() as u16).to_le_bytes());
+                }
+            }
+            bytes.resize(bytes.len() + stride - element, 0);
+        }
+        let view = self.view(&bytes, (stride != element).then_some(stride));
+        self.accessors.push(format!(
+            "{{\"bufferView\":{view},\"componentType\":{component_type},\"normalized\":true,\"count\":{},\"type\":\"{type_}\"}}",
+            data.len()
+        ));
+        self.accessors.len() - 1
+    }
+
     pub fn indices(&mut self, data: &[u16]) -> usize {
         let bytes: Vec<u8> = data.iter().flat_map(|i| i.to_le_bytes()).collect();
         let view = self.view(&bytes, None);

@@ -1,9 +1,9 @@
 //! glTF 2.0 models (`.glb`, or `.gltf` with external or `data:` buffers and images) as lit meshes.
 //!
 //! What is drawn: every triangle-list primitive (indexed or not) of the default scene, with its node
-//! transforms baked into the vertices (objects carry no transform), POSITION, NORMAL, TANGENT and
-//! TEXCOORD_0, and the material's base colour (factor × sRGB texture) and `normalTexture` (with its
-//! `scale`). Y-up glTF data becomes tessera's Z-up world by +90° about X: the inverse of the −90° that
+//! transforms baked into the vertices (objects carry no transform), POSITION, NORMAL, TANGENT,
+//! TEXCOORD_0 and COLOR_0, and the material's base colour (factor × sRGB texture × vertex colour)
+//! and `normalTexture` (with its `scale`). Y-up glTF data becomes tessera's Z-up world by +90° about X: the inverse of the −90° that
 //! `scene::export` puts on each node, so an exported file loads back to the exact vertices it came from.
 //!
 //! Images are PNG or JPEG (baseline and progressive). An image that cannot be decoded (another
@@ -16,7 +16,7 @@
 //! Texture coordinate sets and `KHR_texture_transform` are applied to the mesh's coordinates
 //! ([`uv`]): one set and transform per primitive.
 //!
-//! What is not drawn: primitive modes other than TRIANGLES, skins, vertex colours, textures of
+//! What is not drawn: primitive modes other than TRIANGLES, skins, textures of
 //! one primitive that disagree on coordinates, and files requiring unsupported extensions. Each such
 //! primitive (or file) is skipped and named in one warning line: drawing it without what it asks
 //! for would draw it wrong. Per primitive the loader keeps `doubleSided`, `alphaMode` /
@@ -59,6 +59,7 @@ use crate::geometry::tangents::{
 };
 use crate::geometry::{Mesh, Vertex};
 use crate::render::material::{BaseColorDesc, Filter, Sampling, Wrap};
+use crate::render::mesh::{VertexColor, WHITE};
 use crate::render::{Alpha, AlphaMode};
 use crate::texture::{DecodeOptions, MipChain, NormalMap};
 
@@ -98,6 +99,8 @@ pub struct GltfPrimitive {
     /// "mesh M primitive P" (tessera builds `gltf` without names).
     pub label: String,
     pub mesh: Mesh,
+    /// `COLOR_0`, one per vertex of `mesh`: linear RGBA multiplying the base colour and alpha.
+    pub vertex_colors: Option<Vec<VertexColor>>,
     /// Linear RGBA; alpha is ignored (drawn opaque).
     pub base_color_factor: Vec4,
     /// Shared (its levels are one allocation) by every primitive whose texture names the image.
@@ -398,9 +401,8 @@ impl Loader<'_> {
         let mut attr = HashMap::new();
         for (semantic, accessor) in &prim.attributes {
             match semantic {
-                Checked::Valid(Semantic::Colors(i)) => {
-                    skip!("vertex colours (COLOR_{i}) are not supported")
-                }
+                // glTF's material model uses COLOR_0 alone; further sets are the application's.
+                Checked::Valid(Semantic::Colors(i)) if *i > 0 => {}
                 Checked::Valid(s) => {
                     attr.insert(s.clone(), accessor.value());
                 }
@@ -562,10 +564,33 @@ impl Loader<'_> {
                 })
                 .collect::<Vec<_>>()
         });
+        // RGB colours are opaque (the reader leaves the missing fourth component 0).
+        let colors = match attr.get(&Semantic::Colors(0)) {
+            Some(&at) => {
+                let opaque = matches!(
+                    root.accessors.get(at).map(|a| &a.type_),
+                    Some(Checked::Valid(Type::Vec3))
+                );
+                let colors = read(
+                    at,
+                    "COLOR_0",
+                    &[Type::Vec3, Type::Vec4],
+                    &[ComponentType::F32, ComponentType::U8, ComponentType::U16],
+                )?;
+                Some(
+                    colors
+                        .into_iter()
+                        .map(|c| [c[0], c[1], c[2], if opaque { 1.0 } else { c[3] }])
+                        .collect::<Vec<_>>(),
+                )
+            }
+            None => None,
+        };
         for (what, v) in [
             ("NORMAL", &normals),
             ("TANGENT", &tangents),
             (uv_name, &texcoords),
+            ("COLOR_0", &colors),
         ] {
             if let Some(v) = v {
                 same_count(what, v)?;
@@ -699,16 +724,27 @@ impl Loader<'_> {
             })
             .collect();
         let mut mesh = Mesh { vertices, indices };
+        let mut vertex_colors = colors.map(|c| c.iter().map(|&c| unorm16(c)).collect());
         if normal_map.is_some() && !file_tangents {
             let (generated, ok) = generate_tangents(&mesh, self.options.tangents);
             if !ok {
                 log::warn!("MikkTSpace failed on mesh {m} primitive {p}; using Lengyel's tangents");
             }
+            // The generator splits vertices but keeps the triangle corners in order: each new
+            // vertex copies the one at its corners, and so does its colour.
+            vertex_colors = vertex_colors.map(|colors: Vec<VertexColor>| {
+                let mut split = vec![WHITE; generated.vertices.len()];
+                for (&new, &old) in generated.indices.iter().zip(&mesh.indices) {
+                    split[new as usize] = colors[old as usize];
+                }
+                split
+            });
             mesh = generated;
         }
         Ok(Ok(GltfPrimitive {
             label: String::new(),
             mesh,
+            vertex_colors,
             base_color_factor,
             base_color,
             normal_map,
@@ -1053,6 +1089,12 @@ fn decode_image(bytes: &[u8]) -> Result<Result<image::DynamicImage, String>, Str
         )),
         Err(e) => Ok(Err(e.to_string())),
     }
+}
+
+/// A colour in 0..=1 per channel (glTF clamps nothing; values outside are the file's error) as
+/// UNORM16: unsigned bytes and shorts, read normalised, come back to their exact values.
+fn unorm16(c: [f32; 4]) -> VertexColor {
+    c.map(|v| (v.clamp(0.0, 1.0) * 65535.0).round() as u16)
 }
 
 /// A node's local matrix: `matrix` (column-major) or translation × rotation × scale.
