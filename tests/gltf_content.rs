@@ -1465,3 +1465,89 @@ fn vertex_colors_follow_vertices_split_for_tangents() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Skins, drawn in the rest pose of their joints.
+
+/// Two quads authored in slot 0 of a four-slot row, each under a node whose own translation
+/// (+100 in x) glTF says to ignore for skinned meshes: one weighted wholly to a joint translated
+/// by +1 (drawn in slot 1), one half to the root joint and half to a joint at +8 whose inverse
+/// bind matrix translates by −2 (so J · IBM moves by +6 and the blend by +3: slot 3). Slots 0 and
+/// 2 stay background; one warning says animation is not played.
+#[test]
+fn skinned_meshes_are_drawn_in_the_rest_pose_of_their_joints() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("skin");
+    let n = 4;
+    let mut w = Writer::default();
+    let corners = [[0.0, -0.5], [1.0, -0.5], [1.0, 0.5], [0.0, 0.5]];
+    let x0 = quad_x0(0, n);
+    let positions: Vec<[f32; 3]> = corners
+        .iter()
+        .map(|[x, y]| to_gltf([x0 + x, *y, 0.0]))
+        .collect();
+    let p = w.floats(&positions, "VEC3");
+    let nrm = w.floats(&[[0.0, 1.0, 0.0]; 4], "VEC3");
+    let i = w.indices(&[0, 1, 2, 0, 2, 3]);
+    let mut joints_accessor = |joints: [u8; 4]| {
+        let view = w.view(&joints.repeat(4), None);
+        w.accessors.push(format!(
+            "{{\"bufferView\":{view},\"componentType\":5121,\"count\":4,\"type\":\"VEC4\"}}"
+        ));
+        w.accessors.len() - 1
+    };
+    let (joints_a, joints_b) = (joints_accessor([1, 0, 0, 0]), joints_accessor([0, 2, 0, 0]));
+    let weights_a = w.floats(&[[1.0, 0.0, 0.0, 0.0]; 4], "VEC4");
+    let weights_b = w.floats(&[[0.5, 0.5, 0.0, 0.0]; 4], "VEC4");
+    let matrices: Vec<f32> = [0.0, 0.0, -2.0]
+        .iter()
+        .flat_map(|&tx| glam::Mat4::from_translation(glam::Vec3::new(tx, 0.0, 0.0)).to_cols_array())
+        .collect();
+    let bytes: Vec<u8> = matrices.iter().flat_map(|f| f.to_le_bytes()).collect();
+    let view = w.view(&bytes, None);
+    w.accessors.push(format!(
+        "{{\"bufferView\":{view},\"componentType\":5126,\"count\":3,\"type\":\"MAT4\"}}"
+    ));
+    let ibm = w.accessors.len() - 1;
+    let primitive = |joints: usize, weights: usize| {
+        format!(
+            "{{\"primitives\":[{{\"attributes\":{{\"POSITION\":{p},\"NORMAL\":{nrm},\
+             \"JOINTS_0\":{joints},\"WEIGHTS_0\":{weights}}},\"indices\":{i}}}]}}"
+        )
+    };
+    let rest = format!(
+        "\"meshes\":[{},{}],\
+         \"skins\":[{{\"joints\":[2,3,4],\"inverseBindMatrices\":{ibm}}}],\
+         \"nodes\":[{{\"mesh\":0,\"skin\":0,\"translation\":[100,0,0]}},\
+           {{\"mesh\":1,\"skin\":0,\"translation\":[100,0,0]}},\
+           {{\"children\":[3,4]}},{{\"translation\":[1,0,0]}},{{\"translation\":[8,0,0]}}],\
+         \"scenes\":[{{\"nodes\":[0,1,2]}}]",
+        primitive(joints_a, weights_a),
+        primitive(joints_b, weights_b)
+    );
+    std::fs::write(dir.join("skin.glb"), w.glb(&rest)).unwrap();
+    let model = tessera::scene::gltf_load::load(
+        &dir.join("skin.glb"),
+        &tessera::scene::gltf_load::GltfOptions {
+            tangents: tessera::geometry::tangents::TangentMethod::MikkTSpace,
+            normal_format: tessera::scene::normal_source::StorageFormat::Rg8,
+            toksvig: false,
+        },
+    )
+    .expect("loads");
+    assert_eq!(model.primitives.len(), 2, "{:?}", model.skipped);
+    assert_eq!(model.warnings.len(), 1, "{:?}", model.warnings);
+    assert!(
+        model.warnings[0].contains("animation is not played")
+            && model.warnings[0].contains("skinned"),
+        "{}",
+        model.warnings[0]
+    );
+    let scene = write_scene(&dir, "skin.glb", "");
+    let (_, actual) = render(&gpu, &scene, n);
+    assert_pixels("gltf_skin", &actual, n, 2, |p, k| match k {
+        1 | 3 => shade(p, DVec3::Z, DVec3::ONE),
+        _ => DVec3::ZERO,
+    });
+    gpu.finish();
+}

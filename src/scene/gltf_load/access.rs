@@ -484,6 +484,80 @@ fn read_view(
 }
 
 /// Reads an index accessor as u32 (f32 cannot hold every u32 exactly, so this has its own path).
+/// Reads accessor `index` as column-major float MAT4s (a skin's `inverseBindMatrices`), checked
+/// as [`read_accessor`] checks (sparse values are refused: no exporter writes them for matrices).
+pub fn read_matrices(
+    root: &Root,
+    buffers: &[Vec<u8>],
+    index: usize,
+    what: &str,
+) -> Result<Vec<glam::Mat4>, String> {
+    let a = root
+        .accessors
+        .get(index)
+        .ok_or_else(|| format!("{what}: accessor {index} does not exist"))?;
+    let at = |m: String| format!("{what} (accessor {index}): {m}");
+    let floats = matches!(
+        a.component_type,
+        Checked::Valid(json::accessor::GenericComponentType(ComponentType::F32))
+    );
+    if a.type_ != Checked::Valid(Type::Mat4) || !floats {
+        return Err(at("must be MAT4 of floats".into()));
+    }
+    if a.sparse.is_some() {
+        return Err(at("sparse matrices are not supported".into()));
+    }
+    let count = a.count.0;
+    if count == 0 || count > MAX_ACCESSOR_COUNT {
+        return Err(at(format!(
+            "count {count} is outside 1..={MAX_ACCESSOR_COUNT}"
+        )));
+    }
+    let view_index = a
+        .buffer_view
+        .map(|v| v.value())
+        .ok_or_else(|| at("has no bufferView".into()))?;
+    let view = root
+        .buffer_views
+        .get(view_index)
+        .ok_or_else(|| at(format!("bufferView {view_index} does not exist")))?;
+    const ELEMENT: u64 = 64;
+    if view.byte_stride.is_some_and(|s| s.0 as u64 != ELEMENT) {
+        return Err(at("a matrix bufferView must be tightly packed".into()));
+    }
+    let bytes = view_bytes(root, buffers, view_index).map_err(at)?;
+    let offset = a.byte_offset.map_or(0, |o| o.0);
+    if !offset.is_multiple_of(4) {
+        return Err(at(format!("byteOffset {offset} is not a multiple of 4")));
+    }
+    let end = count
+        .checked_mul(ELEMENT)
+        .and_then(|v| v.checked_add(offset))
+        .filter(|&e| e <= bytes.len() as u64)
+        .ok_or_else(|| {
+            at(format!(
+                "{count} matrices from offset {offset} run past bufferView {view_index} ({} bytes)",
+                bytes.len()
+            ))
+        })?;
+    let mut out = Vec::with_capacity(count as usize);
+    for (e, element) in bytes[offset as usize..end as usize]
+        .chunks_exact(ELEMENT as usize)
+        .enumerate()
+    {
+        let mut m = [0.0f32; 16];
+        for (slot, b) in m.iter_mut().zip(element.chunks_exact(4)) {
+            *slot = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+        }
+        let m = glam::Mat4::from_cols_array(&m);
+        if !m.is_finite() {
+            return Err(at(format!("matrix {e} is not finite")));
+        }
+        out.push(m);
+    }
+    Ok(out)
+}
+
 pub fn read_indices(root: &Root, buffers: &[Vec<u8>], index: usize) -> Result<Vec<u32>, String> {
     let a = root
         .accessors

@@ -10,13 +10,14 @@
 //! format, or damaged data) is one warning naming it, and every texture that uses it falls back to
 //! none (the base colour factor alone, the vertex normals): the primitive is still drawn.
 //!
-//! Morph targets are applied at their default weights (POSITION and NORMAL deltas), with one
-//! warning that animation is not played.
+//! Morph targets are applied at their default weights (POSITION and NORMAL deltas), and skins in
+//! the rest pose of their joints ([`skin`]), with one warning that animation is not played.
 //!
 //! Texture coordinate sets and `KHR_texture_transform` are applied to the mesh's coordinates
 //! ([`uv`]): one set and transform per primitive.
 //!
-//! What is not drawn: primitive modes other than TRIANGLES, skins, textures of
+//! What is not drawn: primitive modes other than TRIANGLES, skins whose joints are outside the
+//! scene, textures of
 //! one primitive that disagree on coordinates, and files requiring unsupported extensions. Each such
 //! primitive (or file) is skipped and named in one warning line: drawing it without what it asks
 //! for would draw it wrong. Per primitive the loader keeps `doubleSided`, `alphaMode` /
@@ -40,6 +41,7 @@
 
 pub mod access;
 pub mod baked;
+pub mod skin;
 pub mod uv;
 
 use access::Expect;
@@ -257,6 +259,7 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
         normal_maps: HashMap::new(),
         emissives: HashMap::new(),
         morphed: false,
+        skinned: false,
         occlusions: HashMap::new(),
         out: GltfModel {
             primitives: Vec::new(),
@@ -267,10 +270,18 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
         held: Vec::new(),
     };
     loader.scene()?;
-    if loader.morphed || !root.animations.is_empty() {
-        loader.out.warnings.push(
-            "animation is not played: morph targets are drawn at their default weights".into(),
-        );
+    if loader.morphed || loader.skinned || !root.animations.is_empty() {
+        let mut drawn = Vec::new();
+        if loader.morphed || !loader.skinned {
+            drawn.push("morph targets are drawn at their default weights");
+        }
+        if loader.skinned {
+            drawn.push("skinned meshes in the rest pose of their joints");
+        }
+        loader
+            .out
+            .warnings
+            .push(format!("animation is not played: {}", drawn.join(", ")));
     }
     Ok(loader.out)
 }
@@ -291,8 +302,9 @@ struct Loader<'a> {
     normal_maps: HashMap<usize, Arc<NormalMapSpec>>,
     /// Baked once per (image, factor) and (image, strength).
     emissives: HashMap<(usize, [u32; 3]), BaseColorDesc>,
-    /// Some drawn primitive has morph targets (for the one warning about animation).
+    /// Some drawn primitive has morph targets, or a skin (for the one warning about animation).
     morphed: bool,
+    skinned: bool,
     occlusions: HashMap<(usize, u32), BaseColorDesc>,
     out: GltfModel,
     total_vertices: usize,
@@ -318,6 +330,9 @@ impl Loader<'_> {
         // +90° about X: glTF's +Y up becomes tessera's +Z up.
         let y_up_to_z_up = Mat4::from_rotation_x(std::f32::consts::FRAC_PI_2);
         let mut visited = vec![false; root.nodes.len()];
+        // World matrices of the walked nodes (joints need them), and the nodes with meshes.
+        let mut worlds: Vec<Option<Mat4>> = vec![None; root.nodes.len()];
+        let mut mesh_nodes = Vec::new();
         let mut stack: Vec<(usize, Mat4)> = scene
             .nodes
             .iter()
@@ -340,24 +355,88 @@ impl Loader<'_> {
                 return Err(format!("more than {MAX_NODES} nodes"));
             }
             let world = parent * local_matrix(node).map_err(|e| format!("node {n}: {e}"))?;
-            if let Some(mesh) = node.mesh {
-                if node.skin.is_some() {
-                    self.out
-                        .skipped
-                        .push(format!("node {n}: skinned meshes are not supported"));
-                } else {
-                    self.mesh(mesh.value(), world, node.weights.as_deref())?;
-                }
+            worlds[n] = Some(world);
+            if node.mesh.is_some() {
+                mesh_nodes.push(n);
             }
             for child in node.children.iter().flatten().rev() {
                 stack.push((child.value(), world));
             }
         }
+        // Meshes after the walk: a skin's joints may come after the mesh that uses them.
+        for n in mesh_nodes {
+            let node = &root.nodes[n];
+            let (Some(mesh), Some(world)) = (node.mesh, worlds[n]) else {
+                continue;
+            };
+            let pose = match node.skin {
+                None => None,
+                Some(s) => match self.skin_pose(s.value(), &worlds)? {
+                    Ok(pose) => Some(pose),
+                    Err(Skip(why)) => {
+                        self.out.skipped.push(format!("node {n}: {why}"));
+                        continue;
+                    }
+                },
+            };
+            self.mesh(mesh.value(), world, node.weights.as_deref(), pose.as_ref())?;
+        }
         Ok(())
     }
 
-    /// `weights`: the node's morph weights, which take precedence over the mesh's.
-    fn mesh(&mut self, m: usize, world: Mat4, weights: Option<&[f32]>) -> Result<(), String> {
+    /// Skin `s`'s joint matrices from the walked nodes' world matrices (`None`: not in the scene).
+    fn skin_pose(
+        &mut self,
+        s: usize,
+        worlds: &[Option<Mat4>],
+    ) -> Result<Result<skin::SkinPose, Skip>, String> {
+        let root = self.root;
+        let skin = root
+            .skins
+            .get(s)
+            .ok_or_else(|| format!("skin {s} does not exist"))?;
+        let inverse_bind = match skin.inverse_bind_matrices {
+            Some(at) => {
+                let m =
+                    access::read_matrices(root, self.buffers, at.value(), "inverseBindMatrices")
+                        .map_err(|e| format!("skin {s}: {e}"))?;
+                if m.len() < skin.joints.len() {
+                    return Err(format!(
+                        "skin {s}: {} inverseBindMatrices for {} joints",
+                        m.len(),
+                        skin.joints.len()
+                    ));
+                }
+                m
+            }
+            None => vec![Mat4::IDENTITY; skin.joints.len()],
+        };
+        let mut joint_matrices = Vec::with_capacity(skin.joints.len());
+        for (joint, ibm) in skin.joints.iter().zip(inverse_bind) {
+            let j = joint.value();
+            match worlds.get(j) {
+                None => return Err(format!("skin {s}: joint node {j} does not exist")),
+                Some(None) => {
+                    return Ok(Err(Skip(format!(
+                        "its skin's joint node {j} is not in the scene"
+                    ))))
+                }
+                Some(Some(world)) => joint_matrices.push(*world * ibm),
+            }
+        }
+        self.skinned = true;
+        Ok(Ok(skin::SkinPose { joint_matrices }))
+    }
+
+    /// `weights`: the node's morph weights, which take precedence over the mesh's; `skin`: the
+    /// node's skin, which places the mesh instead of `world`.
+    fn mesh(
+        &mut self,
+        m: usize,
+        world: Mat4,
+        weights: Option<&[f32]>,
+        skin: Option<&skin::SkinPose>,
+    ) -> Result<(), String> {
         let mesh = self
             .root
             .meshes
@@ -368,7 +447,7 @@ impl Loader<'_> {
                 return Err(format!("more than {MAX_PRIMITIVES} primitives"));
             }
             let label = format!("mesh {m} primitive {p}");
-            match self.primitive(m, p, world, weights) {
+            match self.primitive(m, p, world, weights, skin) {
                 Ok(Ok(primitive)) => self
                     .out
                     .primitives
@@ -387,6 +466,7 @@ impl Loader<'_> {
         p: usize,
         world: Mat4,
         weights: Option<&[f32]>,
+        skin: Option<&skin::SkinPose>,
     ) -> Result<Result<GltfPrimitive, Skip>, String> {
         let root = self.root;
         let prim = &root.meshes[m].primitives[p];
@@ -629,6 +709,53 @@ impl Loader<'_> {
                 }
             }
         }
+        // Skinned: the joints move each vertex into the Z-up world, so nothing is left to bake.
+        let (mut tangents, world) = (tangents, world);
+        let world = match skin {
+            None => world,
+            Some(pose) => {
+                let mut sets = Vec::new();
+                for set in 0.. {
+                    let (Some(&j), Some(&w)) = (
+                        attr.get(&Semantic::Joints(set)),
+                        attr.get(&Semantic::Weights(set)),
+                    ) else {
+                        break;
+                    };
+                    let joints = access::read_accessor(
+                        root,
+                        self.buffers,
+                        j,
+                        &Expect {
+                            what: "JOINTS",
+                            types: &[Type::Vec4],
+                            components: &[ComponentType::U8, ComponentType::U16],
+                            normalized_ints: false,
+                        },
+                    )?;
+                    let weights = read(
+                        w,
+                        "WEIGHTS",
+                        &[Type::Vec4],
+                        &[ComponentType::F32, ComponentType::U8, ComponentType::U16],
+                    )?;
+                    same_count("JOINTS", &joints)?;
+                    same_count("WEIGHTS", &weights)?;
+                    sets.push(skin::Influences { joints, weights });
+                }
+                if sets.is_empty() {
+                    skip!("its node has a skin but it has no JOINTS_0 and WEIGHTS_0");
+                }
+                let matrices = skin::blended_matrices(pose, &sets, n, world)?;
+                skin::apply(
+                    &matrices,
+                    &mut positions,
+                    normals.as_mut(),
+                    tangents.as_mut(),
+                );
+                Mat4::IDENTITY
+            }
+        };
         let mut indices = match prim.indices {
             Some(at) => {
                 let indices = access::read_indices(root, self.buffers, at.value())?;
