@@ -11,6 +11,8 @@
 mod common;
 #[path = "support/gltf_writer.rs"]
 mod gltf_writer;
+#[path = "support/khronos_validator.rs"]
+mod khronos_validator;
 
 use ash::vk;
 use common::{compare, gpu, linear_to_srgb8, save_failure_images, srgb_to_linear};
@@ -252,7 +254,7 @@ fn mirrored_uvs_light_both_halves_as_the_map_says() {
         } else {
             "pair.gltf"
         };
-        validate_with_khronos(&dir.join(model), true);
+        khronos_validator::validate(&dir.join(model), true);
         let scene = Scene::load(&scene_path).unwrap_or_else(|e| panic!("{variant}: {e}"));
         let desc = prepare(&scene, DeviceSupport::of(&gpu.device)).expect("prepare");
         assert_eq!(desc.objects.len(), 1);
@@ -775,7 +777,7 @@ fn exported_patches_load_back_and_render_the_same() {
         "{}",
         String::from_utf8_lossy(&output.stderr)
     );
-    validate_with_khronos(&glb_path, false);
+    khronos_validator::validate(&glb_path, false);
 
     let gltf_scene = dir.join("gltf.toml");
     std::fs::write(
@@ -856,42 +858,4 @@ fn exported_patches_load_back_and_render_the_same() {
         );
     }
     gpu.finish();
-}
-
-/// Runs the Khronos glTF-Validator (the `gltf-validator` npm package, found through `NODE_PATH`)
-/// on `path` and requires zero errors (and warnings, unless `allow_warnings`). Skipped, saying so, where node or the package is
-/// missing.
-fn validate_with_khronos(path: &Path, allow_warnings: bool) {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/gltf_validate.js");
-    let probe = std::process::Command::new("node")
-        .args(["-e", "require.resolve('gltf-validator')"])
-        .output();
-    if !probe.is_ok_and(|o| o.status.success()) {
-        // .ci/run installs it: CI must not pass by skipping the validator.
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI is set but the glTF-Validator is not installed"
-        );
-        eprintln!(
-            "skipping glTF-Validator: install it with `npm install gltf-validator` and set NODE_PATH to its node_modules"
-        );
-        return;
-    }
-    let output = std::process::Command::new("node")
-        .arg(script)
-        .arg(path)
-        .output()
-        .expect("run node");
-    let report = String::from_utf8_lossy(&output.stdout);
-    println!("glTF-Validator: {report}");
-    let clean = if allow_warnings {
-        "\"errors\":0,"
-    } else {
-        "\"errors\":0,\"warnings\":0,"
-    };
-    assert!(
-        output.status.success() && report.contains(clean),
-        "glTF-Validator: {report} {}",
-        String::from_utf8_lossy(&output.stderr)
-    );
 }

@@ -2,10 +2,16 @@
 //! quads facing the camera (tessera +Z), an orthographic camera looking straight down, one point
 //! light, NEAREST-sized flat textures, so every pixel is the lighting formula of docs/conventions.md on known albedo and
 //! normal (or a known colour) and is compared per pixel.
+//!
+//! Every file a test builds is run through the Khronos glTF-Validator first (`khronos_validator`,
+//! errors fail the test; warnings such as "tangents are generated at run time" are expected), so
+//! each file is one a real exporter could write.
 
 mod common;
 #[path = "support/gltf_writer.rs"]
 mod gltf_writer;
+#[path = "support/khronos_validator.rs"]
+mod khronos_validator;
 
 use ash::vk;
 use common::{compare, gpu, linear_to_srgb8, save_failure_images, srgb_to_linear, Gpu};
@@ -319,6 +325,7 @@ fn jpeg_textures_draw_and_an_undecodable_image_falls_back() {
     );
     std::fs::write(dir.join("row.bin"), &w.bin).unwrap();
     std::fs::write(dir.join("row.gltf"), w.json(Some("row.bin"), &rest)).unwrap();
+    khronos_validator::validate(&dir.join("row.gltf"), true);
 
     let model = tessera::scene::gltf_load::load(
         &dir.join("row.gltf"),
@@ -403,7 +410,7 @@ fn culling_follows_double_sided_and_mirrored_nodes() {
     let mut w = Writer::default();
     let row = quad_row(&mut w, &quads);
     let rest = format!("{row},\"materials\":[{{\"doubleSided\":false}},{{\"doubleSided\":true}}]");
-    std::fs::write(dir.join("sides.glb"), w.glb(&rest)).unwrap();
+    khronos_validator::write_valid(&dir.join("sides.glb"), &w.glb(&rest));
     let scene = write_scene(&dir, "sides.glb", "");
     let (desc, actual) = render(&gpu, &scene, n);
     let sides: Vec<bool> = desc.objects.iter().map(|o| o.double_sided).collect();
@@ -504,7 +511,7 @@ fn shared_texture_model(dir: &Path, n: usize, size: u32) -> String {
         materials.join(",")
     );
     let name = format!("shared-{n}.glb");
-    std::fs::write(dir.join(&name), w.glb(&rest)).unwrap();
+    khronos_validator::write_valid(&dir.join(&name), &w.glb(&rest));
     name
 }
 
@@ -671,7 +678,7 @@ fn samplers_filter_and_wrap_per_axis() {
         textures.join(","),
         samplers.join(",")
     );
-    std::fs::write(dir.join("samplers.glb"), w.glb(&rest)).unwrap();
+    khronos_validator::write_valid(&dir.join("samplers.glb"), &w.glb(&rest));
     let scene =
         Scene::load(&write_scene(&dir, "samplers.glb", "")).unwrap_or_else(|e| panic!("{e}"));
     let desc = prepare(&scene, DeviceSupport::of(&gpu.device)).expect("prepare");
@@ -776,6 +783,7 @@ fn every_min_filter_maps_to_its_mip_mode() {
         textures.join(","),
         samplers.join(",")
     );
+    khronos_validator::write_valid(&dir.join("model.glb"), &w.glb(&rest));
     let model = tessera::scene::gltf_load::load_bytes(
         &w.glb(&rest),
         &dir,
@@ -876,7 +884,7 @@ fn mask_discards_and_blend_composites_back_to_front() {
          \"images\":[{{\"bufferView\":{view},\"mimeType\":\"image/png\"}}]",
         materials.join(",")
     );
-    std::fs::write(dir.join("alpha.glb"), w.glb(&rest)).unwrap();
+    khronos_validator::write_valid(&dir.join("alpha.glb"), &w.glb(&rest));
     let scene = write_scene(&dir, "alpha.glb", "");
     let (_, actual) = render(&gpu, &scene, n);
     let rgb = |c: [f64; 4]| DVec3::new(c[0], c[1], c[2]);
@@ -960,7 +968,7 @@ fn metallic_roughness_maps_to_blinn_phong_and_unlit_draws_the_base_colour() {
            {{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[{r},{g},{b},1],\"metallicFactor\":1,\"roughnessFactor\":0.7}}}},\
            {{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[{ur},{ug},{ub},1]}},\"extensions\":{{\"KHR_materials_unlit\":{{}}}}}}]"
     );
-    std::fs::write(dir.join("materials.glb"), w.glb(&rest)).unwrap();
+    khronos_validator::write_valid(&dir.join("materials.glb"), &w.glb(&rest));
     let ([lx, ly, lz], [cr, cg, cb]) = LIGHT;
     let scene_text = |keys: &str| {
         format!(
@@ -1032,7 +1040,7 @@ fn emissive_is_added_and_occlusion_scales_the_ambient_term() {
          \"images\":[{{\"bufferView\":{emissive},\"mimeType\":\"image/png\"}},\
            {{\"bufferView\":{occlusion},\"mimeType\":\"image/png\"}}]"
     );
-    std::fs::write(dir.join("emissive.glb"), w.glb(&rest)).unwrap();
+    khronos_validator::write_valid(&dir.join("emissive.glb"), &w.glb(&rest));
     let ambient = 0.6;
     let scene = write_scene(&dir, "emissive.glb", "");
     let text = std::fs::read_to_string(&scene).unwrap().replace(
@@ -1093,6 +1101,7 @@ fn morph_targets_are_drawn_at_their_default_weights() {
            \"targets\":[{{\"POSITION\":{up},\"NORMAL\":{tilt}}},{{\"POSITION\":{right}}}]}}],\"weights\":[0.5,0.25]}}],\
          \"nodes\":[{{\"mesh\":0}},{{\"mesh\":0,\"weights\":[1,0]}}],\"scenes\":[{{\"nodes\":[0,1]}}]"
     );
+    khronos_validator::write_valid(&dir.join("model.glb"), &w.glb(&rest));
     let model = tessera::scene::gltf_load::load_bytes(
         &w.glb(&rest),
         &dir,
@@ -1168,6 +1177,7 @@ fn sparse_accessors_substitute_their_values() {
         normal_format: tessera::scene::normal_source::StorageFormat::Rg8,
         toksvig: false,
     };
+    khronos_validator::write_valid(&dir.join("sparse.glb"), &build([1, 2]));
     let model =
         tessera::scene::gltf_load::load_bytes(&build([1, 2]), &dir, &options).expect("loads");
     assert_eq!(model.primitives.len(), 2, "{:?}", model.skipped);
@@ -1236,6 +1246,7 @@ fn texture_transform_and_texcoord_1_are_applied_to_the_coordinates() {
          \"images\":[{{\"bufferView\":{image},\"mimeType\":\"image/png\"}}],\
          \"nodes\":[{{\"mesh\":0}}],\"scenes\":[{{\"nodes\":[0]}}]"
     );
+    khronos_validator::write_valid(&dir.join("model.glb"), &w.glb(&rest));
     let model = tessera::scene::gltf_load::load_bytes(
         &w.glb(&rest),
         &dir,
@@ -1295,7 +1306,7 @@ fn skips_are_grouped_and_a_scene_with_nothing_to_draw_is_an_error() {
         "\"meshes\":[{{\"primitives\":[{{\"attributes\":{{\"POSITION\":{p}}},\"mode\":1}}]}}],\
          \"nodes\":[{{\"mesh\":0}}],\"scenes\":[{{\"nodes\":[0]}}]"
     );
-    std::fs::write(dir.join("lines.glb"), w.glb(&rest)).unwrap();
+    khronos_validator::write_valid(&dir.join("lines.glb"), &w.glb(&rest));
     let scene = write_scene(&dir, "lines.glb", "");
     let e = Scene::load(&scene).unwrap_err().to_string();
     assert!(
@@ -1384,7 +1395,7 @@ fn vertex_colors_multiply_the_base_colour_and_alpha() {
          \"textures\":[{{\"source\":0}}],\
          \"images\":[{{\"bufferView\":{view},\"mimeType\":\"image/png\"}}]"
     );
-    std::fs::write(dir.join("colors.glb"), w.glb(&rest)).unwrap();
+    khronos_validator::write_valid(&dir.join("colors.glb"), &w.glb(&rest));
     let scene = write_scene(&dir, "colors.glb", "");
     let (desc, actual) = render(&gpu, &scene, n);
     assert!(desc.objects.iter().all(|o| o.vertex_colors.is_some()));
@@ -1438,6 +1449,7 @@ fn vertex_colors_follow_vertices_split_for_tangents() {
          \"images\":[{{\"bufferView\":{view},\"mimeType\":\"image/png\"}}],\
          \"nodes\":[{{\"mesh\":0}}],\"scenes\":[{{\"nodes\":[0]}}]"
     );
+    khronos_validator::write_valid(&dir.join("seam.glb"), &w.glb(&rest));
     for tangents in [
         tessera::geometry::tangents::TangentMethod::MikkTSpace,
         tessera::geometry::tangents::TangentMethod::Lengyel,
@@ -1525,7 +1537,7 @@ fn skinned_meshes_are_drawn_in_the_rest_pose_of_their_joints() {
         primitive(joints_a, weights_a),
         primitive(joints_b, weights_b)
     );
-    std::fs::write(dir.join("skin.glb"), w.glb(&rest)).unwrap();
+    khronos_validator::write_valid(&dir.join("skin.glb"), &w.glb(&rest));
     let model = tessera::scene::gltf_load::load(
         &dir.join("skin.glb"),
         &tessera::scene::gltf_load::GltfOptions {

@@ -18,7 +18,9 @@ validator
     const i = report.issues;
     console.log(JSON.stringify({
       errors: i.numErrors, warnings: i.numWarnings, infos: i.numInfos, hints: i.numHints,
-      messages: i.messages.slice(0, 20),
+      // Errors first, so the twenty shown include them.
+      messages: i.messages.filter((m) => m.severity === 0)
+        .concat(i.messages.filter((m) => m.severity !== 0)).slice(0, 20),
     }));
     process.exit(i.numErrors > 0 ? 1 : 0);
   })
