@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use gltf::json::Value;
 use tessera::geometry::{teapot, tessellate, Mesh};
-use tessera::scene::export::{glb_bytes, write_glb, ExportError, Z_UP_TO_Y_UP};
+use tessera::scene::export::{glb_bytes, write_glb, ExportError, ExportedMesh, Z_UP_TO_Y_UP};
 
 fn teapot_mesh(segments: u32) -> Mesh {
     tessellate(&teapot(), segments)
@@ -81,8 +81,8 @@ fn assert_same_data(primitive: &gltf::Primitive, blob: &[u8], mesh: &Mesh) {
 
 #[test]
 fn teapot_round_trips_bit_for_bit() {
-    let meshes = [("teapot".to_string(), teapot_mesh(8))];
-    let mesh = &meshes[0].1;
+    let meshes = [ExportedMesh::single_sided("teapot", teapot_mesh(8))];
+    let mesh = &meshes[0].mesh;
     let glb = glb_bytes(&meshes).unwrap_or_else(|e| panic!("{e}"));
     // from_slice validates the document (indices in range, required POSITION min/max, ...).
     let gltf = gltf::Gltf::from_slice(&glb).unwrap_or_else(|e| panic!("{e}"));
@@ -125,15 +125,15 @@ fn attributes_are_valid_gltf() {
 #[test]
 fn several_meshes_get_a_mesh_and_a_node_each() {
     let meshes = vec![
-        ("coarse".to_string(), teapot_mesh(2)),
-        ("fine".to_string(), teapot_mesh(5)),
+        ExportedMesh::single_sided("coarse", teapot_mesh(2)),
+        ExportedMesh::single_sided("fine", teapot_mesh(5)),
     ];
     let glb = glb_bytes(&meshes).unwrap_or_else(|e| panic!("{e}"));
     let gltf = gltf::Gltf::from_slice(&glb).unwrap_or_else(|e| panic!("{e}"));
     let blob = gltf.blob.as_deref().expect("BIN chunk");
     let nodes: Vec<_> = gltf.default_scene().expect("scene").nodes().collect();
     assert_eq!(nodes.len(), 2);
-    for (node, (_, mesh)) in nodes.iter().zip(&meshes) {
+    for (node, ExportedMesh { mesh, .. }) in nodes.iter().zip(&meshes) {
         let primitive = node
             .mesh()
             .and_then(|m| m.primitives().next())
@@ -151,8 +151,8 @@ fn several_meshes_get_a_mesh_and_a_node_each() {
 
 #[test]
 fn chunks_and_accessors_are_aligned() {
-    let glb =
-        glb_bytes(&[("teapot".to_string(), teapot_mesh(3))]).unwrap_or_else(|e| panic!("{e}"));
+    let glb = glb_bytes(&[ExportedMesh::single_sided("teapot", teapot_mesh(3))])
+        .unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(glb.len() % 4, 0);
     let (json, bin) = chunks(&glb);
     let end = json
@@ -226,7 +226,7 @@ impl Drop for TempDir {
 #[test]
 fn write_glb_writes_exactly_the_bytes() {
     let dir = TempDir::new("ok");
-    let meshes = [("teapot".to_string(), teapot_mesh(2))];
+    let meshes = [ExportedMesh::single_sided("teapot", teapot_mesh(2))];
     let path = dir.0.join("teapot.glb");
     write_glb(&meshes, &path).unwrap_or_else(|e| panic!("{e}"));
     let expected = glb_bytes(&meshes).unwrap_or_else(|e| panic!("{e}"));
@@ -237,7 +237,7 @@ fn write_glb_writes_exactly_the_bytes() {
 #[test]
 fn failed_writes_leave_nothing_behind() {
     let dir = TempDir::new("fail");
-    let meshes = [("teapot".to_string(), teapot_mesh(2))];
+    let meshes = [ExportedMesh::single_sided("teapot", teapot_mesh(2))];
 
     // The directory does not exist: the temp file cannot even be created.
     let missing = dir.0.join("no/such/dir/teapot.glb");
@@ -258,8 +258,8 @@ fn failed_writes_leave_nothing_behind() {
     );
 
     // An invalid mesh fails before any file is touched.
-    let empty = [(
-        "empty".to_string(),
+    let empty = [ExportedMesh::single_sided(
+        "empty",
         Mesh {
             vertices: vec![],
             indices: vec![],
@@ -270,4 +270,29 @@ fn failed_writes_leave_nothing_behind() {
         Err(ExportError::Empty { .. })
     ));
     assert_eq!(dir.entries(), ["blocked.glb"]);
+}
+
+#[test]
+fn double_sided_meshes_share_one_double_sided_material() {
+    let sided = |name: &str, double_sided| ExportedMesh {
+        double_sided,
+        ..ExportedMesh::single_sided(name, teapot_mesh(2))
+    };
+    let meshes = [sided("a", true), sided("b", false), sided("c", true)];
+    let glb = glb_bytes(&meshes).unwrap_or_else(|e| panic!("{e}"));
+    let gltf = gltf::Gltf::from_slice(&glb).unwrap_or_else(|e| panic!("{e}"));
+    let json = gltf.document.as_json();
+    assert_eq!(json.materials.len(), 1);
+    assert!(json.materials[0].double_sided);
+    // Not glTF's default metal: a dielectric, as the patches are drawn.
+    assert_eq!(
+        json.materials[0].pbr_metallic_roughness.metallic_factor.0,
+        0.0
+    );
+    let materials: Vec<Option<usize>> = json
+        .meshes
+        .iter()
+        .map(|m| m.primitives[0].material.map(|i| i.value()))
+        .collect();
+    assert_eq!(materials, [Some(0), None, Some(0)]);
 }

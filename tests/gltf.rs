@@ -782,9 +782,8 @@ fn exported_patches_load_back_and_render_the_same() {
     let gltf_scene = dir.join("gltf.toml");
     std::fs::write(
         &gltf_scene,
-        // The export has no material, and glTF's default material is single-sided: the open
-        // teapot, drawn from both sides as patches, needs `double_sided` on the glTF object too.
-        format!("{header}[[object]]\nname = \"teapot\"\ngltf = \"teapot.glb\"\ndouble_sided = true\n{material}"),
+        // No `double_sided` here: the export's material says `doubleSided`, as the patches are.
+        format!("{header}[[object]]\nname = \"teapot\"\ngltf = \"teapot.glb\"\n{material}"),
     )
     .unwrap();
     let a = Scene::load(&patches_scene).expect("patch scene");
@@ -792,6 +791,10 @@ fn exported_patches_load_back_and_render_the_same() {
     let source = tessellate(&a.objects[0].patches, 12);
     let model = &b.objects[0].gltf.as_ref().expect("glTF object").model;
     assert_eq!(model.primitives.len(), 1);
+    assert!(
+        model.primitives[0].double_sided,
+        "patches export doubleSided"
+    );
     let loaded = &model.primitives[0].mesh;
     assert_eq!(loaded.indices, source.indices);
     let mut worst = 0.0f32;

@@ -3,7 +3,7 @@
 use super::args::ExportArgs;
 use super::render::{check_output, load_scene};
 use tessera::geometry::tessellate;
-use tessera::scene::export::write_glb;
+use tessera::scene::export::{write_glb, ExportedMesh};
 
 pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
     check_output(&args.output, "glb")?;
@@ -13,12 +13,11 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
     let mut meshes = Vec::new();
     for object in &scene.objects {
         match &object.gltf {
-            Some(gltf) => meshes.extend(
-                gltf.model
-                    .primitives
-                    .iter()
-                    .map(|p| (format!("{} ({})", object.name, p.label), p.mesh.clone())),
-            ),
+            Some(gltf) => meshes.extend(gltf.model.primitives.iter().map(|p| ExportedMesh {
+                name: format!("{} ({})", object.name, p.label),
+                mesh: p.mesh.clone(),
+                double_sided: object.double_sided.unwrap_or(p.double_sided),
+            })),
             None => {
                 // Drawn from the memory budget before the tessellator allocates.
                 tessera::scene::cost::reserve_cpu_mesh(object, false)
@@ -30,15 +29,17 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
                         )
                     })?
                     .keep();
-                meshes.push((
-                    object.name.clone(),
-                    tessellate(&object.patches, object.tessellation),
-                ));
+                meshes.push(ExportedMesh {
+                    name: object.name.clone(),
+                    mesh: tessellate(&object.patches, object.tessellation),
+                    // Patches are double-sided unless the scene says otherwise (as when drawn).
+                    double_sided: object.double_sided.unwrap_or(true),
+                });
             }
         }
     }
     write_glb(&meshes, &args.output)?;
-    let vertices: usize = meshes.iter().map(|(_, m)| m.vertices.len()).sum();
+    let vertices: usize = meshes.iter().map(|m| m.mesh.vertices.len()).sum();
     println!(
         "wrote {} ({} meshes, {vertices} vertices)",
         args.output.display(),

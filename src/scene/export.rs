@@ -11,6 +11,11 @@
 //! vertices tessera renders (the tests compare them bit for bit).
 //!
 //! Materials are not exported: a scene's albedo and Phong parameters have no exact glTF PBR equivalent.
+//! The one exception is sidedness. glTF's default material culls back faces, so a double-sided mesh
+//! (a patch object's default: the teapot is an open surface) gets a material saying `doubleSided`,
+//! shared by all of them. It sets `metallicFactor` 0: the default 1 would turn the mesh into a rough
+//! metal, which is neither what a viewer shows without a material in tessera's terms (a diffuse
+//! surface) nor what tessera draws when it loads the file back (diffuse × (1 − metallic)).
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -69,13 +74,32 @@ pub enum ExportError {
     Write { path: String, error: std::io::Error },
 }
 
+/// One mesh to export: its name (of the glTF mesh and node) and sidedness.
+pub struct ExportedMesh {
+    pub name: String,
+    pub mesh: Mesh,
+    /// Both faces are drawn: written as the `doubleSided` material (see the module doc).
+    pub double_sided: bool,
+}
+
+impl ExportedMesh {
+    /// A mesh whose back faces are culled (glTF's default material: no material is written).
+    pub fn single_sided(name: &str, mesh: Mesh) -> Self {
+        Self {
+            name: name.to_string(),
+            mesh,
+            double_sided: false,
+        }
+    }
+}
+
 /// Writes `meshes` as a `.glb` at `path`: one glTF mesh and one node per entry, named after it, in one
 /// scene. Vertex data stays Z-up (tessera's coordinates); each node's rotation (−90° about X, see
 /// [`Z_UP_TO_Y_UP`]) turns it Y-up for glTF viewers.
 ///
 /// Nothing half-written is ever left at `path`: the file is written to a sibling temporary file that is
 /// renamed over `path` only once complete, and removed if anything fails.
-pub fn write_glb(meshes: &[(String, Mesh)], path: &Path) -> Result<(), ExportError> {
+pub fn write_glb(meshes: &[ExportedMesh], path: &Path) -> Result<(), ExportError> {
     let bytes = glb_bytes(meshes)?;
     write_atomically(path, &bytes).map_err(|error| ExportError::Write {
         path: path.display().to_string(),
@@ -84,12 +108,12 @@ pub fn write_glb(meshes: &[(String, Mesh)], path: &Path) -> Result<(), ExportErr
 }
 
 /// The complete `.glb` file for `meshes` (see [`write_glb`]).
-pub fn glb_bytes(meshes: &[(String, Mesh)]) -> Result<Vec<u8>, ExportError> {
+pub fn glb_bytes(meshes: &[ExportedMesh]) -> Result<Vec<u8>, ExportError> {
     if meshes.is_empty() {
         return Err(ExportError::NoMeshes);
     }
     let mut bin_len = 0u64;
-    for (name, mesh) in meshes {
+    for ExportedMesh { name, mesh, .. } in meshes {
         check(name, mesh)?;
         bin_len += mesh.vertices.len() as u64 * VERTEX_BYTES + mesh.indices.len() as u64 * 4;
     }
@@ -108,8 +132,21 @@ pub fn glb_bytes(meshes: &[(String, Mesh)]) -> Result<Vec<u8>, ExportError> {
     };
     let mut bin = Vec::with_capacity(bin_len as usize);
     let mut nodes = Vec::with_capacity(meshes.len());
-    for (_, mesh) in meshes {
-        let primitive = write_primitive(&mut root, &mut bin, mesh);
+    let mut double_sided_material = None;
+    for exported in meshes {
+        let mut primitive = write_primitive(&mut root, &mut bin, &exported.mesh);
+        if exported.double_sided {
+            primitive.material = Some(*double_sided_material.get_or_insert_with(|| {
+                root.push(json::Material {
+                    double_sided: true,
+                    pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+                        metallic_factor: json::material::StrengthFactor(0.0),
+                        ..Default::default()
+                    },
+                    ..Default::default()
+                })
+            }));
+        }
         let mesh_index = root.push(json::Mesh {
             extensions: None,
             extras: Default::default(),
@@ -301,14 +338,14 @@ fn number_array(values: &[f32]) -> Value {
 
 /// Serialises the document, adding mesh and node names. tessera builds `gltf` without its `names`
 /// feature, so the typed structs have no `name` field; the JSON value does.
-fn json_with_names(root: &json::Root, meshes: &[(String, Mesh)]) -> Result<Vec<u8>, ExportError> {
+fn json_with_names(root: &json::Root, meshes: &[ExportedMesh]) -> Result<Vec<u8>, ExportError> {
     let json_err = |e: json::Error| ExportError::Json(e.to_string());
     let mut value = json::serialize::to_value(root).map_err(json_err)?;
     for key in ["meshes", "nodes"] {
         if let Some(Value::Array(items)) = value.get_mut(key) {
-            for (item, (name, _)) in items.iter_mut().zip(meshes) {
+            for (item, exported) in items.iter_mut().zip(meshes) {
                 if let Value::Object(fields) = item {
-                    fields.insert("name".to_string(), Value::String(name.clone()));
+                    fields.insert("name".to_string(), Value::String(exported.name.clone()));
                 }
             }
         }
@@ -369,7 +406,7 @@ mod tests {
 
     #[test]
     fn rejects_meshes_that_would_make_an_invalid_file() {
-        let one = |mesh: Mesh| glb_bytes(&[("m".to_string(), mesh)]);
+        let one = |mesh: Mesh| glb_bytes(&[ExportedMesh::single_sided("m", mesh)]);
         assert!(matches!(glb_bytes(&[]), Err(ExportError::NoMeshes)));
         assert!(matches!(
             one(Mesh {
@@ -397,7 +434,7 @@ mod tests {
 
     #[test]
     fn chunks_are_padded_per_spec() {
-        let glb = glb_bytes(&[("tri".to_string(), triangle())]).expect("export");
+        let glb = glb_bytes(&[ExportedMesh::single_sided("tri", triangle())]).expect("export");
         assert_eq!(&glb[..4], b"glTF");
         assert_eq!(glb.len() % 4, 0);
         let json_len = u32::from_le_bytes([glb[12], glb[13], glb[14], glb[15]]) as usize;
