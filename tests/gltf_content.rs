@@ -485,6 +485,48 @@ fn patch_objects_are_double_sided_unless_the_scene_says() {
 // ---------------------------------------------------------------------------------------------
 // One texture shared by many primitives.
 
+/// Patch objects naming one normal map (a built-in and an image file, with their own strengths
+/// and scales) take the GPU memory of one copy of each, however many objects there are.
+#[test]
+fn a_normal_map_shared_by_scene_objects_is_uploaded_once() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("shared-scene-maps");
+    std::fs::write(dir.join("n.png"), gltf_writer::png(64, 64, NORMAL_TEXEL)).unwrap();
+    std::fs::write(dir.join("p.bpt"), flat_patch(0, 1, true)).unwrap();
+    let mut bytes = Vec::new();
+    for copies in [1, 4] {
+        let mut text = "[camera]\nposition = [0, 0, 4]\ntarget = [0, 0, 0]\nup = [0, 1, 0]\n".to_string();
+        for k in 0..copies {
+            for (map, strength) in [("builtin:bumps", 1.0), ("n.png", 0.5 + k as f64)] {
+                text += &format!(
+                    "[[object]]\nname = \"{map} {k}\"\npatches = \"p.bpt\"\nevaluate = \"cpu\"\n\
+                     normal_map = \"{map}\"\nnormal_strength = {strength}\nuv_scale = [{}, 1]\n",
+                    k + 1
+                );
+            }
+        }
+        let path = dir.join(format!("scene-{copies}.toml"));
+        std::fs::write(&path, text).unwrap();
+        let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        let desc = prepare(&scene, DeviceSupport::of(&gpu.device)).expect("prepare");
+        let renderer = OffscreenRenderer::new(
+            &gpu.device,
+            &desc,
+            vk::Extent2D {
+                width: 8,
+                height: 8,
+            },
+            vk::SampleCountFlags::TYPE_1,
+        )
+        .expect("renderer");
+        println!("{copies} copies: {} texture bytes", renderer.texture_bytes());
+        bytes.push(renderer.texture_bytes());
+    }
+    assert!(bytes[0] > 0);
+    assert_eq!(bytes[0], bytes[1], "four objects per map upload it once");
+    gpu.finish();
+}
+
 /// A model of `n` quads whose materials all use one base colour and one normal image (each
 /// quad its own material, so nothing but the image is shared), written as `shared-N.glb`.
 fn shared_texture_model(dir: &Path, n: usize, size: u32) -> String {
