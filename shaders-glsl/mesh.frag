@@ -24,7 +24,8 @@ layout(set = 1, binding = 0) uniform sampler2D normal_map;
 layout(set = 1, binding = 1) uniform sampler2D toksvig_length; // |Na| of the filtered normal
 // sRGB format: the sampler returns linear colour (a 1x1 white for objects without one).
 layout(set = 1, binding = 2) uniform sampler2D base_color;
-// glTF emissiveFactor x emissiveTexture, and occlusion (red, strength baked in): both sRGB.
+// glTF emissiveTexture (its factor is a push constant) and occlusion (red, strength baked in):
+// both sRGB.
 layout(set = 1, binding = 3) uniform sampler2D emissive;
 layout(set = 1, binding = 4) uniform sampler2D occlusion;
 
@@ -37,6 +38,9 @@ layout(push_constant) uniform MaterialConstants {
     layout(offset = 28) uint flags;
     layout(offset = 32) vec2 normal_uv_scale;
     layout(offset = 40) float normal_strength;
+    // rgb: emitted light (glTF emissiveFactor x emissiveStrength), times the emissive texture
+    // where flag 5 says there is one; linear and unbounded.
+    layout(offset = 48) vec4 emissive;
 } material;
 
 // Specialization constant: false in the pipeline variant for materials that sample no texture
@@ -118,8 +122,10 @@ void main() {
         m.ambient *= texture(occlusion, in_texcoord).r;
     }
     vec3 color = (material.flags & FLAG_UNLIT) != 0u ? m.albedo : shade_blinn_phong(in_world_position, n, m);
+    vec3 emitted = material.emissive.rgb;
     if (TEXTURED && (material.flags & FLAG_EMISSIVE) != 0u) {
-        color += texture(emissive, in_texcoord).rgb;
+        emitted *= texture(emissive, in_texcoord).rgb;
     }
+    color += emitted;
     out_color = vec4(color, alpha_mode == ALPHA_BLEND ? alpha : 1.0);
 }

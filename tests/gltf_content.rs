@@ -495,7 +495,8 @@ fn a_normal_map_shared_by_scene_objects_is_uploaded_once() {
     std::fs::write(dir.join("p.bpt"), flat_patch(0, 1, true)).unwrap();
     let mut bytes = Vec::new();
     for copies in [1, 4] {
-        let mut text = "[camera]\nposition = [0, 0, 4]\ntarget = [0, 0, 0]\nup = [0, 1, 0]\n".to_string();
+        let mut text =
+            "[camera]\nposition = [0, 0, 4]\ntarget = [0, 0, 0]\nup = [0, 1, 0]\n".to_string();
         for k in 0..copies {
             for (map, strength) in [("builtin:bumps", 1.0), ("n.png", 0.5 + k as f64)] {
                 text += &format!(
@@ -519,7 +520,10 @@ fn a_normal_map_shared_by_scene_objects_is_uploaded_once() {
             vk::SampleCountFlags::TYPE_1,
         )
         .expect("renderer");
-        println!("{copies} copies: {} texture bytes", renderer.texture_bytes());
+        println!(
+            "{copies} copies: {} texture bytes",
+            renderer.texture_bytes()
+        );
         bytes.push(renderer.texture_bytes());
     }
     assert!(bytes[0] > 0);
@@ -1119,6 +1123,55 @@ fn emissive_is_added_and_occlusion_scales_the_ambient_term() {
         1 => lit(p, ambient) + emitted(EMISSIVE_TEXEL),
         2 => lit(p, ambient * occluded(1.0)),
         _ => lit(p, ambient * occluded(0.5)),
+    });
+    gpu.finish();
+}
+
+/// Emission above 1: `KHR_materials_emissive_strength` scales the factor (× texture) past what a
+/// texture could hold, on a dark texel (so the sum stays below white and every level shows) and
+/// on a factor alone that saturates red and green.
+#[test]
+fn emissive_strength_lifts_emission_above_one() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("emissive-strength");
+    const TEXEL: [u8; 3] = [64, 96, 32];
+    const TEXTURED: ([f64; 3], f64) = ([0.5, 0.25, 1.0], 4.0);
+    const ALONE: ([f64; 3], f64) = ([1.0, 0.5, 0.0], 3.0);
+    let n = 2;
+    let quads: Vec<QuadSpec> = (0..n)
+        .map(|material| QuadSpec {
+            material,
+            ..Default::default()
+        })
+        .collect();
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let image = w.view(&gltf_writer::png(4, 4, TEXEL), None);
+    let material = |(f, strength): ([f64; 3], f64), texture: &str| {
+        format!(
+            "{{\"emissiveFactor\":[{},{},{}]{texture},\
+             \"extensions\":{{\"KHR_materials_emissive_strength\":{{\"emissiveStrength\":{strength}}}}}}}",
+            f[0], f[1], f[2]
+        )
+    };
+    let rest = format!(
+        "{row},\"materials\":[{},{}],\"textures\":[{{\"source\":0}}],\
+         \"images\":[{{\"bufferView\":{image},\"mimeType\":\"image/png\"}}],\
+         \"extensionsUsed\":[\"KHR_materials_emissive_strength\"]",
+        material(TEXTURED, ",\"emissiveTexture\":{\"index\":0}"),
+        material(ALONE, "")
+    );
+    khronos_validator::write_valid(&dir.join("strength.glb"), &w.glb(&rest));
+    let scene = write_scene(&dir, "strength.glb", "");
+    let (_, actual) = render(&gpu, &scene, n);
+    let emitted = |(f, strength): ([f64; 3], f64)| DVec3::from_array(f) * strength;
+    assert_pixels("gltf_emissive_strength", &actual, n, 2, |p, k| {
+        let lit = shade(p, DVec3::Z, DVec3::ONE);
+        let sum = match k {
+            0 => lit + emitted(TEXTURED) * srgb(TEXEL),
+            _ => lit + emitted(ALONE),
+        };
+        sum.clamp(DVec3::ZERO, DVec3::ONE)
     });
     gpu.finish();
 }

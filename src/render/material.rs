@@ -74,6 +74,16 @@ impl NormalMapDesc {
     }
 }
 
+/// Light a surface emits, added after lighting: `factor` (linear, may exceed 1) times the sRGB
+/// `texture` where there is one (glTF `emissiveFactor` × `emissiveStrength` × `emissiveTexture`).
+/// The factor travels in the push constants, so the texture stays the image as it is (one upload
+/// shared with any other use of the image as a colour) and emission is not capped at 1.
+#[derive(Clone, Debug)]
+pub struct Emissive {
+    pub factor: glam::Vec3,
+    pub texture: Option<BaseColorDesc>,
+}
+
 /// A base colour (albedo) texture: sRGB RGBA8, level 0 first, each level half the one above.
 /// Sampled from an `_SRGB` format, so the shader reads linear values.
 #[derive(Clone, Debug)]
@@ -219,7 +229,7 @@ pub struct MaterialInput<'a> {
     pub normal_map_variants: &'a [NormalMapDesc],
     pub alpha: Alpha,
     pub unlit: bool,
-    pub emissive: Option<&'a BaseColorDesc>,
+    pub emissive: Option<&'a Emissive>,
     pub occlusion: Option<&'a BaseColorDesc>,
 }
 
@@ -356,7 +366,7 @@ impl Materials {
                 })
             };
             let albedo = colour_texture(object.base_color)?;
-            let emissive = colour_texture(object.emissive)?;
+            let emissive = colour_texture(object.emissive.and_then(|e| e.texture.as_ref()))?;
             let occlusion = colour_texture(object.occlusion)?;
             // One set per encoding of the normal map: bindings 0 and 1 differ, 2 is shared.
             let mut make_set =
@@ -407,7 +417,7 @@ impl Materials {
                             .with_alpha(object.alpha)
                             .with_unlit(object.unlit)
                             .with_emissive_and_occlusion(
-                                object.emissive.is_some(),
+                                object.emissive.map(|e| (e.factor, e.texture.is_some())),
                                 object.occlusion.is_some(),
                             );
                     Ok((constants, set))

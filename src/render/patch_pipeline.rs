@@ -23,7 +23,7 @@ pub enum Levels {
     Adaptive { target_edge_px: f32 },
 }
 
-/// `TessellationConstants` in patch.tesc: 16 bytes after the 48 of `MaterialConstants`.
+/// `TessellationConstants` in patch.tesc: 16 bytes after the 64 of `MaterialConstants`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct TessellationConstants {

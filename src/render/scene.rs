@@ -2,7 +2,7 @@
 //! Filled by the app layer from a scene file; knows nothing of TOML.
 
 use super::camera::Camera;
-use super::material::{BaseColorDesc, NormalMapDesc};
+use super::material::{BaseColorDesc, Emissive, NormalMapDesc};
 use super::mesh::VertexColor;
 use super::patch_pipeline::Levels;
 use super::uniforms::{Alpha, Light, Material};
@@ -40,9 +40,8 @@ pub struct ObjectDesc {
     pub alpha: Alpha,
     /// Draw the albedo (colour × base colour texture) as it is, without lighting.
     pub unlit: bool,
-    /// Linear colour added to the lit result (glTF `emissiveFactor` × `emissiveTexture`, baked
-    /// into one sRGB texture).
-    pub emissive: Option<BaseColorDesc>,
+    /// Linear colour added to the lit result (glTF `emissiveFactor` × `emissiveTexture`).
+    pub emissive: Option<Emissive>,
     /// The ambient term's factor in its red channel (glTF `occlusionTexture` with its
     /// `strength` baked in), sRGB-encoded like a base colour so it is filtered in linear light.
     pub occlusion: Option<BaseColorDesc>,

@@ -7,5 +7,6 @@
 pub const MAX_LIGHTS: usize = 8;
 
 /// Byte offset of the tessellation constants in the patch pipeline's push-constant block:
-/// right after the 48 bytes of `MaterialConstants` (checked in `patch_pipeline`).
-pub const TESSELLATION_OFFSET: u32 = 48;
+/// right after the 64 bytes of `MaterialConstants` (checked in `patch_pipeline`); 80 bytes in
+/// all, within the 128 every device offers.
+pub const TESSELLATION_OFFSET: u32 = 64;

@@ -73,8 +73,8 @@ pub struct NormalMapping {
     pub toksvig: bool,
 }
 
-/// `MaterialConstants` push constants in mesh.frag: 48 bytes (patch.tesc's constants start at
-/// 48, so this size is fixed: new switches go into `flags`).
+/// `MaterialConstants` push constants in mesh.frag: 64 bytes (patch.tesc's constants start
+/// after them, at `TESSELLATION_OFFSET`; new switches go into `flags`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct MaterialConstants {
@@ -93,6 +93,8 @@ pub struct MaterialConstants {
     /// Scales the map's x, y before z is rebuilt.
     normal_strength: f32,
     _padding: f32,
+    /// rgb: the emitted colour, or its factor where bit 5 adds a texture (linear, unbounded).
+    emissive: [f32; 4],
 }
 
 /// `flags` bits 7–8: which normal map the shader reads.
@@ -123,6 +125,7 @@ impl MaterialConstants {
             normal_uv_scale: scale.to_array(),
             normal_strength: strength,
             _padding: 0.0,
+            emissive: [0.0; 4],
         }
     }
 
@@ -160,11 +163,17 @@ impl MaterialConstants {
         self
     }
 
-    /// Sets whether an emissive colour texture is added (set 1, binding 3) and an occlusion
-    /// texture scales the ambient term (binding 4).
-    pub fn with_emissive_and_occlusion(mut self, emissive: bool, occlusion: bool) -> Self {
+    /// Sets the emitted colour (factor, and whether an emissive texture (set 1, binding 3)
+    /// multiplies it) and whether an occlusion texture scales the ambient term (binding 4).
+    pub fn with_emissive_and_occlusion(
+        mut self,
+        emissive: Option<(glam::Vec3, bool)>,
+        occlusion: bool,
+    ) -> Self {
+        let (factor, textured) = emissive.unwrap_or((glam::Vec3::ZERO, false));
+        self.emissive = factor.extend(0.0).to_array();
         self.flags =
-            (self.flags & !0b110_0000) | (u32::from(emissive) << 5) | (u32::from(occlusion) << 6);
+            (self.flags & !0b110_0000) | (u32::from(textured) << 5) | (u32::from(occlusion) << 6);
         self
     }
 }
@@ -211,7 +220,7 @@ mod tests {
             std::mem::size_of::<FrameUniforms>(),
             64 + 16 + 16 + MAX_LIGHTS * 32
         );
-        assert_eq!(std::mem::size_of::<MaterialConstants>(), 48);
+        assert_eq!(std::mem::size_of::<MaterialConstants>(), 64);
     }
 
     #[test]

@@ -22,8 +22,9 @@
 //! primitive (or file) is skipped and named in one warning line: drawing it without what it asks
 //! for would draw it wrong. Per primitive the loader keeps `doubleSided`, `alphaMode` /
 //! `alphaCutoff`, each texture's sampler (filters, mip mode, wrap per axis), `KHR_materials_unlit`
-//! the metallic-roughness factors as Blinn-Phong terms ([`blinn_phong_of`]), and emission and
-//! occlusion baked into textures ([`baked`]). The metallic-roughness texture is ignored.
+//! the metallic-roughness factors as Blinn-Phong terms ([`blinn_phong_of`]), emission (factor ×
+//! `KHR_materials_emissive_strength`, unbounded, times the texture) and occlusion baked into a
+//! texture ([`baked`]). The metallic-roughness texture is ignored.
 //! docs/gltf.md is the user's view.
 //!
 //! The file is untrusted: [`access`] checks every number before reading, and nothing here indexes
@@ -60,13 +61,14 @@ use crate::geometry::tangents::{
     area_weighted_normals, generate_tangents, normalize_robust, TangentMethod,
 };
 use crate::geometry::{Mesh, Vertex};
-use crate::render::material::{BaseColorDesc, Filter, Sampling, Wrap};
+use crate::render::material::{BaseColorDesc, Emissive, Filter, Sampling, Wrap};
 use crate::render::mesh::{VertexColor, WHITE};
 use crate::render::{Alpha, AlphaMode};
 use crate::texture::{DecodeOptions, MipChain, NormalMap};
 
 /// Extensions a file may require and still be drawn right.
-pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &["KHR_materials_unlit"];
+pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] =
+    &["KHR_materials_unlit", "KHR_materials_emissive_strength"];
 
 /// Most nodes visited and primitives drawn per file: more is an absurd file, not a model.
 pub const MAX_NODES: usize = 1 << 16;
@@ -126,8 +128,9 @@ pub struct GltfPrimitive {
     pub lit: Option<BlinnPhongTerms>,
     /// `KHR_materials_unlit`: the base colour is drawn as it is, without lighting.
     pub unlit: bool,
-    /// `emissiveFactor` × `emissiveTexture` (see `baked`); `None` where the factor is black.
-    pub emissive: Option<BaseColorDesc>,
+    /// `emissiveFactor` × `KHR_materials_emissive_strength` × `emissiveTexture`; `None` where
+    /// the factor is black.
+    pub emissive: Option<Emissive>,
     /// `occlusionTexture` with its strength baked in (see `baked`).
     pub occlusion: Option<BaseColorDesc>,
 }
@@ -257,7 +260,6 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
         images: HashMap::new(),
         base_colors: HashMap::new(),
         normal_maps: HashMap::new(),
-        emissives: HashMap::new(),
         morphed: false,
         skinned: false,
         occlusions: HashMap::new(),
@@ -300,8 +302,7 @@ struct Loader<'a> {
     /// both ways gets both; the sRGB and the vector interpretation differ).
     base_colors: HashMap<usize, BaseColorDesc>,
     normal_maps: HashMap<usize, Arc<NormalMapSpec>>,
-    /// Baked once per (image, factor) and (image, strength).
-    emissives: HashMap<(usize, [u32; 3]), BaseColorDesc>,
+    /// Baked once per (image, strength).
     /// Some drawn primitive has morph targets, or a skin (for the one warning about animation).
     morphed: bool,
     skinned: bool,
@@ -963,41 +964,45 @@ impl Loader<'_> {
         Ok(decoded)
     }
 
-    /// The material's emission: its factor times its texture (a texture whose coordinates the
-    /// primitive lacks, or an image that cannot be decoded, leaves the factor alone).
+    /// The material's emission: `emissiveFactor` × `KHR_materials_emissive_strength` (linear,
+    /// may exceed 1) and its texture, the image as a colour (shared with any other colour use of
+    /// it). A texture whose coordinates the primitive lacks, or an image that cannot be decoded,
+    /// leaves the factor alone.
     fn emissive(
         &mut self,
         mat: &gltf::json::Material,
         has_uv: bool,
-    ) -> Result<Option<BaseColorDesc>, String> {
+    ) -> Result<Option<Emissive>, String> {
         let factor = mat.emissive_factor.0;
         if !factor.iter().all(|c| c.is_finite()) {
             return Err("emissiveFactor is not finite".into());
         }
-        if factor == [0.0; 3] {
+        let strength = match mat
+            .extensions
+            .as_ref()
+            .and_then(|e| e.others.get("KHR_materials_emissive_strength"))
+            .and_then(|e| e.get("emissiveStrength"))
+        {
+            None => 1.0,
+            Some(value) => match value.as_f64() {
+                Some(s) if s.is_finite() && s >= 0.0 => s as f32,
+                _ => {
+                    return Err(format!(
+                        "KHR_materials_emissive_strength: emissiveStrength {value} is not a finite number ≥ 0"
+                    ))
+                }
+            },
+        };
+        let factor = Vec3::from_array(factor) * strength;
+        if factor == Vec3::ZERO {
             return Ok(None);
         }
         let texture = match &mat.emissive_texture {
             Some(info) if has_uv => {
                 let t = info.index.value();
-                let key = (self.image_of(t)?, factor.map(f32::to_bits));
-                if let Some(done) = self.emissives.get(&key) {
-                    return Ok(Some(BaseColorDesc {
-                        sampling: self.sampling(t)?,
-                        ..done.clone()
-                    }));
-                }
-                match self.texture_image(t)? {
-                    Some(image) => {
-                        let desc = baked::emissive(factor, Some(&image.to_rgba8()));
-                        self.emissives.insert(key, desc.clone());
-                        return Ok(Some(BaseColorDesc {
-                            sampling: self.sampling(t)?,
-                            ..desc
-                        }));
-                    }
-                    None => None,
-                }
+                let sampling = self.sampling(t)?;
+                self.base_color(t)?
+                    .map(|desc| BaseColorDesc { sampling, ..desc })
             }
             Some(info) => {
                 self.out.warnings.push(format!(
@@ -1008,7 +1013,7 @@ impl Loader<'_> {
             }
             None => None,
         };
-        Ok(Some(baked::emissive(factor, texture)))
+        Ok(Some(Emissive { factor, texture }))
     }
 
     /// The material's occlusion texture with its strength baked in (left out, with a warning,
