@@ -1658,3 +1658,54 @@ fn skinned_meshes_are_drawn_in_the_rest_pose_of_their_joints() {
     });
     gpu.finish();
 }
+
+// ---------------------------------------------------------------------------------------------
+// Images decode in parallel.
+
+/// Eight distinct 512² images decode to the same pixels on one thread and on two, in order; the
+/// wall time of each is printed side by side (a figure, not a limit: the machine is shared).
+#[test]
+fn images_decode_alike_on_one_and_two_threads() {
+    let images: Vec<Vec<u8>> = (0..8u32)
+        .map(|k| {
+            // Noise, so the PNG's inflate has real work, different per image.
+            let mut state = 0x9E37_79B9u32.wrapping_mul(k + 1);
+            let image = image::RgbImage::from_fn(512, 512, |_, _| {
+                state ^= state << 13;
+                state ^= state >> 17;
+                state ^= state << 5;
+                let [r, g, b, _] = state.to_le_bytes();
+                image::Rgb([r, g, b])
+            });
+            let mut bytes = Vec::new();
+            image
+                .write_to(
+                    &mut std::io::Cursor::new(&mut bytes),
+                    image::ImageFormat::Png,
+                )
+                .unwrap();
+            bytes
+        })
+        .collect();
+    let mut decoded = Vec::new();
+    for threads in [1, 2] {
+        let started = std::time::Instant::now();
+        let images = tessera::scene::gltf_load::decode_images(&images, threads);
+        println!(
+            "8 × 512² PNG on {threads} thread(s): {:.1} ms",
+            started.elapsed().as_secs_f64() * 1e3
+        );
+        decoded.push(
+            images
+                .into_iter()
+                .map(|d| d.expect("in limits").expect("decodes").into_bytes())
+                .collect::<Vec<_>>(),
+        );
+    }
+    assert_eq!(decoded[0].len(), 8);
+    assert!(
+        decoded[0] == decoded[1],
+        "the same pixels in the same order"
+    );
+    assert!(decoded[0][0] != decoded[0][1], "distinct images");
+}

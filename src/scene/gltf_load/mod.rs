@@ -271,6 +271,7 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
         total_vertices: 0,
         held: Vec::new(),
     };
+    loader.decode_used_images()?;
     loader.scene()?;
     if loader.morphed || loader.skinned || !root.animations.is_empty() {
         let mut drawn = Vec::new();
@@ -917,22 +918,68 @@ impl Loader<'_> {
     }
 
     /// The decoded image of texture `t`: `Err` for a malformed file, `Ok(None)` for an image that
-    /// cannot be decoded, which is warned about the first time it is asked for.
+    /// cannot be decoded, which is warned about the first time it is asked for. Usually decoded
+    /// already by [`Self::decode_used_images`].
     fn texture_image(&mut self, t: usize) -> Result<DecodedImage, String> {
-        let texture = self
-            .root
-            .textures
-            .get(t)
-            .ok_or_else(|| format!("texture {t} does not exist"))?;
-        let i = texture.source.value();
+        let i = self.image_of(t)?;
         if let Some(done) = self.images.get(&i) {
             return Ok(done.clone());
         }
+        let bytes = self.encoded_image(i)?;
+        let decoded = decode_image(&bytes).map_err(|e| format!("image {i}: {e}"))?;
+        Ok(self.keep_decoded(i, decoded))
+    }
+
+    /// Decodes every image a material of a TRIANGLES primitive uses, up to one thread per core
+    /// ([`decode_images`]): decoding dominates the load of a textured model. Each image's
+    /// pixels are reserved from the memory budget before any decode starts (all stay held until
+    /// the model is loaded, as one at a time would).
+    fn decode_used_images(&mut self) -> Result<(), String> {
+        let root = self.root;
+        let mut used: Vec<usize> = root
+            .meshes
+            .iter()
+            .flat_map(|mesh| &mesh.primitives)
+            .filter(|p| matches!(p.mode, Checked::Valid(Mode::Triangles)))
+            .filter_map(|p| root.materials.get(p.material?.value()))
+            .flat_map(|mat| {
+                let pbr = &mat.pbr_metallic_roughness;
+                [
+                    pbr.base_color_texture.as_ref().map(|t| t.index.value()),
+                    pbr.metallic_roughness_texture
+                        .as_ref()
+                        .map(|t| t.index.value()),
+                    mat.normal_texture.as_ref().map(|t| t.index.value()),
+                    mat.occlusion_texture.as_ref().map(|t| t.index.value()),
+                    mat.emissive_texture.as_ref().map(|t| t.index.value()),
+                ]
+            })
+            .flatten()
+            .filter_map(|t| root.textures.get(t).map(|texture| texture.source.value()))
+            .filter(|&i| i < root.images.len())
+            .collect();
+        used.sort_unstable();
+        used.dedup();
+        let encoded = used
+            .iter()
+            .map(|&i| self.encoded_image(i))
+            .collect::<Result<Vec<_>, _>>()?;
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        for (&i, decoded) in used.iter().zip(decode_images(&encoded, threads)) {
+            let decoded = decoded.map_err(|e| format!("image {i}: {e}"))?;
+            self.keep_decoded(i, decoded);
+        }
+        Ok(())
+    }
+
+    /// Image `i`'s encoded bytes (from its URI or bufferView), its decoded size reserved from the
+    /// memory budget for as long as the model loads.
+    fn encoded_image(&mut self, i: usize) -> Result<Vec<u8>, String> {
         let image = self
             .root
             .images
             .get(i)
-            .ok_or_else(|| format!("texture {t}: image {i} does not exist"))?;
+            .ok_or_else(|| format!("image {i} does not exist"))?;
         let bytes = match (&image.uri, image.buffer_view) {
             (Some(uri), _) => {
                 access::resolve_uri(uri, self.base_dir).map_err(|e| format!("image {i}: {e}"))?
@@ -946,9 +993,20 @@ impl Loader<'_> {
             let held = crate::scene::cost::reserve_gltf_image(i, size, decoded_bytes)?;
             self.held.push(held);
         }
-        let decoded = match decode_image(&bytes).map_err(|e| format!("image {i}: {e}"))? {
+        Ok(bytes)
+    }
+
+    /// Keeps image `i`'s decode (`Err`: why it cannot be decoded, warned once; its textures
+    /// fall back to none).
+    fn keep_decoded(
+        &mut self,
+        i: usize,
+        decoded: Result<image::DynamicImage, String>,
+    ) -> DecodedImage {
+        let decoded = match decoded {
             Ok(image) => Some(Arc::new(image)),
             Err(why) => {
+                let image = &self.root.images[i];
                 let name = match (&image.uri, image.buffer_view) {
                     (Some(uri), _) if uri.starts_with("data:") => "a data: URI".to_string(),
                     (Some(uri), _) => input_file::quoted(uri),
@@ -961,7 +1019,7 @@ impl Loader<'_> {
             }
         };
         self.images.insert(i, decoded.clone());
-        Ok(decoded)
+        decoded
     }
 
     /// The material's emission: `emissiveFactor` × `KHR_materials_emissive_strength` (linear,
@@ -1199,6 +1257,41 @@ impl Loader<'_> {
             toksvig: self.options.toksvig,
         })
     }
+}
+
+/// Decodes `images` (encoded bytes) on up to `threads` threads, image `k` on thread
+/// `k mod threads`: the results in order, each as [`decode_image`] gives it. Distinct images share
+/// nothing, so the threads need no locks; `std::thread::scope` joins them before returning.
+pub fn decode_images(
+    images: &[Vec<u8>],
+    threads: usize,
+) -> Vec<Result<Result<image::DynamicImage, String>, String>> {
+    let threads = threads.clamp(1, images.len().max(1));
+    if threads == 1 {
+        return images.iter().map(|bytes| decode_image(bytes)).collect();
+    }
+    let mut results: Vec<_> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..threads)
+            .map(|first| {
+                scope.spawn(move || {
+                    (first..images.len())
+                        .step_by(threads)
+                        .map(|k| (k, decode_image(&images[k])))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|worker| {
+                worker
+                    .join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+            })
+            .collect()
+    });
+    results.sort_by_key(|(k, _)| *k);
+    results.into_iter().map(|(_, decoded)| decoded).collect()
 }
 
 /// Decodes with size and allocation limits, so a hostile header cannot ask for gigabytes.
