@@ -17,13 +17,15 @@ layout(location = 0) in vec3 in_world_position;
 layout(location = 1) in vec3 in_normal;
 layout(location = 2) in vec4 in_tangent; // xyz: T, w: handedness
 layout(location = 3) in vec2 in_texcoord;
+layout(location = 4) in vec4 in_color; // linear vertex colour (glTF COLOR_0), else white
 
 // Set 1: the object's material textures (a 1x1 flat map for objects without one).
 layout(set = 1, binding = 0) uniform sampler2D normal_map;
 layout(set = 1, binding = 1) uniform sampler2D toksvig_length; // |Na| of the filtered normal
 // sRGB format: the sampler returns linear colour (a 1x1 white for objects without one).
 layout(set = 1, binding = 2) uniform sampler2D base_color;
-// glTF emissiveFactor x emissiveTexture, and occlusion (red, strength baked in): both sRGB.
+// glTF emissiveTexture (its factor is a push constant) and occlusion (red, strength baked in):
+// both sRGB.
 layout(set = 1, binding = 3) uniform sampler2D emissive;
 layout(set = 1, binding = 4) uniform sampler2D occlusion;
 
@@ -36,6 +38,9 @@ layout(push_constant) uniform MaterialConstants {
     layout(offset = 28) uint flags;
     layout(offset = 32) vec2 normal_uv_scale;
     layout(offset = 40) float normal_strength;
+    // rgb: emitted light (glTF emissiveFactor x emissiveStrength), times the emissive texture
+    // where flag 5 says there is one; linear and unbounded.
+    layout(offset = 48) vec4 emissive;
 } material;
 
 // Specialization constant: false in the pipeline variant for materials that sample no texture
@@ -76,7 +81,9 @@ void main() {
         material.specular_shininess.x,
         material.specular_shininess.y);
     vec2 alpha_cutoff = unpackUnorm2x16(material.alpha);
-    float alpha = alpha_cutoff.x;
+    // glTF's base colour: factor × texture × vertex colour, alpha likewise.
+    m.albedo *= in_color.rgb;
+    float alpha = alpha_cutoff.x * in_color.a;
     if (TEXTURED && (material.flags & FLAG_BASE_COLOR) != 0u) {
         // glTF's base colour: factor (in albedo) times the texture, at the unscaled coordinates.
         vec4 texel = texture(base_color, in_texcoord);
@@ -115,8 +122,10 @@ void main() {
         m.ambient *= texture(occlusion, in_texcoord).r;
     }
     vec3 color = (material.flags & FLAG_UNLIT) != 0u ? m.albedo : shade_blinn_phong(in_world_position, n, m);
+    vec3 emitted = material.emissive.rgb;
     if (TEXTURED && (material.flags & FLAG_EMISSIVE) != 0u) {
-        color += texture(emissive, in_texcoord).rgb;
+        emitted *= texture(emissive, in_texcoord).rgb;
     }
+    color += emitted;
     out_color = vec4(color, alpha_mode == ALPHA_BLEND ? alpha : 1.0);
 }

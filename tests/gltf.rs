@@ -11,6 +11,8 @@
 mod common;
 #[path = "support/gltf_writer.rs"]
 mod gltf_writer;
+#[path = "support/khronos_validator.rs"]
+mod khronos_validator;
 
 use ash::vk;
 use common::{compare, gpu, linear_to_srgb8, save_failure_images, srgb_to_linear};
@@ -252,7 +254,7 @@ fn mirrored_uvs_light_both_halves_as_the_map_says() {
         } else {
             "pair.gltf"
         };
-        validate_with_khronos(&dir.join(model), true);
+        khronos_validator::validate(&dir.join(model), true);
         let scene = Scene::load(&scene_path).unwrap_or_else(|e| panic!("{variant}: {e}"));
         let desc = prepare(&scene, DeviceSupport::of(&gpu.device)).expect("prepare");
         assert_eq!(desc.objects.len(), 1);
@@ -576,14 +578,12 @@ fn unsupported_features_are_skipped_and_named() {
     std::fs::write(dir.join("m.gltf"), w.json(Some("m.bin"), &rest)).unwrap();
     std::fs::write(dir.join("m.bin"), &w.bin).unwrap();
     let model = gltf_load::load(&dir.join("m.gltf"), &options()).expect("loads");
-    // Drawn: the plain triangle, the TEXCOORD_1 one, the morphed one (its weights default to 0)
-    // and the two with KHR_texture_transform.
-    assert_eq!(model.primitives.len(), 5, "{:?}", model.skipped);
+    // Drawn: the plain triangle, the COLOR_0 one, the TEXCOORD_1 one, the morphed one (its
+    // weights default to 0) and the two with KHR_texture_transform.
+    assert_eq!(model.primitives.len(), 6, "{:?}", model.skipped);
     let skipped = model.skipped.join("; ");
     println!("{skipped}");
-    for needle in ["primitive 1: mode Lines", "COLOR_0"] {
-        assert!(skipped.contains(needle), "{skipped} lacks {needle}");
-    }
+    assert_eq!(skipped, "mesh 0 primitive 1: mode Lines (only TRIANGLES)");
     // A flat triangle without normals gets its face normal: it lies in glTF z = 0 facing +Z, which
     // the Y-up → Z-up turn makes tessera's −Y.
     let n = model.primitives[0].mesh.vertices[0].normal;
@@ -777,14 +777,13 @@ fn exported_patches_load_back_and_render_the_same() {
         "{}",
         String::from_utf8_lossy(&output.stderr)
     );
-    validate_with_khronos(&glb_path, false);
+    khronos_validator::validate(&glb_path, false);
 
     let gltf_scene = dir.join("gltf.toml");
     std::fs::write(
         &gltf_scene,
-        // The export has no material, and glTF's default material is single-sided: the open
-        // teapot, drawn from both sides as patches, needs `double_sided` on the glTF object too.
-        format!("{header}[[object]]\nname = \"teapot\"\ngltf = \"teapot.glb\"\ndouble_sided = true\n{material}"),
+        // No `double_sided` here: the export's material says `doubleSided`, as the patches are.
+        format!("{header}[[object]]\nname = \"teapot\"\ngltf = \"teapot.glb\"\n{material}"),
     )
     .unwrap();
     let a = Scene::load(&patches_scene).expect("patch scene");
@@ -792,6 +791,10 @@ fn exported_patches_load_back_and_render_the_same() {
     let source = tessellate(&a.objects[0].patches, 12);
     let model = &b.objects[0].gltf.as_ref().expect("glTF object").model;
     assert_eq!(model.primitives.len(), 1);
+    assert!(
+        model.primitives[0].double_sided,
+        "patches export doubleSided"
+    );
     let loaded = &model.primitives[0].mesh;
     assert_eq!(loaded.indices, source.indices);
     let mut worst = 0.0f32;
@@ -858,42 +861,4 @@ fn exported_patches_load_back_and_render_the_same() {
         );
     }
     gpu.finish();
-}
-
-/// Runs the Khronos glTF-Validator (the `gltf-validator` npm package, found through `NODE_PATH`)
-/// on `path` and requires zero errors (and warnings, unless `allow_warnings`). Skipped, saying so, where node or the package is
-/// missing.
-fn validate_with_khronos(path: &Path, allow_warnings: bool) {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/gltf_validate.js");
-    let probe = std::process::Command::new("node")
-        .args(["-e", "require.resolve('gltf-validator')"])
-        .output();
-    if !probe.is_ok_and(|o| o.status.success()) {
-        // .ci/run installs it: CI must not pass by skipping the validator.
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI is set but the glTF-Validator is not installed"
-        );
-        eprintln!(
-            "skipping glTF-Validator: install it with `npm install gltf-validator` and set NODE_PATH to its node_modules"
-        );
-        return;
-    }
-    let output = std::process::Command::new("node")
-        .arg(script)
-        .arg(path)
-        .output()
-        .expect("run node");
-    let report = String::from_utf8_lossy(&output.stdout);
-    println!("glTF-Validator: {report}");
-    let clean = if allow_warnings {
-        "\"errors\":0,"
-    } else {
-        "\"errors\":0,\"warnings\":0,"
-    };
-    assert!(
-        output.status.success() && report.contains(clean),
-        "glTF-Validator: {report} {}",
-        String::from_utf8_lossy(&output.stderr)
-    );
 }

@@ -2,10 +2,16 @@
 //! quads facing the camera (tessera +Z), an orthographic camera looking straight down, one point
 //! light, NEAREST-sized flat textures, so every pixel is the lighting formula of docs/conventions.md on known albedo and
 //! normal (or a known colour) and is compared per pixel.
+//!
+//! Every file a test builds is run through the Khronos glTF-Validator first (`khronos_validator`,
+//! errors fail the test; warnings such as "tangents are generated at run time" are expected), so
+//! each file is one a real exporter could write.
 
 mod common;
 #[path = "support/gltf_writer.rs"]
 mod gltf_writer;
+#[path = "support/khronos_validator.rs"]
+mod khronos_validator;
 
 use ash::vk;
 use common::{compare, gpu, linear_to_srgb8, save_failure_images, srgb_to_linear, Gpu};
@@ -71,6 +77,18 @@ struct QuadSpec {
     /// Where in the row (default: its index), and at what height above z = 0.
     slot: Option<usize>,
     z: f32,
+    /// COLOR_0 at each corner.
+    color: Option<QuadColor>,
+}
+
+/// A quad's COLOR_0: its accessor's component type (5126 float, 5121 normalized byte, 5123
+/// normalized short) and type (VEC3 or VEC4), and its value at quad-local (x ∈ [0, 1],
+/// y ∈ [−0.5, 0.5]); unsigned values are written as `round(v · max)`.
+#[derive(Clone, Copy)]
+struct QuadColor {
+    component_type: u32,
+    type_: &'static str,
+    at: fn(f64, f64) -> [f64; 4],
 }
 
 /// The meshes, nodes and scene of a row of `quads.len()` unit quads (y ∈ [−0.5, 0.5], z = 0),
@@ -108,6 +126,20 @@ fn quad_row(w: &mut Writer, quads: &[QuadSpec]) -> String {
         }
         let t = w.floats(&st, "VEC2");
         attributes += &format!(",\"TEXCOORD_0\":{t}");
+        if let Some(color) = q.color {
+            let values: Vec<[f32; 4]> = corners
+                .iter()
+                .map(|&[x, y]| (color.at)(f64::from(x), f64::from(y)).map(|c| c as f32))
+                .collect();
+            let rgb: Vec<[f32; 3]> = values.iter().map(|c| [c[0], c[1], c[2]]).collect();
+            let at = match (color.component_type, color.type_) {
+                (5126, "VEC3") => w.floats(&rgb, "VEC3"),
+                (5126, _) => w.floats(&values, "VEC4"),
+                (ct, "VEC3") => w.unorm(&rgb, "VEC3", ct),
+                (ct, _) => w.unorm(&values, "VEC4", ct),
+            };
+            attributes += &format!(",\"COLOR_0\":{at}");
+        }
         let ccw: [u16; 6] = [0, 1, 2, 0, 2, 3];
         let reversed = q.back != q.mirrored;
         let order: Vec<u16> = if reversed {
@@ -293,6 +325,7 @@ fn jpeg_textures_draw_and_an_undecodable_image_falls_back() {
     );
     std::fs::write(dir.join("row.bin"), &w.bin).unwrap();
     std::fs::write(dir.join("row.gltf"), w.json(Some("row.bin"), &rest)).unwrap();
+    khronos_validator::validate(&dir.join("row.gltf"), true);
 
     let model = tessera::scene::gltf_load::load(
         &dir.join("row.gltf"),
@@ -377,7 +410,7 @@ fn culling_follows_double_sided_and_mirrored_nodes() {
     let mut w = Writer::default();
     let row = quad_row(&mut w, &quads);
     let rest = format!("{row},\"materials\":[{{\"doubleSided\":false}},{{\"doubleSided\":true}}]");
-    std::fs::write(dir.join("sides.glb"), w.glb(&rest)).unwrap();
+    khronos_validator::write_valid(&dir.join("sides.glb"), &w.glb(&rest));
     let scene = write_scene(&dir, "sides.glb", "");
     let (desc, actual) = render(&gpu, &scene, n);
     let sides: Vec<bool> = desc.objects.iter().map(|o| o.double_sided).collect();
@@ -452,6 +485,52 @@ fn patch_objects_are_double_sided_unless_the_scene_says() {
 // ---------------------------------------------------------------------------------------------
 // One texture shared by many primitives.
 
+/// Patch objects naming one normal map (a built-in and an image file, with their own strengths
+/// and scales) take the GPU memory of one copy of each, however many objects there are.
+#[test]
+fn a_normal_map_shared_by_scene_objects_is_uploaded_once() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("shared-scene-maps");
+    std::fs::write(dir.join("n.png"), gltf_writer::png(64, 64, NORMAL_TEXEL)).unwrap();
+    std::fs::write(dir.join("p.bpt"), flat_patch(0, 1, true)).unwrap();
+    let mut bytes = Vec::new();
+    for copies in [1, 4] {
+        let mut text =
+            "[camera]\nposition = [0, 0, 4]\ntarget = [0, 0, 0]\nup = [0, 1, 0]\n".to_string();
+        for k in 0..copies {
+            for (map, strength) in [("builtin:bumps", 1.0), ("n.png", 0.5 + k as f64)] {
+                text += &format!(
+                    "[[object]]\nname = \"{map} {k}\"\npatches = \"p.bpt\"\nevaluate = \"cpu\"\n\
+                     normal_map = \"{map}\"\nnormal_strength = {strength}\nuv_scale = [{}, 1]\n",
+                    k + 1
+                );
+            }
+        }
+        let path = dir.join(format!("scene-{copies}.toml"));
+        std::fs::write(&path, text).unwrap();
+        let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        let desc = prepare(&scene, DeviceSupport::of(&gpu.device)).expect("prepare");
+        let renderer = OffscreenRenderer::new(
+            &gpu.device,
+            &desc,
+            vk::Extent2D {
+                width: 8,
+                height: 8,
+            },
+            vk::SampleCountFlags::TYPE_1,
+        )
+        .expect("renderer");
+        println!(
+            "{copies} copies: {} texture bytes",
+            renderer.texture_bytes()
+        );
+        bytes.push(renderer.texture_bytes());
+    }
+    assert!(bytes[0] > 0);
+    assert_eq!(bytes[0], bytes[1], "four objects per map upload it once");
+    gpu.finish();
+}
+
 /// A model of `n` quads whose materials all use one base colour and one normal image (each
 /// quad its own material, so nothing but the image is shared), written as `shared-N.glb`.
 fn shared_texture_model(dir: &Path, n: usize, size: u32) -> String {
@@ -478,7 +557,7 @@ fn shared_texture_model(dir: &Path, n: usize, size: u32) -> String {
         materials.join(",")
     );
     let name = format!("shared-{n}.glb");
-    std::fs::write(dir.join(&name), w.glb(&rest)).unwrap();
+    khronos_validator::write_valid(&dir.join(&name), &w.glb(&rest));
     name
 }
 
@@ -645,7 +724,7 @@ fn samplers_filter_and_wrap_per_axis() {
         textures.join(","),
         samplers.join(",")
     );
-    std::fs::write(dir.join("samplers.glb"), w.glb(&rest)).unwrap();
+    khronos_validator::write_valid(&dir.join("samplers.glb"), &w.glb(&rest));
     let scene =
         Scene::load(&write_scene(&dir, "samplers.glb", "")).unwrap_or_else(|e| panic!("{e}"));
     let desc = prepare(&scene, DeviceSupport::of(&gpu.device)).expect("prepare");
@@ -750,6 +829,7 @@ fn every_min_filter_maps_to_its_mip_mode() {
         textures.join(","),
         samplers.join(",")
     );
+    khronos_validator::write_valid(&dir.join("model.glb"), &w.glb(&rest));
     let model = tessera::scene::gltf_load::load_bytes(
         &w.glb(&rest),
         &dir,
@@ -850,7 +930,7 @@ fn mask_discards_and_blend_composites_back_to_front() {
          \"images\":[{{\"bufferView\":{view},\"mimeType\":\"image/png\"}}]",
         materials.join(",")
     );
-    std::fs::write(dir.join("alpha.glb"), w.glb(&rest)).unwrap();
+    khronos_validator::write_valid(&dir.join("alpha.glb"), &w.glb(&rest));
     let scene = write_scene(&dir, "alpha.glb", "");
     let (_, actual) = render(&gpu, &scene, n);
     let rgb = |c: [f64; 4]| DVec3::new(c[0], c[1], c[2]);
@@ -934,7 +1014,7 @@ fn metallic_roughness_maps_to_blinn_phong_and_unlit_draws_the_base_colour() {
            {{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[{r},{g},{b},1],\"metallicFactor\":1,\"roughnessFactor\":0.7}}}},\
            {{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[{ur},{ug},{ub},1]}},\"extensions\":{{\"KHR_materials_unlit\":{{}}}}}}]"
     );
-    std::fs::write(dir.join("materials.glb"), w.glb(&rest)).unwrap();
+    khronos_validator::write_valid(&dir.join("materials.glb"), &w.glb(&rest));
     let ([lx, ly, lz], [cr, cg, cb]) = LIGHT;
     let scene_text = |keys: &str| {
         format!(
@@ -1006,7 +1086,7 @@ fn emissive_is_added_and_occlusion_scales_the_ambient_term() {
          \"images\":[{{\"bufferView\":{emissive},\"mimeType\":\"image/png\"}},\
            {{\"bufferView\":{occlusion},\"mimeType\":\"image/png\"}}]"
     );
-    std::fs::write(dir.join("emissive.glb"), w.glb(&rest)).unwrap();
+    khronos_validator::write_valid(&dir.join("emissive.glb"), &w.glb(&rest));
     let ambient = 0.6;
     let scene = write_scene(&dir, "emissive.glb", "");
     let text = std::fs::read_to_string(&scene).unwrap().replace(
@@ -1047,6 +1127,55 @@ fn emissive_is_added_and_occlusion_scales_the_ambient_term() {
     gpu.finish();
 }
 
+/// Emission above 1: `KHR_materials_emissive_strength` scales the factor (× texture) past what a
+/// texture could hold, on a dark texel (so the sum stays below white and every level shows) and
+/// on a factor alone that saturates red and green.
+#[test]
+fn emissive_strength_lifts_emission_above_one() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("emissive-strength");
+    const TEXEL: [u8; 3] = [64, 96, 32];
+    const TEXTURED: ([f64; 3], f64) = ([0.5, 0.25, 1.0], 4.0);
+    const ALONE: ([f64; 3], f64) = ([1.0, 0.5, 0.0], 3.0);
+    let n = 2;
+    let quads: Vec<QuadSpec> = (0..n)
+        .map(|material| QuadSpec {
+            material,
+            ..Default::default()
+        })
+        .collect();
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let image = w.view(&gltf_writer::png(4, 4, TEXEL), None);
+    let material = |(f, strength): ([f64; 3], f64), texture: &str| {
+        format!(
+            "{{\"emissiveFactor\":[{},{},{}]{texture},\
+             \"extensions\":{{\"KHR_materials_emissive_strength\":{{\"emissiveStrength\":{strength}}}}}}}",
+            f[0], f[1], f[2]
+        )
+    };
+    let rest = format!(
+        "{row},\"materials\":[{},{}],\"textures\":[{{\"source\":0}}],\
+         \"images\":[{{\"bufferView\":{image},\"mimeType\":\"image/png\"}}],\
+         \"extensionsUsed\":[\"KHR_materials_emissive_strength\"]",
+        material(TEXTURED, ",\"emissiveTexture\":{\"index\":0}"),
+        material(ALONE, "")
+    );
+    khronos_validator::write_valid(&dir.join("strength.glb"), &w.glb(&rest));
+    let scene = write_scene(&dir, "strength.glb", "");
+    let (_, actual) = render(&gpu, &scene, n);
+    let emitted = |(f, strength): ([f64; 3], f64)| DVec3::from_array(f) * strength;
+    assert_pixels("gltf_emissive_strength", &actual, n, 2, |p, k| {
+        let lit = shade(p, DVec3::Z, DVec3::ONE);
+        let sum = match k {
+            0 => lit + emitted(TEXTURED) * srgb(TEXEL),
+            _ => lit + emitted(ALONE),
+        };
+        sum.clamp(DVec3::ZERO, DVec3::ONE)
+    });
+    gpu.finish();
+}
+
 // ---------------------------------------------------------------------------------------------
 // Morph targets at their default weights.
 
@@ -1067,6 +1196,7 @@ fn morph_targets_are_drawn_at_their_default_weights() {
            \"targets\":[{{\"POSITION\":{up},\"NORMAL\":{tilt}}},{{\"POSITION\":{right}}}]}}],\"weights\":[0.5,0.25]}}],\
          \"nodes\":[{{\"mesh\":0}},{{\"mesh\":0,\"weights\":[1,0]}}],\"scenes\":[{{\"nodes\":[0,1]}}]"
     );
+    khronos_validator::write_valid(&dir.join("model.glb"), &w.glb(&rest));
     let model = tessera::scene::gltf_load::load_bytes(
         &w.glb(&rest),
         &dir,
@@ -1142,6 +1272,7 @@ fn sparse_accessors_substitute_their_values() {
         normal_format: tessera::scene::normal_source::StorageFormat::Rg8,
         toksvig: false,
     };
+    khronos_validator::write_valid(&dir.join("sparse.glb"), &build([1, 2]));
     let model =
         tessera::scene::gltf_load::load_bytes(&build([1, 2]), &dir, &options).expect("loads");
     assert_eq!(model.primitives.len(), 2, "{:?}", model.skipped);
@@ -1210,6 +1341,7 @@ fn texture_transform_and_texcoord_1_are_applied_to_the_coordinates() {
          \"images\":[{{\"bufferView\":{image},\"mimeType\":\"image/png\"}}],\
          \"nodes\":[{{\"mesh\":0}}],\"scenes\":[{{\"nodes\":[0]}}]"
     );
+    khronos_validator::write_valid(&dir.join("model.glb"), &w.glb(&rest));
     let model = tessera::scene::gltf_load::load_bytes(
         &w.glb(&rest),
         &dir,
@@ -1269,11 +1401,311 @@ fn skips_are_grouped_and_a_scene_with_nothing_to_draw_is_an_error() {
         "\"meshes\":[{{\"primitives\":[{{\"attributes\":{{\"POSITION\":{p}}},\"mode\":1}}]}}],\
          \"nodes\":[{{\"mesh\":0}}],\"scenes\":[{{\"nodes\":[0]}}]"
     );
-    std::fs::write(dir.join("lines.glb"), w.glb(&rest)).unwrap();
+    khronos_validator::write_valid(&dir.join("lines.glb"), &w.glb(&rest));
     let scene = write_scene(&dir, "lines.glb", "");
     let e = Scene::load(&scene).unwrap_err().to_string();
     assert!(
         e.contains("scene.toml") && e.contains("nothing to draw") && !e.contains('\n'),
         "{e}"
     );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Vertex colours (COLOR_0).
+
+/// Corner values in steps of 1/255, linear in (x, y): the quad's two triangles interpolate them
+/// to the same plane, and bytes and shorts hold them exactly.
+fn byte_steps(x: f64, y: f64) -> [f64; 4] {
+    [
+        (255.0 - 155.0 * x) / 255.0,
+        128.0 / 255.0,
+        (50.0 + 100.0 * (y + 0.5)) / 255.0,
+        1.0,
+    ]
+}
+
+/// Four quads, each colour type once: float VEC3 times an opaque base colour factor; normalized
+/// unsigned byte VEC4 (its alpha times the factor's) under BLEND; normalized unsigned short VEC4
+/// under MASK, alpha rising from 0.2 to 0.8 across the quad (its left half discarded); normalized
+/// unsigned byte VEC3 (padded to 4 bytes) times a base colour texture. Every pixel is the
+/// lighting formula on factor × texture × the interpolated colour.
+#[test]
+fn vertex_colors_multiply_the_base_colour_and_alpha() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("colors");
+    const FACTOR: [f64; 3] = [0.8, 1.0, 0.6];
+    const BLEND_FACTOR_ALPHA: f64 = 0.8;
+    const TEXEL: [u8; 3] = [200, 120, 60];
+    fn float_ramp(x: f64, y: f64) -> [f64; 4] {
+        [0.2 + 0.8 * x, 0.3 + 0.6 * (y + 0.5), 0.9 - 0.5 * x, 1.0]
+    }
+    fn translucent(_: f64, _: f64) -> [f64; 4] {
+        [200.0 / 255.0, 100.0 / 255.0, 50.0 / 255.0, 128.0 / 255.0]
+    }
+    fn alpha_ramp(x: f64, _: f64) -> [f64; 4] {
+        [0.4, 0.7, 0.2, 0.2 + 0.6 * x]
+    }
+    let colors = [
+        QuadColor {
+            component_type: 5126,
+            type_: "VEC3",
+            at: float_ramp,
+        },
+        QuadColor {
+            component_type: 5121,
+            type_: "VEC4",
+            at: translucent,
+        },
+        QuadColor {
+            component_type: 5123,
+            type_: "VEC4",
+            at: alpha_ramp,
+        },
+        QuadColor {
+            component_type: 5121,
+            type_: "VEC3",
+            at: byte_steps,
+        },
+    ];
+    let quads: Vec<QuadSpec> = colors
+        .iter()
+        .enumerate()
+        .map(|(material, &color)| QuadSpec {
+            material,
+            color: Some(color),
+            ..Default::default()
+        })
+        .collect();
+    let n = quads.len();
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let view = w.view(&gltf_writer::png(1, 1, TEXEL), None);
+    let [fr, fg, fb] = FACTOR;
+    let rest = format!(
+        "{row},\"materials\":[\
+           {{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[{fr},{fg},{fb},1]}}}},\
+           {{\"alphaMode\":\"BLEND\",\"pbrMetallicRoughness\":{{\"baseColorFactor\":[1,1,1,{BLEND_FACTOR_ALPHA}]}}}},\
+           {{\"alphaMode\":\"MASK\"}},\
+           {{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":0}}}}}}],\
+         \"textures\":[{{\"source\":0}}],\
+         \"images\":[{{\"bufferView\":{view},\"mimeType\":\"image/png\"}}]"
+    );
+    khronos_validator::write_valid(&dir.join("colors.glb"), &w.glb(&rest));
+    let scene = write_scene(&dir, "colors.glb", "");
+    let (desc, actual) = render(&gpu, &scene, n);
+    assert!(desc.objects.iter().all(|o| o.vertex_colors.is_some()));
+    let rgb = |c: [f64; 4]| DVec3::new(c[0], c[1], c[2]);
+    assert_pixels("gltf_vertex_colors", &actual, n, 2, |p, k| {
+        let (x, y) = (p.x - f64::from(quad_x0(k, n)), p.y);
+        match k {
+            0 => shade(
+                p,
+                DVec3::Z,
+                DVec3::from_array(FACTOR) * rgb(float_ramp(x, y)),
+            ),
+            1 => {
+                let c = translucent(x, y);
+                let lit = shade(p, DVec3::Z, rgb(c)).clamp(DVec3::ZERO, DVec3::ONE);
+                lit * (c[3] * BLEND_FACTOR_ALPHA)
+            }
+            2 if alpha_ramp(x, y)[3] < 0.5 => DVec3::ZERO,
+            2 => shade(p, DVec3::Z, rgb(alpha_ramp(x, y))),
+            _ => shade(p, DVec3::Z, srgb(TEXEL) * rgb(byte_steps(x, y))),
+        }
+    });
+    gpu.finish();
+}
+
+/// Where generating tangents splits vertices (a UV mirror seam through shared vertices), each
+/// split vertex keeps its colour: every vertex's colour is still the function of its position
+/// that the file's colours were.
+#[test]
+fn vertex_colors_follow_vertices_split_for_tangents() {
+    let dir = scratch("colors-split");
+    let mut w = Writer::default();
+    // Two triangles sharing vertices 0 and 2; vertex 3 mirrors vertex 1's u across x = 0.
+    let positions = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [-1.0, 0.0, 0.0],
+    ];
+    let uvs = [[0.0, 1.0], [1.0, 1.0], [0.0, 0.0], [1.0, 1.0]];
+    let color_of = |p: [f32; 3]| [(p[0] + 1.0) / 2.0, p[1], 0.25, 1.0];
+    let p = w.floats(&positions, "VEC3");
+    let t = w.floats(&uvs, "VEC2");
+    let c = w.floats(&positions.map(color_of), "VEC4");
+    let i = w.indices(&[0, 1, 2, 0, 2, 3]);
+    let view = w.view(&gltf_writer::png(1, 1, [128, 128, 255]), None);
+    let rest = format!(
+        "\"meshes\":[{{\"primitives\":[{{\"attributes\":{{\"POSITION\":{p},\"TEXCOORD_0\":{t},\"COLOR_0\":{c}}},\
+           \"indices\":{i},\"material\":0}}]}}],\
+         \"materials\":[{{\"normalTexture\":{{\"index\":0}}}}],\"textures\":[{{\"source\":0}}],\
+         \"images\":[{{\"bufferView\":{view},\"mimeType\":\"image/png\"}}],\
+         \"nodes\":[{{\"mesh\":0}}],\"scenes\":[{{\"nodes\":[0]}}]"
+    );
+    khronos_validator::write_valid(&dir.join("seam.glb"), &w.glb(&rest));
+    for tangents in [
+        tessera::geometry::tangents::TangentMethod::MikkTSpace,
+        tessera::geometry::tangents::TangentMethod::Lengyel,
+    ] {
+        let model = tessera::scene::gltf_load::load_bytes(
+            &w.glb(&rest),
+            &dir,
+            &tessera::scene::gltf_load::GltfOptions {
+                tangents,
+                normal_format: tessera::scene::normal_source::StorageFormat::Rg8,
+                toksvig: false,
+            },
+        )
+        .expect("loads");
+        let primitive = &model.primitives[0];
+        let vertices = &primitive.mesh.vertices;
+        assert!(vertices.len() > 4, "{tangents:?}: the seam splits vertices");
+        let colors = primitive.vertex_colors.as_ref().expect("colours");
+        assert_eq!(colors.len(), vertices.len());
+        for (v, &color) in vertices.iter().zip(colors) {
+            // Back from tessera's Z-up to the file's Y-up: (x, y, z) was (x, −z, y).
+            let file = [v.position[0], v.position[2], -v.position[1]];
+            let expected = color_of(file).map(|c| (c * 65535.0).round() as u16);
+            assert_eq!(color, expected, "{tangents:?}: vertex at {file:?}");
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Skins, drawn in the rest pose of their joints.
+
+/// Two quads authored in slot 0 of a four-slot row, each under a node whose own translation
+/// (+100 in x) glTF says to ignore for skinned meshes: one weighted wholly to a joint translated
+/// by +1 (drawn in slot 1), one half to the root joint and half to a joint at +8 whose inverse
+/// bind matrix translates by −2 (so J · IBM moves by +6 and the blend by +3: slot 3). Slots 0 and
+/// 2 stay background; one warning says animation is not played.
+#[test]
+fn skinned_meshes_are_drawn_in_the_rest_pose_of_their_joints() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("skin");
+    let n = 4;
+    let mut w = Writer::default();
+    let corners = [[0.0, -0.5], [1.0, -0.5], [1.0, 0.5], [0.0, 0.5]];
+    let x0 = quad_x0(0, n);
+    let positions: Vec<[f32; 3]> = corners
+        .iter()
+        .map(|[x, y]| to_gltf([x0 + x, *y, 0.0]))
+        .collect();
+    let p = w.floats(&positions, "VEC3");
+    let nrm = w.floats(&[[0.0, 1.0, 0.0]; 4], "VEC3");
+    let i = w.indices(&[0, 1, 2, 0, 2, 3]);
+    let mut joints_accessor = |joints: [u8; 4]| {
+        let view = w.view(&joints.repeat(4), None);
+        w.accessors.push(format!(
+            "{{\"bufferView\":{view},\"componentType\":5121,\"count\":4,\"type\":\"VEC4\"}}"
+        ));
+        w.accessors.len() - 1
+    };
+    let (joints_a, joints_b) = (joints_accessor([1, 0, 0, 0]), joints_accessor([0, 2, 0, 0]));
+    let weights_a = w.floats(&[[1.0, 0.0, 0.0, 0.0]; 4], "VEC4");
+    let weights_b = w.floats(&[[0.5, 0.5, 0.0, 0.0]; 4], "VEC4");
+    let matrices: Vec<f32> = [0.0, 0.0, -2.0]
+        .iter()
+        .flat_map(|&tx| glam::Mat4::from_translation(glam::Vec3::new(tx, 0.0, 0.0)).to_cols_array())
+        .collect();
+    let bytes: Vec<u8> = matrices.iter().flat_map(|f| f.to_le_bytes()).collect();
+    let view = w.view(&bytes, None);
+    w.accessors.push(format!(
+        "{{\"bufferView\":{view},\"componentType\":5126,\"count\":3,\"type\":\"MAT4\"}}"
+    ));
+    let ibm = w.accessors.len() - 1;
+    let primitive = |joints: usize, weights: usize| {
+        format!(
+            "{{\"primitives\":[{{\"attributes\":{{\"POSITION\":{p},\"NORMAL\":{nrm},\
+             \"JOINTS_0\":{joints},\"WEIGHTS_0\":{weights}}},\"indices\":{i}}}]}}"
+        )
+    };
+    let rest = format!(
+        "\"meshes\":[{},{}],\
+         \"skins\":[{{\"joints\":[2,3,4],\"inverseBindMatrices\":{ibm}}}],\
+         \"nodes\":[{{\"mesh\":0,\"skin\":0,\"translation\":[100,0,0]}},\
+           {{\"mesh\":1,\"skin\":0,\"translation\":[100,0,0]}},\
+           {{\"children\":[3,4]}},{{\"translation\":[1,0,0]}},{{\"translation\":[8,0,0]}}],\
+         \"scenes\":[{{\"nodes\":[0,1,2]}}]",
+        primitive(joints_a, weights_a),
+        primitive(joints_b, weights_b)
+    );
+    khronos_validator::write_valid(&dir.join("skin.glb"), &w.glb(&rest));
+    let model = tessera::scene::gltf_load::load(
+        &dir.join("skin.glb"),
+        &tessera::scene::gltf_load::GltfOptions {
+            tangents: tessera::geometry::tangents::TangentMethod::MikkTSpace,
+            normal_format: tessera::scene::normal_source::StorageFormat::Rg8,
+            toksvig: false,
+        },
+    )
+    .expect("loads");
+    assert_eq!(model.primitives.len(), 2, "{:?}", model.skipped);
+    assert_eq!(model.warnings.len(), 1, "{:?}", model.warnings);
+    assert!(
+        model.warnings[0].contains("animation is not played")
+            && model.warnings[0].contains("skinned"),
+        "{}",
+        model.warnings[0]
+    );
+    let scene = write_scene(&dir, "skin.glb", "");
+    let (_, actual) = render(&gpu, &scene, n);
+    assert_pixels("gltf_skin", &actual, n, 2, |p, k| match k {
+        1 | 3 => shade(p, DVec3::Z, DVec3::ONE),
+        _ => DVec3::ZERO,
+    });
+    gpu.finish();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Images decode in parallel.
+
+/// Eight distinct 512² images decode to the same pixels on one thread and on two, in order; the
+/// wall time of each is printed side by side (a figure, not a limit: the machine is shared).
+#[test]
+fn images_decode_alike_on_one_and_two_threads() {
+    let images: Vec<Vec<u8>> = (0..8u32)
+        .map(|k| {
+            // Noise, so the PNG's inflate has real work, different per image.
+            let mut state = 0x9E37_79B9u32.wrapping_mul(k + 1);
+            let image = image::RgbImage::from_fn(512, 512, |_, _| {
+                state ^= state << 13;
+                state ^= state >> 17;
+                state ^= state << 5;
+                let [r, g, b, _] = state.to_le_bytes();
+                image::Rgb([r, g, b])
+            });
+            let mut bytes = Vec::new();
+            image
+                .write_to(
+                    &mut std::io::Cursor::new(&mut bytes),
+                    image::ImageFormat::Png,
+                )
+                .unwrap();
+            bytes
+        })
+        .collect();
+    let mut decoded = Vec::new();
+    for threads in [1, 2] {
+        let started = std::time::Instant::now();
+        let images = tessera::scene::gltf_load::decode_images(&images, threads);
+        println!(
+            "8 × 512² PNG on {threads} thread(s): {:.1} ms",
+            started.elapsed().as_secs_f64() * 1e3
+        );
+        decoded.push(
+            images
+                .into_iter()
+                .map(|d| d.expect("in limits").expect("decodes").into_bytes())
+                .collect::<Vec<_>>(),
+        );
+    }
+    assert_eq!(decoded[0].len(), 8);
+    assert!(
+        decoded[0] == decoded[1],
+        "the same pixels in the same order"
+    );
+    assert!(decoded[0][0] != decoded[0][1], "distinct images");
 }

@@ -24,7 +24,7 @@ pub enum Levels {
     Adaptive { target_edge_px: f32 },
 }
 
-/// `TessellationConstants` in patch.tesc: 16 bytes after the 48 of `MaterialConstants`.
+/// `TessellationConstants` in patch.tesc: 16 bytes after the 64 of `MaterialConstants`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct TessellationConstants {
@@ -88,6 +88,7 @@ impl PatchPipeline {
                 ],
                 vertex_bindings: &vertex_bindings(),
                 vertex_attributes: &vertex_attributes(),
+                dynamic_vertex_stride: false,
                 topology: vk::PrimitiveTopology::PATCH_LIST,
                 patch_control_points: CONTROL_POINTS,
                 blend: false,

@@ -328,10 +328,11 @@ fn plan_gltf(
                 "simplify the model, or draw fewer instances of it",
             )
             .map_err(|e| refused(e.into()))?;
+        let emissive = primitive.emissive.as_ref().and_then(|e| e.texture.as_ref());
         let images = [
-            &primitive.base_color,
-            &primitive.emissive,
-            &primitive.occlusion,
+            primitive.base_color.as_ref(),
+            emissive,
+            primitive.occlusion.as_ref(),
         ];
         for texture in images.into_iter().flatten() {
             let levels = std::sync::Arc::as_ptr(&texture.levels);
@@ -404,6 +405,7 @@ fn prepare_cached(
         objects.push(ObjectDesc {
             name: object.name.clone(),
             geometry: geometry_of(object, placement),
+            vertex_colors: None,
             material: render::Material {
                 color: object.color,
                 specular: object.specular,
@@ -474,6 +476,7 @@ fn gltf_objects(
             };
             Ok(ObjectDesc {
                 geometry: Geometry::Mesh(primitive.mesh.clone()),
+                vertex_colors: primitive.vertex_colors.clone(),
                 // The material's metallic-roughness terms, unless the scene writes `specular` or
                 // `shininess` on the object (then the scene's terms replace the whole mapping),
                 // or the primitive has no material; unlit draws the base colour as it is.

@@ -1,28 +1,30 @@
 //! glTF 2.0 models (`.glb`, or `.gltf` with external or `data:` buffers and images) as lit meshes.
 //!
 //! What is drawn: every triangle-list primitive (indexed or not) of the default scene, with its node
-//! transforms baked into the vertices (objects carry no transform), POSITION, NORMAL, TANGENT and
-//! TEXCOORD_0, and the material's base colour (factor × sRGB texture) and `normalTexture` (with its
-//! `scale`). Y-up glTF data becomes tessera's Z-up world by +90° about X: the inverse of the −90° that
+//! transforms baked into the vertices (objects carry no transform), POSITION, NORMAL, TANGENT,
+//! TEXCOORD_0 and COLOR_0, and the material's base colour (factor × sRGB texture × vertex colour)
+//! and `normalTexture` (with its `scale`). Y-up glTF data becomes tessera's Z-up world by +90° about X: the inverse of the −90° that
 //! `scene::export` puts on each node, so an exported file loads back to the exact vertices it came from.
 //!
 //! Images are PNG or JPEG (baseline and progressive). An image that cannot be decoded (another
 //! format, or damaged data) is one warning naming it, and every texture that uses it falls back to
 //! none (the base colour factor alone, the vertex normals): the primitive is still drawn.
 //!
-//! Morph targets are applied at their default weights (POSITION and NORMAL deltas), with one
-//! warning that animation is not played.
+//! Morph targets are applied at their default weights (POSITION and NORMAL deltas), and skins in
+//! the rest pose of their joints ([`skin`]), with one warning that animation is not played.
 //!
 //! Texture coordinate sets and `KHR_texture_transform` are applied to the mesh's coordinates
 //! ([`uv`]): one set and transform per primitive.
 //!
-//! What is not drawn: primitive modes other than TRIANGLES, skins, vertex colours, textures of
+//! What is not drawn: primitive modes other than TRIANGLES, skins whose joints are outside the
+//! scene, textures of
 //! one primitive that disagree on coordinates, and files requiring unsupported extensions. Each such
 //! primitive (or file) is skipped and named in one warning line: drawing it without what it asks
 //! for would draw it wrong. Per primitive the loader keeps `doubleSided`, `alphaMode` /
 //! `alphaCutoff`, each texture's sampler (filters, mip mode, wrap per axis), `KHR_materials_unlit`
-//! the metallic-roughness factors as Blinn-Phong terms ([`blinn_phong_of`]), and emission and
-//! occlusion baked into textures ([`baked`]). The metallic-roughness texture is ignored.
+//! the metallic-roughness factors as Blinn-Phong terms ([`blinn_phong_of`]), emission (factor ×
+//! `KHR_materials_emissive_strength`, unbounded, times the texture) and occlusion baked into a
+//! texture ([`baked`]). The metallic-roughness texture is ignored.
 //! docs/gltf.md is the user's view.
 //!
 //! The file is untrusted: [`access`] checks every number before reading, and nothing here indexes
@@ -40,6 +42,7 @@
 
 pub mod access;
 pub mod baked;
+pub mod skin;
 pub mod uv;
 
 use access::Expect;
@@ -58,12 +61,14 @@ use crate::geometry::tangents::{
     area_weighted_normals, generate_tangents, normalize_robust, TangentMethod,
 };
 use crate::geometry::{Mesh, Vertex};
-use crate::render::material::{BaseColorDesc, Filter, Sampling, Wrap};
+use crate::render::material::{BaseColorDesc, Emissive, Filter, Sampling, Wrap};
+use crate::render::mesh::{VertexColor, WHITE};
 use crate::render::{Alpha, AlphaMode};
 use crate::texture::{DecodeOptions, MipChain, NormalMap};
 
 /// Extensions a file may require and still be drawn right.
-pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &["KHR_materials_unlit"];
+pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] =
+    &["KHR_materials_unlit", "KHR_materials_emissive_strength"];
 
 /// Most nodes visited and primitives drawn per file: more is an absurd file, not a model.
 pub const MAX_NODES: usize = 1 << 16;
@@ -101,6 +106,8 @@ pub struct GltfPrimitive {
     /// "mesh M primitive P" (tessera builds `gltf` without names).
     pub label: String,
     pub mesh: Mesh,
+    /// `COLOR_0`, one per vertex of `mesh`: linear RGBA multiplying the base colour and alpha.
+    pub vertex_colors: Option<Vec<VertexColor>>,
     /// Linear RGBA; alpha is ignored (drawn opaque).
     pub base_color_factor: Vec4,
     /// Shared (its levels are one allocation) by every primitive whose texture names the image.
@@ -124,8 +131,9 @@ pub struct GltfPrimitive {
     pub lit: Option<BlinnPhongTerms>,
     /// `KHR_materials_unlit`: the base colour is drawn as it is, without lighting.
     pub unlit: bool,
-    /// `emissiveFactor` × `emissiveTexture` (see `baked`); `None` where the factor is black.
-    pub emissive: Option<BaseColorDesc>,
+    /// `emissiveFactor` × `KHR_materials_emissive_strength` × `emissiveTexture`; `None` where
+    /// the factor is black.
+    pub emissive: Option<Emissive>,
     /// `occlusionTexture` with its strength baked in (see `baked`).
     pub occlusion: Option<BaseColorDesc>,
 }
@@ -257,8 +265,8 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
         images: HashMap::new(),
         base_colors: HashMap::new(),
         normal_maps: HashMap::new(),
-        emissives: HashMap::new(),
         morphed: false,
+        skinned: false,
         occlusions: HashMap::new(),
         out: GltfModel {
             primitives: Vec::new(),
@@ -269,11 +277,20 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
         total_vertices: 0,
         held: Vec::new(),
     };
+    loader.decode_used_images()?;
     loader.scene()?;
-    if loader.morphed || !root.animations.is_empty() {
-        loader.out.warnings.push(
-            "animation is not played: morph targets are drawn at their default weights".into(),
-        );
+    if loader.morphed || loader.skinned || !root.animations.is_empty() {
+        let mut drawn = Vec::new();
+        if loader.morphed || !loader.skinned {
+            drawn.push("morph targets are drawn at their default weights");
+        }
+        if loader.skinned {
+            drawn.push("skinned meshes in the rest pose of their joints");
+        }
+        loader
+            .out
+            .warnings
+            .push(format!("animation is not played: {}", drawn.join(", ")));
     }
     Ok(loader.out)
 }
@@ -292,10 +309,10 @@ struct Loader<'a> {
     /// both ways gets both; the sRGB and the vector interpretation differ).
     base_colors: HashMap<usize, BaseColorDesc>,
     normal_maps: HashMap<usize, Arc<NormalMapSpec>>,
-    /// Baked once per (image, factor) and (image, strength).
-    emissives: HashMap<(usize, [u32; 3]), BaseColorDesc>,
-    /// Some drawn primitive has morph targets (for the one warning about animation).
+    /// Baked once per (image, strength).
+    /// Some drawn primitive has morph targets, or a skin (for the one warning about animation).
     morphed: bool,
+    skinned: bool,
     occlusions: HashMap<(usize, u32), BaseColorDesc>,
     out: GltfModel,
     total_vertices: usize,
@@ -321,6 +338,9 @@ impl Loader<'_> {
         // +90° about X: glTF's +Y up becomes tessera's +Z up.
         let y_up_to_z_up = Mat4::from_rotation_x(std::f32::consts::FRAC_PI_2);
         let mut visited = vec![false; root.nodes.len()];
+        // World matrices of the walked nodes (joints need them), and the nodes with meshes.
+        let mut worlds: Vec<Option<Mat4>> = vec![None; root.nodes.len()];
+        let mut mesh_nodes = Vec::new();
         let mut stack: Vec<(usize, Mat4)> = scene
             .nodes
             .iter()
@@ -343,24 +363,88 @@ impl Loader<'_> {
                 return Err(format!("more than {MAX_NODES} nodes"));
             }
             let world = parent * local_matrix(node).map_err(|e| format!("node {n}: {e}"))?;
-            if let Some(mesh) = node.mesh {
-                if node.skin.is_some() {
-                    self.out
-                        .skipped
-                        .push(format!("node {n}: skinned meshes are not supported"));
-                } else {
-                    self.mesh(mesh.value(), world, node.weights.as_deref())?;
-                }
+            worlds[n] = Some(world);
+            if node.mesh.is_some() {
+                mesh_nodes.push(n);
             }
             for child in node.children.iter().flatten().rev() {
                 stack.push((child.value(), world));
             }
         }
+        // Meshes after the walk: a skin's joints may come after the mesh that uses them.
+        for n in mesh_nodes {
+            let node = &root.nodes[n];
+            let (Some(mesh), Some(world)) = (node.mesh, worlds[n]) else {
+                continue;
+            };
+            let pose = match node.skin {
+                None => None,
+                Some(s) => match self.skin_pose(s.value(), &worlds)? {
+                    Ok(pose) => Some(pose),
+                    Err(Skip(why)) => {
+                        self.out.skipped.push(format!("node {n}: {why}"));
+                        continue;
+                    }
+                },
+            };
+            self.mesh(mesh.value(), world, node.weights.as_deref(), pose.as_ref())?;
+        }
         Ok(())
     }
 
-    /// `weights`: the node's morph weights, which take precedence over the mesh's.
-    fn mesh(&mut self, m: usize, world: Mat4, weights: Option<&[f32]>) -> Result<(), String> {
+    /// Skin `s`'s joint matrices from the walked nodes' world matrices (`None`: not in the scene).
+    fn skin_pose(
+        &mut self,
+        s: usize,
+        worlds: &[Option<Mat4>],
+    ) -> Result<Result<skin::SkinPose, Skip>, String> {
+        let root = self.root;
+        let skin = root
+            .skins
+            .get(s)
+            .ok_or_else(|| format!("skin {s} does not exist"))?;
+        let inverse_bind = match skin.inverse_bind_matrices {
+            Some(at) => {
+                let m =
+                    access::read_matrices(root, self.buffers, at.value(), "inverseBindMatrices")
+                        .map_err(|e| format!("skin {s}: {e}"))?;
+                if m.len() < skin.joints.len() {
+                    return Err(format!(
+                        "skin {s}: {} inverseBindMatrices for {} joints",
+                        m.len(),
+                        skin.joints.len()
+                    ));
+                }
+                m
+            }
+            None => vec![Mat4::IDENTITY; skin.joints.len()],
+        };
+        let mut joint_matrices = Vec::with_capacity(skin.joints.len());
+        for (joint, ibm) in skin.joints.iter().zip(inverse_bind) {
+            let j = joint.value();
+            match worlds.get(j) {
+                None => return Err(format!("skin {s}: joint node {j} does not exist")),
+                Some(None) => {
+                    return Ok(Err(Skip(format!(
+                        "its skin's joint node {j} is not in the scene"
+                    ))))
+                }
+                Some(Some(world)) => joint_matrices.push(*world * ibm),
+            }
+        }
+        self.skinned = true;
+        Ok(Ok(skin::SkinPose { joint_matrices }))
+    }
+
+    /// `weights`: the node's morph weights, which take precedence over the mesh's; `skin`: the
+    /// node's skin, which places the mesh instead of `world`.
+    fn mesh(
+        &mut self,
+        m: usize,
+        world: Mat4,
+        weights: Option<&[f32]>,
+        skin: Option<&skin::SkinPose>,
+    ) -> Result<(), String> {
         let mesh = self
             .root
             .meshes
@@ -371,7 +455,7 @@ impl Loader<'_> {
                 return Err(format!("more than {MAX_PRIMITIVES} primitives"));
             }
             let label = format!("mesh {m} primitive {p}");
-            match self.primitive(m, p, world, weights) {
+            match self.primitive(m, p, world, weights, skin) {
                 Ok(Ok(primitive)) => self
                     .out
                     .primitives
@@ -390,6 +474,7 @@ impl Loader<'_> {
         p: usize,
         world: Mat4,
         weights: Option<&[f32]>,
+        skin: Option<&skin::SkinPose>,
     ) -> Result<Result<GltfPrimitive, Skip>, String> {
         let root = self.root;
         let prim = &root.meshes[m].primitives[p];
@@ -404,9 +489,8 @@ impl Loader<'_> {
         let mut attr = HashMap::new();
         for (semantic, accessor) in &prim.attributes {
             match semantic {
-                Checked::Valid(Semantic::Colors(i)) => {
-                    skip!("vertex colours (COLOR_{i}) are not supported")
-                }
+                // glTF's material model uses COLOR_0 alone; further sets are the application's.
+                Checked::Valid(Semantic::Colors(i)) if *i > 0 => {}
                 Checked::Valid(s) => {
                     attr.insert(s.clone(), accessor.value());
                 }
@@ -568,10 +652,33 @@ impl Loader<'_> {
                 })
                 .collect::<Vec<_>>()
         });
+        // RGB colours are opaque (the reader leaves the missing fourth component 0).
+        let colors = match attr.get(&Semantic::Colors(0)) {
+            Some(&at) => {
+                let opaque = matches!(
+                    root.accessors.get(at).map(|a| &a.type_),
+                    Some(Checked::Valid(Type::Vec3))
+                );
+                let colors = read(
+                    at,
+                    "COLOR_0",
+                    &[Type::Vec3, Type::Vec4],
+                    &[ComponentType::F32, ComponentType::U8, ComponentType::U16],
+                )?;
+                Some(
+                    colors
+                        .into_iter()
+                        .map(|c| [c[0], c[1], c[2], if opaque { 1.0 } else { c[3] }])
+                        .collect::<Vec<_>>(),
+                )
+            }
+            None => None,
+        };
         for (what, v) in [
             ("NORMAL", &normals),
             ("TANGENT", &tangents),
             (uv_name, &texcoords),
+            ("COLOR_0", &colors),
         ] {
             if let Some(v) = v {
                 same_count(what, v)?;
@@ -610,6 +717,53 @@ impl Loader<'_> {
                 }
             }
         }
+        // Skinned: the joints move each vertex into the Z-up world, so nothing is left to bake.
+        let (mut tangents, world) = (tangents, world);
+        let world = match skin {
+            None => world,
+            Some(pose) => {
+                let mut sets = Vec::new();
+                for set in 0.. {
+                    let (Some(&j), Some(&w)) = (
+                        attr.get(&Semantic::Joints(set)),
+                        attr.get(&Semantic::Weights(set)),
+                    ) else {
+                        break;
+                    };
+                    let joints = access::read_accessor(
+                        root,
+                        self.buffers,
+                        j,
+                        &Expect {
+                            what: "JOINTS",
+                            types: &[Type::Vec4],
+                            components: &[ComponentType::U8, ComponentType::U16],
+                            normalized_ints: false,
+                        },
+                    )?;
+                    let weights = read(
+                        w,
+                        "WEIGHTS",
+                        &[Type::Vec4],
+                        &[ComponentType::F32, ComponentType::U8, ComponentType::U16],
+                    )?;
+                    same_count("JOINTS", &joints)?;
+                    same_count("WEIGHTS", &weights)?;
+                    sets.push(skin::Influences { joints, weights });
+                }
+                if sets.is_empty() {
+                    skip!("its node has a skin but it has no JOINTS_0 and WEIGHTS_0");
+                }
+                let matrices = skin::blended_matrices(pose, &sets, n, world)?;
+                skin::apply(
+                    &matrices,
+                    &mut positions,
+                    normals.as_mut(),
+                    tangents.as_mut(),
+                );
+                Mat4::IDENTITY
+            }
+        };
         let mut indices = match prim.indices {
             Some(at) => {
                 let indices = access::read_indices(root, self.buffers, at.value())?;
@@ -705,16 +859,27 @@ impl Loader<'_> {
             })
             .collect();
         let mut mesh = Mesh { vertices, indices };
+        let mut vertex_colors = colors.map(|c| c.iter().map(|&c| unorm16(c)).collect());
         if normal_map.is_some() && !file_tangents {
             let (generated, ok) = generate_tangents(&mesh, self.options.tangents);
             if !ok {
                 log::warn!("MikkTSpace failed on mesh {m} primitive {p}; using Lengyel's tangents");
             }
+            // The generator splits vertices but keeps the triangle corners in order: each new
+            // vertex copies the one at its corners, and so does its colour.
+            vertex_colors = vertex_colors.map(|colors: Vec<VertexColor>| {
+                let mut split = vec![WHITE; generated.vertices.len()];
+                for (&new, &old) in generated.indices.iter().zip(&mesh.indices) {
+                    split[new as usize] = colors[old as usize];
+                }
+                split
+            });
             mesh = generated;
         }
         Ok(Ok(GltfPrimitive {
             label: String::new(),
             mesh,
+            vertex_colors,
             base_color_factor,
             base_color,
             normal_map,
@@ -759,22 +924,68 @@ impl Loader<'_> {
     }
 
     /// The decoded image of texture `t`: `Err` for a malformed file, `Ok(None)` for an image that
-    /// cannot be decoded, which is warned about the first time it is asked for.
+    /// cannot be decoded, which is warned about the first time it is asked for. Usually decoded
+    /// already by [`Self::decode_used_images`].
     fn texture_image(&mut self, t: usize) -> Result<DecodedImage, String> {
-        let texture = self
-            .root
-            .textures
-            .get(t)
-            .ok_or_else(|| format!("texture {t} does not exist"))?;
-        let i = texture.source.value();
+        let i = self.image_of(t)?;
         if let Some(done) = self.images.get(&i) {
             return Ok(done.clone());
         }
+        let bytes = self.encoded_image(i)?;
+        let decoded = decode_image(&bytes).map_err(|e| format!("image {i}: {e}"))?;
+        Ok(self.keep_decoded(i, decoded))
+    }
+
+    /// Decodes every image a material of a TRIANGLES primitive uses, up to one thread per core
+    /// ([`decode_images`]): decoding dominates the load of a textured model. Each image's
+    /// pixels are reserved from the memory budget before any decode starts (all stay held until
+    /// the model is loaded, as one at a time would).
+    fn decode_used_images(&mut self) -> Result<(), String> {
+        let root = self.root;
+        let mut used: Vec<usize> = root
+            .meshes
+            .iter()
+            .flat_map(|mesh| &mesh.primitives)
+            .filter(|p| matches!(p.mode, Checked::Valid(Mode::Triangles)))
+            .filter_map(|p| root.materials.get(p.material?.value()))
+            .flat_map(|mat| {
+                let pbr = &mat.pbr_metallic_roughness;
+                [
+                    pbr.base_color_texture.as_ref().map(|t| t.index.value()),
+                    pbr.metallic_roughness_texture
+                        .as_ref()
+                        .map(|t| t.index.value()),
+                    mat.normal_texture.as_ref().map(|t| t.index.value()),
+                    mat.occlusion_texture.as_ref().map(|t| t.index.value()),
+                    mat.emissive_texture.as_ref().map(|t| t.index.value()),
+                ]
+            })
+            .flatten()
+            .filter_map(|t| root.textures.get(t).map(|texture| texture.source.value()))
+            .filter(|&i| i < root.images.len())
+            .collect();
+        used.sort_unstable();
+        used.dedup();
+        let encoded = used
+            .iter()
+            .map(|&i| self.encoded_image(i))
+            .collect::<Result<Vec<_>, _>>()?;
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        for (&i, decoded) in used.iter().zip(decode_images(&encoded, threads)) {
+            let decoded = decoded.map_err(|e| format!("image {i}: {e}"))?;
+            self.keep_decoded(i, decoded);
+        }
+        Ok(())
+    }
+
+    /// Image `i`'s encoded bytes (from its URI or bufferView), its decoded size reserved from the
+    /// memory budget for as long as the model loads.
+    fn encoded_image(&mut self, i: usize) -> Result<Vec<u8>, String> {
         let image = self
             .root
             .images
             .get(i)
-            .ok_or_else(|| format!("texture {t}: image {i} does not exist"))?;
+            .ok_or_else(|| format!("image {i} does not exist"))?;
         let bytes = match (&image.uri, image.buffer_view) {
             (Some(uri), _) => access::resolve_uri(uri, self.base_dir, &mut self.out.files)
                 .map_err(|e| format!("image {i}: {e}"))?,
@@ -787,9 +998,20 @@ impl Loader<'_> {
             let held = crate::scene::cost::reserve_gltf_image(i, size, decoded_bytes)?;
             self.held.push(held);
         }
-        let decoded = match decode_image(&bytes).map_err(|e| format!("image {i}: {e}"))? {
+        Ok(bytes)
+    }
+
+    /// Keeps image `i`'s decode (`Err`: why it cannot be decoded, warned once; its textures
+    /// fall back to none).
+    fn keep_decoded(
+        &mut self,
+        i: usize,
+        decoded: Result<image::DynamicImage, String>,
+    ) -> DecodedImage {
+        let decoded = match decoded {
             Ok(image) => Some(Arc::new(image)),
             Err(why) => {
+                let image = &self.root.images[i];
                 let name = match (&image.uri, image.buffer_view) {
                     (Some(uri), _) if uri.starts_with("data:") => "a data: URI".to_string(),
                     (Some(uri), _) => input_file::quoted(uri),
@@ -802,44 +1024,48 @@ impl Loader<'_> {
             }
         };
         self.images.insert(i, decoded.clone());
-        Ok(decoded)
+        decoded
     }
 
-    /// The material's emission: its factor times its texture (a texture whose coordinates the
-    /// primitive lacks, or an image that cannot be decoded, leaves the factor alone).
+    /// The material's emission: `emissiveFactor` × `KHR_materials_emissive_strength` (linear,
+    /// may exceed 1) and its texture, the image as a colour (shared with any other colour use of
+    /// it). A texture whose coordinates the primitive lacks, or an image that cannot be decoded,
+    /// leaves the factor alone.
     fn emissive(
         &mut self,
         mat: &gltf::json::Material,
         has_uv: bool,
-    ) -> Result<Option<BaseColorDesc>, String> {
+    ) -> Result<Option<Emissive>, String> {
         let factor = mat.emissive_factor.0;
         if !factor.iter().all(|c| c.is_finite()) {
             return Err("emissiveFactor is not finite".into());
         }
-        if factor == [0.0; 3] {
+        let strength = match mat
+            .extensions
+            .as_ref()
+            .and_then(|e| e.others.get("KHR_materials_emissive_strength"))
+            .and_then(|e| e.get("emissiveStrength"))
+        {
+            None => 1.0,
+            Some(value) => match value.as_f64() {
+                Some(s) if s.is_finite() && s >= 0.0 => s as f32,
+                _ => {
+                    return Err(format!(
+                        "KHR_materials_emissive_strength: emissiveStrength {value} is not a finite number ≥ 0"
+                    ))
+                }
+            },
+        };
+        let factor = Vec3::from_array(factor) * strength;
+        if factor == Vec3::ZERO {
             return Ok(None);
         }
         let texture = match &mat.emissive_texture {
             Some(info) if has_uv => {
                 let t = info.index.value();
-                let key = (self.image_of(t)?, factor.map(f32::to_bits));
-                if let Some(done) = self.emissives.get(&key) {
-                    return Ok(Some(BaseColorDesc {
-                        sampling: self.sampling(t)?,
-                        ..done.clone()
-                    }));
-                }
-                match self.texture_image(t)? {
-                    Some(image) => {
-                        let desc = baked::emissive(factor, Some(&image.to_rgba8()));
-                        self.emissives.insert(key, desc.clone());
-                        return Ok(Some(BaseColorDesc {
-                            sampling: self.sampling(t)?,
-                            ..desc
-                        }));
-                    }
-                    None => None,
-                }
+                let sampling = self.sampling(t)?;
+                self.base_color(t)?
+                    .map(|desc| BaseColorDesc { sampling, ..desc })
             }
             Some(info) => {
                 self.out.warnings.push(format!(
@@ -850,7 +1076,7 @@ impl Loader<'_> {
             }
             None => None,
         };
-        Ok(Some(baked::emissive(factor, texture)))
+        Ok(Some(Emissive { factor, texture }))
     }
 
     /// The material's occlusion texture with its strength baked in (left out, with a warning,
@@ -1038,6 +1264,41 @@ impl Loader<'_> {
     }
 }
 
+/// Decodes `images` (encoded bytes) on up to `threads` threads, image `k` on thread
+/// `k mod threads`: the results in order, each as [`decode_image`] gives it. Distinct images share
+/// nothing, so the threads need no locks; `std::thread::scope` joins them before returning.
+pub fn decode_images(
+    images: &[Vec<u8>],
+    threads: usize,
+) -> Vec<Result<Result<image::DynamicImage, String>, String>> {
+    let threads = threads.clamp(1, images.len().max(1));
+    if threads == 1 {
+        return images.iter().map(|bytes| decode_image(bytes)).collect();
+    }
+    let mut results: Vec<_> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..threads)
+            .map(|first| {
+                scope.spawn(move || {
+                    (first..images.len())
+                        .step_by(threads)
+                        .map(|k| (k, decode_image(&images[k])))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|worker| {
+                worker
+                    .join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+            })
+            .collect()
+    });
+    results.sort_by_key(|(k, _)| *k);
+    results.into_iter().map(|(_, decoded)| decoded).collect()
+}
+
 /// Decodes with size and allocation limits, so a hostile header cannot ask for gigabytes.
 /// `Err`: an image beyond the size limits (the file is refused). `Ok(Err)`: an image this build
 /// cannot decode, a format other than PNG and JPEG or damaged data (its textures are left out).
@@ -1058,6 +1319,12 @@ fn decode_image(bytes: &[u8]) -> Result<Result<image::DynamicImage, String>, Str
         )),
         Err(e) => Ok(Err(e.to_string())),
     }
+}
+
+/// A colour in 0..=1 per channel (glTF clamps nothing; values outside are the file's error) as
+/// UNORM16: unsigned bytes and shorts, read normalised, come back to their exact values.
+fn unorm16(c: [f32; 4]) -> VertexColor {
+    c.map(|v| (v.clamp(0.0, 1.0) * 65535.0).round() as u16)
 }
 
 /// A node's local matrix: `matrix` (column-major) or translation × rotation × scale.
