@@ -99,6 +99,13 @@ pub struct RenderArgs {
     /// [camera.path]), patch control nets, tangent frames (T red, B green, N blue).
     #[arg(long, value_enum, value_delimiter = ',', value_name = "LAYERS")]
     pub overlay: Vec<OverlayArg>,
+    /// Draw the HUD into the image: `on` the status panel (with the one frame's timing) and
+    /// frame graph, `full` the key panel too.
+    #[arg(long, value_enum, default_value_t = HudArg::Off, conflicts_with = "frames")]
+    pub hud: HudArg,
+    /// Testing: print the HUD's rectangles (`hud rect: X Y W H`), which hold every pixel it draws.
+    #[arg(long, hide = true)]
+    pub hud_rects: bool,
 }
 
 #[derive(Clone, Debug, Args)]
@@ -151,6 +158,17 @@ pub enum OverlayArg {
     Nets,
     /// Tangent (red), bitangent (green) and normal (blue) at sample points.
     Frames,
+}
+
+/// `--hud`: how much of the heads-up display is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum HudArg {
+    Off,
+    /// Frame time and graph, device, swapchain, MSAA, objects, normal maps, tessellation,
+    /// wireframe, camera.
+    On,
+    /// `on` and the key panel.
+    Full,
 }
 
 /// `--present`: how finished frames reach the screen.

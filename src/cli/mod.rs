@@ -7,6 +7,7 @@ mod bench;
 mod export;
 mod frame_stats;
 mod gpu;
+mod hud;
 mod info;
 mod memory;
 mod normalmap;

@@ -46,6 +46,8 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
         let mut desc = prepare(&scene, DeviceSupport::of(device))?;
         let mut renderer =
             OffscreenRenderer::new(device, &desc, vk::Extent2D { width, height }, samples)?;
+        // With `--hud`, the HUD's cost is in every frame (its content is the first frame's).
+        super::hud::add_to_offscreen(&mut renderer, device, &desc, args.hud, args.msaa, false)?;
         let base = desc.camera;
         let camera_at = |frame: u32| -> Camera {
             match &scene.camera_path {
@@ -102,7 +104,7 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
         times.fps()
     );
     let gpu = match gpu.summary() {
-        Some(gpu) => format!("GPU scene pass median {}", ms(gpu.median)),
+        Some(gpu) => format!("GPU passes median {}", ms(gpu.median)),
         None => "no GPU timestamps on this queue".to_string(),
     };
     println!(

@@ -8,6 +8,7 @@
 pub mod camera;
 pub mod draw_options;
 pub mod frame;
+pub mod hud;
 pub mod lit_pipeline;
 pub mod material;
 pub mod mesh;

@@ -3,6 +3,7 @@
 
 use super::draw_options::DrawOptions;
 use super::frame::{frame_set_layout, FrameResources};
+use super::hud::{HudInstance, HudRenderer};
 use super::overlay::{Overlay, OverlayLines, LAYERS};
 use super::pass;
 use super::queries::{FrameQueries, FrameReport};
@@ -31,6 +32,8 @@ pub struct OffscreenRenderer {
     frame: FrameResources,
     /// Line overlays and the layers drawn, once `set_overlay` was called.
     overlay: Option<(Overlay, [bool; LAYERS])>,
+    /// The HUD drawn over every later frame, once `set_hud` was called.
+    hud: Option<HudRenderer>,
     scene: SceneRenderer,
     // Outlives the pipelines and the set created with it.
     _frame_set_layout: DescriptorSetLayout,
@@ -65,6 +68,7 @@ impl OffscreenRenderer {
             draw_options: DrawOptions::default(),
             frame: FrameResources::new(device, &frame_set_layout)?,
             overlay: None,
+            hud: None,
             scene,
             _frame_set_layout: frame_set_layout,
             readback: readback_buffer(device, extent)?,
@@ -94,6 +98,27 @@ impl OffscreenRenderer {
         )?;
         self.overlay = Some((overlay, visible));
         Ok(())
+    }
+
+    /// Draws `instances` as the HUD over every later frame (an empty slice: no HUD). The
+    /// pipeline and atlas are made on the first call; later calls only copy the instances.
+    pub fn set_hud(&mut self, instances: &[HudInstance]) -> VkResult<()> {
+        if self.hud.is_none() {
+            self.hud = Some(HudRenderer::new(
+                &self.device,
+                &self.commands,
+                target::COLOR_FORMAT,
+                1,
+            )?);
+        }
+        // Every frame ends waiting on its fence, so the GPU no longer reads the buffer.
+        self.hud.as_mut().expect("made above").write(0, instances);
+        Ok(())
+    }
+
+    /// The size of the images rendered.
+    pub fn extent(&self) -> vk::Extent2D {
+        self.target.extent()
     }
 
     /// Bytes of GPU memory holding the scene's geometry.
@@ -170,6 +195,11 @@ impl OffscreenRenderer {
                     }
                 },
             );
+            if let Some(hud) = &self.hud {
+                let color = &self.target.color;
+                hud.record(device, cmd, 0, color.raw, color.view, extent);
+            }
+            // After the HUD: its cost is part of the frame's GPU time.
             self.queries.record_end(device, cmd);
             if read_back {
                 record_copy_to_buffer(device, cmd, &self.target.color, &self.readback);

@@ -2,6 +2,7 @@
 //! device has `pipelineStatisticsQuery`, the number of primitives that reached the clipper
 //! (after tessellation, so it counts what the GPU path generated).
 
+use crate::vk::error::Check;
 use crate::vk::query::QueryPool;
 use crate::vk::{Device, VkResult};
 use ash::vk;
@@ -13,7 +14,8 @@ use std::time::Duration;
 pub struct FrameReport {
     /// CPU time from the start of recording to the return of `vkQueueSubmit2`.
     pub cpu_record_submit: Duration,
-    /// GPU time of the scene pass, where the queue has timestamps.
+    /// GPU time of the frame's passes (the scene's, and the HUD's when drawn), where the
+    /// queue has timestamps.
     pub gpu_time_ms: Option<f64>,
     /// Primitives that reached clipping, where pipeline statistics are supported.
     pub primitives: Option<u64>,
@@ -47,6 +49,47 @@ impl FrameQueries {
             statistics,
             timestamp_period_ns: f64::from(device.limits.timestamp_period),
         })
+    }
+
+    /// Timestamps only, named `name`: for a frame loop, which reads the GPU time of each
+    /// frame (`read_gpu_time_ms`) but not its primitive count.
+    pub fn timestamps_only(device: &Arc<Device>, name: &str) -> VkResult<Self> {
+        let timestamps = if device.limits.timestamp_compute_and_graphics == vk::TRUE {
+            Some(QueryPool::timestamps(device, name, 2)?)
+        } else {
+            None
+        };
+        Ok(Self {
+            timestamps,
+            statistics: None,
+            timestamp_period_ns: f64::from(device.limits.timestamp_period),
+        })
+    }
+
+    /// The GPU time of the frame just waited for, read into the stack: frame loops call this
+    /// every frame and must not allocate. `None` without timestamps.
+    ///
+    /// # Safety
+    /// A submission that reset and wrote both timestamps has finished (its fence was waited
+    /// on): otherwise the wait for the results never returns.
+    pub unsafe fn read_gpu_time_ms(&self, device: &Device) -> VkResult<Option<f64>> {
+        let Some(pool) = &self.timestamps else {
+            return Ok(None);
+        };
+        let mut ticks = [[0u64; 1]; 2];
+        // SAFETY: `ticks` holds the pool's two 64-bit results; the caller's contract says both
+        // were written, so WAIT returns at once.
+        unsafe {
+            device.raw.get_query_pool_results(
+                pool.raw,
+                0,
+                &mut ticks,
+                vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
+            )
+        }
+        .check("vkGetQueryPoolResults")?;
+        let elapsed = ticks[1][0].wrapping_sub(ticks[0][0]) as f64;
+        Ok(Some(elapsed * self.timestamp_period_ns * 1e-6))
     }
 
     /// Queries must be reset before each use; recorded outside any render pass.
