@@ -1,6 +1,6 @@
 //! The swapchain frame loop's promise, checked in-process: once warmed up, `Presenter::draw`
 //! allocates nothing — on the default scene (GPU patches, normal map, 4× MSAA) with overlay
-//! lines, in a real window on a private Xvfb, with validation on and silent through shutdown.
+//! lines and the HUD (its text formatted, its graph and quads rebuilt every frame), in a real window on a private Xvfb, with validation on and silent through shutdown.
 //!
 //! A plain `main` (`harness = false` in Cargo.toml): winit wants its event loop on the main
 //! thread, and the counting global allocator below must see no test-harness threads.
@@ -11,6 +11,8 @@ mod xvfb;
 use ash::vk;
 use raw_window_handle::{HasDisplayHandle, HasWindowHandle};
 use std::sync::Arc;
+use tessera::render::hud::status::STATUS_COLUMNS;
+use tessera::render::hud::{write_status, FrameGraph, HudBuilder, HudStatus, Presentation};
 use tessera::render::overlay::{LineVertex, OverlayLines, LAYERS};
 use tessera::render::presenter::{FrameInput, FrameOutcome, Presenter, PresenterOptions};
 use tessera::render::{DrawOptions, SceneDesc};
@@ -50,6 +52,9 @@ struct App {
     presented: u32,
     allocations: u64,
     error: Option<String>,
+    hud: HudBuilder,
+    graph: FrameGraph,
+    status: String,
 }
 
 impl App {
@@ -101,6 +106,29 @@ impl App {
         let Some(running) = &mut self.running else {
             return Ok(());
         };
+        let before = allocations();
+        // The HUD rebuilt every frame, as the viewer does: status text, graph, quads.
+        let status = HudStatus {
+            frame_ms: 16.7,
+            cpu_ms: self.presented as f64 * 0.01,
+            gpu_ms: running.presenter.gpu_time_ms(),
+            device: &self.device.info.name,
+            presentation: Presentation::Window {
+                present_mode: running.presenter.present_mode(),
+                images: running.presenter.image_count(),
+            },
+            extent: running.presenter.extent(),
+            msaa: 4,
+            draw: DrawOptions::default(),
+            camera: self.desc.camera.position,
+            flight: Some((self.presented as f64, false)),
+        };
+        write_status(&mut self.status, &status, &self.desc);
+        self.graph.push(status.cpu_ms, status.gpu_ms);
+        self.hud.clear();
+        let panel = self.hud.text_panel(8, 8, STATUS_COLUMNS, &self.status);
+        self.graph
+            .draw(&mut self.hud, 8, panel.y + panel.height + 8);
         let input = FrameInput {
             camera: &self.desc.camera,
             lights: &self.desc.lights,
@@ -113,8 +141,8 @@ impl App {
                 gpu_levels: Some(12),
                 normal_format: Some(tessera::render::material::NormalMapFormat::Rgba8),
             },
+            hud: Some(self.hud.instances()),
         };
-        let before = allocations();
         let (outcome, _) = running
             .presenter
             .draw(&input, false)
@@ -217,6 +245,9 @@ fn main() {
         presented: 0,
         allocations: 0,
         error: None,
+        hud: HudBuilder::default(),
+        graph: FrameGraph::default(),
+        status: String::with_capacity(4096),
     };
     event_loop.run_app(&mut app).expect("the event loop runs");
     let App {

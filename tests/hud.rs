@@ -1,19 +1,27 @@
-//! The HUD: drawn only inside the rectangles its layout reports (`render --hud`), and legible — every glyph cell of a
+//! The HUD: drawn only inside the rectangles its layout reports, offscreen (`render --hud`)
+//! and on screen (`view`, under a private Xvfb), and legible — every glyph cell of a
 //! rendered string holds exactly the font's bitmap, decoded here from the font crate
 //! without the atlas code or the shader. Validation on throughout.
 
 mod common;
 #[path = "support/run.rs"]
 mod run;
+#[path = "support/xvfb.rs"]
+mod xvfb;
 
 use ash::vk;
 use common::{gpu, linear_to_srgb8};
 use glam::Vec3;
 use run::{has_vulkan, scratch, tessera};
-use std::process::Output;
+use std::path::Path;
+use std::process::{Output, Stdio};
+use std::time::{Duration, Instant};
 use tessera::render::hud::layout::{colors, LINE_HEIGHT, PADDING};
 use tessera::render::hud::HudBuilder;
 use tessera::render::{Camera, OffscreenRenderer, Projection, SceneDesc};
+
+/// Longest a `tessera` run may take before the test gives up on it (debug build, 2 cores).
+const RUN_LIMIT: Duration = Duration::from_secs(300);
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Rect {
@@ -214,4 +222,61 @@ fn hud_text_is_the_fonts_bitmaps_glyph_for_glyph() {
         assert_eq!(&outside[..3], &expected, "background");
     }
     gpu.finish();
+}
+
+/// Runs `tessera view ARGS` on `display` and returns its output once it exits.
+fn view(display: &xvfb::Display, args: &[&str]) -> Output {
+    let mut child = tessera()
+        .arg("view")
+        .args(args)
+        .env("DISPLAY", &display.name)
+        .env_remove("WAYLAND_DISPLAY")
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run tessera view");
+    let started = Instant::now();
+    while child.try_wait().expect("wait for tessera").is_none() {
+        if started.elapsed() > RUN_LIMIT {
+            let _ = child.kill();
+            panic!("tessera view {args:?} ran over {RUN_LIMIT:?}");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    child.wait_with_output().expect("collect output")
+}
+
+fn screenshot(display: &xvfb::Display, hud: &str, path: &Path) -> (image::RgbaImage, String) {
+    let path_arg = path.to_str().expect("UTF-8 temp path");
+    let args = [
+        "--hud",
+        hud,
+        "--hud-rects",
+        "--frames",
+        "4",
+        "--size",
+        "720x400",
+        "--screenshot",
+        path_arg,
+    ];
+    let stdout = assert_clean(&view(display, &args), &format!("view {args:?}"));
+    (image::open(path).expect("screenshot").to_rgba8(), stdout)
+}
+
+#[test]
+fn view_hud_changes_only_the_pixels_inside_its_rectangles() {
+    let Some(display) = xvfb::display() else {
+        return;
+    };
+    if !has_vulkan() {
+        return;
+    }
+    let dir = scratch("hud-view");
+    let (with, stdout) = screenshot(&display, "full", &dir.join("hud.png"));
+    let (without, plain) = screenshot(&display, "off", &dir.join("plain.png"));
+    let rects = rects(&stdout);
+    assert_eq!(rects.len(), 3, "{stdout}");
+    assert!(self::rects(&plain).is_empty(), "{plain}");
+    assert_differs_only_inside(&with, &without, &rects);
 }

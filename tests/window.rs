@@ -27,10 +27,17 @@ fn view(display: &Display, args: &[&str]) -> Output {
 
 /// `view`, with `TESSERA_FAULT` set to `faults` (see `vk::fault`).
 fn view_with_faults(display: &Display, args: &[&str], faults: &str) -> Output {
+    // The HUD is on by default; these tests look at the scene alone (tests/hud.rs at the HUD).
+    let hud_off: &[&str] = if args.contains(&"--hud") {
+        &[]
+    } else {
+        &["--hud", "off"]
+    };
     let mut child = tessera()
         .arg("view")
         .env("TESSERA_FAULT", faults)
         .args(args)
+        .args(hud_off)
         .env("DISPLAY", &display.name)
         // winit prefers Wayland where it is offered; the test's display is X11.
         .env_remove("WAYLAND_DISPLAY")

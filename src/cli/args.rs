@@ -143,6 +143,13 @@ pub struct ViewArgs {
     /// On exit, write the last frame, read back from the swapchain image, to this PNG.
     #[arg(long, value_name = "PNG")]
     pub screenshot: Option<PathBuf>,
+    /// The HUD at the start (H toggles it, F1 the key panel): `on` the status panel and frame
+    /// graph, `full` the key panel too, `off` none.
+    #[arg(long, value_enum, default_value_t = HudArg::On)]
+    pub hud: HudArg,
+    /// Testing: at exit, print the last frame's HUD rectangles (`hud rect: X Y W H`).
+    #[arg(long, hide = true)]
+    pub hud_rects: bool,
     /// Testing: resize the window N times in a scripted storm (1×1, bursts and minimise/restore
     /// included), then exit.
     #[arg(long, value_name = "N", hide = true)]

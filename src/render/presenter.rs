@@ -18,8 +18,10 @@
 
 use super::draw_options::DrawOptions;
 use super::frame::{frame_set_layout, FrameResources};
+use super::hud::{HudInstance, HudRenderer};
 use super::overlay::{Overlay, OverlayLines, LAYERS};
 use super::pass;
+use super::queries::FrameQueries;
 use super::scene::SceneDesc;
 use super::scene_renderer::{SceneRenderer, TargetFormat};
 use super::swapchain_target::SwapchainTarget;
@@ -63,6 +65,8 @@ pub struct FrameInput<'a> {
     pub overlays: [bool; LAYERS],
     /// Normal maps, wireframe, GPU tessellation level.
     pub draw: DrawOptions,
+    /// The HUD's quads, drawn over the scene and the overlays (`None`: no HUD).
+    pub hud: Option<&'a [HudInstance]>,
 }
 
 /// What `draw` did.
@@ -90,6 +94,9 @@ struct FrameSlot {
     acquired: Semaphore,
     /// Created signalled, so the first wait on each slot returns at once.
     done: Fence,
+    /// Timestamps around the frame's passes; `timed` once a submission has written them.
+    queries: FrameQueries,
+    timed: bool,
 }
 
 /// A retired swapchain (with its attachments and semaphores) and the number of the first
@@ -108,6 +115,7 @@ pub struct Presenter {
     screenshot: Option<Buffer>,
     frames: Vec<FrameSlot>,
     overlay: Option<Overlay>,
+    hud: HudRenderer,
     scene: SceneRenderer,
     // Outlives the pipelines and the sets created with it.
     _frame_set_layout: DescriptorSetLayout,
@@ -126,6 +134,8 @@ pub struct Presenter {
     /// Set when the surface was lost; cleared by `replace_surface`.
     surface_lost: bool,
     surfaces_replaced: u32,
+    /// GPU time of the latest frame known to have finished.
+    gpu_time_ms: Option<f64>,
 }
 
 impl Presenter {
@@ -159,6 +169,11 @@ impl Presenter {
                     cmd,
                     acquired: Semaphore::new(device, &format!("frame slot #{i} acquired"))?,
                     done: Fence::new(device, &format!("frame slot #{i} done"), true)?,
+                    queries: FrameQueries::timestamps_only(
+                        device,
+                        &format!("frame slot #{i} timestamps"),
+                    )?,
+                    timed: false,
                 })
             })
             .collect::<VkResult<Vec<_>>>()?;
@@ -168,6 +183,7 @@ impl Presenter {
             screenshot: None,
             frames,
             overlay: None,
+            hud: HudRenderer::new(device, &commands, color_format, FRAMES_IN_FLIGHT)?,
             scene,
             _frame_set_layout: frame_set_layout,
             _commands: commands,
@@ -187,6 +203,7 @@ impl Presenter {
             recreations: 0,
             surface_lost: false,
             surfaces_replaced: 0,
+            gpu_time_ms: None,
         })
     }
 
@@ -252,6 +269,19 @@ impl Presenter {
         })
     }
 
+    /// How many images the swapchain has (0 before the first frame).
+    pub fn image_count(&self) -> u32 {
+        self.target
+            .as_ref()
+            .map_or(0, |t| t.swapchain.images.len() as u32)
+    }
+
+    /// GPU time of the scene and HUD passes of the latest frame known to be finished (two
+    /// frames back), where the queue has timestamps.
+    pub fn gpu_time_ms(&self) -> Option<f64> {
+        self.gpu_time_ms
+    }
+
     /// Frames submitted so far.
     pub fn frames_submitted(&self) -> u64 {
         self.frame_number
@@ -279,6 +309,15 @@ impl Presenter {
         // The slot's previous frame (two back) must be done before its command buffer,
         // uniforms and acquire semaphore are reused.
         self.frames[slot_index].done.wait()?;
+        if self.frames[slot_index].timed {
+            // SAFETY: the slot's last submission wrote both timestamps, and its fence was
+            // just waited on.
+            self.gpu_time_ms = unsafe {
+                self.frames[slot_index]
+                    .queries
+                    .read_gpu_time_ms(&self.device)
+            }?;
+        }
         self.destroy_finished_retirees();
         // Before acquiring: an image once acquired must be submitted and presented.
         if screenshot {
@@ -324,7 +363,11 @@ impl Presenter {
         }
         .check("vkResetCommandBuffer")?;
         let frame_set = slot.resources.descriptor_set;
-        let (scene, overlay) = (&self.scene, &self.overlay);
+        // The slot's fence wait above: the GPU no longer reads its HUD buffer.
+        if let Some(instances) = input.hud {
+            self.hud.write(slot_index, instances);
+        }
+        let (scene, overlay, hud) = (&self.scene, &self.overlay, &self.hud);
         let readback = if screenshot {
             self.screenshot.as_ref()
         } else {
@@ -335,12 +378,15 @@ impl Presenter {
         // submitted waiting on this image's acquire semaphore at COLOR_ATTACHMENT_OUTPUT. What
         // it references lives long enough: the target's images, until the swapchain retires
         // and `destroy_finished_retirees` finds every frame that used them done; the scene,
-        // overlay, frame set and screenshot buffer, until this slot's fence is waited on
+        // overlay, HUD (atlas, this slot's instances), timestamps, frame set and screenshot
+        // buffer, until this slot's fence is waited on
         // again (before any of them is replaced: `set_overlay` and the screenshot path wait,
         // and `Drop` idles the device).
         unsafe {
             commands::begin(device, cmd)?;
+            slot.queries.record_reset(cmd);
             target.record_begin(device, cmd, index);
+            slot.queries.record_begin(device, cmd);
             pass::record_scene(
                 device,
                 cmd,
@@ -360,6 +406,13 @@ impl Presenter {
                     }
                 },
             );
+            if input.hud.is_some() {
+                // The HUD goes on the swapchain image itself, after the resolve into it.
+                let i = index as usize;
+                let (image, view) = (target.swapchain.images[i], target.swapchain.views[i]);
+                hud.record(device, cmd, slot_index, image, view, extent);
+            }
+            slot.queries.record_end(device, cmd);
             target.record_end(device, cmd, index, readback);
             commands::end(device, cmd)?;
         }
@@ -381,6 +434,7 @@ impl Presenter {
                 &slot.done,
             )
         }?;
+        slot.timed = true;
         let record_submit = started.elapsed();
         // SAFETY: `index` was acquired by this frame and not presented yet; its rendered
         // semaphore was just submitted for signalling, after the transition to PRESENT_SRC_KHR.

@@ -7,8 +7,10 @@
 //! Keys: Esc quits; F12 writes a screenshot (the presented swapchain image, read back); space
 //! pauses the flight (`[camera.path]` or `--fly`); left-drag orbits and the wheel zooms a free
 //! camera; Backspace (or R) returns to the scene camera or the flight; P, C and T toggle the
-//! overlays (camera path with its control polygon, patch control nets, tangent frames). The
-//! title shows the frame time. A fully hidden (occluded) window is not drawn, like a
+//! overlays (camera path with its control polygon, patch control nets, tangent frames); N
+//! turns normal maps on and off, M cycles their format, W toggles wireframe, + and − step the
+//! GPU tessellation level; H shows and hides the HUD, F1 its key panel (`hud`). The title
+//! shows the frame time. A fully hidden (occluded) window is not drawn, like a
 //! minimised one.
 //!
 //! Validation works as in the headless commands (`gpu::with_device`): any message, leak
@@ -16,6 +18,7 @@
 
 pub mod flight_choice;
 pub mod free_camera;
+mod hud;
 mod resize_storm;
 
 use crate::cli::args::{PresentMode, ViewArgs, VulkanArgs};
@@ -33,6 +36,7 @@ use resize_storm::{Step, MINIMISED_FOR, PATIENCE_FRAMES};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+use tessera::render::hud::{HudStatus, Presentation};
 use tessera::render::overlay::{Layer, LAYERS};
 use tessera::render::presenter::{FrameInput, FrameOutcome, Presenter, PresenterOptions};
 use tessera::render::{Camera, DrawOptions, Geometry, Levels, SceneDesc};
@@ -170,6 +174,8 @@ struct ViewApp {
     title_at: Instant,
     title_frames: u32,
     title: String,
+    /// The heads-up display: status, frame graph, keys.
+    hud: hud::ViewHud,
     error: Option<anyhow::Error>,
     /// Printed by `run` after validation was checked.
     report: String,
@@ -184,6 +190,7 @@ impl ViewApp {
         device: Arc<Device>,
     ) -> Self {
         let start_time = args.time;
+        let hud_mode = args.hud;
         let overlays = overlay_lines::visible_layers(&args.overlay);
         let storm = args.resize_storm.map(|count| Storm {
             steps: resize_storm::steps(count),
@@ -224,6 +231,7 @@ impl ViewApp {
             title_at: Instant::now(),
             title_frames: 0,
             title: String::with_capacity(128),
+            hud: hud::ViewHud::new(hud_mode),
             error: None,
             report: String::new(),
         }
@@ -308,12 +316,36 @@ impl ViewApp {
         let screenshot =
             self.screenshot_requested || (last_frame && self.args.screenshot.is_some());
         let camera = self.camera();
+        let running = self.running.as_ref().expect("checked above");
+        let presenter = &running.presenter;
+        let (device, draw, msaa) = (&self.device, self.draw, self.args.msaa);
+        let flight = self.flight.as_ref().map(|_| (self.clock, self.paused));
+        let hud = self
+            .hud
+            .build(now, &self.desc, presenter.extent(), |frame_ms, cpu_ms| {
+                HudStatus {
+                    frame_ms,
+                    cpu_ms,
+                    gpu_ms: presenter.gpu_time_ms(),
+                    device: &device.info.name,
+                    presentation: Presentation::Window {
+                        present_mode: presenter.present_mode(),
+                        images: presenter.image_count(),
+                    },
+                    extent: presenter.extent(),
+                    msaa,
+                    draw,
+                    camera: camera.position,
+                    flight,
+                }
+            });
         let input = FrameInput {
             camera: &camera,
             lights: &self.desc.lights,
             background: self.desc.background,
             overlays: self.overlays,
             draw: self.draw,
+            hud,
         };
         let running = self.running.as_mut().expect("checked above");
         let (outcome, image) = running.presenter.draw(&input, screenshot)?;
@@ -338,6 +370,9 @@ impl ViewApp {
         };
 
         self.presented += 1;
+        let gpu_ms = running.presenter.gpu_time_ms();
+        let interval = self.last_frame_at.map(|last| now - last);
+        self.hud.note_frame(interval, record_submit, gpu_ms);
         if self.args.bench && self.presented == memory::baseline_frame(self.args.frames) {
             // Once (reading /proc allocates, which the steady state otherwise never does), with
             // the GPU idle so that no submission's transient driver memory is counted: that one
@@ -546,6 +581,8 @@ impl ViewApp {
                 }
             }
             KeyCode::Space => self.paused = !self.paused,
+            KeyCode::KeyH => self.hud.toggle(),
+            KeyCode::F1 => self.hud.toggle_keys(),
             KeyCode::Backspace | KeyCode::KeyR => self.orbit = None,
             KeyCode::KeyP => self.toggle(Layer::CameraPath),
             KeyCode::KeyC => self.toggle(Layer::ControlNets),
@@ -625,6 +662,9 @@ impl ViewApp {
             presenter.present_mode(),
             self.args.msaa
         );
+        if self.args.hud_rects {
+            crate::cli::hud::write_rects(report, self.hud.rects());
+        }
         if let Some(storm) = &self.storm {
             let _ = writeln!(
                 report,
