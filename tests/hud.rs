@@ -133,6 +133,27 @@ fn render_hud_changes_only_the_pixels_inside_its_rectangles() {
     assert_differs_only_inside(&with, &without, &rects);
 }
 
+#[test]
+fn render_bench_times_frames_with_and_without_the_hud_interleaved() {
+    if !has_vulkan() {
+        return;
+    }
+    let output = tessera()
+        .args([
+            "render", "--bench", "6", "--hud", "on", "--size", "96x64", "--msaa", "1",
+        ])
+        .output()
+        .expect("run tessera render --bench --hud");
+    let stdout = assert_clean(&output, "render --bench 6 --hud on");
+    // Where the queue has timestamps (lavapipe has), both halves are reported.
+    if !stdout.contains("no GPU timestamps") {
+        assert!(
+            stdout.contains("with the HUD (3 frames)") && stdout.contains("without (3 frames"),
+            "{stdout}"
+        );
+    }
+}
+
 /// What a pixel of a glyph cell must be: the text colour where the font's bit is set, the
 /// panel blended over the background elsewhere (both computed here in linear light).
 fn expected_pixel(bit: bool, background: Vec3) -> [u8; 3] {

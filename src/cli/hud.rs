@@ -10,7 +10,9 @@ use crate::cli::args::HudArg;
 use ash::vk;
 use std::time::Instant;
 use tessera::render::hud::status::STATUS_COLUMNS;
-use tessera::render::hud::{write_status, FrameGraph, HudBuilder, HudStatus, Presentation, Rect};
+use tessera::render::hud::{
+    write_status, FrameGraph, HudBuilder, HudInstance, HudStatus, Presentation, Rect,
+};
 use tessera::render::{OffscreenRenderer, SceneDesc};
 use tessera::vk::Device;
 
@@ -82,7 +84,8 @@ pub fn write_rects(out: &mut String, rects: &[Rect]) {
 
 /// `render --hud`: times one frame of `desc`, then draws the HUD showing that frame (its
 /// timing, the device, target, MSAA, objects, camera) over every later frame of `renderer`.
-/// With `print_rects` the HUD's rectangles are printed.
+/// With `print_rects` the HUD's rectangles are printed. Returns the HUD's instances (empty
+/// for `Off`), for callers that switch it on and off.
 pub fn add_to_offscreen(
     renderer: &mut OffscreenRenderer,
     device: &Device,
@@ -90,9 +93,9 @@ pub fn add_to_offscreen(
     mode: HudArg,
     msaa: u32,
     print_rects: bool,
-) -> anyhow::Result<()> {
+) -> anyhow::Result<Vec<HudInstance>> {
     if mode == HudArg::Off {
-        return Ok(());
+        return Ok(Vec::new());
     }
     let started = Instant::now();
     let report = renderer.draw(desc, false)?;
@@ -123,5 +126,5 @@ pub fn add_to_offscreen(
         print!("{lines}");
     }
     renderer.set_hud(builder.instances())?;
-    Ok(())
+    Ok(builder.instances().to_vec())
 }

@@ -74,7 +74,14 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
                 .context(label)?;
         add_overlays(&mut renderer, &scene, &args.overlay)?;
         let hud = args.hud;
-        super::hud::add_to_offscreen(&mut renderer, device, &desc, hud, args.msaa, args.hud_rects)?;
+        let _ = super::hud::add_to_offscreen(
+            &mut renderer,
+            device,
+            &desc,
+            hud,
+            args.msaa,
+            args.hud_rects,
+        )?;
         Ok(renderer.render(&desc)?)
     })?;
     png_bytes(&image)

@@ -5,7 +5,9 @@
 //! Each timed frame is `OffscreenRenderer::draw` without readback: uniforms, record, submit
 //! and the wait on the fence — one frame in flight, so this is the latency of a frame, which on
 //! a CPU driver is its throughput too. Printed beside it, as for `view --bench`: the CPU time
-//! to record and submit, and the GPU time of the scene pass where the queue has timestamps.
+//! to record and submit, and the GPU time of the frame's passes where the queue has timestamps.
+//! With `--hud`, every other frame draws the HUD, and the GPU times of the frames with and
+//! without it are printed side by side: its cost, measured under one and the same load.
 //!
 //! The camera moves every frame — along the scene's `[camera.path]` at 60 frames a second, or
 //! else once round the target every 360 frames — so a long run is also the soak test: the
@@ -42,12 +44,14 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
     let scene = load_scene(args.scene.as_deref())?;
     let (width, height) = args.size;
     let samples = super::args::sample_count(args.msaa);
-    let (times, slowest, cpu, gpu, memory) = with_device(vulkan, |device| {
+    let (times, slowest, cpu, (gpu, gpu_without_hud), memory) = with_device(vulkan, |device| {
         let mut desc = prepare(&scene, DeviceSupport::of(device))?;
         let mut renderer =
             OffscreenRenderer::new(device, &desc, vk::Extent2D { width, height }, samples)?;
-        // With `--hud`, the HUD's cost is in every frame (its content is the first frame's).
-        super::hud::add_to_offscreen(&mut renderer, device, &desc, args.hud, args.msaa, false)?;
+        // With `--hud`, every other frame draws the HUD (its content is the first frame's), so
+        // the GPU times with and without it come from the same run, under the same load.
+        let hud =
+            super::hud::add_to_offscreen(&mut renderer, device, &desc, args.hud, args.msaa, false)?;
         let base = desc.camera;
         let camera_at = |frame: u32| -> Camera {
             match &scene.camera_path {
@@ -64,6 +68,7 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
         let mut times = FrameTimes::new(frames as usize);
         let mut cpu = FrameTimes::new(frames as usize);
         let mut gpu = FrameTimes::new(frames as usize);
+        let mut gpu_without_hud = FrameTimes::new(frames as usize);
         let mut slowest = Slowest::default();
         for (timed, frame) in (WARMUP_FRAMES..WARMUP_FRAMES + frames).enumerate() {
             if timed as u64 == baseline_frame {
@@ -73,6 +78,11 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
                 baseline = memory::usage(device);
             }
             desc.camera = camera_at(frame);
+            let with_hud = timed % 2 == 0;
+            if !hud.is_empty() {
+                // Outside the timed part: a memcpy into the HUD's instance buffer.
+                renderer.set_hud(if with_hud { &hud } else { &[] })?;
+            }
             let started = Instant::now();
             let report = renderer.draw(&desc, false)?;
             let elapsed = started.elapsed();
@@ -81,14 +91,19 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
             slowest.note(elapsed, f64::from(frame));
             cpu.push(report.cpu_record_submit);
             if let Some(gpu_ms) = report.gpu_time_ms {
-                gpu.push(Duration::from_secs_f64(gpu_ms / 1e3));
+                let series = if hud.is_empty() || with_hud {
+                    &mut gpu
+                } else {
+                    &mut gpu_without_hud
+                };
+                series.push(Duration::from_secs_f64(gpu_ms / 1e3));
             }
         }
         device.wait_idle()?;
         let memory = baseline
             .zip(memory::usage(device))
             .map(|(start, end)| memory::growth_line(baseline_frame, start, end));
-        Ok((times, slowest, cpu, gpu, memory))
+        Ok((times, slowest, cpu, (gpu, gpu_without_hud), memory))
     })?;
     let times = times
         .summary()
@@ -103,9 +118,16 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
         slowest.at,
         times.fps()
     );
-    let gpu = match gpu.summary() {
-        Some(gpu) => format!("GPU passes median {}", ms(gpu.median)),
-        None => "no GPU timestamps on this queue".to_string(),
+    let gpu = match (gpu.summary(), gpu_without_hud.summary()) {
+        (Some(with), Some(without)) => format!(
+            "GPU passes median {} with the HUD ({} frames), {} without ({} frames, interleaved)",
+            ms(with.median),
+            with.count,
+            ms(without.median),
+            without.count
+        ),
+        (Some(gpu), None) => format!("GPU passes median {}", ms(gpu.median)),
+        _ => "no GPU timestamps on this queue".to_string(),
     };
     println!(
         "bench: CPU record + submit median {}, p99 {}; {gpu}",

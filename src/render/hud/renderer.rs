@@ -5,7 +5,8 @@
 //!
 //! The HUD is its own rendering pass after the scene's, on the single-sample image the scene
 //! resolved into (or rendered into, without MSAA): `LOAD` keeps the scene, straight-alpha
-//! blending puts the panels over it, and there is no depth attachment.
+//! blending puts the panels over it, and there is no depth attachment. The pass's render
+//! area is the bounding box of the frame's quads: the image is loaded and stored only there.
 
 use super::atlas;
 use super::layout::{HudInstance, MAX_INSTANCES};
@@ -44,6 +45,9 @@ pub struct HudRenderer {
     instances: Vec<Buffer>,
     /// Instances written into each slot's buffer by the last `write`.
     counts: Vec<u32>,
+    /// Per slot, the pixels those instances cover (x0, y0, x1, y1): the HUD pass's render
+    /// area, so the image is loaded and stored only where the HUD draws.
+    bounds: Vec<[f32; 4]>,
 }
 
 impl HudRenderer {
@@ -168,6 +172,7 @@ impl HudRenderer {
             atlas,
             _sampler: sampler,
             counts: vec![0; slots],
+            bounds: vec![[0.0; 4]; slots],
             instances,
         })
     }
@@ -178,6 +183,41 @@ impl HudRenderer {
         let instances = &instances[..instances.len().min(MAX_INSTANCES)];
         self.instances[slot].write(0, bytemuck::cast_slice(instances));
         self.counts[slot] = instances.len() as u32;
+        let mut bounds = [f32::MAX, f32::MAX, f32::MIN, f32::MIN];
+        for instance in instances {
+            let [x, y, w, h] = instance.rect;
+            bounds = [
+                bounds[0].min(x),
+                bounds[1].min(y),
+                bounds[2].max(x + w),
+                bounds[3].max(y + h),
+            ];
+        }
+        self.bounds[slot] = bounds;
+    }
+
+    /// `slot`'s bounds as a render area inside `extent` (empty when nothing is on it).
+    fn render_area(&self, slot: usize, extent: vk::Extent2D) -> vk::Rect2D {
+        let [x0, y0, x1, y1] = self.bounds[slot];
+        let clamp = |v: f32, max: u32| (v.max(0.0) as u32).min(max);
+        let (left, top) = (
+            clamp(x0.floor(), extent.width),
+            clamp(y0.floor(), extent.height),
+        );
+        let (right, bottom) = (
+            clamp(x1.ceil(), extent.width),
+            clamp(y1.ceil(), extent.height),
+        );
+        vk::Rect2D {
+            offset: vk::Offset2D {
+                x: left as i32,
+                y: top as i32,
+            },
+            extent: vk::Extent2D {
+                width: right.saturating_sub(left),
+                height: bottom.saturating_sub(top),
+            },
+        }
     }
 
     /// Records the HUD pass over `image` (viewed by `view`, `extent` pixels): a barrier after
@@ -199,7 +239,8 @@ impl HudRenderer {
         extent: vk::Extent2D,
     ) {
         let count = self.counts[slot];
-        if count == 0 {
+        let area = self.render_area(slot, extent);
+        if count == 0 || area.extent.width == 0 || area.extent.height == 0 {
             return;
         }
         // The scene pass cleared and wrote (or resolved into) the image; the HUD's blending
@@ -220,15 +261,13 @@ impl HudRenderer {
             .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
             .load_op(vk::AttachmentLoadOp::LOAD)
             .store_op(vk::AttachmentStoreOp::STORE)];
-        let area = vk::Rect2D {
-            offset: vk::Offset2D::default(),
-            extent,
-        };
         let info = vk::RenderingInfo::default()
             .render_area(area)
             .layer_count(1)
             .color_attachments(&color);
-        // Not flipped (unlike the scene's): HUD pixels are y-down, as the image is stored.
+        // The whole image, so that instance pixels are image pixels; the render area and the
+        // scissor are the HUD's bounds. Not flipped (unlike the scene's): HUD pixels are
+        // y-down, as the image is stored.
         let viewport = vk::Viewport {
             x: 0.0,
             y: 0.0,
