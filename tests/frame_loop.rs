@@ -115,7 +115,7 @@ impl App {
             device: &self.device.info.name,
             presentation: Presentation::Window {
                 present_mode: running.presenter.present_mode(),
-                images: running.presenter.image_count(),
+                images: running.presenter.swapchain_image_count() as u32,
             },
             extent: running.presenter.extent(),
             msaa: 4,

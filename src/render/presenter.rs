@@ -107,6 +107,14 @@ struct Retired {
     retired_at: u64,
 }
 
+/// A scene replaced by [`Presenter::replace_scene`] and the number of the first frame
+/// submitted without it.
+struct RetiredScene {
+    // Only held: dropping it destroys the old scene's buffers, textures and pipelines.
+    _scene: SceneRenderer,
+    retired_at: u64,
+}
+
 /// The swapchain frame loop. Field order is destruction order, after `Drop::drop` has waited
 /// for the GPU: swapchains, frame state, pipelines, command pool, surface, device.
 pub struct Presenter {
@@ -115,6 +123,7 @@ pub struct Presenter {
     screenshot: Option<Buffer>,
     frames: Vec<FrameSlot>,
     overlay: Option<Overlay>,
+    retired_scenes: Vec<RetiredScene>,
     hud: HudRenderer,
     scene: SceneRenderer,
     // Outlives the pipelines and the sets created with it.
@@ -183,6 +192,7 @@ impl Presenter {
             screenshot: None,
             frames,
             overlay: None,
+            retired_scenes: Vec::new(),
             hud: HudRenderer::new(device, &commands, color_format, FRAMES_IN_FLIGHT)?,
             scene,
             _frame_set_layout: frame_set_layout,
@@ -232,6 +242,33 @@ impl Presenter {
         Ok(())
     }
 
+    /// Draws `scene` from the next frame on (a live reload, a file dropped onto the window).
+    /// The new scene is uploaded and its pipelines built beside the old one, which frames in
+    /// flight may still be drawing: it is destroyed once the fences of those frames have
+    /// signalled (`destroy_finished_scenes`), without waiting for the device here. The upload
+    /// itself waits for its own transfer, as at creation.
+    pub fn replace_scene(&mut self, scene: &SceneDesc) -> VkResult<()> {
+        let format = TargetFormat {
+            color: self.color_format,
+            depth: self.depth_format,
+            samples: self.samples,
+        };
+        let new = SceneRenderer::new(
+            &self.device,
+            &self._commands,
+            &self._frame_set_layout,
+            format,
+            scene,
+            true,
+        )?;
+        let old = std::mem::replace(&mut self.scene, new);
+        self.retired_scenes.push(RetiredScene {
+            _scene: old,
+            retired_at: self.frame_number,
+        });
+        Ok(())
+    }
+
     /// The window changed size: recreate the swapchain before the next frame. Cheap, so a
     /// burst of resize events costs one recreation.
     pub fn resized(&mut self, window_extent: vk::Extent2D) {
@@ -245,6 +282,19 @@ impl Presenter {
             (Some(target), false) => target.extent(),
             _ => vk::Extent2D::default(),
         }
+    }
+
+    /// Bytes of device memory the current swapchain's attachments occupy (MSAA colour and
+    /// depth, shared by all its images); zero before the first frame.
+    pub fn attachment_bytes(&self) -> u64 {
+        self.target
+            .as_ref()
+            .map_or(0, SwapchainTarget::attachment_bytes)
+    }
+
+    /// How many images the current swapchain has; zero before the first frame.
+    pub fn swapchain_image_count(&self) -> usize {
+        self.target.as_ref().map_or(0, |t| t.swapchain.images.len())
     }
 
     /// The present mode in use (the requested one when the surface offers it, else FIFO).
@@ -269,13 +319,6 @@ impl Presenter {
         })
     }
 
-    /// How many images the swapchain has (0 before the first frame).
-    pub fn image_count(&self) -> u32 {
-        self.target
-            .as_ref()
-            .map_or(0, |t| t.swapchain.images.len() as u32)
-    }
-
     /// GPU time of the scene and HUD passes of the latest frame known to be finished (two
     /// frames back), where the queue has timestamps.
     pub fn gpu_time_ms(&self) -> Option<f64> {
@@ -294,6 +337,7 @@ impl Presenter {
         input: &FrameInput,
         screenshot: bool,
     ) -> VkResult<(FrameOutcome, Option<image::RgbaImage>)> {
+        self.scene.check_lights(input.lights)?;
         if self.surface_lost {
             return Ok((FrameOutcome::SurfaceLost, None));
         }
@@ -319,6 +363,7 @@ impl Presenter {
             }?;
         }
         self.destroy_finished_retirees();
+        self.destroy_finished_scenes();
         // Before acquiring: an image once acquired must be submitted and presented.
         if screenshot {
             self.prepare_screenshot_buffer()?;
@@ -378,10 +423,11 @@ impl Presenter {
         // submitted waiting on this image's acquire semaphore at COLOR_ATTACHMENT_OUTPUT. What
         // it references lives long enough: the target's images, until the swapchain retires
         // and `destroy_finished_retirees` finds every frame that used them done; the scene,
-        // overlay, HUD (atlas, this slot's instances), timestamps, frame set and screenshot
-        // buffer, until this slot's fence is waited on
-        // again (before any of them is replaced: `set_overlay` and the screenshot path wait,
-        // and `Drop` idles the device).
+        // until `replace_scene` retires it and `destroy_finished_scenes` finds the frames
+        // that drew it done; the overlay, HUD (atlas, this slot's instances), timestamps,
+        // frame set and screenshot buffer, until this slot's fence is waited on again (before
+        // any of them is replaced: `set_overlay` and the screenshot path wait, and `Drop`
+        // idles the device).
         unsafe {
             commands::begin(device, cmd)?;
             slot.queries.record_reset(cmd);
@@ -546,6 +592,17 @@ impl Presenter {
         let now = self.frame_number;
         self.retired
             .retain(|r| now < r.retired_at + FRAMES_IN_FLIGHT as u64 + 1);
+    }
+
+    /// Destroys replaced scenes no frame in flight draws. A scene replaced before frame F was
+    /// last drawn by frame F − 1. When frame n starts, its slot's fence has just shown frame
+    /// n − FRAMES_IN_FLIGHT complete, and every earlier frame's fence was waited on before it
+    /// (slots are waited in order). So at n ≥ F + FRAMES_IN_FLIGHT − 1 frame F − 1 is done and
+    /// no command buffer that references the old scene is pending.
+    fn destroy_finished_scenes(&mut self) {
+        let now = self.frame_number;
+        self.retired_scenes
+            .retain(|r| now + 1 < r.retired_at + FRAMES_IN_FLIGHT as u64);
     }
 
     /// A host-visible buffer for one frame of the current extent (made on the first

@@ -65,20 +65,29 @@ impl NormalMapSpec {
 /// Loads `spec` (`builtin:NAME`, a `.ktx2`, or any image `image` reads) relative to
 /// `base_dir`. The error is a sentence naming the file; the caller prefixes the scene file.
 ///
-/// Each distinct map (built-in name, or file by its canonical path, with `flip_green`) is
-/// decoded once per process and shared; its decoded texels and chain are drawn from the memory
-/// budget before they are allocated.
+/// Each distinct map (built-in name, or file by its canonical path and modification stamp,
+/// with `flip_green`) is decoded once per process and shared; its decoded texels and chain are
+/// drawn from the memory budget before they are allocated. A file saved again (a viewer's live
+/// reload) has a new stamp: it is decoded again and replaces its old entry.
 pub fn load(spec: &str, flip_green: bool, base_dir: &Path) -> Result<NormalSource, String> {
     let key = match spec.strip_prefix("builtin:") {
-        Some(_) => (PathBuf::from(spec), flip_green),
+        Some(_) => CacheKey {
+            path: PathBuf::from(spec),
+            stamp: None,
+            flip_green,
+        },
         // Unresolvable paths are not cached: loading them reports why.
         None => match base_dir.join(spec).canonicalize() {
-            Ok(path) => (path, flip_green),
+            Ok(path) => CacheKey {
+                stamp: file_stamp(&path),
+                path,
+                flip_green,
+            },
             Err(_) => return load_uncached(spec, flip_green, base_dir),
         },
     };
-    static LOADED: Mutex<Vec<((PathBuf, bool), NormalSource)>> = Mutex::new(Vec::new());
-    let cached = |loaded: &[((PathBuf, bool), NormalSource)]| {
+    static LOADED: Mutex<Vec<(CacheKey, NormalSource)>> = Mutex::new(Vec::new());
+    let cached = |loaded: &[(CacheKey, NormalSource)]| {
         loaded
             .iter()
             .find(|(k, _)| *k == key)
@@ -88,11 +97,24 @@ pub fn load(spec: &str, flip_green: bool, base_dir: &Path) -> Result<NormalSourc
         return Ok(source);
     }
     let source = load_uncached(spec, flip_green, base_dir)?;
-    LOADED
-        .lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .push((key, source.clone()));
+    let mut loaded = LOADED.lock().unwrap_or_else(|e| e.into_inner());
+    loaded.retain(|(k, _)| (&k.path, k.flip_green) != (&key.path, key.flip_green));
+    loaded.push((key, source.clone()));
     Ok(source)
+}
+
+/// What a decoded map is cached under.
+#[derive(PartialEq)]
+struct CacheKey {
+    path: PathBuf,
+    /// The file's modification time and length; `None` for built-in maps.
+    stamp: Option<(Option<std::time::SystemTime>, u64)>,
+    flip_green: bool,
+}
+
+fn file_stamp(path: &Path) -> Option<(Option<std::time::SystemTime>, u64)> {
+    let metadata = std::fs::metadata(path).ok()?;
+    Some((metadata.modified().ok(), metadata.len()))
 }
 
 /// Bytes of a full chain of unit normals and lengths over `texels` level-0 texels: 16 bytes a
@@ -286,25 +308,48 @@ pub type Encoded = (NormalMapDesc, Vec<NormalMapDesc>);
 /// 24 quads on one texture) share the encoding work — BC5 takes a quarter of a second for a 512²
 /// chain — and its bytes (`NormalMapDesc` holds its levels in `Arc`s, and the renderer uploads
 /// each distinct level set once).
+///
+/// A viewer that reloads keeps one cache across its `prepare`s (`prepare_for_viewer_reusing`):
+/// a map whose file did not change is the same decoded chain (`load`'s cache), so it is not
+/// encoded — nor its cost drawn from the memory budget — again. Each entry holds its chain, so
+/// the address it is keyed by cannot be reused by another map while the entry exists.
 #[derive(Default)]
 pub struct EncodeCache {
-    done: Vec<(EncodeKey, Encoded)>,
+    done: Vec<Entry>,
 }
 
-type EncodeKey = (*const MipChain, StorageFormat, bool);
+struct Entry {
+    key: EncodeKey,
+    _chain: Arc<MipChain>,
+    encoded: Encoded,
+    /// Used since the last [`EncodeCache::keep_only_used`].
+    used: bool,
+}
+
+/// The chain's address (only compared: the entry holds the chain), format and variants.
+type EncodeKey = (usize, StorageFormat, bool);
 
 impl EncodeCache {
+    fn chain(spec: &NormalMapSpec) -> &Arc<MipChain> {
+        match &spec.source {
+            NormalSource::Chain(chain) | NormalSource::Ktx2 { chain, .. } => chain,
+        }
+    }
+
     fn key(spec: &NormalMapSpec, variants: bool) -> EncodeKey {
-        let chain = match &spec.source {
-            NormalSource::Chain(chain) | NormalSource::Ktx2 { chain, .. } => Arc::as_ptr(chain),
-        };
-        (chain, spec.format, variants)
+        (
+            Arc::as_ptr(Self::chain(spec)) as usize,
+            spec.format,
+            variants,
+        )
     }
 
     /// An earlier encoding of `spec`'s map, with `spec`'s own strength, scale and Toksvig.
-    pub fn get(&self, spec: &NormalMapSpec, variants: bool) -> Option<Encoded> {
+    pub fn get(&mut self, spec: &NormalMapSpec, variants: bool) -> Option<Encoded> {
         let key = Self::key(spec, variants);
-        let (_, (main, others)) = self.done.iter().find(|(k, _)| *k == key)?;
+        let entry = self.done.iter_mut().find(|e| e.key == key)?;
+        entry.used = true;
+        let (main, others) = &entry.encoded;
         let own = |desc: &NormalMapDesc| NormalMapDesc {
             strength: spec.strength,
             uv_scale: spec.uv_scale,
@@ -316,7 +361,21 @@ impl EncodeCache {
 
     /// Keeps `encoded` as the encoding of `spec`'s map.
     pub fn insert(&mut self, spec: &NormalMapSpec, variants: bool, encoded: &Encoded) {
-        self.done.push((Self::key(spec, variants), encoded.clone()));
+        self.done.push(Entry {
+            key: Self::key(spec, variants),
+            _chain: Arc::clone(Self::chain(spec)),
+            encoded: encoded.clone(),
+            used: true,
+        });
+    }
+
+    /// Forgets the encodings not used since the last call: after a reload, the maps the new
+    /// scene no longer has.
+    pub fn keep_only_used(&mut self) {
+        self.done.retain(|e| e.used);
+        for entry in &mut self.done {
+            entry.used = false;
+        }
     }
 }
 

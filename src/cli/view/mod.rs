@@ -13,13 +13,23 @@
 //! shows the frame time. A fully hidden (occluded) window is not drawn, like a
 //! minimised one.
 //!
+//! Live reload: the scene file and every file it was read from are watched (`file_watch`); a
+//! save reloads the scene on another thread (`reload_thread`) and the presenter swaps it in
+//! (`Presenter::replace_scene`), the free camera kept where it is. A file that does not load is
+//! one line on stderr and the last good scene stays. A file dropped onto the window opens the
+//! same way (`dropped`).
+//!
 //! Validation works as in the headless commands (`gpu::with_device`): any message, leak
 //! reports at destruction included, makes the command fail after everything is dropped.
 
+mod dropped;
+mod file_watch;
 pub mod flight_choice;
 pub mod free_camera;
 mod hud;
+mod reload_thread;
 mod resize_storm;
+mod viewer_scene;
 
 use crate::cli::args::{PresentMode, ViewArgs, VulkanArgs};
 use crate::cli::frame_stats::{ms, FrameTimes, Slowest};
@@ -29,9 +39,9 @@ use crate::cli::overlay_lines;
 use crate::cli::render::{check_output, load_scene};
 use anyhow::Context;
 use ash::vk;
-use flight_choice as flight;
 use free_camera::Orbit;
 use raw_window_handle::{HasDisplayHandle, HasWindowHandle};
+use reload_thread::{Cause, Loaded, Reloader};
 use resize_storm::{Step, MINIMISED_FOR, PATIENCE_FRAMES};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -39,16 +49,17 @@ use std::time::{Duration, Instant};
 use tessera::render::hud::{HudStatus, Presentation};
 use tessera::render::overlay::{Layer, LAYERS};
 use tessera::render::presenter::{FrameInput, FrameOutcome, Presenter, PresenterOptions};
-use tessera::render::{Camera, DrawOptions, Geometry, Levels, SceneDesc};
-use tessera::scene::camera_flight::CameraFlight;
+use tessera::render::{Camera, DrawOptions, Geometry, Levels};
+use tessera::scene::normal_source::EncodeCache;
 use tessera::scene::output_file::{png_bytes, write_atomically};
-use tessera::scene::{prepare_for_viewer, DeviceSupport};
+use tessera::scene::{DeviceSupport, Scene};
 use tessera::vk::surface::{required_instance_extensions, Surface};
 use tessera::vk::{Device, DeviceChoice, Instance, InstanceOptions};
+use viewer_scene::ViewerScene;
 use winit::application::ApplicationHandler;
 use winit::dpi::{PhysicalPosition, PhysicalSize};
 use winit::event::{ElementState, MouseButton, MouseScrollDelta, StartCause, WindowEvent};
-use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
+use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop, EventLoopProxy};
 use winit::keyboard::{KeyCode, PhysicalKey};
 use winit::window::{Window, WindowId};
 
@@ -65,7 +76,7 @@ pub fn run(args: &ViewArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
         check_output(path, "png")?;
     }
     let scene = load_scene(args.scene.as_deref())?;
-    let event_loop = EventLoop::new().map_err(|error| {
+    let event_loop = EventLoop::with_user_event().build().map_err(|error| {
         // winit's message starts with its own source location; keep the reason only.
         let text = error.to_string();
         let reason = text
@@ -81,6 +92,8 @@ pub fn run(args: &ViewArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
         .as_raw();
 
     // As `gpu::with_device`, plus the surface's instance extensions and the swapchain.
+    // The device is chosen once the window exists (`open_window`): only then can it be asked
+    // whether it presents to the window's surface.
     let instance = Instance::new(&InstanceOptions {
         validation: validation_requested(vulkan),
         extensions: required_instance_extensions(display)?,
@@ -89,20 +102,14 @@ pub fn run(args: &ViewArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
     let choice = vulkan
         .device
         .map_or(DeviceChoice::Best, DeviceChoice::Index);
-    let device = Device::new(&instance, choice, &[ash::khr::swapchain::NAME])?;
-    drop(instance);
-
-    // Every normal map in all three formats, so the M key can cycle them without an upload.
-    let desc = prepare_for_viewer(&scene, DeviceSupport::of(&device))
-        .context(crate::cli::render::scene_label(args.scene.as_deref()))?;
-    let flight = flight::choose(scene.camera_path.as_ref(), desc.camera, args.fly)?;
-    let overlay = overlay_lines::build(&scene, flight.as_ref());
-    let mut app = ViewApp::new(args.clone(), desc, flight, overlay, Arc::clone(&device));
+    let wake = event_loop.create_proxy();
+    let mut app = ViewApp::new(args.clone(), scene, instance, choice, wake);
     let looped = event_loop.run_app(&mut app);
-    // Normally done in `exiting`; here too in case the loop ended another way.
+    // Normally done in `exiting`; here too in case the loop ended another way. The device
+    // (held by `Running` and the instance by the app) is destroyed here, before the count.
     app.running = None;
+    app.reloader = None;
     let ViewApp { error, report, .. } = app;
-    drop(device);
     let messages = counter.count();
     if messages > 0 {
         anyhow::bail!("the Vulkan validation layer reported {messages} message(s) (printed above)");
@@ -116,10 +123,14 @@ pub fn run(args: &ViewArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
 }
 
 /// What exists while the window does. Field order is destruction order: the presenter (and
-/// with it the surface) goes before the window the surface belongs to.
+/// with it the surface) goes before the window the surface belongs to; the device, chosen for
+/// that surface, after both.
 struct Running {
     presenter: Presenter,
     window: Window,
+    device: Arc<Device>,
+    /// What is drawn: the scene prepared for `device`.
+    shown: ViewerScene,
 }
 
 /// The scripted resize storm's progress.
@@ -135,17 +146,35 @@ struct Storm {
     finished: bool,
 }
 
+/// The user event that wakes the loop: the reload thread has a result.
+struct ReloadDone;
+
 struct ViewApp {
     args: ViewArgs,
-    desc: SceneDesc,
-    device: Arc<Device>,
+    /// The scene as loaded at start, until it is prepared for the device (`open_window`).
+    scene: Option<Scene>,
+    /// Held until the device is created from it (which then holds it).
+    instance: Arc<Instance>,
+    device_choice: DeviceChoice,
     running: Option<Running>,
-    /// The camera flight (`[camera.path]` or `--fly`), else the scene camera stands still.
-    flight: Option<CameraFlight>,
+    /// Live reload and dropped files; started with the window.
+    reloader: Option<Reloader>,
+    wake: EventLoopProxy<ReloadDone>,
+    /// Why the last reload or dropped file failed; cleared by the next one that loads.
+    reload_error: Option<String>,
+    /// Reloads and opened files handled (good or bad), for `--exit-after-reloads`.
+    reloads_handled: u32,
+    /// When the save (or drop) that the scene swapped in last came from, until its first frame.
+    new_scene_since: Option<Instant>,
+    /// Save (or drop) to first frame of the new scene, per scene swapped in.
+    reload_latencies: Vec<Duration>,
+    /// What the scene swapped in last was loaded from, for the line its first frame prints.
+    loaded_label: String,
+    /// `--drop-after` entries already handled.
+    drops_done: usize,
     /// The free camera, from the first drag or scroll until Backspace/R.
     orbit: Option<Orbit>,
-    /// Lines uploaded with the presenter, and which layers are shown.
-    overlay: tessera::render::overlay::OverlayLines,
+    /// Which overlay layers are shown.
     overlays: [bool; LAYERS],
     /// N: normal maps, W: wireframe, +/-: GPU tessellation level.
     draw: DrawOptions,
@@ -184,10 +213,10 @@ struct ViewApp {
 impl ViewApp {
     fn new(
         args: ViewArgs,
-        desc: SceneDesc,
-        flight: Option<CameraFlight>,
-        overlay: tessera::render::overlay::OverlayLines,
-        device: Arc<Device>,
+        scene: Scene,
+        instance: Arc<Instance>,
+        device_choice: DeviceChoice,
+        wake: EventLoopProxy<ReloadDone>,
     ) -> Self {
         let start_time = args.time;
         let hud_mode = args.hud;
@@ -202,15 +231,22 @@ impl ViewApp {
             finished: false,
         });
         Self {
-            flight,
             orbit: None,
-            overlay,
             overlays,
             draw: DrawOptions::default(),
             args,
-            desc,
-            device,
+            scene: Some(scene),
+            instance,
+            device_choice,
             running: None,
+            reloader: None,
+            wake,
+            reload_error: None,
+            reloads_handled: 0,
+            new_scene_since: None,
+            reload_latencies: Vec::new(),
+            loaded_label: String::new(),
+            drops_done: 0,
             dragging: false,
             cursor: None,
             // `--time`: a fixed moment of the flight, shown until space resumes it.
@@ -253,7 +289,20 @@ impl ViewApp {
                     .with_inner_size(PhysicalSize::new(width, height)),
             )
             .context("cannot create a window")?;
-        let surface = surface_for(&self.device, &window)?;
+        let surface = surface_for(&self.instance, &window)?;
+        let device = Device::new_for_surface(
+            &self.instance,
+            self.device_choice,
+            &[ash::khr::swapchain::NAME],
+            &surface,
+        )?;
+        let label = crate::cli::render::scene_label(self.args.scene.as_deref());
+        let scene = self.scene.take().context("the window is opened once")?;
+        let support = DeviceSupport::of(&device);
+        let mut encoded = EncodeCache::default();
+        let shown = ViewerScene::new(&scene, &label, support, self.args.fly, &mut encoded)?;
+        self.start_reloader(&scene, support, encoded)?;
+        drop(scene);
         let size = window.inner_size();
         let options = PresenterOptions {
             present_mode: match self.args.present {
@@ -267,11 +316,123 @@ impl ViewApp {
                 height: size.height,
             },
         };
-        let mut presenter = Presenter::new(&self.device, surface, &self.desc, &options)?;
-        presenter.set_overlay(&self.overlay)?;
+        let mut presenter = Presenter::new(&device, surface, &shown.desc, &options)?;
+        presenter.set_overlay(&shown.overlay)?;
         window.request_redraw();
-        self.running = Some(Running { presenter, window });
+        self.running = Some(Running {
+            presenter,
+            window,
+            device,
+            shown,
+        });
         Ok(())
+    }
+
+    /// Watches the files `scene` was read from (and handles dropped files from now on).
+    /// `encoded` holds the encodings of the scene's normal maps, for reloads to reuse.
+    fn start_reloader(
+        &mut self,
+        scene: &Scene,
+        support: DeviceSupport,
+        encoded: EncodeCache,
+    ) -> anyhow::Result<()> {
+        let wake = self.wake.clone();
+        let files = scene.source_files();
+        let (reloader, warning) = Reloader::start(
+            self.args.scene.as_deref(),
+            files,
+            support,
+            self.args.fly,
+            encoded,
+            move || {
+                // Only fails once the loop has exited, when nothing is waiting for it.
+                let _ = wake.send_event(ReloadDone);
+            },
+        )
+        .context("cannot start the reload thread")?;
+        match warning {
+            Some(warning) => log::warn!("{warning}"),
+            None if !files.is_empty() => {
+                println!("view: watching {} file(s) for changes", files.len());
+            }
+            None => {}
+        }
+        self.reloader = Some(reloader);
+        Ok(())
+    }
+
+    /// Swaps in what the reload thread finished (called when it wakes the loop).
+    fn take_loaded(&mut self) {
+        while let Some(loaded) = self.reloader.as_ref().and_then(Reloader::try_recv) {
+            self.show_loaded(loaded);
+        }
+    }
+
+    /// Draws a loaded scene from the next frame on, or reports why it cannot be.
+    fn show_loaded(&mut self, loaded: Loaded) {
+        let Some(running) = &mut self.running else {
+            return;
+        };
+        self.reloads_handled += 1;
+        let shown = match loaded.outcome {
+            Ok(shown) => shown,
+            Err(message) => return self.reload_failed(message),
+        };
+        // A scene the GPU cannot take (out of memory, say) is a bad file like any other.
+        if let Err(error) = running.presenter.replace_scene(&shown.desc) {
+            return self.reload_failed(format!("{}: {error}", loaded.label));
+        }
+        // The scene is in; without its lines the old overlay stays, which is worth a warning
+        // but not the scene.
+        if let Err(error) = running.presenter.set_overlay(&shown.overlay) {
+            log::warn!(
+                "{}: the overlay lines were not updated: {error}",
+                loaded.label
+            );
+        }
+        running.shown = shown;
+        if loaded.cause == Cause::Opened {
+            // A new scene or model opens framed by its own camera, as from the command line.
+            self.orbit = None;
+        }
+        self.reload_error = None;
+        self.new_scene_since = Some(loaded.since);
+        self.loaded_label = loaded.label;
+        running.window.request_redraw();
+    }
+
+    /// A reload or dropped file that cannot be shown: one line on stderr, kept for the title
+    /// (and the HUD); what is on screen stays.
+    fn reload_failed(&mut self, message: String) {
+        eprintln!("tessera: {message} (the last good scene stays on screen)");
+        self.reload_error = Some(message);
+        if let Some(running) = &self.running {
+            running.window.request_redraw();
+        }
+    }
+
+    /// A file dropped onto the window. `--drop-after` calls this same function.
+    fn dropped_file(&mut self, path: &std::path::Path) {
+        match (dropped::open_for(path), &self.reloader) {
+            (Ok(open), Some(reloader)) => reloader.open(open),
+            (Err(message), _) => {
+                self.reloads_handled += 1;
+                self.reload_failed(message);
+            }
+            (Ok(_), None) => log::warn!("{}: dropped before the window was ready", path.display()),
+        }
+    }
+
+    /// `--drop-after`: the drops due after `self.presented` frames.
+    fn scripted_drops(&mut self) {
+        while let Some((frames, path)) = self.args.drop_after.get(self.drops_done) {
+            if *frames > self.presented {
+                return;
+            }
+            let path = path.clone();
+            self.drops_done += 1;
+            self.dropped_file(&path);
+        }
     }
 
     /// A new inner size, from the window system or the storm. 0×0 is a minimised window:
@@ -295,6 +456,11 @@ impl ViewApp {
 
     /// Whether the frame about to be drawn is the last one.
     fn last_frame(&self) -> bool {
+        if let Some(reloads) = self.args.exit_after_reloads {
+            if self.reloads_handled >= reloads {
+                return true;
+            }
+        }
         match &self.storm {
             Some(storm) => storm.finished,
             None => self.args.frames.is_some_and(|n| self.presented + 1 >= n),
@@ -315,39 +481,46 @@ impl ViewApp {
         let last_frame = self.last_frame();
         let screenshot =
             self.screenshot_requested || (last_frame && self.args.screenshot.is_some());
-        let camera = self.camera();
+        let Some(camera) = self.camera() else {
+            return Ok(());
+        };
         let running = self.running.as_ref().expect("checked above");
         let presenter = &running.presenter;
-        let (device, draw, msaa) = (&self.device, self.draw, self.args.msaa);
-        let flight = self.flight.as_ref().map(|_| (self.clock, self.paused));
-        let hud = self
-            .hud
-            .build(now, &self.desc, presenter.extent(), |frame_ms, cpu_ms| {
-                HudStatus {
-                    frame_ms,
-                    cpu_ms,
-                    gpu_ms: presenter.gpu_time_ms(),
-                    device: &device.info.name,
-                    presentation: Presentation::Window {
-                        present_mode: presenter.present_mode(),
-                        images: presenter.image_count(),
-                    },
-                    extent: presenter.extent(),
-                    msaa,
-                    draw,
-                    camera: camera.position,
-                    flight,
-                }
-            });
+        let (device, draw, msaa) = (&running.device, self.draw, self.args.msaa);
+        let flight = running
+            .shown
+            .flight
+            .as_ref()
+            .map(|_| (self.clock, self.paused));
+        let hud = self.hud.build(
+            now,
+            &running.shown.desc,
+            presenter.extent(),
+            |frame_ms, cpu_ms| HudStatus {
+                frame_ms,
+                cpu_ms,
+                gpu_ms: presenter.gpu_time_ms(),
+                device: &device.info.name,
+                presentation: Presentation::Window {
+                    present_mode: presenter.present_mode(),
+                    images: presenter.swapchain_image_count() as u32,
+                },
+                extent: presenter.extent(),
+                msaa,
+                draw,
+                camera: camera.position,
+                flight,
+            },
+        );
+        let running = self.running.as_mut().expect("checked above");
         let input = FrameInput {
             camera: &camera,
-            lights: &self.desc.lights,
-            background: self.desc.background,
+            lights: &running.shown.desc.lights,
+            background: running.shown.desc.background,
             overlays: self.overlays,
             draw: self.draw,
             hud,
         };
-        let running = self.running.as_mut().expect("checked above");
         let (outcome, image) = running.presenter.draw(&input, screenshot)?;
         let record_submit = match outcome {
             FrameOutcome::Presented { record_submit } => record_submit,
@@ -362,7 +535,7 @@ impl ViewApp {
             }
             // The window is still there: make it a new surface and go on drawing.
             FrameOutcome::SurfaceLost => {
-                let surface = surface_for(&self.device, &running.window)?;
+                let surface = surface_for(&running.device.instance, &running.window)?;
                 running.presenter.replace_surface(surface)?;
                 running.window.request_redraw();
                 return Ok(());
@@ -373,12 +546,23 @@ impl ViewApp {
         let gpu_ms = running.presenter.gpu_time_ms();
         let interval = self.last_frame_at.map(|last| now - last);
         self.hud.note_frame(interval, record_submit, gpu_ms);
+        if let Some(since) = self.new_scene_since.take() {
+            let latency = since.elapsed();
+            self.reload_latencies.push(latency);
+            println!(
+                "view: {} on screen {} after the save or drop",
+                self.loaded_label,
+                ms(latency)
+            );
+        }
+        self.scripted_drops();
         if self.args.bench && self.presented == memory::baseline_frame(self.args.frames) {
             // Once (reading /proc allocates, which the steady state otherwise never does), with
             // the GPU idle so that no submission's transient driver memory is counted: that one
             // frame loses its overlap with the next.
-            self.device.wait_idle()?;
-            self.memory_baseline = memory::usage(&self.device);
+            let device = &self.running.as_ref().expect("checked above").device;
+            device.wait_idle()?;
+            self.memory_baseline = memory::usage(device);
         }
         if self.presented > WARMUP_FRAMES {
             if let Some(last) = self.last_frame_at {
@@ -428,18 +612,20 @@ impl ViewApp {
 
     /// The camera to draw with: the free camera if the user took over, else the flight's at
     /// the current time, else the scene's.
-    fn camera(&self) -> Camera {
-        match (&self.orbit, &self.flight) {
+    /// `None` before the window (and with it the prepared scene) exists.
+    fn camera(&self) -> Option<Camera> {
+        let shown = &self.running.as_ref()?.shown;
+        Some(match (&self.orbit, &shown.flight) {
             (Some(orbit), _) => orbit.camera(),
-            (None, Some(flight)) => flight.camera_at(&self.desc.camera, self.clock),
-            (None, None) => self.desc.camera,
-        }
+            (None, Some(flight)) => flight.camera_at(&shown.desc.camera, self.clock),
+            (None, None) => shown.desc.camera,
+        })
     }
 
     /// The free camera, made from the camera shown now at the first drag or scroll.
-    fn orbit(&mut self) -> &mut Orbit {
-        let shown = self.camera();
-        self.orbit.get_or_insert_with(|| Orbit::new(shown))
+    fn orbit(&mut self) -> Option<&mut Orbit> {
+        let shown = self.camera()?;
+        Some(self.orbit.get_or_insert_with(|| Orbit::new(shown)))
     }
 
     /// `tessera-screenshot-N.png` in the working directory, N the first free number.
@@ -473,7 +659,7 @@ impl ViewApp {
         self.title.clear();
         let _ = write!(
             self.title,
-            "tessera — {:.2} ms ({:.0} fps) — {}x{} {:?}{}{}",
+            "tessera — {:.2} ms ({:.0} fps) — {}x{} {:?}{}{}{}",
             frame * 1e3,
             1.0 / frame,
             extent.width,
@@ -485,6 +671,11 @@ impl ViewApp {
                 ""
             },
             if self.paused { " — paused" } else { "" },
+            if self.reload_error.is_some() {
+                " — reload failed (see the terminal)"
+            } else {
+                ""
+            },
         );
         running.window.set_title(&self.title);
         self.title_at = now;
@@ -600,8 +791,13 @@ impl ViewApp {
     /// where they lack that variant, e.g. BC5 on a device that cannot sample it).
     fn cycle_normal_format(&mut self) {
         use tessera::render::material::NormalMapFormat::{Bc5, Rg8, Rgba8};
+        let Some(running) = &self.running else {
+            return;
+        };
         let current = self.draw.normal_format.or_else(|| {
-            self.desc
+            running
+                .shown
+                .desc
                 .objects
                 .iter()
                 .find_map(|o| o.normal_map.as_ref().map(|m| m.format))
@@ -618,15 +814,23 @@ impl ViewApp {
     /// One segment per edge more or fewer for GPU-evaluated patches, from the first such
     /// object's level (CPU-tessellated meshes keep theirs: that would be a new upload).
     fn step_levels(&mut self, delta: i32) {
+        let Some(running) = &self.running else {
+            return;
+        };
         let current = self.draw.gpu_levels.or_else(|| {
-            self.desc.objects.iter().find_map(|o| match o.geometry {
-                Geometry::Patches {
-                    levels: Levels::Fixed(n),
-                    ..
-                } => Some(n),
-                Geometry::Patches { .. } => Some(16),
-                Geometry::Mesh(_) => None,
-            })
+            running
+                .shown
+                .desc
+                .objects
+                .iter()
+                .find_map(|o| match o.geometry {
+                    Geometry::Patches {
+                        levels: Levels::Fixed(n),
+                        ..
+                    } => Some(n),
+                    Geometry::Patches { .. } => Some(16),
+                    Geometry::Mesh(_) => None,
+                })
         });
         let Some(current) = current else {
             log::warn!("+/-: no object is tessellated on the GPU; nothing to change");
@@ -640,7 +844,11 @@ impl ViewApp {
     fn toggle(&mut self, layer: Layer) {
         let shown = &mut self.overlays[layer as usize];
         *shown = !*shown;
-        if *shown && self.overlay.layers[layer as usize].is_empty() {
+        let empty = self
+            .running
+            .as_ref()
+            .is_none_or(|r| r.shown.overlay.layers[layer as usize].is_empty());
+        if *shown && empty {
             log::warn!("{layer:?}: nothing to show (no [camera.path] and no --fly)");
         }
     }
@@ -675,12 +883,22 @@ impl ViewApp {
         if !self.args.bench {
             return;
         }
+        if let Some(max) = self.reload_latencies.iter().max() {
+            let _ = writeln!(
+                report,
+                "bench: reload latency (save or drop to the first frame of the new scene): {} reload(s), last {}, max {} (a save's includes {} ms of settling)",
+                self.reload_latencies.len(),
+                ms(*self.reload_latencies.last().unwrap_or(max)),
+                ms(*max),
+                reload_thread::SETTLE.as_millis()
+            );
+        }
         // At the same quiet point as the baseline; a device that cannot get there has no figure.
-        let quiet = self
+        let quiet = running
             .device
             .wait_idle()
             .map_err(|err| log::warn!("no memory figure: {err}"));
-        let end = quiet.ok().and_then(|()| memory::usage(&self.device));
+        let end = quiet.ok().and_then(|()| memory::usage(&running.device));
         if let Some((start, end)) = self.memory_baseline.zip(end) {
             let baseline = memory::baseline_frame(self.args.frames);
             let _ = writeln!(
@@ -690,6 +908,15 @@ impl ViewApp {
             );
         }
         let extent = presenter.extent();
+        let _ = writeln!(
+            report,
+            "bench: attachments {:.1} MiB at {}x{}, {}x MSAA (one colour and one depth, shared by {} swapchain images)",
+            presenter.attachment_bytes() as f64 / (1 << 20) as f64,
+            extent.width,
+            extent.height,
+            self.args.msaa,
+            presenter.swapchain_image_count()
+        );
         if let (Some(frames), Some(cpu)) =
             (self.frame_times.summary(), self.record_submit.summary())
         {
@@ -721,7 +948,7 @@ impl ViewApp {
     }
 }
 
-impl ApplicationHandler for ViewApp {
+impl ApplicationHandler<ReloadDone> for ViewApp {
     fn resumed(&mut self, event_loop: &ActiveEventLoop) {
         // Called again after a suspend on some platforms; the window then already exists.
         if self.running.is_some() || self.error.is_some() {
@@ -731,6 +958,10 @@ impl ApplicationHandler for ViewApp {
         if let Err(error) = self.open_window(event_loop) {
             self.fail(event_loop, error);
         }
+    }
+
+    fn user_event(&mut self, _event_loop: &ActiveEventLoop, _: ReloadDone) {
+        self.take_loaded();
     }
 
     fn new_events(&mut self, event_loop: &ActiveEventLoop, cause: StartCause) {
@@ -779,22 +1010,30 @@ impl ApplicationHandler for ViewApp {
             } => self.dragging = state == ElementState::Pressed,
             WindowEvent::CursorMoved { position, .. } => {
                 if let (true, Some(last)) = (self.dragging, self.cursor) {
-                    self.orbit()
-                        .drag((position.x - last.x) as f32, (position.y - last.y) as f32);
+                    if let Some(orbit) = self.orbit() {
+                        orbit.drag((position.x - last.x) as f32, (position.y - last.y) as f32);
+                    }
                 }
                 self.cursor = Some(position);
             }
             WindowEvent::CursorLeft { .. } => self.cursor = None,
-            WindowEvent::MouseWheel { delta, .. } => self.orbit().zoom(match delta {
-                MouseScrollDelta::LineDelta(_, lines) => lines,
-                MouseScrollDelta::PixelDelta(pixels) => pixels.y as f32 / 40.0,
-            }),
+            WindowEvent::MouseWheel { delta, .. } => {
+                if let Some(orbit) = self.orbit() {
+                    orbit.zoom(match delta {
+                        MouseScrollDelta::LineDelta(_, lines) => lines,
+                        MouseScrollDelta::PixelDelta(pixels) => pixels.y as f32 / 40.0,
+                    });
+                }
+            }
+            WindowEvent::DroppedFile(path) => self.dropped_file(&path),
             _ => {}
         }
     }
 
     fn exiting(&mut self, _event_loop: &ActiveEventLoop) {
         self.write_report();
+        // Stops the watcher and the reload thread (after a load in progress, if any).
+        self.reloader = None;
         // The presenter waits for the GPU, then destroys the swapchain and surface; the
         // window goes after them, while the event loop (and its display connection) lives.
         self.running = None;
@@ -802,11 +1041,12 @@ impl ApplicationHandler for ViewApp {
 }
 
 /// A Vulkan surface for `window`.
-fn surface_for(device: &Device, window: &Window) -> anyhow::Result<Surface> {
-    // SAFETY: the surface lives in the presenter, which `Running` drops before the window.
+fn surface_for(instance: &Arc<Instance>, window: &Window) -> anyhow::Result<Surface> {
+    // SAFETY: the surface lives in the presenter, which `Running` drops before the window
+    // (or, when no device can present to it, is dropped in `open_window` before the window).
     Ok(unsafe {
         Surface::new(
-            &device.instance,
+            instance,
             window.display_handle()?.as_raw(),
             window.window_handle()?.as_raw(),
         )
