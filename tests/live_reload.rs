@@ -68,7 +68,8 @@ impl Viewer {
         let mut child = tessera()
             .arg("view")
             .args(args)
-            .args(["--size", SIZE, "--msaa", "1", "--screenshot"])
+            // The HUD (on by default) would cover the small window's pixels the tests read.
+            .args(["--hud", "off", "--size", SIZE, "--msaa", "1", "--screenshot"])
             .arg(&screenshot)
             .env("DISPLAY", &display.name)
             // winit prefers Wayland where it is offered; the test's display is X11.

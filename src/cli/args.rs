@@ -99,6 +99,13 @@ pub struct RenderArgs {
     /// [camera.path]), patch control nets, tangent frames (T red, B green, N blue).
     #[arg(long, value_enum, value_delimiter = ',', value_name = "LAYERS")]
     pub overlay: Vec<OverlayArg>,
+    /// Draw the HUD into the image: `on` the status panel (with the one frame's timing) and
+    /// frame graph, `full` the key panel too.
+    #[arg(long, value_enum, default_value_t = HudArg::Off, conflicts_with = "frames")]
+    pub hud: HudArg,
+    /// Testing: print the HUD's rectangles (`hud rect: X Y W H`), which hold every pixel it draws.
+    #[arg(long, hide = true)]
+    pub hud_rects: bool,
 }
 
 #[derive(Clone, Debug, Args)]
@@ -136,6 +143,13 @@ pub struct ViewArgs {
     /// On exit, write the last frame, read back from the swapchain image, to this PNG.
     #[arg(long, value_name = "PNG")]
     pub screenshot: Option<PathBuf>,
+    /// The HUD at the start (H toggles it, F1 the key panel): `on` the status panel and frame
+    /// graph, `full` the key panel too, `off` none.
+    #[arg(long, value_enum, default_value_t = HudArg::On)]
+    pub hud: HudArg,
+    /// Testing: at exit, print the last frame's HUD rectangles (`hud rect: X Y W H`).
+    #[arg(long, hide = true)]
+    pub hud_rects: bool,
     /// Testing: resize the window N times in a scripted storm (1×1, bursts and minimise/restore
     /// included), then exit.
     #[arg(long, value_name = "N", hide = true)]
@@ -159,6 +173,17 @@ pub enum OverlayArg {
     Nets,
     /// Tangent (red), bitangent (green) and normal (blue) at sample points.
     Frames,
+}
+
+/// `--hud`: how much of the heads-up display is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum HudArg {
+    Off,
+    /// Frame time and graph, device, swapchain, MSAA, objects, normal maps, tessellation,
+    /// wireframe, camera.
+    On,
+    /// `on` and the key panel.
+    Full,
 }
 
 /// `--present`: how finished frames reach the screen.

@@ -7,8 +7,10 @@
 //! Keys: Esc quits; F12 writes a screenshot (the presented swapchain image, read back); space
 //! pauses the flight (`[camera.path]` or `--fly`); left-drag orbits and the wheel zooms a free
 //! camera; Backspace (or R) returns to the scene camera or the flight; P, C and T toggle the
-//! overlays (camera path with its control polygon, patch control nets, tangent frames). The
-//! title shows the frame time. A fully hidden (occluded) window is not drawn, like a
+//! overlays (camera path with its control polygon, patch control nets, tangent frames); N
+//! turns normal maps on and off, M cycles their format, W toggles wireframe, + and − step the
+//! GPU tessellation level; H shows and hides the HUD, F1 its key panel (`hud`). The title
+//! shows the frame time. A fully hidden (occluded) window is not drawn, like a
 //! minimised one.
 //!
 //! Live reload: the scene file and every file it was read from are watched (`file_watch`); a
@@ -24,6 +26,7 @@ mod dropped;
 mod file_watch;
 pub mod flight_choice;
 pub mod free_camera;
+mod hud;
 mod reload_thread;
 mod resize_storm;
 mod viewer_scene;
@@ -43,6 +46,7 @@ use resize_storm::{Step, MINIMISED_FOR, PATIENCE_FRAMES};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+use tessera::render::hud::{HudStatus, Presentation};
 use tessera::render::overlay::{Layer, LAYERS};
 use tessera::render::presenter::{FrameInput, FrameOutcome, Presenter, PresenterOptions};
 use tessera::render::{Camera, DrawOptions, Geometry, Levels};
@@ -199,6 +203,8 @@ struct ViewApp {
     title_at: Instant,
     title_frames: u32,
     title: String,
+    /// The heads-up display: status, frame graph, keys.
+    hud: hud::ViewHud,
     error: Option<anyhow::Error>,
     /// Printed by `run` after validation was checked.
     report: String,
@@ -213,6 +219,7 @@ impl ViewApp {
         wake: EventLoopProxy<ReloadDone>,
     ) -> Self {
         let start_time = args.time;
+        let hud_mode = args.hud;
         let overlays = overlay_lines::visible_layers(&args.overlay);
         let storm = args.resize_storm.map(|count| Storm {
             steps: resize_storm::steps(count),
@@ -260,6 +267,7 @@ impl ViewApp {
             title_at: Instant::now(),
             title_frames: 0,
             title: String::with_capacity(128),
+            hud: hud::ViewHud::new(hud_mode),
             error: None,
             report: String::new(),
         }
@@ -476,6 +484,34 @@ impl ViewApp {
         let Some(camera) = self.camera() else {
             return Ok(());
         };
+        let running = self.running.as_ref().expect("checked above");
+        let presenter = &running.presenter;
+        let (device, draw, msaa) = (&running.device, self.draw, self.args.msaa);
+        let flight = running
+            .shown
+            .flight
+            .as_ref()
+            .map(|_| (self.clock, self.paused));
+        let hud = self.hud.build(
+            now,
+            &running.shown.desc,
+            presenter.extent(),
+            |frame_ms, cpu_ms| HudStatus {
+                frame_ms,
+                cpu_ms,
+                gpu_ms: presenter.gpu_time_ms(),
+                device: &device.info.name,
+                presentation: Presentation::Window {
+                    present_mode: presenter.present_mode(),
+                    images: presenter.swapchain_image_count() as u32,
+                },
+                extent: presenter.extent(),
+                msaa,
+                draw,
+                camera: camera.position,
+                flight,
+            },
+        );
         let running = self.running.as_mut().expect("checked above");
         let input = FrameInput {
             camera: &camera,
@@ -483,6 +519,7 @@ impl ViewApp {
             background: running.shown.desc.background,
             overlays: self.overlays,
             draw: self.draw,
+            hud,
         };
         let (outcome, image) = running.presenter.draw(&input, screenshot)?;
         let record_submit = match outcome {
@@ -506,6 +543,9 @@ impl ViewApp {
         };
 
         self.presented += 1;
+        let gpu_ms = running.presenter.gpu_time_ms();
+        let interval = self.last_frame_at.map(|last| now - last);
+        self.hud.note_frame(interval, record_submit, gpu_ms);
         if let Some(since) = self.new_scene_since.take() {
             let latency = since.elapsed();
             self.reload_latencies.push(latency);
@@ -732,6 +772,8 @@ impl ViewApp {
                 }
             }
             KeyCode::Space => self.paused = !self.paused,
+            KeyCode::KeyH => self.hud.toggle(),
+            KeyCode::F1 => self.hud.toggle_keys(),
             KeyCode::Backspace | KeyCode::KeyR => self.orbit = None,
             KeyCode::KeyP => self.toggle(Layer::CameraPath),
             KeyCode::KeyC => self.toggle(Layer::ControlNets),
@@ -828,6 +870,9 @@ impl ViewApp {
             presenter.present_mode(),
             self.args.msaa
         );
+        if self.args.hud_rects {
+            crate::cli::hud::write_rects(report, self.hud.rects());
+        }
         if let Some(storm) = &self.storm {
             let _ = writeln!(
                 report,
