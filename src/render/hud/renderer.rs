@@ -143,6 +143,7 @@ impl HudRenderer {
                 polygon_mode: vk::PolygonMode::FILL,
                 cull_mode: vk::CullModeFlags::NONE,
                 dynamic_cull_mode: false,
+                dynamic_vertex_stride: false,
                 blend: true,
                 color_format,
                 // No depth attachment: the HUD is over everything.
