@@ -7,13 +7,17 @@ use crate::cli::args::HudArg;
 use crate::cli::hud::compose;
 use ash::vk;
 use std::time::{Duration, Instant};
+use tessera::render::hud::status::STATUS_COLUMNS;
 use tessera::render::hud::{write_status, FrameGraph, HudBuilder, HudInstance, HudStatus, Rect};
 use tessera::render::SceneDesc;
 
 /// How often the status numbers change.
 const REFRESH: Duration = Duration::from_millis(500);
-/// Room for the status text of any scene (objects past `MAX_OBJECT_LINES` are counted).
+/// Room for the status text of any scene (objects past `MAX_OBJECT_LINES` are counted) and a
+/// reload error of `ERROR_LINES` lines.
 const STATUS_CAPACITY: usize = 4096;
+/// Most lines a reload error takes in the status panel; the rest is on stderr.
+const ERROR_LINES: usize = 4;
 
 pub struct ViewHud {
     /// What is drawn now.
@@ -83,13 +87,21 @@ impl ViewHud {
         }
     }
 
+    /// The status text is rebuilt at the next frame, not at the next refresh (a reload
+    /// succeeded or failed: the error line comes or goes at once).
+    pub fn refresh_now(&mut self) {
+        self.refreshed_at = None;
+    }
+
     /// The quads of the next frame's HUD, or `None` while it is hidden. `status` is asked
-    /// for (and the text reformatted) only when a refresh is due.
+    /// for (and the text reformatted) only when a refresh is due; `reload_error`, the last
+    /// reload's one-line error while the last good scene stays on screen, closes the panel.
     pub fn build<'s>(
         &mut self,
         now: Instant,
         desc: &SceneDesc,
         extent: vk::Extent2D,
+        reload_error: Option<&str>,
         status: impl FnOnce(f64, f64) -> HudStatus<'s>,
     ) -> Option<&[HudInstance]> {
         if self.mode == HudArg::Off {
@@ -105,6 +117,16 @@ impl ViewHud {
             };
             let status = status(frame.as_secs_f64() * 1e3, self.last_cpu.as_secs_f64() * 1e3);
             write_status(&mut self.status, &status, desc);
+            if let Some(error) = reload_error {
+                self.status
+                    .push_str("\n#reload failed; showing the last good scene");
+                push_wrapped(
+                    &mut self.status,
+                    error,
+                    STATUS_COLUMNS as usize,
+                    ERROR_LINES,
+                );
+            }
             self.status.push_str("\n#H: HUD   F1: keys");
             self.refreshed_at = Some(now);
             self.frames = 0;
@@ -126,9 +148,42 @@ impl ViewHud {
     }
 }
 
+/// `text` as lines of at most `columns` characters (each after a newline), at most `lines` of
+/// them; a cut text ends in "...".
+fn push_wrapped(out: &mut String, text: &str, columns: usize, lines: usize) {
+    let mut chars = text.chars().peekable();
+    for _ in 0..lines {
+        if chars.peek().is_none() {
+            return;
+        }
+        out.push('\n');
+        out.extend(chars.by_ref().take(columns));
+    }
+    if chars.peek().is_some() {
+        // The last three characters shown give their cells to the ellipsis (the font is ASCII).
+        for _ in 0..3 {
+            out.pop();
+        }
+        out.push_str("...");
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_long_error_wraps_into_at_most_the_lines_given() {
+        let mut out = String::new();
+        push_wrapped(&mut out, "abcdefghij", 4, 2);
+        assert_eq!(out, "\nabcd\ne...");
+        let mut out = String::new();
+        push_wrapped(&mut out, "abcdef", 4, 2);
+        assert_eq!(out, "\nabcd\nef");
+        let mut out = String::new();
+        push_wrapped(&mut out, "abcdefgh", 4, 2);
+        assert_eq!(out, "\nabcd\nefgh");
+    }
 
     #[test]
     fn h_hides_and_restores_what_was_shown_and_f1_flips_the_key_panel() {

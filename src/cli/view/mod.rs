@@ -396,6 +396,7 @@ impl ViewApp {
             self.orbit = None;
         }
         self.reload_error = None;
+        self.hud.refresh_now();
         self.new_scene_since = Some(loaded.since);
         self.loaded_label = loaded.label;
         running.window.request_redraw();
@@ -406,6 +407,7 @@ impl ViewApp {
     fn reload_failed(&mut self, message: String) {
         eprintln!("tessera: {message} (the last good scene stays on screen)");
         self.reload_error = Some(message);
+        self.hud.refresh_now();
         if let Some(running) = &self.running {
             running.window.request_redraw();
         }
@@ -496,6 +498,7 @@ impl ViewApp {
             now,
             &running.shown.desc,
             presenter.extent(),
+            self.reload_error.as_deref(),
             |frame_ms, cpu_ms| HudStatus {
                 frame_ms,
                 cpu_ms,
