@@ -69,7 +69,15 @@ impl Viewer {
             .arg("view")
             .args(args)
             // The HUD (on by default) would cover the small window's pixels the tests read.
-            .args(["--hud", "off", "--size", SIZE, "--msaa", "1", "--screenshot"])
+            .args([
+                "--hud",
+                "off",
+                "--size",
+                SIZE,
+                "--msaa",
+                "1",
+                "--screenshot",
+            ])
             .arg(&screenshot)
             .env("DISPLAY", &display.name)
             // winit prefers Wayland where it is offered; the test's display is X11.
