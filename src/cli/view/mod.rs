@@ -27,7 +27,10 @@ mod file_watch;
 pub mod flight_choice;
 pub mod free_camera;
 mod hud;
+mod keys;
 mod reload_thread;
+mod reloading;
+mod report;
 mod resize_storm;
 mod viewer_scene;
 
@@ -41,15 +44,15 @@ use anyhow::Context;
 use ash::vk;
 use free_camera::Orbit;
 use raw_window_handle::{HasDisplayHandle, HasWindowHandle};
-use reload_thread::{Cause, Loaded, Reloader};
-use resize_storm::{Step, MINIMISED_FOR, PATIENCE_FRAMES};
+use reload_thread::Reloader;
+use resize_storm::Step;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tessera::render::hud::{HudStatus, Presentation};
-use tessera::render::overlay::{Layer, LAYERS};
+use tessera::render::overlay::LAYERS;
 use tessera::render::presenter::{FrameInput, FrameOutcome, Presenter, PresenterOptions};
-use tessera::render::{Camera, DrawOptions, Geometry, Levels};
+use tessera::render::{Camera, DrawOptions};
 use tessera::scene::normal_source::EncodeCache;
 use tessera::scene::output_file::{png_bytes, write_atomically};
 use tessera::scene::{DeviceSupport, Scene};
@@ -60,7 +63,7 @@ use winit::application::ApplicationHandler;
 use winit::dpi::{PhysicalPosition, PhysicalSize};
 use winit::event::{ElementState, MouseButton, MouseScrollDelta, StartCause, WindowEvent};
 use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop, EventLoopProxy};
-use winit::keyboard::{KeyCode, PhysicalKey};
+use winit::keyboard::PhysicalKey;
 use winit::window::{Window, WindowId};
 
 /// Frames left out of `--bench` statistics: the first ones pay for first-use costs
@@ -328,115 +331,6 @@ impl ViewApp {
         Ok(())
     }
 
-    /// Watches the files `scene` was read from (and handles dropped files from now on).
-    /// `encoded` holds the encodings of the scene's normal maps, for reloads to reuse.
-    fn start_reloader(
-        &mut self,
-        scene: &Scene,
-        support: DeviceSupport,
-        encoded: EncodeCache,
-    ) -> anyhow::Result<()> {
-        let wake = self.wake.clone();
-        let files = scene.source_files();
-        let (reloader, warning) = Reloader::start(
-            self.args.scene.as_deref(),
-            files,
-            support,
-            self.args.fly,
-            encoded,
-            move || {
-                // Only fails once the loop has exited, when nothing is waiting for it.
-                let _ = wake.send_event(ReloadDone);
-            },
-        )
-        .context("cannot start the reload thread")?;
-        match warning {
-            Some(warning) => log::warn!("{warning}"),
-            None if !files.is_empty() => {
-                println!("view: watching {} file(s) for changes", files.len());
-            }
-            None => {}
-        }
-        self.reloader = Some(reloader);
-        Ok(())
-    }
-
-    /// Swaps in what the reload thread finished (called when it wakes the loop).
-    fn take_loaded(&mut self) {
-        while let Some(loaded) = self.reloader.as_ref().and_then(Reloader::try_recv) {
-            self.show_loaded(loaded);
-        }
-    }
-
-    /// Draws a loaded scene from the next frame on, or reports why it cannot be.
-    fn show_loaded(&mut self, loaded: Loaded) {
-        let Some(running) = &mut self.running else {
-            return;
-        };
-        self.reloads_handled += 1;
-        let shown = match loaded.outcome {
-            Ok(shown) => shown,
-            Err(message) => return self.reload_failed(message),
-        };
-        // A scene the GPU cannot take (out of memory, say) is a bad file like any other.
-        if let Err(error) = running.presenter.replace_scene(&shown.desc) {
-            return self.reload_failed(format!("{}: {error}", loaded.label));
-        }
-        // The scene is in; without its lines the old overlay stays, which is worth a warning
-        // but not the scene.
-        if let Err(error) = running.presenter.set_overlay(&shown.overlay) {
-            log::warn!(
-                "{}: the overlay lines were not updated: {error}",
-                loaded.label
-            );
-        }
-        running.shown = shown;
-        if loaded.cause == Cause::Opened {
-            // A new scene or model opens framed by its own camera, as from the command line.
-            self.orbit = None;
-        }
-        self.reload_error = None;
-        self.hud.refresh_now();
-        self.new_scene_since = Some(loaded.since);
-        self.loaded_label = loaded.label;
-        running.window.request_redraw();
-    }
-
-    /// A reload or dropped file that cannot be shown: one line on stderr, kept for the title
-    /// (and the HUD); what is on screen stays.
-    fn reload_failed(&mut self, message: String) {
-        eprintln!("tessera: {message} (the last good scene stays on screen)");
-        self.reload_error = Some(message);
-        self.hud.refresh_now();
-        if let Some(running) = &self.running {
-            running.window.request_redraw();
-        }
-    }
-
-    /// A file dropped onto the window. `--drop-after` calls this same function.
-    fn dropped_file(&mut self, path: &std::path::Path) {
-        match (dropped::open_for(path), &self.reloader) {
-            (Ok(open), Some(reloader)) => reloader.open(open),
-            (Err(message), _) => {
-                self.reloads_handled += 1;
-                self.reload_failed(message);
-            }
-            (Ok(_), None) => log::warn!("{}: dropped before the window was ready", path.display()),
-        }
-    }
-
-    /// `--drop-after`: the drops due after `self.presented` frames.
-    fn scripted_drops(&mut self) {
-        while let Some((frames, path)) = self.args.drop_after.get(self.drops_done) {
-            if *frames > self.presented {
-                return;
-            }
-            let path = path.clone();
-            self.drops_done += 1;
-            self.dropped_file(&path);
-        }
-    }
-
     /// A new inner size, from the window system or the storm. 0×0 is a minimised window:
     /// rendering pauses (no redraw is asked for) until a non-zero size arrives.
     fn resized(&mut self, size: PhysicalSize<u32>) {
@@ -683,271 +577,6 @@ impl ViewApp {
         running.window.set_title(&self.title);
         self.title_at = now;
         self.title_frames = 0;
-    }
-
-    /// After each presented frame: move the storm on once the current step's size was
-    /// presented (or the window system refused it for `PATIENCE_FRAMES` frames).
-    fn advance_storm(&mut self, event_loop: &ActiveEventLoop) {
-        let (Some(storm), Some(running)) = (&mut self.storm, &self.running) else {
-            return;
-        };
-        let extent = running.presenter.extent();
-        if let Some(((w, h), waited)) = storm.waiting_for {
-            let reached = extent.width == w && extent.height == h;
-            if !reached && waited < PATIENCE_FRAMES {
-                storm.waiting_for = Some(((w, h), waited + 1));
-                return;
-            }
-            if !reached {
-                log::warn!(
-                    "resize storm: the window stayed {}x{} instead of {w}x{h}",
-                    extent.width,
-                    extent.height
-                );
-            }
-            storm.waiting_for = None;
-        }
-        let Some(&step) = storm.steps.get(storm.next) else {
-            storm.finished = true;
-            return;
-        };
-        storm.next += 1;
-        let mut applied = None;
-        match step {
-            Step::Size(w, h) => {
-                applied = running.window.request_inner_size(PhysicalSize::new(w, h));
-            }
-            Step::Burst(sizes) => {
-                for (w, h) in sizes {
-                    applied = running.window.request_inner_size(PhysicalSize::new(w, h));
-                }
-            }
-            Step::Minimise => {
-                running.window.set_minimized(true);
-                let restore_at = Instant::now() + MINIMISED_FOR;
-                storm.restore_at = Some(restore_at);
-                storm.minimises += 1;
-                event_loop.set_control_flow(ControlFlow::WaitUntil(restore_at));
-                // What a minimised window reports; a window manager may or may not follow.
-                self.resized(PhysicalSize::new(0, 0));
-                return;
-            }
-        }
-        storm.waiting_for = resize_storm::final_size(step).map(|size| (size, 0));
-        // Applied at once: winit may not send a Resized event for it, so act as if it had.
-        if let Some(size) = applied {
-            self.resized(size);
-        }
-    }
-
-    /// The storm's minimise is over: restore the window and draw again.
-    fn restore_from_storm(&mut self, event_loop: &ActiveEventLoop) {
-        let (Some(storm), Some(running)) = (&mut self.storm, &self.running) else {
-            return;
-        };
-        storm.restore_at = None;
-        event_loop.set_control_flow(ControlFlow::Wait);
-        running.window.set_minimized(false);
-        let size = running.window.inner_size();
-        self.resized(size);
-    }
-
-    fn key(&mut self, event_loop: &ActiveEventLoop, key: KeyCode) {
-        match key {
-            KeyCode::Escape => {
-                if self.args.screenshot.is_some() && !self.minimised && self.presented > 0 {
-                    // `--screenshot` promises the last frame: draw one more and keep it.
-                    self.screenshot_requested = true;
-                    self.exit_after_screenshot = true;
-                } else {
-                    event_loop.exit();
-                }
-            }
-            KeyCode::F12 => {
-                let supported = self
-                    .running
-                    .as_ref()
-                    .is_some_and(|r| r.presenter.screenshots_supported());
-                if supported {
-                    self.screenshot_requested = true;
-                } else {
-                    log::warn!("F12: this surface cannot copy from its images; no screenshot");
-                }
-            }
-            KeyCode::Space => self.paused = !self.paused,
-            KeyCode::KeyH => self.hud.toggle(),
-            KeyCode::F1 => self.hud.toggle_keys(),
-            KeyCode::Backspace | KeyCode::KeyR => self.orbit = None,
-            KeyCode::KeyP => self.toggle(Layer::CameraPath),
-            KeyCode::KeyC => self.toggle(Layer::ControlNets),
-            KeyCode::KeyT => self.toggle(Layer::TangentFrames),
-            KeyCode::KeyN => self.draw.normal_maps = !self.draw.normal_maps,
-            KeyCode::KeyM => self.cycle_normal_format(),
-            KeyCode::KeyW => self.draw.wireframe = !self.draw.wireframe,
-            KeyCode::Equal | KeyCode::NumpadAdd => self.step_levels(1),
-            KeyCode::Minus | KeyCode::NumpadSubtract => self.step_levels(-1),
-            _ => {}
-        }
-    }
-
-    /// Normal maps from the next format: RG8 → BC5 → RGBA8 → RG8 (objects draw their own map
-    /// where they lack that variant, e.g. BC5 on a device that cannot sample it).
-    fn cycle_normal_format(&mut self) {
-        use tessera::render::material::NormalMapFormat::{Bc5, Rg8, Rgba8};
-        let Some(running) = &self.running else {
-            return;
-        };
-        let current = self.draw.normal_format.or_else(|| {
-            running
-                .shown
-                .desc
-                .objects
-                .iter()
-                .find_map(|o| o.normal_map.as_ref().map(|m| m.format))
-        });
-        let next = match current {
-            Some(Rg8) => Bc5,
-            Some(Bc5) => Rgba8,
-            Some(Rgba8) | None => Rg8,
-        };
-        self.draw.normal_format = Some(next);
-        log::info!("normal maps drawn from {next:?}");
-    }
-
-    /// One segment per edge more or fewer for GPU-evaluated patches, from the first such
-    /// object's level (CPU-tessellated meshes keep theirs: that would be a new upload).
-    fn step_levels(&mut self, delta: i32) {
-        let Some(running) = &self.running else {
-            return;
-        };
-        let current = self.draw.gpu_levels.or_else(|| {
-            running
-                .shown
-                .desc
-                .objects
-                .iter()
-                .find_map(|o| match o.geometry {
-                    Geometry::Patches {
-                        levels: Levels::Fixed(n),
-                        ..
-                    } => Some(n),
-                    Geometry::Patches { .. } => Some(16),
-                    Geometry::Mesh(_) => None,
-                })
-        });
-        let Some(current) = current else {
-            log::warn!("+/-: no object is tessellated on the GPU; nothing to change");
-            return;
-        };
-        let next = (current as i32 + delta).clamp(1, 64) as u32;
-        self.draw.gpu_levels = Some(next);
-        log::info!("GPU tessellation: {next} segments per patch edge");
-    }
-
-    fn toggle(&mut self, layer: Layer) {
-        let shown = &mut self.overlays[layer as usize];
-        *shown = !*shown;
-        let empty = self
-            .running
-            .as_ref()
-            .is_none_or(|r| r.shown.overlay.layers[layer as usize].is_empty());
-        if *shown && empty {
-            log::warn!("{layer:?}: nothing to show (no [camera.path] and no --fly)");
-        }
-    }
-
-    /// The lines printed at exit: what was shown, and with `--bench` the timings.
-    fn write_report(&mut self) {
-        use std::fmt::Write;
-        let Some(running) = &self.running else {
-            return;
-        };
-        let presenter = &running.presenter;
-        let report = &mut self.report;
-        let _ = writeln!(
-            report,
-            "view: {} frames presented, {} swapchain(s) created, {} lost surface(s) replaced, {:?}, {}x MSAA",
-            self.presented,
-            presenter.swapchains_created(),
-            presenter.surfaces_replaced(),
-            presenter.present_mode(),
-            self.args.msaa
-        );
-        if self.args.hud_rects {
-            crate::cli::hud::write_rects(report, self.hud.rects());
-        }
-        if let Some(storm) = &self.storm {
-            let _ = writeln!(
-                report,
-                "resize storm: {} steps, {} minimise(s), {} event-loop wake-up(s) while minimised",
-                storm.next, storm.minimises, storm.minimised_wakeups
-            );
-        }
-        if !self.args.bench {
-            return;
-        }
-        if let Some(max) = self.reload_latencies.iter().max() {
-            let _ = writeln!(
-                report,
-                "bench: reload latency (save or drop to the first frame of the new scene): {} reload(s), last {}, max {} (a save's includes {} ms of settling)",
-                self.reload_latencies.len(),
-                ms(*self.reload_latencies.last().unwrap_or(max)),
-                ms(*max),
-                reload_thread::SETTLE.as_millis()
-            );
-        }
-        // At the same quiet point as the baseline; a device that cannot get there has no figure.
-        let quiet = running
-            .device
-            .wait_idle()
-            .map_err(|err| log::warn!("no memory figure: {err}"));
-        let end = quiet.ok().and_then(|()| memory::usage(&running.device));
-        if let Some((start, end)) = self.memory_baseline.zip(end) {
-            let baseline = memory::baseline_frame(self.args.frames);
-            let _ = writeln!(
-                report,
-                "bench: memory {}",
-                memory::growth_line(baseline, start, end)
-            );
-        }
-        let extent = presenter.extent();
-        let _ = writeln!(
-            report,
-            "bench: attachments {:.1} MiB at {}x{}, {}x MSAA (one colour and one depth, shared by {} swapchain images)",
-            presenter.attachment_bytes() as f64 / (1 << 20) as f64,
-            extent.width,
-            extent.height,
-            self.args.msaa,
-            presenter.swapchain_image_count()
-        );
-        if let (Some(frames), Some(cpu)) =
-            (self.frame_times.summary(), self.record_submit.summary())
-        {
-            let _ = writeln!(
-                report,
-                "bench: {}x{}, {} frames after {WARMUP_FRAMES} warm-up: frame time median {}, p99 {}, max {} (drawing t = {} s), {:.1} fps",
-                extent.width,
-                extent.height,
-                frames.count,
-                ms(frames.median),
-                ms(frames.p99),
-                ms(self.slowest.duration),
-                self.slowest.at,
-                frames.fps()
-            );
-            let _ = writeln!(
-                report,
-                "bench: CPU record + submit median {}, p99 {}",
-                ms(cpu.median),
-                ms(cpu.p99)
-            );
-        } else {
-            let _ = writeln!(
-                report,
-                "bench: too few frames for statistics (more than {} needed)",
-                WARMUP_FRAMES + 1
-            );
-        }
     }
 }
 

@@ -6,7 +6,10 @@
 //! CI) nothing answers; so the storm also feeds the app the 0×0 resize a minimised window
 //! reports, which drives the same pause/restore path a real one does.
 
-use std::time::Duration;
+use super::ViewApp;
+use std::time::{Duration, Instant};
+use winit::dpi::PhysicalSize;
+use winit::event_loop::{ActiveEventLoop, ControlFlow};
 
 /// One step of the storm.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -55,6 +58,76 @@ pub fn final_size(step: Step) -> Option<(u32, u32)> {
         Step::Size(w, h) => Some((w, h)),
         Step::Burst(sizes) => Some(sizes[2]),
         Step::Minimise => None,
+    }
+}
+
+/// How the viewer walks the storm, frame by frame.
+impl ViewApp {
+    /// After each presented frame: move the storm on once the current step's size was
+    /// presented (or the window system refused it for `PATIENCE_FRAMES` frames).
+    pub(super) fn advance_storm(&mut self, event_loop: &ActiveEventLoop) {
+        let (Some(storm), Some(running)) = (&mut self.storm, &self.running) else {
+            return;
+        };
+        let extent = running.presenter.extent();
+        if let Some(((w, h), waited)) = storm.waiting_for {
+            let reached = extent.width == w && extent.height == h;
+            if !reached && waited < PATIENCE_FRAMES {
+                storm.waiting_for = Some(((w, h), waited + 1));
+                return;
+            }
+            if !reached {
+                log::warn!(
+                    "resize storm: the window stayed {}x{} instead of {w}x{h}",
+                    extent.width,
+                    extent.height
+                );
+            }
+            storm.waiting_for = None;
+        }
+        let Some(&step) = storm.steps.get(storm.next) else {
+            storm.finished = true;
+            return;
+        };
+        storm.next += 1;
+        let mut applied = None;
+        match step {
+            Step::Size(w, h) => {
+                applied = running.window.request_inner_size(PhysicalSize::new(w, h));
+            }
+            Step::Burst(sizes) => {
+                for (w, h) in sizes {
+                    applied = running.window.request_inner_size(PhysicalSize::new(w, h));
+                }
+            }
+            Step::Minimise => {
+                running.window.set_minimized(true);
+                let restore_at = Instant::now() + MINIMISED_FOR;
+                storm.restore_at = Some(restore_at);
+                storm.minimises += 1;
+                event_loop.set_control_flow(ControlFlow::WaitUntil(restore_at));
+                // What a minimised window reports; a window manager may or may not follow.
+                self.resized(PhysicalSize::new(0, 0));
+                return;
+            }
+        }
+        storm.waiting_for = final_size(step).map(|size| (size, 0));
+        // Applied at once: winit may not send a Resized event for it, so act as if it had.
+        if let Some(size) = applied {
+            self.resized(size);
+        }
+    }
+
+    /// The storm's minimise is over: restore the window and draw again.
+    pub(super) fn restore_from_storm(&mut self, event_loop: &ActiveEventLoop) {
+        let (Some(storm), Some(running)) = (&mut self.storm, &self.running) else {
+            return;
+        };
+        storm.restore_at = None;
+        event_loop.set_control_flow(ControlFlow::Wait);
+        running.window.set_minimized(false);
+        let size = running.window.inner_size();
+        self.resized(size);
     }
 }
 
