@@ -640,6 +640,30 @@ fn bombs() -> Vec<Bomb> {
             gpu: true,
         },
         Bomb {
+            label: "bench --reference with a target over a 16 MiB device heap",
+            files: scene(objects(1, "patches = \"builtin:teapot\"\ntessellation = 2")),
+            gltf: None,
+            args: vec![
+                "bench",
+                "--reference",
+                "--size",
+                "1024x1024",
+                "--levels",
+                "8",
+                "--frames",
+                "1",
+            ],
+            env_limit: None,
+            env: &[("TESSERA_DEVICE_HEAP_LIMIT", "16M")],
+            seconds_under: 3.0,
+            needles: vec![
+                "the 1024x1024 render target at 4x MSAA needs 40 MiB of device memory",
+                "the device's heap is 16 MiB",
+            ],
+            peak_under: 200 * MIB,
+            gpu: true,
+        },
+        Bomb {
             label: "3 teapots at 256 on the CPU against a 10 s frame",
             files: scene(objects(
                 3,

@@ -35,7 +35,7 @@ pub fn run(args: &BenchArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
     let (width, height) = args.size;
     let samples = super::args::sample_count(args.msaa);
     let rows = with_device(vulkan, |device| {
-        let support = DeviceSupport::of(device);
+        let support = DeviceSupport::of(device).with_target((width, height), args.msaa)?;
         println!(
             "device: {} — {width}x{height}, {}x MSAA, {} frames each (median)",
             device.info.name, args.msaa, args.frames

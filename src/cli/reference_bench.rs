@@ -44,6 +44,10 @@ pub fn run(args: &BenchArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
     let extent = vk::Extent2D { width, height };
     let samples = super::args::sample_count(args.msaa);
     let rows = with_device(vulkan, |device| {
+        // Both sides draw into a target of this size; each is checked against the heap alone
+        // (the reference's is made after tessera's renderer, so together they may not fit on
+        // a device whose heap holds only one).
+        let support = DeviceSupport::of(device).with_target((width, height), args.msaa)?;
         println!(
             "device: {} — {width}x{height}, {}x MSAA, {} frames each (median of {ROUNDS} alternating rounds)",
             device.info.name, args.msaa, args.frames
@@ -51,7 +55,7 @@ pub fn run(args: &BenchArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
         let mut rows = Vec::new();
         for &level in &args.levels {
             for culled in [false, true] {
-                let row = compare(device, level, culled, extent, samples, args.frames)?;
+                let row = compare(device, support, level, culled, extent, samples, args.frames)?;
                 eprintln!(
                     "  N={level} {}: tessera {:.2} ms, reference {:.2} ms",
                     if culled { "culled" } else { "double-sided" },
@@ -90,6 +94,7 @@ pub fn run(args: &BenchArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
 
 fn compare(
     device: &std::sync::Arc<tessera::vk::Device>,
+    support: DeviceSupport,
     level: u32,
     culled: bool,
     extent: vk::Extent2D,
@@ -103,7 +108,7 @@ fn compare(
         object.normal_map = None;
         object.double_sided = Some(!culled);
     }
-    let mut desc = prepare(&scene, DeviceSupport::of(device))?;
+    let mut desc = prepare(&scene, support)?;
     let object = &desc.objects[0];
     let Geometry::Mesh(mesh) = &object.geometry else {
         anyhow::bail!("the teapot was not tessellated on the CPU");

@@ -45,7 +45,9 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
     let (width, height) = args.size;
     let samples = super::args::sample_count(args.msaa);
     let (times, slowest, cpu, (gpu, gpu_without_hud), memory) = with_device(vulkan, |device| {
-        let mut desc = prepare(&scene, DeviceSupport::of(device))?;
+        // The target is checked against the device's heap before anything is built.
+        let support = DeviceSupport::of(device).with_target((width, height), args.msaa)?;
+        let mut desc = prepare(&scene, support)?;
         let mut renderer =
             OffscreenRenderer::new(device, &desc, vk::Extent2D { width, height }, samples)?;
         // With `--hud`, every other frame draws the HUD (its content is the first frame's), so

@@ -301,7 +301,12 @@ impl ViewApp {
         )?;
         let label = crate::cli::render::scene_label(self.args.scene.as_deref());
         let scene = self.scene.take().context("the window is opened once")?;
-        let support = DeviceSupport::of(&device);
+        // The window's first size; a later resize makes the swapchain again and is not refused
+        // here (a window cannot be larger than the screen it is on).
+        let (width, height) = self.args.size;
+        let support = DeviceSupport::of(&device)
+            .with_target((width, height), self.args.msaa)
+            .context(label.clone())?;
         let mut encoded = EncodeCache::default();
         let shown = ViewerScene::new(&scene, &label, support, self.args.fly, &mut encoded)?;
         self.start_reloader(&scene, support, encoded)?;
