@@ -1,0 +1,106 @@
+//! What a loaded glTF file becomes: the model, its drawn primitives and their material terms.
+
+use glam::Vec4;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use crate::geometry::tangents::TangentMethod;
+use crate::geometry::Mesh;
+use crate::render::material::{BaseColorDesc, Emissive, Sampling};
+use crate::render::mesh::VertexColor;
+use crate::render::Alpha;
+use crate::scene::normal_source::{NormalMapSpec, StorageFormat};
+
+/// How to turn the file into meshes (from the scene file's keys).
+#[derive(Clone, Copy, Debug)]
+pub struct GltfOptions {
+    pub tangents: TangentMethod,
+    pub normal_format: StorageFormat,
+    pub toksvig: bool,
+}
+
+/// A loaded model: one entry per drawn primitive, and what was skipped.
+#[derive(Clone, Debug)]
+pub struct GltfModel {
+    pub primitives: Vec<GltfPrimitive>,
+    /// One entry per skipped primitive (or the whole file), e.g. "mesh 2 primitive 0: mode LINES".
+    pub skipped: Vec<String>,
+    /// What is drawn differently from the file, one line each: an image that cannot be decoded
+    /// is named once, however many textures use it.
+    pub warnings: Vec<String>,
+    /// The external files read besides the `.gltf` itself (buffers and images named by URI),
+    /// for a viewer that reloads the model when one of them changes.
+    pub files: Vec<PathBuf>,
+}
+
+/// One primitive: a world-space (Z-up) mesh with its material.
+#[derive(Clone, Debug)]
+pub struct GltfPrimitive {
+    /// "mesh M primitive P" (tessera builds `gltf` without names).
+    pub label: String,
+    pub mesh: Mesh,
+    /// `COLOR_0`, one per vertex of `mesh`: linear RGBA multiplying the base colour and alpha.
+    pub vertex_colors: Option<Vec<VertexColor>>,
+    /// Linear RGBA; alpha is ignored (drawn opaque).
+    pub base_color_factor: Vec4,
+    /// Shared (its levels are one allocation) by every primitive whose texture names the image.
+    pub base_color: Option<BaseColorDesc>,
+    /// The normal texture's image as a map (strength 1), one per image however many
+    /// primitives use it: encode and upload it once per `Arc`.
+    pub normal_map: Option<Arc<NormalMapSpec>>,
+    /// The material's `normalTexture.scale`: the strength the map is applied with.
+    pub normal_scale: f32,
+    /// The normal texture's sampler (the base colour's is in `base_color`).
+    pub normal_sampling: Sampling,
+    /// Whether tangents came from the file (else generated, or unused without a normal map).
+    pub file_tangents: bool,
+    /// The material's `doubleSided` (false without a material, as glTF's default material).
+    pub double_sided: bool,
+    /// The material's `alphaMode` (and `alphaCutoff`, default 0.5) with the base colour
+    /// factor's alpha.
+    pub alpha: Alpha,
+    /// Metallic-roughness as Blinn-Phong terms ([`blinn_phong_of`]); `None` for a primitive
+    /// without a material, which takes the scene object's terms.
+    pub lit: Option<BlinnPhongTerms>,
+    /// `KHR_materials_unlit`: the base colour is drawn as it is, without lighting.
+    pub unlit: bool,
+    /// `emissiveFactor` × `KHR_materials_emissive_strength` × `emissiveTexture`; `None` where
+    /// the factor is black.
+    pub emissive: Option<Emissive>,
+    /// `occlusionTexture` with its strength baked in (see `baked`).
+    pub occlusion: Option<BaseColorDesc>,
+}
+
+/// What a metallic-roughness material becomes in the lecture's Blinn-Phong model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BlinnPhongTerms {
+    /// Multiplies the albedo: a metal reflects no diffuse light.
+    pub diffuse: f32,
+    pub specular: f32,
+    pub shininess: f32,
+}
+
+/// glTF metallic-roughness (the factors, times the mean of `metallicRoughnessTexture` where there
+/// is one: it is not sampled per pixel) as Blinn-Phong, with α = roughness²:
+///
+/// - shininess `s = 2 / α² − 2`, clamped to [1, 1024]: the Blinn-Phong exponent whose lobe
+///   matches a Beckmann distribution of roughness α (Walter et al. 2007);
+/// - specular `F0 · (s + 8) / 8` with `F0 = 0.04 + 0.96 · metallic`: normalised Blinn-Phong
+///   (its lobe integrates to F0 whatever the exponent), with the dielectric 4 % reflectance;
+///   tessera's highlight is white, so a metal's tint is lost;
+/// - diffuse `1 − metallic` (the light a metal reflects is all in the highlight).
+pub fn blinn_phong_of(metallic: f32, roughness: f32) -> BlinnPhongTerms {
+    let (metallic, roughness) = (metallic.clamp(0.0, 1.0), roughness.clamp(0.0, 1.0));
+    let alpha = roughness * roughness;
+    let shininess = if alpha > 0.0 {
+        (2.0 / (alpha * alpha) - 2.0).clamp(1.0, 1024.0)
+    } else {
+        1024.0
+    };
+    let f0 = 0.04 + 0.96 * metallic;
+    BlinnPhongTerms {
+        diffuse: 1.0 - metallic,
+        specular: f0 * (shininess + 8.0) / 8.0,
+        shininess,
+    }
+}

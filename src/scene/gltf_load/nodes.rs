@@ -1,0 +1,201 @@
+//! The node forest of the default scene: its walk, the world transforms, skins and meshes.
+
+use super::access;
+use super::skin;
+use super::{GltfPrimitive, Loader, Skip, MAX_NODES, MAX_PRIMITIVES};
+use glam::{Mat4, Quat, Vec3};
+
+impl Loader<'_> {
+    /// Walks the default scene's node trees, iteratively (no recursion a file could overflow).
+    pub(super) fn scene(&mut self) -> Result<(), String> {
+        let root = self.root;
+        if root.scenes.is_empty() {
+            return Err("the file has no scene to draw".into());
+        }
+        let index = root.scene.map_or(0, |s| s.value());
+        let scene = root
+            .scenes
+            .get(index)
+            .ok_or_else(|| format!("default scene {index} does not exist"))?;
+        // +90° about X: glTF's +Y up becomes tessera's +Z up.
+        let y_up_to_z_up = Mat4::from_rotation_x(std::f32::consts::FRAC_PI_2);
+        let mut visited = vec![false; root.nodes.len()];
+        // World matrices of the walked nodes (joints need them), and the nodes with meshes.
+        let mut worlds: Vec<Option<Mat4>> = vec![None; root.nodes.len()];
+        let mut mesh_nodes = Vec::new();
+        let mut stack: Vec<(usize, Mat4)> = scene
+            .nodes
+            .iter()
+            .rev()
+            .map(|n| (n.value(), y_up_to_z_up))
+            .collect();
+        let mut count = 0usize;
+        while let Some((n, parent)) = stack.pop() {
+            let node = root
+                .nodes
+                .get(n)
+                .ok_or_else(|| format!("node {n} does not exist"))?;
+            if std::mem::replace(&mut visited[n], true) {
+                return Err(format!(
+                    "node {n} is reached twice: the node graph is not a forest"
+                ));
+            }
+            count += 1;
+            if count > MAX_NODES {
+                return Err(format!("more than {MAX_NODES} nodes"));
+            }
+            let world = parent * local_matrix(node).map_err(|e| format!("node {n}: {e}"))?;
+            worlds[n] = Some(world);
+            if node.mesh.is_some() {
+                mesh_nodes.push(n);
+            }
+            for child in node.children.iter().flatten().rev() {
+                stack.push((child.value(), world));
+            }
+        }
+        // Meshes after the walk: a skin's joints may come after the mesh that uses them.
+        for n in mesh_nodes {
+            let node = &root.nodes[n];
+            let (Some(mesh), Some(world)) = (node.mesh, worlds[n]) else {
+                continue;
+            };
+            let pose = match node.skin {
+                None => None,
+                Some(s) => match self.skin_pose(s.value(), &worlds)? {
+                    Ok(pose) => Some(pose),
+                    Err(Skip(why)) => {
+                        self.out.skipped.push(format!("node {n}: {why}"));
+                        continue;
+                    }
+                },
+            };
+            self.mesh(mesh.value(), world, node.weights.as_deref(), pose.as_ref())?;
+        }
+        Ok(())
+    }
+
+    /// Skin `s`'s joint matrices from the walked nodes' world matrices (`None`: not in the scene).
+    pub(super) fn skin_pose(
+        &mut self,
+        s: usize,
+        worlds: &[Option<Mat4>],
+    ) -> Result<Result<skin::SkinPose, Skip>, String> {
+        let root = self.root;
+        let skin = root
+            .skins
+            .get(s)
+            .ok_or_else(|| format!("skin {s} does not exist"))?;
+        let inverse_bind = match skin.inverse_bind_matrices {
+            Some(at) => {
+                let m =
+                    access::read_matrices(root, self.buffers, at.value(), "inverseBindMatrices")
+                        .map_err(|e| format!("skin {s}: {e}"))?;
+                if m.len() < skin.joints.len() {
+                    return Err(format!(
+                        "skin {s}: {} inverseBindMatrices for {} joints",
+                        m.len(),
+                        skin.joints.len()
+                    ));
+                }
+                m
+            }
+            None => vec![Mat4::IDENTITY; skin.joints.len()],
+        };
+        let mut joint_matrices = Vec::with_capacity(skin.joints.len());
+        for (joint, ibm) in skin.joints.iter().zip(inverse_bind) {
+            let j = joint.value();
+            match worlds.get(j) {
+                None => return Err(format!("skin {s}: joint node {j} does not exist")),
+                Some(None) => {
+                    return Ok(Err(Skip(format!(
+                        "its skin's joint node {j} is not in the scene"
+                    ))))
+                }
+                Some(Some(world)) => joint_matrices.push(*world * ibm),
+            }
+        }
+        self.skinned = true;
+        Ok(Ok(skin::SkinPose { joint_matrices }))
+    }
+
+    /// `weights`: the node's morph weights, which take precedence over the mesh's; `skin`: the
+    /// node's skin, which places the mesh instead of `world`.
+    pub(super) fn mesh(
+        &mut self,
+        m: usize,
+        world: Mat4,
+        weights: Option<&[f32]>,
+        skin: Option<&skin::SkinPose>,
+    ) -> Result<(), String> {
+        let mesh = self
+            .root
+            .meshes
+            .get(m)
+            .ok_or_else(|| format!("mesh {m} does not exist"))?;
+        for p in 0..mesh.primitives.len() {
+            if self.out.primitives.len() >= MAX_PRIMITIVES {
+                return Err(format!("more than {MAX_PRIMITIVES} primitives"));
+            }
+            let label = format!("mesh {m} primitive {p}");
+            match self.primitive(m, p, world, weights, skin) {
+                Ok(Ok(primitive)) => self
+                    .out
+                    .primitives
+                    .push(GltfPrimitive { label, ..primitive }),
+                Ok(Err(Skip(why))) => self.out.skipped.push(format!("{label}: {why}")),
+                Err(e) => return Err(format!("{label}: {e}")),
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A node's local matrix: `matrix` (column-major) or translation × rotation × scale.
+pub(super) fn local_matrix(node: &gltf::json::Node) -> Result<Mat4, String> {
+    let m = match node.matrix {
+        Some(m) => Mat4::from_cols_array(&m),
+        None => {
+            let t = Vec3::from_array(node.translation.unwrap_or([0.0; 3]));
+            let r = node.rotation.map_or([0.0, 0.0, 0.0, 1.0], |q| q.0);
+            let s = Vec3::from_array(node.scale.unwrap_or([1.0; 3]));
+            let q = Quat::from_array(r);
+            let q = if q.length_squared() > 0.0 {
+                q.normalize()
+            } else {
+                Quat::IDENTITY
+            };
+            Mat4::from_scale_rotation_translation(s, q, t)
+        }
+    };
+    if m.is_finite() {
+        Ok(m)
+    } else {
+        Err("the transform is not finite".into())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn node_matrix_or_trs() {
+        let node: gltf::json::Node = gltf::json::deserialize::from_str(
+            r#"{"translation": [1, 2, 3], "scale": [2, 2, 2], "rotation": [0, 0, 0, 2]}"#,
+        )
+        .expect("node");
+        let m = local_matrix(&node).expect("finite");
+        // The quaternion is normalised (identity here), then T * R * S.
+        assert!(m
+            .transform_point3(Vec3::X)
+            .abs_diff_eq(Vec3::new(3.0, 2.0, 3.0), 1e-6));
+        let node: gltf::json::Node = gltf::json::deserialize::from_str(
+            r#"{"matrix": [1,0,0,0, 0,1,0,0, 0,0,1,0, 5,6,7,1]}"#,
+        )
+        .expect("node");
+        let m = local_matrix(&node).expect("finite");
+        assert!(m
+            .transform_point3(Vec3::ZERO)
+            .abs_diff_eq(Vec3::new(5.0, 6.0, 7.0), 0.0));
+    }
+}

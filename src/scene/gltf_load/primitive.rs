@@ -1,0 +1,480 @@
+//! One primitive: its attributes read and checked, baked into a mesh, with its material.
+
+use super::access::{self, Expect};
+use super::{blinn_phong_of, GltfPrimitive, Loader, Skip, MAX_COORDINATE, MAX_TOTAL_VERTICES};
+use super::{skin, uv};
+use glam::{Mat3, Mat4, Vec3, Vec4};
+use gltf::json::accessor::{ComponentType, Type};
+use gltf::json::mesh::{Mode, Semantic};
+use gltf::json::validation::Checked;
+use std::collections::HashMap;
+
+use crate::geometry::tangents::{area_weighted_normals, generate_tangents, normalize_robust};
+use crate::geometry::{Mesh, Vertex};
+use crate::render::material::{BaseColorDesc, Sampling};
+use crate::render::mesh::{VertexColor, WHITE};
+use crate::render::{Alpha, AlphaMode};
+
+impl Loader<'_> {
+    /// `Err`: the file is malformed. `Ok(Err(Skip))`: valid, but not something tessera draws right.
+    pub(super) fn primitive(
+        &mut self,
+        m: usize,
+        p: usize,
+        world: Mat4,
+        weights: Option<&[f32]>,
+        skin: Option<&skin::SkinPose>,
+    ) -> Result<Result<GltfPrimitive, Skip>, String> {
+        let root = self.root;
+        let prim = &root.meshes[m].primitives[p];
+        macro_rules! skip {
+            ($($t:tt)*) => { return Ok(Err(Skip(format!($($t)*)))) };
+        }
+        match prim.mode {
+            Checked::Valid(Mode::Triangles) => {}
+            Checked::Valid(mode) => skip!("mode {mode:?} (only TRIANGLES)"),
+            Checked::Invalid => skip!("unknown primitive mode"),
+        }
+        let mut attr = HashMap::new();
+        for (semantic, accessor) in &prim.attributes {
+            match semantic {
+                // glTF's material model uses COLOR_0 alone; further sets are the application's.
+                Checked::Valid(Semantic::Colors(i)) if *i > 0 => {}
+                Checked::Valid(s) => {
+                    attr.insert(s.clone(), accessor.value());
+                }
+                // Application-specific ("_NAME") or unknown: nothing tessera would use.
+                Checked::Invalid => {}
+            }
+        }
+        let Some(&positions_at) = attr.get(&Semantic::Positions) else {
+            skip!("no POSITION attribute");
+        };
+
+        // The material first: a texture on another coordinate set or in an unsupported image
+        // format skips the primitive before any vertex work.
+        let material = match prim.material.map(|i| i.value()) {
+            None => None,
+            Some(i) => Some(
+                root.materials
+                    .get(i)
+                    .ok_or_else(|| format!("material {i} does not exist"))?,
+            ),
+        };
+        let factor = material.map_or([1.0; 4], |mat| {
+            mat.pbr_metallic_roughness.base_color_factor.0
+        });
+        let base_color_factor = Vec4::from_array(factor);
+        if !base_color_factor.is_finite() {
+            return Err("baseColorFactor is not finite".into());
+        }
+        // One coordinate set and transform for all the primitive's textures (see `uv`).
+        let readings = match material {
+            Some(mat) => uv::texture_readings(mat)?,
+            None => Vec::new(),
+        };
+        let (uv_set, uv_transform) = match readings.first() {
+            None => (0, uv::UvTransform::IDENTITY),
+            Some(&(_, set, transform)) => {
+                if let Some((what, other, _)) = readings
+                    .iter()
+                    .find(|(_, s, t)| (*s, *t) != (set, transform))
+                {
+                    skip!(
+                        "its {what} texture reads TEXCOORD_{other} or a KHR_texture_transform unlike its {} texture (tessera applies one per primitive)",
+                        readings[0].0
+                    );
+                }
+                if !attr.contains_key(&Semantic::TexCoords(set)) {
+                    skip!(
+                        "its {} texture needs TEXCOORD_{set}, which it lacks",
+                        readings[0].0
+                    );
+                }
+                (set, transform)
+            }
+        };
+        let base_info = material.and_then(|mat| {
+            mat.pbr_metallic_roughness
+                .base_color_texture
+                .as_ref()
+                .map(|t| (t.index.value(), t.tex_coord))
+        });
+        let normal_info = material.and_then(|mat| {
+            mat.normal_texture
+                .as_ref()
+                .map(|t| (t.index.value(), t.tex_coord, t.scale))
+        });
+        // An image that cannot be decoded leaves its texture out (warned once per image).
+        let base_color = match base_info {
+            None => None,
+            Some((t, _)) => {
+                let sampling = self.sampling(t)?;
+                self.base_color(t)?
+                    .map(|desc| BaseColorDesc { sampling, ..desc })
+            }
+        };
+        let has_uv = attr.contains_key(&Semantic::TexCoords(uv_set));
+        let (emissive, occlusion) = match material {
+            Some(mat) => (self.emissive(mat, has_uv)?, self.occlusion(mat, has_uv)?),
+            None => (None, None),
+        };
+        let normal_sampling = match normal_info {
+            Some((t, _, _)) => self.sampling(t)?,
+            None => Sampling::default(),
+        };
+        let (normal_map, normal_scale) = match normal_info {
+            None => (None, 1.0),
+            Some((t, _, scale)) => {
+                if !scale.is_finite() {
+                    return Err(format!("normalTexture scale {scale} is not finite"));
+                }
+                (self.normal_map(t)?, scale)
+            }
+        };
+
+        // Its cost, from the accessors' counts, before any of it is read (a count past the
+        // accessor limit is left to the reader to report as malformed).
+        let count = |at: usize| {
+            root.accessors
+                .get(at)
+                .map(|a| a.count.0)
+                .filter(|&c| c <= access::MAX_ACCESSOR_COUNT)
+                .unwrap_or(0)
+        };
+        let _working = crate::scene::cost::reserve_gltf_primitive(
+            count(positions_at),
+            prim.indices
+                .map_or(count(positions_at), |at| count(at.value())),
+        )?;
+
+        // Vertex data, every accessor checked.
+        let f32_only: &[ComponentType] = &[ComponentType::F32];
+        let read = |at: usize, what, types: &'static [Type], components| {
+            access::read_accessor(
+                root,
+                self.buffers,
+                at,
+                &Expect {
+                    what,
+                    types,
+                    components,
+                    normalized_ints: true,
+                },
+            )
+        };
+        let positions = read(positions_at, "POSITION", &[Type::Vec3], f32_only)?;
+        let n = positions.len();
+        let same_count = |what: &str, v: &Vec<[f32; 4]>| {
+            if v.len() == n {
+                Ok(())
+            } else {
+                Err(format!("{what} has {} elements, POSITION {n}", v.len()))
+            }
+        };
+        let normals = match attr.get(&Semantic::Normals) {
+            Some(&at) => Some(read(at, "NORMAL", &[Type::Vec3], f32_only)?),
+            None => None,
+        };
+        let tangents = match attr.get(&Semantic::Tangents) {
+            Some(&at) => Some(read(at, "TANGENT", &[Type::Vec4], f32_only)?),
+            None => None,
+        };
+        let uv_name = ["TEXCOORD_0", "TEXCOORD_1", "TEXCOORD_2", "TEXCOORD_3"]
+            .get(uv_set as usize)
+            .copied()
+            .unwrap_or("TEXCOORD_n");
+        let texcoords = match attr.get(&Semantic::TexCoords(uv_set)) {
+            Some(&at) => Some(read(
+                at,
+                uv_name,
+                &[Type::Vec2],
+                &[ComponentType::F32, ComponentType::U8, ComponentType::U16],
+            )?),
+            None => None,
+        };
+        let texcoords = texcoords.map(|uvs| {
+            uvs.into_iter()
+                .map(|t| {
+                    let [u, v] = uv_transform.apply([t[0], t[1]]);
+                    [u, v, 0.0, 0.0]
+                })
+                .collect::<Vec<_>>()
+        });
+        // RGB colours are opaque (the reader leaves the missing fourth component 0).
+        let colors = match attr.get(&Semantic::Colors(0)) {
+            Some(&at) => {
+                let opaque = matches!(
+                    root.accessors.get(at).map(|a| &a.type_),
+                    Some(Checked::Valid(Type::Vec3))
+                );
+                let colors = read(
+                    at,
+                    "COLOR_0",
+                    &[Type::Vec3, Type::Vec4],
+                    &[ComponentType::F32, ComponentType::U8, ComponentType::U16],
+                )?;
+                Some(
+                    colors
+                        .into_iter()
+                        .map(|c| [c[0], c[1], c[2], if opaque { 1.0 } else { c[3] }])
+                        .collect::<Vec<_>>(),
+                )
+            }
+            None => None,
+        };
+        for (what, v) in [
+            ("NORMAL", &normals),
+            ("TANGENT", &tangents),
+            (uv_name, &texcoords),
+            ("COLOR_0", &colors),
+        ] {
+            if let Some(v) = v {
+                same_count(what, v)?;
+            }
+        }
+        // Morph targets at their default weights (the node's, else the mesh's, else 0): the
+        // shape every viewer shows without animation. Normal deltas are renormalised below.
+        let (mut positions, mut normals) = (positions, normals);
+        let targets = prim.targets.as_deref().unwrap_or(&[]);
+        if !targets.is_empty() {
+            self.morphed = true;
+            let weights = weights.or(root.meshes[m].weights.as_deref());
+            for (i, target) in targets.iter().enumerate() {
+                let w = weights.and_then(|w| w.get(i)).copied().unwrap_or(0.0);
+                if !w.is_finite() {
+                    return Err(format!("morph weight {i} is not finite"));
+                }
+                if w == 0.0 {
+                    continue;
+                }
+                let add = |at: usize, what: &'static str, to: &mut Vec<[f32; 4]>| {
+                    let delta = read(at, what, &[Type::Vec3], f32_only)?;
+                    same_count(what, &delta)?;
+                    for (v, d) in to.iter_mut().zip(&delta) {
+                        for c in 0..3 {
+                            v[c] += w * d[c];
+                        }
+                    }
+                    Ok::<(), String>(())
+                };
+                if let Some(at) = target.positions {
+                    add(at.value(), "morph target POSITION", &mut positions)?;
+                }
+                if let (Some(at), Some(normals)) = (target.normals, normals.as_mut()) {
+                    add(at.value(), "morph target NORMAL", normals)?;
+                }
+            }
+        }
+        // Skinned: the joints move each vertex into the Z-up world, so nothing is left to bake.
+        let (mut tangents, world) = (tangents, world);
+        let world = match skin {
+            None => world,
+            Some(pose) => {
+                let mut sets = Vec::new();
+                for set in 0.. {
+                    let (Some(&j), Some(&w)) = (
+                        attr.get(&Semantic::Joints(set)),
+                        attr.get(&Semantic::Weights(set)),
+                    ) else {
+                        break;
+                    };
+                    let joints = access::read_accessor(
+                        root,
+                        self.buffers,
+                        j,
+                        &Expect {
+                            what: "JOINTS",
+                            types: &[Type::Vec4],
+                            components: &[ComponentType::U8, ComponentType::U16],
+                            normalized_ints: false,
+                        },
+                    )?;
+                    let weights = read(
+                        w,
+                        "WEIGHTS",
+                        &[Type::Vec4],
+                        &[ComponentType::F32, ComponentType::U8, ComponentType::U16],
+                    )?;
+                    same_count("JOINTS", &joints)?;
+                    same_count("WEIGHTS", &weights)?;
+                    sets.push(skin::Influences { joints, weights });
+                }
+                if sets.is_empty() {
+                    skip!("its node has a skin but it has no JOINTS_0 and WEIGHTS_0");
+                }
+                let matrices = skin::blended_matrices(pose, &sets, n, world)?;
+                skin::apply(
+                    &matrices,
+                    &mut positions,
+                    normals.as_mut(),
+                    tangents.as_mut(),
+                );
+                Mat4::IDENTITY
+            }
+        };
+        let mut indices = match prim.indices {
+            Some(at) => {
+                let indices = access::read_indices(root, self.buffers, at.value())?;
+                if let Some((k, &i)) = indices.iter().enumerate().find(|(_, &i)| i as usize >= n) {
+                    return Err(format!(
+                        "index {i} (at position {k}) is out of range: there are {n} vertices"
+                    ));
+                }
+                indices
+            }
+            None => (0..n as u32).collect(),
+        };
+        if indices.len() % 3 != 0 {
+            return Err(format!(
+                "{} indices is not a whole number of triangles",
+                indices.len()
+            ));
+        }
+        self.total_vertices += n;
+        if self.total_vertices > MAX_TOTAL_VERTICES {
+            return Err(format!("more than {MAX_TOTAL_VERTICES} vertices in all"));
+        }
+
+        // Bake the node transform: positions by M, normals by its inverse transpose, tangents by M
+        // (with w flipped where M mirrors).
+        let linear = Mat3::from_mat4(world);
+        let det = linear.determinant();
+        if !det.is_finite() || det.abs() < 1e-12 {
+            skip!("its node transform is singular (determinant {det})");
+        }
+        if det < 0.0 {
+            // glTF: a negative determinant makes clockwise the front; the renderer's front is
+            // counter-clockwise.
+            for triangle in indices.chunks_exact_mut(3) {
+                triangle.swap(1, 2);
+            }
+        }
+        let normal_matrix = linear.inverse().transpose();
+        let w_sign = det.signum();
+        let world_positions: Vec<Vec3> = positions
+            .iter()
+            .map(|p| world.transform_point3(Vec3::new(p[0], p[1], p[2])))
+            .collect();
+        // Beyond ±1e16 an f32 scene is meaningless, and the normal and tangent generators' squared
+        // lengths would overflow to infinity: refuse such data rather than feed it to them.
+        let sane = |v: &[f32]| v.iter().all(|c| c.abs() <= MAX_COORDINATE);
+        if let Some(i) = world_positions.iter().position(|p| !sane(&p.to_array())) {
+            return Err(format!(
+                "vertex {i}: its transformed position {} is beyond ±{MAX_COORDINATE:e}",
+                world_positions[i]
+            ));
+        }
+        if let Some(i) = texcoords.iter().flatten().position(|t| !sane(&t[..2])) {
+            return Err(format!(
+                "vertex {i}: {uv_name} is beyond ±{MAX_COORDINATE:e}"
+            ));
+        }
+        // glTF: without normals, compute them and ignore any tangents.
+        let (world_normals, tangents) = match &normals {
+            Some(normals) => (
+                normals
+                    .iter()
+                    .map(|v| {
+                        normalize_robust(normal_matrix * Vec3::new(v[0], v[1], v[2]))
+                            .unwrap_or(Vec3::Z)
+                    })
+                    .collect(),
+                tangents,
+            ),
+            None => (area_weighted_normals(&world_positions, &indices), None),
+        };
+        let file_tangents = tangents.is_some();
+        let vertices = (0..n)
+            .map(|i| {
+                let normal: Vec3 = world_normals[i];
+                let tangent = match &tangents {
+                    Some(t) => {
+                        let [x, y, z, w] = t[i];
+                        let dir = normalize_robust(linear * Vec3::new(x, y, z))
+                            .unwrap_or_else(|| normal.any_orthonormal_vector());
+                        let w = if w < 0.0 { -1.0 } else { 1.0 } * w_sign;
+                        dir.extend(w).to_array()
+                    }
+                    // Unused without a normal map; filled in below where one needs it.
+                    None => normal.any_orthonormal_vector().extend(1.0).to_array(),
+                };
+                Vertex {
+                    position: world_positions[i].to_array(),
+                    normal: normal.to_array(),
+                    tangent,
+                    texcoord: texcoords.as_ref().map_or([0.0; 2], |t| [t[i][0], t[i][1]]),
+                }
+            })
+            .collect();
+        let mut mesh = Mesh { vertices, indices };
+        let mut vertex_colors = colors.map(|c| c.iter().map(|&c| unorm16(c)).collect());
+        if normal_map.is_some() && !file_tangents {
+            let (generated, ok) = generate_tangents(&mesh, self.options.tangents);
+            if !ok {
+                log::warn!("MikkTSpace failed on mesh {m} primitive {p}; using Lengyel's tangents");
+            }
+            // The generator splits vertices but keeps the triangle corners in order: each new
+            // vertex copies the one at its corners, and so does its colour.
+            vertex_colors = vertex_colors.map(|colors: Vec<VertexColor>| {
+                let mut split = vec![WHITE; generated.vertices.len()];
+                for (&new, &old) in generated.indices.iter().zip(&mesh.indices) {
+                    split[new as usize] = colors[old as usize];
+                }
+                split
+            });
+            mesh = generated;
+        }
+        Ok(Ok(GltfPrimitive {
+            label: String::new(),
+            mesh,
+            vertex_colors,
+            base_color_factor,
+            base_color,
+            normal_map,
+            normal_scale,
+            normal_sampling,
+            file_tangents,
+            double_sided: material.is_some_and(|m| m.double_sided),
+            lit: match material {
+                Some(m) => {
+                    let pbr = &m.pbr_metallic_roughness;
+                    let [metal, rough] = match &pbr.metallic_roughness_texture {
+                        Some(t) => self.mean_metal_rough(t.index.value())?,
+                        None => [1.0, 1.0],
+                    };
+                    Some(blinn_phong_of(
+                        pbr.metallic_factor.0 * metal,
+                        pbr.roughness_factor.0 * rough,
+                    ))
+                }
+                None => None,
+            },
+            unlit: material
+                .and_then(|m| m.extensions.as_ref())
+                .is_some_and(|e| e.others.contains_key("KHR_materials_unlit")),
+            emissive,
+            occlusion,
+            alpha: Alpha {
+                mode: match material.map(|m| (&m.alpha_mode, m.alpha_cutoff)) {
+                    Some((Checked::Valid(gltf::json::material::AlphaMode::Mask), cutoff)) => {
+                        AlphaMode::Mask {
+                            cutoff: cutoff.map_or(0.5, |c| c.0),
+                        }
+                    }
+                    Some((Checked::Valid(gltf::json::material::AlphaMode::Blend), _)) => {
+                        AlphaMode::Blend
+                    }
+                    _ => AlphaMode::Opaque,
+                },
+                factor: base_color_factor.w,
+            },
+        }))
+    }
+}
+
+/// A colour in 0..=1 per channel (glTF clamps nothing; values outside are the file's error) as
+/// UNORM16: unsigned bytes and shorts, read normalised, come back to their exact values.
+pub(super) fn unorm16(c: [f32; 4]) -> VertexColor {
+    c.map(|v| (v.clamp(0.0, 1.0) * 65535.0).round() as u16)
+}
