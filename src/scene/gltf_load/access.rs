@@ -493,62 +493,182 @@ fn read_view(
     Ok(out)
 }
 
-/// Reads an index accessor as u32 (f32 cannot hold every u32 exactly, so this has its own path).
+/// Why a matrix or index accessor cannot be read. Each renders as one line naming the accessor
+/// (`what` is its role in the file, "indices" or "inverseBindMatrices").
+#[derive(Debug, thiserror::Error)]
+pub enum AccessorError {
+    #[error("{what}: accessor {index} does not exist")]
+    Missing { what: &'static str, index: usize },
+    #[error("{what} (accessor {index}): {problem}")]
+    Bad {
+        what: &'static str,
+        index: usize,
+        problem: AccessorProblem,
+    },
+}
+
+/// What is wrong with an accessor that exists.
+#[derive(Debug, thiserror::Error)]
+pub enum AccessorProblem {
+    /// Its type, component type, sparse values or bufferView stride are not what the reader
+    /// takes: the reader's own sentence.
+    #[error("{0}")]
+    Unsupported(&'static str),
+    #[error("count {0} is outside 1..={MAX_ACCESSOR_COUNT}")]
+    Count(u64),
+    #[error("bufferView {0} does not exist")]
+    NoSuchView(usize),
+    /// The bufferView's own problem, as [`view_bytes`] words it.
+    #[error("{0}")]
+    View(String),
+    #[error("byteOffset {offset} is not a multiple of {align}")]
+    Misaligned { offset: u64, align: u64 },
+    #[error("offsets overflow")]
+    Overflow,
+    #[error("{count} matrices from offset {offset} run past bufferView {view} ({len} bytes)")]
+    MatricesPastView {
+        count: u64,
+        offset: u64,
+        view: usize,
+        len: usize,
+    },
+    #[error(
+        "{count} indices from offset {offset} need {needed} bytes; bufferView {view} has {len}"
+    )]
+    IndicesPastView {
+        count: u64,
+        offset: u64,
+        needed: u64,
+        view: usize,
+        len: usize,
+    },
+    #[error("matrix {0} is not finite")]
+    NotFinite(usize),
+}
+
+/// The loader's errors are still one-line strings; an accessor's is its rendered sentence.
+impl From<AccessorError> for String {
+    fn from(e: AccessorError) -> String {
+        e.to_string()
+    }
+}
+
+/// What a dense (not sparse) reader asks of its accessor's bufferView, in its own words where
+/// it is refused.
+struct DenseRules {
+    sparse: &'static str,
+    no_view: &'static str,
+    /// The only byteStride the view may declare (`None`: it may declare none).
+    stride: Option<u64>,
+    bad_stride: &'static str,
+    /// What byteOffset must be a multiple of (the component size).
+    align: u64,
+}
+
+/// A dense accessor's checked header: its element count and its bytes, from `offset` on, in
+/// bufferView `view` (whose length is not yet checked against the count).
+struct DenseView<'a> {
+    count: u64,
+    offset: u64,
+    view: usize,
+    bytes: &'a [u8],
+}
+
+/// The checks [`read_matrices`] and [`read_indices`] share, in the order both make them: no
+/// sparse values, a count within limits, a bufferView that exists with an allowed stride and
+/// lies inside its buffer, and an aligned byteOffset.
+fn dense_view<'a>(
+    root: &Root,
+    buffers: &'a [Vec<u8>],
+    a: &json::Accessor,
+    rules: &DenseRules,
+) -> Result<DenseView<'a>, AccessorProblem> {
+    if a.sparse.is_some() {
+        return Err(AccessorProblem::Unsupported(rules.sparse));
+    }
+    let count = a.count.0;
+    if count == 0 || count > MAX_ACCESSOR_COUNT {
+        return Err(AccessorProblem::Count(count));
+    }
+    let view_index = a
+        .buffer_view
+        .map(|v| v.value())
+        .ok_or(AccessorProblem::Unsupported(rules.no_view))?;
+    let view = root
+        .buffer_views
+        .get(view_index)
+        .ok_or(AccessorProblem::NoSuchView(view_index))?;
+    if view
+        .byte_stride
+        .is_some_and(|s| Some(s.0 as u64) != rules.stride)
+    {
+        return Err(AccessorProblem::Unsupported(rules.bad_stride));
+    }
+    let bytes = view_bytes(root, buffers, view_index).map_err(AccessorProblem::View)?;
+    let offset = a.byte_offset.map_or(0, |o| o.0);
+    if !offset.is_multiple_of(rules.align) {
+        return Err(AccessorProblem::Misaligned {
+            offset,
+            align: rules.align,
+        });
+    }
+    Ok(DenseView {
+        count,
+        offset,
+        view: view_index,
+        bytes,
+    })
+}
+
 /// Reads accessor `index` as column-major float MAT4s (a skin's `inverseBindMatrices`), checked
 /// as [`read_accessor`] checks (sparse values are refused: no exporter writes them for matrices).
 pub fn read_matrices(
     root: &Root,
     buffers: &[Vec<u8>],
     index: usize,
-    what: &str,
-) -> Result<Vec<glam::Mat4>, String> {
+    what: &'static str,
+) -> Result<Vec<glam::Mat4>, AccessorError> {
     let a = root
         .accessors
         .get(index)
-        .ok_or_else(|| format!("{what}: accessor {index} does not exist"))?;
-    let at = |m: String| format!("{what} (accessor {index}): {m}");
+        .ok_or(AccessorError::Missing { what, index })?;
+    let at = |problem| AccessorError::Bad {
+        what,
+        index,
+        problem,
+    };
     let floats = matches!(
         a.component_type,
         Checked::Valid(json::accessor::GenericComponentType(ComponentType::F32))
     );
     if a.type_ != Checked::Valid(Type::Mat4) || !floats {
-        return Err(at("must be MAT4 of floats".into()));
+        return Err(at(AccessorProblem::Unsupported("must be MAT4 of floats")));
     }
-    if a.sparse.is_some() {
-        return Err(at("sparse matrices are not supported".into()));
-    }
-    let count = a.count.0;
-    if count == 0 || count > MAX_ACCESSOR_COUNT {
-        return Err(at(format!(
-            "count {count} is outside 1..={MAX_ACCESSOR_COUNT}"
-        )));
-    }
-    let view_index = a
-        .buffer_view
-        .map(|v| v.value())
-        .ok_or_else(|| at("has no bufferView".into()))?;
-    let view = root
-        .buffer_views
-        .get(view_index)
-        .ok_or_else(|| at(format!("bufferView {view_index} does not exist")))?;
     const ELEMENT: u64 = 64;
-    if view.byte_stride.is_some_and(|s| s.0 as u64 != ELEMENT) {
-        return Err(at("a matrix bufferView must be tightly packed".into()));
-    }
-    let bytes = view_bytes(root, buffers, view_index).map_err(at)?;
-    let offset = a.byte_offset.map_or(0, |o| o.0);
-    if !offset.is_multiple_of(4) {
-        return Err(at(format!("byteOffset {offset} is not a multiple of 4")));
-    }
+    let rules = DenseRules {
+        sparse: "sparse matrices are not supported",
+        no_view: "has no bufferView",
+        stride: Some(ELEMENT),
+        bad_stride: "a matrix bufferView must be tightly packed",
+        align: 4,
+    };
+    let DenseView {
+        count,
+        offset,
+        view,
+        bytes,
+    } = dense_view(root, buffers, a, &rules).map_err(at)?;
     let end = count
         .checked_mul(ELEMENT)
         .and_then(|v| v.checked_add(offset))
         .filter(|&e| e <= bytes.len() as u64)
         .ok_or_else(|| {
-            at(format!(
-                "{count} matrices from offset {offset} run past bufferView {view_index} ({} bytes)",
-                bytes.len()
-            ))
+            at(AccessorProblem::MatricesPastView {
+                count,
+                offset,
+                view,
+                len: bytes.len(),
+            })
         })?;
     let mut out = Vec::with_capacity(count as usize);
     for (e, element) in bytes[offset as usize..end as usize]
@@ -561,65 +681,68 @@ pub fn read_matrices(
         }
         let m = glam::Mat4::from_cols_array(&m);
         if !m.is_finite() {
-            return Err(at(format!("matrix {e} is not finite")));
+            return Err(at(AccessorProblem::NotFinite(e)));
         }
         out.push(m);
     }
     Ok(out)
 }
 
-pub fn read_indices(root: &Root, buffers: &[Vec<u8>], index: usize) -> Result<Vec<u32>, String> {
+/// Reads an index accessor as u32 (f32 cannot hold every u32 exactly, so this has its own path).
+pub fn read_indices(
+    root: &Root,
+    buffers: &[Vec<u8>],
+    index: usize,
+) -> Result<Vec<u32>, AccessorError> {
+    let what = "indices";
     let a = root
         .accessors
         .get(index)
-        .ok_or_else(|| format!("indices: accessor {index} does not exist"))?;
-    let at = |m: String| format!("indices (accessor {index}): {m}");
+        .ok_or(AccessorError::Missing { what, index })?;
+    let at = |problem| AccessorError::Bad {
+        what,
+        index,
+        problem,
+    };
     if a.type_ != Checked::Valid(Type::Scalar) {
-        return Err(at("type must be SCALAR".into()));
+        return Err(at(AccessorProblem::Unsupported("type must be SCALAR")));
     }
     let component = match a.component_type {
         Checked::Valid(json::accessor::GenericComponentType(
             c @ (ComponentType::U8 | ComponentType::U16 | ComponentType::U32),
         )) => c,
-        _ => return Err(at("componentType must be an unsigned integer".into())),
+        _ => {
+            return Err(at(AccessorProblem::Unsupported(
+                "componentType must be an unsigned integer",
+            )))
+        }
     };
-    if a.sparse.is_some() {
-        return Err(at("sparse accessors are not supported".into()));
-    }
-    let count = a.count.0;
-    if count == 0 || count > MAX_ACCESSOR_COUNT {
-        return Err(at(format!(
-            "count {count} is outside 1..={MAX_ACCESSOR_COUNT}"
-        )));
-    }
-    let view_index = a
-        .buffer_view
-        .map(|v| v.value())
-        .ok_or_else(|| at("indices need a bufferView".into()))?;
-    let view = &root
-        .buffer_views
-        .get(view_index)
-        .ok_or_else(|| at(format!("bufferView {view_index} does not exist")))?;
-    if view.byte_stride.is_some() {
-        return Err(at("an index bufferView must not have a byteStride".into()));
-    }
-    let bytes = view_bytes(root, buffers, view_index).map_err(at)?;
     let size = component.size() as u64;
-    let offset = a.byte_offset.map_or(0, |o| o.0);
-    if offset % size != 0 {
-        return Err(at(format!(
-            "byteOffset {offset} is not a multiple of {size}"
-        )));
-    }
+    let rules = DenseRules {
+        sparse: "sparse accessors are not supported",
+        no_view: "indices need a bufferView",
+        stride: None,
+        bad_stride: "an index bufferView must not have a byteStride",
+        align: size,
+    };
+    let DenseView {
+        count,
+        offset,
+        view,
+        bytes,
+    } = dense_view(root, buffers, a, &rules).map_err(at)?;
     let needed = count
         .checked_mul(size)
         .and_then(|v| v.checked_add(offset))
-        .ok_or_else(|| at("offsets overflow".into()))?;
+        .ok_or_else(|| at(AccessorProblem::Overflow))?;
     if needed > bytes.len() as u64 {
-        return Err(at(format!(
-            "{count} indices from offset {offset} need {needed} bytes; bufferView {view_index} has {}",
-            bytes.len()
-        )));
+        return Err(at(AccessorProblem::IndicesPastView {
+            count,
+            offset,
+            needed,
+            view,
+            len: bytes.len(),
+        }));
     }
     let data = &bytes[offset as usize..needed as usize];
     Ok(match component {
@@ -645,6 +768,38 @@ mod tests {
         assert_eq!(base64_decode("aGk").as_deref(), Some(&b"hi"[..]));
         assert_eq!(base64_decode("a"), None);
         assert_eq!(base64_decode("a*=="), None);
+    }
+
+    /// The typed accessor errors render the loader's one-line sentences, word for word.
+    #[test]
+    fn accessor_errors_name_the_accessor_and_the_problem() {
+        let root = Root::from_slice(
+            br#"{"asset": {"version": "2.0"}, "buffers": [{"byteLength": 16}],
+                "bufferViews": [{"buffer": 0, "byteLength": 16},
+                                {"buffer": 0, "byteLength": 16, "byteStride": 4}],
+                "accessors": [
+                  {"bufferView": 0, "byteOffset": 1, "componentType": 5123, "count": 2, "type": "SCALAR"},
+                  {"bufferView": 1, "componentType": 5125, "count": 1, "type": "SCALAR"},
+                  {"bufferView": 0, "componentType": 5126, "count": 1, "type": "MAT4"}]}"#,
+        )
+        .expect("valid JSON");
+        let buffers = vec![vec![0u8; 16]];
+        let indices = |i| read_indices(&root, &buffers, i).unwrap_err().to_string();
+        assert_eq!(indices(9), "indices: accessor 9 does not exist");
+        assert_eq!(
+            indices(0),
+            "indices (accessor 0): byteOffset 1 is not a multiple of 2"
+        );
+        assert_eq!(
+            indices(1),
+            "indices (accessor 1): an index bufferView must not have a byteStride"
+        );
+        assert_eq!(
+            read_matrices(&root, &buffers, 2, "inverseBindMatrices")
+                .unwrap_err()
+                .to_string(),
+            "inverseBindMatrices (accessor 2): 1 matrices from offset 0 run past bufferView 0 (16 bytes)"
+        );
     }
 
     #[test]
