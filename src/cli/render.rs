@@ -67,11 +67,12 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
     let samples = super::args::sample_count(args.msaa);
 
     let label = scene_label(args.scene.as_deref());
-    let image = with_device(vulkan, |device| {
+    // The scene moves in, so that it can be dropped once the GPU has its textures.
+    let image = with_device(vulkan, move |device| {
         let support = DeviceSupport::of(device)
             .with_target((width, height), args.msaa)
             .context(label.clone())?;
-        let desc = prepare(&scene, support).context(label.clone())?;
+        let mut desc = prepare(&scene, support).context(label.clone())?;
         let mut renderer =
             OffscreenRenderer::new(device, &desc, vk::Extent2D { width, height }, samples)
                 .context(label)?;
@@ -85,6 +86,10 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
             args.msaa,
             args.hud_rects,
         )?;
+        // Uploaded: the decoded images and encoded levels are the GPU's now, and the process
+        // keeps only what drawing needs (meshes are uploaded too, but the desc is small).
+        drop(scene);
+        desc.release_texels();
         Ok(renderer.render(&desc)?)
     })?;
     png_bytes(&image)

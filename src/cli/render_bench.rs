@@ -46,15 +46,19 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
     let samples = super::args::sample_count(args.msaa);
     let (times, slowest, cpu, (gpu, gpu_without_hud), memory) = with_device(vulkan, |device| {
         let mut desc = prepare(&scene, DeviceSupport::of(device))?;
+        // The flight is all the frames need of the scene: its textures go once uploaded.
+        let camera_path = scene.camera_path;
         let mut renderer =
             OffscreenRenderer::new(device, &desc, vk::Extent2D { width, height }, samples)?;
         // With `--hud`, every other frame draws the HUD (its content is the first frame's), so
         // the GPU times with and without it come from the same run, under the same load.
         let hud =
             super::hud::add_to_offscreen(&mut renderer, device, &desc, args.hud, args.msaa, false)?;
+        drop(scene.objects);
+        desc.release_texels();
         let base = desc.camera;
         let camera_at = |frame: u32| -> Camera {
-            match &scene.camera_path {
+            match &camera_path {
                 Some(flight) => flight.camera_at(&base, f64::from(frame) / PATH_FPS),
                 None => turning(base, frame),
             }

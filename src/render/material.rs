@@ -62,7 +62,20 @@ pub struct NormalMapDesc {
     pub sampling: Sampling,
 }
 
+/// Empty level data: what a texture's desc holds once its texels are on the GPU.
+fn released() -> Arc<Vec<Vec<u8>>> {
+    Arc::new(Vec::new())
+}
+
 impl NormalMapDesc {
+    /// Lets go of the encoded and length levels (the GPU has them): the memory is freed once no
+    /// other desc or cache holds the same `Arc`. Format and size stay, for the HUD and budget;
+    /// the desc can no longer be uploaded.
+    pub fn release_texels(&mut self) {
+        self.levels = released();
+        self.lengths = released();
+    }
+
     /// What the shader needs to know of this map to apply it.
     pub fn mapping(&self) -> NormalMapping {
         NormalMapping {
@@ -96,6 +109,24 @@ pub struct BaseColorDesc {
     pub max_anisotropy: f32,
     /// Filters and wrap modes.
     pub sampling: Sampling,
+}
+
+impl BaseColorDesc {
+    /// Lets go of the levels (the GPU has them): see [`NormalMapDesc::release_texels`].
+    pub fn release_texels(&mut self) {
+        self.levels = released();
+    }
+}
+
+/// A desc whose texels were released cannot be uploaded again: a one-line error, not an image
+/// with no levels.
+fn check_not_released(name: &str, what: &str, levels: &[Vec<u8>]) -> VkResult<()> {
+    if levels.is_empty() {
+        return Err(crate::vk::VkError::Unsupported(format!(
+            "{name} {what}: its texels were released after an earlier upload"
+        )));
+    }
+    Ok(())
 }
 
 /// How a texture is filtered and wrapped (glTF's sampler). Anisotropy applies only to the fully
@@ -529,6 +560,7 @@ fn upload_base_color(
     name: &str,
     texture: &BaseColorDesc,
 ) -> VkResult<Image> {
+    check_not_released(name, "base colour", &texture.levels)?;
     let levels: Vec<&[u8]> = texture.levels.iter().map(Vec::as_slice).collect();
     let image = upload_texture(
         device,
@@ -551,6 +583,8 @@ fn upload_pair(
     name: &str,
     map: &NormalMapDesc,
 ) -> VkResult<MaterialTextures> {
+    check_not_released(name, "normal map", &map.levels)?;
+    check_not_released(name, "Toksvig lengths", &map.lengths)?;
     let levels: Vec<&[u8]> = map.levels.iter().map(Vec::as_slice).collect();
     let normal = upload_texture(
         device,

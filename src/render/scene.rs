@@ -18,6 +18,61 @@ pub struct SceneDesc {
     pub objects: Vec<ObjectDesc>,
 }
 
+impl SceneDesc {
+    /// Lets go of every texture's texels once a renderer has uploaded them (the GPU keeps its
+    /// copy): after upload the description's resident memory is its meshes and numbers, not its
+    /// textures. Sizes and formats stay for the HUD; a renderer can no longer be made from it.
+    pub fn release_texels(&mut self) {
+        for object in &mut self.objects {
+            object.release_texels();
+        }
+    }
+
+    /// Bytes of texel data the description holds (each shared level set counted once): zero
+    /// after [`SceneDesc::release_texels`].
+    pub fn texel_bytes(&self) -> u64 {
+        let mut seen: Vec<*const Vec<Vec<u8>>> = Vec::new();
+        let mut total = 0;
+        let mut count = |levels: &std::sync::Arc<Vec<Vec<u8>>>| {
+            let at = std::sync::Arc::as_ptr(levels);
+            if !seen.contains(&at) {
+                seen.push(at);
+                total += levels.iter().map(|l| l.len() as u64).sum::<u64>();
+            }
+        };
+        for object in &self.objects {
+            let maps = object.normal_map.iter().chain(&object.normal_map_variants);
+            for map in maps {
+                count(&map.levels);
+                count(&map.lengths);
+            }
+            let emissive = object.emissive.as_ref().and_then(|e| e.texture.as_ref());
+            for texture in [
+                object.base_color.as_ref(),
+                emissive,
+                object.occlusion.as_ref(),
+            ] {
+                texture.into_iter().for_each(|t| count(&t.levels));
+            }
+        }
+        total
+    }
+}
+
+impl ObjectDesc {
+    fn release_texels(&mut self) {
+        let maps = self
+            .normal_map
+            .iter_mut()
+            .chain(&mut self.normal_map_variants);
+        maps.for_each(NormalMapDesc::release_texels);
+        let emissive = self.emissive.as_mut().and_then(|e| e.texture.as_mut());
+        for texture in [self.base_color.as_mut(), emissive, self.occlusion.as_mut()] {
+            texture.into_iter().for_each(BaseColorDesc::release_texels);
+        }
+    }
+}
+
 /// One drawable surface and its material.
 pub struct ObjectDesc {
     pub name: String,

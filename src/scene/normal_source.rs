@@ -10,7 +10,7 @@ use crate::texture::{
 };
 use glam::Vec2;
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, Weak};
 
 /// Size of the built-in procedural maps (`builtin:bumps`, ...).
 pub const BUILTIN_SIZE: u32 = 512;
@@ -105,9 +105,11 @@ pub enum NormalMapError {
 /// `base_dir`. The error names the file; the caller prefixes the scene file.
 ///
 /// Each distinct map (built-in name, or file by its canonical path and modification stamp,
-/// with `flip_green`) is decoded once per process and shared; its decoded texels and chain are
-/// drawn from the memory budget before they are allocated. A file saved again (a viewer's live
-/// reload) has a new stamp: it is decoded again and replaces its old entry.
+/// with `flip_green`) is decoded once while anything holds it and shared; its decoded texels and
+/// chain are drawn from the memory budget before they are allocated. The cache holds its maps
+/// weakly: once no scene, description or [`EncodeCache`] uses a map, its memory is freed (a
+/// `tessera render` that has uploaded its scene keeps no decoded map). A file saved again (a
+/// viewer's live reload) has a new stamp: it is decoded again and replaces its old entry.
 pub fn load(spec: &str, flip_green: bool, base_dir: &Path) -> Result<NormalSource, NormalMapError> {
     let key = match spec.strip_prefix("builtin:") {
         Some(_) => CacheKey {
@@ -125,12 +127,12 @@ pub fn load(spec: &str, flip_green: bool, base_dir: &Path) -> Result<NormalSourc
             Err(_) => return load_uncached(spec, flip_green, base_dir),
         },
     };
-    static LOADED: Mutex<Vec<(CacheKey, NormalSource)>> = Mutex::new(Vec::new());
-    let cached = |loaded: &[(CacheKey, NormalSource)]| {
+    static LOADED: Mutex<Vec<(CacheKey, HeldWeakly)>> = Mutex::new(Vec::new());
+    let cached = |loaded: &[(CacheKey, HeldWeakly)]| {
         loaded
             .iter()
             .find(|(k, _)| *k == key)
-            .map(|(_, source)| source.clone())
+            .and_then(|(_, source)| source.upgrade())
     };
     if let Some(source) = cached(&LOADED.lock().unwrap_or_else(|e| e.into_inner())) {
         return Ok(source);
@@ -142,9 +144,43 @@ pub fn load(spec: &str, flip_green: bool, base_dir: &Path) -> Result<NormalSourc
     if let Some(source) = cached(&loaded) {
         return Ok(source);
     }
-    loaded.retain(|(k, _)| (&k.path, k.flip_green) != (&key.path, key.flip_green));
-    loaded.push((key, source.clone()));
+    loaded.retain(|(k, held)| {
+        (&k.path, k.flip_green) != (&key.path, key.flip_green) && held.upgrade().is_some()
+    });
+    loaded.push((key, HeldWeakly::of(&source)));
     Ok(source)
+}
+
+/// A decoded map as `load`'s cache holds it: without keeping it alive.
+enum HeldWeakly {
+    Chain(Weak<MipChain>),
+    Ktx2 {
+        texture: Weak<NormalTexture>,
+        chain: Weak<MipChain>,
+    },
+}
+
+impl HeldWeakly {
+    fn of(source: &NormalSource) -> Self {
+        match source {
+            NormalSource::Chain(chain) => Self::Chain(Arc::downgrade(chain)),
+            NormalSource::Ktx2 { texture, chain } => Self::Ktx2 {
+                texture: Arc::downgrade(texture),
+                chain: Arc::downgrade(chain),
+            },
+        }
+    }
+
+    /// The map, while something still holds it.
+    fn upgrade(&self) -> Option<NormalSource> {
+        Some(match self {
+            Self::Chain(chain) => NormalSource::Chain(chain.upgrade()?),
+            Self::Ktx2 { texture, chain } => NormalSource::Ktx2 {
+                texture: texture.upgrade()?,
+                chain: chain.upgrade()?,
+            },
+        })
+    }
 }
 
 /// What a decoded map is cached under.
@@ -362,7 +398,8 @@ pub type Encoded = (NormalMapDesc, Vec<NormalMapDesc>);
 /// A viewer that reloads keeps one cache across its `prepare`s (`prepare_for_viewer_reusing`):
 /// a map whose file did not change is the same decoded chain (`load`'s cache), so it is not
 /// encoded — nor its cost drawn from the memory budget — again. Each entry holds its chain, so
-/// the address it is keyed by cannot be reused by another map while the entry exists.
+/// the address it is keyed by cannot be reused by another map while the entry exists — and, as
+/// `load`'s cache holds maps weakly, it is what keeps a viewer's maps decoded across reloads.
 #[derive(Default)]
 pub struct EncodeCache {
     done: Vec<Entry>,
@@ -370,7 +407,9 @@ pub struct EncodeCache {
 
 struct Entry {
     key: EncodeKey,
-    _chain: Arc<MipChain>,
+    /// Keeps the decoded map alive (`load`'s cache holds it weakly), so a reload finds the same
+    /// chain at the same address.
+    _source: NormalSource,
     encoded: Encoded,
     /// Used since the last [`EncodeCache::keep_only_used`].
     used: bool,
@@ -419,7 +458,7 @@ impl EncodeCache {
     pub fn insert(&mut self, spec: &NormalMapSpec, variants: bool, encoded: &Encoded) {
         self.done.push(Entry {
             key: Self::key(spec, variants),
-            _chain: Arc::clone(Self::chain(spec)),
+            _source: spec.source.clone(),
             encoded: encoded.clone(),
             used: true,
         });

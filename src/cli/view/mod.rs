@@ -303,7 +303,7 @@ impl ViewApp {
         let scene = self.scene.take().context("the window is opened once")?;
         let support = DeviceSupport::of(&device);
         let mut encoded = EncodeCache::default();
-        let shown = ViewerScene::new(&scene, &label, support, self.args.fly, &mut encoded)?;
+        let mut shown = ViewerScene::new(&scene, &label, support, self.args.fly, &mut encoded)?;
         self.start_reloader(&scene, support, encoded)?;
         drop(scene);
         let size = window.inner_size();
@@ -321,6 +321,8 @@ impl ViewApp {
         };
         let mut presenter = Presenter::new(&device, surface, &shown.desc, &options)?;
         presenter.set_overlay(&shown.overlay)?;
+        // The GPU has the textures; what stays resident of them is the reloader's encodings.
+        shown.desc.release_texels();
         window.request_redraw();
         self.running = Some(Running {
             presenter,

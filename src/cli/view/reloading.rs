@@ -57,7 +57,7 @@ impl ViewApp {
             return;
         };
         self.reloads_handled += 1;
-        let shown = match loaded.outcome {
+        let mut shown = match loaded.outcome {
             Ok(shown) => shown,
             Err(message) => return self.reload_failed(message),
         };
@@ -65,6 +65,8 @@ impl ViewApp {
         if let Err(error) = running.presenter.replace_scene(&shown.desc) {
             return self.reload_failed(format!("{}: {error}", loaded.label));
         }
+        // Uploaded: only the reloader's encode cache keeps texels, for the next reload.
+        shown.desc.release_texels();
         // The scene is in; without its lines the old overlay stays, which is worth a warning
         // but not the scene.
         if let Err(error) = running.presenter.set_overlay(&shown.overlay) {
