@@ -68,6 +68,20 @@ pub fn usage(device: &Device) -> Option<Usage> {
     })
 }
 
+/// Hands the pages malloc holds free back to the kernel, after a large release (a scene's texels
+/// once uploaded). glibc keeps freed memory in its arenas — and after freeing a large mapped
+/// block it raises its mapping threshold, so the next such blocks land in the arenas too — so
+/// without this the resident set would not show the release.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+pub fn return_freed_pages() {
+    // SAFETY: malloc_trim only walks and trims the allocator's own free lists, under each
+    // arena's lock; it is safe to call from any thread at any time.
+    unsafe { libc::malloc_trim(0) };
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+pub fn return_freed_pages() {}
+
 #[cfg(all(target_os = "linux", target_env = "gnu"))]
 fn process_heap() -> Option<u64> {
     // SAFETY: mallinfo2 takes no arguments and only reads the allocator's own bookkeeping

@@ -90,6 +90,7 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs) -> anyhow::Result<()> {
         // keeps only what drawing needs (meshes are uploaded too, but the desc is small).
         drop(scene);
         desc.release_texels();
+        super::memory::return_freed_pages();
         Ok(renderer.render(&desc)?)
     })?;
     png_bytes(&image)

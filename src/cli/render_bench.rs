@@ -56,6 +56,7 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
             super::hud::add_to_offscreen(&mut renderer, device, &desc, args.hud, args.msaa, false)?;
         drop(scene.objects);
         desc.release_texels();
+        super::memory::return_freed_pages();
         let base = desc.camera;
         let camera_at = |frame: u32| -> Camera {
             match &camera_path {

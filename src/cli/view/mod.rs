@@ -323,6 +323,7 @@ impl ViewApp {
         presenter.set_overlay(&shown.overlay)?;
         // The GPU has the textures; what stays resident of them is the reloader's encodings.
         shown.desc.release_texels();
+        crate::cli::memory::return_freed_pages();
         window.request_redraw();
         self.running = Some(Running {
             presenter,

@@ -67,6 +67,7 @@ impl ViewApp {
         }
         // Uploaded: only the reloader's encode cache keeps texels, for the next reload.
         shown.desc.release_texels();
+        crate::cli::memory::return_freed_pages();
         // The scene is in; without its lines the old overlay stays, which is worth a warning
         // but not the scene.
         if let Err(error) = running.presenter.set_overlay(&shown.overlay) {
