@@ -48,15 +48,20 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
         // The target is checked against the device's heap before anything is built.
         let support = DeviceSupport::of(device).with_target((width, height), args.msaa)?;
         let mut desc = prepare(&scene, support)?;
+        // The flight is all the frames need of the scene: its textures go once uploaded.
+        let camera_path = scene.camera_path;
         let mut renderer =
             OffscreenRenderer::new(device, &desc, vk::Extent2D { width, height }, samples)?;
         // With `--hud`, every other frame draws the HUD (its content is the first frame's), so
         // the GPU times with and without it come from the same run, under the same load.
         let hud =
             super::hud::add_to_offscreen(&mut renderer, device, &desc, args.hud, args.msaa, false)?;
+        drop(scene.objects);
+        desc.release_texels();
+        super::memory::return_freed_pages();
         let base = desc.camera;
         let camera_at = |frame: u32| -> Camera {
-            match &scene.camera_path {
+            match &camera_path {
                 Some(flight) => flight.camera_at(&base, f64::from(frame) / PATH_FPS),
                 None => turning(base, frame),
             }

@@ -308,7 +308,7 @@ impl ViewApp {
             .with_target((width, height), self.args.msaa)
             .context(label.clone())?;
         let mut encoded = EncodeCache::default();
-        let shown = ViewerScene::new(&scene, &label, support, self.args.fly, &mut encoded)?;
+        let mut shown = ViewerScene::new(&scene, &label, support, self.args.fly, &mut encoded)?;
         self.start_reloader(&scene, support, encoded)?;
         drop(scene);
         let size = window.inner_size();
@@ -326,6 +326,9 @@ impl ViewApp {
         };
         let mut presenter = Presenter::new(&device, surface, &shown.desc, &options)?;
         presenter.set_overlay(&shown.overlay)?;
+        // The GPU has the textures; what stays resident of them is the reloader's encodings.
+        shown.desc.release_texels();
+        crate::cli::memory::return_freed_pages();
         window.request_redraw();
         self.running = Some(Running {
             presenter,
