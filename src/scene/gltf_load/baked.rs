@@ -5,17 +5,8 @@
 //! exceed 1, so it is a push constant times the unchanged image.)
 
 use super::base_color_desc;
+use super::texture::to_srgb;
 use crate::render::material::BaseColorDesc;
-
-fn to_srgb(c: f32) -> u8 {
-    let c = c.clamp(0.0, 1.0);
-    let s = if c <= 0.003_130_8 {
-        c * 12.92
-    } else {
-        1.055 * c.powf(1.0 / 2.4) - 0.055
-    };
-    (s * 255.0).round() as u8
-}
 
 /// The ambient factor `1 + strength · (r − 1)` of a linear occlusion texture's red channel.
 pub fn occlusion(strength: f32, texture: &image::RgbaImage) -> BaseColorDesc {

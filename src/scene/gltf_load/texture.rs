@@ -152,15 +152,6 @@ pub fn base_color_desc(image: &image::RgbaImage) -> BaseColorDesc {
             ((c + 0.055) / 1.055).powf(2.4)
         }
     };
-    let to_srgb = |c: f32| {
-        let c = c.clamp(0.0, 1.0);
-        let s = if c <= 0.003_130_8 {
-            c * 12.92
-        } else {
-            1.055 * c.powf(1.0 / 2.4) - 0.055
-        };
-        (s * 255.0).round() as u8
-    };
     let mut levels = vec![image.as_raw().clone()];
     let mut linear: Vec<[f32; 4]> = image
         .pixels()
@@ -212,6 +203,17 @@ pub fn base_color_desc(image: &image::RgbaImage) -> BaseColorDesc {
         max_anisotropy: 1.0,
         sampling: Sampling::default(),
     }
+}
+
+/// A linear value in [0, 1] (clamped) as an 8-bit sRGB code (the sRGB transfer function).
+pub(super) fn to_srgb(c: f32) -> u8 {
+    let c = c.clamp(0.0, 1.0);
+    let s = if c <= 0.003_130_8 {
+        c * 12.92
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    };
+    (s * 255.0).round() as u8
 }
 
 #[cfg(test)]
