@@ -12,7 +12,7 @@ mod xvfb;
 use ash::vk;
 use common::{gpu, linear_to_srgb8};
 use glam::Vec3;
-use run::{has_vulkan, scratch, tessera};
+use run::{assert_clean, has_vulkan, scratch, tessera};
 use std::path::Path;
 use std::process::{Output, Stdio};
 use std::time::{Duration, Instant};
@@ -55,21 +55,6 @@ fn rects(stdout: &str) -> Vec<Rect> {
             }
         })
         .collect()
-}
-
-fn assert_clean(output: &Output, what: &str) -> String {
-    let stdout = String::from_utf8_lossy(&output.stdout).into_owned();
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(
-        output.status.success(),
-        "{what} failed ({}); stdout: {stdout}; stderr: {stderr}",
-        output.status
-    );
-    assert!(
-        !stderr.contains("Validation") && !stderr.contains("panicked"),
-        "{what}: {stderr}"
-    );
-    stdout
 }
 
 /// Asserts `with` equals `without` outside `rects`, and differs inside each of them (a dark

@@ -11,7 +11,7 @@ mod run;
 #[path = "support/xvfb.rs"]
 mod xvfb;
 
-use run::{has_vulkan, scratch, tessera};
+use run::{assert_clean, has_vulkan, scratch, tessera};
 use std::path::PathBuf;
 use std::process::{Output, Stdio};
 use std::time::{Duration, Instant};
@@ -59,22 +59,6 @@ fn view_with_faults(display: &Display, args: &[&str], faults: &str) -> Output {
         std::thread::sleep(Duration::from_millis(50));
     }
     child.wait_with_output().expect("collect output")
-}
-
-/// Asserts a clean exit: status 0, nothing from the validation layer, no panic.
-fn assert_clean(output: &Output, what: &str) -> String {
-    let stdout = String::from_utf8_lossy(&output.stdout).into_owned();
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(
-        output.status.success(),
-        "{what} failed ({}); stdout: {stdout}; stderr: {stderr}",
-        output.status
-    );
-    assert!(
-        !stderr.contains("Validation") && !stderr.contains("panicked"),
-        "{what}: {stderr}"
-    );
-    stdout
 }
 
 /// The number just before `label` in `text` ("61 swapchain(s) created" → 61).

@@ -16,6 +16,22 @@ pub fn tessera() -> Command {
     command
 }
 
+/// Asserts a clean exit: status 0, nothing from the validation layer, no panic; returns stdout.
+pub fn assert_clean(output: &Output, what: &str) -> String {
+    let stdout = String::from_utf8_lossy(&output.stdout).into_owned();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        output.status.success(),
+        "{what} failed ({}); stdout: {stdout}; stderr: {stderr}",
+        output.status
+    );
+    assert!(
+        !stderr.contains("Validation") && !stderr.contains("panicked"),
+        "{what}: {stderr}"
+    );
+    stdout
+}
+
 /// A fresh, empty directory for one test, unique to this process.
 pub fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("tessera-test-{}-{name}", std::process::id()));
