@@ -667,7 +667,7 @@ fn damaged_files_never_panic() {
             bytes[at] = next() as u8;
         }
         if let Err(e) = gltf_load::load_bytes(&bytes, &dir, &options()) {
-            assert!(!e.contains('\n'), "{e}");
+            assert!(!e.to_string().contains('\n'), "{e}");
             errors += 1;
         }
     }
@@ -731,7 +731,7 @@ fn damaged_files_never_panic() {
         match gltf_load::load_bytes(&glb(text.as_bytes(), &w.bin), &dir, &options()) {
             Ok(_) => loaded += 1,
             Err(e) => {
-                assert!(!e.contains('\n'), "{e}");
+                assert!(!e.to_string().contains('\n'), "{e}");
                 rejected += 1;
             }
         }

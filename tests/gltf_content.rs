@@ -1298,19 +1298,106 @@ fn sparse_accessors_substitute_their_values() {
     let good = build([1, 2]);
     for cut in 0..good.len() {
         if let Err(e) = tessera::scene::gltf_load::load_bytes(&good[..cut], &dir, &options) {
-            assert!(!e.contains('\n'), "{e}");
+            assert!(!e.to_string().contains('\n'), "{e}");
         }
     }
     for at in 0..good.len() {
         let mut bad = good.clone();
         bad[at] ^= 0xFF;
         if let Err(e) = tessera::scene::gltf_load::load_bytes(&bad, &dir, &options) {
-            assert!(!e.contains('\n'), "{e}");
+            assert!(!e.to_string().contains('\n'), "{e}");
         }
     }
     for (indices, needle) in [([2, 1], "must increase"), ([1, 3], "not below count")] {
-        let e = tessera::scene::gltf_load::load_bytes(&build(indices), &dir, &options).unwrap_err();
+        let e = tessera::scene::gltf_load::load_bytes(&build(indices), &dir, &options)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains(needle) && !e.contains('\n'), "{e}");
+    }
+}
+
+/// Sparse index accessors: with a base bufferView (a degenerate second triangle mended by two
+/// substituted indices) and without one (zeros with five indices set), both load as the quad's
+/// two triangles; a substituted index past the vertices is the loader's one-line range error,
+/// and damaged copies load or fail with one line, no panic.
+#[test]
+fn sparse_index_accessors_substitute_their_values() {
+    let dir = scratch("sparse_indices");
+    let u16s = |v: &[u16]| v.iter().flat_map(|i| i.to_le_bytes()).collect::<Vec<u8>>();
+    let build = |last_value: u16| {
+        let mut w = Writer::default();
+        let p = w.floats(
+            &[
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [1.0, 1.0, 0.0],
+                [0.0, 1.0, 0.0],
+            ],
+            "VEC3",
+        );
+        let base = w.view(&u16s(&[0, 1, 2, 2, 2, 2]), None);
+        let mend_at = w.view(&u16s(&[3, 5]), None);
+        let mend = w.view(&u16s(&[0, last_value]), None);
+        let set_at = w.view(&u16s(&[1, 2, 3, 4, 5]), None);
+        let set = w.view(&u16s(&[1, 2, 0, 2, last_value]), None);
+        // Accessor p + 1: the base [0 1 2 2 2 2] with indices 3 and 5 set to 0 and 3.
+        w.accessors.push(format!(
+            "{{\"bufferView\":{base},\"componentType\":5123,\"count\":6,\"type\":\"SCALAR\",\
+             \"sparse\":{{\"count\":2,\"indices\":{{\"bufferView\":{mend_at},\"componentType\":5123}},\
+             \"values\":{{\"bufferView\":{mend}}}}}}}"
+        ));
+        // Accessor p + 2: six zeros with indices 1..=5 set to 1 2 0 2 3.
+        w.accessors.push(format!(
+            "{{\"componentType\":5123,\"count\":6,\"type\":\"SCALAR\",\
+             \"sparse\":{{\"count\":5,\"indices\":{{\"bufferView\":{set_at},\"componentType\":5123}},\
+             \"values\":{{\"bufferView\":{set}}}}}}}"
+        ));
+        let (a, b) = (p + 1, p + 2);
+        let rest = format!(
+            "\"meshes\":[{{\"primitives\":[{{\"attributes\":{{\"POSITION\":{p}}},\"indices\":{a}}},\
+             {{\"attributes\":{{\"POSITION\":{p}}},\"indices\":{b}}}]}}],\
+             \"nodes\":[{{\"mesh\":0}}],\"scenes\":[{{\"nodes\":[0]}}]"
+        );
+        w.glb(&rest)
+    };
+    let options = tessera::scene::gltf_load::GltfOptions {
+        tangents: tessera::geometry::tangents::TangentMethod::MikkTSpace,
+        normal_format: tessera::scene::normal_source::StorageFormat::Rg8,
+        toksvig: false,
+    };
+    let good = build(3);
+    khronos_validator::write_valid(&dir.join("sparse_indices.glb"), &good);
+    let model = tessera::scene::gltf_load::load_bytes(&good, &dir, &options).expect("loads");
+    assert_eq!(model.primitives.len(), 2, "{:?}", model.skipped);
+    for primitive in &model.primitives {
+        let mesh = &primitive.mesh;
+        assert_eq!(mesh.indices, [0, 1, 2, 0, 2, 3], "{}", primitive.label);
+        // The two triangles cover the unit quad: their areas sum to 1, none degenerate.
+        let area = |t: &[u32]| {
+            let at = |k: usize| glam::Vec3::from_array(mesh.vertices[t[k] as usize].position);
+            (at(1) - at(0)).cross(at(2) - at(0)).length() / 2.0
+        };
+        let areas: Vec<f32> = mesh.indices.chunks_exact(3).map(area).collect();
+        assert!(
+            areas.iter().all(|&a| (a - 0.5).abs() < 1e-6),
+            "{}: {areas:?}",
+            primitive.label
+        );
+    }
+    // A substituted index past the four vertices, in both accessors: the first primitive's error.
+    let e = tessera::scene::gltf_load::load_bytes(&build(9), &dir, &options)
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        e,
+        "mesh 0 primitive 0: index 9 (at position 5) is out of range: there are 4 vertices"
+    );
+    for at in 0..good.len() {
+        let mut bad = good.clone();
+        bad[at] ^= 0xFF;
+        if let Err(e) = tessera::scene::gltf_load::load_bytes(&bad, &dir, &options) {
+            assert!(!e.to_string().contains('\n'), "{e}");
+        }
     }
 }
 

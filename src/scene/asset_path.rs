@@ -37,13 +37,6 @@ pub enum Outside {
     ThroughLink(String),
 }
 
-/// For the glTF loader, whose errors are still lines of text.
-impl From<Outside> for String {
-    fn from(outside: Outside) -> String {
-        outside.to_string()
-    }
-}
-
 const HOW_TO_ALLOW: &str = "(--allow-outside-assets permits it)";
 
 /// [`confine`] with the policy given.

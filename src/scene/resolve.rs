@@ -75,7 +75,8 @@ pub enum ResolveError {
     Gltf {
         object: String,
         path: String,
-        problem: String,
+        /// Boxed: the loader's error is large beside the scene file's own.
+        problem: Box<gltf_load::GltfError>,
     },
     /// The normal-map loader's own reason, which names the map.
     #[error("object {}: {problem}", quoted(.object))]
@@ -378,7 +379,7 @@ pub(super) fn load_gltf(
     };
     let path = base_dir.join(spec);
     let model = gltf_load::load(&path, &options).map_err(|problem| {
-        invalid(if problem == gltf_load::NOT_FOUND {
+        invalid(if matches!(problem, gltf_load::GltfError::NotFound) {
             ResolveError::GltfNotFound {
                 object: object.to_string(),
                 spec: spec.to_string(),
@@ -388,7 +389,7 @@ pub(super) fn load_gltf(
             ResolveError::Gltf {
                 object: object.to_string(),
                 path: input_file::display_path(&path),
-                problem,
+                problem: Box::new(problem),
             }
         })
     })?;

@@ -306,7 +306,7 @@ pub fn gltf(data: &[u8]) {
     };
     let model = match gltf_load::load_bytes(data, empty_dir(), &options) {
         Ok(model) => model,
-        Err(message) => return assert_one_line("glTF error", &message),
+        Err(error) => return assert_one_line("glTF error", &error.to_string()),
     };
     for why in &model.skipped {
         assert_one_line("glTF skip reason", why);

@@ -1,12 +1,12 @@
 //! The file's images: their encoded bytes, decoded once each (in parallel, within limits).
 
-use super::access;
-use super::Loader;
+use super::buffers;
+use super::{GltfError, ImageRefused, Loader};
 use gltf::json::mesh::Mode;
 use gltf::json::validation::Checked;
 use std::sync::Arc;
 
-use crate::scene::input_file::{self, MAX_IMAGE_DIMENSION};
+use crate::scene::input_file;
 
 /// A decoded image, or `None` where it cannot be decoded (its textures fall back to none).
 pub(super) type DecodedImage = Option<Arc<image::DynamicImage>>;
@@ -15,13 +15,14 @@ impl Loader<'_> {
     /// The decoded image of texture `t`: `Err` for a malformed file, `Ok(None)` for an image that
     /// cannot be decoded, which is warned about the first time it is asked for. Usually decoded
     /// already by [`Self::decode_used_images`].
-    pub(super) fn texture_image(&mut self, t: usize) -> Result<DecodedImage, String> {
-        let i = self.image_of(t)?;
+    pub(super) fn texture_image(&mut self, t: usize) -> Result<DecodedImage, GltfError> {
+        let i = self.image_of(t).map_err(GltfError::Material)?;
         if let Some(done) = self.images.get(&i) {
             return Ok(done.clone());
         }
         let bytes = self.encoded_image(i)?;
-        let decoded = decode_image(&bytes).map_err(|e| format!("image {i}: {e}"))?;
+        let decoded = decode_image(&bytes)
+            .map_err(|problem| GltfError::ImageRefused { image: i, problem })?;
         Ok(self.keep_decoded(i, decoded))
     }
 
@@ -29,7 +30,7 @@ impl Loader<'_> {
     /// ([`decode_images`]): decoding dominates the load of a textured model. Each image's
     /// pixels are reserved from the memory budget before any decode starts (all stay held until
     /// the model is loaded, as one at a time would).
-    pub(super) fn decode_used_images(&mut self) -> Result<(), String> {
+    pub(super) fn decode_used_images(&mut self) -> Result<(), GltfError> {
         let root = self.root;
         let mut used: Vec<usize> = root
             .meshes
@@ -61,7 +62,8 @@ impl Loader<'_> {
             .collect::<Result<Vec<_>, _>>()?;
         let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
         for (&i, decoded) in used.iter().zip(decode_images(&encoded, threads)) {
-            let decoded = decoded.map_err(|e| format!("image {i}: {e}"))?;
+            let decoded =
+                decoded.map_err(|problem| GltfError::ImageRefused { image: i, problem })?;
             self.keep_decoded(i, decoded);
         }
         Ok(())
@@ -69,19 +71,15 @@ impl Loader<'_> {
 
     /// Image `i`'s encoded bytes (from its URI or bufferView), its decoded size reserved from the
     /// memory budget for as long as the model loads.
-    pub(super) fn encoded_image(&mut self, i: usize) -> Result<Vec<u8>, String> {
-        let image = self
-            .root
-            .images
-            .get(i)
-            .ok_or_else(|| format!("image {i} does not exist"))?;
+    pub(super) fn encoded_image(&mut self, i: usize) -> Result<Vec<u8>, GltfError> {
+        let image = self.root.images.get(i).ok_or(GltfError::NoSuchImage(i))?;
         let bytes = match (&image.uri, image.buffer_view) {
-            (Some(uri), _) => access::resolve_uri(uri, self.base_dir, &mut self.out.files)
-                .map_err(|e| format!("image {i}: {e}"))?,
-            (None, Some(view)) => access::view_bytes(self.root, self.buffers, view.value())
-                .map_err(|e| format!("image {i}: {e}"))?
+            (Some(uri), _) => buffers::resolve_uri(uri, self.base_dir, &mut self.out.files)
+                .map_err(|problem| GltfError::ImageUri { image: i, problem })?,
+            (None, Some(view)) => buffers::view_bytes(self.root, self.buffers, view.value())
+                .map_err(|problem| GltfError::ImageView { image: i, problem })?
                 .to_vec(),
-            (None, None) => return Err(format!("image {i} has neither uri nor bufferView")),
+            (None, None) => return Err(GltfError::ImageWithoutSource(i)),
         };
         if let Ok((size, decoded_bytes)) = input_file::image_size(&bytes) {
             let held = crate::scene::cost::reserve_gltf_image(i, size, decoded_bytes)?;
@@ -123,7 +121,7 @@ impl Loader<'_> {
 pub fn decode_images(
     images: &[Vec<u8>],
     threads: usize,
-) -> Vec<Result<Result<image::DynamicImage, String>, String>> {
+) -> Vec<Result<Result<image::DynamicImage, String>, ImageRefused>> {
     let threads = threads.clamp(1, images.len().max(1));
     if threads == 1 {
         return images.iter().map(|bytes| decode_image(bytes)).collect();
@@ -154,9 +152,12 @@ pub fn decode_images(
 
 /// Decodes with size and allocation limits, so a hostile header cannot ask for gigabytes.
 /// `Err`: an image beyond the size limits (the file is refused). `Ok(Err)`: an image this build
-/// cannot decode, a format other than PNG and JPEG or damaged data (its textures are left out).
-pub(super) fn decode_image(bytes: &[u8]) -> Result<Result<image::DynamicImage, String>, String> {
-    let reader = input_file::image_reader(bytes).map_err(|e| e.to_string())?;
+/// cannot decode, a format other than PNG and JPEG or damaged data (its textures are left out,
+/// with this reason in a warning).
+pub(super) fn decode_image(
+    bytes: &[u8],
+) -> Result<Result<image::DynamicImage, String>, ImageRefused> {
+    let reader = input_file::image_reader(bytes).map_err(ImageRefused::Read)?;
     if reader.format().is_none() {
         // Never the bytes themselves: the file may be anything (a URI allowed outside the
         // model's directory can name any file), and its first bytes are its content.
@@ -167,9 +168,7 @@ pub(super) fn decode_image(bytes: &[u8]) -> Result<Result<image::DynamicImage, S
         Err(image::ImageError::Unsupported(e)) => {
             Ok(Err(format!("{e} (tessera decodes PNG and JPEG)")))
         }
-        Err(e @ image::ImageError::Limits(_)) => Err(format!(
-            "{e} (at most {MAX_IMAGE_DIMENSION}x{MAX_IMAGE_DIMENSION} pixels)"
-        )),
+        Err(e @ image::ImageError::Limits(_)) => Err(ImageRefused::TooLarge(e)),
         Err(e) => Ok(Err(e.to_string())),
     }
 }

@@ -44,9 +44,14 @@
 //! concern, each an `impl Loader` block: `nodes` (the scene walk, transforms, skins, meshes),
 //! `primitive` (attributes into a mesh), `material` and `texture` (material terms, samplers,
 //! mip-mapped images), `images` (encoded bytes and decoding); `model` is what a load returns.
+//! Under them, `buffers` reads the container, buffers and bufferViews and `access` the accessors;
+//! `error` and `access_error` say why a file is refused.
 
 pub mod access;
+pub mod access_error;
 pub mod baked;
+pub mod buffers;
+mod error;
 mod images;
 mod material;
 mod model;
@@ -56,6 +61,7 @@ pub mod skin;
 mod texture;
 pub mod uv;
 
+pub use error::{GltfError, ImageRefused};
 pub use images::decode_images;
 use images::DecodedImage;
 pub use model::{blinn_phong_of, BlinnPhongTerms, GltfModel, GltfOptions, GltfPrimitive};
@@ -81,6 +87,12 @@ pub const MAX_PRIMITIVES: usize = 1 << 14;
 pub const MAX_COORDINATE: f32 = 1e16;
 /// Most vertices over all drawn primitives of one file.
 pub const MAX_TOTAL_VERTICES: usize = 1 << 26;
+/// Most elements one accessor may have: 2^26 (64 M) is far beyond any real model and keeps a
+/// hostile count from turning into a multi-gigabyte allocation.
+pub const MAX_ACCESSOR_COUNT: u64 = 1 << 26;
+/// Most elements of an accessor without a bufferView (all zeros until its sparse values): a
+/// few bytes of JSON must not allocate gigabytes of zeros.
+pub const MAX_ZERO_ACCESSOR_COUNT: u64 = 1 << 20;
 
 /// Skip reasons ("mesh 2 primitive 0: mode Lines (only TRIANGLES)") grouped by reason, one line
 /// each in order of first appearance, with a count and at most three places: "mode Lines (only
@@ -111,42 +123,36 @@ pub fn grouped_skips(skipped: &[String]) -> Vec<String> {
         .collect()
 }
 
-/// [`load`]'s whole error when the model file itself does not exist.
-pub const NOT_FOUND: &str = "not found";
-
-/// Loads `path`. The error is one line without the file name (callers prefix it).
-pub fn load(path: &Path, options: &GltfOptions) -> Result<GltfModel, String> {
+/// Loads `path`. The error renders as one line without the file name (callers prefix it).
+pub fn load(path: &Path, options: &GltfOptions) -> Result<GltfModel, GltfError> {
     let bytes = input_file::read(path).map_err(|problem| match problem {
-        input_file::InputError::NotFound => NOT_FOUND.to_string(),
-        _ => problem.to_string(),
+        input_file::InputError::NotFound => GltfError::NotFound,
+        _ => GltfError::Unreadable(problem),
     })?;
     let base_dir = path.parent().unwrap_or(Path::new(""));
     load_bytes(&bytes, base_dir, options)
 }
 
 /// Loads a model from its bytes; external files resolve against `base_dir`. The error and each
-/// skip reason are one line: control characters in the URIs and names they quote are escaped.
+/// skip reason are one line: control characters in the URIs and names they quote are escaped
+/// (the error's variants escape what they quote when displayed).
 pub fn load_bytes(
     bytes: &[u8],
     base_dir: &Path,
     options: &GltfOptions,
-) -> Result<GltfModel, String> {
-    let one_line = |s: &str| input_file::escape_controls(s).into_owned();
-    let mut model = parse(bytes, base_dir, options).map_err(|e| one_line(&e))?;
+) -> Result<GltfModel, GltfError> {
+    let mut model = parse(bytes, base_dir, options)?;
     for why in model.skipped.iter_mut().chain(&mut model.warnings) {
-        *why = one_line(why);
+        *why = input_file::escape_controls(why).into_owned();
     }
     Ok(model)
 }
 
-fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfModel, String> {
-    let container = access::container(bytes)?;
-    let root = Root::from_slice(container.json).map_err(|e| format!("bad glTF JSON: {e}"))?;
+fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfModel, GltfError> {
+    let container = buffers::container(bytes)?;
+    let root = Root::from_slice(container.json).map_err(GltfError::Json)?;
     if !root.asset.version.starts_with("2.") {
-        return Err(format!(
-            "glTF version {} is not supported (only 2.x)",
-            root.asset.version
-        ));
+        return Err(GltfError::Version(root.asset.version.clone()));
     }
     let unsupported: Vec<&str> = root
         .extensions_required
@@ -166,7 +172,7 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
         });
     }
     let mut files = Vec::new();
-    let buffers = access::load_buffers(&root, container.bin, base_dir, &mut files)?;
+    let buffers = buffers::load_buffers(&root, container.bin, base_dir, &mut files)?;
     let mut loader = Loader {
         root: &root,
         buffers: &buffers,

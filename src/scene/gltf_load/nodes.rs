@@ -2,21 +2,21 @@
 
 use super::access;
 use super::skin;
-use super::{GltfPrimitive, Loader, Skip, MAX_NODES, MAX_PRIMITIVES};
+use super::{GltfError, GltfPrimitive, Loader, Skip, MAX_NODES, MAX_PRIMITIVES};
 use glam::{Mat4, Quat, Vec3};
 
 impl Loader<'_> {
     /// Walks the default scene's node trees, iteratively (no recursion a file could overflow).
-    pub(super) fn scene(&mut self) -> Result<(), String> {
+    pub(super) fn scene(&mut self) -> Result<(), GltfError> {
         let root = self.root;
         if root.scenes.is_empty() {
-            return Err("the file has no scene to draw".into());
+            return Err(GltfError::NoScene);
         }
         let index = root.scene.map_or(0, |s| s.value());
         let scene = root
             .scenes
             .get(index)
-            .ok_or_else(|| format!("default scene {index} does not exist"))?;
+            .ok_or(GltfError::NoDefaultScene(index))?;
         // +90° about X: glTF's +Y up becomes tessera's +Z up.
         let y_up_to_z_up = Mat4::from_rotation_x(std::f32::consts::FRAC_PI_2);
         let mut visited = vec![false; root.nodes.len()];
@@ -31,20 +31,15 @@ impl Loader<'_> {
             .collect();
         let mut count = 0usize;
         while let Some((n, parent)) = stack.pop() {
-            let node = root
-                .nodes
-                .get(n)
-                .ok_or_else(|| format!("node {n} does not exist"))?;
+            let node = root.nodes.get(n).ok_or(GltfError::NoSuchNode(n))?;
             if std::mem::replace(&mut visited[n], true) {
-                return Err(format!(
-                    "node {n} is reached twice: the node graph is not a forest"
-                ));
+                return Err(GltfError::NotAForest(n));
             }
             count += 1;
             if count > MAX_NODES {
-                return Err(format!("more than {MAX_NODES} nodes"));
+                return Err(GltfError::TooManyNodes);
             }
-            let world = parent * local_matrix(node).map_err(|e| format!("node {n}: {e}"))?;
+            let world = parent * local_matrix(node).ok_or(GltfError::NodeTransform(n))?;
             worlds[n] = Some(world);
             if node.mesh.is_some() {
                 mesh_nodes.push(n);
@@ -79,23 +74,20 @@ impl Loader<'_> {
         &mut self,
         s: usize,
         worlds: &[Option<Mat4>],
-    ) -> Result<Result<skin::SkinPose, Skip>, String> {
+    ) -> Result<Result<skin::SkinPose, Skip>, GltfError> {
         let root = self.root;
-        let skin = root
-            .skins
-            .get(s)
-            .ok_or_else(|| format!("skin {s} does not exist"))?;
+        let skin = root.skins.get(s).ok_or(GltfError::NoSuchSkin(s))?;
         let inverse_bind = match skin.inverse_bind_matrices {
             Some(at) => {
                 let m =
                     access::read_matrices(root, self.buffers, at.value(), "inverseBindMatrices")
-                        .map_err(|e| format!("skin {s}: {e}"))?;
+                        .map_err(|problem| GltfError::InverseBindMatrices { skin: s, problem })?;
                 if m.len() < skin.joints.len() {
-                    return Err(format!(
-                        "skin {s}: {} inverseBindMatrices for {} joints",
-                        m.len(),
-                        skin.joints.len()
-                    ));
+                    return Err(GltfError::TooFewInverseBindMatrices {
+                        skin: s,
+                        matrices: m.len(),
+                        joints: skin.joints.len(),
+                    });
                 }
                 m
             }
@@ -105,7 +97,7 @@ impl Loader<'_> {
         for (joint, ibm) in skin.joints.iter().zip(inverse_bind) {
             let j = joint.value();
             match worlds.get(j) {
-                None => return Err(format!("skin {s}: joint node {j} does not exist")),
+                None => return Err(GltfError::NoSuchJoint { skin: s, joint: j }),
                 Some(None) => {
                     return Ok(Err(Skip(format!(
                         "its skin's joint node {j} is not in the scene"
@@ -126,15 +118,11 @@ impl Loader<'_> {
         world: Mat4,
         weights: Option<&[f32]>,
         skin: Option<&skin::SkinPose>,
-    ) -> Result<(), String> {
-        let mesh = self
-            .root
-            .meshes
-            .get(m)
-            .ok_or_else(|| format!("mesh {m} does not exist"))?;
+    ) -> Result<(), GltfError> {
+        let mesh = self.root.meshes.get(m).ok_or(GltfError::NoSuchMesh(m))?;
         for p in 0..mesh.primitives.len() {
             if self.out.primitives.len() >= MAX_PRIMITIVES {
-                return Err(format!("more than {MAX_PRIMITIVES} primitives"));
+                return Err(GltfError::TooManyPrimitives);
             }
             let label = format!("mesh {m} primitive {p}");
             match self.primitive(m, p, world, weights, skin) {
@@ -143,15 +131,21 @@ impl Loader<'_> {
                     .primitives
                     .push(GltfPrimitive { label, ..primitive }),
                 Ok(Err(Skip(why))) => self.out.skipped.push(format!("{label}: {why}")),
-                Err(e) => return Err(format!("{label}: {e}")),
+                Err(problem) => {
+                    return Err(GltfError::InPrimitive {
+                        label,
+                        problem: Box::new(problem),
+                    })
+                }
             }
         }
         Ok(())
     }
 }
 
-/// A node's local matrix: `matrix` (column-major) or translation × rotation × scale.
-pub(super) fn local_matrix(node: &gltf::json::Node) -> Result<Mat4, String> {
+/// A node's local matrix: `matrix` (column-major) or translation × rotation × scale (`None`
+/// where it is not finite).
+pub(super) fn local_matrix(node: &gltf::json::Node) -> Option<Mat4> {
     let m = match node.matrix {
         Some(m) => Mat4::from_cols_array(&m),
         None => {
@@ -167,11 +161,7 @@ pub(super) fn local_matrix(node: &gltf::json::Node) -> Result<Mat4, String> {
             Mat4::from_scale_rotation_translation(s, q, t)
         }
     };
-    if m.is_finite() {
-        Ok(m)
-    } else {
-        Err("the transform is not finite".into())
-    }
+    m.is_finite().then_some(m)
 }
 
 #[cfg(test)]

@@ -1,7 +1,9 @@
 //! One primitive: its attributes read and checked, baked into a mesh, with its material.
 
 use super::access::{self, Expect};
-use super::{blinn_phong_of, GltfPrimitive, Loader, Skip, MAX_COORDINATE, MAX_TOTAL_VERTICES};
+use super::{
+    blinn_phong_of, GltfError, GltfPrimitive, Loader, Skip, MAX_COORDINATE, MAX_TOTAL_VERTICES,
+};
 use super::{skin, uv};
 use glam::{Mat3, Mat4, Vec3, Vec4};
 use gltf::json::accessor::{ComponentType, Type};
@@ -24,7 +26,7 @@ impl Loader<'_> {
         world: Mat4,
         weights: Option<&[f32]>,
         skin: Option<&skin::SkinPose>,
-    ) -> Result<Result<GltfPrimitive, Skip>, String> {
+    ) -> Result<Result<GltfPrimitive, Skip>, GltfError> {
         let root = self.root;
         let prim = &root.meshes[m].primitives[p];
         macro_rules! skip {
@@ -55,22 +57,18 @@ impl Loader<'_> {
         // format skips the primitive before any vertex work.
         let material = match prim.material.map(|i| i.value()) {
             None => None,
-            Some(i) => Some(
-                root.materials
-                    .get(i)
-                    .ok_or_else(|| format!("material {i} does not exist"))?,
-            ),
+            Some(i) => Some(root.materials.get(i).ok_or(GltfError::NoSuchMaterial(i))?),
         };
         let factor = material.map_or([1.0; 4], |mat| {
             mat.pbr_metallic_roughness.base_color_factor.0
         });
         let base_color_factor = Vec4::from_array(factor);
         if !base_color_factor.is_finite() {
-            return Err("baseColorFactor is not finite".into());
+            return Err(GltfError::BaseColorFactor);
         }
         // One coordinate set and transform for all the primitive's textures (see `uv`).
         let readings = match material {
-            Some(mat) => uv::texture_readings(mat)?,
+            Some(mat) => uv::texture_readings(mat).map_err(GltfError::Material)?,
             None => Vec::new(),
         };
         let (uv_set, uv_transform) = match readings.first() {
@@ -109,27 +107,31 @@ impl Loader<'_> {
         let base_color = match base_info {
             None => None,
             Some((t, _)) => {
-                let sampling = self.sampling(t)?;
-                self.base_color(t)?
+                let sampling = self.sampling(t).map_err(GltfError::Material)?;
+                self.base_color(t)
+                    .map_err(GltfError::Material)?
                     .map(|desc| BaseColorDesc { sampling, ..desc })
             }
         };
         let has_uv = attr.contains_key(&Semantic::TexCoords(uv_set));
         let (emissive, occlusion) = match material {
-            Some(mat) => (self.emissive(mat, has_uv)?, self.occlusion(mat, has_uv)?),
+            Some(mat) => (
+                self.emissive(mat, has_uv).map_err(GltfError::Material)?,
+                self.occlusion(mat, has_uv).map_err(GltfError::Material)?,
+            ),
             None => (None, None),
         };
         let normal_sampling = match normal_info {
-            Some((t, _, _)) => self.sampling(t)?,
+            Some((t, _, _)) => self.sampling(t).map_err(GltfError::Material)?,
             None => Sampling::default(),
         };
         let (normal_map, normal_scale) = match normal_info {
             None => (None, 1.0),
             Some((t, _, scale)) => {
                 if !scale.is_finite() {
-                    return Err(format!("normalTexture scale {scale} is not finite"));
+                    return Err(GltfError::NormalScale(scale));
                 }
-                (self.normal_map(t)?, scale)
+                (self.normal_map(t).map_err(GltfError::Material)?, scale)
             }
         };
 
@@ -139,7 +141,7 @@ impl Loader<'_> {
             root.accessors
                 .get(at)
                 .map(|a| a.count.0)
-                .filter(|&c| c <= access::MAX_ACCESSOR_COUNT)
+                .filter(|&c| c <= super::MAX_ACCESSOR_COUNT)
                 .unwrap_or(0)
         };
         let _working = crate::scene::cost::reserve_gltf_primitive(
@@ -165,11 +167,15 @@ impl Loader<'_> {
         };
         let positions = read(positions_at, "POSITION", &[Type::Vec3], f32_only)?;
         let n = positions.len();
-        let same_count = |what: &str, v: &Vec<[f32; 4]>| {
+        let same_count = |what: &'static str, v: &Vec<[f32; 4]>| {
             if v.len() == n {
                 Ok(())
             } else {
-                Err(format!("{what} has {} elements, POSITION {n}", v.len()))
+                Err(GltfError::CountMismatch {
+                    what,
+                    len: v.len(),
+                    positions: n,
+                })
             }
         };
         let normals = match attr.get(&Semantic::Normals) {
@@ -243,7 +249,7 @@ impl Loader<'_> {
             for (i, target) in targets.iter().enumerate() {
                 let w = weights.and_then(|w| w.get(i)).copied().unwrap_or(0.0);
                 if !w.is_finite() {
-                    return Err(format!("morph weight {i} is not finite"));
+                    return Err(GltfError::MorphWeight(i));
                 }
                 if w == 0.0 {
                     continue;
@@ -256,7 +262,7 @@ impl Loader<'_> {
                             v[c] += w * d[c];
                         }
                     }
-                    Ok::<(), String>(())
+                    Ok::<(), GltfError>(())
                 };
                 if let Some(at) = target.positions {
                     add(at.value(), "morph target POSITION", &mut positions)?;
@@ -317,23 +323,22 @@ impl Loader<'_> {
             Some(at) => {
                 let indices = access::read_indices(root, self.buffers, at.value())?;
                 if let Some((k, &i)) = indices.iter().enumerate().find(|(_, &i)| i as usize >= n) {
-                    return Err(format!(
-                        "index {i} (at position {k}) is out of range: there are {n} vertices"
-                    ));
+                    return Err(GltfError::IndexOutOfRange {
+                        index: i,
+                        at: k,
+                        vertices: n,
+                    });
                 }
                 indices
             }
             None => (0..n as u32).collect(),
         };
         if indices.len() % 3 != 0 {
-            return Err(format!(
-                "{} indices is not a whole number of triangles",
-                indices.len()
-            ));
+            return Err(GltfError::NotTriangles(indices.len()));
         }
         self.total_vertices += n;
         if self.total_vertices > MAX_TOTAL_VERTICES {
-            return Err(format!("more than {MAX_TOTAL_VERTICES} vertices in all"));
+            return Err(GltfError::TooManyVertices);
         }
 
         // Bake the node transform: positions by M, normals by its inverse transpose, tangents by M
@@ -360,15 +365,16 @@ impl Loader<'_> {
         // lengths would overflow to infinity: refuse such data rather than feed it to them.
         let sane = |v: &[f32]| v.iter().all(|c| c.abs() <= MAX_COORDINATE);
         if let Some(i) = world_positions.iter().position(|p| !sane(&p.to_array())) {
-            return Err(format!(
-                "vertex {i}: its transformed position {} is beyond ±{MAX_COORDINATE:e}",
-                world_positions[i]
-            ));
+            return Err(GltfError::PositionTooFar {
+                vertex: i,
+                position: world_positions[i],
+            });
         }
         if let Some(i) = texcoords.iter().flatten().position(|t| !sane(&t[..2])) {
-            return Err(format!(
-                "vertex {i}: {uv_name} is beyond ±{MAX_COORDINATE:e}"
-            ));
+            return Err(GltfError::TexcoordTooFar {
+                vertex: i,
+                set: uv_name,
+            });
         }
         // glTF: without normals, compute them and ignore any tangents.
         let (world_normals, tangents) = match &normals {
@@ -440,7 +446,9 @@ impl Loader<'_> {
                 Some(m) => {
                     let pbr = &m.pbr_metallic_roughness;
                     let [metal, rough] = match &pbr.metallic_roughness_texture {
-                        Some(t) => self.mean_metal_rough(t.index.value())?,
+                        Some(t) => self
+                            .mean_metal_rough(t.index.value())
+                            .map_err(GltfError::Material)?,
                         None => [1.0, 1.0],
                     };
                     Some(blinn_phong_of(

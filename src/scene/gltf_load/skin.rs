@@ -16,6 +16,7 @@
 //! positions say, placed by the rig. Normals take the inverse transpose of each vertex's blended
 //! matrix, tangents its linear part.
 
+use super::GltfError;
 use glam::{Mat3, Mat4, Vec3};
 
 /// One skin as a node uses it: `J(j) · IBM(j)` per joint, in tessera's Z-up world.
@@ -37,7 +38,7 @@ pub fn blended_matrices(
     sets: &[Influences],
     vertices: usize,
     fallback: Mat4,
-) -> Result<Vec<Mat4>, String> {
+) -> Result<Vec<Mat4>, GltfError> {
     let mut out = vec![Mat4::ZERO; vertices];
     let mut total = vec![0.0f32; vertices];
     for set in sets {
@@ -47,12 +48,14 @@ pub fn blended_matrices(
                     continue;
                 }
                 let joint = j[k] as usize;
-                let m = pose.joint_matrices.get(joint).ok_or_else(|| {
-                    format!(
-                        "vertex {v}: joint {joint} is past the skin's {} joints",
-                        pose.joint_matrices.len()
-                    )
-                })?;
+                let m = pose
+                    .joint_matrices
+                    .get(joint)
+                    .ok_or(GltfError::JointPastSkin {
+                        vertex: v,
+                        joint,
+                        joints: pose.joint_matrices.len(),
+                    })?;
                 out[v] += *m * w[k];
                 total[v] += w[k];
             }
@@ -140,6 +143,6 @@ mod tests {
             weights: vec![[1.0, 0.0, 0.0, 0.0]],
         }];
         let e = blended_matrices(&pose, &bad, 1, fallback).unwrap_err();
-        assert!(e.contains("joint 2"), "{e}");
+        assert!(e.to_string().contains("joint 2"), "{e}");
     }
 }
