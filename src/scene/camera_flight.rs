@@ -2,6 +2,7 @@
 //! artist-chosen keys on a C¹ piecewise cubic Bézier path (`geometry::camera_path`), at
 //! constant speed by default, looking at a point or along the path.
 
+use super::schema_values::{optional, required};
 use crate::geometry::camera_path::PathError;
 use crate::geometry::{CameraPath, PathMode, PathOptions};
 use crate::render::Camera;
@@ -10,26 +11,35 @@ use serde::Deserialize;
 
 /// `[camera.path]` as written.
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a table")]
 pub struct RawCameraPath {
     /// `keys = [[x, y, z], ...]`: the positions the camera passes through; required.
+    #[serde(deserialize_with = "required")]
     keys: Vec<[f64; 3]>,
     /// `times = [t0, t1, ...]`: seconds at each key (one more for a closed path: the return to
     /// the first key). Without it the keys are spaced by the interpolation's natural knots.
+    #[serde(default, deserialize_with = "optional")]
     times: Option<Vec<f64>>,
     /// `closed`: return to the first key. Default false.
+    #[serde(default, deserialize_with = "optional")]
     closed: Option<bool>,
     /// `duration_s`: seconds for the whole flight. Default 10; not with `times`.
+    #[serde(default, deserialize_with = "optional")]
     duration_s: Option<f64>,
     /// `interpolation = "bezier" | "linear"`: C¹ cubic Bézier (default) or the lecture's C⁰ first attempt.
+    #[serde(default, deserialize_with = "optional")]
     interpolation: Option<String>,
     /// `tangents = "centripetal" | "catmull-rom"`: how Bézier tangents are chosen. Default centripetal.
+    #[serde(default, deserialize_with = "optional")]
     tangents: Option<String>,
     /// `constant_speed`: reparameterise by arc length. Default true.
+    #[serde(default, deserialize_with = "optional")]
     constant_speed: Option<bool>,
     /// `look_at = [x, y, z]`: the point looked at during the flight. Default: the camera's target.
+    #[serde(default, deserialize_with = "optional")]
     look_at: Option<[f32; 3]>,
     /// `look_along = true`: look in the direction of travel instead.
+    #[serde(default, deserialize_with = "optional")]
     look_along: Option<bool>,
 }
 

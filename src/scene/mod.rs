@@ -70,6 +70,7 @@ mod prepare;
 mod resolve;
 mod schema;
 mod schema_keys;
+mod schema_values;
 mod toml_error;
 mod validate;
 

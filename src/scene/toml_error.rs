@@ -6,14 +6,9 @@ use super::schema_keys::{keys_of, required_of};
 /// Turns toml's multi-line error (source excerpt, carets) into one line: the key's path, the problem in
 /// the scene file's words (keys, not serde's "fields"), and the line number computed from the span.
 pub(super) fn describe_toml_error(text: &str, err: &toml::de::Error) -> String {
-    // serde's names for the expected types said in TOML's words: the one part of the message
-    // still taken from serde's wording (unknown and missing keys come from the schema itself).
-    let message = one_line(err.message())
-        .replace("expected f32", "expected a number")
-        .replace("expected i64", "expected an integer")
-        .replace("expected a sequence", "expected an array")
-        .replace("invalid type: map", "invalid type: table")
-        .replace("invalid type: sequence", "invalid type: array");
+    // The message is in the file's words already: the schema's values say what they expect
+    // themselves (`schema_values`); unknown and missing keys are found from the schema below.
+    let message = one_line(err.message());
     let Some(span) = err.span() else {
         return message;
     };
@@ -59,8 +54,10 @@ pub(super) fn describe_toml_error(text: &str, err: &toml::de::Error) -> String {
     if let Some(key) = key_before_value(prefix) {
         return format!("{}{key}: {message} (line {line_no})", table.path());
     }
-    // A bad element of an array written over several lines: the key is on the line where the value began.
-    if message.starts_with("invalid ") && table_header(&text[line_start..line_end]).is_none() {
+    // A bad element of an array written over several lines: the key is on the line where the
+    // value began. Only where the text is valid TOML (so the schema refused a value, rather than
+    // the parser a line), and the error's line is not a table header.
+    if table_header(&text[line_start..line_end]).is_none() && text.parse::<toml::Table>().is_ok() {
         let key_line = text[..line_start].lines().rev().find(|l| l.contains('='));
         if let Some(key) = key_line.and_then(key_before_value) {
             return format!("{}{key}: {message} (line {line_no})", table.path());
