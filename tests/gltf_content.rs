@@ -1461,6 +1461,67 @@ fn texture_transform_and_texcoord_1_are_applied_to_the_coordinates() {
     );
 }
 
+/// Vertex colours are a second vertex stream (8 bytes a vertex on the device), counted against
+/// the device's heap with the mesh: a heap one byte short of mesh + colours refuses the scene in
+/// one line naming the model, one exactly that large takes it. (The short heap is still larger
+/// than the mesh alone, so the refusal is the colours'.)
+#[test]
+fn vertex_colors_count_against_the_device_heap() {
+    let dir = scratch("color_budget");
+    let mut w = Writer::default();
+    let p = w.floats(
+        &[
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+        ],
+        "VEC3",
+    );
+    let c = w.floats(&[[1.0, 0.5, 0.25, 1.0]; 4], "VEC4");
+    let i = w.indices(&[0, 1, 2, 0, 2, 3]);
+    let rest = format!(
+        "\"meshes\":[{{\"primitives\":[{{\"attributes\":{{\"POSITION\":{p},\"COLOR_0\":{c}}},\"indices\":{i}}}]}}],\
+         \"nodes\":[{{\"mesh\":0}}],\"scenes\":[{{\"nodes\":[0]}}]"
+    );
+    khronos_validator::write_valid(&dir.join("colored.glb"), &w.glb(&rest));
+    let scene =
+        Scene::load(&write_scene(&dir, "colored.glb", "")).unwrap_or_else(|e| panic!("{e}"));
+    let gltf = scene.objects[0].gltf.as_ref().expect("a glTF object");
+    let primitive = &gltf.model.primitives[0];
+    let colors = primitive.vertex_colors.as_ref().expect("COLOR_0 is kept");
+    let mesh_bytes = primitive.mesh.vertices.len()
+        * std::mem::size_of::<tessera::geometry::Vertex>()
+        + primitive.mesh.indices.len() * 4;
+    let color_bytes = colors.len() * 8;
+    assert!(color_bytes > 1);
+    let needed = (mesh_bytes + color_bytes) as u64;
+    let support = |device_heap| DeviceSupport {
+        tessellation_shaders: false,
+        prefer_gpu_patches: false,
+        bc5: false,
+        max_anisotropy: 1.0,
+        cpu_device: false,
+        device_heap,
+        target: None,
+        frame_seconds: 60.0,
+    };
+    prepare(&scene, support(needed)).expect("mesh and colours fit exactly");
+    let Err(e) = prepare(&scene, support(needed - 1)) else {
+        panic!(
+            "a heap of {} bytes took {needed} bytes of mesh and colours",
+            needed - 1
+        );
+    };
+    let e = e.to_string();
+    assert!(
+        e.contains("gltf 'colored.glb'")
+            && e.contains(&format!("needs {needed} B of device memory"))
+            && !e.contains('\n'),
+        "{e}"
+    );
+}
+
 // ---------------------------------------------------------------------------------------------
 // Messages.
 

@@ -12,6 +12,16 @@ use super::budget::{self, human, Refused, Reservation};
 use super::normal_source::StorageFormat;
 use super::Object;
 use crate::geometry::{Mesh, Vertex};
+use crate::render::mesh::VertexColor;
+
+/// Bytes of a glTF primitive's vertex colours (`COLOR_0`, where it has them): their own vertex
+/// stream of RGBA16 UNORM, 8 bytes a vertex, beside the mesh's [`Vertex`]es — on the CPU until
+/// drawn, and uploaded.
+pub fn vertex_color_bytes(colors: Option<&[VertexColor]>) -> u64 {
+    colors.map_or(0, |c| {
+        (c.len() as u64).saturating_mul(std::mem::size_of::<VertexColor>() as u64)
+    })
+}
 
 /// How many copies of an uploaded buffer a CPU device (lavapipe) keeps in the process's own
 /// memory: the staging buffer and the "device-local" buffer, both host memory there.
@@ -222,11 +232,17 @@ pub fn reserve_encoded_map(
     Ok(())
 }
 
-/// Reserves a glTF primitive's mesh as `prepare` copies it for drawing (and its uploads on a CPU
-/// device), for the rest of the run.
-pub fn reserve_drawn_mesh(label: &str, mesh: &Mesh, cpu_device: bool) -> Result<(), Refused> {
+/// Reserves a glTF primitive's mesh and vertex colours as `prepare` copies them for drawing (and
+/// their uploads on a CPU device), for the rest of the run.
+pub fn reserve_drawn_mesh(
+    label: &str,
+    mesh: &Mesh,
+    colors: Option<&[VertexColor]>,
+    cpu_device: bool,
+) -> Result<(), Refused> {
     let bytes = drawn_mesh_bytes(
-        mesh_bytes(mesh.vertices.len() as u64, mesh.indices.len() as u64),
+        mesh_bytes(mesh.vertices.len() as u64, mesh.indices.len() as u64)
+            .saturating_add(vertex_color_bytes(colors)),
         cpu_device,
     );
     budget::process()
@@ -241,15 +257,30 @@ pub fn reserve_drawn_mesh(label: &str, mesh: &Mesh, cpu_device: bool) -> Result<
 }
 
 /// What reading and building one glTF primitive of `vertices` vertices and `indices` indices
-/// costs: its mesh, kept for the rest of the run, and the working copies (each attribute read as
-/// four floats, the transformed positions and normals, a tangent generator's copy of the mesh),
-/// released when the returned reservation drops. Counted per primitive *instance*: a mesh that
-/// 16,384 nodes instance is built, and costs, 16,384 times.
-pub fn reserve_gltf_primitive(vertices: u64, indices: u64) -> Result<Reservation, Refused> {
+/// (`colored`: with `COLOR_0`) costs: its mesh and colours, kept for the rest of the run, and the
+/// working copies (each attribute read as four floats, the transformed positions and normals, a
+/// tangent generator's copy of the mesh), released when the returned reservation drops. Counted
+/// per primitive *instance*: a mesh that 16,384 nodes instance is built, and costs, 16,384 times.
+pub fn reserve_gltf_primitive(
+    vertices: u64,
+    indices: u64,
+    colored: bool,
+) -> Result<Reservation, Refused> {
     const WORKING_PER_VERTEX: u64 = 4 * 16 + 2 * 12;
-    let mesh = mesh_bytes(vertices, indices);
+    const FLOATS_READ: u64 = 16;
+    let color_size = std::mem::size_of::<VertexColor>() as u64;
+    let (color, color_working) = if colored {
+        (
+            vertices.saturating_mul(color_size),
+            vertices.saturating_mul(FLOATS_READ),
+        )
+    } else {
+        (0, 0)
+    };
+    let mesh = mesh_bytes(vertices, indices).saturating_add(color);
     let working = vertices
         .saturating_mul(WORKING_PER_VERTEX)
+        .saturating_add(color_working)
         .saturating_add(mesh);
     let what = format!("a primitive of {vertices} vertices and {indices} indices");
     let hint = "simplify the model, or draw fewer instances of it";

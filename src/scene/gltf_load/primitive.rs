@@ -148,6 +148,7 @@ impl Loader<'_> {
             count(positions_at),
             prim.indices
                 .map_or(count(positions_at), |at| count(at.value())),
+            attr.contains_key(&Semantic::Colors(0)),
         )?;
 
         // Vertex data, every accessor checked.
