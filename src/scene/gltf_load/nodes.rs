@@ -98,6 +98,9 @@ impl Loader<'_> {
             let j = joint.value();
             match worlds.get(j) {
                 None => return Err(GltfError::NoSuchJoint { skin: s, joint: j }),
+                // The Khronos glTF-Validator calls this an error (NODE_SKIN_NO_SCENE): the
+                // joints of a skinned mesh must be in its scene. Skipped with the reason rather
+                // than drawn from a pose the file does not place.
                 Some(None) => {
                     return Ok(Err(Skip(format!(
                         "its skin's joint node {j} is not in the scene"
