@@ -29,3 +29,17 @@ vec3 shade_blinn_phong(vec3 p, vec3 n, Material m) {
     }
     return c;
 }
+
+// glTF metallic-roughness as the terms above (docs/gltf.md; scene::gltf_load::blinn_phong_of is
+// the same formula on the CPU, for materials without a texture), with alpha = roughness^2:
+//   shininess s = 2 / alpha^2 - 2, clamped to [1, 1024] (1024 where alpha = 0),
+//   specular F0 (s + 8) / 8 with F0 = 0.04 + 0.96 metallic, diffuse (albedo factor) 1 - metallic.
+// Returns (diffuse, specular, shininess).
+vec3 metallic_roughness_terms(float metallic, float roughness) {
+    metallic = clamp(metallic, 0.0, 1.0);
+    roughness = clamp(roughness, 0.0, 1.0);
+    float alpha = roughness * roughness;
+    float shininess = alpha > 0.0 ? clamp(2.0 / (alpha * alpha) - 2.0, 1.0, 1024.0) : 1024.0;
+    float f0 = 0.04 + 0.96 * metallic;
+    return vec3(1.0 - metallic, f0 * (shininess + 8.0) / 8.0, shininess);
+}

@@ -18,6 +18,7 @@ layout(location = 1) in vec3 in_normal;
 layout(location = 2) in vec4 in_tangent; // xyz: T, w: handedness
 layout(location = 3) in vec2 in_texcoord;
 layout(location = 4) in vec4 in_color; // linear vertex colour (glTF COLOR_0), else white
+layout(location = 5) in vec2 in_texcoord1; // glTF TEXCOORD_1, else zero
 
 // Set 1: the object's material textures (a 1x1 flat map for objects without one).
 layout(set = 1, binding = 0) uniform sampler2D normal_map;
@@ -28,13 +29,32 @@ layout(set = 1, binding = 2) uniform sampler2D base_color;
 // both sRGB.
 layout(set = 1, binding = 3) uniform sampler2D emissive;
 layout(set = 1, binding = 4) uniform sampler2D occlusion;
+// glTF metallicRoughnessTexture: G roughness, B metallic, linear (a UNORM format).
+layout(set = 1, binding = 6) uniform sampler2D metallic_roughness;
+
+// Which coordinates each texture reads (render::texture_coords): per slot, the rows of a 2x3
+// transform (glTF KHR_texture_transform) and in u_row.w the set (0: TEXCOORD_0, 1: TEXCOORD_1).
+struct UvReading {
+    vec4 u_row;
+    vec4 v_row;
+};
+const uint SLOT_BASE_COLOR = 0u;
+const uint SLOT_NORMAL = 1u;
+const uint SLOT_EMISSIVE = 2u;
+const uint SLOT_OCCLUSION = 3u;
+const uint SLOT_METALLIC_ROUGHNESS = 4u;
+layout(set = 1, binding = 5, std140) uniform MaterialBlock {
+    UvReading readings[5];
+    vec4 metallic_roughness_factors; // x: metallicFactor, y: roughnessFactor
+} block;
 
 layout(push_constant) uniform MaterialConstants {
     layout(offset = 0) vec4 albedo_ambient;      // rgb: albedo (linear), a: ambient factor
     layout(offset = 16) vec2 specular_shininess; // x: specular strength, y: shininess exponent
     layout(offset = 24) uint alpha;  // UNORM16 pair: base colour alpha factor, alpha cutoff
     // bit 0: Toksvig, 1: base colour texture, 2-3: alpha mode, 4: unlit, 5: emissive,
-    // 6: occlusion, 7-8: normal map (0 none, 1 two channels, z rebuilt; 2 three channels)
+    // 6: occlusion, 7-8: normal map (0 none, 1 two channels, z rebuilt; 2 three channels),
+    // 9: metallic-roughness texture (the lighting terms from it and the block's factors)
     layout(offset = 28) uint flags;
     layout(offset = 32) vec2 normal_uv_scale;
     layout(offset = 40) float normal_strength;
@@ -55,10 +75,18 @@ const uint FLAG_EMISSIVE = 32u;
 const uint FLAG_OCCLUSION = 64u;
 const uint NORMAL_MAP_SHIFT = 7u;
 const uint NORMAL_MAP_THREE_CHANNELS = 2u;
+const uint FLAG_METALLIC_ROUGHNESS = 512u;
 const uint ALPHA_MASK = 1u;  // glTF alphaMode MASK: discard below the cutoff
 const uint ALPHA_BLEND = 2u; // glTF alphaMode BLEND: the pipeline blends with this alpha
 
 layout(location = 0) out vec4 out_color;
+
+// Texture coordinates of `slot`: its set, transformed.
+vec2 uv_of(uint slot) {
+    UvReading r = block.readings[slot];
+    vec3 uv = vec3(r.u_row.w < 0.5 ? in_texcoord : in_texcoord1, 1.0);
+    return vec2(dot(r.u_row.xyz, uv), dot(r.v_row.xyz, uv));
+}
 
 // Tangent-space normal from the map (docs/conventions.md): x = 2r - 1, y = 2g - 1, and for the
 // two-channel formats z = sqrt(max(0, 1 - x^2 - y^2)). Strength scales x, y before z.
@@ -85,8 +113,8 @@ void main() {
     m.albedo *= in_color.rgb;
     float alpha = alpha_cutoff.x * in_color.a;
     if (TEXTURED && (material.flags & FLAG_BASE_COLOR) != 0u) {
-        // glTF's base colour: factor (in albedo) times the texture, at the unscaled coordinates.
-        vec4 texel = texture(base_color, in_texcoord);
+        // glTF's base colour: factor (in albedo) times the texture, at its own coordinates.
+        vec4 texel = texture(base_color, uv_of(SLOT_BASE_COLOR));
         m.albedo *= texel.rgb;
         alpha *= texel.a;
     }
@@ -95,8 +123,19 @@ void main() {
         discard;
     }
 
+    if (TEXTURED && (material.flags & FLAG_METALLIC_ROUGHNESS) != 0u) {
+        // Per fragment, the formula that materials without a texture get once at load.
+        vec4 texel = texture(metallic_roughness, uv_of(SLOT_METALLIC_ROUGHNESS));
+        vec3 terms = metallic_roughness_terms(
+            block.metallic_roughness_factors.x * texel.b,
+            block.metallic_roughness_factors.y * texel.g);
+        m.albedo *= terms.x;
+        m.specular = terms.y;
+        m.shininess = terms.z;
+    }
+
     if (TEXTURED && ((material.flags >> NORMAL_MAP_SHIFT) & 3u) != 0u) {
-        vec2 uv = in_texcoord * material.normal_uv_scale;
+        vec2 uv = uv_of(SLOT_NORMAL) * material.normal_uv_scale;
         // Surface frame (t, b, n) with n in the third column (one of the lecture's errata).
         vec3 t = normalize(in_tangent.xyz - n * dot(n, in_tangent.xyz));
         vec3 b = cross(n, t) * in_tangent.w;
@@ -119,12 +158,12 @@ void main() {
     }
     // The colour target is sRGB: the hardware encodes this linear value on store.
     if (TEXTURED && (material.flags & FLAG_OCCLUSION) != 0u) {
-        m.ambient *= texture(occlusion, in_texcoord).r;
+        m.ambient *= texture(occlusion, uv_of(SLOT_OCCLUSION)).r;
     }
     vec3 color = (material.flags & FLAG_UNLIT) != 0u ? m.albedo : shade_blinn_phong(in_world_position, n, m);
     vec3 emitted = material.emissive.rgb;
     if (TEXTURED && (material.flags & FLAG_EMISSIVE) != 0u) {
-        emitted *= texture(emissive, in_texcoord).rgb;
+        emitted *= texture(emissive, uv_of(SLOT_EMISSIVE)).rgb;
     }
     color += emitted;
     out_color = vec4(color, alpha_mode == ALPHA_BLEND ? alpha : 1.0);

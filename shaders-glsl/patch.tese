@@ -35,6 +35,7 @@ layout(location = 1) out vec3 out_normal;
 layout(location = 2) out vec4 out_tangent;
 layout(location = 3) out vec2 out_texcoord;
 layout(location = 4) out vec4 out_color; // mesh.frag's vertex colour: patches have none
+layout(location = 5) out vec2 out_texcoord1; // mesh.frag's second set: patches have one set
 
 #ifdef CAPTURE
 // Test builds only (patch.tese compiled again with CAPTURE defined): every evaluated vertex
@@ -253,6 +254,7 @@ void main() {
     out_tangent = vec4(t, 1.0);
     out_texcoord = vec2(u, 1.0 - v);
     out_color = vec4(1.0);
+    out_texcoord1 = out_texcoord;
     gl_Position = frame.view_proj * vec4(position, 1.0);
 
 #ifdef CAPTURE

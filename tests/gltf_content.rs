@@ -79,6 +79,8 @@ struct QuadSpec {
     z: f32,
     /// COLOR_0 at each corner.
     color: Option<QuadColor>,
+    /// Also TEXCOORD_1: TEXCOORD_0 with its axes swapped, (t, s).
+    second_uv: bool,
 }
 
 /// A quad's COLOR_0: its accessor's component type (5126 float, 5121 normalized byte, 5123
@@ -126,6 +128,11 @@ fn quad_row(w: &mut Writer, quads: &[QuadSpec]) -> String {
         }
         let t = w.floats(&st, "VEC2");
         attributes += &format!(",\"TEXCOORD_0\":{t}");
+        if q.second_uv {
+            let ts: Vec<[f32; 2]> = st.iter().map(|&[s, t]| [t, s]).collect();
+            let t1 = w.floats(&ts, "VEC2");
+            attributes += &format!(",\"TEXCOORD_1\":{t1}");
+        }
         if let Some(color) = q.color {
             let values: Vec<[f32; 4]> = corners
                 .iter()
@@ -1318,10 +1325,14 @@ fn sparse_accessors_substitute_their_values() {
 // Texture coordinate sets and KHR_texture_transform.
 
 /// A base colour texture on TEXCOORD_1 (via the extension's texCoord override) with an offset,
-/// rotation and scale: the mesh's coordinates are TEXCOORD_1 transformed by the extension's
-/// T · R · S. A primitive whose two textures disagree is skipped, saying why.
+/// rotation and scale: the loader keeps the mesh's TEXCOORD_0 and TEXCOORD_1 as they are and
+/// hands the shader the extension's T · R · S for that texture alone, so a normal texture on
+/// TEXCOORD_0 in the same material no longer skips the primitive. A texture whose set the
+/// primitive lacks does, saying why (that file is invalid on purpose, so it alone skips the
+/// validator: it reports MESH_PRIMITIVE_TOO_FEW_TEXCOORDS, which is the point).
 #[test]
-fn texture_transform_and_texcoord_1_are_applied_to_the_coordinates() {
+fn texture_transform_and_texcoord_1_are_kept_per_texture() {
+    use tessera::render::texture_coords::TextureSlot;
     let dir = scratch("texture-transform");
     let mut w = Writer::default();
     let p = w.floats(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], "VEC3");
@@ -1329,49 +1340,219 @@ fn texture_transform_and_texcoord_1_are_applied_to_the_coordinates() {
     let uv1 = w.floats(&[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], "VEC2");
     let image = w.view(&checker_png(), None);
     let transform = "\"KHR_texture_transform\":{\"offset\":[0.5,0.25],\"rotation\":1.5707964,\"scale\":[2,3],\"texCoord\":1}";
-    let rest = format!(
+    let lacking =
+        format!(",{{\"attributes\":{{\"POSITION\":{p},\"TEXCOORD_0\":{uv0}}},\"material\":0}}");
+    let rest = |more: &str| {
+        format!(
         "\"meshes\":[{{\"primitives\":[\
-           {{\"attributes\":{{\"POSITION\":{p},\"TEXCOORD_0\":{uv0},\"TEXCOORD_1\":{uv1}}},\"material\":0}},\
-           {{\"attributes\":{{\"POSITION\":{p},\"TEXCOORD_0\":{uv0},\"TEXCOORD_1\":{uv1}}},\"material\":1}}]}}],\
+           {{\"attributes\":{{\"POSITION\":{p},\"TEXCOORD_0\":{uv0},\"TEXCOORD_1\":{uv1}}},\"material\":0}}{more}]}}],\
          \"materials\":[\
-           {{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":0,\"extensions\":{{{transform}}}}}}}}},\
            {{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":0,\"extensions\":{{{transform}}}}}}},\
              \"normalTexture\":{{\"index\":0}}}}],\
          \"extensionsUsed\":[\"KHR_texture_transform\"],\"textures\":[{{\"source\":0}}],\
          \"images\":[{{\"bufferView\":{image},\"mimeType\":\"image/png\"}}],\
          \"nodes\":[{{\"mesh\":0}}],\"scenes\":[{{\"nodes\":[0]}}]"
-    );
-    khronos_validator::write_valid(&dir.join("model.glb"), &w.glb(&rest));
-    let model = tessera::scene::gltf_load::load_bytes(
-        &w.glb(&rest),
-        &dir,
-        &tessera::scene::gltf_load::GltfOptions {
-            tangents: tessera::geometry::tangents::TangentMethod::MikkTSpace,
-            normal_format: tessera::scene::normal_source::StorageFormat::Rg8,
-            toksvig: false,
-        },
     )
-    .expect("loads");
+    };
+    khronos_validator::write_valid(&dir.join("model.glb"), &w.glb(&rest("")));
+    let load = |rest: &str| {
+        tessera::scene::gltf_load::load_bytes(
+            &w.glb(rest),
+            &dir,
+            &tessera::scene::gltf_load::GltfOptions {
+                tangents: tessera::geometry::tangents::TangentMethod::MikkTSpace,
+                normal_format: tessera::scene::normal_source::StorageFormat::Rg8,
+                toksvig: false,
+            },
+        )
+        .expect("loads")
+    };
+    let model = load(&rest(""));
     assert_eq!(model.primitives.len(), 1, "{:?}", model.skipped);
-    // T · R(90°) · S on (u, v): (3v + 0.5, −2u + 0.25).
-    let uvs: Vec<[f32; 2]> = model.primitives[0]
-        .mesh
-        .vertices
-        .iter()
-        .map(|v| v.texcoord)
-        .collect();
-    for (got, want) in uvs.iter().zip([[0.5, 0.25], [0.5, -1.75], [3.5, 0.25]]) {
+    assert!(model.skipped.is_empty(), "{:?}", model.skipped);
+    let primitive = &model.primitives[0];
+    // TEXCOORD_0 untouched; TEXCOORD_1 carried (following the vertices the tangent
+    // generator may have split).
+    let second = primitive.second_uvs.as_ref().expect("TEXCOORD_1 carried");
+    assert_eq!(second.len(), primitive.mesh.vertices.len());
+    for (v, uv1) in primitive.mesh.vertices.iter().zip(second) {
+        assert_eq!(v.texcoord, [9.0, 9.0]);
+        // glTF (x, y, z) is tessera (x, −z, y): the file's TEXCOORD_1 was its (x, y).
+        assert_eq!(*uv1, [v.position[0], v.position[2]]);
+    }
+    // The base colour's reading: set 1, T · R(90°) · S on (u, v) = (3v + 0.5, −2u + 0.25);
+    // the normal texture's: set 0, identity.
+    let base = primitive.uv_readings.get(TextureSlot::BaseColor);
+    assert_eq!(base.set, 1);
+    for ([u, v], want) in [
+        ([0.0, 0.0], [0.5, 0.25]),
+        ([1.0, 0.0], [0.5, -1.75]),
+        ([0.0, 1.0], [3.5, 0.25]),
+    ] {
+        let got = base.transform.transform_point2(glam::Vec2::new(u, v));
         assert!(
-            (got[0] - want[0]).abs() < 1e-5 && (got[1] - want[1]).abs() < 1e-5,
-            "{uvs:?}"
+            (got - glam::Vec2::from_array(want)).abs().max_element() < 1e-5,
+            "{got}"
         );
     }
+    let normal = primitive.uv_readings.get(TextureSlot::Normal);
+    assert_eq!((normal.set, normal.transform), (0, glam::Affine2::IDENTITY));
+    let model = load(&rest(&lacking));
+    assert_eq!(model.primitives.len(), 1);
     assert_eq!(model.skipped.len(), 1);
     assert!(
-        model.skipped[0].contains("primitive 1") && model.skipped[0].contains("normal texture"),
+        model.skipped[0].contains("primitive 1")
+            && model.skipped[0].contains("base colour texture needs TEXCOORD_1"),
         "{}",
         model.skipped[0]
     );
+}
+
+/// An RGB PNG of `texels[row][column]`, the bytes as given.
+fn png_of<const W: usize, const H: usize>(texels: [[[u8; 3]; W]; H]) -> Vec<u8> {
+    let image = image::RgbImage::from_fn(W as u32, H as u32, |x, y| {
+        image::Rgb(texels[y as usize][x as usize])
+    });
+    let mut bytes = Vec::new();
+    image
+        .write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            image::ImageFormat::Png,
+        )
+        .unwrap();
+    bytes
+}
+
+/// A 2 × 2 texture's texel at (u, v), NEAREST with REPEAT.
+fn nearest_2x2(texels: [[[u8; 3]; 2]; 2], u: f64, v: f64) -> [u8; 3] {
+    let at = |c: f64| ((c * 2.0).floor() as i64).rem_euclid(2) as usize;
+    texels[at(v)][at(u)]
+}
+
+/// Two quads whose textures each read their own coordinates: quad 0 a base colour on TEXCOORD_1
+/// with an offset, a quarter turn and a scale, and an emissive on TEXCOORD_0; quad 1 a base
+/// colour on TEXCOORD_0 scaled ×2 (two repeats) and an emissive on TEXCOORD_1 with an offset.
+/// NEAREST 2 × 2 textures, every pixel centre away from a texel edge; the expected texel is
+/// found from the extension's matrices restated here.
+#[test]
+fn each_texture_reads_its_own_set_and_transform() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("per-texture-uv");
+    const EMISSIVE: [[[u8; 3]; 2]; 2] = [[[40, 0, 0], [0, 40, 0]], [[0, 0, 40], [40, 40, 0]]];
+    let n = 2;
+    let quads: Vec<QuadSpec> = (0..n)
+        .map(|material| QuadSpec {
+            material,
+            second_uv: true,
+            ..Default::default()
+        })
+        .collect();
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let base = w.view(&checker_png(), None);
+    let emissive = w.view(&png_of(EMISSIVE), None);
+    let (offset, rotation, scale) = ([0.25, 0.5], std::f64::consts::FRAC_PI_2, [2.0, 1.0]);
+    let rest = format!(
+        "{row},\"extensionsUsed\":[\"KHR_texture_transform\"],\"materials\":[\
+           {{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":0,\"texCoord\":1,\
+              \"extensions\":{{\"KHR_texture_transform\":{{\"offset\":[{},{}],\"rotation\":{rotation},\"scale\":[{},{}]}}}}}}}},\
+             \"emissiveFactor\":[1,1,1],\"emissiveTexture\":{{\"index\":1}}}},\
+           {{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":0,\
+              \"extensions\":{{\"KHR_texture_transform\":{{\"scale\":[2,2]}}}}}}}},\
+             \"emissiveFactor\":[1,1,1],\"emissiveTexture\":{{\"index\":1,\"texCoord\":1,\
+              \"extensions\":{{\"KHR_texture_transform\":{{\"offset\":[0.5,0]}}}}}}}}],\
+         \"samplers\":[{{\"magFilter\":9728,\"minFilter\":9728}}],\
+         \"textures\":[{{\"source\":0,\"sampler\":0}},{{\"source\":1,\"sampler\":0}}],\
+         \"images\":[{{\"bufferView\":{base},\"mimeType\":\"image/png\"}},\
+           {{\"bufferView\":{emissive},\"mimeType\":\"image/png\"}}]",
+        offset[0], offset[1], scale[0], scale[1]
+    );
+    khronos_validator::write_valid(&dir.join("uv.glb"), &w.glb(&rest));
+    let scene = write_scene(&dir, "uv.glb", "");
+    let (_, actual) = render(&gpu, &scene, n);
+    // KHR_texture_transform: T · R · S with R = [[cos, sin], [−sin, cos]] (row-major).
+    let transformed = |[u, v]: [f64; 2]| {
+        let (s, c) = rotation.sin_cos();
+        let (su, sv) = (scale[0] * u, scale[1] * v);
+        [c * su + s * sv + offset[0], -s * su + c * sv + offset[1]]
+    };
+    assert_pixels("gltf_per_texture_uv", &actual, n, 1, |p, k| {
+        // The row's coordinates (quad_row): TEXCOORD_0 = (x − x0, 0.5 − y), TEXCOORD_1 swapped.
+        let uv0 = [p.x - f64::from(quad_x0(k, n)), 0.5 - p.y];
+        let uv1 = [uv0[1], uv0[0]];
+        let (base_uv, emissive_uv) = match k {
+            0 => (transformed(uv1), uv0),
+            _ => ([2.0 * uv0[0], 2.0 * uv0[1]], [uv1[0] + 0.5, uv1[1]]),
+        };
+        let albedo = srgb(nearest_2x2(CHECKER, base_uv[0], base_uv[1]));
+        shade(p, DVec3::Z, albedo) + srgb(nearest_2x2(EMISSIVE, emissive_uv[0], emissive_uv[1]))
+    });
+    gpu.finish();
+}
+
+/// A metallic-roughness texture sampled per fragment: one quad (under the light, where the
+/// highlight is) whose 2 × 1 texture has a smooth dielectric half and a rougher metal half,
+/// times factors 0.5 and 0.8, so the two halves draw two different highlights, each the
+/// documented formula on factor × texel (green roughness, blue metallic, linear bytes). The
+/// averaged texture of earlier versions would draw one highlight across both.
+#[test]
+fn a_metallic_roughness_texture_is_sampled_per_fragment() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("metal-rough-texture");
+    const BASE: [f64; 3] = [0.9, 0.5, 0.3];
+    // [R unused, G roughness, B metallic], left and right half.
+    const TEXELS: [[[u8; 3]; 2]; 1] = [[[255, 110, 0], [255, 200, 255]]];
+    const FACTORS: (f64, f64) = (0.5, 0.8);
+    let n = 2;
+    let quads = [
+        QuadSpec::default(),
+        QuadSpec {
+            material: 0,
+            ..Default::default()
+        },
+    ];
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let texture = w.view(&png_of(TEXELS), None);
+    let [r, g, b] = BASE;
+    let (metallic, roughness) = FACTORS;
+    let rest = format!(
+        "{row},\"materials\":[{{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[{r},{g},{b},1],\
+           \"metallicFactor\":{metallic},\"roughnessFactor\":{roughness},\
+           \"metallicRoughnessTexture\":{{\"index\":0}}}}}}],\
+         \"samplers\":[{{\"magFilter\":9728,\"minFilter\":9728}}],\
+         \"textures\":[{{\"source\":0,\"sampler\":0}}],\
+         \"images\":[{{\"bufferView\":{texture},\"mimeType\":\"image/png\"}}]"
+    );
+    khronos_validator::write_valid(&dir.join("metal-rough.glb"), &w.glb(&rest));
+    // Without `specular` and `shininess` on the object: the material's terms are drawn.
+    let scene = write_scene(&dir, "metal-rough.glb", "");
+    let text = std::fs::read_to_string(&scene).unwrap();
+    let text = text
+        .replace(&format!("specular = {SPECULAR}\n"), "")
+        .replace(&format!("shininess = {SHININESS}\n"), "");
+    std::fs::write(&scene, text).unwrap();
+    let (_, actual) = render(&gpu, &scene, n);
+    let base = DVec3::from_array(BASE);
+    let halves: Vec<(f64, f64, f64)> = TEXELS[0]
+        .iter()
+        .map(|t| {
+            blinn_phong(
+                metallic * f64::from(t[2]) / 255.0,
+                roughness * f64::from(t[1]) / 255.0,
+            )
+        })
+        .collect();
+    assert!(
+        (halves[0].2 - halves[1].2).abs() > 10.0,
+        "two different highlights: {halves:?}"
+    );
+    assert_pixels("gltf_metal_rough_texture", &actual, n, 1, |p, k| {
+        let u = p.x - f64::from(quad_x0(k, n));
+        let (diffuse, specular, shininess) = halves[usize::from(u >= 0.5)];
+        shade_with(p, base * diffuse, specular, shininess)
+    });
+    gpu.finish();
 }
 
 // ---------------------------------------------------------------------------------------------

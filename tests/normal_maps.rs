@@ -69,6 +69,7 @@ fn scene(normal_map: NormalMapDesc, height: f32) -> SceneDesc {
             name: "plane".into(),
             geometry: Geometry::Mesh(tessellate(&[flat_patch()], 4)),
             vertex_colors: None,
+            second_uvs: None,
             material: material(),
             normal_map: Some(normal_map),
             normal_map_variants: Vec::new(),
@@ -78,6 +79,8 @@ fn scene(normal_map: NormalMapDesc, height: f32) -> SceneDesc {
             unlit: false,
             emissive: None,
             occlusion: None,
+            metallic_roughness: None,
+            uv_readings: Default::default(),
         }],
     }
 }

@@ -126,6 +126,7 @@ fn flat_patch_follows_the_lighting_formula_per_pixel() {
             name: "plane".into(),
             geometry: Geometry::Mesh(tessellate(&[patch], 4)),
             vertex_colors: None,
+            second_uvs: None,
             material,
             normal_map: None,
             normal_map_variants: Vec::new(),
@@ -135,6 +136,8 @@ fn flat_patch_follows_the_lighting_formula_per_pixel() {
             unlit: false,
             emissive: None,
             occlusion: None,
+            metallic_roughness: None,
+            uv_readings: Default::default(),
         }],
     };
     let size = 64;

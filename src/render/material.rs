@@ -1,14 +1,20 @@
-//! Materials on the GPU: each object's normal map, Toksvig length map and base colour texture,
-//! sampled through descriptor set 1, plus the push constants that say how to apply them.
+//! Materials on the GPU: each object's normal map, Toksvig length map, base colour, emissive,
+//! occlusion and metallic-roughness textures, sampled through descriptor set 1, with the
+//! material's uniform block (each texture's coordinate set and transform, the metallic and
+//! roughness factors: `texture_coords`), plus the push constants that say how to apply them.
 //!
 //! Every object gets a set, with or without textures: objects without a normal map point at a
 //! 1×1 flat map, objects without a base colour texture at a 1×1 white one, and the push constants
 //! switch the lookups off. One pipeline layout then serves every object, and no pipeline variant
 //! is needed.
 
+use super::texture_coords::{MaterialBlock, UvReadings};
 use super::uniforms::{Alpha, Material, MaterialConstants, NormalMapping};
+use crate::vk::buffer::Buffer;
 use crate::vk::commands::CommandPool;
-use crate::vk::descriptors::{write_combined_image_sampler, DescriptorPool, DescriptorSetLayout};
+use crate::vk::descriptors::{
+    write_combined_image_sampler, write_uniform_buffer_range, DescriptorPool, DescriptorSetLayout,
+};
 use crate::vk::image::Image;
 use crate::vk::sampler::Sampler;
 use crate::vk::texture_upload::{upload_texture, TextureData};
@@ -97,8 +103,22 @@ pub struct Emissive {
     pub texture: Option<BaseColorDesc>,
 }
 
+/// glTF metallic-roughness with a texture, evaluated per fragment: metallic = `metallic` ×
+/// blue, roughness = `roughness` × green, then the Blinn-Phong terms of docs/gltf.md's formula
+/// (lighting.glsl's `metallic_roughness_terms`). Without a texture the same formula is applied
+/// once at load and the object's `Material` carries the result.
+#[derive(Clone, Debug)]
+pub struct MetallicRoughness {
+    pub metallic: f32,
+    pub roughness: f32,
+    /// The image's channels as they are (linear, not colours): RGBA8 levels in a
+    /// `BaseColorDesc`, uploaded `R8G8B8A8_UNORM` rather than sRGB.
+    pub texture: BaseColorDesc,
+}
+
 /// A base colour (albedo) texture: sRGB RGBA8, level 0 first, each level half the one above.
-/// Sampled from an `_SRGB` format, so the shader reads linear values.
+/// Sampled from an `_SRGB` format, so the shader reads linear values. (A metallic-roughness
+/// texture is held in the same shape, its levels linear: [`MetallicRoughness`].)
 #[derive(Clone, Debug)]
 pub struct BaseColorDesc {
     pub width: u32,
@@ -228,21 +248,34 @@ impl Sampling {
 
 /// Set 1 of the scene pipelines: binding 0 = normal map, binding 1 = Toksvig length map,
 /// binding 2 = base colour texture, binding 3 = emissive colour, binding 4 = ambient occlusion
-/// (both stored like base colours: sRGB RGBA8, see `ObjectDesc`).
+/// (both stored like base colours: sRGB RGBA8, see `ObjectDesc`), binding 5 = the material's
+/// uniform block ([`MaterialBlock`]), binding 6 = metallic-roughness (linear RGBA8).
 pub fn material_set_layout(device: &Arc<Device>) -> VkResult<DescriptorSetLayout> {
-    let binding = |index| {
+    let binding = |index, ty| {
         vk::DescriptorSetLayoutBinding::default()
             .binding(index)
-            .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
+            .descriptor_type(ty)
             .descriptor_count(1)
             .stage_flags(vk::ShaderStageFlags::FRAGMENT)
     };
+    let sampled = |index| binding(index, vk::DescriptorType::COMBINED_IMAGE_SAMPLER);
     DescriptorSetLayout::new(
         device,
         "material set layout",
-        &[binding(0), binding(1), binding(2), binding(3), binding(4)],
+        &[
+            sampled(0),
+            sampled(1),
+            sampled(2),
+            sampled(3),
+            sampled(4),
+            binding(5, vk::DescriptorType::UNIFORM_BUFFER),
+            sampled(6),
+        ],
     )
 }
+
+/// Combined image samplers per material set (bindings 0–4 and 6).
+const SAMPLED_PER_SET: u32 = 6;
 
 /// A normal map and its length map, in GPU memory (sampled through one sampler).
 struct MaterialTextures {
@@ -262,6 +295,9 @@ pub struct MaterialInput<'a> {
     pub unlit: bool,
     pub emissive: Option<&'a Emissive>,
     pub occlusion: Option<&'a BaseColorDesc>,
+    pub metallic_roughness: Option<&'a MetallicRoughness>,
+    /// Each texture's coordinate set and transform.
+    pub uv_readings: &'a UvReadings,
 }
 
 /// A material drawn with its normal map in another format: its constants and set.
@@ -284,6 +320,8 @@ pub struct Materials {
     /// Per object, its normal map in other formats (usually none).
     pub variants: Vec<Vec<MaterialVariant>>,
     _pool: DescriptorPool,
+    /// Every set's [`MaterialBlock`], one aligned slot per set (binding 5 points at its own).
+    _blocks: Buffer,
     _textures: Vec<MaterialTextures>,
     _base_colors: Vec<Image>,
     _flat: MaterialTextures,
@@ -300,7 +338,7 @@ struct Uploads<'a> {
     textures: Vec<MaterialTextures>,
     texture_index: HashMap<(usize, NormalMapFormat), usize>,
     base_colors: Vec<Image>,
-    base_color_index: HashMap<usize, usize>,
+    base_color_index: HashMap<(usize, vk::Format), usize>,
     samplers: Vec<Sampler>,
     sampler_index: HashMap<(Sampling, u32), usize>,
 }
@@ -317,16 +355,23 @@ impl Uploads<'_> {
         Ok(self.textures.len() - 1)
     }
 
-    fn base_color(&mut self, name: &str, texture: &BaseColorDesc) -> VkResult<usize> {
-        let key = Arc::as_ptr(&texture.levels) as usize;
+    /// An RGBA8 texture in `format` (sRGB for colours, UNORM for metallic-roughness).
+    fn base_color(
+        &mut self,
+        name: &str,
+        texture: &BaseColorDesc,
+        format: vk::Format,
+    ) -> VkResult<usize> {
+        let key = (Arc::as_ptr(&texture.levels) as usize, format);
         if let Some(&at) = self.base_color_index.get(&key) {
             return Ok(at);
         }
-        self.base_colors.push(upload_base_color(
+        self.base_colors.push(upload_rgba8(
             self.device,
             self.commands,
             name,
             texture,
+            format,
         )?);
         self.base_color_index
             .insert(key, self.base_colors.len() - 1);
@@ -359,17 +404,45 @@ impl Materials {
         objects: &[MaterialInput<'_>],
     ) -> VkResult<Self> {
         let flat = upload_pair(device, commands, "flat normal map", &flat_map())?;
-        let white = upload_base_color(device, commands, "white base colour", &white_map())?;
+        let white = upload_rgba8(
+            device,
+            commands,
+            "white base colour",
+            &white_map(),
+            vk::Format::R8G8B8A8_SRGB,
+        )?;
         let count = objects
             .iter()
             .map(|o| 1 + o.normal_map_variants.len())
             .sum::<usize>()
             .max(1) as u32;
-        let sizes = [vk::DescriptorPoolSize {
-            ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-            descriptor_count: 5 * count,
-        }];
+        let sizes = [
+            vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+                descriptor_count: SAMPLED_PER_SET * count,
+            },
+            vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::UNIFORM_BUFFER,
+                descriptor_count: count,
+            },
+        ];
         let pool = DescriptorPool::new(device, "material descriptor pool", count, &sizes)?;
+        // One buffer for every set's block, each at its own aligned offset: one allocation
+        // however many materials. Host-visible: written once here, before any submission that
+        // reads it (a queue submission makes earlier host writes visible to the device), and
+        // never again, so no frame in flight can see it change.
+        let block_size = std::mem::size_of::<MaterialBlock>() as vk::DeviceSize;
+        let block_stride =
+            block_size.next_multiple_of(device.limits.min_uniform_buffer_offset_alignment.max(1));
+        let mut blocks = Buffer::new(
+            device,
+            "material blocks",
+            block_stride * vk::DeviceSize::from(count),
+            vk::BufferUsageFlags::UNIFORM_BUFFER,
+            gpu_allocator::MemoryLocation::CpuToGpu,
+        )?;
+        let mut block_bytes = vec![0u8; (block_stride * vk::DeviceSize::from(count)) as usize];
+        let mut next_block: vk::DeviceSize = 0;
 
         let mut uploads = Uploads {
             device,
@@ -387,18 +460,28 @@ impl Materials {
         let mut constants = Vec::with_capacity(objects.len());
         let mut variants = Vec::with_capacity(objects.len());
         for object in objects {
-            let mut colour_texture = |texture: Option<&BaseColorDesc>| -> VkResult<_> {
+            let mut rgba8_texture = |texture: Option<&BaseColorDesc>, format| -> VkResult<_> {
                 Ok(match texture {
                     Some(texture) => Some((
-                        uploads.base_color(object.name, texture)?,
+                        uploads.base_color(object.name, texture, format)?,
                         uploads.sampler(texture.sampling, texture.max_anisotropy)?,
                     )),
                     None => None,
                 })
             };
-            let albedo = colour_texture(object.base_color)?;
-            let emissive = colour_texture(object.emissive.and_then(|e| e.texture.as_ref()))?;
-            let occlusion = colour_texture(object.occlusion)?;
+            let srgb = vk::Format::R8G8B8A8_SRGB;
+            let albedo = rgba8_texture(object.base_color, srgb)?;
+            let emissive = rgba8_texture(object.emissive.and_then(|e| e.texture.as_ref()), srgb)?;
+            let occlusion = rgba8_texture(object.occlusion, srgb)?;
+            // Roughness and metalness are numbers, not colours: no sRGB decode.
+            let metal_rough = rgba8_texture(
+                object.metallic_roughness.map(|m| &m.texture),
+                vk::Format::R8G8B8A8_UNORM,
+            )?;
+            let block = MaterialBlock::new(
+                object.uv_readings,
+                object.metallic_roughness.map(|m| [m.metallic, m.roughness]),
+            );
             // One set per encoding of the normal map: bindings 0 and 1 differ, 2 is shared.
             let mut make_set =
                 |map: Option<&NormalMapDesc>| -> VkResult<(MaterialConstants, vk::DescriptorSet)> {
@@ -420,10 +503,25 @@ impl Materials {
                     let (albedo_view, albedo_sampler) = view_of(albedo);
                     let (emissive_view, emissive_sampler) = view_of(emissive);
                     let (occlusion_view, occlusion_sampler) = view_of(occlusion);
-                    // SAFETY: the set was just allocated with the material layout (bindings 0-4:
-                    // one combined image sampler each) and is used by no command buffer yet;
-                    // the views and samplers are kept by `Materials` as long as its sets.
+                    let (metal_rough_view, metal_rough_sampler) = view_of(metal_rough);
+                    let offset = next_block * block_stride;
+                    next_block += 1;
+                    block_bytes[offset as usize..(offset + block_size) as usize]
+                        .copy_from_slice(bytemuck::bytes_of(&block));
+                    // SAFETY: the set was just allocated with the material layout (bindings 0-4
+                    // and 6: one combined image sampler each, 5: a uniform buffer) and is used by
+                    // no command buffer yet; the views, samplers and block buffer are kept by
+                    // `Materials` as long as its sets; `offset` is a multiple of the alignment
+                    // and the block lies within the buffer (one slot per set).
                     unsafe {
+                        write_uniform_buffer_range(device, set, 5, &blocks, offset, block_size);
+                        write_combined_image_sampler(
+                            device,
+                            set,
+                            6,
+                            metal_rough_view,
+                            metal_rough_sampler,
+                        );
                         write_combined_image_sampler(device, set, 0, normal_view, sampler);
                         write_combined_image_sampler(device, set, 1, lengths_view, sampler);
                         write_combined_image_sampler(device, set, 2, albedo_view, albedo_sampler);
@@ -450,7 +548,8 @@ impl Materials {
                             .with_emissive_and_occlusion(
                                 object.emissive.map(|e| (e.factor, e.texture.is_some())),
                                 object.occlusion.is_some(),
-                            );
+                            )
+                            .with_metallic_roughness_texture(object.metallic_roughness.is_some());
                     Ok((constants, set))
                 };
             let (main_constants, main_set) = make_set(object.normal_map)?;
@@ -470,6 +569,7 @@ impl Materials {
             sets.push(main_set);
             variants.push(object_variants);
         }
+        blocks.write(0, &block_bytes);
         Ok(Self {
             constants,
             sets,
@@ -479,6 +579,7 @@ impl Materials {
                 .collect(),
             variants,
             _pool: pool,
+            _blocks: blocks,
             _textures: uploads.textures,
             _base_colors: uploads.base_colors,
             _flat: flat,
@@ -554,21 +655,28 @@ fn white_map() -> BaseColorDesc {
     }
 }
 
-fn upload_base_color(
+/// Uploads an RGBA8 texture: `R8G8B8A8_SRGB` for sRGB-encoded colours (the sampler returns
+/// linear ones), `R8G8B8A8_UNORM` for data such as metallic-roughness.
+fn upload_rgba8(
     device: &Arc<Device>,
     commands: &CommandPool,
     name: &str,
     texture: &BaseColorDesc,
+    format: vk::Format,
 ) -> VkResult<Image> {
-    check_not_released(name, "base colour", &texture.levels)?;
+    let what = if format == vk::Format::R8G8B8A8_SRGB {
+        "base colour"
+    } else {
+        "metallic-roughness"
+    };
+    check_not_released(name, what, &texture.levels)?;
     let levels: Vec<&[u8]> = texture.levels.iter().map(Vec::as_slice).collect();
     let image = upload_texture(
         device,
         commands,
-        &format!("{name} base colour"),
+        &format!("{name} {what}"),
         &TextureData {
-            // sRGB: the texels are sRGB-encoded colours and the sampler must return linear ones.
-            format: vk::Format::R8G8B8A8_SRGB,
+            format,
             width: texture.width,
             height: texture.height,
             levels: &levels,

@@ -1,11 +1,13 @@
-//! Triangle meshes on the GPU: one vertex buffer and one index buffer per mesh, and for meshes
-//! with vertex colours (glTF `COLOR_0`) a second vertex buffer of them.
+//! Triangle meshes on the GPU: one vertex buffer and one index buffer per mesh, for meshes
+//! with vertex colours (glTF `COLOR_0`) a second vertex buffer of them, and for meshes whose
+//! textures read a second coordinate set (glTF `TEXCOORD_1`) a third.
 //!
 //! Why a second binding rather than a colour in `geometry::Vertex`: few meshes have colours
 //! (tessellated patches never do), and a field in the interleaved vertex would cost every vertex
 //! of every mesh 8 more bytes (48 → 56, +17 %). In a binding of its own a colour costs only the
 //! meshes that have one; the others bind [`WHITE`] with a stride of 0 (the stride is dynamic
-//! state, core in Vulkan 1.3), so every vertex reads the same white element.
+//! state, core in Vulkan 1.3), so every vertex reads the same white element. `TEXCOORD_1` is
+//! carried the same way, for the same reason: [`SecondUv`], zero for meshes without one.
 
 use crate::geometry::{Mesh, Vertex};
 use crate::vk::buffer::{Buffer, UploadBatch};
@@ -24,25 +26,65 @@ pub const WHITE: VertexColor = [u16::MAX; 4];
 /// The vertex-colour binding's stride in meshes that have colours.
 const COLOR_STRIDE: vk::DeviceSize = std::mem::size_of::<VertexColor>() as vk::DeviceSize;
 
+/// One vertex's second texture coordinates (glTF `TEXCOORD_1`). Two floats, not the colours'
+/// UNORM16: coordinates are unbounded (REPEAT wraps them), and the same 8 bytes in f32 keep
+/// the full precision of the first set.
+pub type SecondUv = [f32; 2];
+
+/// What a vertex without a second set reads (its textures all read the first).
+pub const NO_SECOND_UV: SecondUv = [0.0; 2];
+
+/// The second-UV binding's stride in meshes that have one.
+const SECOND_UV_STRIDE: vk::DeviceSize = std::mem::size_of::<SecondUv>() as vk::DeviceSize;
+
+/// What the optional bindings read for meshes without their data: one [`WHITE`] and one
+/// [`NO_SECOND_UV`], each bound with a stride of 0. One pair per scene renderer.
+pub struct AbsentAttributes {
+    pub color: Buffer,
+    pub second_uv: Buffer,
+}
+
+impl AbsentAttributes {
+    /// Queues both on `batch`; usable after `batch.finish()`.
+    pub fn upload(batch: &mut UploadBatch<'_>) -> VkResult<Self> {
+        Ok(Self {
+            color: batch.buffer(
+                "white vertex colour",
+                bytemuck::cast_slice(&[WHITE]),
+                vk::BufferUsageFlags::VERTEX_BUFFER,
+            )?,
+            second_uv: batch.buffer(
+                "zero second texture coordinates",
+                bytemuck::cast_slice(&[NO_SECOND_UV]),
+                vk::BufferUsageFlags::VERTEX_BUFFER,
+            )?,
+        })
+    }
+}
+
 /// A mesh whose vertices and indices live in GPU memory.
 pub struct GpuMesh {
     pub vertices: Buffer,
     /// One [`VertexColor`] per vertex, for meshes that have colours.
     pub colors: Option<Buffer>,
+    /// One [`SecondUv`] per vertex, for meshes whose textures read `TEXCOORD_1`.
+    pub second_uvs: Option<Buffer>,
     pub indices: Buffer,
     pub index_count: u32,
 }
 
 impl GpuMesh {
     /// Queues the mesh's upload on `batch`; the buffers are usable after `batch.finish()`.
-    /// `colors`, where given, has one entry per vertex.
+    /// `colors` and `second_uvs`, where given, have one entry per vertex.
     pub fn upload(
         batch: &mut UploadBatch<'_>,
         name: &str,
         mesh: &Mesh,
         colors: Option<&[VertexColor]>,
+        second_uvs: Option<&[SecondUv]>,
     ) -> VkResult<Self> {
         debug_assert!(colors.is_none_or(|c| c.len() == mesh.vertices.len()));
+        debug_assert!(second_uvs.is_none_or(|c| c.len() == mesh.vertices.len()));
         let vertices = batch.buffer(
             &format!("{name} vertices"),
             bytemuck::cast_slice(&mesh.vertices),
@@ -56,6 +98,14 @@ impl GpuMesh {
             )?),
             None => None,
         };
+        let second_uvs = match second_uvs {
+            Some(uvs) => Some(batch.buffer(
+                &format!("{name} TEXCOORD_1"),
+                bytemuck::cast_slice(uvs),
+                vk::BufferUsageFlags::VERTEX_BUFFER,
+            )?),
+            None => None,
+        };
         let indices = batch.buffer(
             &format!("{name} indices"),
             bytemuck::cast_slice(&mesh.indices),
@@ -64,6 +114,7 @@ impl GpuMesh {
         Ok(Self {
             vertices,
             colors,
+            second_uvs,
             indices,
             index_count: mesh.indices.len() as u32,
         })
@@ -78,15 +129,26 @@ impl GpuMesh {
         }
     }
 
+    /// The buffer and stride for the second-UV binding: the mesh's own, or `zero` (one
+    /// [`NO_SECOND_UV`]) read by every vertex.
+    pub fn second_uv_binding(&self, zero: &Buffer) -> (vk::Buffer, vk::DeviceSize) {
+        match &self.second_uvs {
+            Some(uvs) => (uvs.raw, SECOND_UV_STRIDE),
+            None => (zero.raw, 0),
+        }
+    }
+
     /// Bytes of GPU memory the mesh's buffers hold.
     pub fn size_bytes(&self) -> u64 {
-        self.vertices.size + self.colors.as_ref().map_or(0, |c| c.size) + self.indices.size
+        let optional = |b: &Option<Buffer>| b.as_ref().map_or(0, |b| b.size);
+        self.vertices.size + optional(&self.colors) + optional(&self.second_uvs) + self.indices.size
     }
 }
 
-/// Binding 0: interleaved `geometry::Vertex` (48 bytes); binding 1: [`VertexColor`] (its stride
-/// is set per draw, [`GpuMesh::color_binding`]).
-pub fn vertex_bindings() -> [vk::VertexInputBindingDescription; 2] {
+/// Binding 0: interleaved `geometry::Vertex` (48 bytes); binding 1: [`VertexColor`]; binding 2:
+/// [`SecondUv`] (the last two strides are set per draw, [`GpuMesh::color_binding`] and
+/// [`GpuMesh::second_uv_binding`]).
+pub fn vertex_bindings() -> [vk::VertexInputBindingDescription; 3] {
     [
         vk::VertexInputBindingDescription {
             binding: 0,
@@ -98,11 +160,17 @@ pub fn vertex_bindings() -> [vk::VertexInputBindingDescription; 2] {
             stride: COLOR_STRIDE as u32,
             input_rate: vk::VertexInputRate::VERTEX,
         },
+        vk::VertexInputBindingDescription {
+            binding: 2,
+            stride: SECOND_UV_STRIDE as u32,
+            input_rate: vk::VertexInputRate::VERTEX,
+        },
     ]
 }
 
-/// Locations 0..4 of mesh.vert: position, normal, tangent (with w), texcoord; colour.
-pub fn vertex_attributes() -> [vk::VertexInputAttributeDescription; 5] {
+/// Locations 0..5 of mesh.vert: position, normal, tangent (with w), texcoord; colour; second
+/// texcoord.
+pub fn vertex_attributes() -> [vk::VertexInputAttributeDescription; 6] {
     let attribute = |location, format, offset: usize| vk::VertexInputAttributeDescription {
         location,
         binding: 0,
@@ -126,6 +194,12 @@ pub fn vertex_attributes() -> [vk::VertexInputAttributeDescription; 5] {
             location: 4,
             binding: 1,
             format: vk::Format::R16G16B16A16_UNORM,
+            offset: 0,
+        },
+        vk::VertexInputAttributeDescription {
+            location: 5,
+            binding: 2,
+            format: vk::Format::R32G32_SFLOAT,
             offset: 0,
         },
     ]

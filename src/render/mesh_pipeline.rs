@@ -1,11 +1,10 @@
 //! The pipeline that draws CPU-tessellated meshes with per-fragment Blinn-Phong lighting.
 
 use super::lit_pipeline::{LitPipeline, LitPipelineDesc};
-use super::mesh::{vertex_attributes, vertex_bindings, GpuMesh};
+use super::mesh::{vertex_attributes, vertex_bindings, AbsentAttributes, GpuMesh};
 use super::target::TargetFormat;
 use super::uniforms::MaterialConstants;
 use crate::spirv;
-use crate::vk::buffer::Buffer;
 use crate::vk::descriptors::DescriptorSetLayout;
 use crate::vk::shader::ShaderModule;
 use crate::vk::{Device, VkResult};
@@ -61,35 +60,36 @@ impl MeshPipeline {
     }
 
     /// Draws one mesh with its material (constants and set 1) through `lit` (this pipeline's
-    /// `lit` or `blended`), whose `bind` came first; `white` (one `mesh::WHITE`) is the colour
-    /// of meshes without vertex colours.
+    /// `lit` or `blended`), whose `bind` came first; `absent` is what meshes without vertex
+    /// colours or second coordinates read instead.
     ///
     /// # Safety
-    /// As [`LitPipeline::bind_material`], and `mesh` and `white` stay alive until `cmd` has
+    /// As [`LitPipeline::bind_material`], and `mesh` and `absent` stay alive until `cmd` has
     /// finished executing.
     pub unsafe fn draw(
         lit: &LitPipeline,
         device: &Device,
         cmd: vk::CommandBuffer,
         mesh: &GpuMesh,
-        white: &Buffer,
+        absent: &AbsentAttributes,
         material: &MaterialConstants,
         material_set: vk::DescriptorSet,
     ) {
-        let (colors, color_stride) = mesh.color_binding(white);
+        let (colors, color_stride) = mesh.color_binding(&absent.color);
+        let (second_uvs, second_uv_stride) = mesh.second_uv_binding(&absent.second_uv);
         let vertex_stride = std::mem::size_of::<crate::geometry::Vertex>() as vk::DeviceSize;
         // SAFETY: the caller's contract; the indices were built for these vertices, the colour
-        // buffer has one element per vertex or a stride of 0; the pipeline's strides are dynamic,
-        // so both are given here.
+        // and second-UV buffers have one element per vertex or a stride of 0; the pipeline's
+        // strides are dynamic, so all three are given here.
         unsafe {
             lit.bind_material(device, cmd, material, material_set);
             device.raw.cmd_bind_vertex_buffers2(
                 cmd,
                 0,
-                &[mesh.vertices.raw, colors],
-                &[0, 0],
+                &[mesh.vertices.raw, colors, second_uvs],
+                &[0, 0, 0],
                 None,
-                Some(&[vertex_stride, color_stride]),
+                Some(&[vertex_stride, color_stride, second_uv_stride]),
             );
             device
                 .raw

@@ -27,6 +27,7 @@ pub mod scene_renderer;
 pub mod shader_constants;
 pub mod swapchain_target;
 pub mod target;
+pub mod texture_coords;
 pub mod uniforms;
 
 pub use camera::{Camera, Projection};

@@ -2,9 +2,10 @@
 //! Filled by the app layer from a scene file; knows nothing of TOML.
 
 use super::camera::Camera;
-use super::material::{BaseColorDesc, Emissive, NormalMapDesc};
-use super::mesh::VertexColor;
+use super::material::{BaseColorDesc, Emissive, MetallicRoughness, NormalMapDesc};
+use super::mesh::{SecondUv, VertexColor};
 use super::patch_pipeline::Levels;
+use super::texture_coords::UvReadings;
 use super::uniforms::{Alpha, Light, Material};
 use crate::geometry::{BezierPatch, Mesh};
 use glam::Vec3;
@@ -67,7 +68,14 @@ impl ObjectDesc {
             .chain(&mut self.normal_map_variants);
         maps.for_each(NormalMapDesc::release_texels);
         let emissive = self.emissive.as_mut().and_then(|e| e.texture.as_mut());
-        for texture in [self.base_color.as_mut(), emissive, self.occlusion.as_mut()] {
+        let metal_rough = self.metallic_roughness.as_mut().map(|m| &mut m.texture);
+        let textures = [
+            self.base_color.as_mut(),
+            emissive,
+            self.occlusion.as_mut(),
+            metal_rough,
+        ];
+        for texture in textures {
             texture.into_iter().for_each(BaseColorDesc::release_texels);
         }
     }
@@ -80,6 +88,9 @@ pub struct ObjectDesc {
     /// Per vertex of a `Geometry::Mesh`, linear RGBA multiplying the albedo and alpha (glTF
     /// `COLOR_0`); `None` is white.
     pub vertex_colors: Option<Vec<VertexColor>>,
+    /// Per vertex of a `Geometry::Mesh`, the second texture coordinates (glTF `TEXCOORD_1`),
+    /// for objects whose `uv_readings` name set 1; `None` reads zero.
+    pub second_uvs: Option<Vec<SecondUv>>,
     pub material: Material,
     /// A tangent-space normal map, applied in the fragment shader.
     pub normal_map: Option<NormalMapDesc>,
@@ -100,6 +111,12 @@ pub struct ObjectDesc {
     /// The ambient term's factor in its red channel (glTF `occlusionTexture` with its
     /// `strength` baked in), sRGB-encoded like a base colour so it is filtered in linear light.
     pub occlusion: Option<BaseColorDesc>,
+    /// A metallic-roughness texture and its factors, evaluated per fragment (then `material`'s
+    /// specular and shininess are unused, and its colour is not yet × (1 − metallic)).
+    pub metallic_roughness: Option<MetallicRoughness>,
+    /// Which coordinate set each texture reads, and its transform (identity on set 0 for
+    /// tessera's own objects).
+    pub uv_readings: UvReadings,
 }
 
 /// Where a surface's triangles come from.

@@ -3,7 +3,7 @@
 
 use super::draw_options::DrawOptions;
 use super::material::{material_set_layout, MaterialInput, Materials};
-use super::mesh::{GpuMesh, WHITE};
+use super::mesh::{AbsentAttributes, GpuMesh};
 use super::mesh_pipeline::MeshPipeline;
 use super::patch_pipeline::{Levels, PatchPipeline, TessellationConstants};
 use super::patches::GpuPatches;
@@ -11,7 +11,7 @@ use super::scene::{Geometry, SceneDesc};
 use super::shader_constants::MAX_LIGHTS;
 pub use super::target::TargetFormat;
 use super::uniforms::{AlphaMode, Light};
-use crate::vk::buffer::{Buffer, UploadBatch};
+use crate::vk::buffer::UploadBatch;
 use crate::vk::commands::CommandPool;
 use crate::vk::descriptors::DescriptorSetLayout;
 use crate::vk::{Device, VkError, VkResult};
@@ -21,7 +21,8 @@ use std::sync::Arc;
 
 /// An object's geometry in GPU memory.
 enum Drawable {
-    Mesh(GpuMesh),
+    /// Boxed: a mesh's buffers outweigh the patches' several times over.
+    Mesh(Box<GpuMesh>),
     Patches(GpuPatches, Levels),
 }
 
@@ -35,8 +36,8 @@ pub struct SceneRenderer {
     /// Per object, in scene order: the centre of its bounds if it is a blended mesh (drawn
     /// last, farthest first), else `None`.
     blended_centres: Vec<Option<Vec3>>,
-    /// One `mesh::WHITE`: the colour binding of meshes without vertex colours.
-    white_vertex_color: Buffer,
+    /// What meshes without vertex colours or `TEXCOORD_1` bind instead.
+    absent_attributes: AbsentAttributes,
     materials: Materials,
     mesh_pipeline: MeshPipeline,
     /// Only created when some object is evaluated on the GPU.
@@ -102,12 +103,13 @@ impl SceneRenderer {
             .iter()
             .map(|object| {
                 let drawable = match &object.geometry {
-                    Geometry::Mesh(mesh) => Drawable::Mesh(GpuMesh::upload(
+                    Geometry::Mesh(mesh) => Drawable::Mesh(Box::new(GpuMesh::upload(
                         &mut batch,
                         &object.name,
                         mesh,
                         object.vertex_colors.as_deref(),
-                    )?),
+                        object.second_uvs.as_deref(),
+                    )?)),
                     Geometry::Patches { patches, levels } => {
                         if !GpuPatches::supports(patches) {
                             return Err(VkError::Unsupported(format!(
@@ -124,12 +126,8 @@ impl SceneRenderer {
                 Ok(drawable)
             })
             .collect::<VkResult<Vec<_>>>()?;
-        let white_vertex_color = batch.buffer(
-            "white vertex colour",
-            bytemuck::cast_slice(&[WHITE]),
-            vk::BufferUsageFlags::VERTEX_BUFFER,
-        )?;
-        // SAFETY: every buffer the batch returned is held in `objects` or `white_vertex_color`.
+        let absent_attributes = AbsentAttributes::upload(&mut batch)?;
+        // SAFETY: every buffer the batch returned is held in `objects` or `absent_attributes`.
         unsafe { batch.finish(commands) }?;
         let material_inputs: Vec<_> = scene
             .objects
@@ -144,6 +142,8 @@ impl SceneRenderer {
                 unlit: o.unlit,
                 emissive: o.emissive.as_ref(),
                 occlusion: o.occlusion.as_ref(),
+                metallic_roughness: o.metallic_roughness.as_ref(),
+                uv_readings: &o.uv_readings,
             })
             .collect();
         let materials = Materials::new(device, commands, &material_set_layout, &material_inputs)?;
@@ -151,7 +151,7 @@ impl SceneRenderer {
             objects,
             double_sided: scene.objects.iter().map(|o| o.double_sided).collect(),
             blended_centres,
-            white_vertex_color,
+            absent_attributes,
             materials,
             mesh_pipeline,
             patch_pipeline,
@@ -246,7 +246,7 @@ impl SceneRenderer {
                             device,
                             cmd,
                             mesh,
-                            &self.white_vertex_color,
+                            &self.absent_attributes,
                             &constants,
                             set,
                         );
@@ -334,7 +334,7 @@ impl SceneRenderer {
                     device,
                     cmd,
                     mesh,
-                    &self.white_vertex_color,
+                    &self.absent_attributes,
                     &constants,
                     set,
                 );

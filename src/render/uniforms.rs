@@ -85,7 +85,10 @@ pub struct MaterialConstants {
     alpha: u32,
     /// Bit 0: Toksvig on; bit 1: base colour texture; bits 2–3: alpha mode (0 opaque, 1 mask,
     /// 2 blend); bit 4: unlit; bit 5: emissive texture; bit 6: occlusion texture; bits 7–8:
-    /// normal map (0 none, 1 two channels with z rebuilt, 2 three channels).
+    /// normal map (0 none, 1 two channels with z rebuilt, 2 three channels); bit 9:
+    /// metallic-roughness texture (the lighting terms come from it per fragment, with the
+    /// factors of the material block, not from `specular_shininess`, and the albedo has not
+    /// been multiplied by 1 − metallic).
     flags: u32,
     /// Texture-coordinate scale of the normal map (repeats across a patch).
     normal_uv_scale: [f32; 2],
@@ -99,6 +102,8 @@ pub struct MaterialConstants {
 /// `flags` bits 7–8: which normal map the shader reads.
 const NORMAL_MAP_SHIFT: u32 = 7;
 const NORMAL_MAP_MASK: u32 = 0b11 << NORMAL_MAP_SHIFT;
+/// `flags` bit 9: a metallic-roughness texture (set 1, binding 6).
+const METALLIC_ROUGHNESS: u32 = 1 << 9;
 
 impl MaterialConstants {
     /// The same material with its normal map switched off (the shader's mode 0).
@@ -129,9 +134,10 @@ impl MaterialConstants {
     }
 
     /// Whether mesh.frag samples any texture for this material: a normal map, the base
-    /// colour, emissive or occlusion (Toksvig reads only with a normal map).
+    /// colour, emissive, occlusion or metallic-roughness (Toksvig reads only with a normal map).
     pub fn samples_textures(&self) -> bool {
-        const TEXTURE_FLAGS: u32 = 2 | 32 | 64; // base colour, emissive, occlusion
+        // base colour, emissive, occlusion, metallic-roughness
+        const TEXTURE_FLAGS: u32 = 2 | 32 | 64 | METALLIC_ROUGHNESS;
         self.flags & (TEXTURE_FLAGS | NORMAL_MAP_MASK) != 0
     }
 
@@ -173,6 +179,15 @@ impl MaterialConstants {
         self.emissive = factor.extend(0.0).to_array();
         self.flags =
             (self.flags & !0b110_0000) | (u32::from(textured) << 5) | (u32::from(occlusion) << 6);
+        self
+    }
+}
+
+impl MaterialConstants {
+    /// Sets whether the lighting terms come per fragment from the metallic-roughness texture
+    /// (set 1, binding 6) and the material block's factors.
+    pub fn with_metallic_roughness_texture(mut self, on: bool) -> Self {
+        self.flags = (self.flags & !METALLIC_ROUGHNESS) | (u32::from(on) * METALLIC_ROUGHNESS);
         self
     }
 }

@@ -7,7 +7,7 @@ use super::input_file::quoted;
 use super::normal_source;
 use super::{Evaluate, GltfObject, Object, Scene};
 use crate::geometry::tessellate;
-use crate::render::material::BaseColorDesc;
+use crate::render::material::{BaseColorDesc, MetallicRoughness};
 use crate::render::patches::GpuPatches;
 use crate::render::{self, Geometry, Levels, ObjectDesc, SceneDesc};
 use crate::vk::texture_upload::can_sample_linear;
@@ -406,6 +406,7 @@ fn prepare_cached(
             name: object.name.clone(),
             geometry: geometry_of(object, placement),
             vertex_colors: None,
+            second_uvs: None,
             material: render::Material {
                 color: object.color,
                 specular: object.specular,
@@ -421,6 +422,8 @@ fn prepare_cached(
             unlit: false,
             emissive: None,
             occlusion: None,
+            metallic_roughness: None,
+            uv_readings: Default::default(),
         });
     }
     Ok(SceneDesc {
@@ -447,6 +450,13 @@ fn gltf_objects(
         .iter()
         .map(|primitive| {
             let name = format!("{} ({})", object.name, primitive.label);
+            // The texture's mapping, where the material's terms are the ones drawn (see
+            // `material` below).
+            let per_fragment = primitive
+                .metallic_roughness
+                .clone()
+                .filter(|_| !object.specular_given && !object.shininess_given)
+                .filter(|_| !primitive.unlit);
             let (normal_map, normal_map_variants) = match &primitive.normal_map {
                 Some(spec) => {
                     let (main, others) =
@@ -477,23 +487,35 @@ fn gltf_objects(
             Ok(ObjectDesc {
                 geometry: Geometry::Mesh(primitive.mesh.clone()),
                 vertex_colors: primitive.vertex_colors.clone(),
+                second_uvs: primitive.second_uvs.clone(),
+                uv_readings: primitive.uv_readings,
                 // The material's metallic-roughness terms, unless the scene writes `specular` or
                 // `shininess` on the object (then the scene's terms replace the whole mapping),
-                // or the primitive has no material; unlit draws the base colour as it is.
+                // or the primitive has no material; unlit draws the base colour as it is. With a
+                // metallic-roughness texture the shader maps it per fragment, diffuse included.
                 material: {
                     let mapped = primitive
                         .lit
                         .filter(|_| !object.specular_given && !object.shininess_given)
                         .filter(|_| !primitive.unlit);
+                    let diffuse = match (&per_fragment, mapped) {
+                        (Some(_), _) | (None, None) => 1.0,
+                        (None, Some(l)) => l.diffuse,
+                    };
                     render::Material {
-                        color: object.color
-                            * primitive.base_color_factor.truncate()
-                            * mapped.map_or(1.0, |l| l.diffuse),
+                        color: object.color * primitive.base_color_factor.truncate() * diffuse,
                         specular: mapped.map_or(object.specular, |l| l.specular),
                         shininess: mapped.map_or(object.shininess, |l| l.shininess),
                         ambient: object.ambient,
                     }
                 },
+                metallic_roughness: per_fragment.map(|m| MetallicRoughness {
+                    texture: BaseColorDesc {
+                        max_anisotropy: support.max_anisotropy,
+                        ..m.texture
+                    },
+                    ..m
+                }),
                 normal_map,
                 normal_map_variants,
                 base_color: primitive.base_color.clone().map(|texture| BaseColorDesc {

@@ -121,6 +121,32 @@ pub unsafe fn write_uniform_buffer(
     unsafe { device.raw.update_descriptor_sets(&write, &[]) };
 }
 
+/// Points `binding` of `set` at `range` bytes of a uniform buffer from `offset` (a multiple of
+/// the device's `minUniformBufferOffsetAlignment`): many sets sharing one buffer, each its part.
+///
+/// # Safety
+/// As [`write_uniform_buffer`], and `offset + range` lies within `buffer`.
+pub unsafe fn write_uniform_buffer_range(
+    device: &Device,
+    set: vk::DescriptorSet,
+    binding: u32,
+    buffer: &Buffer,
+    offset: vk::DeviceSize,
+    range: vk::DeviceSize,
+) {
+    let info = [vk::DescriptorBufferInfo::default()
+        .buffer(buffer.raw)
+        .offset(offset)
+        .range(range)];
+    let write = [vk::WriteDescriptorSet::default()
+        .dst_set(set)
+        .dst_binding(binding)
+        .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+        .buffer_info(&info)];
+    // SAFETY: the caller's contract; validation checks the usage flag and the alignment.
+    unsafe { device.raw.update_descriptor_sets(&write, &[]) };
+}
+
 /// Points `binding` of `set` at an image (in `SHADER_READ_ONLY_OPTIMAL`) with a sampler.
 ///
 /// # Safety

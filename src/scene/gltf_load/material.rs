@@ -4,17 +4,16 @@ use super::baked;
 use super::Loader;
 use glam::Vec3;
 
-use crate::render::material::{BaseColorDesc, Emissive};
+use crate::render::material::{BaseColorDesc, Emissive, MetallicRoughness};
 
 impl Loader<'_> {
     /// The material's emission: `emissiveFactor` × `KHR_materials_emissive_strength` (linear,
     /// may exceed 1) and its texture, the image as a colour (shared with any other colour use of
-    /// it). A texture whose coordinates the primitive lacks, or an image that cannot be decoded,
-    /// leaves the factor alone.
+    /// it). An image that cannot be decoded leaves the factor alone. (A texture whose coordinates
+    /// the primitive lacks has skipped the primitive already.)
     pub(super) fn emissive(
         &mut self,
         mat: &gltf::json::Material,
-        has_uv: bool,
     ) -> Result<Option<Emissive>, String> {
         let factor = mat.emissive_factor.0;
         if !factor.iter().all(|c| c.is_finite()) {
@@ -41,41 +40,25 @@ impl Loader<'_> {
             return Ok(None);
         }
         let texture = match &mat.emissive_texture {
-            Some(info) if has_uv => {
+            Some(info) => {
                 let t = info.index.value();
                 let sampling = self.sampling(t)?;
                 self.base_color(t)?
                     .map(|desc| BaseColorDesc { sampling, ..desc })
-            }
-            Some(info) => {
-                self.out.warnings.push(format!(
-                    "an emissiveTexture on TEXCOORD_{} is drawn as its factor alone",
-                    info.tex_coord
-                ));
-                None
             }
             None => None,
         };
         Ok(Some(Emissive { factor, texture }))
     }
 
-    /// The material's occlusion texture with its strength baked in (left out, with a warning,
-    /// where the primitive lacks its coordinates).
+    /// The material's occlusion texture with its strength baked in.
     pub(super) fn occlusion(
         &mut self,
         mat: &gltf::json::Material,
-        has_uv: bool,
     ) -> Result<Option<BaseColorDesc>, String> {
         let Some(info) = &mat.occlusion_texture else {
             return Ok(None);
         };
-        if !has_uv {
-            self.out.warnings.push(format!(
-                "an occlusionTexture on TEXCOORD_{} is left out",
-                info.tex_coord
-            ));
-            return Ok(None);
-        }
         let strength = info.strength.0;
         if !strength.is_finite() {
             return Err(format!(
@@ -99,19 +82,30 @@ impl Loader<'_> {
         Ok(Some(BaseColorDesc { sampling, ..desc }))
     }
 
-    /// The mean metalness (blue) and roughness (green) of texture `t`'s image, `[1, 1]` (the
-    /// factors alone) where it cannot be decoded.
-    pub(super) fn mean_metal_rough(&mut self, t: usize) -> Result<[f32; 2], String> {
-        let Some(image) = self.texture_image(t)? else {
-            return Ok([1.0, 1.0]);
+    /// The material's `metallicRoughnessTexture` with its factors, sampled per fragment
+    /// (`render::material::MetallicRoughness`); `None` without a texture (the factors alone
+    /// are mapped once, [`super::blinn_phong_of`]) or where its image cannot be decoded (then
+    /// the factors alone, as glTF reads a missing texture as 1).
+    pub(super) fn metallic_roughness(
+        &mut self,
+        mat: &gltf::json::Material,
+    ) -> Result<Option<MetallicRoughness>, String> {
+        let pbr = &mat.pbr_metallic_roughness;
+        let Some(info) = &pbr.metallic_roughness_texture else {
+            return Ok(None);
         };
-        let rgb = image.to_rgb8();
-        let (mut g, mut b) = (0u64, 0u64);
-        for p in rgb.pixels() {
-            g += u64::from(p[1]);
-            b += u64::from(p[2]);
+        let (metallic, roughness) = (pbr.metallic_factor.0, pbr.roughness_factor.0);
+        if !metallic.is_finite() || !roughness.is_finite() {
+            return Err("metallicFactor or roughnessFactor is not finite".into());
         }
-        let n = (u64::from(rgb.width()) * u64::from(rgb.height())).max(1) as f32 * 255.0;
-        Ok([b as f32 / n, g as f32 / n])
+        let t = info.index.value();
+        let sampling = self.sampling(t)?;
+        Ok(self
+            .metallic_roughness_map(t)?
+            .map(|desc| MetallicRoughness {
+                metallic,
+                roughness,
+                texture: BaseColorDesc { sampling, ..desc },
+            }))
     }
 }

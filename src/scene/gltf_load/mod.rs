@@ -2,7 +2,7 @@
 //!
 //! What is drawn: every triangle-list primitive (indexed or not) of the default scene, with its node
 //! transforms baked into the vertices (objects carry no transform), POSITION, NORMAL, TANGENT,
-//! TEXCOORD_0 and COLOR_0, and the material's base colour (factor × sRGB texture × vertex colour)
+//! TEXCOORD_0, TEXCOORD_1 (where a texture reads it) and COLOR_0, and the material's base colour (factor × sRGB texture × vertex colour)
 //! and `normalTexture` (with its `scale`). Y-up glTF data becomes tessera's Z-up world by +90° about X: the inverse of the −90° that
 //! `scene::export` puts on each node, so an exported file loads back to the exact vertices it came from.
 //!
@@ -13,18 +13,18 @@
 //! Morph targets are applied at their default weights (POSITION and NORMAL deltas), and skins in
 //! the rest pose of their joints ([`skin`]), with one warning that animation is not played.
 //!
-//! Texture coordinate sets and `KHR_texture_transform` are applied to the mesh's coordinates
-//! ([`uv`]): one set and transform per primitive.
+//! Each texture's coordinate set and `KHR_texture_transform` ([`uv`]) travel to the shader, which
+//! applies them per fragment; generated tangents follow the normal texture's (`tangent_frames`).
 //!
 //! What is not drawn: primitive modes other than TRIANGLES, skins whose joints are outside the
-//! scene, textures of
-//! one primitive that disagree on coordinates, and files requiring unsupported extensions. Each such
+//! scene, textures on a coordinate set the primitive lacks (or beyond TEXCOORD_1), and files
+//! requiring unsupported extensions. Each such
 //! primitive (or file) is skipped and named in one warning line: drawing it without what it asks
 //! for would draw it wrong. Per primitive the loader keeps `doubleSided`, `alphaMode` /
 //! `alphaCutoff`, each texture's sampler (filters, mip mode, wrap per axis), `KHR_materials_unlit`
 //! the metallic-roughness factors as Blinn-Phong terms ([`blinn_phong_of`]), emission (factor ×
-//! `KHR_materials_emissive_strength`, unbounded, times the texture) and occlusion baked into a
-//! texture ([`baked`]). The metallic-roughness texture is ignored.
+//! `KHR_materials_emissive_strength`, unbounded, times the texture), occlusion baked into a
+//! texture ([`baked`]) and the metallic-roughness texture, mapped by the same formula per fragment.
 //! docs/gltf.md is the user's view.
 //!
 //! The file is untrusted: [`access`] checks every number before reading, and nothing here indexes
@@ -42,8 +42,9 @@
 //!
 //! Layout: this file parses the document and holds the `Loader`'s state; its work is split by
 //! concern, each an `impl Loader` block: `nodes` (the scene walk, transforms, skins, meshes),
-//! `primitive` (attributes into a mesh), `material` and `texture` (material terms, samplers,
-//! mip-mapped images), `images` (encoded bytes and decoding); `model` is what a load returns.
+//! `primitive` (attributes into a mesh), `uv` (each texture's coordinates), `tangent_frames`
+//! (generated tangents on the normal texture's coordinates), `material` and `texture` (material
+//! terms, samplers, mip-mapped images), `images` (encoded bytes and decoding); `model` is what a load returns.
 
 pub mod access;
 pub mod baked;
@@ -53,6 +54,7 @@ mod model;
 mod nodes;
 mod primitive;
 pub mod skin;
+mod tangent_frames;
 mod texture;
 pub mod uv;
 
@@ -174,6 +176,7 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
         options,
         images: HashMap::new(),
         base_colors: HashMap::new(),
+        metallic_roughness_maps: HashMap::new(),
         normal_maps: HashMap::new(),
         morphed: false,
         skinned: false,
@@ -215,6 +218,7 @@ struct Loader<'a> {
     /// Built once per image index: mip-mapped base colours and normal maps (an image used
     /// both ways gets both; the sRGB and the vector interpretation differ).
     base_colors: HashMap<usize, BaseColorDesc>,
+    metallic_roughness_maps: HashMap<usize, BaseColorDesc>,
     normal_maps: HashMap<usize, Arc<NormalMapSpec>>,
     /// Baked once per (image, strength).
     /// Some drawn primitive has morph targets, or a skin (for the one warning about animation).

@@ -6,8 +6,9 @@ use std::sync::Arc;
 
 use crate::geometry::tangents::TangentMethod;
 use crate::geometry::Mesh;
-use crate::render::material::{BaseColorDesc, Emissive, Sampling};
-use crate::render::mesh::VertexColor;
+use crate::render::material::{BaseColorDesc, Emissive, MetallicRoughness, Sampling};
+use crate::render::mesh::{SecondUv, VertexColor};
+use crate::render::texture_coords::UvReadings;
 use crate::render::Alpha;
 use crate::scene::normal_source::{NormalMapSpec, StorageFormat};
 
@@ -41,6 +42,11 @@ pub struct GltfPrimitive {
     pub mesh: Mesh,
     /// `COLOR_0`, one per vertex of `mesh`: linear RGBA multiplying the base colour and alpha.
     pub vertex_colors: Option<Vec<VertexColor>>,
+    /// `TEXCOORD_1`, one per vertex of `mesh`, where some texture reads it (`TEXCOORD_0` is
+    /// the mesh's own `texcoord`).
+    pub second_uvs: Option<Vec<SecondUv>>,
+    /// Each texture's coordinate set and `KHR_texture_transform`, applied per fragment.
+    pub uv_readings: UvReadings,
     /// Linear RGBA; alpha is ignored (drawn opaque).
     pub base_color_factor: Vec4,
     /// Shared (its levels are one allocation) by every primitive whose texture names the image.
@@ -59,9 +65,12 @@ pub struct GltfPrimitive {
     /// The material's `alphaMode` (and `alphaCutoff`, default 0.5) with the base colour
     /// factor's alpha.
     pub alpha: Alpha,
-    /// Metallic-roughness as Blinn-Phong terms ([`blinn_phong_of`]); `None` for a primitive
-    /// without a material, which takes the scene object's terms.
+    /// Metallic-roughness factors as Blinn-Phong terms ([`blinn_phong_of`]); `None` for a
+    /// primitive without a material, which takes the scene object's terms.
     pub lit: Option<BlinnPhongTerms>,
+    /// The `metallicRoughnessTexture` with the factors: the same mapping per fragment, in
+    /// place of `lit`'s.
+    pub metallic_roughness: Option<MetallicRoughness>,
     /// `KHR_materials_unlit`: the base colour is drawn as it is, without lighting.
     pub unlit: bool,
     /// `emissiveFactor` × `KHR_materials_emissive_strength` × `emissiveTexture`; `None` where
@@ -80,8 +89,9 @@ pub struct BlinnPhongTerms {
     pub shininess: f32,
 }
 
-/// glTF metallic-roughness (the factors, times the mean of `metallicRoughnessTexture` where there
-/// is one: it is not sampled per pixel) as Blinn-Phong, with α = roughness²:
+/// glTF metallic-roughness as Blinn-Phong, with α = roughness² (applied here to the factors of
+/// a material without a `metallicRoughnessTexture`; with one, lighting.glsl's
+/// `metallic_roughness_terms` applies the same formula per fragment to factor × texel):
 ///
 /// - shininess `s = 2 / α² − 2`, clamped to [1, 1024]: the Blinn-Phong exponent whose lobe
 ///   matches a Beckmann distribution of roughness α (Walter et al. 2007);

@@ -9,10 +9,11 @@ use gltf::json::mesh::{Mode, Semantic};
 use gltf::json::validation::Checked;
 use std::collections::HashMap;
 
-use crate::geometry::tangents::{area_weighted_normals, generate_tangents, normalize_robust};
+use crate::geometry::tangents::{area_weighted_normals, normalize_robust};
 use crate::geometry::{Mesh, Vertex};
 use crate::render::material::{BaseColorDesc, Sampling};
-use crate::render::mesh::{VertexColor, WHITE};
+use crate::render::mesh::VertexColor;
+use crate::render::texture_coords::{TextureSlot, UvReading, UvReadings};
 use crate::render::{Alpha, AlphaMode};
 
 impl Loader<'_> {
@@ -68,32 +69,22 @@ impl Loader<'_> {
         if !base_color_factor.is_finite() {
             return Err("baseColorFactor is not finite".into());
         }
-        // One coordinate set and transform for all the primitive's textures (see `uv`).
-        let readings = match material {
+        // Each texture's coordinate set and transform, applied per fragment (see `uv`).
+        let mut uv_readings = UvReadings::default();
+        for reading in match material {
             Some(mat) => uv::texture_readings(mat)?,
             None => Vec::new(),
-        };
-        let (uv_set, uv_transform) = match readings.first() {
-            None => (0, uv::UvTransform::IDENTITY),
-            Some(&(_, set, transform)) => {
-                if let Some((what, other, _)) = readings
-                    .iter()
-                    .find(|(_, s, t)| (*s, *t) != (set, transform))
-                {
-                    skip!(
-                        "its {what} texture reads TEXCOORD_{other} or a KHR_texture_transform unlike its {} texture (tessera applies one per primitive)",
-                        readings[0].0
-                    );
-                }
-                if !attr.contains_key(&Semantic::TexCoords(set)) {
-                    skip!(
-                        "its {} texture needs TEXCOORD_{set}, which it lacks",
-                        readings[0].0
-                    );
-                }
-                (set, transform)
+        } {
+            let (what, set) = (reading.what, reading.set);
+            if set > 1 {
+                skip!("its {what} texture reads TEXCOORD_{set} (tessera carries TEXCOORD_0 and TEXCOORD_1)");
             }
-        };
+            if !attr.contains_key(&Semantic::TexCoords(set)) {
+                skip!("its {what} texture needs TEXCOORD_{set}, which it lacks");
+            }
+            let transform = reading.transform.affine();
+            uv_readings.set(reading.slot, UvReading { set, transform });
+        }
         let base_info = material.and_then(|mat| {
             mat.pbr_metallic_roughness
                 .base_color_texture
@@ -114,10 +105,13 @@ impl Loader<'_> {
                     .map(|desc| BaseColorDesc { sampling, ..desc })
             }
         };
-        let has_uv = attr.contains_key(&Semantic::TexCoords(uv_set));
-        let (emissive, occlusion) = match material {
-            Some(mat) => (self.emissive(mat, has_uv)?, self.occlusion(mat, has_uv)?),
-            None => (None, None),
+        let (emissive, occlusion, metallic_roughness) = match material {
+            Some(mat) => (
+                self.emissive(mat)?,
+                self.occlusion(mat)?,
+                self.metallic_roughness(mat)?,
+            ),
+            None => (None, None, None),
         };
         let normal_sampling = match normal_info {
             Some((t, _, _)) => self.sampling(t)?,
@@ -180,27 +174,22 @@ impl Loader<'_> {
             Some(&at) => Some(read(at, "TANGENT", &[Type::Vec4], f32_only)?),
             None => None,
         };
-        let uv_name = ["TEXCOORD_0", "TEXCOORD_1", "TEXCOORD_2", "TEXCOORD_3"]
-            .get(uv_set as usize)
-            .copied()
-            .unwrap_or("TEXCOORD_n");
-        let texcoords = match attr.get(&Semantic::TexCoords(uv_set)) {
-            Some(&at) => Some(read(
+        // TEXCOORD_0 always (it is the mesh's `texcoord`), TEXCOORD_1 where a texture reads it.
+        let read_uvs = |set: u32, name| match attr.get(&Semantic::TexCoords(set)) {
+            Some(&at) => read(
                 at,
-                uv_name,
+                name,
                 &[Type::Vec2],
                 &[ComponentType::F32, ComponentType::U8, ComponentType::U16],
-            )?),
-            None => None,
+            )
+            .map(Some),
+            None => Ok(None),
         };
-        let texcoords = texcoords.map(|uvs| {
-            uvs.into_iter()
-                .map(|t| {
-                    let [u, v] = uv_transform.apply([t[0], t[1]]);
-                    [u, v, 0.0, 0.0]
-                })
-                .collect::<Vec<_>>()
-        });
+        let texcoords = read_uvs(0, "TEXCOORD_0")?;
+        let second_uvs = match uv_readings.uses_set_1() {
+            true => read_uvs(1, "TEXCOORD_1")?,
+            false => None,
+        };
         // RGB colours are opaque (the reader leaves the missing fourth component 0).
         let colors = match attr.get(&Semantic::Colors(0)) {
             Some(&at) => {
@@ -226,7 +215,8 @@ impl Loader<'_> {
         for (what, v) in [
             ("NORMAL", &normals),
             ("TANGENT", &tangents),
-            (uv_name, &texcoords),
+            ("TEXCOORD_0", &texcoords),
+            ("TEXCOORD_1", &second_uvs),
             ("COLOR_0", &colors),
         ] {
             if let Some(v) = v {
@@ -365,10 +355,10 @@ impl Loader<'_> {
                 world_positions[i]
             ));
         }
-        if let Some(i) = texcoords.iter().flatten().position(|t| !sane(&t[..2])) {
-            return Err(format!(
-                "vertex {i}: {uv_name} is beyond ±{MAX_COORDINATE:e}"
-            ));
+        for (name, uvs) in [("TEXCOORD_0", &texcoords), ("TEXCOORD_1", &second_uvs)] {
+            if let Some(i) = uvs.iter().flatten().position(|t| !sane(&t[..2])) {
+                return Err(format!("vertex {i}: {name} is beyond ±{MAX_COORDINATE:e}"));
+            }
         }
         // glTF: without normals, compute them and ignore any tangents.
         let (world_normals, tangents) = match &normals {
@@ -408,27 +398,32 @@ impl Loader<'_> {
             })
             .collect();
         let mut mesh = Mesh { vertices, indices };
-        let mut vertex_colors = colors.map(|c| c.iter().map(|&c| unorm16(c)).collect());
+        let mut vertex_colors: Option<Vec<VertexColor>> =
+            colors.map(|c| c.iter().map(|&c| unorm16(c)).collect());
+        let mut second_uvs: Option<Vec<[f32; 2]>> =
+            second_uvs.map(|uvs| uvs.iter().map(|t| [t[0], t[1]]).collect());
         if normal_map.is_some() && !file_tangents {
-            let (generated, ok) = generate_tangents(&mesh, self.options.tangents);
-            if !ok {
+            // Tangents follow the normal texture's coordinates: its set, transformed.
+            let normal_uvs = uv_readings.get(TextureSlot::Normal);
+            let generated = super::tangent_frames::generate_on(
+                &mesh,
+                normal_uvs,
+                second_uvs.as_deref(),
+                self.options.tangents,
+            );
+            if !generated.mikktspace_ok {
                 log::warn!("MikkTSpace failed on mesh {m} primitive {p}; using Lengyel's tangents");
             }
-            // The generator splits vertices but keeps the triangle corners in order: each new
-            // vertex copies the one at its corners, and so does its colour.
-            vertex_colors = vertex_colors.map(|colors: Vec<VertexColor>| {
-                let mut split = vec![WHITE; generated.vertices.len()];
-                for (&new, &old) in generated.indices.iter().zip(&mesh.indices) {
-                    split[new as usize] = colors[old as usize];
-                }
-                split
-            });
-            mesh = generated;
+            vertex_colors = vertex_colors.map(|c| generated.follow_split(&c));
+            second_uvs = second_uvs.map(|uvs| generated.follow_split(&uvs));
+            mesh = generated.mesh;
         }
         Ok(Ok(GltfPrimitive {
             label: String::new(),
             mesh,
             vertex_colors,
+            second_uvs,
+            uv_readings,
             base_color_factor,
             base_color,
             normal_map,
@@ -436,20 +431,11 @@ impl Loader<'_> {
             normal_sampling,
             file_tangents,
             double_sided: material.is_some_and(|m| m.double_sided),
-            lit: match material {
-                Some(m) => {
-                    let pbr = &m.pbr_metallic_roughness;
-                    let [metal, rough] = match &pbr.metallic_roughness_texture {
-                        Some(t) => self.mean_metal_rough(t.index.value())?,
-                        None => [1.0, 1.0],
-                    };
-                    Some(blinn_phong_of(
-                        pbr.metallic_factor.0 * metal,
-                        pbr.roughness_factor.0 * rough,
-                    ))
-                }
-                None => None,
-            },
+            lit: material.map(|m| {
+                let pbr = &m.pbr_metallic_roughness;
+                blinn_phong_of(pbr.metallic_factor.0, pbr.roughness_factor.0)
+            }),
+            metallic_roughness,
             unlit: material
                 .and_then(|m| m.extensions.as_ref())
                 .is_some_and(|e| e.others.contains_key("KHR_materials_unlit")),

@@ -1,4 +1,5 @@
-//! Textures: their samplers, and their images as mip-mapped base colours and normal maps.
+//! Textures: their samplers, and their images as mip-mapped base colours, metallic-roughness
+//! maps and normal maps.
 
 use super::Loader;
 use gltf::json::validation::Checked;
@@ -23,6 +24,25 @@ impl Loader<'_> {
         let _working = crate::scene::cost::reserve_base_colour(t, (image.width(), image.height()))?;
         let desc = base_color_desc(&image.to_rgba8());
         self.base_colors.insert(i, desc.clone());
+        Ok(Some(desc))
+    }
+
+    /// Texture `t`'s image as a metallic-roughness map: its channels as they are (linear),
+    /// mip-mapped once per image.
+    pub(super) fn metallic_roughness_map(
+        &mut self,
+        t: usize,
+    ) -> Result<Option<BaseColorDesc>, String> {
+        let i = self.image_of(t)?;
+        if let Some(done) = self.metallic_roughness_maps.get(&i) {
+            return Ok(Some(done.clone()));
+        }
+        let Some(image) = self.texture_image(t)? else {
+            return Ok(None);
+        };
+        let _working = crate::scene::cost::reserve_base_colour(t, (image.width(), image.height()))?;
+        let desc = rgba8_desc(&image.to_rgba8(), Channels::Linear);
+        self.metallic_roughness_maps.insert(i, desc.clone());
         Ok(Some(desc))
     }
 
@@ -139,18 +159,39 @@ impl Loader<'_> {
     }
 }
 
+/// What an RGBA8 image's colour channels hold (alpha is always linear).
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Channels {
+    /// sRGB-encoded colour.
+    Srgb,
+    /// Numbers as they are (metallic-roughness).
+    Linear,
+}
+
 /// sRGB RGBA8 pixels with a full mip chain, each level a 2×2 box filter of the one above done in
 /// linear light (averaging sRGB bytes would darken edges between bright and dark texels).
 /// Filtered trilinearly: how anisotropically is the device's choice, made in `prepare`.
 pub fn base_color_desc(image: &image::RgbaImage) -> BaseColorDesc {
+    rgba8_desc(image, Channels::Srgb)
+}
+
+/// RGBA8 pixels with a full mip chain, each level a 2×2 box filter of the one above, averaged
+/// in linear terms: decoded from sRGB first where `channels` says they are colours.
+fn rgba8_desc(image: &image::RgbaImage, channels: Channels) -> BaseColorDesc {
     let (mut w, mut h) = image.dimensions();
     let to_linear = |b: u8| {
         let c = f32::from(b) / 255.0;
-        if c <= 0.04045 {
+        if channels == Channels::Linear {
+            c
+        } else if c <= 0.04045 {
             c / 12.92
         } else {
             ((c + 0.055) / 1.055).powf(2.4)
         }
+    };
+    let encode = |c: f32| match channels {
+        Channels::Srgb => to_srgb(c),
+        Channels::Linear => (c.clamp(0.0, 1.0) * 255.0).round() as u8,
     };
     let mut levels = vec![image.as_raw().clone()];
     let mut linear: Vec<[f32; 4]> = image
@@ -185,9 +226,9 @@ pub fn base_color_desc(image: &image::RgbaImage) -> BaseColorDesc {
             next.iter()
                 .flat_map(|p| {
                     [
-                        to_srgb(p[0]),
-                        to_srgb(p[1]),
-                        to_srgb(p[2]),
+                        encode(p[0]),
+                        encode(p[1]),
+                        encode(p[2]),
                         (p[3] * 255.0).round() as u8,
                     ]
                 })
@@ -230,5 +271,8 @@ mod tests {
         let desc = base_color_desc(&image);
         assert_eq!(desc.levels.len(), 2);
         assert_eq!(desc.levels[1], vec![188, 188, 188, 255]);
+        // The same as numbers (metallic-roughness): the plain mean, 128.
+        let linear = rgba8_desc(&image, Channels::Linear);
+        assert_eq!(linear.levels[1], vec![128, 128, 128, 255]);
     }
 }

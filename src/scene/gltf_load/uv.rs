@@ -1,13 +1,15 @@
-//! Which texture coordinates a primitive's textures read, and `KHR_texture_transform`.
+//! Which texture coordinates each of a material's textures reads, and `KHR_texture_transform`.
 //!
-//! tessera's meshes carry one set of texture coordinates and the shader applies no per-texture
-//! transform (the push constants are full), so the set a material's textures name (`texCoord`, or
-//! the extension's override) and their transform are applied to the mesh's coordinates at load.
-//! That is exact when every texture of the primitive agrees, which is how models use it; a
-//! primitive whose textures disagree is skipped with that reason.
+//! Each texture names its set (`texCoord`, or the extension's override) and its own transform;
+//! both travel to the GPU as they are (`render::texture_coords`: a set index and a 2×3 matrix per
+//! texture slot, in the material's uniform block) and are applied per fragment, so textures of
+//! one primitive may disagree. tessera's meshes carry two sets, TEXCOORD_0 and TEXCOORD_1.
 
+use glam::{Affine2, Mat2, Vec2};
 use gltf::json::extensions::texture::TextureTransform;
 use gltf::json::{Material, Value};
+
+use crate::render::texture_coords::TextureSlot;
 
 /// `KHR_texture_transform`'s offset, rotation (radians, counter-clockwise in UV space) and scale.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -32,6 +34,16 @@ impl UvTransform {
             c * su + s * sv + self.offset[0],
             -s * su + c * sv + self.offset[1],
         ]
+    }
+
+    /// The same map as a 2×3 affine transform: columns (c·Su, −s·Su), (s·Sv, c·Sv), offset.
+    pub fn affine(&self) -> Affine2 {
+        let (s, c) = self.rotation.sin_cos();
+        let [su, sv] = self.scale;
+        Affine2::from_mat2_translation(
+            Mat2::from_cols(Vec2::new(c * su, -s * su), Vec2::new(s * sv, c * sv)),
+            Vec2::from_array(self.offset),
+        )
     }
 
     fn of(t: &TextureTransform) -> Result<Self, String> {
@@ -72,37 +84,65 @@ fn reading(
     })
 }
 
-/// (what, set, transform) for each texture the material has.
-pub fn texture_readings(mat: &Material) -> Result<Vec<(&'static str, u32, UvTransform)>, String> {
+/// One texture of a material and the coordinates it reads.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TextureReading {
+    pub slot: TextureSlot,
+    /// "base colour", "normal", …: for messages.
+    pub what: &'static str,
+    pub set: u32,
+    pub transform: UvTransform,
+}
+
+/// A reading for each texture the material has, in slot order.
+pub fn texture_readings(mat: &Material) -> Result<Vec<TextureReading>, String> {
     const KEY: &str = "KHR_texture_transform";
     let mut out = Vec::new();
+    let mut push = |slot, what, (set, transform)| {
+        out.push(TextureReading {
+            slot,
+            what,
+            set,
+            transform,
+        })
+    };
+    let pbr = &mat.pbr_metallic_roughness;
     // Plain texture infos: the gltf crate parses their KHR_texture_transform itself.
-    let plain = [
-        (
-            "base colour",
-            &mat.pbr_metallic_roughness.base_color_texture,
-        ),
-        ("emissive", &mat.emissive_texture),
-    ];
-    for (what, info) in plain {
-        if let Some(t) = info {
-            let transform = t
-                .extensions
-                .as_ref()
-                .and_then(|e| e.texture_transform.as_ref());
-            let (set, tr) = reading(t.tex_coord, transform, None)?;
-            out.push((what, set, tr));
-        }
+    let typed = |t: &gltf::json::texture::Info| {
+        let transform = t
+            .extensions
+            .as_ref()
+            .and_then(|e| e.texture_transform.as_ref());
+        reading(t.tex_coord, transform, None)
+    };
+    if let Some(t) = &pbr.base_color_texture {
+        push(TextureSlot::BaseColor, "base colour", typed(t)?);
     }
     if let Some(t) = &mat.normal_texture {
         let raw = t.extensions.as_ref().and_then(|e| e.others.get(KEY));
-        let (set, tr) = reading(t.tex_coord, None, raw)?;
-        out.push(("normal", set, tr));
+        push(
+            TextureSlot::Normal,
+            "normal",
+            reading(t.tex_coord, None, raw)?,
+        );
+    }
+    if let Some(t) = &mat.emissive_texture {
+        push(TextureSlot::Emissive, "emissive", typed(t)?);
     }
     if let Some(t) = &mat.occlusion_texture {
         let raw = t.extensions.as_ref().and_then(|e| e.others.get(KEY));
-        let (set, tr) = reading(t.tex_coord, None, raw)?;
-        out.push(("occlusion", set, tr));
+        push(
+            TextureSlot::Occlusion,
+            "occlusion",
+            reading(t.tex_coord, None, raw)?,
+        );
+    }
+    if let Some(t) = &pbr.metallic_roughness_texture {
+        push(
+            TextureSlot::MetallicRoughness,
+            "metallic-roughness",
+            typed(t)?,
+        );
     }
     Ok(out)
 }
@@ -122,5 +162,7 @@ mod tests {
         let [u, v] = t.apply([1.0, 1.0]);
         assert!((u - 3.5).abs() < 1e-6 && (v + 1.75).abs() < 1e-6, "{u} {v}");
         assert_eq!(UvTransform::IDENTITY.apply([0.3, 0.7]), [0.3, 0.7]);
+        let by_matrix = t.affine().transform_point2(Vec2::ONE);
+        assert!((by_matrix - Vec2::new(u, v)).abs().max_element() < 1e-6);
     }
 }
