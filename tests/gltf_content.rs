@@ -1490,6 +1490,56 @@ fn each_texture_reads_its_own_set_and_transform() {
     gpu.finish();
 }
 
+/// Generated tangents follow the normal texture's coordinates: three quads with one constant
+/// tilted normal texel, read on TEXCOORD_0 (tangent +X, bitangent +Y), on TEXCOORD_1 (the row's
+/// TEXCOORD_0 with its axes swapped: u grows down the image's y, so tangent −Y, bitangent −X, a
+/// mirrored frame) and on TEXCOORD_0 through a transform that mirrors u (tangent −X, bitangent
+/// +Y). The texel is the same everywhere, so only the frame differs between the quads.
+#[test]
+fn generated_tangents_follow_the_normal_textures_set_and_transform() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("normal-uv");
+    const TEXEL: [u8; 3] = [200, 90, 230];
+    let n = 3;
+    let quads: Vec<QuadSpec> = (0..n)
+        .map(|material| QuadSpec {
+            material,
+            second_uv: true,
+            ..Default::default()
+        })
+        .collect();
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let image = w.view(&gltf_writer::png(4, 4, TEXEL), None);
+    let rest = format!(
+        "{row},\"extensionsUsed\":[\"KHR_texture_transform\"],\"materials\":[\
+           {{\"normalTexture\":{{\"index\":0}}}},\
+           {{\"normalTexture\":{{\"index\":0,\"texCoord\":1}}}},\
+           {{\"normalTexture\":{{\"index\":0,\
+              \"extensions\":{{\"KHR_texture_transform\":{{\"scale\":[-1,1]}}}}}}}}],\
+         \"textures\":[{{\"source\":0}}],\
+         \"images\":[{{\"bufferView\":{image},\"mimeType\":\"image/png\"}}]"
+    );
+    khronos_validator::write_valid(&dir.join("normal-uv.glb"), &w.glb(&rest));
+    let scene = write_scene(&dir, "normal-uv.glb", "");
+    let (desc, actual) = render(&gpu, &scene, n);
+    // The tangent-space normal the shader reads from the stored RG8 texel, z rebuilt.
+    let map = desc.objects[0].normal_map.as_ref().expect("normal map");
+    let unorm = |b: u8| 2.0 * f64::from(b) / 255.0 - 1.0;
+    let (x, y) = (unorm(map.levels[0][0]), unorm(map.levels[0][1]));
+    let z = (1.0 - x * x - y * y).max(0.0).sqrt();
+    let frames = [
+        (DVec3::X, DVec3::Y),
+        (-DVec3::Y, -DVec3::X),
+        (-DVec3::X, DVec3::Y),
+    ];
+    assert_pixels("gltf_normal_uv", &actual, n, 1, |p, k| {
+        let (t, b) = frames[k];
+        shade(p, (x * t + y * b + z * DVec3::Z).normalize(), DVec3::ONE)
+    });
+    gpu.finish();
+}
+
 /// A metallic-roughness texture sampled per fragment: one quad (under the light, where the
 /// highlight is) whose 2 × 1 texture has a smooth dielectric half and a rougher metal half,
 /// times factors 0.5 and 0.8, so the two halves draw two different highlights, each the
