@@ -1433,7 +1433,8 @@ fn nearest_2x2(texels: [[[u8; 3]; 2]; 2], u: f64, v: f64) -> [u8; 3] {
 /// with an offset, a quarter turn and a scale, and an emissive on TEXCOORD_0; quad 1 a base
 /// colour on TEXCOORD_0 scaled ×2 (two repeats) and an emissive on TEXCOORD_1 with an offset.
 /// NEAREST 2 × 2 textures, every pixel centre away from a texel edge; the expected texel is
-/// found from the extension's matrices restated here.
+/// found from the extension's matrices restated here. The file requires the extension (which
+/// must not skip it).
 #[test]
 fn each_texture_reads_its_own_set_and_transform() {
     let Some(gpu) = gpu() else { return };
@@ -1453,7 +1454,8 @@ fn each_texture_reads_its_own_set_and_transform() {
     let emissive = w.view(&png_of(EMISSIVE), None);
     let (offset, rotation, scale) = ([0.25, 0.5], std::f64::consts::FRAC_PI_2, [2.0, 1.0]);
     let rest = format!(
-        "{row},\"extensionsUsed\":[\"KHR_texture_transform\"],\"materials\":[\
+        "{row},\"extensionsUsed\":[\"KHR_texture_transform\"],\
+         \"extensionsRequired\":[\"KHR_texture_transform\"],\"materials\":[\
            {{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":0,\"texCoord\":1,\
               \"extensions\":{{\"KHR_texture_transform\":{{\"offset\":[{},{}],\"rotation\":{rotation},\"scale\":[{},{}]}}}}}}}},\
              \"emissiveFactor\":[1,1,1],\"emissiveTexture\":{{\"index\":1}}}},\

@@ -73,8 +73,11 @@ use super::normal_source::NormalMapSpec;
 use crate::render::material::BaseColorDesc;
 
 /// Extensions a file may require and still be drawn right.
-pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] =
-    &["KHR_materials_unlit", "KHR_materials_emissive_strength"];
+pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &[
+    "KHR_materials_unlit",
+    "KHR_materials_emissive_strength",
+    "KHR_texture_transform",
+];
 
 /// Most nodes visited and primitives drawn per file: more is an absurd file, not a model.
 pub const MAX_NODES: usize = 1 << 16;
