@@ -1542,11 +1542,13 @@ fn generated_tangents_follow_the_normal_textures_set_and_transform() {
     gpu.finish();
 }
 
-/// A metallic-roughness texture sampled per fragment: one quad (under the light, where the
+/// A metallic-roughness texture sampled per fragment: a quad (quad 1, under the light, where the
 /// highlight is) whose 2 × 1 texture has a smooth dielectric half and a rougher metal half,
 /// times factors 0.5 and 0.8, so the two halves draw two different highlights, each the
 /// documented formula on factor × texel (green roughness, blue metallic, linear bytes). The
-/// averaged texture of earlier versions would draw one highlight across both.
+/// averaged texture of earlier versions would draw one highlight across both. Quad 0 reads the
+/// same texture on TEXCOORD_1 (the row's coordinates with axes swapped): its halves are the
+/// upper and lower one.
 #[test]
 fn a_metallic_roughness_texture_is_sampled_per_fragment() {
     let Some(gpu) = gpu() else { return };
@@ -1557,9 +1559,14 @@ fn a_metallic_roughness_texture_is_sampled_per_fragment() {
     const FACTORS: (f64, f64) = (0.5, 0.8);
     let n = 2;
     let quads = [
-        QuadSpec::default(),
+        QuadSpec {
+            material: 1,
+            second_uv: true,
+            ..Default::default()
+        },
         QuadSpec {
             material: 0,
+            second_uv: true,
             ..Default::default()
         },
     ];
@@ -1568,13 +1575,20 @@ fn a_metallic_roughness_texture_is_sampled_per_fragment() {
     let texture = w.view(&png_of(TEXELS), None);
     let [r, g, b] = BASE;
     let (metallic, roughness) = FACTORS;
+    let material = |set: u32| {
+        format!(
+            "{{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[{r},{g},{b},1],\
+               \"metallicFactor\":{metallic},\"roughnessFactor\":{roughness},\
+               \"metallicRoughnessTexture\":{{\"index\":0,\"texCoord\":{set}}}}}}}"
+        )
+    };
     let rest = format!(
-        "{row},\"materials\":[{{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[{r},{g},{b},1],\
-           \"metallicFactor\":{metallic},\"roughnessFactor\":{roughness},\
-           \"metallicRoughnessTexture\":{{\"index\":0}}}}}}],\
+        "{row},\"materials\":[{},{}],\
          \"samplers\":[{{\"magFilter\":9728,\"minFilter\":9728}}],\
          \"textures\":[{{\"source\":0,\"sampler\":0}}],\
-         \"images\":[{{\"bufferView\":{texture},\"mimeType\":\"image/png\"}}]"
+         \"images\":[{{\"bufferView\":{texture},\"mimeType\":\"image/png\"}}]",
+        material(0),
+        material(1)
     );
     khronos_validator::write_valid(&dir.join("metal-rough.glb"), &w.glb(&rest));
     // Without `specular` and `shininess` on the object: the material's terms are drawn.
@@ -1600,7 +1614,11 @@ fn a_metallic_roughness_texture_is_sampled_per_fragment() {
         "two different highlights: {halves:?}"
     );
     assert_pixels("gltf_metal_rough_texture", &actual, n, 1, |p, k| {
-        let u = p.x - f64::from(quad_x0(k, n));
+        // TEXCOORD_0's u is x − x0; TEXCOORD_1's is TEXCOORD_0's v, 0.5 − y.
+        let u = match k {
+            0 => 0.5 - p.y,
+            _ => p.x - f64::from(quad_x0(k, n)),
+        };
         let (diffuse, specular, shininess) = halves[usize::from(u >= 0.5)];
         shade_with(p, base * diffuse, specular, shininess)
     });
