@@ -1431,7 +1431,8 @@ fn nearest_2x2(texels: [[[u8; 3]; 2]; 2], u: f64, v: f64) -> [u8; 3] {
 
 /// Two quads whose textures each read their own coordinates: quad 0 a base colour on TEXCOORD_1
 /// with an offset, a quarter turn and a scale, and an emissive on TEXCOORD_0; quad 1 a base
-/// colour on TEXCOORD_0 scaled ×2 (two repeats) and an emissive on TEXCOORD_1 with an offset.
+/// colour on TEXCOORD_0 scaled ×2 (two repeats), an emissive on TEXCOORD_1 with an offset and an
+/// occlusion texture on TEXCOORD_1 with another.
 /// NEAREST 2 × 2 textures, every pixel centre away from a texel edge; the expected texel is
 /// found from the extension's matrices restated here. The file requires the extension (which
 /// must not skip it).
@@ -1440,6 +1441,10 @@ fn each_texture_reads_its_own_set_and_transform() {
     let Some(gpu) = gpu() else { return };
     let dir = scratch("per-texture-uv");
     const EMISSIVE: [[[u8; 3]; 2]; 2] = [[[40, 0, 0], [0, 40, 0]], [[0, 0, 40], [40, 40, 0]]];
+    // Red is the occlusion. The ambient term is raised and the albedo lowered (the object's
+    // `color`) so that it shows below white.
+    const OCCLUSION: [[[u8; 3]; 2]; 2] = [[[255, 0, 0], [64, 0, 0]], [[128, 0, 0], [0, 0, 0]]];
+    let (ambient, color) = (0.6, 0.3);
     let n = 2;
     let quads: Vec<QuadSpec> = (0..n)
         .map(|material| QuadSpec {
@@ -1452,6 +1457,7 @@ fn each_texture_reads_its_own_set_and_transform() {
     let row = quad_row(&mut w, &quads);
     let base = w.view(&checker_png(), None);
     let emissive = w.view(&png_of(EMISSIVE), None);
+    let occlusion = w.view(&png_of(OCCLUSION), None);
     let (offset, rotation, scale) = ([0.25, 0.5], std::f64::consts::FRAC_PI_2, [2.0, 1.0]);
     let rest = format!(
         "{row},\"extensionsUsed\":[\"KHR_texture_transform\"],\
@@ -1462,15 +1468,28 @@ fn each_texture_reads_its_own_set_and_transform() {
            {{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":0,\
               \"extensions\":{{\"KHR_texture_transform\":{{\"scale\":[2,2]}}}}}}}},\
              \"emissiveFactor\":[1,1,1],\"emissiveTexture\":{{\"index\":1,\"texCoord\":1,\
-              \"extensions\":{{\"KHR_texture_transform\":{{\"offset\":[0.5,0]}}}}}}}}],\
+              \"extensions\":{{\"KHR_texture_transform\":{{\"offset\":[0.5,0]}}}}}},\
+             \"occlusionTexture\":{{\"index\":2,\"texCoord\":1,\
+              \"extensions\":{{\"KHR_texture_transform\":{{\"offset\":[0,0.5]}}}}}}}}],\
          \"samplers\":[{{\"magFilter\":9728,\"minFilter\":9728}}],\
-         \"textures\":[{{\"source\":0,\"sampler\":0}},{{\"source\":1,\"sampler\":0}}],\
+         \"textures\":[{{\"source\":0,\"sampler\":0}},{{\"source\":1,\"sampler\":0}},\
+           {{\"source\":2,\"sampler\":0}}],\
          \"images\":[{{\"bufferView\":{base},\"mimeType\":\"image/png\"}},\
-           {{\"bufferView\":{emissive},\"mimeType\":\"image/png\"}}]",
+           {{\"bufferView\":{emissive},\"mimeType\":\"image/png\"}},\
+           {{\"bufferView\":{occlusion},\"mimeType\":\"image/png\"}}]",
         offset[0], offset[1], scale[0], scale[1]
     );
     khronos_validator::write_valid(&dir.join("uv.glb"), &w.glb(&rest));
-    let scene = write_scene(&dir, "uv.glb", "");
+    let scene = write_scene(
+        &dir,
+        "uv.glb",
+        &format!("color = [{color}, {color}, {color}]\n"),
+    );
+    let text = std::fs::read_to_string(&scene).unwrap().replace(
+        &format!("ambient = {AMBIENT}"),
+        &format!("ambient = {ambient}"),
+    );
+    std::fs::write(&scene, text).unwrap();
     let (_, actual) = render(&gpu, &scene, n);
     // KHR_texture_transform: T · R · S with R = [[cos, sin], [−sin, cos]] (row-major).
     let transformed = |[u, v]: [f64; 2]| {
@@ -1486,8 +1505,25 @@ fn each_texture_reads_its_own_set_and_transform() {
             0 => (transformed(uv1), uv0),
             _ => ([2.0 * uv0[0], 2.0 * uv0[1]], [uv1[0] + 0.5, uv1[1]]),
         };
-        let albedo = srgb(nearest_2x2(CHECKER, base_uv[0], base_uv[1]));
-        shade(p, DVec3::Z, albedo) + srgb(nearest_2x2(EMISSIVE, emissive_uv[0], emissive_uv[1]))
+        // The occlusion is baked sRGB-encoded (strength 1: the red value) and decoded on the GPU.
+        let occluded = match k {
+            0 => 1.0,
+            _ => {
+                let red = nearest_2x2(OCCLUSION, uv1[0], uv1[1] + 0.5)[0];
+                srgb_to_linear(linear_to_srgb8(f64::from(red) / 255.0))
+            }
+        };
+        let albedo = color * srgb(nearest_2x2(CHECKER, base_uv[0], base_uv[1]));
+        let lit = common::Shading {
+            camera: DVec3::new(0.0, 0.0, 4.0),
+            lights: vec![(DVec3::from_array(LIGHT.0), DVec3::from_array(LIGHT.1))],
+            albedo,
+            specular: SPECULAR,
+            shininess: SHININESS,
+            ambient: ambient * occluded,
+        }
+        .color(p, DVec3::Z);
+        lit + srgb(nearest_2x2(EMISSIVE, emissive_uv[0], emissive_uv[1]))
     });
     gpu.finish();
 }
