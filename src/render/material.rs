@@ -610,8 +610,8 @@ impl Materials {
         }
     }
 
-    /// Bytes of GPU memory the normal, length and base colour maps hold (not counting the 1×1
-    /// stand-ins).
+    /// Bytes of GPU memory the normal and length maps and the RGBA8 textures (base colour,
+    /// emissive, occlusion, metallic-roughness) hold, not counting the 1×1 stand-ins.
     pub fn texture_bytes(&self) -> u64 {
         let maps: u64 = self
             ._textures
