@@ -186,9 +186,10 @@ impl Loader<'_> {
             None => Ok(None),
         };
         let texcoords = read_uvs(0, "TEXCOORD_0")?;
-        let second_uvs = match uv_readings.uses_set_1() {
-            true => read_uvs(1, "TEXCOORD_1")?,
-            false => None,
+        let second_uvs = if uv_readings.uses_set_1() {
+            read_uvs(1, "TEXCOORD_1")?
+        } else {
+            None
         };
         // RGB colours are opaque (the reader leaves the missing fourth component 0).
         let colors = match attr.get(&Semantic::Colors(0)) {
