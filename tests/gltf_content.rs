@@ -79,6 +79,8 @@ struct QuadSpec {
     z: f32,
     /// COLOR_0 at each corner.
     color: Option<QuadColor>,
+    /// Also TEXCOORD_1: TEXCOORD_0 with its axes swapped, (t, s).
+    second_uv: bool,
 }
 
 /// A quad's COLOR_0: its accessor's component type (5126 float, 5121 normalized byte, 5123
@@ -126,6 +128,11 @@ fn quad_row(w: &mut Writer, quads: &[QuadSpec]) -> String {
         }
         let t = w.floats(&st, "VEC2");
         attributes += &format!(",\"TEXCOORD_0\":{t}");
+        if q.second_uv {
+            let ts: Vec<[f32; 2]> = st.iter().map(|&[s, t]| [t, s]).collect();
+            let t1 = w.floats(&ts, "VEC2");
+            attributes += &format!(",\"TEXCOORD_1\":{t1}");
+        }
         if let Some(color) = q.color {
             let values: Vec<[f32; 4]> = corners
                 .iter()
@@ -1405,10 +1412,14 @@ fn sparse_index_accessors_substitute_their_values() {
 // Texture coordinate sets and KHR_texture_transform.
 
 /// A base colour texture on TEXCOORD_1 (via the extension's texCoord override) with an offset,
-/// rotation and scale: the mesh's coordinates are TEXCOORD_1 transformed by the extension's
-/// T · R · S. A primitive whose two textures disagree is skipped, saying why.
+/// rotation and scale: the loader keeps the mesh's TEXCOORD_0 and TEXCOORD_1 as they are and
+/// hands the shader the extension's T · R · S for that texture alone, so a normal texture on
+/// TEXCOORD_0 in the same material no longer skips the primitive. A texture whose set the
+/// primitive lacks does, saying why (that file is invalid on purpose, so it alone skips the
+/// validator: it reports MESH_PRIMITIVE_TOO_FEW_TEXCOORDS, which is the point).
 #[test]
-fn texture_transform_and_texcoord_1_are_applied_to_the_coordinates() {
+fn texture_transform_and_texcoord_1_are_kept_per_texture() {
+    use tessera::render::texture_coords::TextureSlot;
     let dir = scratch("texture-transform");
     let mut w = Writer::default();
     let p = w.floats(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], "VEC3");
@@ -1416,46 +1427,69 @@ fn texture_transform_and_texcoord_1_are_applied_to_the_coordinates() {
     let uv1 = w.floats(&[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], "VEC2");
     let image = w.view(&checker_png(), None);
     let transform = "\"KHR_texture_transform\":{\"offset\":[0.5,0.25],\"rotation\":1.5707964,\"scale\":[2,3],\"texCoord\":1}";
-    let rest = format!(
+    let lacking =
+        format!(",{{\"attributes\":{{\"POSITION\":{p},\"TEXCOORD_0\":{uv0}}},\"material\":0}}");
+    let rest = |more: &str| {
+        format!(
         "\"meshes\":[{{\"primitives\":[\
-           {{\"attributes\":{{\"POSITION\":{p},\"TEXCOORD_0\":{uv0},\"TEXCOORD_1\":{uv1}}},\"material\":0}},\
-           {{\"attributes\":{{\"POSITION\":{p},\"TEXCOORD_0\":{uv0},\"TEXCOORD_1\":{uv1}}},\"material\":1}}]}}],\
+           {{\"attributes\":{{\"POSITION\":{p},\"TEXCOORD_0\":{uv0},\"TEXCOORD_1\":{uv1}}},\"material\":0}}{more}]}}],\
          \"materials\":[\
-           {{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":0,\"extensions\":{{{transform}}}}}}}}},\
            {{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":0,\"extensions\":{{{transform}}}}}}},\
              \"normalTexture\":{{\"index\":0}}}}],\
          \"extensionsUsed\":[\"KHR_texture_transform\"],\"textures\":[{{\"source\":0}}],\
          \"images\":[{{\"bufferView\":{image},\"mimeType\":\"image/png\"}}],\
          \"nodes\":[{{\"mesh\":0}}],\"scenes\":[{{\"nodes\":[0]}}]"
-    );
-    khronos_validator::write_valid(&dir.join("model.glb"), &w.glb(&rest));
-    let model = tessera::scene::gltf_load::load_bytes(
-        &w.glb(&rest),
-        &dir,
-        &tessera::scene::gltf_load::GltfOptions {
-            tangents: tessera::geometry::tangents::TangentMethod::MikkTSpace,
-            normal_format: tessera::scene::normal_source::StorageFormat::Rg8,
-            toksvig: false,
-        },
     )
-    .expect("loads");
+    };
+    khronos_validator::write_valid(&dir.join("model.glb"), &w.glb(&rest("")));
+    let load = |rest: &str| {
+        tessera::scene::gltf_load::load_bytes(
+            &w.glb(rest),
+            &dir,
+            &tessera::scene::gltf_load::GltfOptions {
+                tangents: tessera::geometry::tangents::TangentMethod::MikkTSpace,
+                normal_format: tessera::scene::normal_source::StorageFormat::Rg8,
+                toksvig: false,
+            },
+        )
+        .expect("loads")
+    };
+    let model = load(&rest(""));
     assert_eq!(model.primitives.len(), 1, "{:?}", model.skipped);
-    // T · R(90°) · S on (u, v): (3v + 0.5, −2u + 0.25).
-    let uvs: Vec<[f32; 2]> = model.primitives[0]
-        .mesh
-        .vertices
-        .iter()
-        .map(|v| v.texcoord)
-        .collect();
-    for (got, want) in uvs.iter().zip([[0.5, 0.25], [0.5, -1.75], [3.5, 0.25]]) {
+    assert!(model.skipped.is_empty(), "{:?}", model.skipped);
+    let primitive = &model.primitives[0];
+    // TEXCOORD_0 untouched; TEXCOORD_1 carried (following the vertices the tangent
+    // generator may have split).
+    let second = primitive.second_uvs.as_ref().expect("TEXCOORD_1 carried");
+    assert_eq!(second.len(), primitive.mesh.vertices.len());
+    for (v, uv1) in primitive.mesh.vertices.iter().zip(second) {
+        assert_eq!(v.texcoord, [9.0, 9.0]);
+        // glTF (x, y, z) is tessera (x, −z, y): the file's TEXCOORD_1 was its (x, y).
+        assert_eq!(*uv1, [v.position[0], v.position[2]]);
+    }
+    // The base colour's reading: set 1, T · R(90°) · S on (u, v) = (3v + 0.5, −2u + 0.25);
+    // the normal texture's: set 0, identity.
+    let base = primitive.uv_readings.get(TextureSlot::BaseColor);
+    assert_eq!(base.set, 1);
+    for ([u, v], want) in [
+        ([0.0, 0.0], [0.5, 0.25]),
+        ([1.0, 0.0], [0.5, -1.75]),
+        ([0.0, 1.0], [3.5, 0.25]),
+    ] {
+        let got = base.transform.transform_point2(glam::Vec2::new(u, v));
         assert!(
-            (got[0] - want[0]).abs() < 1e-5 && (got[1] - want[1]).abs() < 1e-5,
-            "{uvs:?}"
+            (got - glam::Vec2::from_array(want)).abs().max_element() < 1e-5,
+            "{got}"
         );
     }
+    let normal = primitive.uv_readings.get(TextureSlot::Normal);
+    assert_eq!((normal.set, normal.transform), (0, glam::Affine2::IDENTITY));
+    let model = load(&rest(&lacking));
+    assert_eq!(model.primitives.len(), 1);
     assert_eq!(model.skipped.len(), 1);
     assert!(
-        model.skipped[0].contains("primitive 1") && model.skipped[0].contains("normal texture"),
+        model.skipped[0].contains("primitive 1")
+            && model.skipped[0].contains("base colour texture needs TEXCOORD_1"),
         "{}",
         model.skipped[0]
     );
@@ -1520,6 +1554,259 @@ fn vertex_colors_count_against_the_device_heap() {
             && !e.contains('\n'),
         "{e}"
     );
+}
+
+/// An RGB PNG of `texels[row][column]`, the bytes as given.
+fn png_of<const W: usize, const H: usize>(texels: [[[u8; 3]; W]; H]) -> Vec<u8> {
+    let image = image::RgbImage::from_fn(W as u32, H as u32, |x, y| {
+        image::Rgb(texels[y as usize][x as usize])
+    });
+    let mut bytes = Vec::new();
+    image
+        .write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            image::ImageFormat::Png,
+        )
+        .unwrap();
+    bytes
+}
+
+/// A 2 × 2 texture's texel at (u, v), NEAREST with REPEAT.
+fn nearest_2x2(texels: [[[u8; 3]; 2]; 2], u: f64, v: f64) -> [u8; 3] {
+    let at = |c: f64| ((c * 2.0).floor() as i64).rem_euclid(2) as usize;
+    texels[at(v)][at(u)]
+}
+
+/// Two quads whose textures each read their own coordinates: quad 0 a base colour on TEXCOORD_1
+/// with an offset, a quarter turn and a scale, and an emissive on TEXCOORD_0; quad 1 a base
+/// colour on TEXCOORD_0 scaled ×2 (two repeats), an emissive on TEXCOORD_1 with an offset and an
+/// occlusion texture on TEXCOORD_1 with another.
+/// NEAREST 2 × 2 textures, every pixel centre away from a texel edge; the expected texel is
+/// found from the extension's matrices restated here. The file requires the extension (which
+/// must not skip it).
+#[test]
+fn each_texture_reads_its_own_set_and_transform() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("per-texture-uv");
+    const EMISSIVE: [[[u8; 3]; 2]; 2] = [[[40, 0, 0], [0, 40, 0]], [[0, 0, 40], [40, 40, 0]]];
+    // Red is the occlusion. The ambient term is raised and the albedo lowered (the object's
+    // `color`) so that it shows below white.
+    const OCCLUSION: [[[u8; 3]; 2]; 2] = [[[255, 0, 0], [64, 0, 0]], [[128, 0, 0], [0, 0, 0]]];
+    let (ambient, color) = (0.6, 0.3);
+    let n = 2;
+    let quads: Vec<QuadSpec> = (0..n)
+        .map(|material| QuadSpec {
+            material,
+            second_uv: true,
+            ..Default::default()
+        })
+        .collect();
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let base = w.view(&checker_png(), None);
+    let emissive = w.view(&png_of(EMISSIVE), None);
+    let occlusion = w.view(&png_of(OCCLUSION), None);
+    let (offset, rotation, scale) = ([0.25, 0.5], std::f64::consts::FRAC_PI_2, [2.0, 1.0]);
+    let rest = format!(
+        "{row},\"extensionsUsed\":[\"KHR_texture_transform\"],\
+         \"extensionsRequired\":[\"KHR_texture_transform\"],\"materials\":[\
+           {{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":0,\"texCoord\":1,\
+              \"extensions\":{{\"KHR_texture_transform\":{{\"offset\":[{},{}],\"rotation\":{rotation},\"scale\":[{},{}]}}}}}}}},\
+             \"emissiveFactor\":[1,1,1],\"emissiveTexture\":{{\"index\":1}}}},\
+           {{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":0,\
+              \"extensions\":{{\"KHR_texture_transform\":{{\"scale\":[2,2]}}}}}}}},\
+             \"emissiveFactor\":[1,1,1],\"emissiveTexture\":{{\"index\":1,\"texCoord\":1,\
+              \"extensions\":{{\"KHR_texture_transform\":{{\"offset\":[0.5,0]}}}}}},\
+             \"occlusionTexture\":{{\"index\":2,\"texCoord\":1,\
+              \"extensions\":{{\"KHR_texture_transform\":{{\"offset\":[0,0.5]}}}}}}}}],\
+         \"samplers\":[{{\"magFilter\":9728,\"minFilter\":9728}}],\
+         \"textures\":[{{\"source\":0,\"sampler\":0}},{{\"source\":1,\"sampler\":0}},\
+           {{\"source\":2,\"sampler\":0}}],\
+         \"images\":[{{\"bufferView\":{base},\"mimeType\":\"image/png\"}},\
+           {{\"bufferView\":{emissive},\"mimeType\":\"image/png\"}},\
+           {{\"bufferView\":{occlusion},\"mimeType\":\"image/png\"}}]",
+        offset[0], offset[1], scale[0], scale[1]
+    );
+    khronos_validator::write_valid(&dir.join("uv.glb"), &w.glb(&rest));
+    let scene = write_scene(
+        &dir,
+        "uv.glb",
+        &format!("color = [{color}, {color}, {color}]\n"),
+    );
+    let text = std::fs::read_to_string(&scene).unwrap().replace(
+        &format!("ambient = {AMBIENT}"),
+        &format!("ambient = {ambient}"),
+    );
+    std::fs::write(&scene, text).unwrap();
+    let (_, actual) = render(&gpu, &scene, n);
+    // KHR_texture_transform: T · R · S with R = [[cos, sin], [−sin, cos]] (row-major).
+    let transformed = |[u, v]: [f64; 2]| {
+        let (s, c) = rotation.sin_cos();
+        let (su, sv) = (scale[0] * u, scale[1] * v);
+        [c * su + s * sv + offset[0], -s * su + c * sv + offset[1]]
+    };
+    assert_pixels("gltf_per_texture_uv", &actual, n, 1, |p, k| {
+        // The row's coordinates (quad_row): TEXCOORD_0 = (x − x0, 0.5 − y), TEXCOORD_1 swapped.
+        let uv0 = [p.x - f64::from(quad_x0(k, n)), 0.5 - p.y];
+        let uv1 = [uv0[1], uv0[0]];
+        let (base_uv, emissive_uv) = match k {
+            0 => (transformed(uv1), uv0),
+            _ => ([2.0 * uv0[0], 2.0 * uv0[1]], [uv1[0] + 0.5, uv1[1]]),
+        };
+        // The occlusion is baked sRGB-encoded (strength 1: the red value) and decoded on the GPU.
+        let occluded = match k {
+            0 => 1.0,
+            _ => {
+                let red = nearest_2x2(OCCLUSION, uv1[0], uv1[1] + 0.5)[0];
+                srgb_to_linear(linear_to_srgb8(f64::from(red) / 255.0))
+            }
+        };
+        let albedo = color * srgb(nearest_2x2(CHECKER, base_uv[0], base_uv[1]));
+        let lit = common::Shading {
+            camera: DVec3::new(0.0, 0.0, 4.0),
+            lights: vec![(DVec3::from_array(LIGHT.0), DVec3::from_array(LIGHT.1))],
+            albedo,
+            specular: SPECULAR,
+            shininess: SHININESS,
+            ambient: ambient * occluded,
+        }
+        .color(p, DVec3::Z);
+        lit + srgb(nearest_2x2(EMISSIVE, emissive_uv[0], emissive_uv[1]))
+    });
+    gpu.finish();
+}
+
+/// Generated tangents follow the normal texture's coordinates: three quads with one constant
+/// tilted normal texel, read on TEXCOORD_0 (tangent +X, bitangent +Y), on TEXCOORD_1 (the row's
+/// TEXCOORD_0 with its axes swapped: u grows down the image's y, so tangent −Y, bitangent −X, a
+/// mirrored frame) and on TEXCOORD_0 through a transform that mirrors u (tangent −X, bitangent
+/// +Y). The texel is the same everywhere, so only the frame differs between the quads.
+#[test]
+fn generated_tangents_follow_the_normal_textures_set_and_transform() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("normal-uv");
+    const TEXEL: [u8; 3] = [200, 90, 230];
+    let n = 3;
+    let quads: Vec<QuadSpec> = (0..n)
+        .map(|material| QuadSpec {
+            material,
+            second_uv: true,
+            ..Default::default()
+        })
+        .collect();
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let image = w.view(&gltf_writer::png(4, 4, TEXEL), None);
+    let rest = format!(
+        "{row},\"extensionsUsed\":[\"KHR_texture_transform\"],\"materials\":[\
+           {{\"normalTexture\":{{\"index\":0}}}},\
+           {{\"normalTexture\":{{\"index\":0,\"texCoord\":1}}}},\
+           {{\"normalTexture\":{{\"index\":0,\
+              \"extensions\":{{\"KHR_texture_transform\":{{\"scale\":[-1,1]}}}}}}}}],\
+         \"textures\":[{{\"source\":0}}],\
+         \"images\":[{{\"bufferView\":{image},\"mimeType\":\"image/png\"}}]"
+    );
+    khronos_validator::write_valid(&dir.join("normal-uv.glb"), &w.glb(&rest));
+    let scene = write_scene(&dir, "normal-uv.glb", "");
+    let (desc, actual) = render(&gpu, &scene, n);
+    // The tangent-space normal the shader reads from the stored RG8 texel, z rebuilt.
+    let map = desc.objects[0].normal_map.as_ref().expect("normal map");
+    let unorm = |b: u8| 2.0 * f64::from(b) / 255.0 - 1.0;
+    let (x, y) = (unorm(map.levels[0][0]), unorm(map.levels[0][1]));
+    let z = (1.0 - x * x - y * y).max(0.0).sqrt();
+    let frames = [
+        (DVec3::X, DVec3::Y),
+        (-DVec3::Y, -DVec3::X),
+        (-DVec3::X, DVec3::Y),
+    ];
+    assert_pixels("gltf_normal_uv", &actual, n, 1, |p, k| {
+        let (t, b) = frames[k];
+        shade(p, (x * t + y * b + z * DVec3::Z).normalize(), DVec3::ONE)
+    });
+    gpu.finish();
+}
+
+/// A metallic-roughness texture sampled per fragment: a quad (quad 1, under the light, where the
+/// highlight is) whose 2 × 1 texture has a smooth dielectric half and a rougher metal half,
+/// times factors 0.5 and 0.8, so the two halves draw two different highlights, each the
+/// documented formula on factor × texel (green roughness, blue metallic, linear bytes). The
+/// averaged texture of earlier versions would draw one highlight across both. Quad 0 reads the
+/// same texture on TEXCOORD_1 (the row's coordinates with axes swapped): its halves are the
+/// upper and lower one.
+#[test]
+fn a_metallic_roughness_texture_is_sampled_per_fragment() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("metal-rough-texture");
+    const BASE: [f64; 3] = [0.9, 0.5, 0.3];
+    // [R unused, G roughness, B metallic], left and right half.
+    const TEXELS: [[[u8; 3]; 2]; 1] = [[[255, 110, 0], [255, 200, 255]]];
+    const FACTORS: (f64, f64) = (0.5, 0.8);
+    let n = 2;
+    let quads = [
+        QuadSpec {
+            material: 1,
+            second_uv: true,
+            ..Default::default()
+        },
+        QuadSpec {
+            material: 0,
+            second_uv: true,
+            ..Default::default()
+        },
+    ];
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let texture = w.view(&png_of(TEXELS), None);
+    let [r, g, b] = BASE;
+    let (metallic, roughness) = FACTORS;
+    let material = |set: u32| {
+        format!(
+            "{{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[{r},{g},{b},1],\
+               \"metallicFactor\":{metallic},\"roughnessFactor\":{roughness},\
+               \"metallicRoughnessTexture\":{{\"index\":0,\"texCoord\":{set}}}}}}}"
+        )
+    };
+    let rest = format!(
+        "{row},\"materials\":[{},{}],\
+         \"samplers\":[{{\"magFilter\":9728,\"minFilter\":9728}}],\
+         \"textures\":[{{\"source\":0,\"sampler\":0}}],\
+         \"images\":[{{\"bufferView\":{texture},\"mimeType\":\"image/png\"}}]",
+        material(0),
+        material(1)
+    );
+    khronos_validator::write_valid(&dir.join("metal-rough.glb"), &w.glb(&rest));
+    // Without `specular` and `shininess` on the object: the material's terms are drawn.
+    let scene = write_scene(&dir, "metal-rough.glb", "");
+    let text = std::fs::read_to_string(&scene).unwrap();
+    let text = text
+        .replace(&format!("specular = {SPECULAR}\n"), "")
+        .replace(&format!("shininess = {SHININESS}\n"), "");
+    std::fs::write(&scene, text).unwrap();
+    let (_, actual) = render(&gpu, &scene, n);
+    let base = DVec3::from_array(BASE);
+    let halves: Vec<(f64, f64, f64)> = TEXELS[0]
+        .iter()
+        .map(|t| {
+            blinn_phong(
+                metallic * f64::from(t[2]) / 255.0,
+                roughness * f64::from(t[1]) / 255.0,
+            )
+        })
+        .collect();
+    assert!(
+        (halves[0].2 - halves[1].2).abs() > 10.0,
+        "two different highlights: {halves:?}"
+    );
+    assert_pixels("gltf_metal_rough_texture", &actual, n, 1, |p, k| {
+        // TEXCOORD_0's u is x − x0; TEXCOORD_1's is TEXCOORD_0's v, 0.5 − y.
+        let u = match k {
+            0 => 0.5 - p.y,
+            _ => p.x - f64::from(quad_x0(k, n)),
+        };
+        let (diffuse, specular, shininess) = halves[usize::from(u >= 0.5)];
+        shade_with(p, base * diffuse, specular, shininess)
+    });
+    gpu.finish();
 }
 
 // ---------------------------------------------------------------------------------------------
