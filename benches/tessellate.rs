@@ -1,14 +1,18 @@
-//! Tessellation speed, side by side: the table-driven tessellator against its previous version (a
-//! frozen copy in `tessellate/baseline.rs`, whose meshes it must reproduce bit for bit), the
-//! write-only floor, and the two textbook ways of evaluating a patch per vertex. Run with
-//! `cargo bench --bench tessellate`; prints markdown tables.
+//! Tessellation speed, side by side: the table-driven tessellator — into `f32` vertices and
+//! straight into the GPU's 28-byte packed vertices, which is what the renderer uploads —
+//! against its previous version (a frozen copy in `tessellate/baseline.rs`, whose `f32` meshes
+//! it must reproduce bit for bit), the write-only floors of both vertex sizes, and the two
+//! textbook ways of evaluating a patch per vertex. Run with `cargo bench --bench tessellate`;
+//! prints markdown tables.
 //!
 //! Timings interleave the contenders: each round runs every one once, and a table cell is the
 //! median over the rounds with the spread (fastest–slowest round) beside it, so noise from other
 //! processes hits all of them alike; compare the ratios.
 //!
-//! `cargo bench --bench tessellate -- profile new|old N CALLS [THREADS]` runs only one tessellator,
-//! for `perf record` or `valgrind --tool=callgrind` on the bench binary.
+//! `cargo bench --bench tessellate -- profile packed|new|old|floor N CALLS [THREADS]` runs only one
+//! tessellator (`packed`: `tessellate_packed_into`; `new`: `tessellate_into`, `f32`; `old`: the
+//! frozen baseline; `floor`: the packed write-only floor), for `perf record` or
+//! `valgrind --tool=callgrind` on the bench binary.
 //!
 //! All three produce the same mesh (position, normal, tangent, texcoord, indices); only the
 //! evaluation strategy differs:
@@ -24,7 +28,8 @@ mod baseline;
 
 use glam::DVec3;
 use tessera::geometry::{
-    bernstein, teapot, tessellate, tessellate_into, tessellate_parallel, BezierPatch, Mesh, Vertex,
+    bernstein, teapot, tessellate, tessellate_into, tessellate_packed, tessellate_packed_into,
+    tessellate_parallel, BezierPatch, Mesh, PackedMesh, PackedVertex, Vertex,
 };
 
 /// `d/dt B_i^n(t) = n (B_{i−1}^{n−1}(t) − B_i^{n−1}(t))`.
@@ -152,9 +157,23 @@ fn write_only_into(patches: &[BezierPatch], segments: u32, mesh: &mut Mesh) {
     mesh.indices.extend(0..indices as u32);
 }
 
+/// The same floor for the packed vertex the renderer uploads (28 bytes instead of 48).
+fn write_only_packed_into(patches: &[BezierPatch], segments: u32, mesh: &mut PackedMesh) {
+    let vertices = patches.len() * Mesh::vertices_per_patch(segments);
+    let indices = patches.len() * Mesh::indices_per_patch(segments);
+    mesh.vertices.clear();
+    mesh.indices.clear();
+    mesh.vertices.extend((0..vertices).map(|k| PackedVertex {
+        position: [k as f32, 0.0, 1.0],
+        frame: [0, 0, 32767, 16384],
+        texcoord: [0.5, k as f32],
+    }));
+    mesh.indices.extend(0..indices as u32);
+}
+
 /// Runs every contender once per round, in turn, for `rounds` rounds (after one warm-up call each);
 /// returns each one's round times, sorted.
-fn interleaved(rounds: usize, contenders: &mut [&mut dyn FnMut() -> Mesh]) -> Vec<Vec<Duration>> {
+fn interleaved<T>(rounds: usize, contenders: &mut [&mut dyn FnMut() -> T]) -> Vec<Vec<Duration>> {
     for f in contenders.iter_mut() {
         black_box(f());
     }
@@ -198,23 +217,26 @@ fn identical(a: &Mesh, b: &Mesh) -> bool {
     a.indices == b.indices && bits(a) == bits(b)
 }
 
-/// `profile new|old N CALLS [THREADS]`: one tessellator only, reusing one mesh, for a profiler.
+/// `profile packed|new|old|floor N CALLS [THREADS]`: one tessellator only, reusing one mesh, for
+/// a profiler.
 fn profile(args: &[String]) {
-    let which = args.first().map(String::as_str).unwrap_or("new");
+    let which = args.first().map(String::as_str).unwrap_or("packed");
     let n: u32 = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(64);
     let calls: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(100);
     let threads: usize = args.get(3).and_then(|a| a.parse().ok()).unwrap_or(1);
     let patches = teapot();
-    let mut mesh = Mesh::default();
+    let (mut mesh, mut packed) = (Mesh::default(), PackedMesh::default());
     let start = Instant::now();
     for _ in 0..calls {
         match which {
             "old" => baseline::tessellate_into(black_box(&patches), n, threads, &mut mesh),
-            _ => tessellate_into(black_box(&patches), n, threads, &mut mesh),
+            "new" => tessellate_into(black_box(&patches), n, threads, &mut mesh),
+            "floor" => write_only_packed_into(black_box(&patches), n, &mut packed),
+            _ => tessellate_packed_into(black_box(&patches), n, threads, &mut packed),
         }
-        black_box(&mesh);
+        black_box((&mesh, &packed));
     }
-    let vertices = calls * mesh.vertices.len();
+    let vertices = calls * mesh.vertices.len().max(packed.vertices.len());
     println!(
         "{which} N = {n}, {calls} calls, {threads} thread(s): {:.3} ns/vertex",
         ns_per_vertex(start.elapsed(), vertices)
@@ -241,6 +263,18 @@ fn main() {
         &tessellate_parallel(&many, 16, 2),
         &baseline::tessellate(&many, 16)
     ));
+    // The packed tessellator writes what packing the f32 mesh gives, bit for bit.
+    let packed_bits = |m: &PackedMesh| -> Vec<u32> { bytemuck::cast_slice(&m.vertices).to_vec() };
+    for n in [1, 7, 8, 9, 16, 17, 63, 64] {
+        let (direct, packed) = (
+            tessellate_packed(&patches, n),
+            PackedMesh::from(&tessellate(&patches, n)),
+        );
+        assert!(
+            direct.indices == packed.indices && packed_bits(&direct) == packed_bits(&packed),
+            "N = {n}: the packed mesh differs from the packed f32 mesh"
+        );
+    }
 
     // The baselines must produce the same mesh, else the comparison would be meaningless.
     for n in [8, 17] {
@@ -263,36 +297,42 @@ fn main() {
         }
     }
     println!(
-        "Meshes bit-identical to the previous tessellator at N = 1..64 (serial and 2 threads).\n"
+        "Meshes bit-identical to the previous tessellator at N = 1..64 (serial and 2 threads); \
+         packed meshes bit-identical to the packed f32 meshes.\n"
     );
 
     println!(
-        "Teapot (32 bicubic patches), one thread, ns per vertex (everything written), median \
-         (fastest–slowest) of interleaved rounds; the output mesh is reused (`tessellate_into`):\n"
+        "Teapot (32 bicubic patches), one thread, ns per vertex (everything written: vertices \
+         and 32-bit indices), median (fastest–slowest) of interleaved rounds; the output mesh is \
+         reused (`tessellate_packed_into`, `tessellate_into`):\n"
     );
     println!(
-        "| N | vertices | tessellate | previous | previous / now | write-only floor \
-         | now / floor | naive Bernstein | de Casteljau |"
+        "| N | vertices | packed (uploaded) | f32 | previous (f32) | previous / packed \
+         | floor, 28 B | packed / floor | floor, 48 B | naive Bernstein | de Casteljau |"
     );
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for (n, rounds, slow_runs) in [(8u32, 2001, 51), (32, 201, 11), (64, 101, 7)] {
         let p = black_box(&patches);
         let vertices = patches.len() * Mesh::vertices_per_patch(n);
         let (mut now, mut before, mut floor) = (Mesh::default(), Mesh::default(), Mesh::default());
+        let (mut packed, mut packed_floor) = (PackedMesh::default(), PackedMesh::default());
         let times = interleaved(
             rounds,
             &mut [
                 &mut || {
+                    tessellate_packed_into(p, black_box(n), 1, &mut packed);
+                },
+                &mut || {
                     tessellate_into(p, black_box(n), 1, &mut now);
-                    Mesh::default()
                 },
                 &mut || {
                     baseline::tessellate_into(p, black_box(n), 1, &mut before);
-                    Mesh::default()
+                },
+                &mut || {
+                    write_only_packed_into(p, black_box(n), &mut packed_floor);
                 },
                 &mut || {
                     write_only_into(p, black_box(n), &mut floor);
-                    Mesh::default()
                 },
             ],
         );
@@ -306,12 +346,14 @@ fn main() {
             median_of(a).as_secs_f64() / median_of(b).as_secs_f64()
         };
         println!(
-            "| {n} | {vertices} | {} | {} | {:.2}× | {} | {:.2}× | {:.1} | {:.1} |",
+            "| {n} | {vertices} | {} | {} | {} | {:.2}× | {} | {:.2}× | {} | {:.1} | {:.1} |",
             cell(&times[0], vertices),
             cell(&times[1], vertices),
-            ratio(&times[1], &times[0]),
             cell(&times[2], vertices),
-            ratio(&times[0], &times[2]),
+            ratio(&times[2], &times[0]),
+            cell(&times[3], vertices),
+            ratio(&times[0], &times[3]),
+            cell(&times[4], vertices),
             ns_per_vertex(median_of(&slow[0]), vertices),
             ns_per_vertex(median_of(&slow[1]), vertices),
         );
@@ -320,11 +362,15 @@ fn main() {
     let n = 32;
     let vertices = many.len() * Mesh::vertices_per_patch(n);
     println!(
-        "\nTeapot × 64 ({} patches) at N = {n}, {vertices} vertices, `tessellate_parallel`, ms, median \
-         (fastest–slowest) of 11 interleaved rounds:\n",
+        "\nTeapot × 64 ({} patches) at N = {n}, {vertices} vertices, ms, median (fastest–slowest) \
+         of 11 interleaved rounds; `fresh`: a new mesh per call (its pages first touched by the \
+         tessellator), `reused`: the same mesh every call:\n",
         many.len()
     );
-    println!("| output memory | 1 thread | 2 threads | speed-up | previous, 1 thread | previous, 2 threads | previous speed-up |");
+    println!(
+        "| output memory | packed, 1 thread | packed, 2 threads | speed-up \
+         | f32, 1 thread | f32, 2 threads | speed-up |"
+    );
     println!("|---|---:|---:|---:|---:|---:|---:|");
     let m = black_box(&many);
     let ms = |t: &[Duration]| {
@@ -335,50 +381,45 @@ fn main() {
             t[t.len() - 1].as_secs_f64() * 1e3
         )
     };
+    let fresh_packed = |threads| {
+        let mut mesh = PackedMesh::default();
+        tessellate_packed_into(m, n, threads, &mut mesh);
+        (Mesh::default(), mesh)
+    };
     let fresh = interleaved(
         11,
         &mut [
-            &mut || tessellate_parallel(m, n, 1),
-            &mut || tessellate_parallel(m, n, 2),
-            &mut || {
-                let mut mesh = Mesh::default();
-                baseline::tessellate_into(m, n, 1, &mut mesh);
-                mesh
-            },
-            &mut || {
-                let mut mesh = Mesh::default();
-                baseline::tessellate_into(m, n, 2, &mut mesh);
-                mesh
-            },
+            &mut || fresh_packed(1),
+            &mut || fresh_packed(2),
+            &mut || (tessellate_parallel(m, n, 1), PackedMesh::default()),
+            &mut || (tessellate_parallel(m, n, 2), PackedMesh::default()),
         ],
     );
-    let mut reused: [Mesh; 4] = Default::default();
-    let [r0, r1, r2, r3] = &mut reused;
+    let (mut p1, mut p2) = (PackedMesh::default(), PackedMesh::default());
+    let (mut r1, mut r2) = (Mesh::default(), Mesh::default());
+    let none = || (Mesh::<Vertex>::default(), PackedMesh::default());
     let kept = interleaved(
         11,
         &mut [
             &mut || {
-                tessellate_into(m, n, 1, r0);
-                Mesh::default()
+                tessellate_packed_into(m, n, 1, &mut p1);
+                none()
             },
             &mut || {
-                tessellate_into(m, n, 2, r1);
-                Mesh::default()
+                tessellate_packed_into(m, n, 2, &mut p2);
+                none()
             },
             &mut || {
-                baseline::tessellate_into(m, n, 1, r2);
-                Mesh::default()
+                tessellate_into(m, n, 1, &mut r1);
+                none()
             },
             &mut || {
-                baseline::tessellate_into(m, n, 2, r3);
-                Mesh::default()
+                tessellate_into(m, n, 2, &mut r2);
+                none()
             },
         ],
     );
-    for (memory, t) in [
-        ("fresh `Vec`s", &fresh),
-        ("reused (`tessellate_into`)", &kept),
-    ] {
+    for (memory, t) in [("fresh", &fresh), ("reused", &kept)] {
         let speedup = |one: &[Duration], two: &[Duration]| {
             median_of(one).as_secs_f64() / median_of(two).as_secs_f64()
         };

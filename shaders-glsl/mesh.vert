@@ -1,13 +1,15 @@
 #version 460
-// Vertex stage for CPU-tessellated patch meshes: positions are already in world space
-// (objects carry no transform yet), so only the camera's view-projection is applied.
+// Vertex stage for CPU-tessellated patch meshes and glTF meshes: positions are already in world
+// space (objects carry no transform yet), so only the camera's view-projection is applied.
+// The vertex is geometry::PackedVertex (28 bytes); its normal and tangent are decoded here.
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
 
 layout(location = 0) in vec3 in_position;
-layout(location = 1) in vec3 in_normal;
-layout(location = 2) in vec4 in_tangent; // xyz: T, w: handedness (+1 for patches)
-layout(location = 3) in vec2 in_texcoord;
+// Octahedral coordinates as 16-bit integers: normal (x, y), tangent (z, w); w also carries the
+// tangent's handedness as its sign, its magnitude 16384 + 16383 v (geometry::packed_vertex).
+layout(location = 1) in ivec4 in_frame;
+layout(location = 2) in vec2 in_texcoord;
 // Linear RGBA (glTF COLOR_0), UNORM16; white for meshes without colours (a stride-0 binding).
 layout(location = 4) in vec4 in_color;
 
@@ -17,10 +19,26 @@ layout(location = 2) out vec4 out_tangent;
 layout(location = 3) out vec2 out_texcoord;
 layout(location = 4) out vec4 out_color;
 
+// The unit vector at octahedral coordinates e in [-1, 1]^2: the upper half of the octahedron
+// as it is, the lower half unfolded back across the square's diagonals. Normalised here, not
+// in the fragment shader: interpolating vectors of different lengths would weight the
+// triangle's corners unevenly.
+vec3 octahedral_decode(vec2 e) {
+    vec3 v = vec3(e, 1.0 - abs(e.x) - abs(e.y));
+    float fold = max(-v.z, 0.0);
+    v.x += v.x >= 0.0 ? -fold : fold;
+    v.y += v.y >= 0.0 ? -fold : fold;
+    return normalize(v);
+}
+
 void main() {
+    vec2 normal_oct = vec2(in_frame.xy) / 32767.0;
+    vec2 tangent_oct = vec2(float(in_frame.z) / 32767.0, float(abs(in_frame.w) - 16384) / 16383.0);
+    float handedness = in_frame.w < 0 ? -1.0 : 1.0;
+
     out_world_position = in_position;
-    out_normal = in_normal;
-    out_tangent = in_tangent;
+    out_normal = octahedral_decode(normal_oct);
+    out_tangent = vec4(octahedral_decode(tangent_oct), handedness);
     out_texcoord = in_texcoord;
     out_color = in_color;
     gl_Position = frame.view_proj * vec4(in_position, 1.0);

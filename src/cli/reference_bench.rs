@@ -17,6 +17,7 @@ use super::reference_loop::ReferenceLoop;
 use super::render_bench::turning;
 use ash::vk;
 use std::time::Instant;
+use tessera::geometry::tessellate;
 use tessera::render::{Geometry, OffscreenRenderer};
 use tessera::scene::{prepare, DeviceSupport, Evaluate, Scene};
 
@@ -110,12 +111,15 @@ fn compare(
     }
     let mut desc = prepare(&scene, support)?;
     let object = &desc.objects[0];
-    let Geometry::Mesh(mesh) = &object.geometry else {
+    if !matches!(object.geometry, Geometry::PackedMesh(_)) {
         anyhow::bail!("the teapot was not tessellated on the CPU");
-    };
+    }
+    // The reference tessellates the same patches itself, in f32, and keeps what it draws:
+    // position and normal, 24 bytes a vertex.
+    let mesh = tessellate(&scene.objects[0].patches, level);
     let mut reference = ReferenceLoop::new(
         device,
-        mesh,
+        &mesh,
         extent,
         samples,
         culled,

@@ -2,15 +2,20 @@
 //!
 //! Pure math, no Vulkan: everything here is testable on any machine. Read in this order:
 //! [`bernstein`](mod@bernstein) (the basis), [`curve`] (curves by de Casteljau and by Bernstein
-//! sums), [`patch`] (tensor-product surfaces, normals, tangent frames),
-//! [`tessellate`](mod@tessellate) (fast sampling into a mesh), [`bpt`] (the file format), and
+//! sums), [`patch`] (tensor-product surfaces, normals, tangent frames), [`mesh`](mod@mesh) (the
+//! triangle mesh), [`tessellate`](mod@tessellate) (fast sampling into a mesh), [`packed_vertex`]
+//! (the 28-byte vertex the GPU reads, which the tessellator writes directly), [`bpt`] (the file
+//! format), and
 //! [`camera_path`] (the lecture's camera flight through keys).
 //! Conventions (Z-up, `u` along a row, `(s, t) = (u, 1 − v)`) are in docs/conventions.md.
 
 pub mod bernstein;
+mod block_writer;
 pub mod bpt;
 pub mod camera_path;
 pub mod curve;
+pub mod mesh;
+pub mod packed_vertex;
 pub mod patch;
 pub mod tangents;
 pub mod tessellate;
@@ -19,8 +24,12 @@ pub use bernstein::{bernstein, binomial};
 pub use bpt::{parse_bpt, BptError};
 pub use camera_path::{CameraPath, PathMode, PathOptions};
 pub use curve::BezierCurve;
+pub use mesh::{Mesh, Vertex};
+pub use packed_vertex::{PackedMesh, PackedVertex};
 pub use patch::{BezierPatch, TangentFrame};
-pub use tessellate::{tessellate, tessellate_into, tessellate_parallel, Mesh, Vertex};
+pub use tessellate::{
+    tessellate, tessellate_into, tessellate_packed, tessellate_packed_into, tessellate_parallel,
+};
 
 /// Newell's teapot (`builtin:teapot`): 32 bicubic patches, Z-up, normals outward.
 const TEAPOT_BPT: &str = include_str!("../../assets/teapot.bpt");

@@ -21,7 +21,7 @@
 //! vertices and each side keeps its own `w`. Lengyel's per-vertex sums are kept apart by handedness for
 //! the same reason (summing a `+T` and a `−T` would cancel to nothing).
 
-use super::tessellate::{Mesh, Vertex};
+use super::mesh::{Mesh, Vertex};
 use glam::{Vec2, Vec3};
 use std::collections::HashMap;
 

@@ -29,48 +29,10 @@ use std::mem::MaybeUninit;
 use glam::DVec3;
 
 use super::bernstein::bernstein_all;
+use super::block_writer::{Lanes3, Samples, VertexLayout, LANES};
+use super::mesh::Mesh;
+use super::packed_vertex::PackedMesh;
 use super::patch::BezierPatch;
-
-/// One mesh vertex as the vertex shader reads it (locations 0..3), 48 bytes, no padding.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct Vertex {
-    pub position: [f32; 3],
-    pub normal: [f32; 3],
-    /// Unit tangent `xyz` and handedness `w` (`B = w · N × T`); `w = +1` for patches.
-    pub tangent: [f32; 4],
-    /// `(s, t) = (u, 1 − v)`: `t = 0` is the image's top row (glTF).
-    pub texcoord: [f32; 2],
-}
-
-/// An indexed triangle list; triangles are counter-clockwise seen from the side the normals face.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Mesh {
-    pub vertices: Vec<Vertex>,
-    pub indices: Vec<u32>,
-}
-
-impl Mesh {
-    /// Vertices per patch at `segments` per edge: `(N + 1)²`.
-    pub fn vertices_per_patch(segments: u32) -> usize {
-        let n1 = segments.max(1) as usize + 1;
-        n1 * n1
-    }
-
-    /// Indices per patch: `N²` quads, two triangles each, `6 N²`.
-    pub fn indices_per_patch(segments: u32) -> usize {
-        let n = segments.max(1) as usize;
-        6 * n * n
-    }
-
-    /// Number of triangles.
-    pub fn triangle_count(&self) -> usize {
-        self.indices.len() / 3
-    }
-}
-
-/// Samples per SIMD block. 8 × f32 fills an AVX register, or two SSE ones.
-const LANES: usize = 8;
 
 /// `|Pu × Pv|` below this (partials of the patch scaled to unit size, so a fraction of `size²`)
 /// sends a sample to the exact `f64` fallback. Generous
@@ -246,9 +208,6 @@ struct Scratch {
     dq: Vec<[f32; 3]>,
 }
 
-/// Three coordinates × [`LANES`] samples.
-type Lanes3 = [[f32; LANES]; 3];
-
 /// `a · b + c`, fused in the AVX2 + FMA build (one rounding, one instruction), else plain (a
 /// software `mul_add` would be far slower than two instructions).
 #[inline(always)]
@@ -361,13 +320,13 @@ fn fix_degenerate(
 /// Tessellates one patch into its `(N + 1)²` vertices and `6 N²` indices; `base` is the index of its
 /// first vertex in the whole mesh.
 #[inline(always)]
-fn tessellate_patch<const AVX2: bool, D: Degrees>(
+fn tessellate_patch<const AVX2: bool, D: Degrees, V: VertexLayout>(
     degrees: D,
     patch: &BezierPatch,
     tables: &Tables,
     s: &mut Scratch,
     base: u32,
-    vertices: &mut [MaybeUninit<Vertex>],
+    vertices: &mut [MaybeUninit<V>],
     indices: &mut [MaybeUninit<u32>],
 ) {
     let segments = tables.segments;
@@ -462,28 +421,28 @@ fn tessellate_patch<const AVX2: bool, D: Degrees>(
                 blk = fix_degenerate(blk, fix, patch, b, v, segments);
             }
             // Interleave the lanes into the vertex layout. A full block is written through a
-            // fixed-size array: with constant lane indices the compiler can turn the transpose
-            // into register shuffles and wide stores instead of 96 scalar stores.
-            let s_coord = &tables.params[b];
-            let vertex = |l: usize| Vertex {
-                position: [blk.p[0][l], blk.p[1][l], blk.p[2][l]],
-                normal: [blk.n[0][l], blk.n[1][l], blk.n[2][l]],
-                tangent: [blk.t[0][l], blk.t[1][l], blk.t[2][l], 1.0],
-                texcoord: [s_coord[l], tex_t],
+            // fixed-size array: with constant lane indices the layout can turn the transpose
+            // into register shuffles and wide stores instead of one scalar store per component.
+            let samples = Samples {
+                position: &blk.p,
+                normal: &blk.n,
+                tangent: &blk.t,
+                s: &tables.params[b],
+                t: tex_t,
             };
-            match <&mut [MaybeUninit<Vertex>; LANES]>::try_from(&mut *out) {
+            match <&mut [MaybeUninit<V>; LANES]>::try_from(&mut *out) {
                 #[cfg(target_arch = "x86_64")]
                 // SAFETY: `AVX2` is true only in `tessellate_range_avx2`, which runs after the CPU
                 // was found to support AVX2 and FMA.
-                Ok(full) if AVX2 => unsafe { x86::write_block(full, &blk, s_coord, tex_t) },
+                Ok(full) if AVX2 => unsafe { V::write_block_avx2(full, &samples) },
                 Ok(full) => {
                     for (l, slot) in full.iter_mut().enumerate() {
-                        slot.write(vertex(l));
+                        slot.write(V::lane(&samples, l));
                     }
                 }
                 Err(_) => {
                     for (l, slot) in out.iter_mut().enumerate() {
-                        slot.write(vertex(l));
+                        slot.write(V::lane(&samples, l));
                     }
                 }
             }
@@ -498,11 +457,11 @@ fn tessellate_patch<const AVX2: bool, D: Degrees>(
 /// Tessellates consecutive patches into the given (uninitialised) slices, which must hold exactly
 /// their vertices and indices; every element is written.
 #[inline(always)]
-fn tessellate_range_with<const AVX2: bool>(
+fn tessellate_range_with<const AVX2: bool, V: VertexLayout>(
     patches: &[BezierPatch],
     tables: &Tables,
     first_vertex: u32,
-    vertices: &mut [MaybeUninit<Vertex>],
+    vertices: &mut [MaybeUninit<V>],
     indices: &mut [MaybeUninit<u32>],
 ) {
     let segments = tables.segments as u32;
@@ -522,83 +481,11 @@ fn tessellate_range_with<const AVX2: bool>(
         let base = first_vertex + (i * per_v) as u32;
         match (patch.degree_u, patch.degree_v) {
             (3, 3) => {
-                tessellate_patch::<AVX2, _>(Bicubic, patch, tables, &mut scratch, base, v, ix)
+                tessellate_patch::<AVX2, _, V>(Bicubic, patch, tables, &mut scratch, base, v, ix)
             }
             (u, v_deg) => {
                 let degrees = AnyDegrees { u, v: v_deg };
-                tessellate_patch::<AVX2, _>(degrees, patch, tables, &mut scratch, base, v, ix)
-            }
-        }
-    }
-}
-
-/// Hand-written x86-64 pieces the compiler does not find by itself.
-#[cfg(target_arch = "x86_64")]
-mod x86 {
-    use std::arch::x86_64::*;
-    use std::mem::MaybeUninit;
-
-    use super::{Block, Vertex, LANES};
-
-    /// Writes a full block of 8 vertices: an 8 × 12 → 12 × 8 transpose in registers.
-    ///
-    /// A vertex is three 4-float quads, `(px py pz nx) (ny nz tx ty) (tz w s t)`. For each quad, the
-    /// four 8-lane inputs are transposed with the classic unpack/shuffle pattern, which leaves
-    /// vertex `l`'s quad in the low 128 bits of register `l % 4` for `l < 4` and in its high 128
-    /// bits for `l ≥ 4`; the first two quads of a vertex then go out as one 32-byte store, the
-    /// third as a 16-byte store. About 60 instructions instead of 96 scalar stores and their loads.
-    ///
-    /// # Safety
-    /// The CPU must support AVX2.
-    #[target_feature(enable = "avx2,fma")]
-    #[inline]
-    pub(super) unsafe fn write_block(
-        out: &mut [MaybeUninit<Vertex>; LANES],
-        blk: &Block,
-        s: &[f32; LANES],
-        t: f32,
-    ) {
-        /// Four 8-lane vectors → for each `l < 4`, `[a_l b_l c_l d_l | a_{l+4} b_{l+4} c_{l+4} d_{l+4}]`.
-        // (Helpers carry the target feature themselves, so they are compiled, and inlined, as AVX.)
-        #[target_feature(enable = "avx2,fma")]
-        #[inline]
-        unsafe fn transpose(a: __m256, b: __m256, c: __m256, d: __m256) -> [__m256; 4] {
-            let (ab_lo, ab_hi) = (_mm256_unpacklo_ps(a, b), _mm256_unpackhi_ps(a, b));
-            let (cd_lo, cd_hi) = (_mm256_unpacklo_ps(c, d), _mm256_unpackhi_ps(c, d));
-            [
-                _mm256_shuffle_ps::<0x44>(ab_lo, cd_lo),
-                _mm256_shuffle_ps::<0xEE>(ab_lo, cd_lo),
-                _mm256_shuffle_ps::<0x44>(ab_hi, cd_hi),
-                _mm256_shuffle_ps::<0xEE>(ab_hi, cd_hi),
-            ]
-        }
-        /// One unaligned 8-lane load of a lane array.
-        #[target_feature(enable = "avx2,fma")]
-        #[inline]
-        unsafe fn load(x: &[f32; LANES]) -> __m256 {
-            // SAFETY: `x` is exactly 8 readable floats.
-            unsafe { _mm256_loadu_ps(x.as_ptr()) }
-        }
-        let [p, n, tg] = [&blk.p, &blk.n, &blk.t];
-        let q0 = transpose(load(&p[0]), load(&p[1]), load(&p[2]), load(&n[0]));
-        let q1 = transpose(load(&n[1]), load(&n[2]), load(&tg[0]), load(&tg[1]));
-        let q2 = transpose(
-            load(&tg[2]),
-            _mm256_set1_ps(1.0),
-            load(s),
-            _mm256_set1_ps(t),
-        );
-        // `Vertex` is `repr(C)`, 12 `f32`s with no padding: the block is 96 consecutive floats.
-        let dst = out.as_mut_ptr().cast::<f32>();
-        for l in 0..4 {
-            // SAFETY: vertices `l` and `l + 4` span floats `12 l .. 12 l + 12` and
-            // `12 (l + 4) .. 12 (l + 4) + 12` of the 96 this block owns; unaligned stores.
-            unsafe {
-                let (lo, hi) = (dst.add(12 * l), dst.add(12 * (l + 4)));
-                _mm256_storeu_ps(lo, _mm256_permute2f128_ps::<0x20>(q0[l], q1[l]));
-                _mm256_storeu_ps(hi, _mm256_permute2f128_ps::<0x31>(q0[l], q1[l]));
-                _mm_storeu_ps(lo.add(8), _mm256_castps256_ps128(q2[l]));
-                _mm_storeu_ps(hi.add(8), _mm256_extractf128_ps::<1>(q2[l]));
+                tessellate_patch::<AVX2, _, V>(degrees, patch, tables, &mut scratch, base, v, ix)
             }
         }
     }
@@ -610,14 +497,14 @@ mod x86 {
 /// The CPU must support AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn tessellate_range_avx2(
+unsafe fn tessellate_range_avx2<V: VertexLayout>(
     patches: &[BezierPatch],
     tables: &Tables,
     first_vertex: u32,
-    vertices: &mut [MaybeUninit<Vertex>],
+    vertices: &mut [MaybeUninit<V>],
     indices: &mut [MaybeUninit<u32>],
 ) {
-    tessellate_range_with::<true>(patches, tables, first_vertex, vertices, indices)
+    tessellate_range_with::<true, V>(patches, tables, first_vertex, vertices, indices)
 }
 
 /// Which compiled variant of the inner loops to run.
@@ -631,11 +518,11 @@ enum Variant {
     Portable,
 }
 
-fn tessellate_range(
+fn tessellate_range<V: VertexLayout>(
     patches: &[BezierPatch],
     tables: &Tables,
     first_vertex: u32,
-    vertices: &mut [MaybeUninit<Vertex>],
+    vertices: &mut [MaybeUninit<V>],
     indices: &mut [MaybeUninit<u32>],
     variant: Variant,
 ) {
@@ -648,7 +535,7 @@ fn tessellate_range(
         return unsafe { tessellate_range_avx2(patches, tables, first_vertex, vertices, indices) };
     }
     let _ = variant; // only x86-64 has a choice
-    tessellate_range_with::<false>(patches, tables, first_vertex, vertices, indices)
+    tessellate_range_with::<false, V>(patches, tables, first_vertex, vertices, indices)
 }
 
 /// Output sizes for `patches` at `segments`, checking the mesh is addressable with `u32` indices.
@@ -691,12 +578,31 @@ pub fn tessellate_into(patches: &[BezierPatch], segments: u32, threads: usize, m
     tessellate_with(patches, segments, threads, Variant::Best, mesh);
 }
 
-fn tessellate_with(
+/// [`tessellate`] straight into the GPU's vertex format: the same mesh as
+/// `PackedMesh::from(&tessellate(patches, segments))`, bit for bit, without the `f32` mesh
+/// in between. What the renderer uploads for CPU-tessellated patches.
+pub fn tessellate_packed(patches: &[BezierPatch], segments: u32) -> PackedMesh {
+    let mut mesh = PackedMesh::default();
+    tessellate_packed_into(patches, segments, 1, &mut mesh);
+    mesh
+}
+
+/// [`tessellate_into`] for [`PackedMesh`]: `threads` groups, the allocations reused.
+pub fn tessellate_packed_into(
+    patches: &[BezierPatch],
+    segments: u32,
+    threads: usize,
+    mesh: &mut PackedMesh,
+) {
+    tessellate_with(patches, segments, threads, Variant::Best, mesh);
+}
+
+fn tessellate_with<V: VertexLayout>(
     patches: &[BezierPatch],
     segments: u32,
     threads: usize,
     variant: Variant,
-    mesh: &mut Mesh,
+    mesh: &mut Mesh<V>,
 ) {
     let segments = segments.max(1);
     let tables = Tables::new(patches, segments as usize);
@@ -753,7 +659,7 @@ fn tessellate_with(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::teapot;
+    use crate::geometry::{teapot, Vertex};
 
     #[test]
     fn portable_and_best_variants_agree() {
@@ -762,7 +668,7 @@ mod tests {
         let patches = teapot();
         for segments in [1, 7, 8, 9, 16] {
             let best = tessellate(&patches, segments);
-            let mut portable = Mesh::default();
+            let mut portable: Mesh = Mesh::default();
             tessellate_with(&patches, segments, 2, Variant::Portable, &mut portable);
             assert_eq!(best.indices, portable.indices);
             for (a, b) in best.vertices.iter().zip(&portable.vertices) {
@@ -780,6 +686,31 @@ mod tests {
         }
     }
 
+    #[test]
+    fn packed_tessellation_is_the_packed_f32_mesh_bit_for_bit() {
+        // Both variants, serial and parallel, every block shape (full, partial, N = 1): the
+        // direct writer must give exactly what packing the f32 mesh gives.
+        let patches = teapot();
+        for segments in [1, 7, 8, 9, 16, 17, 64] {
+            for variant in [Variant::Best, Variant::Portable] {
+                let mut f32_mesh: Mesh = Mesh::default();
+                tessellate_with(&patches, segments, 1, variant, &mut f32_mesh);
+                let want = PackedMesh::from(&f32_mesh);
+                for threads in [1, 2, 3] {
+                    let mut packed = PackedMesh::default();
+                    tessellate_with(&patches, segments, threads, variant, &mut packed);
+                    assert_eq!(packed.indices, want.indices);
+                    let bits =
+                        |m: &PackedMesh| bytemuck::cast_slice::<_, u32>(&m.vertices).to_vec();
+                    assert!(
+                        bits(&packed) == bits(&want),
+                        "N = {segments}, {variant:?}, {threads} thread(s)"
+                    );
+                }
+            }
+        }
+    }
+
     /// One patch through `tessellate_patch` with the given degree handling: vertex bits, indices.
     fn one_patch<D: Degrees>(
         degrees: D,
@@ -791,7 +722,15 @@ mod tests {
         let mut v = vec![MaybeUninit::<Vertex>::uninit(); Mesh::vertices_per_patch(n)];
         let mut i = vec![MaybeUninit::<u32>::uninit(); Mesh::indices_per_patch(n)];
         let mut scratch = Scratch::default();
-        tessellate_patch::<false, D>(degrees, patch, &tables, &mut scratch, 7, &mut v, &mut i);
+        tessellate_patch::<false, D, Vertex>(
+            degrees,
+            patch,
+            &tables,
+            &mut scratch,
+            7,
+            &mut v,
+            &mut i,
+        );
         // SAFETY: `tessellate_patch` writes every element of both slices (see `tessellate_with`).
         let (v, i): (Vec<Vertex>, Vec<u32>) = unsafe {
             (

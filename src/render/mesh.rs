@@ -1,13 +1,20 @@
 //! Triangle meshes on the GPU: one vertex buffer and one index buffer per mesh, and for meshes
 //! with vertex colours (glTF `COLOR_0`) a second vertex buffer of them.
 //!
-//! Why a second binding rather than a colour in `geometry::Vertex`: few meshes have colours
+//! Binding 0 holds [`PackedVertex`]es (28 bytes: `f32` position and texture coordinate,
+//! octahedral normal and tangent; mesh.vert decodes them). CPU-tessellated patches arrive in
+//! that format already ([`GpuMesh::upload`]); meshes in `geometry::Vertex` (glTF) are packed here
+//! ([`GpuMesh::upload_mesh`]).
+//!
+//! Why a second binding rather than a colour in the vertex: few meshes have colours
 //! (tessellated patches never do), and a field in the interleaved vertex would cost every vertex
-//! of every mesh 8 more bytes (48 → 56, +17 %). In a binding of its own a colour costs only the
+//! of every mesh 8 more bytes (28 → 36, +29 %). In a binding of its own a colour costs only the
 //! meshes that have one; the others bind [`WHITE`] with a stride of 0 (the stride is dynamic
-//! state, core in Vulkan 1.3), so every vertex reads the same white element.
+//! state, core in Vulkan 1.3), so every vertex reads the same white element. Another optional
+//! per-vertex stream would follow the same pattern: a [`Binding`], its attributes in
+//! [`vertex_attributes`], its buffer in [`GpuMesh`] and its stand-in in the draw.
 
-use crate::geometry::{Mesh, Vertex};
+use crate::geometry::{Mesh, PackedMesh, PackedVertex};
 use crate::vk::buffer::{Buffer, UploadBatch};
 use crate::vk::VkResult;
 use ash::vk;
@@ -21,8 +28,29 @@ pub type VertexColor = [u16; 4];
 /// What a vertex without a colour reads: opaque white, which multiplies nothing.
 pub const WHITE: VertexColor = [u16::MAX; 4];
 
-/// The vertex-colour binding's stride in meshes that have colours.
-const COLOR_STRIDE: vk::DeviceSize = std::mem::size_of::<VertexColor>() as vk::DeviceSize;
+/// The mesh pipeline's vertex bindings, in binding-number order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u32)]
+pub enum Binding {
+    /// Interleaved [`PackedVertex`]es.
+    Vertices = 0,
+    /// One [`VertexColor`] per vertex, or [`WHITE`] at stride 0.
+    Colors = 1,
+}
+
+impl Binding {
+    /// Every binding, in order.
+    pub const ALL: [Binding; 2] = [Binding::Vertices, Binding::Colors];
+
+    /// Bytes per element where the mesh has the stream.
+    pub const fn stride(self) -> vk::DeviceSize {
+        let bytes = match self {
+            Binding::Vertices => std::mem::size_of::<PackedVertex>(),
+            Binding::Colors => std::mem::size_of::<VertexColor>(),
+        };
+        bytes as vk::DeviceSize
+    }
+}
 
 /// A mesh whose vertices and indices live in GPU memory.
 pub struct GpuMesh {
@@ -34,12 +62,23 @@ pub struct GpuMesh {
 }
 
 impl GpuMesh {
+    /// Queues the upload of a mesh in `geometry::Vertex` (glTF's, or any built in `f32`),
+    /// packed first: a pass over the vertices at load time, never per frame.
+    pub fn upload_mesh(
+        batch: &mut UploadBatch<'_>,
+        name: &str,
+        mesh: &Mesh,
+        colors: Option<&[VertexColor]>,
+    ) -> VkResult<Self> {
+        Self::upload(batch, name, &PackedMesh::from(mesh), colors)
+    }
+
     /// Queues the mesh's upload on `batch`; the buffers are usable after `batch.finish()`.
     /// `colors`, where given, has one entry per vertex.
     pub fn upload(
         batch: &mut UploadBatch<'_>,
         name: &str,
-        mesh: &Mesh,
+        mesh: &PackedMesh,
         colors: Option<&[VertexColor]>,
     ) -> VkResult<Self> {
         debug_assert!(colors.is_none_or(|c| c.len() == mesh.vertices.len()));
@@ -73,7 +112,7 @@ impl GpuMesh {
     /// [`WHITE`]) read by every vertex.
     pub fn color_binding(&self, white: &Buffer) -> (vk::Buffer, vk::DeviceSize) {
         match &self.colors {
-            Some(colors) => (colors.raw, COLOR_STRIDE),
+            Some(colors) => (colors.raw, Binding::Colors.stride()),
             None => (white.raw, 0),
         }
     }
@@ -84,49 +123,48 @@ impl GpuMesh {
     }
 }
 
-/// Binding 0: interleaved `geometry::Vertex` (48 bytes); binding 1: [`VertexColor`] (its stride
-/// is set per draw, [`GpuMesh::color_binding`]).
-pub fn vertex_bindings() -> [vk::VertexInputBindingDescription; 2] {
-    [
-        vk::VertexInputBindingDescription {
-            binding: 0,
-            stride: std::mem::size_of::<Vertex>() as u32,
-            input_rate: vk::VertexInputRate::VERTEX,
-        },
-        vk::VertexInputBindingDescription {
-            binding: 1,
-            stride: COLOR_STRIDE as u32,
-            input_rate: vk::VertexInputRate::VERTEX,
-        },
-    ]
+/// The bindings' descriptions (their strides are set per draw: [`Binding::stride`] and
+/// [`GpuMesh::color_binding`]).
+pub fn vertex_bindings() -> [vk::VertexInputBindingDescription; Binding::ALL.len()] {
+    Binding::ALL.map(|binding| vk::VertexInputBindingDescription {
+        binding: binding as u32,
+        stride: binding.stride() as u32,
+        input_rate: vk::VertexInputRate::VERTEX,
+    })
 }
 
-/// Locations 0..4 of mesh.vert: position, normal, tangent (with w), texcoord; colour.
-pub fn vertex_attributes() -> [vk::VertexInputAttributeDescription; 5] {
-    let attribute = |location, format, offset: usize| vk::VertexInputAttributeDescription {
-        location,
-        binding: 0,
-        format,
-        offset: offset as u32,
-    };
+/// mesh.vert's inputs: locations 0..2 from binding 0 (position, normal and tangent, texture
+/// coordinate), 4 from binding 1 (colour).
+pub fn vertex_attributes() -> [vk::VertexInputAttributeDescription; 4] {
+    let attribute =
+        |location, binding: Binding, format, offset: usize| vk::VertexInputAttributeDescription {
+            location,
+            binding: binding as u32,
+            format,
+            offset: offset as u32,
+        };
+    let vertices = Binding::Vertices;
     [
         attribute(
             0,
+            vertices,
             vk::Format::R32G32B32_SFLOAT,
-            offset_of!(Vertex, position),
+            offset_of!(PackedVertex, position),
         ),
-        attribute(1, vk::Format::R32G32B32_SFLOAT, offset_of!(Vertex, normal)),
+        // Integers, not SNORM: the fourth carries the handedness beside 15 bits of direction,
+        // which mesh.vert takes apart exactly.
+        attribute(
+            1,
+            vertices,
+            vk::Format::R16G16B16A16_SINT,
+            offset_of!(PackedVertex, frame),
+        ),
         attribute(
             2,
-            vk::Format::R32G32B32A32_SFLOAT,
-            offset_of!(Vertex, tangent),
+            vertices,
+            vk::Format::R32G32_SFLOAT,
+            offset_of!(PackedVertex, texcoord),
         ),
-        attribute(3, vk::Format::R32G32_SFLOAT, offset_of!(Vertex, texcoord)),
-        vk::VertexInputAttributeDescription {
-            location: 4,
-            binding: 1,
-            format: vk::Format::R16G16B16A16_UNORM,
-            offset: 0,
-        },
+        attribute(4, Binding::Colors, vk::Format::R16G16B16A16_UNORM, 0),
     ]
 }

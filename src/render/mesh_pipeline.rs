@@ -1,7 +1,7 @@
 //! The pipeline that draws CPU-tessellated meshes with per-fragment Blinn-Phong lighting.
 
 use super::lit_pipeline::{LitPipeline, LitPipelineDesc};
-use super::mesh::{vertex_attributes, vertex_bindings, GpuMesh};
+use super::mesh::{vertex_attributes, vertex_bindings, Binding, GpuMesh};
 use super::target::TargetFormat;
 use super::uniforms::MaterialConstants;
 use crate::spirv;
@@ -77,7 +77,7 @@ impl MeshPipeline {
         material_set: vk::DescriptorSet,
     ) {
         let (colors, color_stride) = mesh.color_binding(white);
-        let vertex_stride = std::mem::size_of::<crate::geometry::Vertex>() as vk::DeviceSize;
+        let vertex_stride = Binding::Vertices.stride();
         // SAFETY: the caller's contract; the indices were built for these vertices, the colour
         // buffer has one element per vertex or a stride of 0; the pipeline's strides are dynamic,
         // so both are given here.

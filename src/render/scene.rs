@@ -6,7 +6,7 @@ use super::material::{BaseColorDesc, Emissive, NormalMapDesc};
 use super::mesh::VertexColor;
 use super::patch_pipeline::Levels;
 use super::uniforms::{Alpha, Light, Material};
-use crate::geometry::{BezierPatch, Mesh};
+use crate::geometry::{BezierPatch, Mesh, PackedMesh};
 use glam::Vec3;
 
 /// A scene ready to render.
@@ -77,7 +77,7 @@ impl ObjectDesc {
 pub struct ObjectDesc {
     pub name: String,
     pub geometry: Geometry,
-    /// Per vertex of a `Geometry::Mesh`, linear RGBA multiplying the albedo and alpha (glTF
+    /// Per vertex of a `Geometry::Mesh` or `PackedMesh`, linear RGBA multiplying the albedo and alpha (glTF
     /// `COLOR_0`); `None` is white.
     pub vertex_colors: Option<Vec<VertexColor>>,
     pub material: Material,
@@ -104,8 +104,12 @@ pub struct ObjectDesc {
 
 /// Where a surface's triangles come from.
 pub enum Geometry {
-    /// Tessellated on the CPU by `geometry::tessellate`.
+    /// A mesh in `geometry::Vertex` (glTF's, or one built in `f32`), packed into the GPU's
+    /// vertex format at upload.
     Mesh(Mesh),
+    /// A mesh in the GPU's vertex format, uploaded as it is: patches tessellated on the CPU by
+    /// `geometry::tessellate_packed`.
+    PackedMesh(PackedMesh),
     /// Bicubic patches evaluated on the GPU by the tessellation stages.
     Patches {
         patches: Vec<BezierPatch>,

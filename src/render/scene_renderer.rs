@@ -66,7 +66,10 @@ impl SceneRenderer {
             .iter()
             .map(|o| match &o.geometry {
                 Geometry::Mesh(mesh) if o.alpha.mode == AlphaMode::Blend => {
-                    Some(bounds_centre(mesh))
+                    Some(bounds_centre(mesh.vertices.iter().map(|v| v.position)))
+                }
+                Geometry::PackedMesh(mesh) if o.alpha.mode == AlphaMode::Blend => {
+                    Some(bounds_centre(mesh.vertices.iter().map(|v| v.position)))
                 }
                 _ => None,
             })
@@ -102,7 +105,13 @@ impl SceneRenderer {
             .iter()
             .map(|object| {
                 let drawable = match &object.geometry {
-                    Geometry::Mesh(mesh) => Drawable::Mesh(GpuMesh::upload(
+                    Geometry::Mesh(mesh) => Drawable::Mesh(GpuMesh::upload_mesh(
+                        &mut batch,
+                        &object.name,
+                        mesh,
+                        object.vertex_colors.as_deref(),
+                    )?),
+                    Geometry::PackedMesh(mesh) => Drawable::Mesh(GpuMesh::upload(
                         &mut batch,
                         &object.name,
                         mesh,
@@ -344,11 +353,11 @@ impl SceneRenderer {
 }
 
 /// The centre of a mesh's axis-aligned bounds (the origin for an empty mesh).
-fn bounds_centre(mesh: &crate::geometry::Mesh) -> Vec3 {
+fn bounds_centre(positions: impl Iterator<Item = [f32; 3]>) -> Vec3 {
     let mut lo = Vec3::splat(f32::INFINITY);
     let mut hi = Vec3::splat(f32::NEG_INFINITY);
-    for v in &mesh.vertices {
-        let p = Vec3::from_array(v.position);
+    for p in positions {
+        let p = Vec3::from_array(p);
         lo = lo.min(p);
         hi = hi.max(p);
     }

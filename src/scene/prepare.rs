@@ -6,7 +6,7 @@ use super::cost;
 use super::input_file::quoted;
 use super::normal_source;
 use super::{Evaluate, GltfObject, Object, Scene};
-use crate::geometry::tessellate;
+use crate::geometry::tessellate_packed;
 use crate::render::material::BaseColorDesc;
 use crate::render::patches::GpuPatches;
 use crate::render::{self, Geometry, Levels, ObjectDesc, SceneDesc};
@@ -560,6 +560,8 @@ fn geometry_of(object: &Object, placement: Placement) -> Geometry {
                 None => Levels::Fixed(object.tessellation),
             },
         },
-        Placement::Cpu => Geometry::Mesh(tessellate(&object.patches, object.tessellation)),
+        Placement::Cpu => {
+            Geometry::PackedMesh(tessellate_packed(&object.patches, object.tessellation))
+        }
     }
 }
