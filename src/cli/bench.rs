@@ -92,6 +92,8 @@ fn measure(
     frames: u32,
 ) -> anyhow::Result<Row> {
     let mut renderer = OffscreenRenderer::new(device, desc, extent, samples)?;
+    // The table shows each frame's GPU time and primitive count.
+    renderer.measure_frames(true);
     for _ in 0..3 {
         renderer.draw(desc, false)?;
     }

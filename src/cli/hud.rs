@@ -97,8 +97,12 @@ pub fn add_to_offscreen(
     if mode == HudArg::Off {
         return Ok(Vec::new());
     }
+    // The HUD shows this frame's GPU time, so this frame, and only this one, is measured.
+    renderer.measure_frames(true);
     let started = Instant::now();
-    let report = renderer.draw(desc, false)?;
+    let report = renderer.draw(desc, false);
+    renderer.measure_frames(false);
+    let report = report?;
     let frame_ms = started.elapsed().as_secs_f64() * 1e3;
     let cpu_ms = report.cpu_record_submit.as_secs_f64() * 1e3;
     let extent = renderer.extent();

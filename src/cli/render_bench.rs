@@ -56,6 +56,8 @@ pub fn run(args: &RenderArgs, vulkan: &VulkanArgs, frames: u32) -> anyhow::Resul
         // the GPU times with and without it come from the same run, under the same load.
         let hud =
             super::hud::add_to_offscreen(&mut renderer, device, &desc, args.hud, args.msaa, false)?;
+        // The bench prints the GPU time of every frame.
+        renderer.measure_frames(true);
         drop(scene.objects);
         desc.release_texels();
         super::memory::return_freed_pages();

@@ -40,6 +40,8 @@ pub struct OffscreenRenderer {
     readback: Buffer,
     target: OffscreenTarget,
     queries: FrameQueries,
+    /// Whether frames record `queries` ([`OffscreenRenderer::measure_frames`]).
+    measured: bool,
     fence: Fence,
     cmd: vk::CommandBuffer,
     // Owns `cmd`; freed after everything recorded into it is gone.
@@ -74,6 +76,7 @@ impl OffscreenRenderer {
             readback: readback_buffer(device, extent)?,
             target,
             queries: FrameQueries::new(device)?,
+            measured: false,
             fence: Fence::new(device, "offscreen frame done", false)?,
             cmd: commands.allocate("offscreen frame", 1)?[0],
             commands,
@@ -114,6 +117,14 @@ impl OffscreenRenderer {
         // Every frame ends waiting on its fence, so the GPU no longer reads the buffer.
         self.hud.as_mut().expect("made above").write(0, instances);
         Ok(())
+    }
+
+    /// With `true`, every later frame records its GPU time and primitive count (where the device
+    /// has the queries) and [`OffscreenRenderer::draw`] reports them; with `false` (the default)
+    /// a frame records no query at all. For benchmarks and the HUD, which show them; a plain
+    /// render has no use for them.
+    pub fn measure_frames(&mut self, on: bool) {
+        self.measured = on;
     }
 
     /// The size of the images rendered.
@@ -174,9 +185,13 @@ impl OffscreenRenderer {
         // pipeline recorded is owned by `self`, which the fence wait below outlives.
         unsafe {
             commands::begin(device, cmd)?;
-            self.queries.record_reset(cmd);
+            if self.measured {
+                self.queries.record_reset(cmd);
+            }
             self.record_transitions_into_attachments(cmd);
-            self.queries.record_begin(device, cmd);
+            if self.measured {
+                self.queries.record_begin(device, cmd);
+            }
             pass::record_scene(
                 device,
                 cmd,
@@ -201,7 +216,9 @@ impl OffscreenRenderer {
                 hud.record(device, cmd, 0, color.raw, color.view, extent);
             }
             // After the HUD: its cost is part of the frame's GPU time.
-            self.queries.record_end(device, cmd);
+            if self.measured {
+                self.queries.record_end(device, cmd);
+            }
             if read_back {
                 record_copy_to_buffer(device, cmd, &self.target.color, &self.readback);
             }
@@ -216,7 +233,10 @@ impl OffscreenRenderer {
         unsafe { commands::submit(device, cmd, &[], &[], Some(&self.fence)) }?;
         let cpu_record_submit = started.elapsed();
         self.fence.wait()?;
-        let (gpu_time_ms, primitives) = self.queries.read(device)?;
+        let (gpu_time_ms, primitives) = match self.measured {
+            true => self.queries.read(device)?,
+            false => (None, None),
+        };
         Ok(FrameReport {
             cpu_record_submit,
             gpu_time_ms,

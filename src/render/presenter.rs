@@ -65,7 +65,8 @@ pub struct FrameInput<'a> {
     pub overlays: [bool; LAYERS],
     /// Normal maps, wireframe, GPU tessellation level.
     pub draw: DrawOptions,
-    /// The HUD's quads, drawn over the scene and the overlays (`None`: no HUD).
+    /// The HUD's quads, drawn over the scene and the overlays (`None`: no HUD). Only frames
+    /// with a HUD, which shows the GPU time, write timestamps.
     pub hud: Option<&'a [HudInstance]>,
 }
 
@@ -94,7 +95,8 @@ struct FrameSlot {
     acquired: Semaphore,
     /// Created signalled, so the first wait on each slot returns at once.
     done: Fence,
-    /// Timestamps around the frame's passes; `timed` once a submission has written them.
+    /// Timestamps around the frame's passes; `timed` when the slot's last submission wrote
+    /// them (frames with a HUD).
     queries: FrameQueries,
     timed: bool,
 }
@@ -143,7 +145,7 @@ pub struct Presenter {
     /// Set when the surface was lost; cleared by `replace_surface`.
     surface_lost: bool,
     surfaces_replaced: u32,
-    /// GPU time of the latest frame known to have finished.
+    /// GPU time of the latest frame known to have finished, if it was timed.
     gpu_time_ms: Option<f64>,
 }
 
@@ -353,15 +355,16 @@ impl Presenter {
         // The slot's previous frame (two back) must be done before its command buffer,
         // uniforms and acquire semaphore are reused.
         self.frames[slot_index].done.wait()?;
-        if self.frames[slot_index].timed {
+        self.gpu_time_ms = match self.frames[slot_index].timed {
             // SAFETY: the slot's last submission wrote both timestamps, and its fence was
             // just waited on.
-            self.gpu_time_ms = unsafe {
+            true => unsafe {
                 self.frames[slot_index]
                     .queries
                     .read_gpu_time_ms(&self.device)
-            }?;
-        }
+            }?,
+            false => None,
+        };
         self.destroy_finished_retirees();
         self.destroy_finished_scenes();
         // Before acquiring: an image once acquired must be submitted and presented.
@@ -412,6 +415,8 @@ impl Presenter {
         if let Some(instances) = input.hud {
             self.hud.write(slot_index, instances);
         }
+        // Only the HUD shows the GPU time: frames without one record no queries.
+        let timed = input.hud.is_some();
         let (scene, overlay, hud) = (&self.scene, &self.overlay, &self.hud);
         let readback = if screenshot {
             self.screenshot.as_ref()
@@ -430,9 +435,13 @@ impl Presenter {
         // idles the device).
         unsafe {
             commands::begin(device, cmd)?;
-            slot.queries.record_reset(cmd);
+            if timed {
+                slot.queries.record_reset(cmd);
+            }
             target.record_begin(device, cmd, index);
-            slot.queries.record_begin(device, cmd);
+            if timed {
+                slot.queries.record_begin(device, cmd);
+            }
             pass::record_scene(
                 device,
                 cmd,
@@ -458,7 +467,9 @@ impl Presenter {
                 let (image, view) = (target.swapchain.images[i], target.swapchain.views[i]);
                 hud.record(device, cmd, slot_index, image, view, extent);
             }
-            slot.queries.record_end(device, cmd);
+            if timed {
+                slot.queries.record_end(device, cmd);
+            }
             target.record_end(device, cmd, index, readback);
             commands::end(device, cmd)?;
         }
@@ -480,7 +491,7 @@ impl Presenter {
                 &slot.done,
             )
         }?;
-        slot.timed = true;
+        slot.timed = timed;
         let record_submit = started.elapsed();
         // SAFETY: `index` was acquired by this frame and not presented yet; its rendered
         // semaphore was just submitted for signalling, after the transition to PRESENT_SRC_KHR.

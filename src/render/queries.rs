@@ -1,6 +1,10 @@
 //! What a frame cost on the GPU: a timestamp pair around the scene pass and, where the
 //! device has `pipelineStatisticsQuery`, the number of primitives that reached the clipper
 //! (after tessellation, so it counts what the GPU path generated).
+//!
+//! Recorded only where something shows them: `OffscreenRenderer::measure_frames` (the
+//! benchmarks, `render --hud`) and frames with a HUD in the presenter. Other frames write no
+//! query, so a plain render or a viewer without its HUD pays nothing for them.
 
 use crate::vk::error::Check;
 use crate::vk::query::QueryPool;
