@@ -25,6 +25,7 @@
 //! recomputed with [`BezierPatch::frame`] in `f64`. So no NaN reaches the mesh.
 
 use std::mem::MaybeUninit;
+use std::sync::{Mutex, PoisonError};
 
 use glam::DVec3;
 
@@ -33,6 +34,10 @@ use super::block_writer::{Lanes3, Samples, VertexLayout, LANES};
 use super::mesh::Mesh;
 use super::packed_vertex::PackedMesh;
 use super::patch::BezierPatch;
+
+/// Chunks of patches per thread in [`tessellate_parallel`]: enough that the threads finish
+/// within a chunk of each other, few enough that taking one (a lock) costs nothing.
+const CHUNKS_PER_THREAD: usize = 8;
 
 /// `|Pu × Pv|` below this (partials of the patch scaled to unit size, so a fraction of `size²`)
 /// sends a sample to the exact `f64` fallback. Generous
@@ -562,9 +567,10 @@ pub fn tessellate(patches: &[BezierPatch], segments: u32) -> Mesh {
     tessellate_parallel(patches, segments, 1)
 }
 
-/// [`tessellate`] with the patches split into `threads` contiguous groups, one scoped thread each.
-/// Every thread writes its own disjoint part of the output, so the result is bit-identical to
-/// `tessellate` (same code, same order, same arithmetic) and nothing is copied afterwards.
+/// [`tessellate`] on `threads` scoped threads (the caller's among them), which take contiguous
+/// chunks of patches in turn. Every chunk writes its own disjoint part of the output, so the
+/// result is bit-identical to `tessellate` (same code, same arithmetic per patch) and nothing is
+/// copied afterwards.
 pub fn tessellate_parallel(patches: &[BezierPatch], segments: u32, threads: usize) -> Mesh {
     let mut mesh = Mesh::default();
     tessellate_into(patches, segments, threads, &mut mesh);
@@ -613,43 +619,56 @@ fn tessellate_with<V: VertexLayout>(
     vertices.reserve(total_v);
     indices.reserve(total_i);
 
-    let per_thread = patches.len().div_ceil(threads.max(1)).max(1);
+    // The patches go in chunks, handed out in order to whichever thread is free. On cores that
+    // other programs share, a thread that loses its core for a while then does less of the work
+    // instead of keeping the others waiting at the end, as one fixed share per thread did. Each
+    // chunk still writes its own slice of the output, so the bits are the same whoever
+    // computes what.
+    let threads = threads.max(1);
+    let chunk = match threads {
+        1 => patches.len(),
+        _ => patches.len().div_ceil(threads * CHUNKS_PER_THREAD),
+    }
+    .max(1);
     let (per_v, per_i) = (
         Mesh::vertices_per_patch(segments),
         Mesh::indices_per_patch(segments),
     );
     let v_out = &mut vertices.spare_capacity_mut()[..total_v];
     let i_out = &mut indices.spare_capacity_mut()[..total_i];
-    let work = patches.chunks(per_thread).zip(
+    let work = patches.chunks(chunk).zip(
         v_out
-            .chunks_mut(per_thread * per_v)
-            .zip(i_out.chunks_mut(per_thread * per_i)),
+            .chunks_mut(chunk * per_v)
+            .zip(i_out.chunks_mut(chunk * per_i)),
     );
-    let first_vertex = |group: usize| (group * per_thread * per_v) as u32;
-    if threads <= 1 {
-        for (g, (group, (v, i))) in work.enumerate() {
-            tessellate_range(group, &tables, first_vertex(g), v, i, variant);
+    let first_vertex = |c: usize| (c * chunk * per_v) as u32;
+    if threads == 1 {
+        for (c, (group, (v, i))) in work.enumerate() {
+            tessellate_range(group, &tables, first_vertex(c), v, i, variant);
         }
     } else {
+        let chunks = patches.len().div_ceil(chunk);
+        let work = Mutex::new(work.enumerate());
+        // A poisoned lock means another worker panicked; the scope re-raises that panic.
+        let next = || work.lock().unwrap_or_else(PoisonError::into_inner).next();
+        let worker = || {
+            while let Some((c, (group, (v, i)))) = next() {
+                tessellate_range(group, &tables, first_vertex(c), v, i, variant);
+            }
+        };
         std::thread::scope(|scope| {
-            // The calling thread takes the first group itself rather than waiting idle: one
-            // spawn fewer, and with two threads half the start-up latency.
-            let mut work = work.enumerate();
-            let own = work.next();
-            for (g, (group, (v, i))) in work {
-                let tables = &tables;
-                let first = first_vertex(g);
-                scope.spawn(move || tessellate_range(group, tables, first, v, i, variant));
+            // The calling thread works too rather than waiting idle: one spawn fewer.
+            for _ in 1..threads.min(chunks) {
+                scope.spawn(worker);
             }
-            if let Some((g, (group, (v, i)))) = own {
-                tessellate_range(group, &tables, first_vertex(g), v, i, variant);
-            }
+            worker();
         });
     }
     // SAFETY: `tessellate_range` writes every element of the slices it is handed (it asserts their
     // lengths match its patches, and each patch writes exactly `per_v` vertices and `per_i` indices
-    // through `chunks_exact_mut`); the chunks above cover `..total_v` and `..total_i` exactly. A
-    // panicking thread propagates out of `scope` before we get here, with the lengths still 0.
+    // through `chunks_exact_mut`); the chunks above cover `..total_v` and `..total_i` exactly, and
+    // every chunk is taken by some worker before the scope ends. A panicking thread propagates out
+    // of `scope` before we get here, with the lengths still 0.
     unsafe {
         vertices.set_len(total_v);
         indices.set_len(total_i);
