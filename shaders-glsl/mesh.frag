@@ -43,20 +43,29 @@ layout(push_constant) uniform MaterialConstants {
     layout(offset = 48) vec4 emissive;
 } material;
 
-// Specialization constant: false in the pipeline variant for materials that sample no texture
-// (render::lit_pipeline's `plain`). Every texture path below is guarded by it, so that variant
-// has none; the push-constant flags still choose per draw in the textured one.
-layout(constant_id = 0) const bool TEXTURED = true;
-
 const uint FLAG_TOKSVIG = 1u;
 const uint FLAG_BASE_COLOR = 2u;
 const uint FLAG_UNLIT = 16u; // KHR_materials_unlit: the albedo as it is
 const uint FLAG_EMISSIVE = 32u;
 const uint FLAG_OCCLUSION = 64u;
 const uint NORMAL_MAP_SHIFT = 7u;
+const uint NORMAL_MAP_BITS = 3u << NORMAL_MAP_SHIFT;
 const uint NORMAL_MAP_THREE_CHANNELS = 2u;
 const uint ALPHA_MASK = 1u;  // glTF alphaMode MASK: discard below the cutoff
 const uint ALPHA_BLEND = 2u; // glTF alphaMode BLEND: the pipeline blends with this alpha
+
+// Specialization constant 0: which texture lookups this pipeline variant contains, as the same
+// bits as `material.flags` (render::uniforms::TexturePaths). Each variant is built for the
+// materials that use exactly those textures (render::lit_pipeline), so a lookup a material does
+// not make is not in its shader at all: a CPU driver such as llvmpipe runs a lookup inside a
+// branch that is false for the whole draw anyway, under an all-false lane mask. The flags still
+// switch per draw, so a variant with more paths than a material uses draws it the same.
+layout(constant_id = 0) const uint TEXTURE_PATHS = 0xFFFFFFFFu;
+const bool BASE_COLOR_PATH = (TEXTURE_PATHS & FLAG_BASE_COLOR) != 0u;
+const bool NORMAL_MAP_PATH = (TEXTURE_PATHS & NORMAL_MAP_BITS) != 0u;
+const bool TOKSVIG_PATH = (TEXTURE_PATHS & FLAG_TOKSVIG) != 0u;
+const bool EMISSIVE_PATH = (TEXTURE_PATHS & FLAG_EMISSIVE) != 0u;
+const bool OCCLUSION_PATH = (TEXTURE_PATHS & FLAG_OCCLUSION) != 0u;
 
 layout(location = 0) out vec4 out_color;
 
@@ -84,7 +93,7 @@ void main() {
     // glTF's base colour: factor × texture × vertex colour, alpha likewise.
     m.albedo *= in_color.rgb;
     float alpha = alpha_cutoff.x * in_color.a;
-    if (TEXTURED && (material.flags & FLAG_BASE_COLOR) != 0u) {
+    if (BASE_COLOR_PATH && (material.flags & FLAG_BASE_COLOR) != 0u) {
         // glTF's base colour: factor (in albedo) times the texture, at the unscaled coordinates.
         vec4 texel = texture(base_color, in_texcoord);
         m.albedo *= texel.rgb;
@@ -95,13 +104,13 @@ void main() {
         discard;
     }
 
-    if (TEXTURED && ((material.flags >> NORMAL_MAP_SHIFT) & 3u) != 0u) {
+    if (NORMAL_MAP_PATH && (material.flags & NORMAL_MAP_BITS) != 0u) {
         vec2 uv = in_texcoord * material.normal_uv_scale;
         // Surface frame (t, b, n) with n in the third column (one of the lecture's errata).
         vec3 t = normalize(in_tangent.xyz - n * dot(n, in_tangent.xyz));
         vec3 b = cross(n, t) * in_tangent.w;
         n = normalize(mat3(t, b, n) * sample_surface_normal(uv));
-        if ((material.flags & FLAG_TOKSVIG) != 0u) {
+        if (TOKSVIG_PATH && (material.flags & FLAG_TOKSVIG) != 0u) {
             // Toksvig: a filtered normal shorter than 1 means the bumps under this pixel
             // disagree; widen the highlight accordingly, s' = ft * s with
             // ft = |Na| / (|Na| + s (1 - |Na|)), and keep its energy, scaling strength by
@@ -118,12 +127,12 @@ void main() {
         n = -n;
     }
     // The colour target is sRGB: the hardware encodes this linear value on store.
-    if (TEXTURED && (material.flags & FLAG_OCCLUSION) != 0u) {
+    if (OCCLUSION_PATH && (material.flags & FLAG_OCCLUSION) != 0u) {
         m.ambient *= texture(occlusion, in_texcoord).r;
     }
     vec3 color = (material.flags & FLAG_UNLIT) != 0u ? m.albedo : shade_blinn_phong(in_world_position, n, m);
     vec3 emitted = material.emissive.rgb;
-    if (TEXTURED && (material.flags & FLAG_EMISSIVE) != 0u) {
+    if (EMISSIVE_PATH && (material.flags & FLAG_EMISSIVE) != 0u) {
         emitted *= texture(emissive, in_texcoord).rgb;
     }
     color += emitted;

@@ -2,11 +2,11 @@
 //! one layout (set 0 frame uniforms, set 1 material, the material's push constants at offset 0
 //! plus whatever a stage adds after them), mesh.frag's lighting, the cull mode set per draw
 //! (double-sided surfaces draw both faces, single-sided ones cull back faces), a wireframe
-//! variant built at load time, and the specialization constants that shape mesh.frag: whether
-//! it samples textures, and how many lights it loops over.
+//! variant built at load time, and the specialization constants that shape mesh.frag: which
+//! texture lookups it contains, and how many lights it loops over.
 
 use super::target::TargetFormat;
-use super::uniforms::MaterialConstants;
+use super::uniforms::{MaterialConstants, TexturePaths};
 use crate::spirv;
 use crate::vk::descriptors::DescriptorSetLayout;
 use crate::vk::pipeline::{GraphicsPipelineDesc, Pipeline, PipelineLayout};
@@ -41,29 +41,35 @@ pub struct LitPipelineDesc<'a> {
     pub target: TargetFormat,
     /// How many of the frame's lights mesh.frag loops over: the scene's light count.
     pub light_count: u32,
+    /// The texture lookups of the materials this pipeline will draw, one entry per material
+    /// (repeats are fine): a filled variant is built for each distinct set.
+    pub texture_paths: &'a [TexturePaths],
     /// Also build the edges-only variant (where the device allows it).
     pub with_wireframe: bool,
     /// Blend with the fragment's alpha and write no depth (glTF alphaMode BLEND).
     pub blend: bool,
 }
 
-/// A lit scene pipeline, filled and maybe wireframe, and its layout. Field order is
-/// destruction order.
+/// A lit scene pipeline — one filled variant per set of texture lookups its materials make, and
+/// maybe a wireframe one — and their layout. Field order is destruction order.
 ///
 /// mesh.frag's texture paths (base colour, normal map and Toksvig, emissive, occlusion) are
-/// switched per draw by the material's push constants; `plain` is the same pipeline with the
-/// specialization constant `TEXTURED` false, so the driver compiles them out. A CPU driver
-/// runs texture lookups inside branches that are false for the whole draw (llvmpipe does), so
-/// untextured materials draw through `plain`: on lavapipe that took a quarter off the CPU time
-/// of a plain teapot's frame (`tessera bench --reference`, docs/benchmarks.md).
+/// switched per draw by the material's push constants, and also by the specialization constant
+/// `TEXTURE_PATHS`, so that a variant contains only the lookups its materials make. A CPU
+/// driver runs texture lookups inside branches that are false for the whole draw (llvmpipe
+/// does, under an all-false lane mask): the default scene's normal-mapped teapot paid for the
+/// base colour, emissive and occlusion lookups of its 1×1 stand-ins on every fragment
+/// (docs/benchmarks.md). A variant may contain more paths than a material uses — the flags
+/// still switch them — so the first variant, with every path, can draw anything.
 pub struct LitPipeline {
-    pub pipelines: FillModes,
-    /// Filled only: wireframe draws always take the textured variant.
-    pub plain: Pipeline,
+    /// Filled variants; the first has every texture path (`TexturePaths::ALL`).
+    variants: Vec<(TexturePaths, Pipeline)>,
+    /// Edges only, with every texture path; where asked for and the device allows it.
+    wireframe: Option<Pipeline>,
     pub layout: PipelineLayout,
 }
 
-/// mesh.frag's specialization constants, in constant_id order: `TEXTURED` (0) and
+/// mesh.frag's specialization constants, in constant_id order: `TEXTURE_PATHS` (0) and
 /// `LIGHT_COUNT` (1, in lighting.glsl).
 ///
 /// The light count is a constant of the pipeline, not a uniform, because llvmpipe runs a loop
@@ -75,15 +81,15 @@ pub struct LitPipeline {
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct FragmentConstants {
-    textured: vk::Bool32,
+    texture_paths: u32,
     light_count: u32,
 }
 
 const FRAGMENT_CONSTANT_ENTRIES: [vk::SpecializationMapEntry; 2] = [
     vk::SpecializationMapEntry {
         constant_id: 0,
-        offset: std::mem::offset_of!(FragmentConstants, textured) as u32,
-        size: std::mem::size_of::<vk::Bool32>(),
+        offset: std::mem::offset_of!(FragmentConstants, texture_paths) as u32,
+        size: std::mem::size_of::<u32>(),
     },
     vk::SpecializationMapEntry {
         constant_id: 1,
@@ -91,6 +97,30 @@ const FRAGMENT_CONSTANT_ENTRIES: [vk::SpecializationMapEntry; 2] = [
         size: std::mem::size_of::<u32>(),
     },
 ];
+
+/// `[base colour, normal map, Toksvig]`-style suffix of a variant's debug name.
+fn variant_name(paths: TexturePaths) -> String {
+    if paths == TexturePaths::ALL {
+        return String::new();
+    }
+    let names = [
+        (TexturePaths::BASE_COLOR, "base colour"),
+        (TexturePaths::NORMAL_MAP, "normal map"),
+        (TexturePaths::TOKSVIG, "Toksvig"),
+        (TexturePaths::EMISSIVE, "emissive"),
+        (TexturePaths::OCCLUSION, "occlusion"),
+    ];
+    let used: Vec<&str> = names
+        .iter()
+        .filter(|(path, _)| paths.0 & path.0 != 0)
+        .map(|(_, name)| *name)
+        .collect();
+    if used.is_empty() {
+        " [untextured]".to_string()
+    } else {
+        format!(" [{}]", used.join(", "))
+    }
+}
 
 impl LitPipeline {
     pub fn new(device: &Arc<Device>, desc: &LitPipelineDesc) -> VkResult<Self> {
@@ -113,18 +143,15 @@ impl LitPipeline {
             .copied()
             .chain([(vk::ShaderStageFlags::FRAGMENT, &fragment)])
             .collect();
-        let constants = |textured| FragmentConstants {
-            textured,
-            light_count: desc.light_count,
-        };
-        let (textured, untextured) = (constants(vk::TRUE), constants(vk::FALSE));
-        let with_textures = vk::SpecializationInfo::default()
-            .map_entries(&FRAGMENT_CONSTANT_ENTRIES)
-            .data(bytemuck::bytes_of(&textured));
-        let without_textures = vk::SpecializationInfo::default()
-            .map_entries(&FRAGMENT_CONSTANT_ENTRIES)
-            .data(bytemuck::bytes_of(&untextured));
-        let make_with = |polygon_mode, constants: &vk::SpecializationInfo, variant: &str| {
+        let make_with = |polygon_mode, paths: TexturePaths| {
+            let constants = FragmentConstants {
+                texture_paths: paths.0,
+                light_count: desc.light_count,
+            };
+            let specialization = vk::SpecializationInfo::default()
+                .map_entries(&FRAGMENT_CONSTANT_ENTRIES)
+                .data(bytemuck::bytes_of(&constants));
+            let variant = variant_name(paths);
             let name = match polygon_mode {
                 vk::PolygonMode::LINE => format!("{first_stage} + mesh.frag{variant} (wireframe)"),
                 _ => format!("{first_stage} + mesh.frag{variant}"),
@@ -135,7 +162,7 @@ impl LitPipeline {
                     name: &name,
                     layout: &layout,
                     stages: &stages,
-                    specialization: Some((vk::ShaderStageFlags::FRAGMENT, constants)),
+                    specialization: Some((vk::ShaderStageFlags::FRAGMENT, &specialization)),
                     vertex_bindings: desc.vertex_bindings,
                     vertex_attributes: desc.vertex_attributes,
                     topology: desc.topology,
@@ -154,19 +181,31 @@ impl LitPipeline {
                 },
             )
         };
-        let pipelines = FillModes::new(device, desc.with_wireframe, |mode| {
-            make_with(mode, &with_textures, "")
-        })?;
-        let plain = make_with(vk::PolygonMode::FILL, &without_textures, " (untextured)")?;
+        let mut wanted = vec![TexturePaths::ALL];
+        for &paths in desc.texture_paths {
+            if !wanted.contains(&paths) {
+                wanted.push(paths);
+            }
+        }
+        let variants = wanted
+            .into_iter()
+            .map(|paths| Ok((paths, make_with(vk::PolygonMode::FILL, paths)?)))
+            .collect::<VkResult<Vec<_>>>()?;
+        let wireframe = if desc.with_wireframe && device.features.fill_mode_non_solid {
+            Some(make_with(vk::PolygonMode::LINE, TexturePaths::ALL)?)
+        } else {
+            None
+        };
         Ok(Self {
-            pipelines,
-            plain,
+            variants,
+            wireframe,
             layout,
         })
     }
 
-    /// Binds the variant `material` needs — `plain` when it samples no texture and the draw is
-    /// filled — unless `bound` says it is bound already; call before each draw after `bind`.
+    /// Binds the filled variant made for `material`'s texture lookups (or, if none was, the
+    /// first that contains them) unless `bound` says it is bound already; call before each
+    /// draw after `bind`, whose variant is index 0. Wireframe draws keep what `bind` bound.
     ///
     /// # Safety
     /// As [`LitPipeline::bind`].
@@ -176,21 +215,29 @@ impl LitPipeline {
         cmd: vk::CommandBuffer,
         wireframe: bool,
         material: &MaterialConstants,
-        bound: &mut Option<bool>,
+        bound: &mut Option<usize>,
     ) {
-        let textured = wireframe || material.samples_textures();
-        if *bound == Some(textured) {
+        if wireframe && self.wireframe.is_some() {
             return;
         }
-        let pipeline = if textured {
-            self.pipelines.get(wireframe)
-        } else {
-            &self.plain
-        };
-        // SAFETY: the caller's contract; both variants share `self.layout`, so the sets and
+        let needed = material.texture_paths();
+        let index = self
+            .variants
+            .iter()
+            .position(|(paths, _)| *paths == needed)
+            .or_else(|| {
+                self.variants
+                    .iter()
+                    .position(|(paths, _)| paths.contains(needed))
+            })
+            .unwrap_or(0);
+        if *bound == Some(index) {
+            return;
+        }
+        // SAFETY: the caller's contract; every variant shares `self.layout`, so the sets and
         // push constants bound through it stay bound (compatible layouts).
-        unsafe { pipeline.bind(device, cmd) };
-        *bound = Some(textured);
+        unsafe { self.variants[index].1.bind(device, cmd) };
+        *bound = Some(index);
     }
 
     /// Binds the pipeline (the wireframe variant if asked for and built) and the frame's
@@ -207,9 +254,14 @@ impl LitPipeline {
         frame_set: vk::DescriptorSet,
         wireframe: bool,
     ) {
+        let pipeline = self
+            .wireframe
+            .as_ref()
+            .filter(|_| wireframe)
+            .unwrap_or(&self.variants[0].1);
         // SAFETY: the caller's contract; set 0 of this layout is the frame layout.
         unsafe {
-            self.pipelines.get(wireframe).bind(device, cmd);
+            pipeline.bind(device, cmd);
             self.layout.bind_set(device, cmd, 0, frame_set);
         }
     }
@@ -250,38 +302,5 @@ impl LitPipeline {
                 bytemuck::bytes_of(material),
             );
         }
-    }
-}
-
-/// A scene pipeline filled and, where asked for and the device has `fillModeNonSolid`, the
-/// same pipeline drawing edges only. Both are built at load time, so toggling wireframe
-/// creates nothing in the frame loop.
-pub struct FillModes {
-    fill: Pipeline,
-    wireframe: Option<Pipeline>,
-}
-
-impl FillModes {
-    /// `make` builds the pipeline for one polygon mode.
-    pub fn new(
-        device: &Device,
-        with_wireframe: bool,
-        make: impl Fn(vk::PolygonMode) -> VkResult<Pipeline>,
-    ) -> VkResult<Self> {
-        let fill = make(vk::PolygonMode::FILL)?;
-        let wireframe = if with_wireframe && device.features.fill_mode_non_solid {
-            Some(make(vk::PolygonMode::LINE)?)
-        } else {
-            None
-        };
-        Ok(Self { fill, wireframe })
-    }
-
-    /// The wireframe variant if asked for and built, else the filled one.
-    pub fn get(&self, wireframe: bool) -> &Pipeline {
-        self.wireframe
-            .as_ref()
-            .filter(|_| wireframe)
-            .unwrap_or(&self.fill)
     }
 }

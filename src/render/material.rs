@@ -6,7 +6,7 @@
 //! switch the lookups off. One pipeline layout then serves every object, and no pipeline variant
 //! is needed.
 
-use super::uniforms::{Alpha, Material, MaterialConstants, NormalMapping};
+use super::uniforms::{Alpha, Material, MaterialConstants, NormalMapping, TexturePaths};
 use crate::vk::commands::CommandPool;
 use crate::vk::descriptors::{write_combined_image_sampler, DescriptorPool, DescriptorSetLayout};
 use crate::vk::image::Image;
@@ -507,6 +507,24 @@ impl Materials {
                 .map_or(own, |v| (v.constants, v.set)),
             _ => own,
         }
+    }
+
+    /// The texture lookups object `index` can be drawn with: its own material's and its
+    /// normal-map variants' and, where `normal_maps_toggle` (a viewer that can switch normal
+    /// maps off), each of those without its normal map.
+    pub fn texture_paths(
+        &self,
+        index: usize,
+        normal_maps_toggle: bool,
+    ) -> impl Iterator<Item = TexturePaths> + '_ {
+        let own = std::iter::once(self.constants[index]);
+        let variants = self.variants[index].iter().map(|v| v.constants);
+        own.chain(variants).flat_map(move |constants| {
+            let without = normal_maps_toggle.then(|| constants.without_normal_map());
+            std::iter::once(constants)
+                .chain(without)
+                .map(|c| c.texture_paths())
+        })
     }
 
     /// Bytes of GPU memory the normal, length and base colour maps hold (not counting the 1×1

@@ -3,7 +3,7 @@
 use super::lit_pipeline::{LitPipeline, LitPipelineDesc};
 use super::mesh::{vertex_attributes, vertex_bindings, GpuMesh};
 use super::target::TargetFormat;
-use super::uniforms::MaterialConstants;
+use super::uniforms::{MaterialConstants, TexturePaths};
 use crate::spirv;
 use crate::vk::buffer::Buffer;
 use crate::vk::descriptors::DescriptorSetLayout;
@@ -24,20 +24,22 @@ pub struct MeshPipeline {
 impl MeshPipeline {
     /// `set_layouts`: set 0 = frame uniforms, set 1 = material (shared with the patch pipeline).
     /// `with_wireframe` also builds the edges-only variant (where the device allows it);
-    /// `with_blend` the blending pipeline. `light_count`: the scene's lights (a
-    /// specialization constant of mesh.frag).
+    /// `light_count`: the scene's lights; `texture_paths`: those of the opaque meshes'
+    /// materials (both specialization constants of mesh.frag); `blended_paths`, where the
+    /// scene has translucent meshes, those of theirs, for the blending pipeline.
     pub fn new(
         device: &Arc<Device>,
         set_layouts: &[&DescriptorSetLayout],
         target: TargetFormat,
         light_count: u32,
         with_wireframe: bool,
-        with_blend: bool,
+        texture_paths: &[TexturePaths],
+        blended_paths: Option<&[TexturePaths]>,
     ) -> VkResult<Self> {
         let vertex = ShaderModule::new(device, spirv!("mesh.vert"))?;
         let stages = [(vk::ShaderStageFlags::VERTEX, &vertex)];
         let (bindings, attributes) = (vertex_bindings(), vertex_attributes());
-        let desc = |blend| LitPipelineDesc {
+        let desc = |blend, texture_paths| LitPipelineDesc {
             set_layouts,
             extra_push: None,
             stages: &stages,
@@ -48,15 +50,14 @@ impl MeshPipeline {
             patch_control_points: 0,
             target,
             light_count,
+            texture_paths,
             with_wireframe,
             blend,
         };
-        let lit = LitPipeline::new(device, &desc(false))?;
-        let blended = if with_blend {
-            Some(LitPipeline::new(device, &desc(true))?)
-        } else {
-            None
-        };
+        let lit = LitPipeline::new(device, &desc(false, texture_paths))?;
+        let blended = blended_paths
+            .map(|paths| LitPipeline::new(device, &desc(true, paths)))
+            .transpose()?;
         Ok(Self { lit, blended })
     }
 

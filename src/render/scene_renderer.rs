@@ -10,7 +10,7 @@ use super::patches::GpuPatches;
 use super::scene::{Geometry, SceneDesc};
 use super::shader_constants::MAX_LIGHTS;
 pub use super::target::TargetFormat;
-use super::uniforms::{AlphaMode, Light};
+use super::uniforms::{AlphaMode, Light, TexturePaths};
 use crate::vk::buffer::{Buffer, UploadBatch};
 use crate::vk::commands::CommandPool;
 use crate::vk::descriptors::DescriptorSetLayout;
@@ -71,6 +71,33 @@ impl SceneRenderer {
                 _ => None,
             })
             .collect();
+        let material_inputs: Vec<_> = scene
+            .objects
+            .iter()
+            .map(|o| MaterialInput {
+                name: &o.name,
+                material: &o.material,
+                normal_map: o.normal_map.as_ref(),
+                base_color: o.base_color.as_ref(),
+                normal_map_variants: &o.normal_map_variants,
+                alpha: o.alpha,
+                unlit: o.unlit,
+                emissive: o.emissive.as_ref(),
+                occlusion: o.occlusion.as_ref(),
+            })
+            .collect();
+        let materials = Materials::new(device, commands, &material_set_layout, &material_inputs)?;
+        // The texture lookups each pipeline's materials make: one mesh.frag variant per set.
+        let paths_where = |wanted: &dyn Fn(usize) -> bool| -> Vec<TexturePaths> {
+            (0..scene.objects.len())
+                .filter(|&index| wanted(index))
+                .flat_map(|index| materials.texture_paths(index, with_wireframe))
+                .collect()
+        };
+        let is_mesh = |index: usize| matches!(scene.objects[index].geometry, Geometry::Mesh(_));
+        let opaque_mesh_paths = paths_where(&|i| is_mesh(i) && blended_centres[i].is_none());
+        let blended_mesh_paths = paths_where(&|i| blended_centres[i].is_some());
+        let patch_paths = paths_where(&|i| !is_mesh(i));
         let light_count = scene.lights.len().min(MAX_LIGHTS) as u32;
         let mesh_pipeline = MeshPipeline::new(
             device,
@@ -78,7 +105,11 @@ impl SceneRenderer {
             format,
             light_count,
             with_wireframe,
-            blended_centres.iter().any(Option::is_some),
+            &opaque_mesh_paths,
+            blended_centres
+                .iter()
+                .any(Option::is_some)
+                .then_some(&blended_mesh_paths[..]),
         )?;
         let needs_patches = scene
             .objects
@@ -91,6 +122,7 @@ impl SceneRenderer {
                 format,
                 light_count,
                 with_wireframe,
+                &patch_paths,
             )?)
         } else {
             None
@@ -131,22 +163,6 @@ impl SceneRenderer {
         )?;
         // SAFETY: every buffer the batch returned is held in `objects` or `white_vertex_color`.
         unsafe { batch.finish(commands) }?;
-        let material_inputs: Vec<_> = scene
-            .objects
-            .iter()
-            .map(|o| MaterialInput {
-                name: &o.name,
-                material: &o.material,
-                normal_map: o.normal_map.as_ref(),
-                base_color: o.base_color.as_ref(),
-                normal_map_variants: &o.normal_map_variants,
-                alpha: o.alpha,
-                unlit: o.unlit,
-                emissive: o.emissive.as_ref(),
-                occlusion: o.occlusion.as_ref(),
-            })
-            .collect();
-        let materials = Materials::new(device, commands, &material_set_layout, &material_inputs)?;
         Ok(Self {
             objects,
             double_sided: scene.objects.iter().map(|o| o.double_sided).collect(),
@@ -233,13 +249,13 @@ impl SceneRenderer {
                     .lit
                     .bind(device, cmd, frame_set, options.wireframe);
                 let lit = &self.mesh_pipeline.lit;
-                // `bind` bound the textured variant; untextured materials switch to `plain`.
-                let mut textured = Some(true);
+                // `bind` bound variant 0; each material switches to the one made for it.
+                let mut variant = Some(0);
                 for (index, (drawable, constants, set, double_sided)) in
                     with_materials().enumerate()
                 {
                     if let (Drawable::Mesh(mesh), None) = (drawable, self.blended_centres[index]) {
-                        lit.bind_variant(device, cmd, options.wireframe, &constants, &mut textured);
+                        lit.bind_variant(device, cmd, options.wireframe, &constants, &mut variant);
                         lit.set_sides(device, cmd, double_sided);
                         MeshPipeline::draw(
                             lit,
@@ -258,7 +274,7 @@ impl SceneRenderer {
                     .debug
                     .labelled(cmd, c"patches (GPU tessellation)", || {
                         pipeline.lit.bind(device, cmd, frame_set, options.wireframe);
-                        let mut textured = Some(true);
+                        let mut variant = Some(0);
                         for (drawable, constants, set, double_sided) in with_materials() {
                             if let Drawable::Patches(patches, levels) = drawable {
                                 pipeline.lit.bind_variant(
@@ -266,7 +282,7 @@ impl SceneRenderer {
                                     cmd,
                                     options.wireframe,
                                     &constants,
-                                    &mut textured,
+                                    &mut variant,
                                 );
                                 pipeline.lit.set_sides(device, cmd, double_sided);
                                 let levels = options.gpu_levels.map_or(*levels, Levels::Fixed);
@@ -306,6 +322,8 @@ impl SceneRenderer {
         let key = |index: usize, centre: Vec3| (centre.distance_squared(camera), index);
         let below = |a: (f32, usize), b: (f32, usize)| a.0 < b.0 || (a.0 == b.0 && a.1 > b.1);
         let mut last: Option<(f32, usize)> = None;
+        // `bind` bound variant 0; each material switches to the one made for it.
+        let mut variant = Some(0);
         loop {
             let next = self
                 .blended_centres
@@ -328,6 +346,7 @@ impl SceneRenderer {
             };
             // SAFETY: the caller's contract; the mesh and its material set are owned by `self`.
             unsafe {
+                blended.bind_variant(device, cmd, options.wireframe, &constants, &mut variant);
                 blended.set_sides(device, cmd, self.double_sided[index]);
                 MeshPipeline::draw(
                     blended,

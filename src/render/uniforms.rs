@@ -96,6 +96,35 @@ pub struct MaterialConstants {
     emissive: [f32; 4],
 }
 
+/// Which of mesh.frag's texture lookups a pipeline variant contains (its specialization
+/// constant `TEXTURE_PATHS`): the `flags` bits that switch a lookup — Toksvig (bit 0), base
+/// colour (1), emissive (5), occlusion (6) and the normal map (7–8) — in the same positions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct TexturePaths(pub u32);
+
+impl TexturePaths {
+    pub const TOKSVIG: Self = Self(1);
+    pub const BASE_COLOR: Self = Self(2);
+    pub const EMISSIVE: Self = Self(32);
+    pub const OCCLUSION: Self = Self(64);
+    pub const NORMAL_MAP: Self = Self(NORMAL_MAP_MASK);
+    /// Every lookup: draws any material (its flags still switch each lookup per draw).
+    pub const ALL: Self = Self(
+        Self::TOKSVIG.0
+            | Self::BASE_COLOR.0
+            | Self::EMISSIVE.0
+            | Self::OCCLUSION.0
+            | NORMAL_MAP_MASK,
+    );
+    /// No lookup: untextured materials.
+    pub const NONE: Self = Self(0);
+
+    /// Whether a variant with these paths can draw a material that needs `needed`.
+    pub fn contains(self, needed: Self) -> bool {
+        needed.0 & !self.0 == 0
+    }
+}
+
 /// `flags` bits 7–8: which normal map the shader reads.
 const NORMAL_MAP_SHIFT: u32 = 7;
 const NORMAL_MAP_MASK: u32 = 0b11 << NORMAL_MAP_SHIFT;
@@ -128,11 +157,17 @@ impl MaterialConstants {
         }
     }
 
-    /// Whether mesh.frag samples any texture for this material: a normal map, the base
-    /// colour, emissive or occlusion (Toksvig reads only with a normal map).
-    pub fn samples_textures(&self) -> bool {
-        const TEXTURE_FLAGS: u32 = 2 | 32 | 64; // base colour, emissive, occlusion
-        self.flags & (TEXTURE_FLAGS | NORMAL_MAP_MASK) != 0
+    /// The texture lookups mesh.frag makes for this material: the pipeline variant it needs.
+    /// Either normal-map mode is the same lookup; Toksvig reads the normal map's lengths, so
+    /// it counts only with a normal map.
+    pub fn texture_paths(&self) -> TexturePaths {
+        let mut paths = self.flags & TexturePaths::ALL.0;
+        if paths & NORMAL_MAP_MASK == 0 {
+            paths &= !TexturePaths::TOKSVIG.0;
+        } else {
+            paths |= NORMAL_MAP_MASK;
+        }
+        TexturePaths(paths)
     }
 
     /// Sets whether the albedo is multiplied by the base colour texture (set 1, binding 2).
@@ -220,6 +255,46 @@ mod tests {
             64 + 16 + MAX_LIGHTS * 32
         );
         assert_eq!(std::mem::size_of::<MaterialConstants>(), 64);
+    }
+
+    #[test]
+    fn texture_paths_are_the_lookups_the_material_makes() {
+        let m = Material {
+            color: glam::Vec3::ONE,
+            specular: 1.0,
+            shininess: 16.0,
+            ambient: 0.0,
+        };
+        let mapped = MaterialConstants::new(
+            &m,
+            Some(NormalMapping {
+                three_channel: false,
+                strength: 1.0,
+                uv_scale: glam::Vec2::ONE,
+                toksvig: true,
+            }),
+        );
+        let normal_and_toksvig = TexturePaths(TexturePaths::NORMAL_MAP.0 | TexturePaths::TOKSVIG.0);
+        assert_eq!(mapped.texture_paths(), normal_and_toksvig);
+        // Toksvig reads the map's lengths: without the map it is no lookup.
+        assert_eq!(
+            mapped.without_normal_map().texture_paths(),
+            TexturePaths::NONE
+        );
+        let textured = mapped.with_base_color_texture(true).texture_paths();
+        assert_eq!(
+            textured.0,
+            normal_and_toksvig.0 | TexturePaths::BASE_COLOR.0
+        );
+        // Alpha mode and unlit are switches, not lookups.
+        let masked = MaterialConstants::new(&m, None).with_alpha(Alpha {
+            mode: AlphaMode::Mask { cutoff: 0.5 },
+            factor: 1.0,
+        });
+        assert_eq!(masked.texture_paths(), TexturePaths::NONE);
+        assert!(TexturePaths::ALL.contains(textured));
+        assert!(textured.contains(normal_and_toksvig));
+        assert!(!normal_and_toksvig.contains(textured));
     }
 
     #[test]
