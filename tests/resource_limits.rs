@@ -993,6 +993,10 @@ fn a_flat_16384_map_converts_within_the_budget() {
     );
     assert_eq!(length, 16384 * 16384 * 2);
     assert!(bytes[offset..offset + length].iter().all(|&b| b == 128));
+    // 688 MB of input and output: not left in the temporary directory after every run (a
+    // failed run keeps them, to look at).
+    drop(bytes);
+    std::fs::remove_dir_all(&dir).expect("remove the 16384² scratch files");
 }
 
 #[test]
