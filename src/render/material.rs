@@ -5,11 +5,12 @@
 //!
 //! Every object gets a set, with or without textures: objects without a normal map point at a
 //! 1×1 flat map, objects without a base colour texture at a 1×1 white one, and the push constants
-//! switch the lookups off. One pipeline layout then serves every object, and no pipeline variant
-//! is needed.
+//! switch the lookups off. One pipeline layout then serves every object; which lookups a pipeline
+//! variant contains at all is its own specialization constant ([`Materials::texture_paths`],
+//! `render::lit_pipeline`).
 
 use super::texture_coords::{MaterialBlock, UvReadings};
-use super::uniforms::{Alpha, Material, MaterialConstants, NormalMapping};
+use super::uniforms::{Alpha, Material, MaterialConstants, NormalMapping, TexturePaths};
 use crate::vk::buffer::Buffer;
 use crate::vk::commands::CommandPool;
 use crate::vk::descriptors::{
@@ -608,6 +609,24 @@ impl Materials {
                 .map_or(own, |v| (v.constants, v.set)),
             _ => own,
         }
+    }
+
+    /// The texture lookups object `index` can be drawn with: its own material's and its
+    /// normal-map variants' and, where `normal_maps_toggle` (a viewer that can switch normal
+    /// maps off), each of those without its normal map.
+    pub fn texture_paths(
+        &self,
+        index: usize,
+        normal_maps_toggle: bool,
+    ) -> impl Iterator<Item = TexturePaths> + '_ {
+        let own = std::iter::once(self.constants[index]);
+        let variants = self.variants[index].iter().map(|v| v.constants);
+        own.chain(variants).flat_map(move |constants| {
+            let without = normal_maps_toggle.then(|| constants.without_normal_map());
+            std::iter::once(constants)
+                .chain(without)
+                .map(|c| c.texture_paths())
+        })
     }
 
     /// Bytes of GPU memory the normal and length maps and the RGBA8 textures (base colour,
