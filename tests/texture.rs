@@ -541,3 +541,54 @@ fn ktx2_writer_refuses_inconsistent_textures() {
     tex.levels.clear();
     assert!(ktx2::write(&tex).is_err());
 }
+
+/// The 16 texels of block `(bx, by)`, edge reads clamped as the level encoder clamps them.
+fn block_texels(map: &NormalMap, bx: u32, by: u32) -> [Vec3; 16] {
+    std::array::from_fn(|i| {
+        let x = (bx * 4 + (i as u32 & 3)).min(map.width - 1);
+        let y = (by * 4 + (i as u32 >> 2)).min(map.height - 1);
+        map.texels[(y * map.width + x) as usize]
+    })
+}
+
+#[test]
+fn a_block_encodes_alone_as_in_its_level() {
+    for (map, w, h) in [
+        (wavy(70, 45), 70, 45),
+        (builtin("hard-edged", 64).unwrap(), 64, 64),
+        (builtin("bumps", 48).unwrap(), 48, 48),
+    ] {
+        let level = bc5::encode(w, h, &map.texels, Bc5Quality::Fast).unwrap();
+        let (bw, bh) = bc5::block_dims(w, h);
+        for by in 0..bh {
+            for bx in 0..bw {
+                let alone = bc5::encode_block(&block_texels(&map, bx, by), Bc5Quality::Fast);
+                let at = (by * bw + bx) as usize * bc5::BLOCK_BYTES;
+                assert_eq!(alone[..], level[at..at + 16], "{w}x{h} block ({bx}, {by})");
+            }
+        }
+    }
+}
+
+#[test]
+fn levels_encode_to_the_same_bytes_on_any_thread_count() {
+    for (map, w, h) in [
+        (wavy(131, 37), 131, 37),
+        (builtin("high-frequency", 256).unwrap(), 256, 256),
+    ] {
+        let serial = bc5::encode_with_threads(w, h, &map.texels, Bc5Quality::Fast, 1).unwrap();
+        assert_eq!(
+            serial,
+            bc5::encode(w, h, &map.texels, Bc5Quality::Fast).unwrap()
+        );
+        for threads in [2, 3, 7, 64] {
+            let split =
+                bc5::encode_with_threads(w, h, &map.texels, Bc5Quality::Fast, threads).unwrap();
+            assert!(split == serial, "{w}x{h} on {threads} threads");
+        }
+    }
+    let map = wavy(23, 18);
+    let serial = bc5::encode_with_threads(23, 18, &map.texels, Bc5Quality::High, 1).unwrap();
+    let split = bc5::encode_with_threads(23, 18, &map.texels, Bc5Quality::High, 3).unwrap();
+    assert_eq!(split, serial);
+}

@@ -17,6 +17,7 @@ use glam::Vec3;
 use super::bc4::{self, Effort};
 use super::error::TextureError;
 use super::normal_map::texel_count;
+use super::parallel;
 
 /// Bytes per BC5 block.
 pub const BLOCK_BYTES: usize = 16;
@@ -47,12 +48,30 @@ pub fn level_bytes(width: u32, height: u32) -> u64 {
 /// Caps the rim weight: at `z → 0` the first-order model explodes while the real error is bounded.
 pub(crate) const MIN_Z2: f32 = 0.05;
 
-/// Encodes one level of unit normals (row by row, top first).
+/// Encodes one level of unit normals (row by row, top first). `Fast` levels large enough to pay
+/// are split into bands of block rows across threads (see [`encode_with_threads`]); small ones
+/// stay on the calling thread.
 pub fn encode(
     width: u32,
     height: u32,
     normals: &[Vec3],
     quality: Bc5Quality,
+) -> Result<Vec<u8>, TextureError> {
+    let (bw, bh) = block_dims(width, height);
+    let (bw, bh) = (bw as usize, bh as usize);
+    let threads = parallel::threads_for(bh, 16 * bw, parallel::max_threads());
+    encode_with_threads(width, height, normals, quality, threads)
+}
+
+/// [`encode`] on `threads` threads (at most one per block row), each encoding its own band of
+/// block rows into its own slice of the output. Every block depends on its own texels alone, so the
+/// bytes are the same for any thread count (tested).
+pub fn encode_with_threads(
+    width: u32,
+    height: u32,
+    normals: &[Vec3],
+    quality: Bc5Quality,
+    threads: usize,
 ) -> Result<Vec<u8>, TextureError> {
     let expected = texel_count(width, height)?;
     if normals.len() != expected {
@@ -64,23 +83,32 @@ pub fn encode(
         });
     }
     let (bw, bh) = block_dims(width, height);
-    let mut out = Vec::with_capacity(bw as usize * bh as usize * BLOCK_BYTES);
-    if quality == Bc5Quality::Fast {
-        batch::encode_level(width, height, normals, &mut out);
-        return Ok(out);
-    }
-    let mut block = [Vec3::ZERO; 16];
-    for by in 0..bh {
-        for bx in 0..bw {
-            for (i, n) in block.iter_mut().enumerate() {
-                let x = (bx * 4 + (i as u32 & 3)).min(width - 1);
-                let y = (by * 4 + (i as u32 >> 2)).min(height - 1);
-                *n = normals[y as usize * width as usize + x as usize];
+    let (bw, bh) = (bw as usize, bh as usize);
+    let mut out = vec![0u8; bw * bh * BLOCK_BYTES];
+    let row_bytes = bw * BLOCK_BYTES;
+    let rows = parallel::RowSlice::new(&mut out, row_bytes);
+    parallel::fill_rows(rows, bh, threads, |first_row, band| match quality {
+        Bc5Quality::Fast => batch::encode_rows(width, height, normals, first_row, band.data),
+        Bc5Quality::High => {
+            for (r, row) in band.data.chunks_exact_mut(row_bytes).enumerate() {
+                encode_row_high(width, height, normals, (first_row + r) as u32, row);
             }
-            out.extend_from_slice(&encode_block(&block, quality));
         }
-    }
+    });
     Ok(out)
+}
+
+/// One row of blocks through the per-block `High` search.
+fn encode_row_high(width: u32, height: u32, normals: &[Vec3], by: u32, out: &mut [u8]) {
+    let mut block = [Vec3::ZERO; 16];
+    for (bx, dst) in out.chunks_exact_mut(BLOCK_BYTES).enumerate() {
+        for (i, n) in block.iter_mut().enumerate() {
+            let x = (bx as u32 * 4 + (i as u32 & 3)).min(width - 1);
+            let y = (by * 4 + (i as u32 >> 2)).min(height - 1);
+            *n = normals[y as usize * width as usize + x as usize];
+        }
+        dst.copy_from_slice(&encode_block(&block, Bc5Quality::High));
+    }
 }
 
 /// Encodes 16 unit normals (texel `4·y + x`) to one BC5 block.

@@ -12,6 +12,7 @@ use glam::Vec3;
 
 use super::error::TextureError;
 use super::normal_map::NormalMap;
+use super::parallel::{self, RowSlice};
 
 /// Names accepted by [`builtin`] (and by the CLI as `builtin:NAME`).
 pub const BUILTIN_NAMES: [&str; 5] = ["bumps", "smooth", "high-frequency", "hard-edged", "flat"];
@@ -66,15 +67,21 @@ fn from_gradient(
         });
     }
     let inv = 1.0 / size as f32;
-    let mut texels = Vec::with_capacity(size as usize * size as usize);
-    for y in 0..size {
-        for x in 0..size {
-            // Texel centres, so the pattern is symmetric and independent of edge conventions.
-            let (u, v) = ((x as f32 + 0.5) * inv, (y as f32 + 0.5) * inv);
-            let (hu, hv) = gradient(u, v);
-            texels.push(Vec3::new(-hu, hv, 1.0).normalize());
+    let n = size as usize;
+    let mut texels = vec![Vec3::Z; n * n];
+    // Rows in bands across threads: the built-in scene makes its map at every start.
+    let threads = parallel::threads_for(n, 4 * n, parallel::max_threads());
+    parallel::fill_rows(RowSlice::new(&mut texels, n), n, threads, |first, band| {
+        for (r, row) in band.data.chunks_exact_mut(n).enumerate() {
+            let y = (first + r) as f32;
+            for (x, texel) in row.iter_mut().enumerate() {
+                // Texel centres, so the pattern is symmetric and independent of edge conventions.
+                let (u, v) = ((x as f32 + 0.5) * inv, (y + 0.5) * inv);
+                let (hu, hv) = gradient(u, v);
+                *texel = Vec3::new(-hu, hv, 1.0).normalize();
+            }
         }
-    }
+    });
     NormalMap::from_texels(size, size, texels)
 }
 

@@ -109,6 +109,16 @@ impl F8 {
         M8(r)
     }
 
+    /// Lanes that differ (NaN differs from everything).
+    #[inline(always)]
+    pub fn ne(self, other: F8) -> M8 {
+        let mut r = [0; LANES];
+        for l in 0..LANES {
+            r[l] = if self.0[l] != other.0[l] { u32::MAX } else { 0 };
+        }
+        M8(r)
+    }
+
     #[inline(always)]
     pub fn le(self, other: F8) -> M8 {
         let mut r = [0; LANES];

@@ -8,6 +8,7 @@
 use glam::Vec3;
 
 use super::normal_map::NormalMap;
+use super::parallel::{self, RowSlice};
 
 /// One level: renormalised unit normals plus the length of the average they came from.
 #[derive(Debug, Clone, PartialEq)]
@@ -40,15 +41,34 @@ pub fn level_size(width: u32, height: u32, level: u32) -> (u32, u32) {
 impl MipChain {
     /// Builds the full chain. The base level's vectors are renormalised once more on the way in so
     /// that a caller-built [`NormalMap`] with slightly off vectors still yields a sane chain.
+    /// Large levels are filtered in bands of rows across threads; the texels are the same for any
+    /// thread count (each depends on its own footprint alone).
     pub fn build(map: &NormalMap) -> Self {
+        Self::build_on(map, parallel::max_threads())
+    }
+
+    /// [`build`](MipChain::build) on at most `threads` threads.
+    fn build_on(map: &NormalMap, threads: usize) -> Self {
+        let (w, h) = (map.width as usize, map.height as usize);
+        let mut normals = vec![Vec3::Z; map.texels.len()];
+        if w > 0 && normals.len() == w * h {
+            let split = parallel::threads_for(h, w, threads);
+            parallel::fill_rows(RowSlice::new(&mut normals, w), h, split, |first, band| {
+                let src = &map.texels[first * w..first * w + band.data.len()];
+                for (n, s) in band.data.iter_mut().zip(src) {
+                    *n = s.try_normalize().unwrap_or(Vec3::Z);
+                }
+            });
+        } else {
+            // Not a `width × height` map (a hand-built one): renormalise as given.
+            for (n, s) in normals.iter_mut().zip(&map.texels) {
+                *n = s.try_normalize().unwrap_or(Vec3::Z);
+            }
+        }
         let base = MipLevel {
             width: map.width,
             height: map.height,
-            normals: map
-                .texels
-                .iter()
-                .map(|n| n.try_normalize().unwrap_or(Vec3::Z))
-                .collect(),
+            normals,
             lengths: vec![1.0; map.texels.len()],
         };
         let mut levels = vec![base];
@@ -56,7 +76,7 @@ impl MipChain {
             if last.width == 1 && last.height == 1 {
                 break;
             }
-            let next = downsample(last);
+            let next = downsample(last, threads);
             levels.push(next);
         }
         Self { levels }
@@ -75,36 +95,55 @@ fn footprint(o: u32, n_in: u32, n_out: u32) -> (u32, u32) {
     (start, end)
 }
 
-fn downsample(src: &MipLevel) -> MipLevel {
+/// The next level down, in bands of output rows across up to `threads` threads.
+fn downsample(src: &MipLevel, threads: usize) -> MipLevel {
     let (w, h) = ((src.width / 2).max(1), (src.height / 2).max(1));
-    let mut normals = Vec::with_capacity(w as usize * h as usize);
-    let mut lengths = Vec::with_capacity(w as usize * h as usize);
-    for oy in 0..h {
-        let (y0, y1) = footprint(oy, src.height, h);
-        for ox in 0..w {
-            let (x0, x1) = footprint(ox, src.width, w);
-            let mut sum = Vec3::ZERO;
-            let mut count = 0u32;
-            for y in y0..=y1 {
-                for x in x0..=x1 {
-                    let i = y as usize * src.width as usize + x as usize;
-                    // len·n is the child's unnormalised mean: averaging those keeps |Na| exact.
-                    sum += src.normals[i] * src.lengths[i];
-                    count += 1;
-                }
-            }
-            let mean = sum / count as f32;
-            let len = mean.length().min(1.0);
-            // Opposing normals can cancel exactly; keep a direction (straight out) and report len 0.
-            normals.push(mean.try_normalize().unwrap_or(Vec3::Z));
-            lengths.push(len);
+    let (wu, hu) = (w as usize, h as usize);
+    let mut normals = vec![Vec3::ZERO; wu * hu];
+    let mut lengths = vec![0.0; wu * hu];
+    // Each output texel reads about four source texels.
+    let split = parallel::threads_for(hu, 4 * wu, threads);
+    let out = (
+        RowSlice::new(&mut normals, wu),
+        RowSlice::new(&mut lengths, wu),
+    );
+    parallel::fill_rows(out, hu, split, |first, (normals, lengths)| {
+        let rows = normals
+            .data
+            .chunks_exact_mut(wu)
+            .zip(lengths.data.chunks_exact_mut(wu));
+        for (r, (normals, lengths)) in rows.enumerate() {
+            downsample_row(src, (first + r) as u32, h, normals, lengths);
         }
-    }
+    });
     MipLevel {
         width: w,
         height: h,
         normals,
         lengths,
+    }
+}
+
+/// Output row `oy` of a level `h` rows high, `normals.len()` wide, from `src`.
+fn downsample_row(src: &MipLevel, oy: u32, h: u32, normals: &mut [Vec3], lengths: &mut [f32]) {
+    let w = normals.len() as u32;
+    let (y0, y1) = footprint(oy, src.height, h);
+    for (ox, (normal, length)) in normals.iter_mut().zip(lengths.iter_mut()).enumerate() {
+        let (x0, x1) = footprint(ox as u32, src.width, w);
+        let mut sum = Vec3::ZERO;
+        let mut count = 0u32;
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                let i = y as usize * src.width as usize + x as usize;
+                // len·n is the child's unnormalised mean: averaging those keeps |Na| exact.
+                sum += src.normals[i] * src.lengths[i];
+                count += 1;
+            }
+        }
+        let mean = sum / count as f32;
+        // Opposing normals can cancel exactly; keep a direction (straight out) and report len 0.
+        *length = mean.length().min(1.0);
+        *normal = mean.try_normalize().unwrap_or(Vec3::Z);
     }
 }
 
@@ -284,6 +323,27 @@ mod tests {
                 });
             }
             assert_eq!(streamed, chain.levels, "{w}x{h}");
+        }
+    }
+
+    #[test]
+    fn chains_are_the_same_on_any_thread_count() {
+        // 700 × 300: level 0 and 1 are large enough to split, the rest stay serial.
+        let (w, h) = (700, 300);
+        let texels: Vec<Vec3> = (0..w * h)
+            .map(|i| {
+                let t = i as f32 * 0.0173;
+                Vec3::new(t.sin(), (t * 1.7).cos(), 1.2 + (t * 0.3).sin())
+            })
+            .collect();
+        let map = NormalMap::from_texels(w, h, texels).unwrap();
+        assert!(parallel::threads_for(h as usize, w as usize, 4) > 1);
+        let serial = MipChain::build_on(&map, 1);
+        for threads in [2, 3, 8] {
+            assert!(
+                MipChain::build_on(&map, threads) == serial,
+                "{threads} threads"
+            );
         }
     }
 

@@ -21,6 +21,7 @@ pub mod metrics;
 pub mod mips;
 pub mod normal_map;
 pub mod normal_texture;
+mod parallel;
 pub mod rg8;
 
 pub use bc5::Bc5Quality;

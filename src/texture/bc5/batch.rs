@@ -162,7 +162,10 @@ fn round_pair<const SIX: bool>(lo: F8, hi: F8) -> (F8, F8) {
     (l, h)
 }
 
-/// Least squares from `[lo, hi]`: every lane runs all rounds and keeps its best.
+/// Least squares from `[lo, hi]`: every lane runs every round and keeps its best, until no lane's
+/// endpoints move. A lane whose endpoints did not move would repeat its previous pass exactly (same
+/// error, so nothing taken, and the same next endpoints), so stopping then gives the bytes that
+/// running all rounds gives. The last round needs only the error, not the next endpoints.
 #[inline(always)]
 fn refine<I: Isa, const SIX: bool>(c: &Channel, lo: F8, hi: F8) -> Choice {
     let (mut l, mut h) = round_pair::<SIX>(lo, hi);
@@ -174,10 +177,18 @@ fn refine<I: Isa, const SIX: bool>(c: &Channel, lo: F8, hi: F8) -> Choice {
         six,
         err,
     };
-    for _ in 0..ITERATIONS {
-        (l, h) = round_pair::<SIX>(next_lo, next_hi);
-        let (err, nl, nh) = I::pass::<SIX, true>(c, l, h);
-        (next_lo, next_hi) = (nl, nh);
+    for round in 1..=ITERATIONS {
+        let (nl, nh) = round_pair::<SIX>(next_lo, next_hi);
+        if !nl.ne(l).or(nh.ne(h)).any() {
+            break;
+        }
+        (l, h) = (nl, nh);
+        let err;
+        if round < ITERATIONS {
+            (err, next_lo, next_hi) = I::pass::<SIX, true>(c, l, h);
+        } else {
+            (err, _, _) = I::pass::<SIX, false>(c, l, h);
+        }
         best.take(
             err.lt(best.err),
             Choice {
@@ -338,7 +349,7 @@ impl Isa for Portable {
     }
 }
 
-/// AVX2: only ever used from [`encode_level_avx2`], after the CPU was found to support it.
+/// AVX2: only ever used from [`encode_rows_avx2`], after the CPU was found to support it.
 #[cfg(target_arch = "x86_64")]
 struct Avx2;
 
@@ -355,7 +366,7 @@ impl Isa for Avx2 {
         ) -> (F8, F8, F8) {
             pass_body::<SIX, FIT>(c, lo, hi)
         }
-        // SAFETY: `Avx2` is only instantiated by `encode_level_avx2`, which runs after AVX2 was
+        // SAFETY: `Avx2` is only instantiated by `encode_rows_avx2`, which runs after AVX2 was
         // detected on this CPU.
         unsafe { pass_avx2::<SIX, FIT>(c, lo, hi) }
     }
@@ -388,14 +399,23 @@ fn encode_batch<I: Isa>(x: &[F8; 16], y: &[F8; 16], z: &[F8; 16]) -> [[u8; BLOCK
     })
 }
 
-/// Encodes a whole level, appending its blocks (row by row) to `out`. Batches run along block rows;
-/// a row's last batch repeats its last block in the unused lanes. Edge blocks clamp their reads.
+/// Encodes block rows `first_row..` of a level into `out` (whole block rows, `BLOCK_BYTES` per
+/// block, as many rows as `out` holds). Batches run along block rows; a row's last batch repeats its
+/// last block in the unused lanes. Edge blocks clamp their reads. Each row depends on its index
+/// alone, so any split of the rows writes the bytes of the whole level.
 #[inline(always)]
-fn encode_level_with<I: Isa>(width: u32, height: u32, normals: &[Vec3], out: &mut Vec<u8>) {
+fn encode_rows_with<I: Isa>(
+    width: u32,
+    height: u32,
+    normals: &[Vec3],
+    first_row: usize,
+    out: &mut [u8],
+) {
     let (w, h) = (width as usize, height as usize);
-    let (bw, bh) = (w.div_ceil(4), h.div_ceil(4));
+    let bw = w.div_ceil(4);
     let zero = [F8::splat(0.0); 16];
-    for by in 0..bh {
+    for (r, out_row) in out.chunks_exact_mut(bw * BLOCK_BYTES).enumerate() {
+        let by = first_row + r;
         let rows: [&[Vec3]; 4] = std::array::from_fn(|r| {
             let y = (4 * by + r).min(h - 1);
             &normals[y * w..(y + 1) * w]
@@ -429,8 +449,9 @@ fn encode_level_with<I: Isa>(width: u32, height: u32, normals: &[Vec3], out: &mu
             }
             let blocks = encode_batch::<I>(&x, &y, &z);
             let live = LANES.min(bw - bx0);
-            for block in &blocks[..live] {
-                out.extend_from_slice(block);
+            let dst = &mut out_row[bx0 * BLOCK_BYTES..(bx0 + live) * BLOCK_BYTES];
+            for (d, block) in dst.chunks_exact_mut(BLOCK_BYTES).zip(&blocks) {
+                d.copy_from_slice(block);
             }
         }
     }
@@ -442,34 +463,52 @@ fn encode_level_with<I: Isa>(width: u32, height: u32, normals: &[Vec3], out: &mu
 /// The CPU must support AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn encode_level_avx2(width: u32, height: u32, normals: &[Vec3], out: &mut Vec<u8>) {
-    encode_level_with::<Avx2>(width, height, normals, out)
+unsafe fn encode_rows_avx2(
+    width: u32,
+    height: u32,
+    normals: &[Vec3],
+    first_row: usize,
+    out: &mut [u8],
+) {
+    encode_rows_with::<Avx2>(width, height, normals, first_row, out)
 }
 
-/// Encodes a level whose size and texel count the caller has checked (`normals` is
-/// `width × height`, both ≥ 1), appending the blocks to `out`.
-pub(crate) fn encode_level(width: u32, height: u32, normals: &[Vec3], out: &mut Vec<u8>) {
-    encode_level_variant(width, height, normals, out, true)
+/// Encodes block rows `first_row..` of a level whose size and texel count the caller has checked
+/// (`normals` is `width × height`, both ≥ 1) into `out`, which holds whole block rows.
+pub(crate) fn encode_rows(
+    width: u32,
+    height: u32,
+    normals: &[Vec3],
+    first_row: usize,
+    out: &mut [u8],
+) {
+    encode_rows_variant(width, height, normals, first_row, out, true)
 }
 
-/// [`encode_level`], optionally forced onto the portable build (to test it on AVX2 machines).
-fn encode_level_variant(width: u32, height: u32, normals: &[Vec3], out: &mut Vec<u8>, best: bool) {
+/// [`encode_rows`], optionally forced onto the portable build (to test it on AVX2 machines).
+fn encode_rows_variant(
+    width: u32,
+    height: u32,
+    normals: &[Vec3],
+    first_row: usize,
+    out: &mut [u8],
+    best: bool,
+) {
     debug_assert_eq!(normals.len(), width as usize * height as usize);
+    debug_assert_eq!(out.len() % (width.div_ceil(4) as usize * BLOCK_BYTES), 0);
     #[cfg(target_arch = "x86_64")]
     if best && is_x86_feature_detected!("avx2") {
         // SAFETY: AVX2 was just detected on this CPU.
-        return unsafe { encode_level_avx2(width, height, normals, out) };
+        return unsafe { encode_rows_avx2(width, height, normals, first_row, out) };
     }
     let _ = best; // only x86-64 has a choice
-    encode_level_with::<Portable>(width, height, normals, out)
+    encode_rows_with::<Portable>(width, height, normals, first_row, out)
 }
 
 /// One block (texel `4·y + x`), through the same lanes as a level, so both agree bit for bit.
 pub(crate) fn encode_block(block: &[Vec3; 16]) -> [u8; BLOCK_BYTES] {
-    let mut out = Vec::with_capacity(BLOCK_BYTES);
-    encode_level(4, 4, block, &mut out);
     let mut b = [0u8; BLOCK_BYTES];
-    b.copy_from_slice(&out);
+    encode_rows(4, 4, block, 0, &mut b);
     b
 }
 
@@ -481,9 +520,10 @@ mod tests {
     #[test]
     fn portable_and_avx2_builds_agree_bit_for_bit() {
         let map = builtin("high-frequency", 72).unwrap();
-        let (mut best, mut portable) = (Vec::new(), Vec::new());
-        encode_level_variant(72, 72, &map.texels, &mut best, true);
-        encode_level_variant(72, 72, &map.texels, &mut portable, false);
+        let bytes = super::super::level_bytes(72, 72) as usize;
+        let (mut best, mut portable) = (vec![0; bytes], vec![0; bytes]);
+        encode_rows_variant(72, 72, &map.texels, 0, &mut best, true);
+        encode_rows_variant(72, 72, &map.texels, 0, &mut portable, false);
         assert_eq!(best, portable);
     }
 }
