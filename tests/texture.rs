@@ -171,6 +171,20 @@ fn narrow_byte_valued_block_is_lossless() {
     }
 }
 
+#[test]
+fn narrow_byte_valued_normals_encode_losslessly() {
+    // The same through the default BC5 encoder, from an 8-bit map decoded to unit normals (red
+    // 155..157, green 128): the bytes come back exactly.
+    let red = |i: usize| (155 + i * 3 / 16) as u8;
+    let unit = |v: u8| 2.0 * f32::from(v) / 255.0 - 1.0;
+    let src: [Vec3; 16] = core::array::from_fn(|i| rebuild_normal(unit(red(i)), unit(128)));
+    let b = bc5::encode_block(&src, Bc5Quality::Fast);
+    let decoded = bc5::decode_u8(4, 4, &b).unwrap();
+    for (i, rg) in decoded.iter().enumerate() {
+        assert_eq!(*rg, [red(i), 128], "texel {i}");
+    }
+}
+
 /// The plain min/max encoder every BC4 tutorial starts with, to check the search improves on it.
 fn min_max_error(t: &[f32; 16]) -> f32 {
     let lo = t.iter().cloned().fold(f32::MAX, f32::min).round();

@@ -11,6 +11,8 @@
 
 /// The default encoder, eight blocks a SIMD pass.
 mod batch;
+/// Moving eight blocks' texels into lanes.
+mod transpose;
 
 use glam::Vec3;
 

@@ -85,12 +85,19 @@ fn from_gradient(
     NormalMap::from_texels(size, size, texels)
 }
 
+/// `x.fract()` for `0 ≤ x < 2³¹`, through the truncating conversion: `f32::fract` is a libm call
+/// on baseline x86-64 and was half the cost of making a map. Same value, bit for bit.
+#[inline]
+fn fract(x: f32) -> f32 {
+    x - x as i32 as f32
+}
+
 /// Spherical caps of sphere radius `R = 1.25 r` pressed into the surface, `r = 0.38` cell.
 fn dimples(u: f32, v: f32) -> (f32, f32) {
     const CELLS: f32 = 8.0;
     const R_CAP: f32 = 0.38;
     const R_SPHERE: f32 = 1.25 * R_CAP;
-    let (cu, cv) = ((u * CELLS).fract() - 0.5, (v * CELLS).fract() - 0.5);
+    let (cu, cv) = (fract(u * CELLS) - 0.5, fract(v * CELLS) - 0.5);
     let d2 = cu * cu + cv * cv;
     if d2 >= R_CAP * R_CAP {
         return (0.0, 0.0);
@@ -142,7 +149,7 @@ fn hard_edged(u: f32, v: f32) -> (f32, f32) {
     const TOP: f32 = 0.28;
     const MORTAR: f32 = 0.46;
     let slope = 50f32.to_radians().tan();
-    let (cu, cv) = ((u * TILES).fract() - 0.5, (v * TILES).fract() - 0.5);
+    let (cu, cv) = (fract(u * TILES) - 0.5, fract(v * TILES) - 0.5);
     let m = cu.abs().max(cv.abs());
     if !(TOP..=MORTAR).contains(&m) {
         return (0.0, 0.0);

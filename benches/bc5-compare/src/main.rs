@@ -91,7 +91,7 @@ fn profile(args: &[String]) -> Result<(), Box<dyn std::error::Error>> {
     for _ in 0..calls {
         let out = match which {
             "old" => per_block_fast(size, &map.texels),
-            _ => bc5::encode(size, size, &map.texels, Bc5Quality::Fast)?,
+            _ => bc5::encode_with_threads(size, size, &map.texels, Bc5Quality::Fast, 1)?,
         };
         std::hint::black_box(out);
     }
@@ -147,7 +147,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let timed: Vec<Encoder> = vec![
             (
                 "tessera (default)",
-                Box::new(|| bc5::encode(size, size, texels, Bc5Quality::Fast).unwrap()),
+                Box::new(|| {
+                    bc5::encode_with_threads(size, size, texels, Bc5Quality::Fast, 1).unwrap()
+                }),
             ),
             (
                 "tessera (previous default, per block)",
@@ -155,7 +157,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ),
             (
                 "tessera (default, 8-bit RG input)",
-                Box::new(|| bc5::encode(size, size, &from_bytes, Bc5Quality::Fast).unwrap()),
+                Box::new(|| {
+                    bc5::encode_with_threads(size, size, &from_bytes, Bc5Quality::Fast, 1)
+                        .unwrap()
+                }),
             ),
             (
                 "texpresso 2.0",

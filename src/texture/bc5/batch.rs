@@ -3,17 +3,18 @@
 //! It runs the search of the per-block code in [`crate::texture::bc4`] at `Effort::FAST` — least squares
 //! from the min/max endpoints, the one-code-step palette for narrow blocks, the 6-value mode where
 //! texels reach near 0 or 255 — plus a widened-range candidate for hard edges (see [`fit`]). Data-
-//! dependent control flow becomes per-lane selects: every lane runs every refinement round and
-//! keeps the best result it has seen, so it tries (up to float rounding in the sums) every
-//! candidate the early-exit loop would, and more. Across blocks the work is the same instruction on
-//! eight different numbers, with no horizontal sums and no branches, which is what makes it several
-//! times faster than SIMD across the 16 texels of one block.
+//! dependent control flow becomes per-lane selects: every lane runs the refinement rounds and keeps
+//! the best result it has seen until no lane's endpoints move, so it tries (up to float rounding in
+//! the sums) every candidate the early-exit loop would, and more. Across blocks the work is the
+//! same instruction on eight different numbers, with no horizontal sums and no branches, which is
+//! what makes it several times faster than SIMD across the 16 texels of one block.
 //!
 //! No fused multiply-adds are used, so the AVX2 build (chosen at run time) and the portable build
 //! produce the same bytes.
 
 use glam::Vec3;
 
+use super::transpose::{self, BlockRow};
 use super::{BLOCK_BYTES, MIN_Z2};
 use crate::texture::lanes::{each_texel, F8, LANES, M8};
 
@@ -41,7 +42,8 @@ impl Channel {
         let mut w = [F8::splat(0.0); 16];
         let (mut sw, mut swt) = (F8::splat(0.0), F8::splat(0.0));
         each_texel!(|i| {
-            t[i] = ((c[i].clamp(-1.0, 1.0) + F8::splat(1.0)) * F8::splat(127.5)).clamp(0.0, 255.0);
+            // In [0, 255] without a second clamp: 1 + 1 and 2 · 127.5 are exact, rounding monotonic.
+            t[i] = (c[i].clamp(-1.0, 1.0) + F8::splat(1.0)) * F8::splat(127.5);
             w[i] = F8::splat(1.0) + c[i] * c[i] * inv_z2[i];
             sw = sw + w[i];
             swt = swt + w[i] * t[i];
@@ -94,8 +96,12 @@ fn pass_body<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> (
     each_texel!(|i| {
         let (t, w) = (c.t[i], c.w[i]);
         let u = t - lo;
-        let j = (u * scale).clamp(0.0, steps).round();
-        let d = step * j - u;
+        let p = u * scale;
+        let j = p.clamp(0.0, steps).round();
+        // The 8-value mode's error is summed in palette steps (`j − p`, one subtraction) and
+        // scaled to code units once at the end; the 6-value mode compares it with the distances
+        // to the exact 0 and 255 codes, so it stays in code units.
+        let d = if SIX { step * j - u } else { j - p };
         let mut d2 = d * d;
         let mut wl = w;
         if SIX {
@@ -118,6 +124,9 @@ fn pass_body<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> (
             swjt = swjt + wj * t;
         }
     });
+    if !SIX {
+        err = err * (step * step);
+    }
     if !FIT {
         return (err, lo, hi);
     }
@@ -223,10 +232,18 @@ fn fit<I: Isa>(c: &Channel) -> Choice {
     best.take(err.lt(best.err), Choice { lo, hi, six, err });
 
     // A narrow block of byte-valued targets is hit exactly by a palette stepping one code at a
-    // time, which least squares on the narrow range never proposes.
+    // time, which least squares on the narrow range never proposes. That palette holds whole codes
+    // only, so it is tried where the extremes are whole codes (to float rounding: a decoded 8-bit
+    // map's are), not on float targets such as a flat 127.5, where it cannot win.
+    let whole = |v: F8| {
+        let off = v - v.round();
+        off.max(F8::splat(0.0) - off).le(F8::splat(1.0 / 64.0))
+    };
     let narrow = (max - min)
         .le(F8::splat(7.0))
-        .and(F8::splat(0.0).lt(best.err));
+        .and(F8::splat(0.0).lt(best.err))
+        .and(whole(min))
+        .and(whole(max));
     if narrow.any() {
         let lo = min.clamp(0.0, 255.0).floor().min(F8::splat(248.0));
         let hi = lo + F8::splat(7.0);
@@ -252,66 +269,11 @@ fn fit<I: Isa>(c: &Channel) -> Choice {
     best
 }
 
-/// The chosen fit's 16 codes and endpoints packed into one BC4 block per lane, as `bc4::pack_fit`.
+/// The chosen fit's 16 codes and endpoints packed into one BC4 block per lane, as `bc4::pack_fit`:
+/// the index field from [`Isa::codes`], the endpoints in the order the mode needs.
 #[inline(always)]
-fn pack_body(c: &Channel, fit: &Choice) -> [[u8; 8]; LANES] {
-    let zero = F8::splat(0.0);
-    let steps = F8::select(fit.six, F8::splat(5.0), F8::splat(7.0));
-    let range = fit.hi - fit.lo;
-    let scale = zero.lt_select(range, steps / range, zero);
-    let step = range / steps;
-    let mut bits_lo = [0u32; LANES]; // index bits 0..32
-    let mut bits_hi = [0u32; LANES]; // index bits 32..48
-                                     // Most batches have no lane in the 6-value mode: skip its code arithmetic then.
-    let any_six = fit.six.any();
-    each_texel!(|i| {
-        let t = c.t[i];
-        let j = ((t - fit.lo) * scale).clamp(0.0, 7.0).min(steps).round();
-        // 8-value mode: palette position j (0 = lo) is code (8 − j) mod 8 with 0 and 1 swapped.
-        let code8 = j.to_u32().map(|j| {
-            let code = 8u32.wrapping_sub(j) & 7;
-            code ^ u32::from(code < 2)
-        });
-        let code = if any_six {
-            // 6-value mode: code 0 at j = 0, 1 at j = 5, else j + 1; the exact 0 (code 6) and 255
-            // (code 7) win only when strictly closer, as in `pass`.
-            let d = (fit.lo + step * j - t).max(t - fit.lo - step * j);
-            let top = F8::splat(255.0) - t;
-            let interp = F8::select(
-                j.le(zero),
-                zero,
-                F8::select(F8::splat(5.0).le(j), F8::splat(1.0), j + F8::splat(1.0)),
-            );
-            let code6 = F8::select(
-                t.lt(d).and(t.le(top)),
-                F8::splat(6.0),
-                F8::select(top.lt(d), F8::splat(7.0), interp),
-            )
-            .to_u32();
-            std::array::from_fn(|l| {
-                if fit.six.0[l] != 0 {
-                    code6[l]
-                } else {
-                    code8[l]
-                }
-            })
-        } else {
-            code8
-        };
-        let shift = 3 * i as u32;
-        for l in 0..LANES {
-            if shift < 32 {
-                bits_lo[l] |= code[l] << shift;
-            }
-            if shift + 3 > 32 {
-                bits_hi[l] |= if shift >= 32 {
-                    code[l] << (shift - 32)
-                } else {
-                    code[l] >> (32 - shift)
-                };
-            }
-        }
-    });
+fn pack<I: Isa>(c: &Channel, fit: &Choice) -> [[u8; 8]; LANES] {
+    let (low, high) = I::codes(c, fit);
     let (lo, hi) = (fit.lo.to_u32(), fit.hi.to_u32());
     std::array::from_fn(|l| {
         let (e0, e1) = if fit.six.0[l] != 0 {
@@ -319,20 +281,89 @@ fn pack_body(c: &Channel, fit: &Choice) -> [[u8; 8]; LANES] {
         } else {
             (hi[l], lo[l])
         };
-        let word = u64::from(e0)
-            | u64::from(e1) << 8
-            | u64::from(bits_lo[l]) << 16
-            | u64::from(bits_hi[l]) << 48;
+        // Exact: both are integers below 2²⁴.
+        let (low, high) = (low.0[l] as u64, high.0[l] as u64);
+        let word = u64::from(e0) | u64::from(e1) << 8 | low << 16 | high << 40;
         word.to_le_bytes()
     })
 }
 
-/// The two hot kernels, compiled once per instruction set. They are the only out-of-line calls in
-/// a batch: everything else inlines into the entry point, which carries the target feature, while
-/// these bodies (16 texels unrolled) are too big to copy into each of their call sites.
+/// The index field of every lane (see [`index_field`]). Most batches have no lane in the 6-value
+/// mode: its code arithmetic is skipped then, decided once, outside the texel loop, so that the
+/// loop body is straight-line lane arithmetic. Returns vectors, not bytes: extracting lanes here
+/// would invite LLVM to regroup the texel loop across texels instead of across lanes.
+#[inline(always)]
+fn codes_body(c: &Channel, fit: &Choice) -> (F8, F8) {
+    if fit.six.any() {
+        index_field::<true>(c, fit)
+    } else {
+        index_field::<false>(c, fit)
+    }
+}
+
+/// The 48-bit index field of every lane, as its texels 0..8 and 8..16: eight 3-bit codes make a
+/// 24-bit integer, which an `f32` holds exactly, so each half is accumulated as `Σ code · 8^k` in
+/// float lanes (one multiply and one add a texel) and converted to an integer once, at the end.
+/// `ANY_SIX`: some lane uses the 6-value mode.
+#[inline(always)]
+fn index_field<const ANY_SIX: bool>(c: &Channel, fit: &Choice) -> (F8, F8) {
+    let zero = F8::splat(0.0);
+    let one = F8::splat(1.0);
+    let steps = if ANY_SIX {
+        F8::select(fit.six, F8::splat(5.0), F8::splat(7.0))
+    } else {
+        F8::splat(7.0)
+    };
+    let range = fit.hi - fit.lo;
+    let scale = zero.lt_select(range, steps / range, zero);
+    let step = range / steps;
+    let (mut low, mut high) = (zero, zero);
+    each_texel!(|i| {
+        let t = c.t[i];
+        let j = ((t - fit.lo) * scale).max(zero).min(steps).round();
+        // 8-value mode: palette position j (0 = lo) is code 8 − j, except 0 (code 1) and 7 (code 0).
+        let code8 = F8::select(
+            j.le(zero),
+            one,
+            F8::select(F8::splat(7.0).le(j), zero, F8::splat(8.0) - j),
+        );
+        let code = if ANY_SIX {
+            // 6-value mode: code 0 at j = 0, 1 at j = 5, else j + 1; the exact 0 (code 6) and 255
+            // (code 7) win only when strictly closer, as in `pass`.
+            let d = (fit.lo + step * j - t).max(t - fit.lo - step * j);
+            let top = F8::splat(255.0) - t;
+            let interp = F8::select(
+                j.le(zero),
+                zero,
+                F8::select(F8::splat(5.0).le(j), one, j + one),
+            );
+            let code6 = F8::select(
+                t.lt(d).and(t.le(top)),
+                F8::splat(6.0),
+                F8::select(top.lt(d), F8::splat(7.0), interp),
+            );
+            F8::select(fit.six, code6, code8)
+        } else {
+            code8
+        };
+        let place = F8::splat((1u32 << (3 * (i % 8))) as f32);
+        if i < 8 {
+            low = low + code * place;
+        } else {
+            high = high + code * place;
+        }
+    });
+    (low, high)
+}
+
+/// The hot kernels, compiled once per instruction set. `pass` and `codes` are the only out-of-line
+/// calls in a batch: everything else inlines into the entry point, which carries the target
+/// feature, while these bodies (16 texels unrolled) are too big to copy into each of their call
+/// sites. `load` is the data movement of [`transpose`], inlined.
 trait Isa {
     fn pass<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> (F8, F8, F8);
-    fn pack(c: &Channel, fit: &Choice) -> [[u8; 8]; LANES];
+    fn codes(c: &Channel, fit: &Choice) -> (F8, F8);
+    fn load(rows: [&BlockRow; 4], x: &mut [F8; 16], y: &mut [F8; 16], z: &mut [F8; 16]);
 }
 
 /// Baseline x86-64 (SSE2) or any other target.
@@ -344,8 +375,12 @@ impl Isa for Portable {
         pass_body::<SIX, FIT>(c, lo, hi)
     }
     #[inline(never)]
-    fn pack(c: &Channel, fit: &Choice) -> [[u8; 8]; LANES] {
-        pack_body(c, fit)
+    fn codes(c: &Channel, fit: &Choice) -> (F8, F8) {
+        codes_body(c, fit)
+    }
+    #[inline(always)]
+    fn load(rows: [&BlockRow; 4], x: &mut [F8; 16], y: &mut [F8; 16], z: &mut [F8; 16]) {
+        transpose::portable(rows, x, y, z)
     }
 }
 
@@ -371,14 +406,19 @@ impl Isa for Avx2 {
         unsafe { pass_avx2::<SIX, FIT>(c, lo, hi) }
     }
     #[inline(always)]
-    fn pack(c: &Channel, fit: &Choice) -> [[u8; 8]; LANES] {
+    fn codes(c: &Channel, fit: &Choice) -> (F8, F8) {
         #[target_feature(enable = "avx2")]
         #[inline(never)]
-        unsafe fn pack_avx2(c: &Channel, fit: &Choice) -> [[u8; 8]; LANES] {
-            pack_body(c, fit)
+        unsafe fn codes_avx2(c: &Channel, fit: &Choice) -> (F8, F8) {
+            codes_body(c, fit)
         }
         // SAFETY: as for `pass`.
-        unsafe { pack_avx2(c, fit) }
+        unsafe { codes_avx2(c, fit) }
+    }
+    #[inline(always)]
+    fn load(rows: [&BlockRow; 4], x: &mut [F8; 16], y: &mut [F8; 16], z: &mut [F8; 16]) {
+        // SAFETY: as for `pass`.
+        unsafe { transpose::avx2(rows, x, y, z) }
     }
 }
 
@@ -390,7 +430,10 @@ fn encode_batch<I: Isa>(x: &[F8; 16], y: &[F8; 16], z: &[F8; 16]) -> [[u8; BLOCK
         inv_z2[i] = F8::splat(1.0) / (z[i] * z[i]).max(F8::splat(MIN_Z2));
     }
     let (cx, cy) = (Channel::new(x, &inv_z2), Channel::new(y, &inv_z2));
-    let (red, green) = (I::pack(&cx, &fit::<I>(&cx)), I::pack(&cy, &fit::<I>(&cy)));
+    let (red, green) = (
+        pack::<I>(&cx, &fit::<I>(&cx)),
+        pack::<I>(&cy, &fit::<I>(&cy)),
+    );
     std::array::from_fn(|l| {
         let mut block = [0u8; BLOCK_BYTES];
         block[..8].copy_from_slice(&red[l]);
@@ -424,17 +467,12 @@ fn encode_rows_with<I: Isa>(
             let (mut x, mut y, mut z) = (zero, zero, zero);
             if 4 * (bx0 + LANES) <= w {
                 // All eight blocks inside the level: fixed-size row slices, no clamps or checks.
-                for (r, row) in rows.iter().enumerate() {
-                    let row: &[Vec3; 4 * LANES] = row[4 * bx0..4 * (bx0 + LANES)]
+                let block_rows: [&BlockRow; 4] = std::array::from_fn(|r| {
+                    rows[r][4 * bx0..4 * (bx0 + LANES)]
                         .try_into()
-                        .expect("slice of 4 × LANES texels");
-                    for l in 0..LANES {
-                        for c in 0..4 {
-                            let (n, i) = (row[4 * l + c], 4 * r + c);
-                            (x[i].0[l], y[i].0[l], z[i].0[l]) = (n.x, n.y, n.z);
-                        }
-                    }
-                }
+                        .expect("slice of 4 × LANES texels")
+                });
+                I::load(block_rows, &mut x, &mut y, &mut z);
             } else {
                 for l in 0..LANES {
                     let bx = (bx0 + l).min(bw - 1);

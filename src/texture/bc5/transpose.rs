@@ -1,0 +1,124 @@
+//! Eight horizontally adjacent blocks' texels, from rows of `Vec3` into per-texel lanes.
+//!
+//! A level stores each texel's `x, y, z` together; the batch wants, per texel `i` of a block, one
+//! eight-lane vector of `x` (block `l` in lane `l`), one of `y`, one of `z`. One texel row of eight
+//! blocks is 32 consecutive `Vec3`, i.e. an 8 × 12 matrix of floats (lane `l` owns floats
+//! `12l .. 12l + 12`: its block's four texels, `x y z` each), and the vectors wanted are that
+//! matrix's twelve columns. Moving them float by float costs six instructions a texel; the AVX2
+//! version transposes the matrix in registers instead (an 8 × 8 and an 8 × 4 transpose), about one
+//! instruction a texel. Both produce the same floats; only data movement differs.
+
+use glam::Vec3;
+
+use crate::texture::lanes::{F8, LANES};
+
+/// The texels of one texel row of eight blocks: block `l`'s texel `c` is element `4·l + c`.
+pub(super) type BlockRow = [Vec3; 4 * LANES];
+
+/// Writes texel `4·r + c` of block `l` (from `rows[r][4·l + c]`) into lane `l` of `x, y, z[4·r + c]`.
+#[inline(always)]
+pub(super) fn portable(rows: [&BlockRow; 4], x: &mut [F8; 16], y: &mut [F8; 16], z: &mut [F8; 16]) {
+    for (r, row) in rows.iter().enumerate() {
+        for l in 0..LANES {
+            for c in 0..4 {
+                let (n, i) = (row[4 * l + c], 4 * r + c);
+                (x[i].0[l], y[i].0[l], z[i].0[l]) = (n.x, n.y, n.z);
+            }
+        }
+    }
+}
+
+/// [`portable`] by in-register transposes.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(super) fn avx2(rows: [&BlockRow; 4], x: &mut [F8; 16], y: &mut [F8; 16], z: &mut [F8; 16]) {
+    use std::arch::x86_64::*;
+
+    let outputs = [x, y, z];
+    for (r, row) in rows.iter().enumerate() {
+        let p = row.as_ptr().cast::<f32>();
+        // Lane l's floats 0..8 and 8..12. 96 floats in all: the last read ends at 12·7 + 12.
+        // SAFETY: `row` is 32 `Vec3` of three `f32` each (glam's `Vec3` is `repr(C)`, 12 bytes), so
+        // every read below, `p + 12l .. p + 12l + 12` for `l < 8`, lies inside it; the loads are
+        // unaligned ones.
+        let (a, b): ([__m256; 8], [__m128; 8]) = unsafe {
+            (
+                std::array::from_fn(|l| _mm256_loadu_ps(p.add(12 * l))),
+                std::array::from_fn(|l| _mm_loadu_ps(p.add(12 * l + 8))),
+            )
+        };
+        let mut columns = [_mm256_setzero_ps(); 12];
+        // 8 × 8: pairs of rows interleaved, then pairs of pairs, then the 128-bit halves.
+        let t: [__m256; 8] = std::array::from_fn(|k| {
+            let (lo, hi) = (a[2 * (k / 2)], a[2 * (k / 2) + 1]);
+            if k % 2 == 0 {
+                _mm256_unpacklo_ps(lo, hi)
+            } else {
+                _mm256_unpackhi_ps(lo, hi)
+            }
+        });
+        // u[q]: rows 0..4 (q < 4) or 4..8 of columns q % 4 (low half) and q % 4 + 4 (high half).
+        let u: [__m256; 8] = std::array::from_fn(|q| {
+            let base = 4 * (q / 4);
+            let (first, second) = (t[base + (q % 4) / 2], t[base + 2 + (q % 4) / 2]);
+            if q % 2 == 0 {
+                _mm256_shuffle_ps::<0x44>(first, second)
+            } else {
+                _mm256_shuffle_ps::<0xEE>(first, second)
+            }
+        });
+        for k in 0..4 {
+            columns[k] = _mm256_permute2f128_ps::<0x20>(u[k], u[k + 4]);
+            columns[k + 4] = _mm256_permute2f128_ps::<0x31>(u[k], u[k + 4]);
+        }
+        // 8 × 4: rows l and l + 4 side by side, then a 4 × 4 transpose in each half.
+        let c: [__m256; 4] = std::array::from_fn(|l| _mm256_set_m128(b[l + 4], b[l]));
+        let (t0, t1) = (
+            _mm256_unpacklo_ps(c[0], c[1]),
+            _mm256_unpackhi_ps(c[0], c[1]),
+        );
+        let (t2, t3) = (
+            _mm256_unpacklo_ps(c[2], c[3]),
+            _mm256_unpackhi_ps(c[2], c[3]),
+        );
+        columns[8] = _mm256_shuffle_ps::<0x44>(t0, t2);
+        columns[9] = _mm256_shuffle_ps::<0xEE>(t0, t2);
+        columns[10] = _mm256_shuffle_ps::<0x44>(t1, t3);
+        columns[11] = _mm256_shuffle_ps::<0xEE>(t1, t3);
+        for (k, column) in columns.iter().enumerate() {
+            let mut lanes = [0.0f32; LANES];
+            // SAFETY: `lanes` is 8 `f32`, what an unaligned 256-bit store writes.
+            unsafe { _mm256_storeu_ps(lanes.as_mut_ptr(), *column) };
+            outputs[k % 3][4 * r + k / 3] = F8(lanes);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_avx2_transpose_moves_every_float_where_the_portable_one_does() {
+        #[cfg(target_arch = "x86_64")]
+        if is_x86_feature_detected!("avx2") {
+            let rows: [BlockRow; 4] = std::array::from_fn(|r| {
+                std::array::from_fn(|t| {
+                    let k = (r * 32 + t) as f32 * 3.0;
+                    Vec3::new(k, k + 1.0, k + 2.0)
+                })
+            });
+            let refs = [&rows[0], &rows[1], &rows[2], &rows[3]];
+            let zero = [F8::splat(-1.0); 16];
+            let (mut px, mut py, mut pz) = (zero, zero, zero);
+            portable(refs, &mut px, &mut py, &mut pz);
+            let (mut ax, mut ay, mut az) = (zero, zero, zero);
+            // SAFETY: AVX2 was just detected on this CPU.
+            unsafe { avx2(refs, &mut ax, &mut ay, &mut az) };
+            assert_eq!((ax, ay, az), (px, py, pz));
+            // And the portable one is the layout documented: texel 4·r + c of block l.
+            assert_eq!(px[4 * 2 + 3].0[5], rows[2][4 * 5 + 3].x);
+        }
+    }
+}
