@@ -12,6 +12,7 @@ use glam::Vec3;
 
 use super::error::TextureError;
 use super::normal_map::NormalMap;
+use super::parallel::{self, RowSlice};
 
 /// Names accepted by [`builtin`] (and by the CLI as `builtin:NAME`).
 pub const BUILTIN_NAMES: [&str; 5] = ["bumps", "smooth", "high-frequency", "hard-edged", "flat"];
@@ -66,16 +67,29 @@ fn from_gradient(
         });
     }
     let inv = 1.0 / size as f32;
-    let mut texels = Vec::with_capacity(size as usize * size as usize);
-    for y in 0..size {
-        for x in 0..size {
-            // Texel centres, so the pattern is symmetric and independent of edge conventions.
-            let (u, v) = ((x as f32 + 0.5) * inv, (y as f32 + 0.5) * inv);
-            let (hu, hv) = gradient(u, v);
-            texels.push(Vec3::new(-hu, hv, 1.0).normalize());
+    let n = size as usize;
+    let mut texels = vec![Vec3::Z; n * n];
+    // Rows in bands across threads: the built-in scene makes its map at every start.
+    let threads = parallel::threads_for(n, 4 * n, parallel::max_threads());
+    parallel::fill_rows(RowSlice::new(&mut texels, n), n, threads, |first, band| {
+        for (r, row) in band.data.chunks_exact_mut(n).enumerate() {
+            let y = (first + r) as f32;
+            for (x, texel) in row.iter_mut().enumerate() {
+                // Texel centres, so the pattern is symmetric and independent of edge conventions.
+                let (u, v) = ((x as f32 + 0.5) * inv, (y + 0.5) * inv);
+                let (hu, hv) = gradient(u, v);
+                *texel = Vec3::new(-hu, hv, 1.0).normalize();
+            }
         }
-    }
+    });
     NormalMap::from_texels(size, size, texels)
+}
+
+/// `x.fract()` for `0 ≤ x < 2³¹`, through the truncating conversion: `f32::fract` is a libm call
+/// on baseline x86-64 and was half the cost of making a map. Same value, bit for bit.
+#[inline]
+fn fract(x: f32) -> f32 {
+    x - x as i32 as f32
 }
 
 /// Spherical caps of sphere radius `R = 1.25 r` pressed into the surface, `r = 0.38` cell.
@@ -83,7 +97,7 @@ fn dimples(u: f32, v: f32) -> (f32, f32) {
     const CELLS: f32 = 8.0;
     const R_CAP: f32 = 0.38;
     const R_SPHERE: f32 = 1.25 * R_CAP;
-    let (cu, cv) = ((u * CELLS).fract() - 0.5, (v * CELLS).fract() - 0.5);
+    let (cu, cv) = (fract(u * CELLS) - 0.5, fract(v * CELLS) - 0.5);
     let d2 = cu * cu + cv * cv;
     if d2 >= R_CAP * R_CAP {
         return (0.0, 0.0);
@@ -135,7 +149,7 @@ fn hard_edged(u: f32, v: f32) -> (f32, f32) {
     const TOP: f32 = 0.28;
     const MORTAR: f32 = 0.46;
     let slope = 50f32.to_radians().tan();
-    let (cu, cv) = ((u * TILES).fract() - 0.5, (v * TILES).fract() - 0.5);
+    let (cu, cv) = (fract(u * TILES) - 0.5, fract(v * TILES) - 0.5);
     let m = cu.abs().max(cv.abs());
     if !(TOP..=MORTAR).contains(&m) {
         return (0.0, 0.0);
