@@ -199,13 +199,6 @@ pub struct Refused {
     pub hint: &'static str,
 }
 
-/// For the layers that still speak in `String` errors (the glTF loader): the line as it prints.
-impl From<Refused> for String {
-    fn from(refused: Refused) -> String {
-        refused.to_string()
-    }
-}
-
 /// A limit that does not read as a size.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("'{text}' is not a size (e.g. 512M, 2G, 1.5GiB)")]

@@ -15,6 +15,7 @@ use super::access_error::{AccessorError, ContainerError, UriError, ViewError};
 use super::{MAX_COORDINATE, MAX_NODES, MAX_PRIMITIVES, MAX_TOTAL_VERTICES};
 use crate::scene::budget::Refused;
 use crate::scene::input_file::{escape_controls, InputError, MAX_IMAGE_DIMENSION};
+use crate::texture::TextureError;
 
 #[derive(Debug, thiserror::Error)]
 pub enum GltfError {
@@ -84,6 +85,19 @@ pub enum GltfError {
     BaseColorFactor,
     #[error("normalTexture scale {0} is not finite")]
     NormalScale(f32),
+    #[error("emissiveFactor is not finite")]
+    EmissiveFactor,
+    /// The extension's value as the file wrote it (JSON, so any control character is escaped).
+    #[error("KHR_materials_emissive_strength: emissiveStrength {0} is not a finite number ≥ 0")]
+    EmissiveStrength(gltf::json::Value),
+    #[error("occlusionTexture strength {0} is not finite")]
+    OcclusionStrength(f32),
+    #[error("metallicFactor or roughnessFactor is not finite")]
+    MetallicRoughnessFactor,
+    #[error("KHR_texture_transform has a value that is not finite")]
+    TextureTransformNotFinite,
+    #[error("bad KHR_texture_transform: {}", escape_controls(&.0.to_string()))]
+    BadTextureTransform(#[source] gltf::json::Error),
     #[error("{what} has {len} elements, POSITION {positions}")]
     CountMismatch {
         what: &'static str,
@@ -113,6 +127,10 @@ pub enum GltfError {
     #[error("vertex {vertex}: {set} is beyond ±{MAX_COORDINATE:e}")]
     TexcoordTooFar { vertex: usize, set: &'static str },
 
+    #[error("texture {0} does not exist")]
+    NoSuchTexture(usize),
+    #[error("texture {texture}: sampler {sampler} does not exist")]
+    NoSuchSampler { texture: usize, sampler: usize },
     #[error("image {0} does not exist")]
     NoSuchImage(usize),
     #[error("image {0} has neither uri nor bufferView")]
@@ -123,14 +141,12 @@ pub enum GltfError {
     ImageView { image: usize, problem: ViewError },
     #[error("image {image}: {problem}")]
     ImageRefused { image: usize, problem: ImageRefused },
+    #[error("normal image {image}: {problem}")]
+    NormalImage { image: usize, problem: TextureError },
 
     /// The memory budget refused what the file needs.
     #[error(transparent)]
     Budget(#[from] Refused),
-    /// A material's or texture's problem in the words of `material`, `texture` and `uv`, which
-    /// still return strings (they are being reworked for per-texture coordinate sets).
-    #[error("{}", escape_controls(.0))]
-    Material(String),
 }
 
 /// An image the file is refused for (as opposed to one that merely cannot be decoded, whose
@@ -142,14 +158,6 @@ pub enum ImageRefused {
     Read(std::io::Error),
     #[error("{0} (at most {MAX_IMAGE_DIMENSION}x{MAX_IMAGE_DIMENSION} pixels)")]
     TooLarge(image::ImageError),
-}
-
-/// For `material`, `texture` and `uv`, which still speak in strings and call the loader's typed
-/// functions (`texture_image`): the line as it prints. Goes when they return [`GltfError`].
-impl From<GltfError> for String {
-    fn from(e: GltfError) -> String {
-        e.to_string()
-    }
 }
 
 #[cfg(test)]
@@ -172,6 +180,8 @@ mod tests {
             image::error::LimitErrorKind::DimensionError,
         ));
         let too_large_text = too_large.to_string();
+        // serde's words may quote the file (a key, say) with a control character: escaped.
+        let transform = <gltf::json::Error as serde::de::Error>::custom("offset\u{1b}");
         let cases: Vec<(GltfError, String)> = vec![
             (GltfError::NotFound, "not found".into()),
             (
@@ -345,8 +355,47 @@ mod tests {
                 format!("image 0: {too_large_text} (at most 16384x16384 pixels)"),
             ),
             (
-                GltfError::Material("emissiveFactor is not finite\u{1b}".into()),
-                "emissiveFactor is not finite\\u{1b}".into(),
+                GltfError::EmissiveFactor,
+                "emissiveFactor is not finite".into(),
+            ),
+            (
+                GltfError::EmissiveStrength(gltf::json::Value::from("\u{1b}")),
+                "KHR_materials_emissive_strength: emissiveStrength \"\\u001b\" is not a finite number ≥ 0"
+                    .into(),
+            ),
+            (
+                GltfError::OcclusionStrength(f32::INFINITY),
+                "occlusionTexture strength inf is not finite".into(),
+            ),
+            (
+                GltfError::MetallicRoughnessFactor,
+                "metallicFactor or roughnessFactor is not finite".into(),
+            ),
+            (
+                GltfError::TextureTransformNotFinite,
+                "KHR_texture_transform has a value that is not finite".into(),
+            ),
+            (
+                GltfError::BadTextureTransform(transform),
+                "bad KHR_texture_transform: offset\\u{1b}".into(),
+            ),
+            (GltfError::NoSuchTexture(3), "texture 3 does not exist".into()),
+            (
+                GltfError::NoSuchSampler {
+                    texture: 3,
+                    sampler: 1,
+                },
+                "texture 3: sampler 1 does not exist".into(),
+            ),
+            (
+                GltfError::NormalImage {
+                    image: 2,
+                    problem: TextureError::ZeroSize {
+                        width: 0,
+                        height: 4,
+                    },
+                },
+                "normal image 2: normal map has zero size (0x4)".into(),
             ),
         ];
         for (error, expected) in cases {

@@ -16,7 +16,7 @@ impl Loader<'_> {
     /// cannot be decoded, which is warned about the first time it is asked for. Usually decoded
     /// already by [`Self::decode_used_images`].
     pub(super) fn texture_image(&mut self, t: usize) -> Result<DecodedImage, GltfError> {
-        let i = self.image_of(t).map_err(GltfError::Material)?;
+        let i = self.image_of(t)?;
         if let Some(done) = self.images.get(&i) {
             return Ok(done.clone());
         }

@@ -1,7 +1,7 @@
 //! Material terms besides textures' pixels: emission, occlusion, metallic-roughness.
 
 use super::baked;
-use super::Loader;
+use super::{GltfError, Loader};
 use glam::Vec3;
 
 use crate::render::material::{BaseColorDesc, Emissive, MetallicRoughness};
@@ -14,10 +14,10 @@ impl Loader<'_> {
     pub(super) fn emissive(
         &mut self,
         mat: &gltf::json::Material,
-    ) -> Result<Option<Emissive>, String> {
+    ) -> Result<Option<Emissive>, GltfError> {
         let factor = mat.emissive_factor.0;
         if !factor.iter().all(|c| c.is_finite()) {
-            return Err("emissiveFactor is not finite".into());
+            return Err(GltfError::EmissiveFactor);
         }
         let strength = match mat
             .extensions
@@ -28,11 +28,7 @@ impl Loader<'_> {
             None => 1.0,
             Some(value) => match value.as_f64() {
                 Some(s) if s.is_finite() && s >= 0.0 => s as f32,
-                _ => {
-                    return Err(format!(
-                        "KHR_materials_emissive_strength: emissiveStrength {value} is not a finite number ≥ 0"
-                    ))
-                }
+                _ => return Err(GltfError::EmissiveStrength(value.clone())),
             },
         };
         let factor = Vec3::from_array(factor) * strength;
@@ -55,15 +51,13 @@ impl Loader<'_> {
     pub(super) fn occlusion(
         &mut self,
         mat: &gltf::json::Material,
-    ) -> Result<Option<BaseColorDesc>, String> {
+    ) -> Result<Option<BaseColorDesc>, GltfError> {
         let Some(info) = &mat.occlusion_texture else {
             return Ok(None);
         };
         let strength = info.strength.0;
         if !strength.is_finite() {
-            return Err(format!(
-                "occlusionTexture strength {strength} is not finite"
-            ));
+            return Err(GltfError::OcclusionStrength(strength));
         }
         let t = info.index.value();
         let sampling = self.sampling(t)?;
@@ -89,14 +83,14 @@ impl Loader<'_> {
     pub(super) fn metallic_roughness(
         &mut self,
         mat: &gltf::json::Material,
-    ) -> Result<Option<MetallicRoughness>, String> {
+    ) -> Result<Option<MetallicRoughness>, GltfError> {
         let pbr = &mat.pbr_metallic_roughness;
         let Some(info) = &pbr.metallic_roughness_texture else {
             return Ok(None);
         };
         let (metallic, roughness) = (pbr.metallic_factor.0, pbr.roughness_factor.0);
         if !metallic.is_finite() || !roughness.is_finite() {
-            return Err("metallicFactor or roughnessFactor is not finite".into());
+            return Err(GltfError::MetallicRoughnessFactor);
         }
         let t = info.index.value();
         let sampling = self.sampling(t)?;

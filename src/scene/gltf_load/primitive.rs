@@ -70,7 +70,7 @@ impl Loader<'_> {
         // Each texture's coordinate set and transform, applied per fragment (see `uv`).
         let mut uv_readings = UvReadings::default();
         for reading in match material {
-            Some(mat) => uv::texture_readings(mat).map_err(GltfError::Material)?,
+            Some(mat) => uv::texture_readings(mat)?,
             None => Vec::new(),
         } {
             let (what, set) = (reading.what, reading.set);
@@ -98,22 +98,21 @@ impl Loader<'_> {
         let base_color = match base_info {
             None => None,
             Some((t, _)) => {
-                let sampling = self.sampling(t).map_err(GltfError::Material)?;
-                self.base_color(t)
-                    .map_err(GltfError::Material)?
+                let sampling = self.sampling(t)?;
+                self.base_color(t)?
                     .map(|desc| BaseColorDesc { sampling, ..desc })
             }
         };
         let (emissive, occlusion, metallic_roughness) = match material {
             Some(mat) => (
-                self.emissive(mat).map_err(GltfError::Material)?,
-                self.occlusion(mat).map_err(GltfError::Material)?,
-                self.metallic_roughness(mat).map_err(GltfError::Material)?,
+                self.emissive(mat)?,
+                self.occlusion(mat)?,
+                self.metallic_roughness(mat)?,
             ),
             None => (None, None, None),
         };
         let normal_sampling = match normal_info {
-            Some((t, _, _)) => self.sampling(t).map_err(GltfError::Material)?,
+            Some((t, _, _)) => self.sampling(t)?,
             None => Sampling::default(),
         };
         let (normal_map, normal_scale) = match normal_info {
@@ -122,7 +121,7 @@ impl Loader<'_> {
                 if !scale.is_finite() {
                     return Err(GltfError::NormalScale(scale));
                 }
-                (self.normal_map(t).map_err(GltfError::Material)?, scale)
+                (self.normal_map(t)?, scale)
             }
         };
 

@@ -1,7 +1,7 @@
 //! Textures: their samplers, and their images as mip-mapped base colours, metallic-roughness
 //! maps and normal maps.
 
-use super::Loader;
+use super::{GltfError, Loader};
 use gltf::json::validation::Checked;
 use std::sync::Arc;
 
@@ -12,7 +12,7 @@ use crate::texture::{DecodeOptions, MipChain, NormalMap};
 
 impl Loader<'_> {
     /// Texture `t`'s image as a base colour, mip-mapped once per image.
-    pub(super) fn base_color(&mut self, t: usize) -> Result<Option<BaseColorDesc>, String> {
+    pub(super) fn base_color(&mut self, t: usize) -> Result<Option<BaseColorDesc>, GltfError> {
         let i = self.image_of(t)?;
         if let Some(done) = self.base_colors.get(&i) {
             return Ok(Some(done.clone()));
@@ -32,7 +32,7 @@ impl Loader<'_> {
     pub(super) fn metallic_roughness_map(
         &mut self,
         t: usize,
-    ) -> Result<Option<BaseColorDesc>, String> {
+    ) -> Result<Option<BaseColorDesc>, GltfError> {
         let i = self.image_of(t)?;
         if let Some(done) = self.metallic_roughness_maps.get(&i) {
             return Ok(Some(done.clone()));
@@ -47,7 +47,7 @@ impl Loader<'_> {
     }
 
     /// Texture `t`'s image as a normal map, its mip chain built once per image.
-    pub(super) fn normal_map(&mut self, t: usize) -> Result<Option<Arc<NormalMapSpec>>, String> {
+    pub(super) fn normal_map(&mut self, t: usize) -> Result<Option<Arc<NormalMapSpec>>, GltfError> {
         let i = self.image_of(t)?;
         if let Some(done) = self.normal_maps.get(&i) {
             return Ok(Some(done.clone()));
@@ -62,21 +62,20 @@ impl Loader<'_> {
 
     /// Texture `t`'s filters and wrap modes: its sampler's, with glTF's undefined filters as
     /// trilinear and its default wrap REPEAT.
-    pub(super) fn sampling(&self, t: usize) -> Result<Sampling, String> {
+    pub(super) fn sampling(&self, t: usize) -> Result<Sampling, GltfError> {
         use gltf::json::texture::{MagFilter, MinFilter, WrappingMode};
         let texture = self
             .root
             .textures
             .get(t)
-            .ok_or_else(|| format!("texture {t} does not exist"))?;
+            .ok_or(GltfError::NoSuchTexture(t))?;
         let Some(s) = texture.sampler.map(|s| s.value()) else {
             return Ok(Sampling::default());
         };
-        let sampler = self
-            .root
-            .samplers
-            .get(s)
-            .ok_or_else(|| format!("texture {t}: sampler {s} does not exist"))?;
+        let sampler = self.root.samplers.get(s).ok_or(GltfError::NoSuchSampler {
+            texture: t,
+            sampler: s,
+        })?;
         let mag = match sampler.mag_filter {
             Some(Checked::Valid(MagFilter::Nearest)) => Filter::Nearest,
             _ => Filter::Linear,
@@ -110,19 +109,19 @@ impl Loader<'_> {
     }
 
     /// The image index texture `t` samples.
-    pub(super) fn image_of(&self, t: usize) -> Result<usize, String> {
+    pub(super) fn image_of(&self, t: usize) -> Result<usize, GltfError> {
         self.root
             .textures
             .get(t)
             .map(|texture| texture.source.value())
-            .ok_or_else(|| format!("texture {t} does not exist"))
+            .ok_or(GltfError::NoSuchTexture(t))
     }
 
     pub(super) fn normal_map_spec(
         &self,
         i: usize,
         image: &image::DynamicImage,
-    ) -> Result<NormalMapSpec, String> {
+    ) -> Result<NormalMapSpec, GltfError> {
         // glTF normal maps are RGB (Y up, OpenGL convention): no green flip.
         let rgb;
         let image = match image {
@@ -147,7 +146,7 @@ impl Loader<'_> {
                 max_dimension: MAX_IMAGE_DIMENSION,
             },
         )
-        .map_err(|e| format!("normal image {i}: {e}"))?;
+        .map_err(|problem| GltfError::NormalImage { image: i, problem })?;
         Ok(NormalMapSpec {
             label: format!("image {i}"),
             source: NormalSource::Chain(MipChain::build(&map).into()),

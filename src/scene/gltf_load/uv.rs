@@ -9,6 +9,7 @@ use glam::{Affine2, Mat2, Vec2};
 use gltf::json::extensions::texture::TextureTransform;
 use gltf::json::{Material, Value};
 
+use super::GltfError;
 use crate::render::texture_coords::TextureSlot;
 
 /// `KHR_texture_transform`'s offset, rotation (radians, counter-clockwise in UV space) and scale.
@@ -46,7 +47,7 @@ impl UvTransform {
         )
     }
 
-    fn of(t: &TextureTransform) -> Result<Self, String> {
+    fn of(t: &TextureTransform) -> Result<Self, GltfError> {
         let out = Self {
             offset: t.offset.0,
             rotation: t.rotation.0,
@@ -57,7 +58,7 @@ impl UvTransform {
         if finite {
             Ok(out)
         } else {
-            Err("KHR_texture_transform has a value that is not finite".into())
+            Err(GltfError::TextureTransformNotFinite)
         }
     }
 }
@@ -67,13 +68,13 @@ fn reading(
     tex_coord: u32,
     typed: Option<&TextureTransform>,
     raw: Option<&Value>,
-) -> Result<(u32, UvTransform), String> {
+) -> Result<(u32, UvTransform), GltfError> {
     let parsed;
     let transform = match (typed, raw) {
         (Some(t), _) => Some(t),
         (None, Some(raw)) => {
             parsed = gltf::json::deserialize::from_value::<TextureTransform>(raw.clone())
-                .map_err(|e| format!("bad KHR_texture_transform: {e}"))?;
+                .map_err(GltfError::BadTextureTransform)?;
             Some(&parsed)
         }
         (None, None) => None,
@@ -95,7 +96,7 @@ pub struct TextureReading {
 }
 
 /// A reading for each texture the material has, in slot order.
-pub fn texture_readings(mat: &Material) -> Result<Vec<TextureReading>, String> {
+pub fn texture_readings(mat: &Material) -> Result<Vec<TextureReading>, GltfError> {
     const KEY: &str = "KHR_texture_transform";
     let mut out = Vec::new();
     let mut push = |slot, what, (set, transform)| {
