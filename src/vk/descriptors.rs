@@ -108,21 +108,13 @@ pub unsafe fn write_uniform_buffer(
     binding: u32,
     buffer: &Buffer,
 ) {
-    let info = [vk::DescriptorBufferInfo::default()
-        .buffer(buffer.raw)
-        .range(vk::WHOLE_SIZE)];
-    let write = [vk::WriteDescriptorSet::default()
-        .dst_set(set)
-        .dst_binding(binding)
-        .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
-        .buffer_info(&info)];
-    // SAFETY: the caller's contract; `buffer` is live and was made with UNIFORM_BUFFER usage
-    // (validation checks the flag).
-    unsafe { device.raw.update_descriptor_sets(&write, &[]) };
+    // SAFETY: the caller's contract; the whole buffer, from offset 0, lies within it.
+    unsafe { write_uniform_buffer_range(device, set, binding, buffer, 0, vk::WHOLE_SIZE) };
 }
 
-/// Points `binding` of `set` at `range` bytes of a uniform buffer from `offset` (a multiple of
-/// the device's `minUniformBufferOffsetAlignment`): many sets sharing one buffer, each its part.
+/// Points `binding` of `set` at `range` bytes (or `vk::WHOLE_SIZE`) of a uniform buffer from
+/// `offset` (a multiple of the device's `minUniformBufferOffsetAlignment`): many sets sharing one
+/// buffer, each its part.
 ///
 /// # Safety
 /// As [`write_uniform_buffer`], and `offset + range` lies within `buffer`.
@@ -143,7 +135,8 @@ pub unsafe fn write_uniform_buffer_range(
         .dst_binding(binding)
         .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
         .buffer_info(&info)];
-    // SAFETY: the caller's contract; validation checks the usage flag and the alignment.
+    // SAFETY: the caller's contract; `buffer` is live and was made with UNIFORM_BUFFER usage
+    // (validation checks the flag and the alignment).
     unsafe { device.raw.update_descriptor_sets(&write, &[]) };
 }
 
