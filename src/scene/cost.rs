@@ -311,17 +311,18 @@ pub fn reserve_gltf_image(
     )
 }
 
-/// A base colour texture built for one primitive: its sRGB levels (kept, twice: the model's
-/// and the copy drawn) and the linear-light float copy the levels are filtered in (released
-/// when the returned reservation drops).
-pub fn reserve_base_colour(
+/// An RGBA8 texture (`kind`: "base colour", "metallic-roughness") built once per image: its
+/// levels (kept, twice: the model's and the copy drawn) and the float copy the levels are
+/// filtered in (released when the returned reservation drops).
+pub fn reserve_colour_texture(
+    kind: &str,
     texture: usize,
     (width, height): (u32, u32),
 ) -> Result<Reservation, Refused> {
     let texels = u64::from(width) * u64::from(height);
     let levels = texels.saturating_mul(4).saturating_mul(4) / 3 + 4;
     let working = texels.saturating_mul(16 + 4);
-    let what = format!("base colour texture {texture} ({width}x{height})");
+    let what = format!("{kind} texture {texture} ({width}x{height})");
     let hint = "use smaller textures";
     drop(budget::process().reserve_for(
         levels.saturating_mul(2).saturating_add(working),

@@ -21,7 +21,8 @@ impl Loader<'_> {
             return Ok(None);
         };
         // The RGBA8 copy and its mips, held while they are built (the budget's working set).
-        let _working = crate::scene::cost::reserve_base_colour(t, (image.width(), image.height()))?;
+        let size = (image.width(), image.height());
+        let _working = crate::scene::cost::reserve_colour_texture("base colour", t, size)?;
         let desc = base_color_desc(&image.to_rgba8());
         self.base_colors.insert(i, desc.clone());
         Ok(Some(desc))
@@ -40,7 +41,8 @@ impl Loader<'_> {
         let Some(image) = self.texture_image(t)? else {
             return Ok(None);
         };
-        let _working = crate::scene::cost::reserve_base_colour(t, (image.width(), image.height()))?;
+        let size = (image.width(), image.height());
+        let _working = crate::scene::cost::reserve_colour_texture("metallic-roughness", t, size)?;
         let desc = rgba8_desc(&image.to_rgba8(), Channels::Linear);
         self.metallic_roughness_maps.insert(i, desc.clone());
         Ok(Some(desc))
