@@ -81,6 +81,8 @@ const uint ALPHA_BLEND = 2u; // glTF alphaMode BLEND: the pipeline blends with t
 // not make is not in its shader at all: a CPU driver such as llvmpipe runs a lookup inside a
 // branch that is false for the whole draw anyway, under an all-false lane mask. The flags still
 // switch per draw, so a variant with more paths than a material uses draws it the same.
+// The other flags (alpha mode, unlit, the normal map's channel count) stay per-draw switches:
+// they choose no lookup, so a variant for each would only multiply the pipelines.
 layout(constant_id = 0) const uint TEXTURE_PATHS = 0xFFFFFFFFu;
 const bool BASE_COLOR_PATH = (TEXTURE_PATHS & FLAG_BASE_COLOR) != 0u;
 const bool NORMAL_MAP_PATH = (TEXTURE_PATHS & NORMAL_MAP_BITS) != 0u;
