@@ -1556,6 +1556,68 @@ fn vertex_colors_count_against_the_device_heap() {
     );
 }
 
+/// `TEXCOORD_1` is a vertex stream of its own too (8 bytes a vertex on the device): a quad whose
+/// base colour reads it needs exactly that much more device memory than the same quad whose
+/// texture reads `TEXCOORD_0`, each measured as the smallest device heap `prepare` accepts.
+#[test]
+fn a_second_texture_coordinate_set_counts_against_the_device_heap() {
+    let dir = scratch("second_uv_budget");
+    let load = |second_uv: bool| {
+        let mut w = Writer::default();
+        let quad = QuadSpec {
+            second_uv,
+            ..Default::default()
+        };
+        let row = quad_row(&mut w, &[quad]);
+        let image = w.view(&checker_png(), None);
+        let set = u8::from(second_uv);
+        let rest = format!(
+            "{row},\"materials\":[{{\"pbrMetallicRoughness\":{{\"baseColorTexture\":\
+               {{\"index\":0,\"texCoord\":{set}}}}}}}],\"textures\":[{{\"source\":0}}],\
+             \"images\":[{{\"bufferView\":{image},\"mimeType\":\"image/png\"}}]"
+        );
+        let name = format!("set{set}.glb");
+        khronos_validator::write_valid(&dir.join(&name), &w.glb(&rest));
+        Scene::load(&write_scene(&dir, &name, "")).unwrap_or_else(|e| panic!("{e}"))
+    };
+    let smallest_heap = |scene: &Scene| {
+        let support = |device_heap| DeviceSupport {
+            tessellation_shaders: false,
+            prefer_gpu_patches: false,
+            bc5: false,
+            max_anisotropy: 1.0,
+            cpu_device: false,
+            device_heap,
+            target: None,
+            frame_seconds: 60.0,
+        };
+        let (mut refused, mut accepted) = (0u64, 1u64 << 32);
+        assert!(prepare(scene, support(accepted)).is_ok(), "4 GiB of heap");
+        while accepted - refused > 1 {
+            let middle = refused + (accepted - refused) / 2;
+            match prepare(scene, support(middle)) {
+                Ok(_) => accepted = middle,
+                Err(_) => refused = middle,
+            }
+        }
+        accepted
+    };
+    let (first, second) = (load(false), load(true));
+    let primitive = &second.objects[0]
+        .gltf
+        .as_ref()
+        .expect("a glTF object")
+        .model
+        .primitives[0];
+    let uvs = primitive.second_uvs.as_ref().expect("TEXCOORD_1 is kept");
+    assert_eq!(
+        smallest_heap(&second) - smallest_heap(&first),
+        uvs.len() as u64 * 8,
+        "{} vertices",
+        uvs.len()
+    );
+}
+
 /// An RGB PNG of `texels[row][column]`, the bytes as given.
 fn png_of<const W: usize, const H: usize>(texels: [[[u8; 3]; W]; H]) -> Vec<u8> {
     let image = image::RgbImage::from_fn(W as u32, H as u32, |x, y| {

@@ -12,15 +12,20 @@ use super::budget::{self, human, Refused, Reservation};
 use super::normal_source::StorageFormat;
 use super::Object;
 use crate::geometry::{Mesh, Vertex};
-use crate::render::mesh::VertexColor;
+use crate::render::mesh::{SecondUv, VertexColor};
 
-/// Bytes of a glTF primitive's vertex colours (`COLOR_0`, where it has them): their own vertex
-/// stream of RGBA16 UNORM, 8 bytes a vertex, beside the mesh's [`Vertex`]es — on the CPU until
-/// drawn, and uploaded.
-pub fn vertex_color_bytes(colors: Option<&[VertexColor]>) -> u64 {
-    colors.map_or(0, |c| {
-        (c.len() as u64).saturating_mul(std::mem::size_of::<VertexColor>() as u64)
-    })
+/// Bytes of a glTF primitive's optional vertex streams, each in a vertex binding of its own
+/// beside the mesh's [`Vertex`]es — on the CPU until drawn, and uploaded: its vertex colours
+/// (`COLOR_0`, RGBA16 UNORM, 8 bytes a vertex) and its second texture coordinates (`TEXCOORD_1`,
+/// two floats, 8 bytes a vertex), where it has them.
+pub fn optional_stream_bytes(
+    colors: Option<&[VertexColor]>,
+    second_uvs: Option<&[SecondUv]>,
+) -> u64 {
+    let bytes = |count: usize, size: usize| (count as u64).saturating_mul(size as u64);
+    let colors = colors.map_or(0, |c| bytes(c.len(), std::mem::size_of::<VertexColor>()));
+    let uvs = second_uvs.map_or(0, |u| bytes(u.len(), std::mem::size_of::<SecondUv>()));
+    colors.saturating_add(uvs)
 }
 
 /// How many copies of an uploaded buffer a CPU device (lavapipe) keeps in the process's own
@@ -232,17 +237,19 @@ pub fn reserve_encoded_map(
     Ok(())
 }
 
-/// Reserves a glTF primitive's mesh and vertex colours as `prepare` copies them for drawing (and
-/// their uploads on a CPU device), for the rest of the run.
+/// Reserves a glTF primitive's mesh and optional vertex streams (colours, second texture
+/// coordinates) as `prepare` copies them for drawing (and their uploads on a CPU device), for
+/// the rest of the run.
 pub fn reserve_drawn_mesh(
     label: &str,
     mesh: &Mesh,
     colors: Option<&[VertexColor]>,
+    second_uvs: Option<&[SecondUv]>,
     cpu_device: bool,
 ) -> Result<(), Refused> {
     let bytes = drawn_mesh_bytes(
         mesh_bytes(mesh.vertices.len() as u64, mesh.indices.len() as u64)
-            .saturating_add(vertex_color_bytes(colors)),
+            .saturating_add(optional_stream_bytes(colors, second_uvs)),
         cpu_device,
     );
     budget::process()
@@ -257,30 +264,39 @@ pub fn reserve_drawn_mesh(
 }
 
 /// What reading and building one glTF primitive of `vertices` vertices and `indices` indices
-/// (`colored`: with `COLOR_0`) costs: its mesh and colours, kept for the rest of the run, and the
-/// working copies (each attribute read as four floats, the transformed positions and normals, a
-/// tangent generator's copy of the mesh), released when the returned reservation drops. Counted
-/// per primitive *instance*: a mesh that 16,384 nodes instance is built, and costs, 16,384 times.
+/// (`colored`: with `COLOR_0`; `second_set`: keeping `TEXCOORD_1`) costs: its mesh and optional
+/// streams, kept for the rest of the run, and the working copies (each attribute read as four
+/// floats, the transformed positions and normals, a tangent generator's copy of the mesh),
+/// released when the returned reservation drops. Counted per primitive *instance*: a mesh that
+/// 16,384 nodes instance is built, and costs, 16,384 times.
 pub fn reserve_gltf_primitive(
     vertices: u64,
     indices: u64,
     colored: bool,
+    second_set: bool,
 ) -> Result<Reservation, Refused> {
     const WORKING_PER_VERTEX: u64 = 4 * 16 + 2 * 12;
     const FLOATS_READ: u64 = 16;
-    let color_size = std::mem::size_of::<VertexColor>() as u64;
-    let (color, color_working) = if colored {
-        (
-            vertices.saturating_mul(color_size),
-            vertices.saturating_mul(FLOATS_READ),
-        )
-    } else {
-        (0, 0)
+    // Each optional stream: kept at its size, and read as four floats first.
+    let stream = |present: bool, size: usize| {
+        if present {
+            (
+                vertices.saturating_mul(size as u64),
+                vertices.saturating_mul(FLOATS_READ),
+            )
+        } else {
+            (0, 0)
+        }
     };
-    let mesh = mesh_bytes(vertices, indices).saturating_add(color);
+    let (color, color_working) = stream(colored, std::mem::size_of::<VertexColor>());
+    let (uv, uv_working) = stream(second_set, std::mem::size_of::<SecondUv>());
+    let mesh = mesh_bytes(vertices, indices)
+        .saturating_add(color)
+        .saturating_add(uv);
     let working = vertices
         .saturating_mul(WORKING_PER_VERTEX)
         .saturating_add(color_working)
+        .saturating_add(uv_working)
         .saturating_add(mesh);
     let what = format!("a primitive of {vertices} vertices and {indices} indices");
     let hint = "simplify the model, or draw fewer instances of it";

@@ -300,8 +300,8 @@ fn plan_patches(
     Ok(())
 }
 
-/// A glTF object's share of the limits (see [`plan`]): each primitive's mesh and vertex colours
-/// as `prepare` copies them for drawing, its triangles, and each distinct texture's levels on the device.
+/// A glTF object's share of the limits (see [`plan`]): each primitive's mesh and optional vertex
+/// streams (colours, second texture coordinates) as `prepare` copies them for drawing, its triangles, and each distinct texture's levels on the device.
 fn plan_gltf(
     object: &Object,
     gltf: &GltfObject,
@@ -318,11 +318,12 @@ fn plan_gltf(
         };
         let mesh = &primitive.mesh;
         let colors = primitive.vertex_colors.as_deref();
-        cost::reserve_drawn_mesh(&name, mesh, colors, support.cpu_device)
+        let second_uvs = primitive.second_uvs.as_deref();
+        cost::reserve_drawn_mesh(&name, mesh, colors, second_uvs, support.cpu_device)
             .map_err(|e| refused(e.into()))?;
         let what = || format!("{name} ({} vertices)", mesh.vertices.len());
         let bytes = cost::mesh_bytes(mesh.vertices.len() as u64, mesh.indices.len() as u64)
-            .saturating_add(cost::vertex_color_bytes(colors));
+            .saturating_add(cost::optional_stream_bytes(colors, second_uvs));
         device.add(bytes, what).map_err(|e| refused(e.into()))?;
         frame
             .add(

@@ -139,6 +139,7 @@ impl Loader<'_> {
             prim.indices
                 .map_or(count(positions_at), |at| count(at.value())),
             attr.contains_key(&Semantic::Colors(0)),
+            uv_readings.uses_set_1(),
         )?;
 
         // Vertex data, every accessor checked.
