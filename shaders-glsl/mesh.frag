@@ -49,7 +49,7 @@ layout(set = 1, binding = 5, std140) uniform MaterialBlock {
 } block;
 
 layout(push_constant) uniform MaterialConstants {
-    layout(offset = 0) vec4 albedo_ambient;      // rgb: albedo (linear), a: ambient factor
+    layout(offset = 0) vec4 albedo_ambient;      // rgb: base colour (linear), a: ambient factor
     layout(offset = 16) vec2 specular_shininess; // x: specular strength, y: shininess exponent
     layout(offset = 24) uint alpha;  // UNORM16 pair: base colour alpha factor, alpha cutoff
     // bit 0: Toksvig, 1: base colour texture, 2-3: alpha mode, 4: unlit, 5: emissive,
@@ -58,6 +58,9 @@ layout(push_constant) uniform MaterialConstants {
     layout(offset = 28) uint flags;
     layout(offset = 32) vec2 normal_uv_scale;
     layout(offset = 40) float normal_strength;
+    // glTF metallic (0 for scene materials, and where the scene's keys replace the mapping):
+    // darkens the diffuse colour and tints the highlight (lighting.glsl, `specular_color`).
+    layout(offset = 44) float metallic;
     // rgb: emitted light (glTF emissiveFactor x emissiveStrength), times the emissive texture
     // where flag 5 says there is one; linear and unbounded.
     layout(offset = 48) vec4 emissive;
@@ -115,19 +118,14 @@ vec3 sample_surface_normal(vec2 uv) {
 void main() {
     // Interpolation shortens normals; re-normalise (the lecture's shader forgot to).
     vec3 n = normalize(in_normal);
-    Material m = Material(
-        material.albedo_ambient.rgb,
-        material.albedo_ambient.a,
-        material.specular_shininess.x,
-        material.specular_shininess.y);
     vec2 alpha_cutoff = unpackUnorm2x16(material.alpha);
     // glTF's base colour: factor × texture × vertex colour, alpha likewise.
-    m.albedo *= in_color.rgb;
+    vec3 base = material.albedo_ambient.rgb * in_color.rgb;
     float alpha = alpha_cutoff.x * in_color.a;
     if (BASE_COLOR_PATH && (material.flags & FLAG_BASE_COLOR) != 0u) {
         // glTF's base colour: factor (in albedo) times the texture, at its own coordinates.
         vec4 texel = texture(base_color, uv_of(SLOT_BASE_COLOR));
-        m.albedo *= texel.rgb;
+        base *= texel.rgb;
         alpha *= texel.a;
     }
     uint alpha_mode = (material.flags >> 2) & 3u;
@@ -135,16 +133,20 @@ void main() {
         discard;
     }
 
+    float metallic = material.metallic;
+    vec2 specular_shininess = material.specular_shininess;
     if (METALLIC_ROUGHNESS_PATH && (material.flags & FLAG_METALLIC_ROUGHNESS) != 0u) {
         // Per fragment, the formula that materials without a texture get once at load.
         vec4 texel = texture(metallic_roughness, uv_of(SLOT_METALLIC_ROUGHNESS));
-        vec3 terms = metallic_roughness_terms(
-            block.metallic_roughness_factors.x * texel.b,
-            block.metallic_roughness_factors.y * texel.g);
-        m.albedo *= terms.x;
-        m.specular = terms.y;
-        m.shininess = terms.z;
+        metallic = block.metallic_roughness_factors.x * texel.b;
+        specular_shininess =
+            metallic_roughness_terms(metallic, block.metallic_roughness_factors.y * texel.g);
     }
+    Material m = Material(
+        diffuse_color(base, metallic),
+        material.albedo_ambient.a,
+        specular_color(specular_shininess.x, base, metallic),
+        specular_shininess.y);
 
     if (NORMAL_MAP_PATH && (material.flags & NORMAL_MAP_BITS) != 0u) {
         vec2 uv = uv_of(SLOT_NORMAL) * material.normal_uv_scale;
@@ -172,7 +174,7 @@ void main() {
     if (OCCLUSION_PATH && (material.flags & FLAG_OCCLUSION) != 0u) {
         m.ambient *= texture(occlusion, uv_of(SLOT_OCCLUSION)).r;
     }
-    vec3 color = (material.flags & FLAG_UNLIT) != 0u ? m.albedo : shade_blinn_phong(in_world_position, n, m);
+    vec3 color = (material.flags & FLAG_UNLIT) != 0u ? base : shade_blinn_phong(in_world_position, n, m);
     vec3 emitted = material.emissive.rgb;
     if (EMISSIVE_PATH && (material.flags & FLAG_EMISSIVE) != 0u) {
         emitted *= texture(emissive, uv_of(SLOT_EMISSIVE)).rgb;

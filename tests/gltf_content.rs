@@ -968,28 +968,27 @@ fn mask_discards_and_blend_composites_back_to_front() {
 // ---------------------------------------------------------------------------------------------
 // Materials: metallic-roughness as Blinn-Phong, unlit, scene keys over the material.
 
-fn shade_with(p: DVec3, albedo: DVec3, specular: f64, shininess: f64) -> DVec3 {
+fn shade_with(p: DVec3, albedo: DVec3, specular: DVec3, shininess: f64) -> DVec3 {
     common::Shading {
         camera: DVec3::new(0.0, 0.0, 4.0),
         lights: vec![(DVec3::from_array(LIGHT.0), DVec3::from_array(LIGHT.1))],
         albedo,
-        specular,
+        specular: 0.0,
         shininess,
         ambient: AMBIENT,
     }
-    .color(p, DVec3::Z)
+    .color_with_highlight(p, DVec3::Z, specular)
 }
 
-/// docs/gltf.md's mapping, restated: α = roughness², s = 2/α² − 2, specular F0·(s + 8)/8 with
-/// F0 = 0.04 + 0.96·metallic, diffuse × (1 − metallic).
-fn blinn_phong(metallic: f64, roughness: f64) -> (f64, f64, f64) {
+/// docs/gltf.md's mapping, restated for a base colour: α = roughness², s = 2/α² − 2, the
+/// reflectance at normal incidence F0 = 0.04·(1 − metallic) + base·metallic per channel (glTF's),
+/// the highlight F0·(s + 8)/8 and the diffuse colour base·(1 − metallic). Returns (diffuse colour,
+/// highlight colour, shininess).
+fn blinn_phong(base: DVec3, metallic: f64, roughness: f64) -> (DVec3, DVec3, f64) {
     let a = roughness * roughness;
     let s = (2.0 / (a * a) - 2.0).clamp(1.0, 1024.0);
-    (
-        1.0 - metallic,
-        (0.04 + 0.96 * metallic) * (s + 8.0) / 8.0,
-        s,
-    )
+    let f0 = DVec3::splat(0.04 * (1.0 - metallic)) + base * metallic;
+    (base * (1.0 - metallic), f0 * (s + 8.0) / 8.0, s)
 }
 
 /// Four quads: a rough dielectric, a metal, an unlit material (the file requires
@@ -1042,21 +1041,24 @@ fn metallic_roughness_maps_to_blinn_phong_and_unlit_draws_the_base_colour() {
         let given = !keys.is_empty();
         assert_pixels(name, &actual, n, 2, |p, k| match k {
             0 | 1 => {
-                let (diffuse, specular, shininess) = if k == 0 {
-                    blinn_phong(0.0, 0.5)
-                } else {
-                    blinn_phong(1.0, 0.7)
-                };
                 let (diffuse, specular, shininess) = if given {
-                    (1.0, 0.3, 16.0)
+                    // The keys replace the whole mapping: the base colour, a white highlight.
+                    (base, DVec3::splat(0.3), 16.0)
+                } else if k == 0 {
+                    blinn_phong(base, 0.0, 0.5)
                 } else {
-                    (diffuse, specular, shininess)
+                    blinn_phong(base, 1.0, 0.7)
                 };
-                shade_with(p, base * diffuse, specular, shininess)
+                shade_with(p, diffuse, specular, shininess)
             }
             2 => DVec3::from_array(UNLIT),
             // No material: white, the scene's terms (defaults 1 and 16, or the keys).
-            _ => shade_with(p, DVec3::ONE, if given { 0.3 } else { 1.0 }, 16.0),
+            _ => shade_with(
+                p,
+                DVec3::ONE,
+                DVec3::splat(if given { 0.3 } else { 1.0 }),
+                16.0,
+            ),
         });
     }
     gpu.finish();
@@ -1846,10 +1848,11 @@ fn a_metallic_roughness_texture_is_sampled_per_fragment() {
     std::fs::write(&scene, text).unwrap();
     let (_, actual) = render(&gpu, &scene, n);
     let base = DVec3::from_array(BASE);
-    let halves: Vec<(f64, f64, f64)> = TEXELS[0]
+    let halves: Vec<(DVec3, DVec3, f64)> = TEXELS[0]
         .iter()
         .map(|t| {
             blinn_phong(
+                base,
                 metallic * f64::from(t[2]) / 255.0,
                 roughness * f64::from(t[1]) / 255.0,
             )
@@ -1866,7 +1869,7 @@ fn a_metallic_roughness_texture_is_sampled_per_fragment() {
             _ => p.x - f64::from(quad_x0(k, n)),
         };
         let (diffuse, specular, shininess) = halves[usize::from(u >= 0.5)];
-        shade_with(p, base * diffuse, specular, shininess)
+        shade_with(p, diffuse, specular, shininess)
     });
     gpu.finish();
 }

@@ -36,6 +36,7 @@ fn material() -> Material {
         specular: 0.6,
         shininess: 20.0,
         ambient: 0.04,
+        metallic: 0.0,
     }
 }
 

@@ -99,6 +99,7 @@ fn flat_patch_follows_the_lighting_formula_per_pixel() {
         specular: 0.5,
         shininess: 24.0,
         ambient: 0.05,
+        metallic: 0.0,
     };
     let lights = vec![
         Light {

@@ -112,7 +112,7 @@ pub struct ObjectDesc {
     /// `strength` baked in), sRGB-encoded like a base colour so it is filtered in linear light.
     pub occlusion: Option<BaseColorDesc>,
     /// A metallic-roughness texture and its factors, evaluated per fragment (then `material`'s
-    /// specular and shininess are unused, and its colour is not yet × (1 − metallic)).
+    /// specular, shininess and metallic are unused).
     pub metallic_roughness: Option<MetallicRoughness>,
     /// Which coordinate set each texture reads, and its transform (identity on set 0 for
     /// tessera's own objects).

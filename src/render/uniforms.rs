@@ -52,11 +52,15 @@ impl FrameUniforms {
 /// A surface's response to light (the lighting formula of docs/conventions.md).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Material {
-    /// Linear albedo.
+    /// Linear albedo (glTF: the base colour, before `metallic` takes its share).
     pub color: Vec3,
     pub specular: f32,
     pub shininess: f32,
     pub ambient: f32,
+    /// glTF metallic, 0 to 1: the diffuse colour is `color · (1 − metallic)` and the highlight
+    /// takes the colour of `color` in proportion (docs/gltf.md). 0 for a scene material: the
+    /// lecture's white highlight and `color` as the albedo.
+    pub metallic: f32,
 }
 
 /// How a material's normal map is applied: what the push constants say about it.
@@ -86,15 +90,15 @@ pub struct MaterialConstants {
     /// Bit 0: Toksvig on; bit 1: base colour texture; bits 2–3: alpha mode (0 opaque, 1 mask,
     /// 2 blend); bit 4: unlit; bit 5: emissive texture; bit 6: occlusion texture; bits 7–8:
     /// normal map (0 none, 1 two channels with z rebuilt, 2 three channels); bit 9:
-    /// metallic-roughness texture (the lighting terms come from it per fragment, with the
-    /// factors of the material block, not from `specular_shininess`, and the albedo has not
-    /// been multiplied by 1 − metallic).
+    /// metallic-roughness texture (the lighting terms and metallic come from it per fragment,
+    /// with the factors of the material block, not from `specular_shininess` and `metallic`).
     flags: u32,
     /// Texture-coordinate scale of the normal map (repeats across a patch).
     normal_uv_scale: [f32; 2],
     /// Scales the map's x, y before z is rebuilt.
     normal_strength: f32,
-    _padding: f32,
+    /// glTF metallic: darkens the diffuse colour and tints the highlight in the shader.
+    metallic: f32,
     /// rgb: the emitted colour, or its factor where bit 5 adds a texture (linear, unbounded).
     emissive: [f32; 4],
 }
@@ -160,7 +164,7 @@ impl MaterialConstants {
             flags: u32::from(toksvig) | (mode << NORMAL_MAP_SHIFT),
             normal_uv_scale: scale.to_array(),
             normal_strength: strength,
-            _padding: 0.0,
+            metallic: m.metallic,
             emissive: [0.0; 4],
         }
     }
@@ -281,6 +285,7 @@ mod tests {
             specular: 1.0,
             shininess: 16.0,
             ambient: 0.0,
+            metallic: 0.0,
         };
         let mapped = MaterialConstants::new(
             &m,
@@ -326,6 +331,7 @@ mod tests {
             specular: 1.0,
             shininess: 16.0,
             ambient: 0.0,
+            metallic: 0.0,
         };
         let c = MaterialConstants::new(&m, None)
             .with_base_color_texture(true)

@@ -416,6 +416,7 @@ fn prepare_cached(
                 specular: object.specular,
                 shininess: object.shininess,
                 ambient: object.ambient,
+                metallic: 0.0,
             },
             normal_map,
             normal_map_variants,
@@ -496,21 +497,19 @@ fn gltf_objects(
                 // The material's metallic-roughness terms, unless the scene writes `specular` or
                 // `shininess` on the object (then the scene's terms replace the whole mapping),
                 // or the primitive has no material; unlit draws the base colour as it is. With a
-                // metallic-roughness texture the shader maps it per fragment, diffuse included.
+                // metallic-roughness texture the shader maps it per fragment, metallic included.
                 material: {
                     let mapped = primitive
                         .lit
                         .filter(|_| !object.specular_given && !object.shininess_given)
                         .filter(|_| !primitive.unlit);
-                    let diffuse = match (&per_fragment, mapped) {
-                        (Some(_), _) | (None, None) => 1.0,
-                        (None, Some(l)) => l.diffuse,
-                    };
                     render::Material {
-                        color: object.color * primitive.base_color_factor.truncate() * diffuse,
+                        color: object.color * primitive.base_color_factor.truncate(),
                         specular: mapped.map_or(object.specular, |l| l.specular),
                         shininess: mapped.map_or(object.shininess, |l| l.shininess),
                         ambient: object.ambient,
+                        // With a texture the shader reads metallic per fragment instead.
+                        metallic: mapped.map_or(0.0, |l| l.metallic),
                     }
                 },
                 metallic_roughness: per_fragment.map(|m| MetallicRoughness {

@@ -166,6 +166,17 @@ pub struct Shading {
 impl Shading {
     /// Linear colour at surface point `p` with unit normal `n`.
     pub fn color(&self, p: glam::DVec3, n: glam::DVec3) -> glam::DVec3 {
+        self.color_with_highlight(p, n, glam::DVec3::splat(self.specular))
+    }
+
+    /// The same with a coloured highlight, `specular` per channel in place of `self.specular`
+    /// (a glTF metal's).
+    pub fn color_with_highlight(
+        &self,
+        p: glam::DVec3,
+        n: glam::DVec3,
+        specular: glam::DVec3,
+    ) -> glam::DVec3 {
         let v = (self.camera - p).normalize();
         let mut c = self.ambient * self.albedo;
         for &(position, color) in &self.lights {
@@ -173,8 +184,8 @@ impl Shading {
             let h = (l + v).normalize();
             let n_dot_l = n.dot(l);
             if n_dot_l >= 0.0 {
-                let highlight = self.specular * n.dot(h).max(0.0).powf(self.shininess);
-                c += color * (self.albedo * n_dot_l + glam::DVec3::splat(highlight));
+                let highlight = specular * n.dot(h).max(0.0).powf(self.shininess);
+                c += color * (self.albedo * n_dot_l + highlight);
             }
         }
         c

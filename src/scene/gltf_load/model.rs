@@ -83,8 +83,9 @@ pub struct GltfPrimitive {
 /// What a metallic-roughness material becomes in the lecture's Blinn-Phong model.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BlinnPhongTerms {
-    /// Multiplies the albedo: a metal reflects no diffuse light.
-    pub diffuse: f32,
+    /// The factor clamped to [0, 1]: the shader takes the base colour's share of the diffuse
+    /// colour and of the highlight from it (`render::Material::metallic`).
+    pub metallic: f32,
     pub specular: f32,
     pub shininess: f32,
 }
@@ -97,8 +98,10 @@ pub struct BlinnPhongTerms {
 ///   matches a Beckmann distribution of roughness α (Walter et al. 2007);
 /// - specular `F0 · (s + 8) / 8` with `F0 = 0.04 + 0.96 · metallic`: normalised Blinn-Phong
 ///   (its lobe integrates to F0 whatever the exponent), with the dielectric 4 % reflectance;
-///   tessera's highlight is white, so a metal's tint is lost;
-/// - diffuse `1 − metallic` (the light a metal reflects is all in the highlight).
+///   F0 is the value for a white base colour: the shader tints it, glTF's `mix(0.04, base,
+///   metallic)` per channel (lighting.glsl's `specular_color`);
+/// - diffuse colour `base · (1 − metallic)` (the light a metal reflects is all in the
+///   highlight), also applied in the shader.
 pub fn blinn_phong_of(metallic: f32, roughness: f32) -> BlinnPhongTerms {
     let (metallic, roughness) = (metallic.clamp(0.0, 1.0), roughness.clamp(0.0, 1.0));
     let alpha = roughness * roughness;
@@ -109,7 +112,7 @@ pub fn blinn_phong_of(metallic: f32, roughness: f32) -> BlinnPhongTerms {
     };
     let f0 = 0.04 + 0.96 * metallic;
     BlinnPhongTerms {
-        diffuse: 1.0 - metallic,
+        metallic,
         specular: f0 * (shininess + 8.0) / 8.0,
         shininess,
     }
