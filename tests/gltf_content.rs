@@ -1526,9 +1526,8 @@ fn vertex_colors_count_against_the_device_heap() {
     let gltf = scene.objects[0].gltf.as_ref().expect("a glTF object");
     let primitive = &gltf.model.primitives[0];
     let colors = primitive.vertex_colors.as_ref().expect("COLOR_0 is kept");
-    let mesh_bytes = primitive.mesh.vertices.len()
-        * std::mem::size_of::<tessera::geometry::Vertex>()
-        + primitive.mesh.indices.len() * 4;
+    // On the device a vertex is the 28-byte packed one, an index 4 bytes.
+    let mesh_bytes = primitive.mesh.vertices.len() * 28 + primitive.mesh.indices.len() * 4;
     let color_bytes = colors.len() * 8;
     assert!(color_bytes > 1);
     let needed = (mesh_bytes + color_bytes) as u64;

@@ -596,7 +596,7 @@ fn bombs() -> Vec<Bomb> {
             gpu: false,
         },
         Bomb {
-            label: "a teapot at 128 on the CPU (36 MiB of mesh) with a 32 MiB device heap",
+            label: "a teapot at 128 on the CPU (26 MiB of packed mesh) with a 24 MiB device heap",
             files: scene(objects(
                 1,
                 "patches = \"builtin:teapot\"\ntessellation = 128\nevaluate = \"cpu\"",
@@ -604,13 +604,13 @@ fn bombs() -> Vec<Bomb> {
             gltf: None,
             args: render.clone(),
             env_limit: None,
-            env: &[("TESSERA_DEVICE_HEAP_LIMIT", "32M")],
+            env: &[("TESSERA_DEVICE_HEAP_LIMIT", "24M")],
             seconds_under: 3.0,
             needles: vec![
                 "scene.toml",
                 "object 'object0'",
-                "tessellation 128 of 32 patches needs 36 MiB of device memory",
-                "the device's heap is 32 MiB",
+                "tessellation 128 of 32 patches needs 26 MiB of device memory",
+                "the device's heap is 24 MiB",
             ],
             peak_under: 200 * MIB,
             gpu: true,

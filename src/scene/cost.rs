@@ -11,7 +11,7 @@
 use super::budget::{self, human, Refused, Reservation};
 use super::normal_source::StorageFormat;
 use super::Object;
-use crate::geometry::{Mesh, Vertex};
+use crate::geometry::{Mesh, PackedVertex, Vertex};
 use crate::render::mesh::{SecondUv, VertexColor};
 
 /// Bytes of a glTF primitive's optional vertex streams, each in a vertex binding of its own
@@ -32,31 +32,48 @@ pub fn optional_stream_bytes(
 /// memory: the staging buffer and the "device-local" buffer, both host memory there.
 const CPU_DEVICE_UPLOAD_COPIES: u64 = 2;
 
-/// Bytes of a mesh of `vertices` vertices and `indices` indices, as tessera holds it.
+/// Bytes of a mesh of `vertices` [`Vertex`]es (48 bytes: a glTF primitive's CPU copy) and
+/// `indices` 32-bit indices.
 pub fn mesh_bytes(vertices: u64, indices: u64) -> u64 {
     vertices
         .saturating_mul(std::mem::size_of::<Vertex>() as u64)
         .saturating_add(indices.saturating_mul(4))
 }
 
-/// The process memory a mesh of `bytes` costs once drawn: the CPU copy, plus the uploaded copies
-/// where the device's memory is the process's own.
-pub fn drawn_mesh_bytes(bytes: u64, cpu_device: bool) -> u64 {
-    let copies = if cpu_device {
-        1 + CPU_DEVICE_UPLOAD_COPIES
-    } else {
-        1
-    };
-    bytes.saturating_mul(copies)
+/// Bytes of a mesh of `vertices` [`PackedVertex`]es (28 bytes) and `indices` 32-bit indices: what
+/// the GPU holds of every mesh, and what the CPU tessellator writes.
+pub fn packed_mesh_bytes(vertices: u64, indices: u64) -> u64 {
+    vertices
+        .saturating_mul(std::mem::size_of::<PackedVertex>() as u64)
+        .saturating_add(indices.saturating_mul(4))
 }
 
-/// Bytes of `object`'s patches tessellated on the CPU at its level.
+/// The process memory that uploading `gpu_bytes` of buffers costs while they are drawn: nothing
+/// on a GPU, the staging and the "device-local" copy where the device's memory is the process's
+/// own.
+pub fn upload_copies_bytes(gpu_bytes: u64, cpu_device: bool) -> u64 {
+    if cpu_device {
+        gpu_bytes.saturating_mul(CPU_DEVICE_UPLOAD_COPIES)
+    } else {
+        0
+    }
+}
+
+/// The process memory of `bytes` kept on the CPU and uploaded as they are (a CPU-tessellated mesh,
+/// an encoded normal map) once drawn: the CPU copy, plus the uploaded copies where the device's
+/// memory is the process's own.
+pub fn drawn_bytes(bytes: u64, cpu_device: bool) -> u64 {
+    bytes.saturating_add(upload_copies_bytes(bytes, cpu_device))
+}
+
+/// Bytes of `object`'s patches tessellated on the CPU at its level: packed vertices and 32-bit
+/// indices, the same on the CPU and on the device.
 pub fn cpu_mesh_bytes(object: &Object) -> u64 {
     let patches = object.patches.len() as u64;
     let n = object.tessellation;
     let vertices = patches.saturating_mul(Mesh::vertices_per_patch(n) as u64);
     let indices = patches.saturating_mul(Mesh::indices_per_patch(n) as u64);
-    mesh_bytes(vertices, indices)
+    packed_mesh_bytes(vertices, indices)
 }
 
 /// Triangles of `object`'s patches tessellated on the CPU at its level.
@@ -69,7 +86,7 @@ pub fn cpu_mesh_triangles(object: &Object) -> u64 {
 pub fn reserve_cpu_mesh(object: &Object, cpu_device: bool) -> Result<Reservation, Refused> {
     let patches = object.patches.len() as u64;
     let n = object.tessellation;
-    let bytes = drawn_mesh_bytes(cpu_mesh_bytes(object), cpu_device);
+    let bytes = drawn_bytes(cpu_mesh_bytes(object), cpu_device);
     let hint = if crate::render::patches::GpuPatches::supports(&object.patches) {
         "lower `tessellation` or use `evaluate = \"gpu\"`"
     } else {
@@ -221,7 +238,7 @@ pub fn reserve_encoded_map(
     format: StorageFormat,
     cpu_device: bool,
 ) -> Result<(), Refused> {
-    let bytes = drawn_mesh_bytes(encoded_map_bytes(width, height, format), cpu_device);
+    let bytes = drawn_bytes(encoded_map_bytes(width, height, format), cpu_device);
     let hint = match format {
         StorageFormat::Bc5 => "use a smaller map, or fewer objects with their own copy of it",
         _ => "use a smaller map, or normal_format = \"bc5\"",
@@ -247,11 +264,18 @@ pub fn reserve_drawn_mesh(
     second_uvs: Option<&[SecondUv]>,
     cpu_device: bool,
 ) -> Result<(), Refused> {
-    let bytes = drawn_mesh_bytes(
-        mesh_bytes(mesh.vertices.len() as u64, mesh.indices.len() as u64)
-            .saturating_add(optional_stream_bytes(colors, second_uvs)),
-        cpu_device,
-    );
+    let (vertices, indices) = (mesh.vertices.len() as u64, mesh.indices.len() as u64);
+    let streams = optional_stream_bytes(colors, second_uvs);
+    // The CPU copy (48-byte vertices), the packed copy made for the upload (alive while it is
+    // staged), and the uploads of the packed mesh and the streams.
+    let packed = packed_mesh_bytes(vertices, indices);
+    let bytes = mesh_bytes(vertices, indices)
+        .saturating_add(streams)
+        .saturating_add(packed)
+        .saturating_add(upload_copies_bytes(
+            packed.saturating_add(streams),
+            cpu_device,
+        ));
     budget::process()
         .reserve_for(
             bytes,

@@ -322,7 +322,7 @@ fn plan_gltf(
         cost::reserve_drawn_mesh(&name, mesh, colors, second_uvs, support.cpu_device)
             .map_err(|e| refused(e.into()))?;
         let what = || format!("{name} ({} vertices)", mesh.vertices.len());
-        let bytes = cost::mesh_bytes(mesh.vertices.len() as u64, mesh.indices.len() as u64)
+        let bytes = cost::packed_mesh_bytes(mesh.vertices.len() as u64, mesh.indices.len() as u64)
             .saturating_add(cost::optional_stream_bytes(colors, second_uvs));
         device.add(bytes, what).map_err(|e| refused(e.into()))?;
         frame
