@@ -60,9 +60,11 @@ pub struct LitPipelineDesc<'a> {
 /// does, under an all-false lane mask): the default scene's normal-mapped teapot paid for the
 /// base colour, emissive and occlusion lookups of its 1×1 stand-ins on every fragment
 /// (docs/benchmarks.md). A variant may contain more paths than a material uses — the flags
-/// still switch them — so the first variant, with every path, can draw anything.
+/// still switch them — so the variant made for a normal-mapped material also draws it with the
+/// viewer's normal maps switched off. Only the variants the materials need are compiled: on a
+/// CPU driver each is a few tens of milliseconds of LLVM at start-up.
 pub struct LitPipeline {
-    /// Filled variants; the first has every texture path (`TexturePaths::ALL`).
+    /// Filled variants, one per distinct set of lookups among the materials given to `new`.
     variants: Vec<(TexturePaths, Pipeline)>,
     /// Edges only, with every texture path; where asked for and the device allows it.
     wireframe: Option<Pipeline>,
@@ -182,7 +184,7 @@ impl LitPipeline {
                 },
             )
         };
-        let mut wanted = vec![TexturePaths::ALL];
+        let mut wanted = Vec::new();
         for &paths in desc.texture_paths {
             if !wanted.contains(&paths) {
                 wanted.push(paths);
@@ -206,10 +208,14 @@ impl LitPipeline {
 
     /// Binds the filled variant made for `material`'s texture lookups (or, if none was, the
     /// first that contains them) unless `bound` says it is bound already; call before each
-    /// draw after `bind`, whose variant is index 0. Wireframe draws keep what `bind` bound.
+    /// draw after `bind`, with `bound` `None` before the first. Wireframe draws keep the
+    /// pipeline `bind` bound.
     ///
     /// # Safety
     /// As [`LitPipeline::bind`].
+    ///
+    /// # Panics
+    /// If no variant contains `material`'s lookups: `new` was not given them.
     pub unsafe fn bind_variant(
         &self,
         device: &Device,
@@ -231,7 +237,7 @@ impl LitPipeline {
                     .iter()
                     .position(|(paths, _)| paths.contains(needed))
             })
-            .unwrap_or(0);
+            .expect("a variant for every material the pipeline was made for");
         if *bound == Some(index) {
             return;
         }
@@ -241,8 +247,8 @@ impl LitPipeline {
         *bound = Some(index);
     }
 
-    /// Binds the pipeline (the wireframe variant if asked for and built) and the frame's
-    /// descriptor set. The caller has begun rendering.
+    /// Binds the frame's descriptor set, and the wireframe variant if asked for and built
+    /// (filled draws bind their variant with `bind_variant`). The caller has begun rendering.
     ///
     /// # Safety
     /// `cmd` is a command buffer of `device` in the recording state, inside a rendering pass
@@ -255,14 +261,12 @@ impl LitPipeline {
         frame_set: vk::DescriptorSet,
         wireframe: bool,
     ) {
-        let pipeline = self
-            .wireframe
-            .as_ref()
-            .filter(|_| wireframe)
-            .unwrap_or(&self.variants[0].1);
-        // SAFETY: the caller's contract; set 0 of this layout is the frame layout.
+        // SAFETY: the caller's contract; set 0 of this layout is the frame layout. Sets bound
+        // through the layout stay bound across the pipelines that share it.
         unsafe {
-            pipeline.bind(device, cmd);
+            if let Some(pipeline) = self.wireframe.as_ref().filter(|_| wireframe) {
+                pipeline.bind(device, cmd);
+            }
             self.layout.bind_set(device, cmd, 0, frame_set);
         }
     }

@@ -264,8 +264,8 @@ impl SceneRenderer {
                     .lit
                     .bind(device, cmd, frame_set, options.wireframe);
                 let lit = &self.mesh_pipeline.lit;
-                // `bind` bound variant 0; each material switches to the one made for it.
-                let mut variant = Some(0);
+                // Each material binds the variant made for it (once per run of equal ones).
+                let mut variant = None;
                 for (index, (drawable, constants, set, double_sided)) in
                     with_materials().enumerate()
                 {
@@ -289,7 +289,7 @@ impl SceneRenderer {
                     .debug
                     .labelled(cmd, c"patches (GPU tessellation)", || {
                         pipeline.lit.bind(device, cmd, frame_set, options.wireframe);
-                        let mut variant = Some(0);
+                        let mut variant = None;
                         for (drawable, constants, set, double_sided) in with_materials() {
                             if let Drawable::Patches(patches, levels) = drawable {
                                 pipeline.lit.bind_variant(
@@ -337,8 +337,8 @@ impl SceneRenderer {
         let key = |index: usize, centre: Vec3| (centre.distance_squared(camera), index);
         let below = |a: (f32, usize), b: (f32, usize)| a.0 < b.0 || (a.0 == b.0 && a.1 > b.1);
         let mut last: Option<(f32, usize)> = None;
-        // `bind` bound variant 0; each material switches to the one made for it.
-        let mut variant = Some(0);
+        // Each material binds the variant made for it (once per run of equal ones).
+        let mut variant = None;
         loop {
             let next = self
                 .blended_centres
