@@ -54,7 +54,8 @@ layout(push_constant) uniform MaterialConstants {
     layout(offset = 24) uint alpha;  // UNORM16 pair: base colour alpha factor, alpha cutoff
     // bit 0: Toksvig, 1: base colour texture, 2-3: alpha mode, 4: unlit, 5: emissive,
     // 6: occlusion, 7-8: normal map (0 none, 1 two channels, z rebuilt; 2 three channels),
-    // 9: metallic-roughness texture (the lighting terms from it and the block's factors)
+    // 9: metallic-roughness texture (the lighting terms from it and the block's factors),
+    // 10: vertex colours, 11: metallic tint (10-11 only choose the variant, see SHADER_PATHS)
     layout(offset = 28) uint flags;
     layout(offset = 32) vec2 normal_uv_scale;
     layout(offset = 40) float normal_strength;
@@ -75,24 +76,36 @@ const uint NORMAL_MAP_SHIFT = 7u;
 const uint NORMAL_MAP_BITS = 3u << NORMAL_MAP_SHIFT;
 const uint NORMAL_MAP_THREE_CHANNELS = 2u;
 const uint FLAG_METALLIC_ROUGHNESS = 512u;
+const uint FLAG_VERTEX_COLORS = 1024u;
+const uint FLAG_METALLIC = 2048u;
 const uint ALPHA_MASK = 1u;  // glTF alphaMode MASK: discard below the cutoff
 const uint ALPHA_BLEND = 2u; // glTF alphaMode BLEND: the pipeline blends with this alpha
 
-// Specialization constant 0: which texture lookups this pipeline variant contains, as the same
-// bits as `material.flags` (render::uniforms::TexturePaths). Each variant is built for the
-// materials that use exactly those textures (render::lit_pipeline), so a lookup a material does
-// not make is not in its shader at all: a CPU driver such as llvmpipe runs a lookup inside a
-// branch that is false for the whole draw anyway, under an all-false lane mask. The flags still
-// switch per draw, so a variant with more paths than a material uses draws it the same.
-// The other flags (alpha mode, unlit, the normal map's channel count) stay per-draw switches:
-// they choose no lookup, so a variant for each would only multiply the pipelines.
-layout(constant_id = 0) const uint TEXTURE_PATHS = 0xFFFFFFFFu;
-const bool BASE_COLOR_PATH = (TEXTURE_PATHS & FLAG_BASE_COLOR) != 0u;
-const bool NORMAL_MAP_PATH = (TEXTURE_PATHS & NORMAL_MAP_BITS) != 0u;
-const bool TOKSVIG_PATH = (TEXTURE_PATHS & FLAG_TOKSVIG) != 0u;
-const bool EMISSIVE_PATH = (TEXTURE_PATHS & FLAG_EMISSIVE) != 0u;
-const bool OCCLUSION_PATH = (TEXTURE_PATHS & FLAG_OCCLUSION) != 0u;
-const bool METALLIC_ROUGHNESS_PATH = (TEXTURE_PATHS & FLAG_METALLIC_ROUGHNESS) != 0u;
+// Specialization constant 0: which optional code paths this pipeline variant contains, as the
+// same bits as `material.flags` (render::uniforms::ShaderPaths). Each variant is built for the
+// materials that need exactly those paths (render::lit_pipeline), so work a material does not
+// need is not in its shader at all: a CPU driver such as llvmpipe runs the body of a branch
+// that is false for the whole draw anyway, under an all-false lane mask. The paths:
+// - each texture lookup;
+// - the alpha test: a shader that can `discard` loses llvmpipe's early depth test, so every
+//   hidden layer would be shaded for opaque materials too;
+// - blending's alpha, vertex colours and the metallic tint: arithmetic per fragment (an
+//   interpolated vec4 for the colours) that most materials do not need.
+// The flags still switch each lookup and the alpha mode per draw, so a variant with more paths
+// than a material uses draws it the same; the colour and tint paths give the same result where
+// they are not needed (a white stand-in colour, metallic 0). The other flags (unlit, the normal
+// map's channel count) stay per-draw switches: a select, not a path worth a variant.
+layout(constant_id = 0) const uint SHADER_PATHS = 0xFFFFFFFFu;
+const bool BASE_COLOR_PATH = (SHADER_PATHS & FLAG_BASE_COLOR) != 0u;
+const bool NORMAL_MAP_PATH = (SHADER_PATHS & NORMAL_MAP_BITS) != 0u;
+const bool TOKSVIG_PATH = (SHADER_PATHS & FLAG_TOKSVIG) != 0u;
+const bool EMISSIVE_PATH = (SHADER_PATHS & FLAG_EMISSIVE) != 0u;
+const bool OCCLUSION_PATH = (SHADER_PATHS & FLAG_OCCLUSION) != 0u;
+const bool METALLIC_ROUGHNESS_PATH = (SHADER_PATHS & FLAG_METALLIC_ROUGHNESS) != 0u;
+const bool ALPHA_TEST_PATH = (SHADER_PATHS & (ALPHA_MASK << 2)) != 0u;
+const bool ALPHA_BLEND_PATH = (SHADER_PATHS & (ALPHA_BLEND << 2)) != 0u;
+const bool VERTEX_COLOR_PATH = (SHADER_PATHS & FLAG_VERTEX_COLORS) != 0u;
+const bool METALLIC_PATH = (SHADER_PATHS & (FLAG_METALLIC | FLAG_METALLIC_ROUGHNESS)) != 0u;
 
 layout(location = 0) out vec4 out_color;
 
@@ -120,8 +133,12 @@ void main() {
     vec3 n = normalize(in_normal);
     vec2 alpha_cutoff = unpackUnorm2x16(material.alpha);
     // glTF's base colour: factor × texture × vertex colour, alpha likewise.
-    vec3 base = material.albedo_ambient.rgb * in_color.rgb;
-    float alpha = alpha_cutoff.x * in_color.a;
+    vec3 base = material.albedo_ambient.rgb;
+    float alpha = alpha_cutoff.x;
+    if (VERTEX_COLOR_PATH) {
+        base *= in_color.rgb;
+        alpha *= in_color.a;
+    }
     if (BASE_COLOR_PATH && (material.flags & FLAG_BASE_COLOR) != 0u) {
         // glTF's base colour: factor (in albedo) times the texture, at its own coordinates.
         vec4 texel = texture(base_color, uv_of(SLOT_BASE_COLOR));
@@ -129,7 +146,7 @@ void main() {
         alpha *= texel.a;
     }
     uint alpha_mode = (material.flags >> 2) & 3u;
-    if (alpha_mode == ALPHA_MASK && alpha < alpha_cutoff.y) {
+    if (ALPHA_TEST_PATH && alpha_mode == ALPHA_MASK && alpha < alpha_cutoff.y) {
         discard;
     }
 
@@ -143,9 +160,10 @@ void main() {
             metallic_roughness_terms(metallic, block.metallic_roughness_factors.y * texel.g);
     }
     Material m = Material(
-        diffuse_color(base, metallic),
+        METALLIC_PATH ? diffuse_color(base, metallic) : base,
         material.albedo_ambient.a,
-        specular_color(specular_shininess.x, base, metallic),
+        METALLIC_PATH ? specular_color(specular_shininess.x, base, metallic)
+                      : vec3(specular_shininess.x),
         specular_shininess.y);
 
     if (NORMAL_MAP_PATH && (material.flags & NORMAL_MAP_BITS) != 0u) {
@@ -180,5 +198,5 @@ void main() {
         emitted *= texture(emissive, uv_of(SLOT_EMISSIVE)).rgb;
     }
     color += emitted;
-    out_color = vec4(color, alpha_mode == ALPHA_BLEND ? alpha : 1.0);
+    out_color = vec4(color, ALPHA_BLEND_PATH && alpha_mode == ALPHA_BLEND ? alpha : 1.0);
 }

@@ -6,7 +6,7 @@
 //! texture lookups it contains, and how many lights it loops over.
 
 use super::target::TargetFormat;
-use super::uniforms::{MaterialConstants, TexturePaths};
+use super::uniforms::{MaterialConstants, ShaderPaths};
 use crate::spirv;
 use crate::vk::descriptors::DescriptorSetLayout;
 use crate::vk::pipeline::{GraphicsPipelineDesc, Pipeline, PipelineLayout};
@@ -43,7 +43,7 @@ pub struct LitPipelineDesc<'a> {
     pub light_count: u32,
     /// The texture lookups of the materials this pipeline will draw, one entry per material
     /// (repeats are fine): a filled variant is built for each distinct set.
-    pub texture_paths: &'a [TexturePaths],
+    pub shader_paths: &'a [ShaderPaths],
     /// Also build the edges-only variant (where the device allows it).
     pub with_wireframe: bool,
     /// Blend with the fragment's alpha and write no depth (glTF alphaMode BLEND).
@@ -55,7 +55,7 @@ pub struct LitPipelineDesc<'a> {
 ///
 /// mesh.frag's texture paths (base colour, normal map and Toksvig, emissive, occlusion) are
 /// switched per draw by the material's push constants, and also by the specialization constant
-/// `TEXTURE_PATHS`, so that a variant contains only the lookups its materials make. A CPU
+/// `SHADER_PATHS`, so that a variant contains only the lookups its materials make. A CPU
 /// driver runs texture lookups inside branches that are false for the whole draw (llvmpipe
 /// does, under an all-false lane mask): the default scene's normal-mapped teapot paid for the
 /// base colour, emissive and occlusion lookups of its 1×1 stand-ins on every fragment
@@ -65,13 +65,13 @@ pub struct LitPipelineDesc<'a> {
 /// CPU driver each is a few tens of milliseconds of LLVM at start-up.
 pub struct LitPipeline {
     /// Filled variants, one per distinct set of lookups among the materials given to `new`.
-    variants: Vec<(TexturePaths, Pipeline)>,
+    variants: Vec<(ShaderPaths, Pipeline)>,
     /// Edges only, with every texture path; where asked for and the device allows it.
     wireframe: Option<Pipeline>,
     pub layout: PipelineLayout,
 }
 
-/// mesh.frag's specialization constants, in constant_id order: `TEXTURE_PATHS` (0) and
+/// mesh.frag's specialization constants, in constant_id order: `SHADER_PATHS` (0) and
 /// `LIGHT_COUNT` (1, in lighting.glsl).
 ///
 /// The light count is a constant of the pipeline, not a uniform, because llvmpipe runs a loop
@@ -83,14 +83,14 @@ pub struct LitPipeline {
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct FragmentConstants {
-    texture_paths: u32,
+    shader_paths: u32,
     light_count: u32,
 }
 
 const FRAGMENT_CONSTANT_ENTRIES: [vk::SpecializationMapEntry; 2] = [
     vk::SpecializationMapEntry {
         constant_id: 0,
-        offset: std::mem::offset_of!(FragmentConstants, texture_paths) as u32,
+        offset: std::mem::offset_of!(FragmentConstants, shader_paths) as u32,
         size: std::mem::size_of::<u32>(),
     },
     vk::SpecializationMapEntry {
@@ -101,17 +101,17 @@ const FRAGMENT_CONSTANT_ENTRIES: [vk::SpecializationMapEntry; 2] = [
 ];
 
 /// `[base colour, normal map, Toksvig]`-style suffix of a variant's debug name.
-fn variant_name(paths: TexturePaths) -> String {
-    if paths == TexturePaths::ALL {
+fn variant_name(paths: ShaderPaths) -> String {
+    if paths == ShaderPaths::ALL {
         return String::new();
     }
     let names = [
-        (TexturePaths::BASE_COLOR, "base colour"),
-        (TexturePaths::NORMAL_MAP, "normal map"),
-        (TexturePaths::TOKSVIG, "Toksvig"),
-        (TexturePaths::EMISSIVE, "emissive"),
-        (TexturePaths::OCCLUSION, "occlusion"),
-        (TexturePaths::METALLIC_ROUGHNESS, "metallic-roughness"),
+        (ShaderPaths::BASE_COLOR, "base colour"),
+        (ShaderPaths::NORMAL_MAP, "normal map"),
+        (ShaderPaths::TOKSVIG, "Toksvig"),
+        (ShaderPaths::EMISSIVE, "emissive"),
+        (ShaderPaths::OCCLUSION, "occlusion"),
+        (ShaderPaths::METALLIC_ROUGHNESS, "metallic-roughness"),
     ];
     let used: Vec<&str> = names
         .iter()
@@ -146,9 +146,9 @@ impl LitPipeline {
             .copied()
             .chain([(vk::ShaderStageFlags::FRAGMENT, &fragment)])
             .collect();
-        let make_with = |polygon_mode, paths: TexturePaths| {
+        let make_with = |polygon_mode, paths: ShaderPaths| {
             let constants = FragmentConstants {
-                texture_paths: paths.0,
+                shader_paths: paths.0,
                 light_count: desc.light_count,
             };
             let specialization = vk::SpecializationInfo::default()
@@ -185,7 +185,7 @@ impl LitPipeline {
             )
         };
         let mut wanted = Vec::new();
-        for &paths in desc.texture_paths {
+        for &paths in desc.shader_paths {
             if !wanted.contains(&paths) {
                 wanted.push(paths);
             }
@@ -195,7 +195,7 @@ impl LitPipeline {
             .map(|paths| Ok((paths, make_with(vk::PolygonMode::FILL, paths)?)))
             .collect::<VkResult<Vec<_>>>()?;
         let wireframe = if desc.with_wireframe && device.features.fill_mode_non_solid {
-            Some(make_with(vk::PolygonMode::LINE, TexturePaths::ALL)?)
+            Some(make_with(vk::PolygonMode::LINE, ShaderPaths::ALL)?)
         } else {
             None
         };
@@ -227,7 +227,7 @@ impl LitPipeline {
         if wireframe && self.wireframe.is_some() {
             return;
         }
-        let needed = material.texture_paths();
+        let needed = material.shader_paths();
         let index = self
             .variants
             .iter()

@@ -6,11 +6,11 @@
 //! Every object gets a set, with or without textures: objects without a normal map point at a
 //! 1×1 flat map, objects without a base colour texture at a 1×1 white one, and the push constants
 //! switch the lookups off. One pipeline layout then serves every object; which lookups a pipeline
-//! variant contains at all is its own specialization constant ([`Materials::texture_paths`],
+//! variant contains at all is its own specialization constant ([`Materials::shader_paths`],
 //! `render::lit_pipeline`).
 
 use super::texture_coords::{MaterialBlock, UvReadings};
-use super::uniforms::{Alpha, Material, MaterialConstants, NormalMapping, TexturePaths};
+use super::uniforms::{Alpha, Material, MaterialConstants, NormalMapping, ShaderPaths};
 use crate::vk::buffer::Buffer;
 use crate::vk::commands::CommandPool;
 use crate::vk::descriptors::{
@@ -299,6 +299,8 @@ pub struct MaterialInput<'a> {
     pub metallic_roughness: Option<&'a MetallicRoughness>,
     /// Each texture's coordinate set and transform.
     pub uv_readings: &'a UvReadings,
+    /// Whether the object's mesh has vertex colours.
+    pub vertex_colors: bool,
 }
 
 /// A material drawn with its normal map in another format: its constants and set.
@@ -550,7 +552,8 @@ impl Materials {
                                 object.emissive.map(|e| (e.factor, e.texture.is_some())),
                                 object.occlusion.is_some(),
                             )
-                            .with_metallic_roughness_texture(object.metallic_roughness.is_some());
+                            .with_metallic_roughness_texture(object.metallic_roughness.is_some())
+                            .with_vertex_colors(object.vertex_colors);
                     Ok((constants, set))
                 };
             let (main_constants, main_set) = make_set(object.normal_map)?;
@@ -611,21 +614,21 @@ impl Materials {
         }
     }
 
-    /// The texture lookups object `index` can be drawn with: its own material's and its
+    /// The shader paths object `index` can be drawn with: its own material's and its
     /// normal-map variants' and, where `normal_maps_toggle` (a viewer that can switch normal
     /// maps off), each of those without its normal map.
-    pub fn texture_paths(
+    pub fn shader_paths(
         &self,
         index: usize,
         normal_maps_toggle: bool,
-    ) -> impl Iterator<Item = TexturePaths> + '_ {
+    ) -> impl Iterator<Item = ShaderPaths> + '_ {
         let own = std::iter::once(self.constants[index]);
         let variants = self.variants[index].iter().map(|v| v.constants);
         own.chain(variants).flat_map(move |constants| {
             let without = normal_maps_toggle.then(|| constants.without_normal_map());
             std::iter::once(constants)
                 .chain(without)
-                .map(|c| c.texture_paths())
+                .map(|c| c.shader_paths())
         })
     }
 

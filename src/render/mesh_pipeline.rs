@@ -3,7 +3,7 @@
 use super::lit_pipeline::{LitPipeline, LitPipelineDesc};
 use super::mesh::{vertex_attributes, vertex_bindings, AbsentAttributes, Binding, GpuMesh};
 use super::target::TargetFormat;
-use super::uniforms::{MaterialConstants, TexturePaths};
+use super::uniforms::{MaterialConstants, ShaderPaths};
 use crate::spirv;
 use crate::vk::descriptors::DescriptorSetLayout;
 use crate::vk::shader::ShaderModule;
@@ -23,7 +23,7 @@ pub struct MeshPipeline {
 impl MeshPipeline {
     /// `set_layouts`: set 0 = frame uniforms, set 1 = material (shared with the patch pipeline).
     /// `with_wireframe` also builds the edges-only variant (where the device allows it);
-    /// `light_count`: the scene's lights; `texture_paths`: those of the opaque meshes'
+    /// `light_count`: the scene's lights; `shader_paths`: those of the opaque meshes'
     /// materials (both specialization constants of mesh.frag); `blended_paths`, where the
     /// scene has translucent meshes, those of theirs, for the blending pipeline.
     pub fn new(
@@ -32,13 +32,13 @@ impl MeshPipeline {
         target: TargetFormat,
         light_count: u32,
         with_wireframe: bool,
-        texture_paths: &[TexturePaths],
-        blended_paths: Option<&[TexturePaths]>,
+        shader_paths: &[ShaderPaths],
+        blended_paths: Option<&[ShaderPaths]>,
     ) -> VkResult<Self> {
         let vertex = ShaderModule::new(device, spirv!("mesh.vert"))?;
         let stages = [(vk::ShaderStageFlags::VERTEX, &vertex)];
         let (bindings, attributes) = (vertex_bindings(), vertex_attributes());
-        let desc = |blend, texture_paths| LitPipelineDesc {
+        let desc = |blend, shader_paths| LitPipelineDesc {
             set_layouts,
             extra_push: None,
             stages: &stages,
@@ -49,11 +49,11 @@ impl MeshPipeline {
             patch_control_points: 0,
             target,
             light_count,
-            texture_paths,
+            shader_paths,
             with_wireframe,
             blend,
         };
-        let lit = LitPipeline::new(device, &desc(false, texture_paths))?;
+        let lit = LitPipeline::new(device, &desc(false, shader_paths))?;
         let blended = blended_paths
             .map(|paths| LitPipeline::new(device, &desc(true, paths)))
             .transpose()?;

@@ -6,7 +6,7 @@ use super::lit_pipeline::{LitPipeline, LitPipelineDesc};
 use super::patches::{vertex_attributes, vertex_bindings, GpuPatches, CONTROL_POINTS};
 use super::shader_constants::TESSELLATION_OFFSET;
 use super::target::TargetFormat;
-use super::uniforms::{MaterialConstants, TexturePaths};
+use super::uniforms::{MaterialConstants, ShaderPaths};
 use crate::spirv;
 use crate::vk::descriptors::DescriptorSetLayout;
 use crate::vk::shader::ShaderModule;
@@ -56,14 +56,14 @@ pub struct PatchPipeline {
 
 impl PatchPipeline {
     /// Fails where the device has no `tessellationShader`; callers fall back to the CPU path.
-    /// `texture_paths`: those of the patch objects' materials (mesh.frag's variants).
+    /// `shader_paths`: those of the patch objects' materials (mesh.frag's variants).
     pub fn new(
         device: &Arc<Device>,
         set_layouts: &[&DescriptorSetLayout],
         target: TargetFormat,
         light_count: u32,
         with_wireframe: bool,
-        texture_paths: &[TexturePaths],
+        shader_paths: &[ShaderPaths],
     ) -> VkResult<Self> {
         if !device.features.tessellation_shader {
             return Err(VkError::Unsupported(
@@ -96,7 +96,7 @@ impl PatchPipeline {
                 blend: false,
                 target,
                 light_count,
-                texture_paths,
+                shader_paths,
                 with_wireframe,
             },
         )?;

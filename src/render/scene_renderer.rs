@@ -10,7 +10,7 @@ use super::patches::GpuPatches;
 use super::scene::{Geometry, SceneDesc};
 use super::shader_constants::MAX_LIGHTS;
 pub use super::target::TargetFormat;
-use super::uniforms::{AlphaMode, Light, TexturePaths};
+use super::uniforms::{AlphaMode, Light, ShaderPaths};
 use crate::vk::buffer::UploadBatch;
 use crate::vk::commands::CommandPool;
 use crate::vk::descriptors::DescriptorSetLayout;
@@ -90,14 +90,15 @@ impl SceneRenderer {
                 occlusion: o.occlusion.as_ref(),
                 metallic_roughness: o.metallic_roughness.as_ref(),
                 uv_readings: &o.uv_readings,
+                vertex_colors: o.vertex_colors.is_some(),
             })
             .collect();
         let materials = Materials::new(device, commands, &material_set_layout, &material_inputs)?;
-        // The texture lookups each pipeline's materials make: one mesh.frag variant per set.
-        let paths_where = |wanted: &dyn Fn(usize) -> bool| -> Vec<TexturePaths> {
+        // The shader paths each pipeline's materials need: one mesh.frag variant per set.
+        let paths_where = |wanted: &dyn Fn(usize) -> bool| -> Vec<ShaderPaths> {
             (0..scene.objects.len())
                 .filter(|&index| wanted(index))
-                .flat_map(|index| materials.texture_paths(index, with_wireframe))
+                .flat_map(|index| materials.shader_paths(index, with_wireframe))
                 .collect()
         };
         let is_mesh = |index: usize| {

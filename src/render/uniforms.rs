@@ -91,7 +91,9 @@ pub struct MaterialConstants {
     /// 2 blend); bit 4: unlit; bit 5: emissive texture; bit 6: occlusion texture; bits 7–8:
     /// normal map (0 none, 1 two channels with z rebuilt, 2 three channels); bit 9:
     /// metallic-roughness texture (the lighting terms and metallic come from it per fragment,
-    /// with the factors of the material block, not from `specular_shininess` and `metallic`).
+    /// with the factors of the material block, not from `specular_shininess` and `metallic`);
+    /// bit 10: vertex colours; bit 11: metallic tint (bits 10–11 only choose a pipeline
+    /// variant: the shader's paths for them give the same result where they are not needed).
     flags: u32,
     /// Texture-coordinate scale of the normal map (repeats across a patch).
     normal_uv_scale: [f32; 2],
@@ -103,30 +105,41 @@ pub struct MaterialConstants {
     emissive: [f32; 4],
 }
 
-/// Which of mesh.frag's texture lookups a pipeline variant contains (its specialization
-/// constant `TEXTURE_PATHS`): the `flags` bits that switch a lookup — Toksvig (bit 0), base
-/// colour (1), emissive (5), occlusion (6), the normal map (7–8) and metallic-roughness (9) —
-/// in the same positions.
+/// Which of mesh.frag's code paths a pipeline variant contains (its specialization constant
+/// `SHADER_PATHS`), as the `flags` bits of the materials that need them, in the same positions:
+/// the texture lookups — Toksvig (bit 0), base colour (1), emissive (5), occlusion (6), the
+/// normal map (7–8), metallic-roughness (9) — and the other work only some materials do: the
+/// alpha test (bit 2, alpha mode MASK, whose `discard` also costs llvmpipe its early depth
+/// test), blending's alpha (bit 3, BLEND), vertex colours (10) and a metallic tint (11).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct TexturePaths(pub u32);
+pub struct ShaderPaths(pub u32);
 
-impl TexturePaths {
+impl ShaderPaths {
     pub const TOKSVIG: Self = Self(1);
     pub const BASE_COLOR: Self = Self(2);
+    pub const ALPHA_MASK: Self = Self(ALPHA_MASK);
+    pub const ALPHA_BLEND: Self = Self(ALPHA_BLEND);
     pub const EMISSIVE: Self = Self(32);
     pub const OCCLUSION: Self = Self(64);
     pub const NORMAL_MAP: Self = Self(NORMAL_MAP_MASK);
     pub const METALLIC_ROUGHNESS: Self = Self(METALLIC_ROUGHNESS);
-    /// Every lookup: draws any material (its flags still switch each lookup per draw).
+    pub const VERTEX_COLORS: Self = Self(VERTEX_COLORS);
+    pub const METALLIC: Self = Self(METALLIC);
+    /// Every path: draws any material (its flags still switch each path per draw).
     pub const ALL: Self = Self(
         Self::TOKSVIG.0
             | Self::BASE_COLOR.0
+            | ALPHA_MASK
+            | ALPHA_BLEND
             | Self::EMISSIVE.0
             | Self::OCCLUSION.0
             | NORMAL_MAP_MASK
-            | METALLIC_ROUGHNESS,
+            | METALLIC_ROUGHNESS
+            | VERTEX_COLORS
+            | METALLIC,
     );
-    /// No lookup: untextured materials.
+    /// No optional path: an opaque, untextured, non-metallic material on a mesh without
+    /// vertex colours.
     pub const NONE: Self = Self(0);
 
     /// Whether a variant with these paths can draw a material that needs `needed`.
@@ -135,6 +148,16 @@ impl TexturePaths {
     }
 }
 
+/// `flags` bits 2–3: the alpha mode (0 opaque, 1 mask, 2 blend), so that as path bits bit 2 is
+/// the alpha test and bit 3 blending.
+const ALPHA_MODE_SHIFT: u32 = 2;
+const ALPHA_MASK: u32 = 1 << ALPHA_MODE_SHIFT;
+const ALPHA_BLEND: u32 = 2 << ALPHA_MODE_SHIFT;
+/// `flags` bit 10: the mesh has vertex colours (glTF `COLOR_0`), which multiply the base colour.
+const VERTEX_COLORS: u32 = 1 << 10;
+/// `flags` bit 11: metallic above 0, or read from a texture: the diffuse colour darkens and the
+/// highlight takes the base colour's tint.
+const METALLIC: u32 = 1 << 11;
 /// `flags` bits 7–8: which normal map the shader reads.
 const NORMAL_MAP_SHIFT: u32 = 7;
 const NORMAL_MAP_MASK: u32 = 0b11 << NORMAL_MAP_SHIFT;
@@ -161,7 +184,9 @@ impl MaterialConstants {
             albedo_ambient: m.color.extend(m.ambient).to_array(),
             specular_shininess: [m.specular, m.shininess],
             alpha: unorm16(1.0),
-            flags: u32::from(toksvig) | (mode << NORMAL_MAP_SHIFT),
+            flags: u32::from(toksvig)
+                | (mode << NORMAL_MAP_SHIFT)
+                | if m.metallic > 0.0 { METALLIC } else { 0 },
             normal_uv_scale: scale.to_array(),
             normal_strength: strength,
             metallic: m.metallic,
@@ -169,17 +194,17 @@ impl MaterialConstants {
         }
     }
 
-    /// The texture lookups mesh.frag makes for this material: the pipeline variant it needs.
-    /// Either normal-map mode is the same lookup; Toksvig reads the normal map's lengths, so
-    /// it counts only with a normal map.
-    pub fn texture_paths(&self) -> TexturePaths {
-        let mut paths = self.flags & TexturePaths::ALL.0;
+    /// The code paths mesh.frag runs for this material: the pipeline variant it needs. Either
+    /// normal-map mode is the same lookup; Toksvig reads the normal map's lengths, so it counts
+    /// only with a normal map.
+    pub fn shader_paths(&self) -> ShaderPaths {
+        let mut paths = self.flags & ShaderPaths::ALL.0;
         if paths & NORMAL_MAP_MASK == 0 {
-            paths &= !TexturePaths::TOKSVIG.0;
+            paths &= !ShaderPaths::TOKSVIG.0;
         } else {
             paths |= NORMAL_MAP_MASK;
         }
-        TexturePaths(paths)
+        ShaderPaths(paths)
     }
 
     /// Sets whether the albedo is multiplied by the base colour texture (set 1, binding 2).
@@ -197,7 +222,7 @@ impl MaterialConstants {
             AlphaMode::Blend => (2, 0.0),
         };
         self.alpha = unorm16(alpha.factor) | (unorm16(cutoff) << 16);
-        self.flags = (self.flags & !0b1100) | (mode << 2);
+        self.flags = (self.flags & !(ALPHA_MASK | ALPHA_BLEND)) | (mode << ALPHA_MODE_SHIFT);
         self
     }
 }
@@ -225,10 +250,21 @@ impl MaterialConstants {
 }
 
 impl MaterialConstants {
-    /// Sets whether the lighting terms come per fragment from the metallic-roughness texture
-    /// (set 1, binding 6) and the material block's factors.
+    /// Sets whether the lighting terms and metallic come per fragment from the
+    /// metallic-roughness texture (set 1, binding 6) and the material block's factors; with it
+    /// the metallic tint is on too.
     pub fn with_metallic_roughness_texture(mut self, on: bool) -> Self {
         self.flags = (self.flags & !METALLIC_ROUGHNESS) | (u32::from(on) * METALLIC_ROUGHNESS);
+        if on {
+            self.flags |= METALLIC;
+        }
+        self
+    }
+
+    /// Sets whether the mesh's vertex colours (vertex binding 1) multiply the base colour;
+    /// without them the shader does not read the attribute.
+    pub fn with_vertex_colors(mut self, on: bool) -> Self {
+        self.flags = (self.flags & !VERTEX_COLORS) | (u32::from(on) * VERTEX_COLORS);
         self
     }
 }
@@ -279,7 +315,7 @@ mod tests {
     }
 
     #[test]
-    fn texture_paths_are_the_lookups_the_material_makes() {
+    fn shader_paths_are_the_work_the_material_needs() {
         let m = Material {
             color: glam::Vec3::ONE,
             specular: 1.0,
@@ -296,30 +332,41 @@ mod tests {
                 toksvig: true,
             }),
         );
-        let normal_and_toksvig = TexturePaths(TexturePaths::NORMAL_MAP.0 | TexturePaths::TOKSVIG.0);
-        assert_eq!(mapped.texture_paths(), normal_and_toksvig);
+        let normal_and_toksvig = ShaderPaths(ShaderPaths::NORMAL_MAP.0 | ShaderPaths::TOKSVIG.0);
+        assert_eq!(mapped.shader_paths(), normal_and_toksvig);
         // Toksvig reads the map's lengths: without the map it is no lookup.
         assert_eq!(
-            mapped.without_normal_map().texture_paths(),
-            TexturePaths::NONE
+            mapped.without_normal_map().shader_paths(),
+            ShaderPaths::NONE
         );
-        let textured = mapped.with_base_color_texture(true).texture_paths();
+        let textured = mapped.with_base_color_texture(true).shader_paths();
+        assert_eq!(textured.0, normal_and_toksvig.0 | ShaderPaths::BASE_COLOR.0);
+        // The alpha test and blending are paths of their own; opaque and unlit are not.
+        let with_alpha = |mode| {
+            MaterialConstants::new(&m, None)
+                .with_alpha(Alpha { mode, factor: 1.0 })
+                .shader_paths()
+        };
         assert_eq!(
-            textured.0,
-            normal_and_toksvig.0 | TexturePaths::BASE_COLOR.0
+            with_alpha(AlphaMode::Mask { cutoff: 0.5 }),
+            ShaderPaths::ALPHA_MASK
         );
-        // Alpha mode and unlit are switches, not lookups.
-        let masked = MaterialConstants::new(&m, None).with_alpha(Alpha {
-            mode: AlphaMode::Mask { cutoff: 0.5 },
-            factor: 1.0,
-        });
-        assert_eq!(masked.texture_paths(), TexturePaths::NONE);
+        assert_eq!(with_alpha(AlphaMode::Blend), ShaderPaths::ALPHA_BLEND);
+        assert_eq!(with_alpha(AlphaMode::Opaque), ShaderPaths::NONE);
+        let unlit = MaterialConstants::new(&m, None).with_unlit(true);
+        assert_eq!(unlit.shader_paths(), ShaderPaths::NONE);
+        // A metallic-roughness texture reads metallic, so it tints too.
         let metal_rough = MaterialConstants::new(&m, None).with_metallic_roughness_texture(true);
         assert_eq!(
-            metal_rough.texture_paths(),
-            TexturePaths::METALLIC_ROUGHNESS
+            metal_rough.shader_paths(),
+            ShaderPaths(ShaderPaths::METALLIC_ROUGHNESS.0 | ShaderPaths::METALLIC.0)
         );
-        assert!(TexturePaths::ALL.contains(textured));
+        // Metallic from the factor alone, and vertex colours.
+        let metal = MaterialConstants::new(&Material { metallic: 0.5, ..m }, None);
+        assert_eq!(metal.shader_paths(), ShaderPaths::METALLIC);
+        let colored = MaterialConstants::new(&m, None).with_vertex_colors(true);
+        assert_eq!(colored.shader_paths(), ShaderPaths::VERTEX_COLORS);
+        assert!(ShaderPaths::ALL.contains(textured));
         assert!(textured.contains(normal_and_toksvig));
         assert!(!normal_and_toksvig.contains(textured));
     }
