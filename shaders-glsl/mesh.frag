@@ -55,7 +55,8 @@ layout(push_constant) uniform MaterialConstants {
     // bit 0: Toksvig, 1: base colour texture, 2-3: alpha mode, 4: unlit, 5: emissive,
     // 6: occlusion, 7-8: normal map (0 none, 1 two channels, z rebuilt; 2 three channels),
     // 9: metallic-roughness texture (the lighting terms from it and the block's factors),
-    // 10: vertex colours, 11: metallic tint (10-11 only choose the variant, see SHADER_PATHS)
+    // 10: vertex colours, 11: metallic tint, 12: emission (10-12 only choose the variant, see
+    // SHADER_PATHS)
     layout(offset = 28) uint flags;
     layout(offset = 32) vec2 normal_uv_scale;
     layout(offset = 40) float normal_strength;
@@ -78,6 +79,7 @@ const uint NORMAL_MAP_THREE_CHANNELS = 2u;
 const uint FLAG_METALLIC_ROUGHNESS = 512u;
 const uint FLAG_VERTEX_COLORS = 1024u;
 const uint FLAG_METALLIC = 2048u;
+const uint FLAG_EMITS = 4096u; // an emissive factor above black
 const uint ALPHA_MASK = 1u;  // glTF alphaMode MASK: discard below the cutoff
 const uint ALPHA_BLEND = 2u; // glTF alphaMode BLEND: the pipeline blends with this alpha
 
@@ -89,12 +91,13 @@ const uint ALPHA_BLEND = 2u; // glTF alphaMode BLEND: the pipeline blends with t
 // - each texture lookup;
 // - the alpha test: a shader that can `discard` loses llvmpipe's early depth test, so every
 //   hidden layer would be shaded for opaque materials too;
-// - blending's alpha, vertex colours and the metallic tint: arithmetic per fragment (an
-//   interpolated vec4 for the colours) that most materials do not need.
-// The flags still switch each lookup and the alpha mode per draw, so a variant with more paths
-// than a material uses draws it the same; the colour and tint paths give the same result where
-// they are not needed (a white stand-in colour, metallic 0). The other flags (unlit, the normal
-// map's channel count) stay per-draw switches: a select, not a path worth a variant.
+// - blending's alpha, vertex colours, the metallic tint, emission and unlit's choice:
+//   arithmetic per fragment (an interpolated vec4 for the colours) that most materials do not
+//   need. mesh.vert reads the constant too and writes only the outputs the variant reads.
+// The flags still switch each lookup, the alpha mode and unlit per draw, so a variant with more
+// paths than a material uses draws it the same; the colour, tint and emission paths give the
+// same result where they are not needed (a white stand-in colour, metallic 0, black emission).
+// The normal map's channel count stays a per-draw switch inside the normal-map path.
 layout(constant_id = 0) const uint SHADER_PATHS = 0xFFFFFFFFu;
 const bool BASE_COLOR_PATH = (SHADER_PATHS & FLAG_BASE_COLOR) != 0u;
 const bool NORMAL_MAP_PATH = (SHADER_PATHS & NORMAL_MAP_BITS) != 0u;
@@ -106,6 +109,8 @@ const bool ALPHA_TEST_PATH = (SHADER_PATHS & (ALPHA_MASK << 2)) != 0u;
 const bool ALPHA_BLEND_PATH = (SHADER_PATHS & (ALPHA_BLEND << 2)) != 0u;
 const bool VERTEX_COLOR_PATH = (SHADER_PATHS & FLAG_VERTEX_COLORS) != 0u;
 const bool METALLIC_PATH = (SHADER_PATHS & (FLAG_METALLIC | FLAG_METALLIC_ROUGHNESS)) != 0u;
+const bool UNLIT_PATH = (SHADER_PATHS & FLAG_UNLIT) != 0u;
+const bool EMISSION_PATH = (SHADER_PATHS & FLAG_EMITS) != 0u;
 
 layout(location = 0) out vec4 out_color;
 
@@ -192,11 +197,15 @@ void main() {
     if (OCCLUSION_PATH && (material.flags & FLAG_OCCLUSION) != 0u) {
         m.ambient *= texture(occlusion, uv_of(SLOT_OCCLUSION)).r;
     }
-    vec3 color = (material.flags & FLAG_UNLIT) != 0u ? base : shade_blinn_phong(in_world_position, n, m);
-    vec3 emitted = material.emissive.rgb;
-    if (EMISSIVE_PATH && (material.flags & FLAG_EMISSIVE) != 0u) {
-        emitted *= texture(emissive, uv_of(SLOT_EMISSIVE)).rgb;
+    vec3 color = UNLIT_PATH && (material.flags & FLAG_UNLIT) != 0u
+        ? base
+        : shade_blinn_phong(in_world_position, n, m);
+    if (EMISSION_PATH) {
+        vec3 emitted = material.emissive.rgb;
+        if (EMISSIVE_PATH && (material.flags & FLAG_EMISSIVE) != 0u) {
+            emitted *= texture(emissive, uv_of(SLOT_EMISSIVE)).rgb;
+        }
+        color += emitted;
     }
-    color += emitted;
     out_color = vec4(color, ALPHA_BLEND_PATH && alpha_mode == ALPHA_BLEND ? alpha : 1.0);
 }

@@ -22,6 +22,16 @@ layout(location = 3) out vec2 out_texcoord;
 layout(location = 4) out vec4 out_color;
 layout(location = 5) out vec2 out_texcoord1;
 
+// Which outputs to write: the fragment variant's paths (render::uniforms::ShaderPaths, the same
+// specialization constant as mesh.frag's). An output the fragment variant does not read is left
+// unwritten, so a CPU driver does not carry it through clipping and setup: the tangent only for
+// the normal map, the texture coordinates for any lookup, the colour for vertex colours.
+layout(constant_id = 0) const uint SHADER_PATHS = 0xFFFFFFFFu;
+const uint LOOKUP_PATHS = 1u | 2u | 32u | 64u | (3u << 7) | 512u; // mesh.frag's FLAG_* lookups
+const bool WRITES_TANGENT = (SHADER_PATHS & (3u << 7)) != 0u;
+const bool WRITES_TEXCOORDS = (SHADER_PATHS & LOOKUP_PATHS) != 0u;
+const bool WRITES_COLOR = (SHADER_PATHS & 1024u) != 0u;
+
 // The unit vector at octahedral coordinates e in [-1, 1]^2: the upper half of the octahedron
 // as it is, the lower half unfolded back across the square's diagonals. Normalised here, not
 // in the fragment shader: interpolating vectors of different lengths would weight the
@@ -35,15 +45,20 @@ vec3 octahedral_decode(vec2 e) {
 }
 
 void main() {
-    vec2 normal_oct = vec2(in_frame.xy) / 32767.0;
-    vec2 tangent_oct = vec2(float(in_frame.z) / 32767.0, float(abs(in_frame.w) - 16384) / 16383.0);
-    float handedness = in_frame.w < 0 ? -1.0 : 1.0;
-
     out_world_position = in_position;
-    out_normal = octahedral_decode(normal_oct);
-    out_tangent = vec4(octahedral_decode(tangent_oct), handedness);
-    out_texcoord = in_texcoord;
-    out_color = in_color;
-    out_texcoord1 = in_texcoord1;
+    out_normal = octahedral_decode(vec2(in_frame.xy) / 32767.0);
+    if (WRITES_TANGENT) {
+        vec2 tangent_oct =
+            vec2(float(in_frame.z) / 32767.0, float(abs(in_frame.w) - 16384) / 16383.0);
+        float handedness = in_frame.w < 0 ? -1.0 : 1.0;
+        out_tangent = vec4(octahedral_decode(tangent_oct), handedness);
+    }
+    if (WRITES_TEXCOORDS) {
+        out_texcoord = in_texcoord;
+        out_texcoord1 = in_texcoord1;
+    }
+    if (WRITES_COLOR) {
+        out_color = in_color;
+    }
     gl_Position = frame.view_proj * vec4(in_position, 1.0);
 }

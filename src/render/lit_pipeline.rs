@@ -72,7 +72,9 @@ pub struct LitPipeline {
 }
 
 /// mesh.frag's specialization constants, in constant_id order: `SHADER_PATHS` (0) and
-/// `LIGHT_COUNT` (1, in lighting.glsl).
+/// `LIGHT_COUNT` (1, in lighting.glsl). mesh.vert reads `SHADER_PATHS` too: it writes only the
+/// outputs the variant's fragment paths read (llvmpipe carries every written output through
+/// clipping and triangle setup, read or not).
 ///
 /// The light count is a constant of the pipeline, not a uniform, because llvmpipe runs a loop
 /// whose bound it cannot see as a loop over SIMD lanes with masks and per-lane uniform
@@ -112,6 +114,12 @@ fn variant_name(paths: ShaderPaths) -> String {
         (ShaderPaths::EMISSIVE, "emissive"),
         (ShaderPaths::OCCLUSION, "occlusion"),
         (ShaderPaths::METALLIC_ROUGHNESS, "metallic-roughness"),
+        (ShaderPaths::ALPHA_MASK, "alpha test"),
+        (ShaderPaths::ALPHA_BLEND, "blend alpha"),
+        (ShaderPaths::UNLIT, "unlit"),
+        (ShaderPaths::VERTEX_COLORS, "vertex colours"),
+        (ShaderPaths::METALLIC, "metallic tint"),
+        (ShaderPaths::EMISSION, "emission"),
     ];
     let used: Vec<&str> = names
         .iter()
@@ -119,7 +127,7 @@ fn variant_name(paths: ShaderPaths) -> String {
         .map(|(_, name)| *name)
         .collect();
     if used.is_empty() {
-        " [untextured]".to_string()
+        " [plain]".to_string()
     } else {
         format!(" [{}]", used.join(", "))
     }
@@ -165,7 +173,10 @@ impl LitPipeline {
                     name: &name,
                     layout: &layout,
                     stages: &stages,
-                    specialization: Some((vk::ShaderStageFlags::FRAGMENT, &specialization)),
+                    specialization: Some((
+                        vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+                        &specialization,
+                    )),
                     vertex_bindings: desc.vertex_bindings,
                     vertex_attributes: desc.vertex_attributes,
                     topology: desc.topology,

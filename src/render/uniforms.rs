@@ -92,8 +92,9 @@ pub struct MaterialConstants {
     /// normal map (0 none, 1 two channels with z rebuilt, 2 three channels); bit 9:
     /// metallic-roughness texture (the lighting terms and metallic come from it per fragment,
     /// with the factors of the material block, not from `specular_shininess` and `metallic`);
-    /// bit 10: vertex colours; bit 11: metallic tint (bits 10–11 only choose a pipeline
-    /// variant: the shader's paths for them give the same result where they are not needed).
+    /// bit 10: vertex colours; bit 11: metallic tint; bit 12: emission (bits 10–12 only choose
+    /// a pipeline variant: the shader's paths for them give the same result where they are not
+    /// needed).
     flags: u32,
     /// Texture-coordinate scale of the normal map (repeats across a patch).
     normal_uv_scale: [f32; 2],
@@ -109,8 +110,9 @@ pub struct MaterialConstants {
 /// `SHADER_PATHS`), as the `flags` bits of the materials that need them, in the same positions:
 /// the texture lookups — Toksvig (bit 0), base colour (1), emissive (5), occlusion (6), the
 /// normal map (7–8), metallic-roughness (9) — and the other work only some materials do: the
-/// alpha test (bit 2, alpha mode MASK, whose `discard` also costs llvmpipe its early depth
-/// test), blending's alpha (bit 3, BLEND), vertex colours (10) and a metallic tint (11).
+/// alpha test (bit 2, alpha mode MASK), blending's alpha (bit 3, BLEND), unlit (4), vertex
+/// colours (10), a metallic tint (11) and emission (12). mesh.vert reads the same constant and
+/// writes only the outputs the paths read.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct ShaderPaths(pub u32);
 
@@ -119,27 +121,31 @@ impl ShaderPaths {
     pub const BASE_COLOR: Self = Self(2);
     pub const ALPHA_MASK: Self = Self(ALPHA_MASK);
     pub const ALPHA_BLEND: Self = Self(ALPHA_BLEND);
+    pub const UNLIT: Self = Self(UNLIT);
     pub const EMISSIVE: Self = Self(32);
     pub const OCCLUSION: Self = Self(64);
     pub const NORMAL_MAP: Self = Self(NORMAL_MAP_MASK);
     pub const METALLIC_ROUGHNESS: Self = Self(METALLIC_ROUGHNESS);
     pub const VERTEX_COLORS: Self = Self(VERTEX_COLORS);
     pub const METALLIC: Self = Self(METALLIC);
+    pub const EMISSION: Self = Self(EMITS);
     /// Every path: draws any material (its flags still switch each path per draw).
     pub const ALL: Self = Self(
         Self::TOKSVIG.0
             | Self::BASE_COLOR.0
             | ALPHA_MASK
             | ALPHA_BLEND
+            | UNLIT
             | Self::EMISSIVE.0
             | Self::OCCLUSION.0
             | NORMAL_MAP_MASK
             | METALLIC_ROUGHNESS
             | VERTEX_COLORS
-            | METALLIC,
+            | METALLIC
+            | EMITS,
     );
-    /// No optional path: an opaque, untextured, non-metallic material on a mesh without
-    /// vertex colours.
+    /// No optional path: an opaque, lit, untextured, non-metallic, non-emitting material on a
+    /// mesh without vertex colours.
     pub const NONE: Self = Self(0);
 
     /// Whether a variant with these paths can draw a material that needs `needed`.
@@ -153,11 +159,15 @@ impl ShaderPaths {
 const ALPHA_MODE_SHIFT: u32 = 2;
 const ALPHA_MASK: u32 = 1 << ALPHA_MODE_SHIFT;
 const ALPHA_BLEND: u32 = 2 << ALPHA_MODE_SHIFT;
+/// `flags` bit 4: unlit (glTF `KHR_materials_unlit`).
+const UNLIT: u32 = 1 << 4;
 /// `flags` bit 10: the mesh has vertex colours (glTF `COLOR_0`), which multiply the base colour.
 const VERTEX_COLORS: u32 = 1 << 10;
 /// `flags` bit 11: metallic above 0, or read from a texture: the diffuse colour darkens and the
 /// highlight takes the base colour's tint.
 const METALLIC: u32 = 1 << 11;
+/// `flags` bit 12: the emissive factor is above black.
+const EMITS: u32 = 1 << 12;
 /// `flags` bits 7–8: which normal map the shader reads.
 const NORMAL_MAP_SHIFT: u32 = 7;
 const NORMAL_MAP_MASK: u32 = 0b11 << NORMAL_MAP_SHIFT;
@@ -230,7 +240,7 @@ impl MaterialConstants {
 impl MaterialConstants {
     /// Sets whether the albedo is drawn as it is (glTF `KHR_materials_unlit`).
     pub fn with_unlit(mut self, on: bool) -> Self {
-        self.flags = (self.flags & !0b1_0000) | (u32::from(on) << 4);
+        self.flags = (self.flags & !UNLIT) | (u32::from(on) * UNLIT);
         self
     }
 
@@ -243,6 +253,8 @@ impl MaterialConstants {
     ) -> Self {
         let (factor, textured) = emissive.unwrap_or((glam::Vec3::ZERO, false));
         self.emissive = factor.extend(0.0).to_array();
+        let emits = factor.max_element() > 0.0;
+        self.flags = (self.flags & !EMITS) | (u32::from(emits) * EMITS);
         self.flags =
             (self.flags & !0b110_0000) | (u32::from(textured) << 5) | (u32::from(occlusion) << 6);
         self
@@ -341,7 +353,7 @@ mod tests {
         );
         let textured = mapped.with_base_color_texture(true).shader_paths();
         assert_eq!(textured.0, normal_and_toksvig.0 | ShaderPaths::BASE_COLOR.0);
-        // The alpha test and blending are paths of their own; opaque and unlit are not.
+        // The alpha test and blending are paths of their own; opaque is none.
         let with_alpha = |mode| {
             MaterialConstants::new(&m, None)
                 .with_alpha(Alpha { mode, factor: 1.0 })
@@ -354,7 +366,17 @@ mod tests {
         assert_eq!(with_alpha(AlphaMode::Blend), ShaderPaths::ALPHA_BLEND);
         assert_eq!(with_alpha(AlphaMode::Opaque), ShaderPaths::NONE);
         let unlit = MaterialConstants::new(&m, None).with_unlit(true);
-        assert_eq!(unlit.shader_paths(), ShaderPaths::NONE);
+        assert_eq!(unlit.shader_paths(), ShaderPaths::UNLIT);
+        // Emission: the factor's path, and the texture's lookup inside it.
+        let glowing = MaterialConstants::new(&m, None)
+            .with_emissive_and_occlusion(Some((glam::Vec3::new(0.0, 0.2, 0.0), true)), false);
+        assert_eq!(
+            glowing.shader_paths(),
+            ShaderPaths(ShaderPaths::EMISSION.0 | ShaderPaths::EMISSIVE.0)
+        );
+        let dark = MaterialConstants::new(&m, None)
+            .with_emissive_and_occlusion(Some((glam::Vec3::ZERO, false)), false);
+        assert_eq!(dark.shader_paths(), ShaderPaths::NONE);
         // A metallic-roughness texture reads metallic, so it tints too.
         let metal_rough = MaterialConstants::new(&m, None).with_metallic_roughness_texture(true);
         assert_eq!(

@@ -101,8 +101,9 @@ pub struct GraphicsPipelineDesc<'a> {
     pub layout: &'a PipelineLayout,
     /// (stage, module); every module's entry point is `main`.
     pub stages: &'a [(vk::ShaderStageFlags, &'a ShaderModule)],
-    /// Specialization constants for one of the stages: values fixed when the pipeline is
-    /// created, so the driver's compiler folds them like literals (dead branches go).
+    /// Specialization constants for the given stages (the same block for each; a stage ignores
+    /// the ids it does not declare): values fixed when the pipeline is created, so the driver's
+    /// compiler folds them like literals (dead branches go).
     pub specialization: Option<(vk::ShaderStageFlags, &'a vk::SpecializationInfo<'a>)>,
     pub vertex_bindings: &'a [vk::VertexInputBindingDescription],
     pub vertex_attributes: &'a [vk::VertexInputAttributeDescription],
@@ -148,7 +149,7 @@ impl Pipeline {
                     .module(module.raw)
                     .name(c"main");
                 match desc.specialization {
-                    Some((for_stage, constants)) if for_stage == *stage => {
+                    Some((for_stages, constants)) if for_stages.contains(*stage) => {
                         info.specialization_info(constants)
                     }
                     _ => info,
