@@ -41,7 +41,7 @@ pub struct LitPipelineDesc<'a> {
     pub target: TargetFormat,
     /// How many of the frame's lights mesh.frag loops over: the scene's light count.
     pub light_count: u32,
-    /// The texture lookups of the materials this pipeline will draw, one entry per material
+    /// The shader paths of the materials this pipeline will draw, one entry per material
     /// (repeats are fine): a filled variant is built for each distinct set.
     pub shader_paths: &'a [ShaderPaths],
     /// Also build the edges-only variant (where the device allows it).
@@ -50,21 +50,23 @@ pub struct LitPipelineDesc<'a> {
     pub blend: bool,
 }
 
-/// A lit scene pipeline — one filled variant per set of texture lookups its materials make, and
+/// A lit scene pipeline — one filled variant per set of shader paths its materials take, and
 /// maybe a wireframe one — and their layout. Field order is destruction order.
 ///
-/// mesh.frag's texture paths (base colour, normal map and Toksvig, emissive, occlusion) are
+/// mesh.frag's paths (the texture lookups, and the work only some materials do: the alpha test,
+/// blending's alpha, unlit, vertex colours, a metallic tint, emission; `ShaderPaths`) are
 /// switched per draw by the material's push constants, and also by the specialization constant
-/// `SHADER_PATHS`, so that a variant contains only the lookups its materials make. A CPU
-/// driver runs texture lookups inside branches that are false for the whole draw (llvmpipe
-/// does, under an all-false lane mask): the default scene's normal-mapped teapot paid for the
-/// base colour, emissive and occlusion lookups of its 1×1 stand-ins on every fragment
+/// `SHADER_PATHS`, so that a variant contains only the work its materials do. A CPU driver
+/// runs the code inside branches that are false for the whole draw (llvmpipe does, under an
+/// all-false lane mask): the default scene's normal-mapped teapot paid for the base colour,
+/// emissive and occlusion lookups of its 1×1 stand-ins on every fragment, and a plain
+/// teapot for the alpha test, the tint and the vertex colours it does not have
 /// (docs/benchmarks.md). A variant may contain more paths than a material uses — the flags
 /// still switch them — so the variant made for a normal-mapped material also draws it with the
 /// viewer's normal maps switched off. Only the variants the materials need are compiled: on a
 /// CPU driver each is a few tens of milliseconds of LLVM at start-up.
 pub struct LitPipeline {
-    /// Filled variants, one per distinct set of lookups among the materials given to `new`.
+    /// Filled variants, one per distinct set of paths among the materials given to `new`.
     variants: Vec<(ShaderPaths, Pipeline)>,
     /// Edges only, with every texture path; where asked for and the device allows it.
     wireframe: Option<Pipeline>,
