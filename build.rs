@@ -10,6 +10,9 @@
 //! `#define`s (`MAX_LIGHTS`, `TESSELLATION_OFFSET`), so GLSL and Rust share one value.
 //! `patch.tese` is also compiled a second time with `CAPTURE` defined, into
 //! `patch.tese.capture.spv`: the variant the shared-edge test reads vertices back through.
+//! `mesh.vert` and `mesh.frag` are also compiled with `PLAIN_VARYINGS` defined, into
+//! `mesh.vert.plain.spv` and `mesh.frag.plain.spv`: the pair whose interface is the position
+//! and normal alone (render::lit_pipeline says why).
 
 use glslang::include::{IncludeHandler, IncludeResult, IncludeType};
 use glslang::{
@@ -112,6 +115,8 @@ fn main() {
         .collect();
     let mut capture_defines = defines.clone();
     capture_defines.push(("CAPTURE", Some("1")));
+    let mut plain_defines = defines.clone();
+    plain_defines.push(("PLAIN_VARYINGS", Some("1")));
     let out_dir = PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
     let compiler = Compiler::acquire().expect("glslang could not be initialised");
 
@@ -131,6 +136,9 @@ fn main() {
         let mut variants = vec![(format!("{name}.spv"), &defines)];
         if name == "patch.tese" {
             variants.push((format!("{name}.capture.spv"), &capture_defines));
+        }
+        if name == "mesh.vert" || name == "mesh.frag" {
+            variants.push((format!("{name}.plain.spv"), &plain_defines));
         }
         for (output, defines) in variants {
             match compile(compiler, path, stage, defines) {

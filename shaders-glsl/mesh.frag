@@ -15,10 +15,20 @@
 
 layout(location = 0) in vec3 in_world_position;
 layout(location = 1) in vec3 in_normal;
+#ifdef PLAIN_VARYINGS
+// mesh.frag.plain, beside mesh.vert.plain: only the position and normal come in. The paths
+// that read the rest are not in the variants drawn through it (SHADER_PATHS), so these
+// stand-ins are never read.
+const vec4 in_tangent = vec4(1.0, 0.0, 0.0, 1.0);
+const vec2 in_texcoord = vec2(0.0);
+const vec4 in_color = vec4(1.0);
+const vec2 in_texcoord1 = vec2(0.0);
+#else
 layout(location = 2) in vec4 in_tangent; // xyz: T, w: handedness
 layout(location = 3) in vec2 in_texcoord;
 layout(location = 4) in vec4 in_color; // linear vertex colour (glTF COLOR_0), else white
 layout(location = 5) in vec2 in_texcoord1; // glTF TEXCOORD_1, else zero
+#endif
 
 // Set 1: the object's material textures (a 1x1 flat map for objects without one).
 layout(set = 1, binding = 0) uniform sampler2D normal_map;

@@ -17,10 +17,21 @@ layout(location = 5) in vec2 in_texcoord1;
 
 layout(location = 0) out vec3 out_world_position;
 layout(location = 1) out vec3 out_normal;
+#ifdef PLAIN_VARYINGS
+// mesh.vert.plain (build.rs): the interface is the position and normal alone, for variants
+// whose paths read nothing else (`ShaderPaths::reads_position_and_normal_only`). llvmpipe
+// copies every declared output through clipping and setup, written or not, so the others are
+// private variables here, and mesh.frag.plain does not declare them as inputs.
+vec4 out_tangent;
+vec2 out_texcoord;
+vec4 out_color;
+vec2 out_texcoord1;
+#else
 layout(location = 2) out vec4 out_tangent;
 layout(location = 3) out vec2 out_texcoord;
 layout(location = 4) out vec4 out_color;
 layout(location = 5) out vec2 out_texcoord1;
+#endif
 
 // Which outputs to write: the fragment variant's paths (render::uniforms::ShaderPaths, the same
 // specialization constant as mesh.frag's). An output the fragment variant does not read is left

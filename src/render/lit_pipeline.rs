@@ -31,6 +31,10 @@ pub struct LitPipelineDesc<'a> {
     pub extra_push: Option<vk::PushConstantRange>,
     /// Vertex (and tessellation) stages; mesh.frag is added.
     pub stages: &'a [(vk::ShaderStageFlags, &'a ShaderModule)],
+    /// Stages whose outputs are the position and normal alone, for the variants that read
+    /// nothing else (`ShaderPaths::reads_position_and_normal_only`); mesh.frag.plain is added.
+    /// `None`: every variant uses `stages`.
+    pub plain_stages: Option<&'a [(vk::ShaderStageFlags, &'a ShaderModule)]>,
     pub vertex_bindings: &'a [vk::VertexInputBindingDescription],
     pub vertex_attributes: &'a [vk::VertexInputAttributeDescription],
     /// Strides set per draw (meshes: the colour binding's is 0 for meshes without colours).
@@ -75,8 +79,11 @@ pub struct LitPipeline {
 
 /// mesh.frag's specialization constants, in constant_id order: `SHADER_PATHS` (0) and
 /// `LIGHT_COUNT` (1, in lighting.glsl). mesh.vert reads `SHADER_PATHS` too: it writes only the
-/// outputs the variant's fragment paths read (llvmpipe carries every written output through
-/// clipping and triangle setup, read or not).
+/// outputs the variant's fragment paths read. llvmpipe still carries every *declared* output
+/// through clipping and triangle setup, written or not, so the variants that read only the
+/// position and normal (a plain teapot's) are drawn through mesh.vert.plain and
+/// mesh.frag.plain, whose interface declares nothing else (`LitPipelineDesc::plain_stages`;
+/// about 1 % of that frame, docs/benchmarks.md).
 ///
 /// The light count is a constant of the pipeline, not a uniform, because llvmpipe runs a loop
 /// whose bound it cannot see as a loop over SIMD lanes with masks and per-lane uniform
@@ -148,7 +155,13 @@ impl LitPipeline {
             desc.set_layouts,
             &push,
         )?;
-        // Needed only while the pipelines are created; it drops at the end of scope.
+        let mut wanted = Vec::new();
+        for &paths in desc.shader_paths {
+            if !wanted.contains(&paths) {
+                wanted.push(paths);
+            }
+        }
+        // Needed only while the pipelines are created; they drop at the end of scope.
         let fragment = ShaderModule::new(device, spirv!("mesh.frag"))?;
         let stages: Vec<_> = desc
             .stages
@@ -156,7 +169,27 @@ impl LitPipeline {
             .copied()
             .chain([(vk::ShaderStageFlags::FRAGMENT, &fragment)])
             .collect();
+        let plain_fragment = match desc.plain_stages {
+            Some(_) if wanted.iter().any(|p| p.reads_position_and_normal_only()) => {
+                Some(ShaderModule::new(device, spirv!("mesh.frag.plain"))?)
+            }
+            _ => None,
+        };
+        let plain_stages: Option<Vec<_>> =
+            desc.plain_stages
+                .zip(plain_fragment.as_ref())
+                .map(|(plain, fragment)| {
+                    plain
+                        .iter()
+                        .copied()
+                        .chain([(vk::ShaderStageFlags::FRAGMENT, fragment)])
+                        .collect()
+                });
         let make_with = |polygon_mode, paths: ShaderPaths| {
+            let stages = match &plain_stages {
+                Some(plain) if paths.reads_position_and_normal_only() => plain,
+                _ => &stages,
+            };
             let constants = FragmentConstants {
                 shader_paths: paths.0,
                 light_count: desc.light_count,
@@ -174,7 +207,7 @@ impl LitPipeline {
                 &GraphicsPipelineDesc {
                     name: &name,
                     layout: &layout,
-                    stages: &stages,
+                    stages,
                     specialization: Some((
                         vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
                         &specialization,
@@ -197,12 +230,6 @@ impl LitPipeline {
                 },
             )
         };
-        let mut wanted = Vec::new();
-        for &paths in desc.shader_paths {
-            if !wanted.contains(&paths) {
-                wanted.push(paths);
-            }
-        }
         let variants = wanted
             .into_iter()
             .map(|paths| Ok((paths, make_with(vk::PolygonMode::FILL, paths)?)))

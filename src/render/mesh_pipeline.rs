@@ -37,11 +37,15 @@ impl MeshPipeline {
     ) -> VkResult<Self> {
         let vertex = ShaderModule::new(device, spirv!("mesh.vert"))?;
         let stages = [(vk::ShaderStageFlags::VERTEX, &vertex)];
+        // Its outputs are the position and normal alone, for the variants that read no more.
+        let plain_vertex = ShaderModule::new(device, spirv!("mesh.vert.plain"))?;
+        let plain_stages = [(vk::ShaderStageFlags::VERTEX, &plain_vertex)];
         let (bindings, attributes) = (vertex_bindings(), vertex_attributes());
         let desc = |blend, shader_paths| LitPipelineDesc {
             set_layouts,
             extra_push: None,
             stages: &stages,
+            plain_stages: Some(&plain_stages),
             vertex_bindings: &bindings,
             vertex_attributes: &attributes,
             dynamic_vertex_stride: true,

@@ -88,6 +88,8 @@ impl PatchPipeline {
                     (vk::ShaderStageFlags::TESSELLATION_CONTROL, &control),
                     (vk::ShaderStageFlags::TESSELLATION_EVALUATION, &evaluation),
                 ],
+                // patch.tese writes the whole interface (its frame is computed either way).
+                plain_stages: None,
                 vertex_bindings: &vertex_bindings(),
                 vertex_attributes: &vertex_attributes(),
                 dynamic_vertex_stride: false,

@@ -152,6 +152,20 @@ impl ShaderPaths {
     pub fn contains(self, needed: Self) -> bool {
         needed.0 & !self.0 == 0
     }
+
+    /// Whether these paths read only the interpolated position and normal: no texture lookup
+    /// (which reads the texture coordinates; the normal map also the tangent) and no vertex
+    /// colours. Such a variant can be drawn through mesh.vert.plain and mesh.frag.plain
+    /// (mesh.vert's `WRITES_*` constants are this test, output by output).
+    pub fn reads_position_and_normal_only(self) -> bool {
+        const LOOKUPS: u32 = ShaderPaths::TOKSVIG.0
+            | ShaderPaths::BASE_COLOR.0
+            | ShaderPaths::EMISSIVE.0
+            | ShaderPaths::OCCLUSION.0
+            | NORMAL_MAP_MASK
+            | METALLIC_ROUGHNESS;
+        self.0 & (LOOKUPS | VERTEX_COLORS) == 0
+    }
 }
 
 /// `flags` bits 2–3: the alpha mode (0 opaque, 1 mask, 2 blend), so that as path bits bit 2 is
@@ -391,6 +405,41 @@ mod tests {
         assert!(ShaderPaths::ALL.contains(textured));
         assert!(textured.contains(normal_and_toksvig));
         assert!(!normal_and_toksvig.contains(textured));
+    }
+
+    #[test]
+    fn only_lookups_and_vertex_colours_need_more_than_position_and_normal() {
+        // Each lookup reads texture coordinates (the normal map also the tangent), vertex
+        // colours read the colour; everything else is arithmetic on the position, the normal
+        // and the material's constants.
+        let needs_more = [
+            ShaderPaths::TOKSVIG,
+            ShaderPaths::BASE_COLOR,
+            ShaderPaths::EMISSIVE,
+            ShaderPaths::OCCLUSION,
+            ShaderPaths::NORMAL_MAP,
+            ShaderPaths::METALLIC_ROUGHNESS,
+            ShaderPaths::VERTEX_COLORS,
+        ];
+        let plain = [
+            ShaderPaths::NONE,
+            ShaderPaths::ALPHA_MASK,
+            ShaderPaths::ALPHA_BLEND,
+            ShaderPaths::UNLIT,
+            ShaderPaths::METALLIC,
+            ShaderPaths::EMISSION,
+        ];
+        for paths in needs_more {
+            assert!(!paths.reads_position_and_normal_only(), "{paths:?}");
+        }
+        let all_plain = ShaderPaths(plain.iter().fold(0, |bits, p| bits | p.0));
+        for paths in plain.into_iter().chain([all_plain]) {
+            assert!(paths.reads_position_and_normal_only(), "{paths:?}");
+        }
+        // The two lists name every path.
+        let named = all_plain.0 | needs_more.iter().fold(0, |bits, p| bits | p.0);
+        assert_eq!(named, ShaderPaths::ALL.0);
+        assert!(!ShaderPaths::ALL.reads_position_and_normal_only());
     }
 
     #[test]
