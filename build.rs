@@ -10,9 +10,9 @@
 //! `#define`s (`MAX_LIGHTS`, `TESSELLATION_OFFSET`), so GLSL and Rust share one value.
 //! `patch.tese` is also compiled a second time with `CAPTURE` defined, into
 //! `patch.tese.capture.spv`: the variant the shared-edge test reads vertices back through.
-//! `mesh.vert` and `mesh.frag` are also compiled with `PLAIN_VARYINGS` defined, into
-//! `mesh.vert.plain.spv` and `mesh.frag.plain.spv`: the pair whose interface is the position
-//! and normal alone (render::lit_pipeline says why).
+//! `mesh.vert`, `patch.tese` and `mesh.frag` are also compiled with `PLAIN_VARYINGS` defined,
+//! into `*.plain.spv`: the stages whose interface is the position and normal alone
+//! (render::lit_pipeline says why).
 
 use glslang::include::{IncludeHandler, IncludeResult, IncludeType};
 use glslang::{
@@ -137,7 +137,7 @@ fn main() {
         if name == "patch.tese" {
             variants.push((format!("{name}.capture.spv"), &capture_defines));
         }
-        if name == "mesh.vert" || name == "mesh.frag" {
+        if ["mesh.vert", "mesh.frag", "patch.tese"].contains(&name.as_ref()) {
             variants.push((format!("{name}.plain.spv"), &plain_defines));
         }
         for (output, defines) in variants {

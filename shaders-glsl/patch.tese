@@ -32,10 +32,20 @@ layout(location = 1) patch in float in_unit;
 
 layout(location = 0) out vec3 out_world_position;
 layout(location = 1) out vec3 out_normal;
+#ifdef PLAIN_VARYINGS
+// patch.tese.plain (build.rs), beside mesh.frag.plain: the interface is the position and normal
+// alone, for variants whose paths read nothing else (render::lit_pipeline says why); the rest
+// are private variables, and their arithmetic is dead code.
+vec4 out_tangent;
+vec2 out_texcoord;
+vec4 out_color;
+vec2 out_texcoord1;
+#else
 layout(location = 2) out vec4 out_tangent;
 layout(location = 3) out vec2 out_texcoord;
 layout(location = 4) out vec4 out_color; // mesh.frag's vertex colour: patches have none
 layout(location = 5) out vec2 out_texcoord1; // mesh.frag's second set: patches have one set
+#endif
 
 #ifdef CAPTURE
 // Test builds only (patch.tese compiled again with CAPTURE defined): every evaluated vertex

@@ -81,9 +81,9 @@ pub struct LitPipeline {
 /// `LIGHT_COUNT` (1, in lighting.glsl). mesh.vert reads `SHADER_PATHS` too: it writes only the
 /// outputs the variant's fragment paths read. llvmpipe still carries every *declared* output
 /// through clipping and triangle setup, written or not, so the variants that read only the
-/// position and normal (a plain teapot's) are drawn through mesh.vert.plain and
-/// mesh.frag.plain, whose interface declares nothing else (`LitPipelineDesc::plain_stages`;
-/// about 1 % of that frame, docs/benchmarks.md).
+/// position and normal (a plain teapot's) are drawn through mesh.vert.plain (or
+/// patch.tese.plain) and mesh.frag.plain, whose interface declares nothing else
+/// (`LitPipelineDesc::plain_stages`; 1–4 % of a plain teapot's frame, docs/benchmarks.md).
 ///
 /// The light count is a constant of the pipeline, not a uniform, because llvmpipe runs a loop
 /// whose bound it cannot see as a loop over SIMD lanes with masks and per-lane uniform

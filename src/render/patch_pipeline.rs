@@ -73,6 +73,8 @@ impl PatchPipeline {
         let vertex = ShaderModule::new(device, spirv!("patch.vert"))?;
         let control = ShaderModule::new(device, spirv!("patch.tesc"))?;
         let evaluation = ShaderModule::new(device, spirv!("patch.tese"))?;
+        // Its outputs are the position and normal alone, for the variants that read no more.
+        let plain_evaluation = ShaderModule::new(device, spirv!("patch.tese.plain"))?;
         let lit = LitPipeline::new(
             device,
             &LitPipelineDesc {
@@ -88,8 +90,14 @@ impl PatchPipeline {
                     (vk::ShaderStageFlags::TESSELLATION_CONTROL, &control),
                     (vk::ShaderStageFlags::TESSELLATION_EVALUATION, &evaluation),
                 ],
-                // patch.tese writes the whole interface (its frame is computed either way).
-                plain_stages: None,
+                plain_stages: Some(&[
+                    (vk::ShaderStageFlags::VERTEX, &vertex),
+                    (vk::ShaderStageFlags::TESSELLATION_CONTROL, &control),
+                    (
+                        vk::ShaderStageFlags::TESSELLATION_EVALUATION,
+                        &plain_evaluation,
+                    ),
+                ]),
                 vertex_bindings: &vertex_bindings(),
                 vertex_attributes: &vertex_attributes(),
                 dynamic_vertex_stride: false,
