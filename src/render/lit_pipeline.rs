@@ -3,7 +3,8 @@
 //! plus whatever a stage adds after them), mesh.frag's lighting, the cull mode set per draw
 //! (double-sided surfaces draw both faces, single-sided ones cull back faces), a wireframe
 //! variant built at load time, and the specialization constants that shape mesh.frag: which
-//! texture lookups it contains, and how many lights it loops over.
+//! shader paths it contains (texture lookups and the other per-material work), and how many
+//! lights it loops over.
 
 use super::target::TargetFormat;
 use super::uniforms::{MaterialConstants, ShaderPaths};
@@ -83,7 +84,7 @@ pub struct LitPipeline {
 /// through clipping and triangle setup, written or not, so the variants that read only the
 /// position and normal (a plain teapot's) are drawn through mesh.vert.plain (or
 /// patch.tese.plain) and mesh.frag.plain, whose interface declares nothing else
-/// (`LitPipelineDesc::plain_stages`; 1–4 % of a plain teapot's frame, docs/benchmarks.md).
+/// (`LitPipelineDesc::plain_stages`; 1–5 % of a plain teapot's frame, docs/benchmarks.md).
 ///
 /// The light count is a constant of the pipeline, not a uniform, because llvmpipe runs a loop
 /// whose bound it cannot see as a loop over SIMD lanes with masks and per-lane uniform
