@@ -6,9 +6,52 @@
 // `specular` is a colour: the lecture's white highlight for scene materials, a metal's own colour
 // for glTF metals (`specular_color` below).
 
-// How many of frame.lights to add up: a specialization constant, the scene's light count
+// How many of frame.light_positions to add up: a specialization constant, the scene's light count
 // (render::lit_pipeline says why it is not a uniform).
 layout(constant_id = 1) const uint LIGHT_COUNT = 1u;
+
+// Each light's linear colour, specialization constants 2 + 3k .. 4 + 3k for light k: fixed
+// when the renderer is built, like the count, while the positions move in frame.light_positions
+// (render::lit_pipeline says why). GLSL has no arrays of specialization constants, so
+// `light_color` picks light i's; with i a constant in the unrolled loop it folds away.
+#if MAX_LIGHTS != 8
+#error "lighting.glsl declares the colours of eight lights: declare MAX_LIGHTS of them"
+#endif
+layout(constant_id = 2) const float LIGHT0_R = 1.0;
+layout(constant_id = 3) const float LIGHT0_G = 1.0;
+layout(constant_id = 4) const float LIGHT0_B = 1.0;
+layout(constant_id = 5) const float LIGHT1_R = 1.0;
+layout(constant_id = 6) const float LIGHT1_G = 1.0;
+layout(constant_id = 7) const float LIGHT1_B = 1.0;
+layout(constant_id = 8) const float LIGHT2_R = 1.0;
+layout(constant_id = 9) const float LIGHT2_G = 1.0;
+layout(constant_id = 10) const float LIGHT2_B = 1.0;
+layout(constant_id = 11) const float LIGHT3_R = 1.0;
+layout(constant_id = 12) const float LIGHT3_G = 1.0;
+layout(constant_id = 13) const float LIGHT3_B = 1.0;
+layout(constant_id = 14) const float LIGHT4_R = 1.0;
+layout(constant_id = 15) const float LIGHT4_G = 1.0;
+layout(constant_id = 16) const float LIGHT4_B = 1.0;
+layout(constant_id = 17) const float LIGHT5_R = 1.0;
+layout(constant_id = 18) const float LIGHT5_G = 1.0;
+layout(constant_id = 19) const float LIGHT5_B = 1.0;
+layout(constant_id = 20) const float LIGHT6_R = 1.0;
+layout(constant_id = 21) const float LIGHT6_G = 1.0;
+layout(constant_id = 22) const float LIGHT6_B = 1.0;
+layout(constant_id = 23) const float LIGHT7_R = 1.0;
+layout(constant_id = 24) const float LIGHT7_G = 1.0;
+layout(constant_id = 25) const float LIGHT7_B = 1.0;
+
+vec3 light_color(uint i) {
+    if (i == 0u) return vec3(LIGHT0_R, LIGHT0_G, LIGHT0_B);
+    if (i == 1u) return vec3(LIGHT1_R, LIGHT1_G, LIGHT1_B);
+    if (i == 2u) return vec3(LIGHT2_R, LIGHT2_G, LIGHT2_B);
+    if (i == 3u) return vec3(LIGHT3_R, LIGHT3_G, LIGHT3_B);
+    if (i == 4u) return vec3(LIGHT4_R, LIGHT4_G, LIGHT4_B);
+    if (i == 5u) return vec3(LIGHT5_R, LIGHT5_G, LIGHT5_B);
+    if (i == 6u) return vec3(LIGHT6_R, LIGHT6_G, LIGHT6_B);
+    return vec3(LIGHT7_R, LIGHT7_G, LIGHT7_B);
+}
 
 struct Material {
     vec3 albedo;   // the diffuse colour
@@ -21,13 +64,13 @@ vec3 shade_blinn_phong(vec3 p, vec3 n, Material m) {
     vec3 v = normalize(frame.camera_position.xyz - p);
     vec3 c = m.ambient * m.albedo;
     for (uint i = 0u; i < LIGHT_COUNT; ++i) {
-        vec3 l = normalize(frame.lights[i].position.xyz - p);
+        vec3 l = normalize(frame.light_positions[i].xyz - p);
         vec3 h = normalize(l + v);
         float n_dot_l = dot(n, l);
         float lit = step(0.0, n_dot_l);
         vec3 diffuse = m.albedo * n_dot_l;
         vec3 highlight = m.specular * pow(max(dot(n, h), 0.0), m.shininess);
-        c += frame.lights[i].color.rgb * lit * (diffuse + highlight);
+        c += light_color(i) * lit * (diffuse + highlight);
     }
     return c;
 }

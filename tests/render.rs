@@ -225,11 +225,11 @@ fn rendering_twice_is_deterministic_and_hazard_free() {
     gpu.finish();
 }
 
-/// How many lights mesh.frag adds up is a specialization constant of the scene's pipelines:
-/// moved lights draw, but a frame with another number of lights is refused with a message,
-/// not drawn with the wrong count.
+/// How many lights mesh.frag adds up, and their colours, are specialization constants of the
+/// scene's pipelines: moved lights draw, but a frame with another number of lights or another
+/// colour is refused with a message, not drawn with the wrong ones.
 #[test]
-fn a_frame_with_another_light_count_is_refused() {
+fn frames_with_another_light_count_or_colour_are_refused() {
     let Some(gpu) = gpu() else { return };
     let mut desc =
         tessera::scene::prepare(&Scene::builtin_default(), DeviceSupport::of(&gpu.device))
@@ -250,6 +250,23 @@ fn a_frame_with_another_light_count_is_refused() {
     desc.lights[0].position += Vec3::new(0.0, 3.0, 0.0);
     let moved = renderer.render(&desc).expect("moved lights");
     assert!(before != moved, "moving the key light changed nothing");
+    // The colours are constants of the pipelines, like the count.
+    let key_color = desc.lights[0].color;
+    desc.lights[0].color = Vec3::new(0.5, 0.5, 0.5);
+    let error = renderer.render(&desc).expect_err("a recoloured light");
+    assert_eq!(
+        error.to_string(),
+        format!(
+            "light 0's colour is [0.5, 0.5, 0.5], but the scene was prepared with {key_color}: \
+             build a new renderer to change the lights' colours"
+        )
+    );
+    desc.lights[0].color = key_color;
+    assert_eq!(
+        renderer.render(&desc).expect("the scene's colours again"),
+        moved,
+        "a refused frame changed what the next one draws"
+    );
     desc.lights.pop();
     let error = renderer.render(&desc).expect_err("one light fewer");
     assert_eq!(

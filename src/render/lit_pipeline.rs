@@ -6,6 +6,7 @@
 //! shader paths it contains (texture lookups and the other per-material work), and how many
 //! lights it loops over.
 
+use super::shader_constants::MAX_LIGHTS;
 use super::target::TargetFormat;
 use super::uniforms::{MaterialConstants, ShaderPaths};
 use crate::spirv;
@@ -14,6 +15,7 @@ use crate::vk::pipeline::{GraphicsPipelineDesc, Pipeline, PipelineLayout};
 use crate::vk::shader::ShaderModule;
 use crate::vk::{Device, VkResult};
 use ash::vk;
+use glam::Vec3;
 use std::sync::Arc;
 
 /// Materials change per draw and are tiny: push constants, not descriptors. Offset 0,
@@ -44,8 +46,9 @@ pub struct LitPipelineDesc<'a> {
     /// For `PATCH_LIST`; 0 otherwise.
     pub patch_control_points: u32,
     pub target: TargetFormat,
-    /// How many of the frame's lights mesh.frag loops over: the scene's light count.
-    pub light_count: u32,
+    /// The linear colours of the scene's lights (at most `MAX_LIGHTS`): their count is how many
+    /// of the frame's light positions mesh.frag adds up.
+    pub light_colors: &'a [Vec3],
     /// The shader paths of the materials this pipeline will draw, one entry per material
     /// (repeats are fine): a filled variant is built for each distinct set.
     pub shader_paths: &'a [ShaderPaths],
@@ -90,27 +93,37 @@ pub struct LitPipeline {
 /// whose bound it cannot see as a loop over SIMD lanes with masks and per-lane uniform
 /// loads; with the bound known it unrolls it. Reading the count from the frame uniforms cost a
 /// plain teapot's frame about 1.8× the CPU time of the same frame with a constant bound
-/// (`tessera bench --reference`, docs/benchmarks.md). A scene's lights are fixed when its
-/// renderer is built, so nothing is lost.
+/// (`tessera bench --reference`, docs/benchmarks.md). The lights' colours are constants too
+/// (2 + 3k .. 4 + 3k for light k): llvmpipe pays for every float it reads from a uniform
+/// buffer on every fragment, and the two colours' reads were 5 % of a plain teapot's frame.
+/// A scene's lights come, go and change colour only when its renderer is rebuilt (a reload
+/// builds a new one); they may move every frame, so their positions stay in the frame
+/// uniforms (`SceneRenderer::check_lights`).
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct FragmentConstants {
     shader_paths: u32,
     light_count: u32,
+    /// Light k's linear red, green and blue at 3k .. 3k + 2; unused lights are zero.
+    light_colors: [f32; 3 * MAX_LIGHTS],
 }
 
-const FRAGMENT_CONSTANT_ENTRIES: [vk::SpecializationMapEntry; 2] = [
-    vk::SpecializationMapEntry {
-        constant_id: 0,
-        offset: std::mem::offset_of!(FragmentConstants, shader_paths) as u32,
-        size: std::mem::size_of::<u32>(),
-    },
-    vk::SpecializationMapEntry {
-        constant_id: 1,
-        offset: std::mem::offset_of!(FragmentConstants, light_count) as u32,
-        size: std::mem::size_of::<u32>(),
-    },
-];
+/// `FragmentConstants`' map: `SHADER_PATHS` (0), `LIGHT_COUNT` (1), then the colours (2 ..).
+fn fragment_constant_entries() -> [vk::SpecializationMapEntry; 2 + 3 * MAX_LIGHTS] {
+    let word = std::mem::size_of::<u32>();
+    std::array::from_fn(|id| {
+        let offset = match id {
+            0 => std::mem::offset_of!(FragmentConstants, shader_paths),
+            1 => std::mem::offset_of!(FragmentConstants, light_count),
+            _ => std::mem::offset_of!(FragmentConstants, light_colors) + (id - 2) * word,
+        };
+        vk::SpecializationMapEntry {
+            constant_id: id as u32,
+            offset: offset as u32,
+            size: word,
+        }
+    })
+}
 
 /// `[base colour, normal map, Toksvig]`-style suffix of a variant's debug name.
 fn variant_name(paths: ShaderPaths) -> String {
@@ -186,6 +199,12 @@ impl LitPipeline {
                         .chain([(vk::ShaderStageFlags::FRAGMENT, fragment)])
                         .collect()
                 });
+        let lights = &desc.light_colors[..desc.light_colors.len().min(MAX_LIGHTS)];
+        let mut light_colors = [0.0; 3 * MAX_LIGHTS];
+        for (slot, color) in light_colors.chunks_exact_mut(3).zip(lights) {
+            slot.copy_from_slice(&color.to_array());
+        }
+        let entries = fragment_constant_entries();
         let make_with = |polygon_mode, paths: ShaderPaths| {
             let stages = match &plain_stages {
                 Some(plain) if paths.reads_position_and_normal_only() => plain,
@@ -193,10 +212,11 @@ impl LitPipeline {
             };
             let constants = FragmentConstants {
                 shader_paths: paths.0,
-                light_count: desc.light_count,
+                light_count: lights.len() as u32,
+                light_colors,
             };
             let specialization = vk::SpecializationInfo::default()
-                .map_entries(&FRAGMENT_CONSTANT_ENTRIES)
+                .map_entries(&entries)
                 .data(bytemuck::bytes_of(&constants));
             let variant = variant_name(paths);
             let name = match polygon_mode {

@@ -9,6 +9,7 @@ use crate::vk::descriptors::DescriptorSetLayout;
 use crate::vk::shader::ShaderModule;
 use crate::vk::{Device, VkResult};
 use ash::vk;
+use glam::Vec3;
 use std::sync::Arc;
 
 /// A lit pipeline whose vertices come ready-made from the CPU tessellator (or a glTF file),
@@ -23,14 +24,14 @@ pub struct MeshPipeline {
 impl MeshPipeline {
     /// `set_layouts`: set 0 = frame uniforms, set 1 = material (shared with the patch pipeline).
     /// `with_wireframe` also builds the edges-only variant (where the device allows it);
-    /// `light_count`: the scene's lights; `shader_paths`: those of the opaque meshes'
+    /// `light_colors`: the scene's lights' colours; `shader_paths`: those of the opaque meshes'
     /// materials (both specialization constants of mesh.frag); `blended_paths`, where the
     /// scene has translucent meshes, those of theirs, for the blending pipeline.
     pub fn new(
         device: &Arc<Device>,
         set_layouts: &[&DescriptorSetLayout],
         target: TargetFormat,
-        light_count: u32,
+        light_colors: &[Vec3],
         with_wireframe: bool,
         shader_paths: &[ShaderPaths],
         blended_paths: Option<&[ShaderPaths]>,
@@ -52,7 +53,7 @@ impl MeshPipeline {
             topology: vk::PrimitiveTopology::TRIANGLE_LIST,
             patch_control_points: 0,
             target,
-            light_count,
+            light_colors,
             shader_paths,
             with_wireframe,
             blend,

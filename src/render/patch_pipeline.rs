@@ -13,6 +13,7 @@ use crate::vk::shader::ShaderModule;
 use crate::vk::{Device, VkError, VkResult};
 use ash::vk;
 use bytemuck::{Pod, Zeroable};
+use glam::Vec3;
 use std::sync::Arc;
 
 /// How finely the GPU cuts each patch.
@@ -61,7 +62,7 @@ impl PatchPipeline {
         device: &Arc<Device>,
         set_layouts: &[&DescriptorSetLayout],
         target: TargetFormat,
-        light_count: u32,
+        light_colors: &[Vec3],
         with_wireframe: bool,
         shader_paths: &[ShaderPaths],
     ) -> VkResult<Self> {
@@ -105,7 +106,7 @@ impl PatchPipeline {
                 patch_control_points: CONTROL_POINTS,
                 blend: false,
                 target,
-                light_count,
+                light_colors,
                 shader_paths,
                 with_wireframe,
             },

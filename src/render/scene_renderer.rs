@@ -42,8 +42,9 @@ pub struct SceneRenderer {
     mesh_pipeline: MeshPipeline,
     /// Only created when some object is evaluated on the GPU.
     patch_pipeline: Option<PatchPipeline>,
-    /// How many lights the pipelines were specialised for: every frame must bring as many.
-    light_count: u32,
+    /// The lights' colours the pipelines were specialised for (their count is the light
+    /// count): every frame must bring as many lights, of these colours.
+    light_colors: Vec<Vec3>,
     // Outlives the pipelines and sets made with it.
     _material_set_layout: DescriptorSetLayout,
 }
@@ -110,12 +111,17 @@ impl SceneRenderer {
         let opaque_mesh_paths = paths_where(&|i| is_mesh(i) && blended_centres[i].is_none());
         let blended_mesh_paths = paths_where(&|i| blended_centres[i].is_some());
         let patch_paths = paths_where(&|i| !is_mesh(i));
-        let light_count = scene.lights.len().min(MAX_LIGHTS) as u32;
+        let light_colors: Vec<Vec3> = scene
+            .lights
+            .iter()
+            .take(MAX_LIGHTS)
+            .map(|light| light.color)
+            .collect();
         let mesh_pipeline = MeshPipeline::new(
             device,
             &set_layouts,
             format,
-            light_count,
+            &light_colors,
             with_wireframe,
             &opaque_mesh_paths,
             blended_centres
@@ -132,7 +138,7 @@ impl SceneRenderer {
                 device,
                 &set_layouts,
                 format,
-                light_count,
+                &light_colors,
                 with_wireframe,
                 &patch_paths,
             )?)
@@ -187,23 +193,36 @@ impl SceneRenderer {
             materials,
             mesh_pipeline,
             patch_pipeline,
-            light_count,
+            light_colors,
             _material_set_layout: material_set_layout,
         })
     }
 
     /// Checks that a frame brings the lights the pipelines were specialised for: as many as
-    /// the scene this renderer was built from (lights may move, but not come or go).
+    /// the scene this renderer was built from, of the same colours (lights may move, but not
+    /// come, go or change colour).
     pub fn check_lights(&self, lights: &[Light]) -> VkResult<()> {
-        let count = lights.len().min(MAX_LIGHTS) as u32;
-        if count == self.light_count {
-            return Ok(());
+        let lights = &lights[..lights.len().min(MAX_LIGHTS)];
+        let prepared = self.light_colors.len();
+        if lights.len() != prepared {
+            return Err(VkError::Unsupported(format!(
+                "the frame has {} light(s), but the scene was prepared with {prepared}: build a \
+                 new renderer to change how many lights there are",
+                lights.len()
+            )));
         }
-        Err(VkError::Unsupported(format!(
-            "the frame has {count} light(s), but the scene was prepared with {}: build a new \
-             renderer to change how many lights there are",
-            self.light_count
-        )))
+        let changed = lights
+            .iter()
+            .zip(&self.light_colors)
+            .position(|(light, &color)| light.color != color);
+        match changed {
+            None => Ok(()),
+            Some(k) => Err(VkError::Unsupported(format!(
+                "light {k}'s colour is {}, but the scene was prepared with {}: build a new \
+                 renderer to change the lights' colours",
+                lights[k].color, self.light_colors[k]
+            ))),
+        }
     }
 
     /// How many `VkSampler`s the scene's textures use: one per distinct filtering.

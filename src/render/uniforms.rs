@@ -14,37 +14,28 @@ pub struct Light {
     pub color: Vec3,
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
-struct GpuLight {
-    position: [f32; 4],
-    color: [f32; 4],
-}
-
-/// `FrameUniforms` in frame.glsl: 336 bytes, std140. How many lights are used is not here but
-/// a specialization constant of the pipelines (`render::lit_pipeline`).
+/// `FrameUniforms` in frame.glsl: 208 bytes, std140. How many lights are used, and their
+/// colours, are not here but specialization constants of the pipelines (`render::lit_pipeline`);
+/// only the positions, which may move every frame.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct FrameUniforms {
     view_proj: [[f32; 4]; 4],
     camera_position: [f32; 4],
-    lights: [GpuLight; MAX_LIGHTS],
+    light_positions: [[f32; 4]; MAX_LIGHTS],
 }
 
 impl FrameUniforms {
-    /// Packs the camera and up to `MAX_LIGHTS` lights (callers validate the count).
+    /// Packs the camera and up to `MAX_LIGHTS` light positions (callers validate the count).
     pub fn new(view_proj: Mat4, camera_position: Vec3, lights: &[Light]) -> Self {
-        let mut gpu_lights = [GpuLight::default(); MAX_LIGHTS];
-        for (slot, light) in gpu_lights.iter_mut().zip(lights) {
-            *slot = GpuLight {
-                position: light.position.extend(1.0).to_array(),
-                color: light.color.extend(0.0).to_array(),
-            };
+        let mut light_positions = [[0.0; 4]; MAX_LIGHTS];
+        for (slot, light) in light_positions.iter_mut().zip(lights) {
+            *slot = light.position.extend(1.0).to_array();
         }
         Self {
             view_proj: view_proj.to_cols_array_2d(),
             camera_position: camera_position.extend(1.0).to_array(),
-            lights: gpu_lights,
+            light_positions,
         }
     }
 }
@@ -335,7 +326,7 @@ mod tests {
     fn sizes_match_the_glsl_blocks() {
         assert_eq!(
             std::mem::size_of::<FrameUniforms>(),
-            64 + 16 + MAX_LIGHTS * 32
+            64 + 16 + MAX_LIGHTS * 16
         );
         assert_eq!(std::mem::size_of::<MaterialConstants>(), 64);
     }
