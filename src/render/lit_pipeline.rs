@@ -3,8 +3,8 @@
 //! plus whatever a stage adds after them), mesh.frag's lighting, the cull mode set per draw
 //! (double-sided surfaces draw both faces, single-sided ones cull back faces), a wireframe
 //! variant built at load time, and the specialization constants that shape mesh.frag: which
-//! shader paths it contains (texture lookups and the other per-material work), and how many
-//! lights it loops over.
+//! shader paths it contains (texture lookups and the other per-material work), and the lights'
+//! count and colours.
 
 use super::shader_constants::MAX_LIGHTS;
 use super::target::TargetFormat;
