@@ -22,6 +22,21 @@ use tessera::render::{OffscreenRenderer, SceneDesc};
 use tessera::scene::Scene;
 use tessera::scene::{prepare, DeviceSupport};
 
+/// What `prepare` is told of a plain discrete GPU (no tessellation shaders, no BC5) whose device
+/// heap holds `device_heap` bytes: the budget tests measure meshes against it.
+fn gpu_with_heap(device_heap: u64) -> DeviceSupport {
+    DeviceSupport {
+        tessellation_shaders: false,
+        prefer_gpu_patches: false,
+        bc5: false,
+        max_anisotropy: 1.0,
+        cpu_device: false,
+        device_heap,
+        target: None,
+        frame_seconds: 60.0,
+    }
+}
+
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!(
         "tessera-gltf-content-{}-{name}",
@@ -1531,18 +1546,8 @@ fn vertex_colors_count_against_the_device_heap() {
     let color_bytes = colors.len() * 8;
     assert!(color_bytes > 1);
     let needed = (mesh_bytes + color_bytes) as u64;
-    let support = |device_heap| DeviceSupport {
-        tessellation_shaders: false,
-        prefer_gpu_patches: false,
-        bc5: false,
-        max_anisotropy: 1.0,
-        cpu_device: false,
-        device_heap,
-        target: None,
-        frame_seconds: 60.0,
-    };
-    prepare(&scene, support(needed)).expect("mesh and colours fit exactly");
-    let Err(e) = prepare(&scene, support(needed - 1)) else {
+    prepare(&scene, gpu_with_heap(needed)).expect("mesh and colours fit exactly");
+    let Err(e) = prepare(&scene, gpu_with_heap(needed - 1)) else {
         panic!(
             "a heap of {} bytes took {needed} bytes of mesh and colours",
             needed - 1
@@ -1582,21 +1587,14 @@ fn a_second_texture_coordinate_set_counts_against_the_device_heap() {
         Scene::load(&write_scene(&dir, &name, "")).unwrap_or_else(|e| panic!("{e}"))
     };
     let smallest_heap = |scene: &Scene| {
-        let support = |device_heap| DeviceSupport {
-            tessellation_shaders: false,
-            prefer_gpu_patches: false,
-            bc5: false,
-            max_anisotropy: 1.0,
-            cpu_device: false,
-            device_heap,
-            target: None,
-            frame_seconds: 60.0,
-        };
         let (mut refused, mut accepted) = (0u64, 1u64 << 32);
-        assert!(prepare(scene, support(accepted)).is_ok(), "4 GiB of heap");
+        assert!(
+            prepare(scene, gpu_with_heap(accepted)).is_ok(),
+            "4 GiB of heap"
+        );
         while accepted - refused > 1 {
             let middle = refused + (accepted - refused) / 2;
-            match prepare(scene, support(middle)) {
+            match prepare(scene, gpu_with_heap(middle)) {
                 Ok(_) => accepted = middle,
                 Err(_) => refused = middle,
             }

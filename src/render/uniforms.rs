@@ -224,7 +224,8 @@ impl MaterialConstants {
 
     /// Sets whether the albedo is multiplied by the base colour texture (set 1, binding 2).
     pub fn with_base_color_texture(mut self, on: bool) -> Self {
-        self.flags = (self.flags & !2) | (u32::from(on) << 1);
+        let bit = ShaderPaths::BASE_COLOR.0;
+        self.flags = (self.flags & !bit) | (u32::from(on) * bit);
         self
     }
 
@@ -260,8 +261,9 @@ impl MaterialConstants {
         self.emissive = factor.extend(0.0).to_array();
         let emits = factor.max_element() > 0.0;
         self.flags = (self.flags & !EMITS) | (u32::from(emits) * EMITS);
-        self.flags =
-            (self.flags & !0b110_0000) | (u32::from(textured) << 5) | (u32::from(occlusion) << 6);
+        self.flags = (self.flags & !(ShaderPaths::EMISSIVE.0 | ShaderPaths::OCCLUSION.0))
+            | (u32::from(textured) * ShaderPaths::EMISSIVE.0)
+            | (u32::from(occlusion) * ShaderPaths::OCCLUSION.0);
         self
     }
 }
