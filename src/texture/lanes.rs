@@ -128,14 +128,14 @@ impl F8 {
         M8(r)
     }
 
-    /// Lane values as integers; they must already be integers in `0..2²³`. Through the float's bits
-    /// (`v + 2²³` has `v` as its mantissa), because `as u32` saturates lane by lane in scalar code.
+    /// Lane values as integers; they must already be integers in `0..2²⁴` (every one an `f32`
+    /// holds exactly). Through `i32`, whose saturating conversion LLVM turns into one SIMD
+    /// conversion and a few fix-up instructions, where `as u32` stays scalar, lane by lane.
     #[inline(always)]
     pub fn to_u32(self) -> [u32; LANES] {
-        const TWO_23: f32 = 8_388_608.0;
         let mut r = [0; LANES];
         for l in 0..LANES {
-            r[l] = (self.0[l] + TWO_23).to_bits() - TWO_23.to_bits();
+            r[l] = self.0[l] as i32 as u32;
         }
         r
     }
@@ -234,7 +234,16 @@ mod tests {
 
     #[test]
     fn integer_lanes_convert_exactly() {
-        let v = F8([0.0, 1.0, 2.0, 7.0, 255.0, 65_535.0, 8_388_607.0, 100.0]);
+        let v = F8([
+            0.0,
+            1.0,
+            2.0,
+            7.0,
+            255.0,
+            65_535.0,
+            8_388_607.0,
+            16_777_215.0,
+        ]);
         assert_eq!(v.to_u32(), v.0.map(|x| x as u32));
     }
 

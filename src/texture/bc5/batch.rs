@@ -14,7 +14,7 @@
 
 use glam::Vec3;
 
-use super::transpose::{self, BlockRow};
+use super::transpose::{self, BlockRow, Texels};
 use super::{BLOCK_BYTES, MIN_Z2};
 use crate::texture::lanes::{each_texel, F8, LANES, M8};
 
@@ -274,6 +274,8 @@ fn fit<I: Isa>(c: &Channel) -> Choice {
 #[inline(always)]
 fn pack<I: Isa>(c: &Channel, fit: &Choice) -> [[u8; 8]; LANES] {
     let (low, high) = I::codes(c, fit);
+    // Exact: the endpoints are integers in 0..=255, the index halves integers below 2²⁴.
+    let (low, high) = (low.to_u32(), high.to_u32());
     let (lo, hi) = (fit.lo.to_u32(), fit.hi.to_u32());
     std::array::from_fn(|l| {
         let (e0, e1) = if fit.six.0[l] != 0 {
@@ -281,8 +283,7 @@ fn pack<I: Isa>(c: &Channel, fit: &Choice) -> [[u8; 8]; LANES] {
         } else {
             (hi[l], lo[l])
         };
-        // Exact: both are integers below 2²⁴.
-        let (low, high) = (low.0[l] as u64, high.0[l] as u64);
+        let (low, high) = (u64::from(low[l]), u64::from(high[l]));
         let word = u64::from(e0) | u64::from(e1) << 8 | low << 16 | high << 40;
         word.to_le_bytes()
     })
@@ -363,7 +364,7 @@ fn index_field<const ANY_SIX: bool>(c: &Channel, fit: &Choice) -> (F8, F8) {
 trait Isa {
     fn pass<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> (F8, F8, F8);
     fn codes(c: &Channel, fit: &Choice) -> (F8, F8);
-    fn load(rows: [&BlockRow; 4], x: &mut [F8; 16], y: &mut [F8; 16], z: &mut [F8; 16]);
+    fn load(rows: [&BlockRow; 4]) -> Texels;
 }
 
 /// Baseline x86-64 (SSE2) or any other target.
@@ -379,8 +380,8 @@ impl Isa for Portable {
         codes_body(c, fit)
     }
     #[inline(always)]
-    fn load(rows: [&BlockRow; 4], x: &mut [F8; 16], y: &mut [F8; 16], z: &mut [F8; 16]) {
-        transpose::portable(rows, x, y, z)
+    fn load(rows: [&BlockRow; 4]) -> Texels {
+        transpose::portable(rows)
     }
 }
 
@@ -416,9 +417,9 @@ impl Isa for Avx2 {
         unsafe { codes_avx2(c, fit) }
     }
     #[inline(always)]
-    fn load(rows: [&BlockRow; 4], x: &mut [F8; 16], y: &mut [F8; 16], z: &mut [F8; 16]) {
+    fn load(rows: [&BlockRow; 4]) -> Texels {
         // SAFETY: as for `pass`.
-        unsafe { transpose::avx2(rows, x, y, z) }
+        unsafe { transpose::avx2(rows) }
     }
 }
 
@@ -456,7 +457,6 @@ fn encode_rows_with<I: Isa>(
 ) {
     let (w, h) = (width as usize, height as usize);
     let bw = w.div_ceil(4);
-    let zero = [F8::splat(0.0); 16];
     for (r, out_row) in out.chunks_exact_mut(bw * BLOCK_BYTES).enumerate() {
         let by = first_row + r;
         let rows: [&[Vec3]; 4] = std::array::from_fn(|r| {
@@ -464,27 +464,27 @@ fn encode_rows_with<I: Isa>(
             &normals[y * w..(y + 1) * w]
         });
         for bx0 in (0..bw).step_by(LANES) {
-            let (mut x, mut y, mut z) = (zero, zero, zero);
-            if 4 * (bx0 + LANES) <= w {
+            // Returned by value, not filled in place: a zeroed array handed to the loader would
+            // be copied in first (three 512-byte `memcpy`s a batch) and then overwritten.
+            let [x, y, z] = if 4 * (bx0 + LANES) <= w {
                 // All eight blocks inside the level: fixed-size row slices, no clamps or checks.
                 let block_rows: [&BlockRow; 4] = std::array::from_fn(|r| {
                     rows[r][4 * bx0..4 * (bx0 + LANES)]
                         .try_into()
                         .expect("slice of 4 × LANES texels")
                 });
-                I::load(block_rows, &mut x, &mut y, &mut z);
+                I::load(block_rows)
             } else {
-                for l in 0..LANES {
-                    let bx = (bx0 + l).min(bw - 1);
-                    for (r, row) in rows.iter().enumerate() {
-                        for c in 0..4 {
-                            let n = row[(4 * bx + c).min(w - 1)];
-                            let i = 4 * r + c;
-                            (x[i].0[l], y[i].0[l], z[i].0[l]) = (n.x, n.y, n.z);
-                        }
-                    }
-                }
-            }
+                std::array::from_fn(|axis| {
+                    std::array::from_fn(|i| {
+                        F8(std::array::from_fn(|l| {
+                            let bx = (bx0 + l).min(bw - 1);
+                            let n = rows[i / 4][(4 * bx + i % 4).min(w - 1)];
+                            n[axis]
+                        }))
+                    })
+                })
+            };
             let blocks = encode_batch::<I>(&x, &y, &z);
             let live = LANES.min(bw - bx0);
             let dst = &mut out_row[bx0 * BLOCK_BYTES..(bx0 + live) * BLOCK_BYTES];

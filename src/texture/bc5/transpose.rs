@@ -15,27 +15,32 @@ use crate::texture::lanes::{F8, LANES};
 /// The texels of one texel row of eight blocks: block `l`'s texel `c` is element `4·l + c`.
 pub(super) type BlockRow = [Vec3; 4 * LANES];
 
-/// Writes texel `4·r + c` of block `l` (from `rows[r][4·l + c]`) into lane `l` of `x, y, z[4·r + c]`.
+/// Eight blocks' texels as lanes: `[x, y, z]`, per texel `i` of a block, block `l` in lane `l`.
+pub(super) type Texels = [[F8; 16]; 3];
+
+/// Texel `4·r + c` of block `l` (from `rows[r][4·l + c]`) in lane `l` of `[x, y, z][4·r + c]`.
 #[inline(always)]
-pub(super) fn portable(rows: [&BlockRow; 4], x: &mut [F8; 16], y: &mut [F8; 16], z: &mut [F8; 16]) {
+pub(super) fn portable(rows: [&BlockRow; 4]) -> Texels {
+    let mut out = [[F8::splat(0.0); 16]; 3];
     for (r, row) in rows.iter().enumerate() {
         for l in 0..LANES {
             for c in 0..4 {
                 let (n, i) = (row[4 * l + c], 4 * r + c);
-                (x[i].0[l], y[i].0[l], z[i].0[l]) = (n.x, n.y, n.z);
+                (out[0][i].0[l], out[1][i].0[l], out[2][i].0[l]) = (n.x, n.y, n.z);
             }
         }
     }
+    out
 }
 
 /// [`portable`] by in-register transposes.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
-pub(super) fn avx2(rows: [&BlockRow; 4], x: &mut [F8; 16], y: &mut [F8; 16], z: &mut [F8; 16]) {
+pub(super) fn avx2(rows: [&BlockRow; 4]) -> Texels {
     use std::arch::x86_64::*;
 
-    let outputs = [x, y, z];
+    let mut outputs = [[F8::splat(0.0); 16]; 3];
     for (r, row) in rows.iter().enumerate() {
         let p = row.as_ptr().cast::<f32>();
         // Lane l's floats 0..8 and 8..12. 96 floats in all: the last read ends at 12·7 + 12.
@@ -93,6 +98,7 @@ pub(super) fn avx2(rows: [&BlockRow; 4], x: &mut [F8; 16], y: &mut [F8; 16], z: 
             outputs[k % 3][4 * r + k / 3] = F8(lanes);
         }
     }
+    outputs
 }
 
 #[cfg(test)]
@@ -110,15 +116,13 @@ mod tests {
                 })
             });
             let refs = [&rows[0], &rows[1], &rows[2], &rows[3]];
-            let zero = [F8::splat(-1.0); 16];
-            let (mut px, mut py, mut pz) = (zero, zero, zero);
-            portable(refs, &mut px, &mut py, &mut pz);
-            let (mut ax, mut ay, mut az) = (zero, zero, zero);
+            let ported = portable(refs);
             // SAFETY: AVX2 was just detected on this CPU.
-            unsafe { avx2(refs, &mut ax, &mut ay, &mut az) };
-            assert_eq!((ax, ay, az), (px, py, pz));
+            let transposed = unsafe { avx2(refs) };
+            assert_eq!(transposed, ported);
             // And the portable one is the layout documented: texel 4·r + c of block l.
-            assert_eq!(px[4 * 2 + 3].0[5], rows[2][4 * 5 + 3].x);
+            assert_eq!(ported[0][4 * 2 + 3].0[5], rows[2][4 * 5 + 3].x);
+            assert_eq!(ported[2][4 * 2 + 3].0[5], rows[2][4 * 5 + 3].z);
         }
     }
 }
