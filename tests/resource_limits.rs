@@ -80,6 +80,9 @@ fn frames_never_replace_existing_ones_without_overwrite() {
     assert_eq!(std::fs::read_dir(&frames).unwrap().count(), 3);
 }
 
+// Faults are injected only where `vk::fault` is compiled in (debug builds, or
+// `--features fault-injection`); a release `cargo test` has nothing to inject them with.
+#[cfg(any(debug_assertions, feature = "fault-injection"))]
 #[test]
 fn frames_failing_part_way_leave_nothing_behind() {
     if !has_vulkan() {

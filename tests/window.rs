@@ -345,6 +345,9 @@ fn view_without_a_display_fails_with_one_line() {
     assert!(stderr.contains("cannot open a window"), "stderr: {stderr}");
 }
 
+// Faults are injected only where `vk::fault` is compiled in (debug builds, or
+// `--features fault-injection`); a release `cargo test` has nothing to inject them with.
+#[cfg(any(debug_assertions, feature = "fault-injection"))]
 #[test]
 fn view_replaces_a_lost_surface_and_goes_on() {
     let Some(display) = display() else { return };
@@ -378,6 +381,9 @@ fn view_replaces_a_lost_surface_and_goes_on() {
     }
 }
 
+// Faults are injected only where `vk::fault` is compiled in (debug builds, or
+// `--features fault-injection`); a release `cargo test` has nothing to inject them with.
+#[cfg(any(debug_assertions, feature = "fault-injection"))]
 #[test]
 fn view_recreates_an_out_of_date_swapchain() {
     let Some(display) = display() else { return };
@@ -400,6 +406,9 @@ fn view_recreates_an_out_of_date_swapchain() {
     }
 }
 
+// Faults are injected only where `vk::fault` is compiled in (debug builds, or
+// `--features fault-injection`); a release `cargo test` has nothing to inject them with.
+#[cfg(any(debug_assertions, feature = "fault-injection"))]
 #[test]
 fn view_ends_with_one_line_when_the_device_is_lost() {
     let Some(display) = display() else { return };
