@@ -124,3 +124,48 @@ fn a_scene_without_a_camera_frames_its_objects() {
     );
     assert_framed(&scene, &dir);
 }
+
+#[test]
+fn a_broken_model_opened_directly_is_one_line_naming_it_once() {
+    let dir = scratch("broken-model");
+    // One triangle whose material's base colour names an image that is not there.
+    let gltf = write(
+        &dir,
+        "tri.gltf",
+        r#"{"asset": {"version": "2.0"},
+  "buffers": [{"byteLength": 36,
+    "uri": "data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAA"}],
+  "bufferViews": [{"buffer": 0, "byteLength": 36}],
+  "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+    "min": [0, 0, 0], "max": [1, 1, 0]}],
+  "images": [{"uri": "missing.png"}],
+  "textures": [{"source": 0}],
+  "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}],
+  "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "material": 0}]}],
+  "nodes": [{"mesh": 0}],
+  "scenes": [{"nodes": [0]}]}"#,
+    );
+    let empty = write(&dir, "empty.bpt", "0\n");
+    let cases = [
+        (gltf, "'missing.png' not found"),
+        (dir.join("absent.glb"), "not found"),
+        (empty, "the number of patches must be at least 1"),
+    ];
+    for (model, reason) in cases {
+        let output = tessera()
+            .arg("render")
+            .arg(&model)
+            .arg("-o")
+            .arg(dir.join("out.png"))
+            .output()
+            .expect("run tessera");
+        let shown = model.display().to_string();
+        run::assert_one_line_error(&output, &[&format!("{shown}: "), reason]);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        // The one-object scene wrapped around the model is not the user's: neither its object
+        // nor the model's name a second time.
+        assert_eq!(stderr.matches(&shown).count(), 1, "{stderr}");
+        assert!(!stderr.contains("object '"), "{stderr}");
+        assert!(!dir.join("out.png").exists(), "{stderr}");
+    }
+}

@@ -201,6 +201,37 @@ pub enum SceneError {
         bpt: String,
         error: BptError,
     },
+    /// A model opened as a scene of its own ([`Scene::load`] on a `.glb`, `.gltf` or `.bpt`) that
+    /// cannot be used: the file and the reason, without the object and key of the one-object
+    /// scene wrapped around it, which the user never wrote.
+    #[error("{}: {}", esc(.file), esc(.problem))]
+    Model { file: String, problem: String },
+}
+
+impl SceneError {
+    /// This error as it reads for `file` opened directly as a model: the wrapping scene's object
+    /// and key give way to the model's own reason. Others (the camera framing, say) stay as they
+    /// are.
+    fn for_model_file(self, file: &str) -> SceneError {
+        let model = |problem: String| SceneError::Model {
+            file: file.to_string(),
+            problem,
+        };
+        match self {
+            SceneError::Invalid { problem, .. } => match *problem {
+                ResolveError::Gltf { problem, .. } => model(problem.to_string()),
+                ResolveError::GltfNotFound { .. } => model("not found".to_string()),
+                ResolveError::PatchesUnreadable { problem, .. } => model(problem.to_string()),
+                ResolveError::NoPatches { .. } => model("contains no patches".to_string()),
+                other => SceneError::Invalid {
+                    file: file.to_string(),
+                    problem: Box::new(other),
+                },
+            },
+            SceneError::Patches { error, .. } => model(one_line(&error.to_string())),
+            other => other,
+        }
+    }
 }
 
 impl Scene {
@@ -222,7 +253,7 @@ impl Scene {
                 toml_string(&name)
             );
             let base_dir = path.parent().unwrap_or(Path::new(""));
-            return Scene::from_toml(&text, base_dir, &file);
+            return Scene::from_toml(&text, base_dir, &file).map_err(|e| e.for_model_file(&file));
         }
         let text = input_file::read_text(path).map_err(|error| SceneError::Read {
             file: file.clone(),
