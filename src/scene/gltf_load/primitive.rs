@@ -409,6 +409,12 @@ impl Loader<'_> {
             colors.map(|c| c.iter().map(|&c| unorm16(c)).collect());
         let mut second_uvs: Option<Vec<[f32; 2]>> =
             second_uvs.map(|uvs| uvs.iter().map(|t| [t[0], t[1]]).collect());
+        if normal_map.is_some() && file_tangents {
+            // The file's frames belong to the normal texture's set as it is; turn them with
+            // its transform.
+            let transform = uv_readings.get(TextureSlot::Normal).transform;
+            super::tangent_frames::follow_transform(&mut mesh, transform);
+        }
         if normal_map.is_some() && !file_tangents {
             // Tangents follow the normal texture's coordinates: its set, transformed.
             let normal_uvs = uv_readings.get(TextureSlot::Normal);

@@ -1,15 +1,17 @@
-//! Generated tangent frames for a normal texture that reads its own coordinates.
+//! Tangent frames for a normal texture that reads its own coordinates.
 //!
 //! A tangent is the direction in which the normal texture's u grows, so glTF's rule (tangents
 //! belong to the normal texture's UV set) extends to its `KHR_texture_transform`: a rotated or
-//! mirrored texture has a rotated or mirrored frame. MikkTSpace (or Lengyel) therefore runs on
-//! the coordinates the normal texture is sampled at — its set, transformed — and the mesh keeps
-//! its own `TEXCOORD_0` afterwards, since the other textures read that.
+//! mirrored texture has a rotated or mirrored frame. Generated frames: MikkTSpace (or Lengyel)
+//! runs on the coordinates the normal texture is sampled at — its set, transformed — and the
+//! mesh keeps its own `TEXCOORD_0` afterwards, since the other textures read that. Frames read
+//! from the file belong to the untransformed set, and [`follow_transform`] turns them with the
+//! transform.
 
 use crate::geometry::tangents::{generate_tangents, TangentMethod};
 use crate::geometry::Mesh;
 use crate::render::texture_coords::UvReading;
-use glam::Vec2;
+use glam::{Affine2, Vec2, Vec3};
 
 /// A mesh with generated tangents, and where each of its vertices came from.
 pub(super) struct Generated {
@@ -58,6 +60,38 @@ pub(super) fn generate_on(
     generated
 }
 
+/// File tangents (`TANGENT`, which glTF gives for the normal texture's set as it is) turned to
+/// follow the normal texture's transform `uv' = L uv + c`.
+///
+/// The frame says where the set's coordinates grow: T along ∂P/∂s and B = w (N × T) along
+/// −∂P/∂t, since t grows down the image and the map's Y up (docs/conventions.md). By the chain
+/// rule ∂P/∂s' = a ∂P/∂s + c ∂P/∂t, with `L⁻¹ = [[a, b], [c, d]]`, so T' = normalize(a T − c B);
+/// and B' ∝ −(b ∂P/∂s + d ∂P/∂t) = d B − b T, which is on the side of N × T' that
+/// w' = w · sign(det L) says. A file frame carries directions, not the lengths of ∂P/∂s and
+/// ∂P/∂t: they are taken equal (a texture mapped without stretch), which makes this exact for
+/// transforms without rotation and for any transform on such a mapping.
+pub(super) fn follow_transform(mesh: &mut Mesh, transform: Affine2) {
+    let linear = transform.matrix2;
+    if linear == glam::Mat2::IDENTITY {
+        return;
+    }
+    let inverse = linear.inverse();
+    // Column-major: `inverse.x_axis` is (a, c), `inverse.y_axis` is (b, d).
+    let (a, c) = (inverse.x_axis.x, inverse.x_axis.y);
+    let flip = if linear.determinant() < 0.0 {
+        -1.0
+    } else {
+        1.0
+    };
+    for v in &mut mesh.vertices {
+        let [x, y, z, w] = v.tangent;
+        let (n, t) = (Vec3::from_array(v.normal), Vec3::new(x, y, z));
+        let b = n.cross(t) * w;
+        let turned = (t * a - b * c).try_normalize().unwrap_or(t);
+        v.tangent = turned.extend(w * flip).to_array();
+    }
+}
+
 impl Generated {
     /// A per-vertex attribute of the input mesh, for the output's vertices.
     pub fn follow_split<T: Copy>(&self, per_vertex: &[T]) -> Vec<T> {
@@ -72,7 +106,7 @@ impl Generated {
 mod tests {
     use super::*;
     use crate::geometry::Vertex;
-    use glam::{Affine2, Vec3};
+    use glam::Vec4;
 
     /// A unit quad in z = 0 with TEXCOORD_0 = (x, 1 − y) (u along +x) and TEXCOORD_1 rotated
     /// a quarter turn: u along +y.
@@ -129,6 +163,34 @@ mod tests {
             let uvs = generated.follow_split(&second);
             for (v, uv) in generated.mesh.vertices.iter().zip(uvs) {
                 assert_eq!(uv, [v.position[1], v.position[0]], "TEXCOORD_1 follows");
+            }
+        }
+    }
+
+    #[test]
+    fn file_tangents_follow_a_transform_as_generated_ones_do() {
+        // The generator on the transformed coordinates is the independent account of where the
+        // frame must turn: the quad's mapping has no stretch, so the two agree exactly.
+        let (mesh, _) = quad();
+        let untransformed =
+            generate_on(&mesh, UvReading::IDENTITY, None, TangentMethod::MikkTSpace);
+        for transform in [
+            Affine2::from_angle(0.5),
+            Affine2::from_scale_angle_translation(Vec2::splat(3.0), -2.0, Vec2::new(0.25, 0.5)),
+            Affine2::from_scale(Vec2::new(-1.0, 1.0)),
+            Affine2::from_scale(Vec2::new(1.0, -2.0)) * Affine2::from_angle(1.0),
+        ] {
+            let reading = UvReading { set: 0, transform };
+            let generated = generate_on(&mesh, reading, None, TangentMethod::MikkTSpace);
+            let mut turned = untransformed.mesh.clone();
+            follow_transform(&mut turned, transform);
+            for (got, want) in turned.vertices.iter().zip(&generated.mesh.vertices) {
+                assert_eq!(got.position, want.position);
+                let (g, e) = (
+                    Vec4::from_array(got.tangent),
+                    Vec4::from_array(want.tangent),
+                );
+                assert!((g - e).length() < 1e-5, "{transform:?}: {g} against {e}");
             }
         }
     }
