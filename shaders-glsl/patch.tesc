@@ -25,7 +25,9 @@ layout(push_constant) uniform TessellationConstants {
     layout(offset = TESSELLATION_OFFSET) vec4 params; // x: fixed level (0 = adaptive), y: target edge px, zw: viewport px
 } tess;
 
-const float MAX_LEVEL = 64.0; // every device supports at least 64 (maxTessellationGenerationLevel)
+// MAX_TESSELLATION_LEVEL is defined by build.rs from render::shader_constants (64, the least
+// maxTessellationGenerationLevel a device offers).
+const float MAX_LEVEL = float(MAX_TESSELLATION_LEVEL);
 
 // Points behind the eye have no meaningful projection: such edges get the finest level.
 float edge_level(int i0, int i1, int i2, int i3) {

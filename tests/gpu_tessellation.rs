@@ -11,6 +11,9 @@ use tessera::render::{Geometry, Levels, OffscreenRenderer, SceneDesc};
 use tessera::scene::DeviceSupport;
 use tessera::scene::Scene;
 
+/// Pixels the GPU path at N = 64 may differ from the N = 64 CPU mesh by more than 8 levels.
+const APART_AT_THE_SAME_LEVEL: usize = 20;
+
 fn render(
     gpu: &common::Gpu,
     desc: &SceneDesc,
@@ -271,15 +274,24 @@ fn pinholes(image: &image::RgbaImage, cpu: &image::RgbaImage) -> Vec<(u32, u32)>
     found
 }
 
-/// A measurement, not a pass/fail test (run with `--ignored --nocapture`): the pose where a
-/// dotted line of pinholes opened along the rim–body seam, 1024², 4× MSAA. Counts isolated
-/// dark pixels below the lid line (rows ≥ 450) of the GPU path, adaptive and at N = 64,
-/// against the N = 64 CPU mesh, and writes the marked images to target/test-output/. What
-/// proves shared edges crack-free is `shared_edges_are_evaluated_bit_identically`; what is
-/// left here are single samples lavapipe drops elsewhere (see docs/vulkan-study.md).
+/// Pixels more than 8 levels apart in some channel.
+fn pixels_apart(a: &image::RgbaImage, b: &image::RgbaImage) -> usize {
+    a.pixels()
+        .zip(b.pixels())
+        .filter(|(p, q)| (0..3).any(|c| p.0[c].abs_diff(q.0[c]) > 8))
+        .count()
+}
+
+/// The pose where a dotted line of pinholes once opened along the rim–body seam, 1024², 4× MSAA,
+/// the GPU path adaptive and at N = 64 against the N = 64 CPU mesh, over the whole image: no
+/// isolated dark pixel anywhere, and at N = 64 (the same vertices as the CPU mesh) the same
+/// image but for a few edge pixels. At this pose lavapipe once drew garbage for the lid (the
+/// whole lid at N = 64, its outer ring adaptively) and four single dark pixels on the body, from
+/// the teapot's 32 patches in one draw: more than 2¹⁶ tessellated vertices, past which its draw
+/// module assembles triangles wrongly (`patch_pipeline::MAX_VERTICES_PER_TESSELLATED_DRAW`).
+/// The marked images go to target/test-output/.
 #[test]
-#[ignore = "measurement: prints pinhole counts at the issue's pose"]
-fn pinholes_at_the_rim_body_pose() {
+fn the_gpu_teapot_matches_the_cpu_mesh_at_the_rim_body_pose() {
     let Some(gpu) = gpu() else { return };
     let pose = |mut desc: SceneDesc| {
         desc.camera.position = Vec3::new(2.2, -4.0, 3.4);
@@ -320,22 +332,27 @@ fn pinholes_at_the_rim_body_pose() {
             h,
             samples,
         );
-        let below_lid: Vec<_> = pinholes(&image, &cpu)
-            .into_iter()
-            .filter(|&(_, y)| y >= 450)
-            .collect();
+        let found = pinholes(&image, &cpu);
+        let apart = pixels_apart(&image, &cpu);
         println!(
-            "GPU {label}: {} pinholes below the lid line: {below_lid:?}",
-            below_lid.len()
+            "GPU {label}: {} pinholes {found:?}, {apart} pixels > 8 levels from the CPU mesh's",
+            found.len()
         );
         let mut marked = image.clone();
-        for &(x, y) in &below_lid {
+        for &(x, y) in &found {
             for dx in 0..6.min(w - x) {
                 marked.put_pixel(x + dx, y, image::Rgba([255, 0, 255, 255]));
             }
         }
         let name = format!("pinholes_{}.png", label.replace(' ', "_"));
         marked.save(common::output_dir().join(name)).unwrap();
+        assert!(found.is_empty(), "GPU {label}: pinholes at {found:?}");
+        if levels == Levels::Fixed(64) {
+            assert!(
+                apart <= APART_AT_THE_SAME_LEVEL,
+                "GPU {label}: {apart} pixels apart"
+            );
+        }
     }
     gpu.finish();
 }

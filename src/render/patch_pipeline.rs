@@ -4,7 +4,7 @@
 
 use super::lit_pipeline::{LitPipeline, LitPipelineDesc};
 use super::patches::{vertex_attributes, vertex_bindings, GpuPatches, CONTROL_POINTS};
-use super::shader_constants::TESSELLATION_OFFSET;
+use super::shader_constants::{MAX_TESSELLATION_LEVEL, TESSELLATION_OFFSET};
 use super::target::TargetFormat;
 use super::uniforms::{MaterialConstants, ShaderPaths};
 use crate::spirv;
@@ -37,6 +37,27 @@ const _: () = assert!(
     "the tessellation constants follow the material's"
 );
 
+/// The most tessellated vertices one draw may generate: 2¹⁶.
+///
+/// The Vulkan specification sets no such bound, but lavapipe (Mesa 22.3), whose draw module runs
+/// the tessellation stages on the CPU, assembles a draw's generated vertices into triangles
+/// wrongly past it: the teapot's 32 patches at the fixed level 64 (65² = 4,225 vertices each) in
+/// one draw lost their lid to long stray triangles, at 1024² and 4× MSAA 11,767 pixels away from
+/// the right image. Split into draws of 15 patches (63,375 vertices) the image is right; of 16
+/// (67,600) it is not. Splitting costs a GPU a few more draw calls a frame.
+const MAX_VERTICES_PER_TESSELLATED_DRAW: u32 = 1 << 16;
+
+/// Patches per draw at `levels`, so that no draw exceeds [`MAX_VERTICES_PER_TESSELLATED_DRAW`]:
+/// a patch at level `L` on every edge (equal spacing, quads) generates `(L + 1)²` vertices, and
+/// adaptive levels may reach the maximum on any patch.
+pub fn patches_per_draw(levels: Levels) -> u32 {
+    let level = match levels {
+        Levels::Fixed(n) => n.clamp(1, MAX_TESSELLATION_LEVEL),
+        Levels::Adaptive { .. } => MAX_TESSELLATION_LEVEL,
+    };
+    (MAX_VERTICES_PER_TESSELLATED_DRAW / ((level + 1) * (level + 1))).max(1)
+}
+
 impl TessellationConstants {
     pub fn new(levels: Levels, viewport: vk::Extent2D) -> Self {
         let (fixed, target) = match levels {
@@ -45,6 +66,16 @@ impl TessellationConstants {
         };
         Self {
             params: [fixed, target, viewport.width as f32, viewport.height as f32],
+        }
+    }
+
+    /// The levels these constants ask for.
+    pub fn levels(&self) -> Levels {
+        match self.params[0] {
+            0.0 => Levels::Adaptive {
+                target_edge_px: self.params[1],
+            },
+            fixed => Levels::Fixed(fixed as u32),
         }
     }
 }
@@ -144,9 +175,59 @@ impl PatchPipeline {
             device
                 .raw
                 .cmd_bind_vertex_buffers(cmd, 0, &[patches.control_points.raw], &[0]);
-            device
-                .raw
-                .cmd_draw(cmd, patches.patch_count * CONTROL_POINTS, 1, 0, 0);
+            // In draws of at most `per_draw` patches (see `MAX_VERTICES_PER_TESSELLATED_DRAW`).
+            let per_draw = patches_per_draw(tessellation.levels());
+            let mut first = 0;
+            while first < patches.patch_count {
+                let count = per_draw.min(patches.patch_count - first);
+                device
+                    .raw
+                    .cmd_draw(cmd, count * CONTROL_POINTS, 1, first * CONTROL_POINTS, 0);
+                first += count;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn no_draw_generates_more_than_the_bound() {
+        for levels in (1..=80).map(Levels::Fixed).chain([Levels::Adaptive {
+            target_edge_px: 8.0,
+        }]) {
+            let per_draw = patches_per_draw(levels);
+            let level = match levels {
+                Levels::Fixed(n) => n.min(64),
+                Levels::Adaptive { .. } => 64,
+            };
+            let vertices = per_draw * (level + 1) * (level + 1);
+            assert!(
+                vertices <= 1 << 16,
+                "{levels:?}: {per_draw} patches, {vertices} vertices"
+            );
+            // And as many as fit: one more would cross it.
+            assert!(vertices + (level + 1) * (level + 1) > 1 << 16, "{levels:?}");
+        }
+        // The teapot's 32 patches at the maximum level: three draws (15, 15, 2).
+        assert_eq!(patches_per_draw(Levels::Fixed(64)), 15);
+    }
+
+    #[test]
+    fn the_constants_give_back_their_levels() {
+        let extent = vk::Extent2D {
+            width: 640,
+            height: 480,
+        };
+        for levels in [
+            Levels::Fixed(7),
+            Levels::Adaptive {
+                target_edge_px: 8.0,
+            },
+        ] {
+            assert_eq!(TessellationConstants::new(levels, extent).levels(), levels);
         }
     }
 }

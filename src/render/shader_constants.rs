@@ -10,3 +10,7 @@ pub const MAX_LIGHTS: usize = 8;
 /// right after the 64 bytes of `MaterialConstants` (checked in `patch_pipeline`); 80 bytes in
 /// all, within the 128 every device offers.
 pub const TESSELLATION_OFFSET: u32 = 64;
+
+/// The most segments the tessellation shaders cut a patch edge into (patch.tesc's `MAX_LEVEL`):
+/// 64, the `maxTessellationGenerationLevel` every device with tessellation shaders offers.
+pub const MAX_TESSELLATION_LEVEL: u32 = 64;

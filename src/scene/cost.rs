@@ -108,7 +108,7 @@ pub const MAX_GPU_TRIANGLES_PER_FRAME: u64 = 1 << 28;
 pub const MAX_CPU_DEVICE_TESSELLATED_TRIANGLES_PER_FRAME: u64 = 1 << 19;
 
 /// The most segments the tessellation shaders cut an edge into (`MAX_LEVEL` in patch.tesc).
-const MAX_GPU_LEVEL: u64 = 64;
+const MAX_GPU_LEVEL: u64 = crate::render::shader_constants::MAX_TESSELLATION_LEVEL as u64;
 
 /// Checks the triangles `object`'s patches generate each frame on the GPU path (at the fixed
 /// level, or the most an adaptive level can reach), counted into `per_frame` across objects.
