@@ -535,7 +535,8 @@ fn bombs() -> Vec<Bomb> {
             env_limit: None,
             env: &[],
             seconds_under: 60.0,
-            needles: vec!["scene.toml", "triangles a frame", "reasonable time"],
+            // A GPU refuses it by its triangle limit, a CPU device by the frame-time estimate.
+            needles: vec!["scene.toml", "tessellation 256 of 32 patches", "a frame"],
             peak_under: 600 * MIB,
             gpu: true,
         },
@@ -1040,4 +1041,44 @@ fn an_object_name_too_long_to_quote_is_cut_in_messages() {
     let cut = format!("object '{}…': shininess must be > 0", "n".repeat(80));
     assert_one_line_error(&output, &["bad.toml", &cut]);
     assert!(output.stderr.len() < 300, "{} bytes", output.stderr.len());
+}
+
+#[test]
+fn gpu_tessellated_patches_on_a_cpu_device_are_charged_as_frame_time() {
+    if !has_vulkan() {
+        return;
+    }
+    let info = tessera().arg("info").output().expect("run tessera info");
+    if !String::from_utf8_lossy(&info.stdout).contains("llvmpipe") {
+        return; // a GPU counts its tessellation stages against its own triangle limit
+    }
+    let dir = scratch("gpu-patches-frame-time");
+    // Three teapots at level 64 on the GPU path: 786,432 triangles a frame, about a second
+    // on lavapipe, which draws them at a mesh's rate.
+    let teapots =
+        "[[object]]\npatches = \"builtin:teapot\"\ntessellation = 64\nevaluate = \"gpu\"\n";
+    let out = dir.join("out.png");
+    let draw = |teapot_count: usize, limit: &str| {
+        let scene = write(&dir, "teapots.toml", teapots.repeat(teapot_count));
+        tessera()
+            .env("TESSERA_FRAME_TIME_LIMIT", limit)
+            .arg(&scene)
+            .args(["--size", "64x48", "--msaa", "1", "-o"])
+            .arg(&out)
+            .output()
+            .expect("run tessera")
+    };
+    assert!(succeeded(&draw(3, "60")));
+    assert!(is_png(&out));
+    std::fs::remove_file(&out).unwrap();
+    // The estimate counts them: eight are 2.1 M triangles, over a limit of 2 s.
+    assert_one_line_error(
+        &draw(8, "2"),
+        &[
+            "teapots.toml",
+            "object 'object7': tessellation 64 of 32 patches on the GPU path", // the eighth
+            "the limit is 2 s",
+        ],
+    );
+    assert!(!out.exists());
 }

@@ -1,8 +1,8 @@
 //! What a scene's objects will cost to build and draw, worked out from their counts before
 //! anything is allocated, and checked against the limits: CPU memory against the process's
 //! [`super::budget`], uploads and the render target against the device's heap
-//! ([`DeviceMemory`]), work per frame against [`MAX_GPU_TRIANGLES_PER_FRAME`] and
-//! [`FrameWork`].
+//! ([`DeviceMemory`]), work per frame against [`FrameWork`] (and a GPU's tessellation stages
+//! against [`MAX_GPU_TRIANGLES_PER_FRAME`]).
 //!
 //! Each check returns the end of a one-line error ("tessellation 256 needs 1.9 GiB of vertices
 //! and indices; the limit is 2 GiB … — lower `tessellation` or use `evaluate = \"gpu\"`"); the
@@ -100,34 +100,31 @@ pub fn reserve_cpu_mesh(object: &Object, cpu_device: bool) -> Result<Reservation
     )
 }
 
-/// Most triangles the tessellation stages may generate per frame, over all objects: on a GPU,
-/// far above any scene meant for it; on a CPU device, some seconds a frame. lavapipe runs the
-/// tessellation stages at tens of thousands of triangles a second: one teapot at level 64
-/// (262,144 triangles) took 6.4 s a frame on a desktop and 27 s on two shared cores.
+/// Most triangles the tessellation stages may generate per frame on a GPU, over all objects:
+/// far above any scene meant for it. On a CPU device they count toward [`FrameWork`] instead,
+/// at the rate of mesh triangles: lavapipe, drawing in batches under its 2¹⁶-vertex bound
+/// (`render::patch_pipeline`), takes 340–358 ms for the teapot at level 64 (262,144 triangles)
+/// against 322–324 ms for the same CPU-tessellated mesh (1280×720, 4× MSAA, two shared cores).
 pub const MAX_GPU_TRIANGLES_PER_FRAME: u64 = 1 << 28;
-pub const MAX_CPU_DEVICE_TESSELLATED_TRIANGLES_PER_FRAME: u64 = 1 << 19;
 
 /// The most segments the tessellation shaders cut an edge into (`MAX_LEVEL` in patch.tesc).
 const MAX_GPU_LEVEL: u64 = crate::render::shader_constants::MAX_TESSELLATION_LEVEL as u64;
 
-/// Checks the triangles `object`'s patches generate each frame on the GPU path (at the fixed
-/// level, or the most an adaptive level can reach), counted into `per_frame` across objects.
-pub fn check_gpu_patches(
-    object: &Object,
-    cpu_device: bool,
-    per_frame: &mut u64,
-) -> Result<(), TooMuchWork> {
+/// The triangles `object`'s patches generate each frame on the GPU path: at the fixed level,
+/// which the hardware cuts to the maximum, or at the most an adaptive level can reach.
+pub fn gpu_patch_triangles(object: &Object) -> u64 {
     let level = match object.adaptive_edge_px {
         Some(_) => MAX_GPU_LEVEL,
         None => u64::from(object.tessellation).min(MAX_GPU_LEVEL),
     };
-    let triangles = (object.patches.len() as u64).saturating_mul(2 * level * level);
-    *per_frame = per_frame.saturating_add(triangles);
-    let limit = if cpu_device {
-        MAX_CPU_DEVICE_TESSELLATED_TRIANGLES_PER_FRAME
-    } else {
-        MAX_GPU_TRIANGLES_PER_FRAME
-    };
+    (object.patches.len() as u64).saturating_mul(2 * level * level)
+}
+
+/// Checks the triangles `object`'s patches generate each frame on a GPU's tessellation stages,
+/// counted into `per_frame` across objects.
+pub fn check_gpu_patches(object: &Object, per_frame: &mut u64) -> Result<(), TooMuchWork> {
+    *per_frame = per_frame.saturating_add(gpu_patch_triangles(object));
+    let limit = MAX_GPU_TRIANGLES_PER_FRAME;
     if *per_frame > limit {
         return Err(TooMuchWork::TessellatedTriangles {
             adaptive: object.adaptive_edge_px.is_some(),
@@ -135,7 +132,6 @@ pub fn check_gpu_patches(
             patches: object.patches.len(),
             per_frame: *per_frame,
             limit,
-            cpu_device,
         });
     }
     Ok(())
@@ -144,13 +140,12 @@ pub fn check_gpu_patches(
 /// A frame that would not finish in reasonable time.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TooMuchWork {
-    /// The tessellation stages would generate more than the device's limit a frame.
+    /// A GPU's tessellation stages would generate more than its limit a frame.
     #[error(
         "{} of {patches} patches brings the scene to {} triangles a frame; \
-         the limit on {} is {} (it would not finish in reasonable time) — lower `tessellation`",
+         the limit on the GPU is {} (it would not finish in reasonable time) — lower `tessellation`",
         tessellation_words(*.adaptive, *.level),
         millions(*.per_frame),
-        device_words(*.cpu_device),
         millions(*.limit)
     )]
     TessellatedTriangles {
@@ -159,7 +154,6 @@ pub enum TooMuchWork {
         patches: usize,
         per_frame: u64,
         limit: u64,
-        cpu_device: bool,
     },
     /// Mesh triangles and covered samples estimated beyond [`FrameWork`]'s limit.
     #[error(
@@ -182,7 +176,8 @@ pub enum TooMuchWork {
     },
 }
 
-fn tessellation_words(adaptive: bool, level: u32) -> String {
+/// "tessellation N", or "adaptive tessellation (up to level 64)".
+pub(super) fn tessellation_words(adaptive: bool, level: u32) -> String {
     if adaptive {
         "adaptive tessellation (up to level 64)".to_string()
     } else {
@@ -492,7 +487,8 @@ const GPU_TRIANGLES_PER_S: f64 = 2e8;
 const GPU_SAMPLES_PER_S: f64 = 2e9;
 
 /// The work of drawing one frame of mesh triangles (CPU-tessellated patches and glTF
-/// primitives) into a target of `samples` samples, estimated conservatively as each triangle
+/// primitives, and on a CPU device the tessellation stages' triangles too) into a target of
+/// `samples` samples, estimated conservatively as each triangle
 /// set up once plus every sample shaded once (covered pixels are not known before drawing; a
 /// full target is the bound for one layer of surfaces).
 #[derive(Debug, Clone, Copy)]
