@@ -536,7 +536,11 @@ fn bombs() -> Vec<Bomb> {
             env: &[],
             seconds_under: 60.0,
             // A GPU refuses it by its triangle limit, a CPU device by the frame-time estimate.
-            needles: vec!["scene.toml", "tessellation 256 of 32 patches", "a frame"],
+            needles: vec![
+                "scene.toml",
+                "tessellation 256 (drawn at 64) of 32 patches",
+                "a frame",
+            ],
             peak_under: 600 * MIB,
             gpu: true,
         },

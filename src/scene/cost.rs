@@ -179,7 +179,9 @@ pub enum TooMuchWork {
 /// "tessellation N", or "adaptive tessellation (up to level 64)".
 pub(super) fn tessellation_words(adaptive: bool, level: u32) -> String {
     if adaptive {
-        "adaptive tessellation (up to level 64)".to_string()
+        format!("adaptive tessellation (up to level {MAX_GPU_LEVEL})")
+    } else if u64::from(level) > MAX_GPU_LEVEL {
+        format!("tessellation {level} (drawn at {MAX_GPU_LEVEL})")
     } else {
         format!("tessellation {level}")
     }
