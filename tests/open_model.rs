@@ -169,3 +169,44 @@ fn a_broken_model_opened_directly_is_one_line_naming_it_once() {
         assert!(!dir.join("out.png").exists(), "{stderr}");
     }
 }
+
+#[test]
+fn a_model_opened_directly_names_itself_once_in_its_warnings() {
+    if !has_vulkan() {
+        return;
+    }
+    let dir = scratch("model-warnings");
+    // Two primitives on the same triangle: one drawn, one of points (skipped with a warning).
+    let gltf = write(
+        &dir,
+        "tri.gltf",
+        r#"{"asset": {"version": "2.0"},
+  "buffers": [{"byteLength": 36,
+    "uri": "data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAA"}],
+  "bufferViews": [{"buffer": 0, "byteLength": 36}],
+  "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+    "min": [0, 0, 0], "max": [1, 1, 0]}],
+  "meshes": [{"primitives": [{"attributes": {"POSITION": 0}},
+                             {"attributes": {"POSITION": 0}, "mode": 0}]}],
+  "nodes": [{"mesh": 0}],
+  "scenes": [{"nodes": [0]}]}"#,
+    );
+    let output = tessera()
+        .arg("render")
+        .arg(&gltf)
+        .args(["--size", "32x24", "-o"])
+        .arg(dir.join("out.png"))
+        .output()
+        .expect("run tessera");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    let shown = gltf.display().to_string();
+    let warnings: Vec<_> = stderr.lines().filter(|l| l.contains("skipped")).collect();
+    assert_eq!(warnings.len(), 1, "{stderr}");
+    assert!(
+        warnings[0].contains(&format!("{shown}: skipped")),
+        "{stderr}"
+    );
+    assert_eq!(warnings[0].matches(&shown).count(), 1, "{stderr}");
+    assert!(!warnings[0].contains("object '"), "{stderr}");
+}

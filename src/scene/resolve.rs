@@ -393,16 +393,22 @@ pub(super) fn load_gltf(
             }
         })
     })?;
-    // One line per kind of reason, with a count, however many primitives share it.
-    let shown = quoted(object);
+    // One line per kind of reason, with a count, however many primitives share it. A model
+    // opened as a scene of its own (`Scene::load` on a .glb or .gltf) is that scene's file: its
+    // warnings name it once, not the one-object scene wrapped around it.
+    let about = if path == Path::new(file) {
+        file.to_string()
+    } else {
+        format!("{file}: object {}: gltf '{spec}'", quoted(object))
+    };
     for group in gltf_load::grouped_skips(&model.skipped) {
-        log::warn!("{file}: object {shown}: gltf '{spec}': skipped {group}");
+        log::warn!("{about}: skipped {group}");
     }
     for warning in &model.warnings {
-        log::warn!("{file}: object {shown}: gltf '{spec}': {warning}");
+        log::warn!("{about}: {warning}");
     }
     if model.primitives.is_empty() {
-        log::warn!("{file}: object {shown}: gltf '{spec}' has nothing to draw");
+        log::warn!("{about} has nothing to draw");
     }
     Ok(GltfObject {
         label: spec.to_string(),
