@@ -19,9 +19,9 @@ pub struct DeviceSupport {
     /// `tessellationShader`: patches can be evaluated on the GPU.
     pub tessellation_shaders: bool,
     /// `evaluate = "auto"` picks the GPU path: tessellation shaders exist and the device is a
-    /// GPU. On a CPU implementation (lavapipe) the tessellator runs on the CPU anyway, serially:
-    /// `tessera bench` measures it level with uploading CPU-tessellated meshes up to N = 32 and
-    /// 13x slower at N = 64.
+    /// GPU. On a CPU implementation (lavapipe) the tessellation stages run on the CPU anyway:
+    /// `tessera bench` measures them within 12 % of uploading CPU-tessellated meshes from
+    /// N = 8 to 64, faster at 32 and slower at 64, so there the uploaded mesh is the default.
     pub prefer_gpu_patches: bool,
     /// BC5 can be sampled with linear filtering; otherwise BC5 maps fall back to RG8.
     pub bc5: bool,
