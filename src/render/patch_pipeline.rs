@@ -37,15 +37,17 @@ const _: () = assert!(
     "the tessellation constants follow the material's"
 );
 
-/// The most tessellated vertices one draw may generate: 2¹⁶.
+/// The most tessellated vertices one draw may generate: 2¹⁶ − 1.
 ///
 /// The Vulkan specification sets no such bound, but lavapipe (Mesa 22.3), whose draw module runs
 /// the tessellation stages on the CPU, assembles a draw's generated vertices into triangles
-/// wrongly past it: the teapot's 32 patches at the fixed level 64 (65² = 4,225 vertices each) in
-/// one draw lost their lid to long stray triangles, at 1024² and 4× MSAA 11,767 pixels away from
-/// the right image. Split into draws of 15 patches (63,375 vertices) the image is right; of 16
-/// (67,600) it is not. Splitting costs a GPU a few more draw calls a frame.
-const MAX_VERTICES_PER_TESSELLATED_DRAW: u32 = 1 << 16;
+/// wrongly past about 2¹⁶, as a 16-bit vertex index would: the teapot's 32 patches at the fixed
+/// level 64 (65² = 4,225 vertices each) in one draw lost their lid to long stray triangles, at
+/// 1024² and 4× MSAA 11,767 pixels away from the right image. Split into draws of 15 patches
+/// (63,375 vertices) the image is right; of 16 (67,600) it is not. The bound kept is one under
+/// 2¹⁶, the most a 16-bit index reaches when 0xFFFF is reserved. Splitting costs a GPU a few
+/// more draw calls a frame.
+const MAX_VERTICES_PER_TESSELLATED_DRAW: u32 = u16::MAX as u32;
 
 /// Patches per draw at `levels`, so that no draw exceeds [`MAX_VERTICES_PER_TESSELLATED_DRAW`]:
 /// a patch at level `L` on every edge (equal spacing, quads) generates `(L + 1)²` vertices, and
@@ -205,11 +207,14 @@ mod tests {
             };
             let vertices = per_draw * (level + 1) * (level + 1);
             assert!(
-                vertices <= 1 << 16,
+                vertices < 1 << 16,
                 "{levels:?}: {per_draw} patches, {vertices} vertices"
             );
-            // And as many as fit: one more would cross it.
-            assert!(vertices + (level + 1) * (level + 1) > 1 << 16, "{levels:?}");
+            // And as many as fit: one more would reach it.
+            assert!(
+                vertices + (level + 1) * (level + 1) >= 1 << 16,
+                "{levels:?}"
+            );
         }
         // The teapot's 32 patches at the maximum level: three draws (15, 15, 2).
         assert_eq!(patches_per_draw(Levels::Fixed(64)), 15);
