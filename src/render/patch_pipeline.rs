@@ -63,7 +63,8 @@ pub fn patches_per_draw(levels: Levels) -> u32 {
 impl TessellationConstants {
     pub fn new(levels: Levels, viewport: vk::Extent2D) -> Self {
         let (fixed, target) = match levels {
-            Levels::Fixed(n) => (n as f32, 1.0),
+            // patch.tesc reads a fixed level of 0 as "adaptive": level 0 draws as 1.
+            Levels::Fixed(n) => (n.max(1) as f32, 1.0),
             Levels::Adaptive { target_edge_px } => (0.0, target_edge_px),
         };
         Self {
@@ -234,5 +235,8 @@ mod tests {
         ] {
             assert_eq!(TessellationConstants::new(levels, extent).levels(), levels);
         }
+        // Not adaptive: the shader's 0 means that.
+        let zero = TessellationConstants::new(Levels::Fixed(0), extent);
+        assert_eq!(zero.levels(), Levels::Fixed(1));
     }
 }
