@@ -125,6 +125,22 @@ fn a_scene_without_a_camera_frames_its_objects() {
     assert_framed(&scene, &dir);
 }
 
+/// A glTF whose one buffer (embedded) holds one triangle's positions, accessor 0, drawn by
+/// node 0 of scene 0 as mesh 0; `meshes` gives the meshes and anything they refer to.
+fn one_triangle_gltf(meshes: &str) -> String {
+    format!(
+        r#"{{"asset": {{"version": "2.0"}},
+  "buffers": [{{"byteLength": 36,
+    "uri": "data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAA"}}],
+  "bufferViews": [{{"buffer": 0, "byteLength": 36}}],
+  "accessors": [{{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+    "min": [0, 0, 0], "max": [1, 1, 0]}}],
+  {meshes},
+  "nodes": [{{"mesh": 0}}],
+  "scenes": [{{"nodes": [0]}}]}}"#
+    )
+}
+
 #[test]
 fn a_broken_model_opened_directly_is_one_line_naming_it_once() {
     let dir = scratch("broken-model");
@@ -132,18 +148,12 @@ fn a_broken_model_opened_directly_is_one_line_naming_it_once() {
     let gltf = write(
         &dir,
         "tri.gltf",
-        r#"{"asset": {"version": "2.0"},
-  "buffers": [{"byteLength": 36,
-    "uri": "data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAA"}],
-  "bufferViews": [{"buffer": 0, "byteLength": 36}],
-  "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
-    "min": [0, 0, 0], "max": [1, 1, 0]}],
-  "images": [{"uri": "missing.png"}],
+        one_triangle_gltf(
+            r#""images": [{"uri": "missing.png"}],
   "textures": [{"source": 0}],
   "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}],
-  "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "material": 0}]}],
-  "nodes": [{"mesh": 0}],
-  "scenes": [{"nodes": [0]}]}"#,
+  "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "material": 0}]}]"#,
+        ),
     );
     let empty = write(&dir, "empty.bpt", "0\n");
     let cases = [
@@ -180,16 +190,10 @@ fn a_model_opened_directly_names_itself_once_in_its_warnings() {
     let gltf = write(
         &dir,
         "tri.gltf",
-        r#"{"asset": {"version": "2.0"},
-  "buffers": [{"byteLength": 36,
-    "uri": "data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAA"}],
-  "bufferViews": [{"buffer": 0, "byteLength": 36}],
-  "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
-    "min": [0, 0, 0], "max": [1, 1, 0]}],
-  "meshes": [{"primitives": [{"attributes": {"POSITION": 0}},
-                             {"attributes": {"POSITION": 0}, "mode": 0}]}],
-  "nodes": [{"mesh": 0}],
-  "scenes": [{"nodes": [0]}]}"#,
+        one_triangle_gltf(
+            r#""meshes": [{"primitives": [{"attributes": {"POSITION": 0}},
+                             {"attributes": {"POSITION": 0}, "mode": 0}]}]"#,
+        ),
     );
     let output = tessera()
         .arg("render")

@@ -125,6 +125,15 @@ fn fragment_constant_entries() -> [vk::SpecializationMapEntry; 2 + 3 * MAX_LIGHT
     })
 }
 
+/// `before` (the vertex or tessellation stages) followed by `fragment`.
+fn with_fragment<'m>(
+    before: &[(vk::ShaderStageFlags, &'m ShaderModule)],
+    fragment: &'m ShaderModule,
+) -> Vec<(vk::ShaderStageFlags, &'m ShaderModule)> {
+    let fragment = (vk::ShaderStageFlags::FRAGMENT, fragment);
+    before.iter().copied().chain([fragment]).collect()
+}
+
 /// `[base colour, normal map, Toksvig]`-style suffix of a variant's debug name.
 fn variant_name(paths: ShaderPaths) -> String {
     if paths == ShaderPaths::ALL {
@@ -177,28 +186,17 @@ impl LitPipeline {
         }
         // Needed only while the pipelines are created; they drop at the end of scope.
         let fragment = ShaderModule::new(device, spirv!("mesh.frag"))?;
-        let stages: Vec<_> = desc
-            .stages
-            .iter()
-            .copied()
-            .chain([(vk::ShaderStageFlags::FRAGMENT, &fragment)])
-            .collect();
         let plain_fragment = match desc.plain_stages {
             Some(_) if wanted.iter().any(|p| p.reads_position_and_normal_only()) => {
                 Some(ShaderModule::new(device, spirv!("mesh.frag.plain"))?)
             }
             _ => None,
         };
-        let plain_stages: Option<Vec<_>> =
-            desc.plain_stages
-                .zip(plain_fragment.as_ref())
-                .map(|(plain, fragment)| {
-                    plain
-                        .iter()
-                        .copied()
-                        .chain([(vk::ShaderStageFlags::FRAGMENT, fragment)])
-                        .collect()
-                });
+        let stages = with_fragment(desc.stages, &fragment);
+        let plain_stages = desc
+            .plain_stages
+            .zip(plain_fragment.as_ref())
+            .map(|(plain, fragment)| with_fragment(plain, fragment));
         let lights = &desc.light_colors[..desc.light_colors.len().min(MAX_LIGHTS)];
         let mut light_colors = [0.0; 3 * MAX_LIGHTS];
         for (slot, color) in light_colors.chunks_exact_mut(3).zip(lights) {

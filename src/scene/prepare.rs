@@ -280,26 +280,21 @@ fn plan_patches(
     let patches = object.patches.len();
     let what = || format!("tessellation {} of {patches} patches", object.tessellation);
     match placement {
-        Placement::Gpu if support.cpu_device => {
-            // The tessellation stages run on the CPU too, at about a mesh's cost a triangle.
-            let what = || {
-                let levels = cost::tessellation_words(
-                    object.adaptive_edge_px.is_some(),
-                    object.tessellation,
-                );
-                format!("{levels} of {patches} patches on the GPU path")
-            };
-            frame.add(
-                cost::gpu_patch_triangles(object),
-                what,
-                "lower `tessellation`",
-            )?;
-            device.add(cost::gpu_patch_bytes(patches as u64), || {
-                format!("{patches} patches")
-            })?;
-        }
         Placement::Gpu => {
-            cost::check_gpu_patches(object, gpu_triangles)?;
+            if support.cpu_device {
+                // The tessellation stages run on the CPU too, at about a mesh's cost a triangle.
+                let what = || {
+                    let levels = cost::tessellation_words(
+                        object.adaptive_edge_px.is_some(),
+                        object.tessellation,
+                    );
+                    format!("{levels} of {patches} patches on the GPU path")
+                };
+                let triangles = cost::gpu_patch_triangles(object);
+                frame.add(triangles, what, "lower `tessellation`")?;
+            } else {
+                cost::check_gpu_patches(object, gpu_triangles)?;
+            }
             device.add(cost::gpu_patch_bytes(patches as u64), || {
                 format!("{patches} patches")
             })?;
