@@ -17,6 +17,7 @@ pub mod curve;
 pub mod mesh;
 pub mod packed_vertex;
 pub mod patch;
+mod row_curves;
 pub mod tangents;
 pub mod tessellate;
 

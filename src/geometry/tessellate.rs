@@ -27,13 +27,12 @@
 use std::mem::MaybeUninit;
 use std::sync::{Mutex, PoisonError};
 
-use glam::DVec3;
-
 use super::bernstein::bernstein_all;
 use super::block_writer::{Lanes3, Samples, VertexLayout, LANES};
 use super::mesh::Mesh;
 use super::packed_vertex::PackedMesh;
 use super::patch::BezierPatch;
+use super::row_curves::RowCurves;
 
 /// Chunks of patches per thread in [`tessellate_parallel`]: enough that the threads finish
 /// within a chunk of each other, few enough that taking one (a lock) costs nothing.
@@ -202,15 +201,8 @@ impl Tables {
 /// Per-patch and per-row working storage, allocated once per thread and reused.
 #[derive(Default)]
 struct Scratch {
-    /// The patch's `∂P/∂v` control net `n (P[r+1][c] − P[r][c])`.
-    dv_net: Vec<DVec3>,
-    /// The row's curve control points `Q[c]` and `Qv[c]` in `f64`.
-    q64: Vec<DVec3>,
-    qv64: Vec<DVec3>,
-    /// The row's curves as `f32`: `Q[c]`, `Qv[c]` and the `∂P/∂u` curve `ΔQ[c]`.
-    q: Vec<[f32; 3]>,
-    qv: Vec<[f32; 3]>,
-    dq: Vec<[f32; 3]>,
+    /// The patch's nets and the current row's curves.
+    curves: RowCurves,
 }
 
 /// `a · b + c`, fused in the AVX2 + FMA build (one rounding, one instruction), else plain (a
@@ -253,11 +245,12 @@ fn block<const AVX2: bool>(s: &Scratch, bu: &SampledBasis, b: usize, floors: (f3
     let weights = &bu.blocks[b * (d + 1)..(b + 1) * (d + 1)];
     let lowered = &bu.lowered_blocks[b * d..(b + 1) * d];
     let (mut p, mut pu, mut pv) = ([[0.0; LANES]; 3], [[0.0; LANES]; 3], [[0.0; LANES]; 3]);
-    for ((w, &q), &qv) in weights.iter().zip(&s.q).zip(&s.qv) {
+    let curves = &s.curves;
+    for ((w, &q), &qv) in weights.iter().zip(&curves.q).zip(&curves.qv) {
         accumulate::<AVX2>(&mut p, w, q);
         accumulate::<AVX2>(&mut pv, w, qv);
     }
-    for (w, &dq) in lowered.iter().zip(&s.dq) {
+    for (w, &dq) in lowered.iter().zip(&curves.dq) {
         accumulate::<AVX2>(&mut pu, w, dq);
     }
 
@@ -359,53 +352,30 @@ fn tessellate_patch<const AVX2: bool, D: Degrees, V: VertexLayout>(
         FALLBACK_TANGENT * FALLBACK_TANGENT,
     );
 
-    // The control net of ∂P/∂v (at unit size), once per patch: n (P[r+1][c] − P[r][c]).
-    s.dv_net.clear();
-    s.dv_net
-        .extend((0..n * cols).map(|i| (points[i + cols] - points[i]) * (n as f64 * unit)));
-    let dv_net = &s.dv_net[..n * cols];
-    let to_f32 = |p: DVec3| p.as_vec3().to_array();
+    s.curves.start_patch(points, (cols, n), unit);
+    let m_unit = m as f64 * unit;
 
+    // The indices go out one band of quads at a time, between the rows: written in one burst
+    // after the vertices, the patch's 24 bytes of indices a vertex would fill the store buffer
+    // and wait on the cache, where between rows they drain while the next row computes.
+    let band = 6 * segments;
+    let mut bands = indices
+        .chunks_exact_mut(band)
+        .zip(tables.quad_indices.chunks_exact(band));
     for (j, row) in vertices.chunks_exact_mut(samples).enumerate() {
-        // Row contraction in f64: this row's curve in u, and its v-derivative curve.
-        let wv = &bv.by_sample[j * (n + 1)..(j + 1) * (n + 1)];
-        let wv1 = &bv.lowered_by_sample[j * n..(j + 1) * n];
-        s.q64.clear();
-        s.qv64.clear();
-        for c in 0..cols {
-            // Summed from zero in row order, so at v = 0 and v = 1 (weights exactly 1 and 0) the
-            // curve's control points are the net's rows bit for bit.
-            let mut q = DVec3::ZERO;
-            for r in 0..n + 1 {
-                q += points[r * cols + c] * wv[r];
+        if j > 0 {
+            if let Some((slots, pattern)) = bands.next() {
+                for (slot, &i) in slots.iter_mut().zip(pattern) {
+                    slot.write(base + i);
+                }
             }
-            let mut qv = DVec3::ZERO;
-            for r in 0..n {
-                qv += dv_net[r * cols + c] * wv1[r];
-            }
-            s.q64.push(q);
-            s.qv64.push(qv);
         }
-        s.q.clear();
-        s.q.extend(s.q64.iter().map(|&p| to_f32(p)));
-        s.qv.clear();
-        s.qv.extend(s.qv64.iter().map(|&p| to_f32(p)));
-
-        // A collapsed row (all Q[c] equal, exactly: at v = 0 or 1 they *are* control points) has
-        // Pu ≡ 0 and Puu ≡ 0 along it. As in `BezierPatch::normal`, the limit from inside replaces
-        // Pu by its inward derivative ±Puv, whose curve is the u-difference of the Qv curve; the
-        // block math then yields the limit normal and tangent for the whole row at full speed.
-        let collapsed = s.q64.windows(2).all(|pair| pair[0] == pair[1]);
-        let (pu_curve, sign) = match collapsed {
-            false => (&s.q64, 1.0),
-            true => (&s.qv64, if 2 * j < segments { 1.0 } else { -1.0 }),
-        };
-        s.dq.clear();
-        s.dq.extend(
-            pu_curve
-                .windows(2)
-                .map(|pair| to_f32((pair[1] - pair[0]) * (sign * m as f64 * unit))),
+        let inward = if 2 * j < segments { 1.0 } else { -1.0 };
+        let weights = (
+            &bv.by_sample[j * (n + 1)..(j + 1) * (n + 1)],
+            &bv.lowered_by_sample[j * n..(j + 1) * n],
         );
+        let collapsed = s.curves.contract(cols, weights, inward, m_unit);
 
         let v = j as f64 / segments as f64;
         let tex_t = (1.0 - v) as f32;
@@ -413,7 +383,7 @@ fn tessellate_patch<const AVX2: bool, D: Degrees, V: VertexLayout>(
             let mut blk = block::<AVX2>(s, bu, b, floors);
             if collapsed {
                 // One point, bit for bit, so the edge's triangles have exactly zero area.
-                for (axis, &x) in blk.p.iter_mut().zip(&s.q[0]) {
+                for (axis, &x) in blk.p.iter_mut().zip(&s.curves.q[0]) {
                     *axis = [x; LANES];
                 }
             }
@@ -454,9 +424,10 @@ fn tessellate_patch<const AVX2: bool, D: Degrees, V: VertexLayout>(
         }
     }
 
-    for (slot, &i) in indices.iter_mut().zip(&tables.quad_indices) {
-        slot.write(base + i);
-    }
+    debug_assert!(
+        bands.next().is_none(),
+        "a band of quads between each pair of rows"
+    );
 }
 
 /// Tessellates consecutive patches into the given (uninitialised) slices, which must hold exactly
