@@ -98,23 +98,32 @@ impl RowCurves {
                 self.qv64[axis][g] = sum_rows(&dv[g * n..(g + 1) * n], wv1);
             }
         }
-        let at = |table: &[Vec<Group>; 3], c: usize| {
+        // Sliced to their lengths first, so that (constant for a bicubic patch) the lookups below
+        // need no bounds checks.
+        let q64 = [0, 1, 2].map(|a| &self.q64[a][..groups]);
+        let qv64 = [0, 1, 2].map(|a| &self.qv64[a][..groups]);
+        let at = |table: &[&[Group]; 3], c: usize| {
             let (g, i) = (c / GROUP, c % GROUP);
             [table[0][g][i], table[1][g][i], table[2][g][i]]
         };
-        let first = at(&self.q64, 0);
-        let collapsed = (1..cols).all(|c| at(&self.q64, c) == first);
+        let first = at(&q64, 0);
+        let collapsed = (1..cols).all(|c| at(&q64, c) == first);
+        let (q, qv, dq) = (
+            &mut self.q[..cols],
+            &mut self.qv[..cols],
+            &mut self.dq[..cols - 1],
+        );
         for c in 0..cols {
-            self.q[c] = to_f32(at(&self.q64, c));
-            self.qv[c] = to_f32(at(&self.qv64, c));
+            q[c] = to_f32(at(&q64, c));
+            qv[c] = to_f32(at(&qv64, c));
         }
         let (pu_curve, scale) = match collapsed {
-            false => (&self.q64, m_unit),
-            true => (&self.qv64, inward * m_unit),
+            false => (&q64, m_unit),
+            true => (&qv64, inward * m_unit),
         };
-        for c in 0..cols - 1 {
+        for (c, dq) in dq.iter_mut().enumerate() {
             let (a, b) = (at(pu_curve, c), at(pu_curve, c + 1));
-            self.dq[c] = to_f32([
+            *dq = to_f32([
                 (b[0] - a[0]) * scale,
                 (b[1] - a[1]) * scale,
                 (b[2] - a[2]) * scale,
