@@ -45,23 +45,22 @@ impl RowCurves {
         let dv_scale = n as f64 * unit;
         let nets = self.net.iter_mut().zip(&mut self.dv_net);
         for (axis, (net, dv)) in nets.enumerate() {
-            let at = |r: usize, c: usize| {
-                if c < cols {
-                    points[r * cols + c][axis]
-                } else {
-                    0.0
-                }
-            };
             net.clear();
+            net.resize(groups * (n + 1), [0.0; GROUP]);
             dv.clear();
+            dv.resize(groups * n, [0.0; GROUP]);
+            for (r, row) in points.chunks_exact(cols).enumerate() {
+                for (c, p) in row.iter().enumerate() {
+                    net[(c / GROUP) * (n + 1) + r][c % GROUP] = p[axis];
+                }
+            }
             for g in 0..groups {
-                net.extend((0..=n).map(|r| std::array::from_fn(|i| at(r, g * GROUP + i))));
-                dv.extend((0..n).map(|r| {
-                    std::array::from_fn(|i| {
-                        let c = g * GROUP + i;
-                        (at(r + 1, c) - at(r, c)) * dv_scale
-                    })
-                }));
+                let column = &net[g * (n + 1)..(g + 1) * (n + 1)];
+                for (d, pair) in dv[g * n..(g + 1) * n].iter_mut().zip(column.windows(2)) {
+                    for i in 0..GROUP {
+                        d[i] = (pair[1][i] - pair[0][i]) * dv_scale;
+                    }
+                }
             }
         }
         for row in self.q64.iter_mut().chain(&mut self.qv64) {
@@ -100,8 +99,10 @@ impl RowCurves {
         }
         // Sliced to their lengths first, so that (constant for a bicubic patch) the lookups below
         // need no bounds checks.
-        let q64 = [0, 1, 2].map(|a| &self.q64[a][..groups]);
-        let qv64 = [0, 1, 2].map(|a| &self.qv64[a][..groups]);
+        let [x, y, z] = &self.q64;
+        let q64 = [&x[..groups], &y[..groups], &z[..groups]];
+        let [x, y, z] = &self.qv64;
+        let qv64 = [&x[..groups], &y[..groups], &z[..groups]];
         let at = |table: &[&[Group]; 3], c: usize| {
             let (g, i) = (c / GROUP, c % GROUP);
             [table[0][g][i], table[1][g][i], table[2][g][i]]
