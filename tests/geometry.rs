@@ -643,14 +643,28 @@ fn tessellates_any_degree() {
         .iter()
         .map(|&(m, n)| random_patch(&mut rng, m, n))
         .collect();
-    let mesh = tessellate(&patches, 9);
-    assert!(tessellate_parallel(&patches, 9, 2) == mesh);
-    for (p, patch) in patches.iter().enumerate() {
-        for (j, k) in [(0, 0), (3, 7), (9, 9), (5, 0)] {
-            let vert = &mesh.vertices[p * 100 + j * 10 + k];
-            let (u, v) = (k as f64 / 9.0, j as f64 / 9.0);
-            assert!((to_d(vert.position) - patch.position(u, v)).length() < 1e-5);
-            assert!((to_d(vert.normal) - patch.normal(u, v)).length() < 1e-4);
+    // N = 9 ends each row with a two-sample block; N = 8 with the lone sample at u = 1, which the
+    // tessellator takes apart from the SIMD blocks: every sample of that column is checked.
+    for n in [9usize, 8] {
+        let mesh = tessellate(&patches, n as u32);
+        assert!(tessellate_parallel(&patches, n as u32, 2) == mesh);
+        let samples = n + 1;
+        let last_column = (0..=n).map(|j| (j, n));
+        let spots = [(0, 0), (3, 7), (5, 0)].into_iter().chain(last_column);
+        for (j, k) in spots {
+            for (p, patch) in patches.iter().enumerate() {
+                let vert = &mesh.vertices[p * samples * samples + j * samples + k];
+                let (u, v) = (k as f64 / n as f64, j as f64 / n as f64);
+                let frame = patch.frame(u, v);
+                let tangent = DVec3::new(
+                    vert.tangent[0].into(),
+                    vert.tangent[1].into(),
+                    vert.tangent[2].into(),
+                );
+                assert!((to_d(vert.position) - patch.position(u, v)).length() < 1e-5);
+                assert!((to_d(vert.normal) - patch.normal(u, v)).length() < 1e-4);
+                assert!((tangent - frame.t).length() < 1e-4, "N = {n}, ({u}, {v})");
+            }
         }
     }
 }

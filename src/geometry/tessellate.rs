@@ -102,6 +102,9 @@ struct SampledBasis {
     blocks: Vec<[f32; LANES]>,
     /// The same for the lowered degree `d − 1`, at `[b][i][l]`.
     lowered_blocks: Vec<[f32; LANES]>,
+    /// Whether both tables' `f32` weights at `t = 1` are exactly `[0, …, 0, 1]` (they are: the
+    /// recurrence multiplies by `1 − t = 0`), which [`end_of_row`] relies on.
+    ends_exactly: bool,
 }
 
 impl SampledBasis {
@@ -131,10 +134,17 @@ impl SampledBasis {
                 })
                 .collect()
         };
+        let blocks = to_blocks(&by_sample, degree + 1);
+        let lowered_blocks = to_blocks(&lowered_by_sample, degree);
+        let ends_at_one = |table: &[[f32; LANES]], width: usize| {
+            let (b, l) = (segments / LANES, segments % LANES);
+            (0..width).all(|i| table[b * width + i][l] == if i + 1 == width { 1.0 } else { 0.0 })
+        };
         Self {
             degree,
-            blocks: to_blocks(&by_sample, degree + 1),
-            lowered_blocks: to_blocks(&lowered_by_sample, degree),
+            ends_exactly: ends_at_one(&blocks, degree + 1) && ends_at_one(&lowered_blocks, degree),
+            blocks,
+            lowered_blocks,
             by_sample,
             lowered_by_sample,
         }
@@ -254,27 +264,14 @@ fn block<const AVX2: bool>(s: &Scratch, bu: &SampledBasis, b: usize, floors: (f3
         accumulate::<AVX2>(&mut pu, w, dq);
     }
 
-    // N = normalize(Pu × Pv), T = normalize(Pu − N (N·Pu)), lane by lane (SIMD across lanes).
-    // N ⟂ Pu by construction, so N·Pu is only rounding noise (~1e-7 |Pu|) and the projected
-    // vector's length is |Pu| to ~1e-14: taking the tangent's scale from |Pu| lets both square
-    // roots and divisions run side by side instead of one waiting on the other.
     let (mut n, mut t) = ([[0.0; LANES]; 3], [[0.0; LANES]; 3]);
     let mut degenerate = 0;
     for l in 0..LANES {
-        let (a, b, c) = (pu[0][l], pu[1][l], pu[2][l]);
-        let (x, y, z) = (pv[0][l], pv[1][l], pv[2][l]);
-        let (cx, cy, cz) = (b * z - c * y, c * x - a * z, a * y - b * x);
-        let n2 = cx * cx + cy * cy + cz * cz;
-        let t2 = a * a + b * b + c * c;
-        let inv = 1.0 / n2.sqrt();
-        let inv_t = 1.0 / t2.sqrt();
-        let (nx, ny, nz) = (cx * inv, cy * inv, cz * inv);
-        let dot = nx * a + ny * b + nz * c;
-        let (ex, ey, ez) = (a - nx * dot, b - ny * dot, c - nz * dot);
-        (n[0][l], n[1][l], n[2][l]) = (nx, ny, nz);
-        (t[0][l], t[1][l], t[2][l]) = (ex * inv_t, ey * inv_t, ez * inv_t);
-        // `!(x > floor)` is also true for NaN.
-        degenerate |= u32::from(!(n2 > floors.0 && t2 > floors.1)) << l;
+        let lane = |x: &Lanes3| [x[0][l], x[1][l], x[2][l]];
+        let f = frame(lane(&pu), lane(&pv), floors);
+        (n[0][l], n[1][l], n[2][l]) = (f.n[0], f.n[1], f.n[2]);
+        (t[0][l], t[1][l], t[2][l]) = (f.t[0], f.t[1], f.t[2]);
+        degenerate |= u32::from(f.degenerate) << l;
     }
     Block {
         p,
@@ -282,6 +279,65 @@ fn block<const AVX2: bool>(s: &Scratch, bu: &SampledBasis, b: usize, floors: (f3
         t,
         degenerate,
     }
+}
+
+/// One sample's unit normal and tangent, and whether they are too short to trust.
+struct Frame {
+    n: [f32; 3],
+    t: [f32; 3],
+    degenerate: bool,
+}
+
+/// N = normalize(Pu × Pv), T = normalize(Pu − N (N·Pu)) for one sample. [`block`] runs it on
+/// all lanes at once (SIMD across lanes), [`end_of_row`] on one sample, with the same bits.
+///
+/// N ⟂ Pu by construction, so N·Pu is only rounding noise (~1e-7 |Pu|) and the projected vector's
+/// length is |Pu| to ~1e-14: taking the tangent's scale from |Pu| lets both square roots and
+/// divisions run side by side instead of one waiting on the other.
+#[inline(always)]
+fn frame([a, b, c]: [f32; 3], [x, y, z]: [f32; 3], floors: (f32, f32)) -> Frame {
+    let (cx, cy, cz) = (b * z - c * y, c * x - a * z, a * y - b * x);
+    let n2 = cx * cx + cy * cy + cz * cz;
+    let t2 = a * a + b * b + c * c;
+    let inv = 1.0 / n2.sqrt();
+    let inv_t = 1.0 / t2.sqrt();
+    let (nx, ny, nz) = (cx * inv, cy * inv, cz * inv);
+    let dot = nx * a + ny * b + nz * c;
+    let (ex, ey, ez) = (a - nx * dot, b - ny * dot, c - nz * dot);
+    Frame {
+        n: [nx, ny, nz],
+        t: [ex * inv_t, ey * inv_t, ez * inv_t],
+        // `!(x > floor)` is also true for NaN.
+        degenerate: !(n2 > floors.0 && t2 > floors.1),
+    }
+}
+
+/// The row's sample at `u = 1` alone, in lane 0 of a block.
+///
+/// At N = 2^k a row has 8·2^(k−3) + 1 samples, so its last block holds this one sample, and
+/// eight lanes of sums for it cost a tenth of the N = 64 tessellator and a fifth of the N = 16
+/// one. At `u = 1` the weights are exactly `B_c(1) = [0, …, 0, 1]` (checked when the table is
+/// built), and the sums `(((0 + 0·q_0) + 0·q_1) + …) + 1·q_m` come to `q_m + 0` bit for bit —
+/// whether fused or not, since `0·q` is a signed zero and `±0 + 0 = +0` — so the position and
+/// partials are the curves' last points, and the frame is [`frame`]: the block's bits.
+#[inline(always)]
+fn end_of_row(curves: &RowCurves, floors: (f32, f32)) -> Block {
+    let last = |curve: &[[f32; 3]]| match curve.last() {
+        Some(&[x, y, z]) => [x + 0.0, y + 0.0, z + 0.0],
+        None => [0.0; 3], // degree 0 in u: no Pu terms
+    };
+    let (p, pu, pv) = (last(&curves.q), last(&curves.dq), last(&curves.qv));
+    let f = frame(pu, pv, floors);
+    let mut blk = Block {
+        p: [[0.0; LANES]; 3],
+        n: [[0.0; LANES]; 3],
+        t: [[0.0; LANES]; 3],
+        degenerate: u32::from(f.degenerate),
+    };
+    for (lanes, x) in [(&mut blk.p, p), (&mut blk.n, f.n), (&mut blk.t, f.t)] {
+        (lanes[0][0], lanes[1][0], lanes[2][0]) = (x[0], x[1], x[2]);
+    }
+    blk
 }
 
 /// Recomputes the lanes in `fix` (bit `l` for lane `l`) of block `b` on row `v` exactly in `f64`,
@@ -380,7 +436,10 @@ fn tessellate_patch<const AVX2: bool, D: Degrees, V: VertexLayout>(
         let v = j as f64 / segments as f64;
         let tex_t = (1.0 - v) as f32;
         for (b, out) in row.chunks_mut(LANES).enumerate() {
-            let mut blk = block::<AVX2>(s, bu, b, floors);
+            let mut blk = match out.len() == 1 && b * LANES == segments && bu.ends_exactly {
+                true => end_of_row(&s.curves, floors),
+                false => block::<AVX2>(s, bu, b, floors),
+            };
             if collapsed {
                 // One point, bit for bit, so the edge's triangles have exactly zero area.
                 for (axis, &x) in blk.p.iter_mut().zip(&s.curves.q[0]) {
