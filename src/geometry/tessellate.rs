@@ -8,7 +8,8 @@
 //! 2. **Row contraction, once per `v_j`.** For a fixed `v` the patch is a Bézier *curve* in `u`
 //!    whose control points are `Q[c] = Σ_r B_r(v) P[r][c]`; likewise `∂P/∂v` is the curve with
 //!    control points `Qv[c] = Σ_r B_r^{n−1}(v) n (P[r+1][c] − P[r][c])`, and `∂P/∂u` is the curve of
-//!    differences `m (Q[c+1] − Q[c])`. That is `O(m n)` work per row instead of per vertex.
+//!    differences `m (Q[c+1] − Q[c])`. That is `O(m n)` work per row instead of per vertex, in
+//!    `f64` and by coordinate (`row_curves`).
 //! 3. **Short sums, per vertex.** `P = Σ_c B_c(u) Q[c]`, `Pu = Σ_c B_c^{m−1}(u) ΔQ[c]`,
 //!    `Pv = Σ_c B_c(u) Qv[c]`: `3m + 2` multiply-adds per coordinate.
 //!
@@ -18,6 +19,10 @@
 //! degree loop, whatever the degree. The vertex math runs in `f32` — the precision of the vertex
 //! buffer — while the tables and the row contraction stay in `f64`. On x86-64 CPUs with AVX2 and
 //! FMA the same code is also compiled for those (chosen at run time), doubling the SIMD width.
+//!
+//! At N = 2^k a row's last block holds the single sample `u = 1`, where the sums reduce exactly to
+//! the curves' last points; it skips them (`end_of_row`). A patch's indices go out one band of
+//! quads between its rows, so that their stores drain while the next row computes.
 //!
 //! Degenerate samples need care. A collapsed row (a whole row of control points in one place, as at
 //! the teapot lid's apex) is detected exactly and gets the limit normal of [`BezierPatch::normal`]
