@@ -150,3 +150,106 @@ fn sum_rows(net: &[Group], w: &[f64]) -> Group {
 fn to_f32(v: [f64; 3]) -> [f32; 3] {
     [v[0] as f32, v[1] as f32, v[2] as f32]
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::bernstein::bernstein_all;
+
+    /// The contraction written the plain way, one 3-vector sum per column: what the by-coordinate
+    /// groups must reproduce bit for bit.
+    fn plain(
+        points: &[DVec3],
+        (cols, n): (usize, usize),
+        v: f64,
+        unit: f64,
+    ) -> (Vec<DVec3>, Vec<DVec3>) {
+        let (wv, wv1) = (bernstein_all(n, v), bernstein_all(n.max(1) - 1, v));
+        let mut q = vec![DVec3::ZERO; cols];
+        let mut qv = vec![DVec3::ZERO; cols];
+        for c in 0..cols {
+            for r in 0..=n {
+                q[c] += points[r * cols + c] * wv[r];
+            }
+            for r in 0..n {
+                let dv = (points[(r + 1) * cols + c] - points[r * cols + c]) * (n as f64 * unit);
+                qv[c] += dv * wv1[r];
+            }
+        }
+        (q, qv)
+    }
+
+    #[test]
+    fn the_groups_give_the_plain_sums_bits() {
+        // A deterministic spread of control points with mixed signs and magnitudes.
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 20.0 - 10.0
+        };
+        // Degrees with 1 to 9 columns: one group, exactly one, and more than one with padding.
+        for (m, n) in [
+            (0, 2),
+            (1, 1),
+            (2, 5),
+            (3, 3),
+            (4, 1),
+            (5, 0),
+            (7, 3),
+            (8, 2),
+        ] {
+            let cols = m + 1;
+            let points: Vec<DVec3> = (0..cols * (n + 1))
+                .map(|_| DVec3::new(next(), next(), next()))
+                .collect();
+            let unit = 0.0625;
+            let mut curves = RowCurves::default();
+            curves.start_patch(&points, (cols, n), unit);
+            for j in 0..=16 {
+                let v = j as f64 / 16.0;
+                let (wv, wv1) = (bernstein_all(n, v), bernstein_all(n.max(1) - 1, v));
+                let wv1 = &wv1[..n];
+                let m_unit = m as f64 * unit;
+                let collapsed = curves.contract(cols, (&wv, wv1), 1.0, m_unit);
+                let (q, qv) = plain(&points, (cols, n), v, unit);
+                for c in 0..cols {
+                    let (g, i) = (c / GROUP, c % GROUP);
+                    for a in 0..3 {
+                        // The f64 sums themselves, bit for bit (rounding to f32 would hide a
+                        // reordered or fused sum most of the time).
+                        assert_eq!(curves.q64[a][g][i].to_bits(), q[c][a].to_bits());
+                        assert_eq!(curves.qv64[a][g][i].to_bits(), qv[c][a].to_bits());
+                    }
+                }
+                let f32s = |p: &DVec3| p.as_vec3().to_array();
+                assert_eq!(collapsed, cols == 1, "degrees ({m}, {n}), v = {v}");
+                assert_eq!(curves.q, q.iter().map(f32s).collect::<Vec<_>>());
+                assert_eq!(curves.qv, qv.iter().map(f32s).collect::<Vec<_>>());
+                let dq: Vec<[f32; 3]> = q
+                    .windows(2)
+                    .map(|w| f32s(&((w[1] - w[0]) * m_unit)))
+                    .collect();
+                assert_eq!(curves.dq, dq, "degrees ({m}, {n}), v = {v}");
+            }
+        }
+
+        // A collapsed first row (the teapot lid's apex): there Pu comes from the Qv curve.
+        let mut points: Vec<DVec3> = (0..16)
+            .map(|_| DVec3::new(next(), next(), next()))
+            .collect();
+        let apex = points[0];
+        points[..4].fill(apex);
+        let mut curves = RowCurves::default();
+        curves.start_patch(&points, (4, 3), 1.0);
+        let (wv, wv1) = (bernstein_all(3, 0.0), bernstein_all(2, 0.0));
+        assert!(curves.contract(4, (&wv, &wv1), 1.0, 3.0));
+        let (_, qv) = plain(&points, (4, 3), 0.0, 1.0);
+        let dq: Vec<[f32; 3]> = qv
+            .windows(2)
+            .map(|w| ((w[1] - w[0]) * 3.0).as_vec3().to_array())
+            .collect();
+        assert_eq!(curves.dq, dq);
+    }
+}
