@@ -416,9 +416,9 @@ fn tessellate_patch<const AVX2: bool, D: Degrees, V: VertexLayout>(
     s.curves.start_patch(points, (cols, n), unit);
     let m_unit = m as f64 * unit;
 
-    // The indices go out one band of quads at a time, between the rows: written in one burst
-    // after the vertices, the patch's 24 bytes of indices a vertex would fill the store buffer
-    // and wait on the cache, where between rows they drain while the next row computes.
+    // The indices go out one band of quads at a time, between the rows, so that their stores
+    // spread among the rows' arithmetic: written in one 24-bytes-a-vertex burst after the patch's
+    // vertices, they drew a fifth of perf's samples, between rows a tenth.
     let band = 6 * segments;
     let mut bands = indices
         .chunks_exact_mut(band)
@@ -441,9 +441,11 @@ fn tessellate_patch<const AVX2: bool, D: Degrees, V: VertexLayout>(
         let v = j as f64 / segments as f64;
         let tex_t = (1.0 - v) as f32;
         for (b, out) in row.chunks_mut(LANES).enumerate() {
-            let mut blk = match out.len() == 1 && b * LANES == segments && bu.ends_exactly {
-                true => end_of_row(&s.curves, floors),
-                false => block::<AVX2>(s, bu, b, floors),
+            let lone_end = out.len() == 1 && b * LANES == segments && bu.ends_exactly;
+            let mut blk = if lone_end {
+                end_of_row(&s.curves, floors)
+            } else {
+                block::<AVX2>(s, bu, b, floors)
             };
             if collapsed {
                 // One point, bit for bit, so the edge's triangles have exactly zero area.
