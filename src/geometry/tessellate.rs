@@ -20,7 +20,7 @@
 //! buffer — while the tables and the row contraction stay in `f64`. On x86-64 CPUs with AVX2 and
 //! FMA the same code is also compiled for those (chosen at run time), doubling the SIMD width.
 //!
-//! At N = 2^k a row's last block holds the single sample `u = 1`, where the sums reduce exactly to
+//! When N is a multiple of 8 a row's last block holds the single sample `u = 1`, where the sums reduce exactly to
 //! the curves' last points; it skips them (`end_of_row`). A patch's indices go out one band of
 //! quads between its rows, so that their stores drain while the next row computes.
 //!
@@ -319,7 +319,8 @@ fn frame([a, b, c]: [f32; 3], [x, y, z]: [f32; 3], floors: (f32, f32)) -> Frame 
 
 /// The row's sample at `u = 1` alone, in lane 0 of a block.
 ///
-/// At N = 2^k a row has 8·2^(k−3) + 1 samples, so its last block holds this one sample, and
+/// When N is a multiple of 8 (N = 8, 16, 32, 64, …) a row has N + 1 samples, so its last block
+/// holds this one sample, and
 /// eight lanes of sums for it cost a tenth of the N = 64 tessellator and a fifth of the N = 16
 /// one. At `u = 1` the weights are exactly `B_c(1) = [0, …, 0, 1]` (checked when the table is
 /// built), and the sums `(((0 + 0·q_0) + 0·q_1) + …) + 1·q_m` come to `q_m + 0` bit for bit —
