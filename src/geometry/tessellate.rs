@@ -320,12 +320,12 @@ fn frame([a, b, c]: [f32; 3], [x, y, z]: [f32; 3], floors: (f32, f32)) -> Frame 
 /// The row's sample at `u = 1` alone, in lane 0 of a block.
 ///
 /// When N is a multiple of 8 (N = 8, 16, 32, 64, …) a row has N + 1 samples, so its last block
-/// holds this one sample, and
-/// eight lanes of sums for it cost a tenth of the N = 64 tessellator and a fifth of the N = 16
-/// one. At `u = 1` the weights are exactly `B_c(1) = [0, …, 0, 1]` (checked when the table is
-/// built), and the sums `(((0 + 0·q_0) + 0·q_1) + …) + 1·q_m` come to `q_m + 0` bit for bit —
-/// whether fused or not, since `0·q` is a signed zero and `±0 + 0 = +0` — so the position and
-/// partials are the curves' last points, and the frame is [`frame`]: the block's bits.
+/// holds this one sample, and eight lanes of sums would be spent on it (skipping them saves 6 % of
+/// the instructions at N = 16, 0.5 % at N = 64). At `u = 1` the weights are exactly
+/// `B_c(1) = [0, …, 0, 1]` (checked when the table is built), and the sums
+/// `(((0 + 0·q_0) + 0·q_1) + …) + 1·q_m` come to `q_m + 0` bit for bit — whether fused or not,
+/// since `0·q` is a signed zero and `±0 + 0 = +0` — so the position and partials are the curves'
+/// last points, and the frame is [`frame`]: the block's bits.
 #[inline(always)]
 fn end_of_row(curves: &RowCurves, floors: (f32, f32)) -> Block {
     let last = |curve: &[[f32; 3]]| match curve.last() {
