@@ -8,9 +8,9 @@
 //!
 //! **Why by coordinate, four columns at a time.** The net is held as `x`, `y` and `z` arrays of
 //! four columns each (`[f64; 4]`, zero-padded past the last column), so each term of a sum is one
-//! 4-wide multiply and one add, a single AVX2 instruction each, for a whole bicubic row: held as
-//! 3-vectors, the same sums were twelve scalar pairs and cost as much as the row's vertices at
-//! N = 16. The operations and their order are those of the scalar sums
+//! 4-wide multiply and one add, a single AVX2 instruction each, for a whole bicubic row. Held as
+//! 3-vectors, the same sums were twelve scalar pairs, and with the pushes and conversions around
+//! them the row step cost about as much as the row's vertices at N = 16. The operations and their order are those of the scalar sums
 //! (`0 + P[0][c] B_0 + P[1][c] B_1 + …`), so the bits are too.
 
 use glam::DVec3;
