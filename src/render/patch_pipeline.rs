@@ -49,7 +49,7 @@ const _: () = assert!(
 /// more draw calls a frame.
 const MAX_VERTICES_PER_TESSELLATED_DRAW: u32 = u16::MAX as u32;
 
-/// Patches per draw at `levels`, so that no draw exceeds [`MAX_VERTICES_PER_TESSELLATED_DRAW`]:
+/// Patches per draw at `levels`, so that no draw exceeds `MAX_VERTICES_PER_TESSELLATED_DRAW`:
 /// a patch at level `L` on every edge (equal spacing, quads) generates `(L + 1)²` vertices, and
 /// adaptive levels may reach the maximum on any patch.
 pub fn patches_per_draw(levels: Levels) -> u32 {

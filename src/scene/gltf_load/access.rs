@@ -35,8 +35,8 @@ fn accessor<'r>(
 /// Checks, in order: it exists; its type and component type are among `expect`'s; its count is
 /// 1..=`MAX_ACCESSOR_COUNT`; its offset is a multiple of the component size; its view's stride is at
 /// least the element size (and a multiple of the component size); the last element ends inside the
-/// view; the view lies inside its buffer. Sparse values replace elements ([`substitute`]); an
-/// accessor without a view is zeros under its sparse values ([`zero_count`]).
+/// view; the view lies inside its buffer. Sparse values replace elements (`substitute`); an
+/// accessor without a view is zeros under its sparse values (`zero_count`).
 pub fn read_accessor(
     root: &Root,
     buffers: &[Vec<u8>],

@@ -116,7 +116,7 @@ impl Loader<'_> {
 }
 
 /// Decodes `images` (encoded bytes) on up to `threads` threads, image `k` on thread
-/// `k mod threads`: the results in order, each as [`decode_image`] gives it. Distinct images share
+/// `k mod threads`: the results in order, each as `decode_image` gives it. Distinct images share
 /// nothing, so the threads need no locks; `std::thread::scope` joins them before returning.
 pub fn decode_images(
     images: &[Vec<u8>],
