@@ -32,7 +32,7 @@
 use std::mem::MaybeUninit;
 use std::sync::{Mutex, PoisonError};
 
-use super::bernstein::bernstein_all;
+use super::bernstein::bernstein_all_into;
 use super::block_writer::{Lanes3, Samples, VertexLayout, LANES};
 use super::mesh::Mesh;
 use super::packed_vertex::PackedMesh;
@@ -115,29 +115,32 @@ struct SampledBasis {
 impl SampledBasis {
     fn new(degree: usize, segments: usize) -> Self {
         let samples = segments + 1;
-        let t = |k: usize| k as f64 / segments as f64;
-        let by_sample: Vec<f64> = (0..samples)
-            .flat_map(|k| bernstein_all(degree, t(k)))
-            .collect();
-        let lowered_by_sample: Vec<f64> = match degree {
+        // Plain loops into preallocated tables: built per call, these ran through per-sample
+        // `Vec`s and iterator chains at ~28 000 instructions a call, 4 % of a call at N = 16.
+        let sampled = |d: usize| {
+            let mut table = vec![0.0; samples * (d + 1)];
+            for (k, weights) in table.chunks_exact_mut(d + 1).enumerate() {
+                bernstein_all_into(d, k as f64 / segments as f64, weights);
+            }
+            table
+        };
+        let by_sample = sampled(degree);
+        let lowered_by_sample = match degree {
             0 => Vec::new(), // a constant has no derivative terms
-            d => (0..samples)
-                .flat_map(|k| bernstein_all(d - 1, t(k)))
-                .collect(),
+            d => sampled(d - 1),
         };
         let to_blocks = |table: &[f64], width: usize| -> Vec<[f32; LANES]> {
-            let lane = |k: usize, i: usize| {
-                if k < samples {
-                    table[k * width + i] as f32
-                } else {
-                    0.0
+            // Zero-padded past the last sample.
+            let mut blocks = vec![[0.0; LANES]; samples.div_ceil(LANES) * width];
+            if width > 0 {
+                for (k, weights) in table.chunks_exact(width).enumerate() {
+                    let (b, l) = (k / LANES, k % LANES);
+                    for (i, &w) in weights.iter().enumerate() {
+                        blocks[b * width + i][l] = w as f32;
+                    }
                 }
-            };
-            (0..samples.div_ceil(LANES))
-                .flat_map(|b| {
-                    (0..width).map(move |i| std::array::from_fn(|l| lane(b * LANES + l, i)))
-                })
-                .collect()
+            }
+            blocks
         };
         let blocks = to_blocks(&by_sample, degree + 1);
         let lowered_blocks = to_blocks(&lowered_by_sample, degree);
