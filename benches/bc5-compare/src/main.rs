@@ -88,16 +88,21 @@ fn profile(args: &[String]) -> Result<(), Box<dyn std::error::Error>> {
     let calls: u32 = args.get(3).map_or(Ok(1), |s| s.parse())?;
     let map = builtin(map_name, size)?;
     let start = Instant::now();
+    let mut bytes = Vec::new();
     for _ in 0..calls {
         let out = match which {
             "old" => per_block_fast(size, &map.texels),
             _ => bc5::encode_with_threads(size, size, &map.texels, Bc5Quality::Fast, 1)?,
         };
-        std::hint::black_box(out);
+        bytes = std::hint::black_box(out);
     }
     let mpix = f64::from(size) * f64::from(size) * f64::from(calls) / 1e6;
+    // FNV-1a of the encoded level: a change meant only for speed must leave it as it was.
+    let fnv = bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    });
     println!(
-        "{which} on {map_name} {size}²: {:.1} Mpix/s",
+        "{which} on {map_name} {size}²: {:.1} Mpix/s, bytes {fnv:016x}",
         mpix / start.elapsed().as_secs_f64()
     );
     Ok(())
