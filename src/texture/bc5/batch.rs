@@ -275,8 +275,8 @@ fn fit<I: Isa>(c: &Channel) -> Choice {
 fn pack<I: Isa>(c: &Channel, fit: &Choice) -> [[u8; 8]; LANES] {
     let (low, high) = I::codes(c, fit);
     // Exact: the endpoints are integers in 0..=255, the index halves integers below 2²⁴.
-    let (low, high) = (low.to_u32(), high.to_u32());
-    let (lo, hi) = (fit.lo.to_u32(), fit.hi.to_u32());
+    let (low, high) = (I::to_u32(low), I::to_u32(high));
+    let (lo, hi) = (I::to_u32(fit.lo), I::to_u32(fit.hi));
     std::array::from_fn(|l| {
         let (e0, e1) = if fit.six.0[l] != 0 {
             (lo[l], hi[l])
@@ -365,6 +365,8 @@ trait Isa {
     fn pass<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> (F8, F8, F8);
     fn codes(c: &Channel, fit: &Choice) -> (F8, F8);
     fn load(rows: [&BlockRow; 4]) -> Texels;
+    /// [`F8::to_u32`]: lanes that hold integers in `0..2²⁴`, as integers.
+    fn to_u32(v: F8) -> [u32; LANES];
 }
 
 /// Baseline x86-64 (SSE2) or any other target.
@@ -382,6 +384,10 @@ impl Isa for Portable {
     #[inline(always)]
     fn load(rows: [&BlockRow; 4]) -> Texels {
         transpose::portable(rows)
+    }
+    #[inline(always)]
+    fn to_u32(v: F8) -> [u32; LANES] {
+        v.to_u32()
     }
 }
 
@@ -420,6 +426,28 @@ impl Isa for Avx2 {
     fn load(rows: [&BlockRow; 4]) -> Texels {
         // SAFETY: as for `pass`.
         unsafe { transpose::avx2(rows) }
+    }
+    #[inline(always)]
+    fn to_u32(v: F8) -> [u32; LANES] {
+        // Where the words are assembled lane by lane right after (`pack`), LLVM converts
+        // `F8::to_u32` one lane at a time, each with its saturation fix-ups: about fifty
+        // instructions a call, eight calls a batch. One truncating conversion gives the same
+        // integers for these exact, in-range values.
+        #[target_feature(enable = "avx2")]
+        #[inline]
+        fn convert(v: F8) -> [u32; LANES] {
+            use std::arch::x86_64::*;
+            let mut out = [0u32; LANES];
+            // SAFETY: `v.0` is 8 readable floats and `out` 8 writable integers; unaligned
+            // accesses are what `loadu`/`storeu` are for.
+            unsafe {
+                let ints = _mm256_cvttps_epi32(_mm256_loadu_ps(v.0.as_ptr()));
+                _mm256_storeu_si256(out.as_mut_ptr().cast(), ints);
+            }
+            out
+        }
+        // SAFETY: as for `pass`.
+        unsafe { convert(v) }
     }
 }
 
