@@ -81,6 +81,9 @@ fn interleaved(encoders: &[Encoder], rounds: usize) -> Vec<(Vec<u8>, Vec<Duratio
 }
 
 /// `profile MAP SIZE new|old CALLS`: one encoder only, for `perf record` or callgrind.
+/// One encoder's name, its encoded level, and its timed rounds (none for the untimed ones).
+type EncoderRun = (&'static str, Vec<u8>, Option<Vec<Duration>>);
+
 fn profile(args: &[String]) -> Result<(), Box<dyn std::error::Error>> {
     let map_name = args.first().map_or("bumps", String::as_str);
     let size: u32 = args.get(1).map_or(Ok(1024), |s| s.parse())?;
@@ -163,8 +166,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             (
                 "tessera (default, 8-bit RG input)",
                 Box::new(|| {
-                    bc5::encode_with_threads(size, size, &from_bytes, Bc5Quality::Fast, 1)
-                        .unwrap()
+                    bc5::encode_with_threads(size, size, &from_bytes, Bc5Quality::Fast, 1).unwrap()
                 }),
             ),
             (
@@ -197,7 +199,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 }),
             ),
         ];
-        let mut outputs: Vec<(&'static str, Vec<u8>, Option<Vec<Duration>>)> = timed
+        let mut outputs: Vec<EncoderRun> = timed
             .iter()
             .zip(interleaved(&timed, rounds))
             .map(|((name, _), (data, times))| (*name, data, Some(times)))
