@@ -20,9 +20,9 @@
 //! buffer — while the tables and the row contraction stay in `f64`. On x86-64 CPUs with AVX2 and
 //! FMA the same code is also compiled for those (chosen at run time), doubling the SIMD width.
 //!
-//! When N is a multiple of 8 a row's last block holds the single sample `u = 1`, where the sums reduce exactly to
-//! the curves' last points; it skips them (`end_of_row`). A patch's indices go out one band of
-//! quads between its rows, so that their stores drain while the next row computes.
+//! When N is a multiple of 8 a row's last block holds the single sample `u = 1`, where the sums
+//! reduce exactly to the curves' last points; it skips them (`end_of_row`). A patch's indices go
+//! out one band of quads between its rows, so that their stores drain while the next row computes.
 //!
 //! Degenerate samples need care. A collapsed row (a whole row of control points in one place, as at
 //! the teapot lid's apex) is detected exactly and gets the limit normal of [`BezierPatch::normal`]
@@ -445,7 +445,8 @@ fn tessellate_patch<const AVX2: bool, D: Degrees, V: VertexLayout>(
         let v = j as f64 / segments as f64;
         let tex_t = (1.0 - v) as f32;
         for (b, out) in row.chunks_mut(LANES).enumerate() {
-            let lone_end = out.len() == 1 && b * LANES == segments && bu.ends_exactly;
+            // Only a row's last block can be short, so a block of one is the sample u = 1.
+            let lone_end = out.len() == 1 && bu.ends_exactly;
             let mut blk = if lone_end {
                 end_of_row(&s.curves, floors)
             } else {

@@ -124,14 +124,12 @@ pub fn gpu_patch_triangles(object: &Object) -> u64 {
 /// counted into `per_frame` across objects.
 pub fn check_gpu_patches(object: &Object, per_frame: &mut u64) -> Result<(), TooMuchWork> {
     *per_frame = per_frame.saturating_add(gpu_patch_triangles(object));
-    let limit = MAX_GPU_TRIANGLES_PER_FRAME;
-    if *per_frame > limit {
+    if *per_frame > MAX_GPU_TRIANGLES_PER_FRAME {
         return Err(TooMuchWork::TessellatedTriangles {
             adaptive: object.adaptive_edge_px.is_some(),
             level: object.tessellation,
             patches: object.patches.len(),
             per_frame: *per_frame,
-            limit,
         });
     }
     Ok(())
@@ -146,14 +144,13 @@ pub enum TooMuchWork {
          the limit on the GPU is {} (it would not finish in reasonable time) — lower `tessellation`",
         tessellation_words(*.adaptive, *.level),
         millions(*.per_frame),
-        millions(*.limit)
+        millions(MAX_GPU_TRIANGLES_PER_FRAME)
     )]
     TessellatedTriangles {
         adaptive: bool,
         level: u32,
         patches: usize,
         per_frame: u64,
-        limit: u64,
     },
     /// Mesh triangles and covered samples estimated beyond [`FrameWork`]'s limit.
     #[error(

@@ -129,8 +129,10 @@ impl F8 {
     }
 
     /// Lane values as integers; they must already be integers in `0..2²⁴` (every one an `f32`
-    /// holds exactly). Through `i32`, whose saturating conversion LLVM turns into one SIMD
-    /// conversion and a few fix-up instructions, where `as u32` stays scalar, lane by lane.
+    /// holds exactly). Through `i32`, whose saturating conversion LLVM can turn into one SIMD
+    /// conversion and a few fix-ups where `as u32` stays scalar; where the lanes are read one
+    /// by one right after, it converts them one by one too, so the BC5 encoder's AVX2 build
+    /// converts with an intrinsic instead (`bc5::batch`'s `Isa::to_u32`).
     #[inline(always)]
     pub fn to_u32(self) -> [u32; LANES] {
         let mut r = [0; LANES];
