@@ -14,7 +14,7 @@
 
 use glam::Vec3;
 
-use super::transpose::{self, BlockRow, Texels};
+use super::transpose::{self, BlockRow, BlockWords, Texels};
 use super::{BLOCK_BYTES, MIN_Z2};
 use crate::texture::lanes::{each_texel, F8, LANES, M8};
 
@@ -154,15 +154,15 @@ fn pass_body<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> (
 /// Float endpoints to legal integer ones, as `bc4::round_pair`: floor/ceil for tiny ranges, nearest
 /// for wide ones, and an empty 8-value range widened by one code.
 #[inline(always)]
-fn round_pair<const SIX: bool>(lo: F8, hi: F8) -> (F8, F8) {
+fn round_pair<I: Isa, const SIX: bool>(lo: F8, hi: F8) -> (F8, F8) {
     let lo = lo.clamp(0.0, 255.0);
     let hi = hi.clamp(0.0, 255.0).max(lo);
-    let (mut l, mut h) = (lo.floor(), hi.ceil());
+    let (mut l, mut h) = (I::floor(lo), I::ceil(hi));
     if !SIX {
         let one = F8::splat(1.0);
         let wide = (l + F8::splat(2.0)).le(h);
-        l = F8::select(wide, (lo + F8::splat(0.5)).floor(), l);
-        h = F8::select(wide, (hi + F8::splat(0.5)).floor(), h);
+        l = F8::select(wide, I::floor(lo + F8::splat(0.5)), l);
+        h = F8::select(wide, I::floor(hi + F8::splat(0.5)), h);
         let empty = h.le(l);
         let top = F8::splat(255.0).le(l);
         l = F8::select(empty.and(top), F8::splat(254.0), l);
@@ -177,7 +177,7 @@ fn round_pair<const SIX: bool>(lo: F8, hi: F8) -> (F8, F8) {
 /// running all rounds gives. The last round needs only the error, not the next endpoints.
 #[inline(always)]
 fn refine<I: Isa, const SIX: bool>(c: &Channel, lo: F8, hi: F8) -> Choice {
-    let (mut l, mut h) = round_pair::<SIX>(lo, hi);
+    let (mut l, mut h) = round_pair::<I, SIX>(lo, hi);
     let (err, mut next_lo, mut next_hi) = I::pass::<SIX, true>(c, l, h);
     let six = M8([if SIX { u32::MAX } else { 0 }; LANES]);
     let mut best = Choice {
@@ -187,7 +187,7 @@ fn refine<I: Isa, const SIX: bool>(c: &Channel, lo: F8, hi: F8) -> Choice {
         err,
     };
     for round in 1..=ITERATIONS {
-        let (nl, nh) = round_pair::<SIX>(next_lo, next_hi);
+        let (nl, nh) = round_pair::<I, SIX>(next_lo, next_hi);
         if !nl.ne(l).or(nh.ne(h)).any() {
             break;
         }
@@ -226,7 +226,7 @@ fn fit<I: Isa>(c: &Channel) -> Choice {
     // each side puts them on interpolants 1 and 6 instead, where integer endpoints land within a
     // fraction of a code: it wins on hard edges, whose channels hold two values far apart.
     let spread = (max - min) * F8::splat(0.2);
-    let (lo, hi) = round_pair::<false>(min - spread, max + spread);
+    let (lo, hi) = round_pair::<I, false>(min - spread, max + spread);
     let (err, _, _) = I::pass::<false, false>(c, lo, hi);
     let six = M8([0; LANES]);
     best.take(err.lt(best.err), Choice { lo, hi, six, err });
@@ -245,7 +245,7 @@ fn fit<I: Isa>(c: &Channel) -> Choice {
         .and(whole(min))
         .and(whole(max));
     if narrow.any() {
-        let lo = min.clamp(0.0, 255.0).floor().min(F8::splat(248.0));
+        let lo = I::floor(min.clamp(0.0, 255.0)).min(F8::splat(248.0));
         let hi = lo + F8::splat(7.0);
         let (err, _, _) = I::pass::<false, false>(c, lo, hi);
         let six = M8([0; LANES]);
@@ -270,23 +270,28 @@ fn fit<I: Isa>(c: &Channel) -> Choice {
 }
 
 /// The chosen fit's 16 codes and endpoints packed into one BC4 block per lane, as `bc4::pack_fit`:
-/// the index field from [`Isa::codes`], the endpoints in the order the mode needs.
+/// the index field from [`Isa::codes`], the endpoints in the order the mode needs. The block's
+/// eight bytes are two little-endian words, assembled in lanes: `e0 | e1 << 8` and the index
+/// field's first 16 bits, then its other 32.
 #[inline(always)]
-fn pack<I: Isa>(c: &Channel, fit: &Choice) -> [[u8; 8]; LANES] {
+fn pack<I: Isa>(c: &Channel, fit: &Choice) -> [[u32; LANES]; 2] {
     let (low, high) = I::codes(c, fit);
+    // The 6-value mode is the order e0 ≤ e1, the 8-value mode e0 > e1.
+    let (e0, e1) = (
+        F8::select(fit.six, fit.lo, fit.hi),
+        F8::select(fit.six, fit.hi, fit.lo),
+    );
     // Exact: the endpoints are integers in 0..=255, the index halves integers below 2²⁴.
-    let (low, high) = (I::to_u32(low), I::to_u32(high));
-    let (lo, hi) = (I::to_u32(fit.lo), I::to_u32(fit.hi));
-    std::array::from_fn(|l| {
-        let (e0, e1) = if fit.six.0[l] != 0 {
-            (lo[l], hi[l])
-        } else {
-            (hi[l], lo[l])
-        };
-        let (low, high) = (u64::from(low[l]), u64::from(high[l]));
-        let word = u64::from(e0) | u64::from(e1) << 8 | low << 16 | high << 40;
-        word.to_le_bytes()
-    })
+    let (e0, e1, low, high) = (
+        I::to_u32(e0),
+        I::to_u32(e1),
+        I::to_u32(low),
+        I::to_u32(high),
+    );
+    [
+        std::array::from_fn(|l| e0[l] | e1[l] << 8 | low[l] << 16),
+        std::array::from_fn(|l| low[l] >> 16 | high[l] << 8),
+    ]
 }
 
 /// The index field of every lane (see [`index_field`]). Most batches have no lane in the 6-value
@@ -365,8 +370,13 @@ trait Isa {
     fn pass<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> (F8, F8, F8);
     fn codes(c: &Channel, fit: &Choice) -> (F8, F8);
     fn load(rows: [&BlockRow; 4]) -> Texels;
+    /// [`transpose::store_portable`] of a whole batch.
+    fn store(words: &BlockWords, out: &mut [u8; BLOCK_BYTES * LANES]);
     /// [`F8::to_u32`]: lanes that hold integers in `0..2²⁴`, as integers.
     fn to_u32(v: F8) -> [u32; LANES];
+    /// [`F8::floor`] and [`F8::ceil`].
+    fn floor(v: F8) -> F8;
+    fn ceil(v: F8) -> F8;
 }
 
 /// Baseline x86-64 (SSE2) or any other target.
@@ -386,8 +396,20 @@ impl Isa for Portable {
         transpose::portable(rows)
     }
     #[inline(always)]
+    fn store(words: &BlockWords, out: &mut [u8; BLOCK_BYTES * LANES]) {
+        transpose::store_portable(words, out)
+    }
+    #[inline(always)]
     fn to_u32(v: F8) -> [u32; LANES] {
         v.to_u32()
+    }
+    #[inline(always)]
+    fn floor(v: F8) -> F8 {
+        v.floor()
+    }
+    #[inline(always)]
+    fn ceil(v: F8) -> F8 {
+        v.ceil()
     }
 }
 
@@ -428,6 +450,11 @@ impl Isa for Avx2 {
         unsafe { transpose::avx2(rows) }
     }
     #[inline(always)]
+    fn store(words: &BlockWords, out: &mut [u8; BLOCK_BYTES * LANES]) {
+        // SAFETY: as for `pass`.
+        unsafe { transpose::store_avx2(words, out) }
+    }
+    #[inline(always)]
     fn to_u32(v: F8) -> [u32; LANES] {
         // Where the words are assembled lane by lane right after (`pack`), LLVM converts
         // `F8::to_u32` one lane at a time, each with its saturation fix-ups: about fifty
@@ -449,26 +476,63 @@ impl Isa for Avx2 {
         // SAFETY: as for `pass`.
         unsafe { convert(v) }
     }
+    #[inline(always)]
+    fn floor(v: F8) -> F8 {
+        // One `vroundps` where `F8::floor`, portable to SSE2 (which has no rounding
+        // instruction), takes five: the nearest integer by the 1.5·2²³ trick, a compare and a
+        // correction. The same integers (tested).
+        #[target_feature(enable = "avx2")]
+        #[inline]
+        fn floor_avx2(v: F8) -> F8 {
+            use std::arch::x86_64::*;
+            let mut out = F8::splat(0.0);
+            // SAFETY: `v.0` and `out.0` are 8 floats each; unaligned accesses.
+            unsafe {
+                _mm256_storeu_ps(
+                    out.0.as_mut_ptr(),
+                    _mm256_floor_ps(_mm256_loadu_ps(v.0.as_ptr())),
+                )
+            };
+            out
+        }
+        // SAFETY: as for `pass`.
+        unsafe { floor_avx2(v) }
+    }
+    #[inline(always)]
+    fn ceil(v: F8) -> F8 {
+        // As `floor`.
+        #[target_feature(enable = "avx2")]
+        #[inline]
+        fn ceil_avx2(v: F8) -> F8 {
+            use std::arch::x86_64::*;
+            let mut out = F8::splat(0.0);
+            // SAFETY: `v.0` and `out.0` are 8 floats each; unaligned accesses.
+            unsafe {
+                _mm256_storeu_ps(
+                    out.0.as_mut_ptr(),
+                    _mm256_ceil_ps(_mm256_loadu_ps(v.0.as_ptr())),
+                )
+            };
+            out
+        }
+        // SAFETY: as for `pass`.
+        unsafe { ceil_avx2(v) }
+    }
 }
 
-/// Eight blocks of unit normals (per texel, per lane) to eight BC5 blocks.
+/// Eight blocks of unit normals (per texel, per lane) to eight BC5 blocks, as words in lanes.
 #[inline(always)]
-fn encode_batch<I: Isa>(x: &[F8; 16], y: &[F8; 16], z: &[F8; 16]) -> [[u8; BLOCK_BYTES]; LANES] {
+fn encode_batch<I: Isa>(x: &[F8; 16], y: &[F8; 16], z: &[F8; 16]) -> BlockWords {
     let mut inv_z2 = [F8::splat(0.0); 16];
     for i in 0..16 {
         inv_z2[i] = F8::splat(1.0) / (z[i] * z[i]).max(F8::splat(MIN_Z2));
     }
     let (cx, cy) = (Channel::new(x, &inv_z2), Channel::new(y, &inv_z2));
-    let (red, green) = (
+    let ([r0, r1], [g0, g1]) = (
         pack::<I>(&cx, &fit::<I>(&cx)),
         pack::<I>(&cy, &fit::<I>(&cy)),
     );
-    std::array::from_fn(|l| {
-        let mut block = [0u8; BLOCK_BYTES];
-        block[..8].copy_from_slice(&red[l]);
-        block[8..].copy_from_slice(&green[l]);
-        block
-    })
+    [r0, r1, g0, g1]
 }
 
 /// Encodes block rows `first_row..` of a level into `out` (whole block rows, `BLOCK_BYTES` per
@@ -513,11 +577,12 @@ fn encode_rows_with<I: Isa>(
                     })
                 })
             };
-            let blocks = encode_batch::<I>(&x, &y, &z);
+            let words = encode_batch::<I>(&x, &y, &z);
             let live = LANES.min(bw - bx0);
             let dst = &mut out_row[bx0 * BLOCK_BYTES..(bx0 + live) * BLOCK_BYTES];
-            for (d, block) in dst.chunks_exact_mut(BLOCK_BYTES).zip(&blocks) {
-                d.copy_from_slice(block);
+            match <&mut [u8; BLOCK_BYTES * LANES]>::try_from(&mut *dst) {
+                Ok(batch) => I::store(&words, batch),
+                Err(_) => transpose::store_portable(&words, dst),
             }
         }
     }

@@ -7,6 +7,10 @@
 //! matrix's twelve columns. Moving them float by float costs six instructions a texel; the AVX2
 //! version transposes the matrix in registers instead (an 8 × 8 and an 8 × 4 transpose), about one
 //! instruction a texel. Both produce the same floats; only data movement differs.
+//!
+//! The encoded blocks leave the same way in reverse: each lane's block is four 32-bit words, held
+//! as four word vectors, and the AVX2 version writes a batch's 128 bytes as a 4 × 8 transpose and
+//! four wide stores instead of 32 word stores from lanes extracted one by one.
 
 use glam::Vec3;
 
@@ -17,6 +21,10 @@ pub(super) type BlockRow = [Vec3; 4 * LANES];
 
 /// Eight blocks' texels as lanes: `[x, y, z]`, per texel `i` of a block, block `l` in lane `l`.
 pub(super) type Texels = [[F8; 16]; 3];
+
+/// Eight encoded blocks as words: `words[k][l]` is bytes `4k .. 4k + 4` (little-endian) of
+/// block `l`.
+pub(super) type BlockWords = [[u32; LANES]; 4];
 
 /// Texel `4·r + c` of block `l` (from `rows[r][4·l + c]`) in lane `l` of `[x, y, z][4·r + c]`.
 #[inline(always)]
@@ -101,6 +109,56 @@ pub(super) fn avx2(rows: [&BlockRow; 4]) -> Texels {
     outputs
 }
 
+/// Blocks `0..out.len() / 16` of `words` into `out`, one after the other.
+#[inline(always)]
+pub(super) fn store_portable(words: &BlockWords, out: &mut [u8]) {
+    for (l, block) in out.chunks_exact_mut(16).enumerate() {
+        for (k, word) in block.chunks_exact_mut(4).enumerate() {
+            word.copy_from_slice(&words[k][l].to_le_bytes());
+        }
+    }
+}
+
+/// [`store_portable`] of all eight blocks by an in-register transpose.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(super) fn store_avx2(words: &BlockWords, out: &mut [u8; 16 * LANES]) {
+    use std::arch::x86_64::*;
+
+    // SAFETY: each `words[k]` is 8 readable `u32`s; unaligned loads.
+    let w: [__m256i; 4] =
+        std::array::from_fn(|k| unsafe { _mm256_loadu_si256(words[k].as_ptr().cast()) });
+    // Words 0 and 1, and 2 and 3, interleaved, then pairs of pairs: `q[l]` holds block `l` in its
+    // low 128 bits and block `l + 4` in its high ones (x86 is little-endian, as the blocks are).
+    let (ab_lo, ab_hi) = (
+        _mm256_unpacklo_epi32(w[0], w[1]),
+        _mm256_unpackhi_epi32(w[0], w[1]),
+    );
+    let (cd_lo, cd_hi) = (
+        _mm256_unpacklo_epi32(w[2], w[3]),
+        _mm256_unpackhi_epi32(w[2], w[3]),
+    );
+    let q = [
+        _mm256_unpacklo_epi64(ab_lo, cd_lo),
+        _mm256_unpackhi_epi64(ab_lo, cd_lo),
+        _mm256_unpacklo_epi64(ab_hi, cd_hi),
+        _mm256_unpackhi_epi64(ab_hi, cd_hi),
+    ];
+    let pairs = [
+        _mm256_permute2x128_si256::<0x20>(q[0], q[1]),
+        _mm256_permute2x128_si256::<0x20>(q[2], q[3]),
+        _mm256_permute2x128_si256::<0x31>(q[0], q[1]),
+        _mm256_permute2x128_si256::<0x31>(q[2], q[3]),
+    ];
+    let dst = out.as_mut_ptr();
+    for (k, pair) in pairs.into_iter().enumerate() {
+        // SAFETY: blocks `2k` and `2k + 1` are bytes `32k .. 32k + 32` of the 128 `out` holds;
+        // an unaligned store.
+        unsafe { _mm256_storeu_si256(dst.add(32 * k).cast(), pair) };
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -123,6 +181,24 @@ mod tests {
             // And the portable one is the layout documented: texel 4·r + c of block l.
             assert_eq!(ported[0][4 * 2 + 3].0[5], rows[2][4 * 5 + 3].x);
             assert_eq!(ported[2][4 * 2 + 3].0[5], rows[2][4 * 5 + 3].z);
+        }
+    }
+
+    #[test]
+    fn the_avx2_store_writes_every_byte_where_the_portable_one_does() {
+        let words: BlockWords = std::array::from_fn(|k| {
+            std::array::from_fn(|l| 0x0101_0101 * (16 * l + 4 * k) as u32 + 0x0302_0100)
+        });
+        let mut ported = [0u8; 16 * LANES];
+        store_portable(&words, &mut ported);
+        // Block l's bytes count up from 16·l: word k of it holds bytes 16 l + 4 k .. + 4.
+        assert!(ported.iter().enumerate().all(|(i, &b)| b == i as u8));
+        #[cfg(target_arch = "x86_64")]
+        if is_x86_feature_detected!("avx2") {
+            let mut transposed = [0u8; 16 * LANES];
+            // SAFETY: AVX2 was just detected on this CPU.
+            unsafe { store_avx2(&words, &mut transposed) };
+            assert_eq!(transposed, ported);
         }
     }
 }
