@@ -299,11 +299,11 @@ fn pack<I: Isa>(c: &Channel, fit: &Choice) -> [[u32; LANES]; 2] {
 /// loop body is straight-line lane arithmetic. Returns vectors, not bytes: extracting lanes here
 /// would invite LLVM to regroup the texel loop across texels instead of across lanes.
 #[inline(always)]
-fn codes_body(c: &Channel, fit: &Choice) -> (F8, F8) {
+fn codes_body<I: Isa>(c: &Channel, fit: &Choice) -> (F8, F8) {
     if fit.six.any() {
-        index_field::<true>(c, fit)
+        index_field::<I, true>(c, fit)
     } else {
-        index_field::<false>(c, fit)
+        index_field::<I, false>(c, fit)
     }
 }
 
@@ -312,7 +312,7 @@ fn codes_body(c: &Channel, fit: &Choice) -> (F8, F8) {
 /// float lanes (one multiply and one add a texel) and converted to an integer once, at the end.
 /// `ANY_SIX`: some lane uses the 6-value mode.
 #[inline(always)]
-fn index_field<const ANY_SIX: bool>(c: &Channel, fit: &Choice) -> (F8, F8) {
+fn index_field<I: Isa, const ANY_SIX: bool>(c: &Channel, fit: &Choice) -> (F8, F8) {
     let zero = F8::splat(0.0);
     let one = F8::splat(1.0);
     let steps = if ANY_SIX {
@@ -327,12 +327,7 @@ fn index_field<const ANY_SIX: bool>(c: &Channel, fit: &Choice) -> (F8, F8) {
     each_texel!(|i| {
         let t = c.t[i];
         let j = ((t - fit.lo) * scale).max(zero).min(steps).round();
-        // 8-value mode: palette position j (0 = lo) is code 8 − j, except 0 (code 1) and 7 (code 0).
-        let code8 = F8::select(
-            j.le(zero),
-            one,
-            F8::select(F8::splat(7.0).le(j), zero, F8::splat(8.0) - j),
-        );
+        let code8 = I::code8(j);
         let code = if ANY_SIX {
             // 6-value mode: code 0 at j = 0, 1 at j = 5, else j + 1; the exact 0 (code 6) and 255
             // (code 7) win only when strictly closer, as in `pass`.
@@ -377,7 +372,14 @@ trait Isa {
     /// [`F8::floor`] and [`F8::ceil`].
     fn floor(v: F8) -> F8;
     fn ceil(v: F8) -> F8;
+    /// The 8-value mode's code of palette position `j` (an integer in `0..=7`, 0 = `lo`):
+    /// [`CODE8`]`[j]`.
+    fn code8(j: F8) -> F8;
 }
+
+/// The 8-value mode's code of each palette position: `8 − j`, except the endpoints, `lo` (j = 0)
+/// being code 1 and `hi` (j = 7) code 0.
+const CODE8: [f32; 8] = [1.0, 7.0, 6.0, 5.0, 4.0, 3.0, 2.0, 0.0];
 
 /// Baseline x86-64 (SSE2) or any other target.
 struct Portable;
@@ -389,7 +391,7 @@ impl Isa for Portable {
     }
     #[inline(never)]
     fn codes(c: &Channel, fit: &Choice) -> (F8, F8) {
-        codes_body(c, fit)
+        codes_body::<Self>(c, fit)
     }
     #[inline(always)]
     fn load(rows: [&BlockRow; 4]) -> Texels {
@@ -410,6 +412,15 @@ impl Isa for Portable {
     #[inline(always)]
     fn ceil(v: F8) -> F8 {
         v.ceil()
+    }
+    #[inline(always)]
+    fn code8(j: F8) -> F8 {
+        let (zero, seven) = (F8::splat(0.0), F8::splat(7.0));
+        F8::select(
+            j.le(zero),
+            F8::splat(CODE8[0]),
+            F8::select(seven.le(j), F8::splat(CODE8[7]), F8::splat(8.0) - j),
+        )
     }
 }
 
@@ -439,7 +450,7 @@ impl Isa for Avx2 {
         #[target_feature(enable = "avx2")]
         #[inline(never)]
         unsafe fn codes_avx2(c: &Channel, fit: &Choice) -> (F8, F8) {
-            codes_body(c, fit)
+            codes_body::<Avx2>(c, fit)
         }
         // SAFETY: as for `pass`.
         unsafe { codes_avx2(c, fit) }
@@ -517,6 +528,26 @@ impl Isa for Avx2 {
         }
         // SAFETY: as for `pass`.
         unsafe { ceil_avx2(v) }
+    }
+    #[inline(always)]
+    fn code8(j: F8) -> F8 {
+        // A table lookup per lane (`vpermps`), where the portable version's two compares and
+        // selects and a subtraction all compete for the same two arithmetic ports.
+        #[target_feature(enable = "avx2")]
+        #[inline]
+        fn lookup(j: F8) -> F8 {
+            use std::arch::x86_64::*;
+            let mut out = F8::splat(0.0);
+            // SAFETY: `j.0`, `CODE8` and `out.0` are 8 floats each; unaligned accesses.
+            unsafe {
+                let index = _mm256_cvttps_epi32(_mm256_loadu_ps(j.0.as_ptr()));
+                let table = _mm256_loadu_ps(CODE8.as_ptr());
+                _mm256_storeu_ps(out.0.as_mut_ptr(), _mm256_permutevar8x32_ps(table, index));
+            }
+            out
+        }
+        // SAFETY: as for `pass`.
+        unsafe { lookup(j) }
     }
 }
 
@@ -648,13 +679,44 @@ mod tests {
     use super::*;
     use crate::texture::builtin;
 
+    /// Both builds' bytes for a `size × size` level.
+    fn both_builds(size: u32, texels: &[Vec3]) -> (Vec<u8>, Vec<u8>) {
+        let bytes = super::super::level_bytes(size, size) as usize;
+        let (mut best, mut portable) = (vec![0; bytes], vec![0; bytes]);
+        encode_rows_variant(size, size, texels, 0, &mut best, true);
+        encode_rows_variant(size, size, texels, 0, &mut portable, false);
+        (best, portable)
+    }
+
     #[test]
     fn portable_and_avx2_builds_agree_bit_for_bit() {
         let map = builtin("high-frequency", 72).unwrap();
-        let bytes = super::super::level_bytes(72, 72) as usize;
-        let (mut best, mut portable) = (vec![0; bytes], vec![0; bytes]);
-        encode_rows_variant(72, 72, &map.texels, 0, &mut best, true);
-        encode_rows_variant(72, 72, &map.texels, 0, &mut portable, false);
+        let (best, portable) = both_builds(72, &map.texels);
         assert_eq!(best, portable);
+    }
+
+    #[test]
+    fn portable_and_avx2_builds_agree_in_the_six_value_mode() {
+        // Normals tipped to the horizon in x on every fifth texel, clustered elsewhere: the
+        // extremes 0 and 255 of the red channel invite the 6-value mode.
+        let size = 64u32;
+        let texels: Vec<Vec3> = (0..size * size)
+            .map(|k| {
+                let x = match k % 5 {
+                    0 => 0.999,
+                    1 => -0.999,
+                    _ => 0.1 + 0.01 * (k % 7) as f32,
+                };
+                Vec3::new(x, 0.0, (1.0 - x * x).sqrt())
+            })
+            .collect();
+        let (best, portable) = both_builds(size, &texels);
+        assert_eq!(best, portable);
+        // BC4 says the 6-value mode by e0 ≤ e1: red is bytes 0 and 1 of each 16-byte block.
+        let six = best
+            .chunks_exact(BLOCK_BYTES)
+            .filter(|b| b[0] <= b[1])
+            .count();
+        assert!(six > 0, "no block took the 6-value mode");
     }
 }
