@@ -360,7 +360,9 @@ fn index_field<I: Isa, const ANY_SIX: bool>(c: &Channel, fit: &Choice) -> (F8, F
 /// The hot kernels, compiled once per instruction set. `pass` and `codes` are the only out-of-line
 /// calls in a batch: everything else inlines into the entry point, which carries the target
 /// feature, while these bodies (16 texels unrolled) are too big to copy into each of their call
-/// sites. `load` is the data movement of [`transpose`], inlined.
+/// sites. `load` and `store` are the data movement of [`transpose`], inlined. The others are lane
+/// operations that SSE2 spells out in several instructions (it has no rounding, truncating
+/// vector conversion to unsigned or table lookup) and AVX2 in one; both give the same numbers.
 trait Isa {
     fn pass<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> (F8, F8, F8);
     fn codes(c: &Channel, fit: &Choice) -> (F8, F8);
