@@ -361,8 +361,9 @@ fn index_field<I: Isa, const ANY_SIX: bool>(c: &Channel, fit: &Choice) -> (F8, F
 /// calls in a batch: everything else inlines into the entry point, which carries the target
 /// feature, while these bodies (16 texels unrolled) are too big to copy into each of their call
 /// sites. `load` and `store` are the data movement of [`transpose`], inlined. The others are lane
-/// operations that SSE2 spells out in several instructions (it has no rounding, truncating
-/// vector conversion to unsigned or table lookup) and AVX2 in one; both give the same numbers.
+/// operations that the portable code spells out in several instructions (SSE2 has no rounding
+/// instruction and no table lookup; Rust's saturating float-to-integer conversion adds fix-ups)
+/// and the AVX2 build in one; both give the same numbers.
 trait Isa {
     fn pass<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> (F8, F8, F8);
     fn codes(c: &Channel, fit: &Choice) -> (F8, F8);
