@@ -699,6 +699,39 @@ mod tests {
     }
 
     #[test]
+    fn the_avx2_lane_operations_give_the_portable_numbers() {
+        #[cfg(target_arch = "x86_64")]
+        if is_x86_feature_detected!("avx2") {
+            let values = [
+                -1.5,
+                -0.5,
+                -0.0,
+                0.0,
+                0.25,
+                0.5,
+                0.75,
+                1.0,
+                6.5,
+                7.0,
+                127.5,
+                254.49,
+                254.5,
+                255.0,
+                1e6 + 0.5,
+                3.0,
+            ];
+            for chunk in values.chunks_exact(LANES) {
+                let v = F8(chunk.try_into().unwrap());
+                assert_eq!(Avx2::floor(v), Portable::floor(v));
+                assert_eq!(Avx2::ceil(v), Portable::ceil(v));
+            }
+            let positions = F8([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+            assert_eq!(Avx2::code8(positions), Portable::code8(positions));
+            assert_eq!(Portable::code8(positions), F8(CODE8));
+        }
+    }
+
+    #[test]
     fn portable_and_avx2_builds_agree_in_the_six_value_mode() {
         // Normals tipped to the horizon in x on every fifth texel, clustered elsewhere: the
         // extremes 0 and 255 of the red channel invite the 6-value mode.
