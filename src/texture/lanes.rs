@@ -141,6 +141,26 @@ impl F8 {
         }
         r
     }
+
+    /// The lanes as one AVX register, for code that operates on them with an intrinsic.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    #[inline]
+    pub fn to_m256(self) -> std::arch::x86_64::__m256 {
+        // SAFETY: `self.0` is 8 readable floats; an unaligned load.
+        unsafe { std::arch::x86_64::_mm256_loadu_ps(self.0.as_ptr()) }
+    }
+
+    /// An AVX register's eight floats as lanes: the inverse of [`F8::to_m256`].
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    #[inline]
+    pub fn from_m256(v: std::arch::x86_64::__m256) -> F8 {
+        let mut out = F8::splat(0.0);
+        // SAFETY: `out.0` is 8 writable floats; an unaligned store.
+        unsafe { std::arch::x86_64::_mm256_storeu_ps(out.0.as_mut_ptr(), v) };
+        out
+    }
 }
 
 /// `each_texel!(|i| { … })`: the body for `i = 0..16` (one per texel of a block) as straight-line

@@ -479,12 +479,10 @@ impl Isa for Avx2 {
         fn convert(v: F8) -> [u32; LANES] {
             use std::arch::x86_64::*;
             let mut out = [0u32; LANES];
-            // SAFETY: `v.0` is 8 readable floats and `out` 8 writable integers; unaligned
-            // accesses are what `loadu`/`storeu` are for.
+            // SAFETY: `out` is 8 writable integers; an unaligned store.
             unsafe {
-                let ints = _mm256_cvttps_epi32(_mm256_loadu_ps(v.0.as_ptr()));
-                _mm256_storeu_si256(out.as_mut_ptr().cast(), ints);
-            }
+                _mm256_storeu_si256(out.as_mut_ptr().cast(), _mm256_cvttps_epi32(v.to_m256()))
+            };
             out
         }
         // SAFETY: as for `pass`.
@@ -498,16 +496,7 @@ impl Isa for Avx2 {
         #[target_feature(enable = "avx2")]
         #[inline]
         fn floor_avx2(v: F8) -> F8 {
-            use std::arch::x86_64::*;
-            let mut out = F8::splat(0.0);
-            // SAFETY: `v.0` and `out.0` are 8 floats each; unaligned accesses.
-            unsafe {
-                _mm256_storeu_ps(
-                    out.0.as_mut_ptr(),
-                    _mm256_floor_ps(_mm256_loadu_ps(v.0.as_ptr())),
-                )
-            };
-            out
+            F8::from_m256(std::arch::x86_64::_mm256_floor_ps(v.to_m256()))
         }
         // SAFETY: as for `pass`.
         unsafe { floor_avx2(v) }
@@ -518,16 +507,7 @@ impl Isa for Avx2 {
         #[target_feature(enable = "avx2")]
         #[inline]
         fn ceil_avx2(v: F8) -> F8 {
-            use std::arch::x86_64::*;
-            let mut out = F8::splat(0.0);
-            // SAFETY: `v.0` and `out.0` are 8 floats each; unaligned accesses.
-            unsafe {
-                _mm256_storeu_ps(
-                    out.0.as_mut_ptr(),
-                    _mm256_ceil_ps(_mm256_loadu_ps(v.0.as_ptr())),
-                )
-            };
-            out
+            F8::from_m256(std::arch::x86_64::_mm256_ceil_ps(v.to_m256()))
         }
         // SAFETY: as for `pass`.
         unsafe { ceil_avx2(v) }
@@ -540,14 +520,8 @@ impl Isa for Avx2 {
         #[inline]
         fn lookup(j: F8) -> F8 {
             use std::arch::x86_64::*;
-            let mut out = F8::splat(0.0);
-            // SAFETY: `j.0`, `CODE8` and `out.0` are 8 floats each; unaligned accesses.
-            unsafe {
-                let index = _mm256_cvttps_epi32(_mm256_loadu_ps(j.0.as_ptr()));
-                let table = _mm256_loadu_ps(CODE8.as_ptr());
-                _mm256_storeu_ps(out.0.as_mut_ptr(), _mm256_permutevar8x32_ps(table, index));
-            }
-            out
+            let index = _mm256_cvttps_epi32(j.to_m256());
+            F8::from_m256(_mm256_permutevar8x32_ps(F8(CODE8).to_m256(), index))
         }
         // SAFETY: as for `pass`.
         unsafe { lookup(j) }

@@ -41,6 +41,24 @@ pub(super) fn portable(rows: [&BlockRow; 4]) -> Texels {
     out
 }
 
+/// Four 8-lane vectors `a b c d` → `[a_k b_k c_k d_k | a_{k+4} b_{k+4} c_{k+4} d_{k+4}]` for
+/// `k < 4`: a 4 × 4 transpose in each 128-bit half (pairs interleaved, then pairs of pairs), the
+/// step every transpose below is built from.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn transpose4([a, b, c, d]: [std::arch::x86_64::__m256; 4]) -> [std::arch::x86_64::__m256; 4] {
+    use std::arch::x86_64::*;
+    let (ab_lo, ab_hi) = (_mm256_unpacklo_ps(a, b), _mm256_unpackhi_ps(a, b));
+    let (cd_lo, cd_hi) = (_mm256_unpacklo_ps(c, d), _mm256_unpackhi_ps(c, d));
+    [
+        _mm256_shuffle_ps::<0x44>(ab_lo, cd_lo),
+        _mm256_shuffle_ps::<0xEE>(ab_lo, cd_lo),
+        _mm256_shuffle_ps::<0x44>(ab_hi, cd_hi),
+        _mm256_shuffle_ps::<0xEE>(ab_hi, cd_hi),
+    ]
+}
+
 /// [`portable`] by in-register transposes.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
@@ -62,48 +80,19 @@ pub(super) fn avx2(rows: [&BlockRow; 4]) -> Texels {
             )
         };
         let mut columns = [_mm256_setzero_ps(); 12];
-        // 8 × 8: pairs of rows interleaved, then pairs of pairs, then the 128-bit halves.
-        let t: [__m256; 8] = std::array::from_fn(|k| {
-            let (lo, hi) = (a[2 * (k / 2)], a[2 * (k / 2) + 1]);
-            if k % 2 == 0 {
-                _mm256_unpacklo_ps(lo, hi)
-            } else {
-                _mm256_unpackhi_ps(lo, hi)
-            }
-        });
-        // u[q]: rows 0..4 (q < 4) or 4..8 of columns q % 4 (low half) and q % 4 + 4 (high half).
-        let u: [__m256; 8] = std::array::from_fn(|q| {
-            let base = 4 * (q / 4);
-            let (first, second) = (t[base + (q % 4) / 2], t[base + 2 + (q % 4) / 2]);
-            if q % 2 == 0 {
-                _mm256_shuffle_ps::<0x44>(first, second)
-            } else {
-                _mm256_shuffle_ps::<0xEE>(first, second)
-            }
-        });
+        // 8 × 8: rows 0..4 and 4..8 transposed in each half, then the halves swapped across:
+        // `upper[k]` holds column k of rows 0..4 (low half) and column k + 4 (high half).
+        let upper = transpose4([a[0], a[1], a[2], a[3]]);
+        let lower = transpose4([a[4], a[5], a[6], a[7]]);
         for k in 0..4 {
-            columns[k] = _mm256_permute2f128_ps::<0x20>(u[k], u[k + 4]);
-            columns[k + 4] = _mm256_permute2f128_ps::<0x31>(u[k], u[k + 4]);
+            columns[k] = _mm256_permute2f128_ps::<0x20>(upper[k], lower[k]);
+            columns[k + 4] = _mm256_permute2f128_ps::<0x31>(upper[k], lower[k]);
         }
         // 8 × 4: rows l and l + 4 side by side, then a 4 × 4 transpose in each half.
         let c: [__m256; 4] = std::array::from_fn(|l| _mm256_set_m128(b[l + 4], b[l]));
-        let (t0, t1) = (
-            _mm256_unpacklo_ps(c[0], c[1]),
-            _mm256_unpackhi_ps(c[0], c[1]),
-        );
-        let (t2, t3) = (
-            _mm256_unpacklo_ps(c[2], c[3]),
-            _mm256_unpackhi_ps(c[2], c[3]),
-        );
-        columns[8] = _mm256_shuffle_ps::<0x44>(t0, t2);
-        columns[9] = _mm256_shuffle_ps::<0xEE>(t0, t2);
-        columns[10] = _mm256_shuffle_ps::<0x44>(t1, t3);
-        columns[11] = _mm256_shuffle_ps::<0xEE>(t1, t3);
-        for (k, column) in columns.iter().enumerate() {
-            let mut lanes = [0.0f32; LANES];
-            // SAFETY: `lanes` is 8 `f32`, what an unaligned 256-bit store writes.
-            unsafe { _mm256_storeu_ps(lanes.as_mut_ptr(), *column) };
-            outputs[k % 3][4 * r + k / 3] = F8(lanes);
+        columns[8..].copy_from_slice(&transpose4(c));
+        for (k, &column) in columns.iter().enumerate() {
+            outputs[k % 3][4 * r + k / 3] = F8::from_m256(column);
         }
     }
     outputs
@@ -126,36 +115,24 @@ pub(super) fn store_portable(words: &BlockWords, out: &mut [u8]) {
 pub(super) fn store_avx2(words: &BlockWords, out: &mut [u8; 16 * LANES]) {
     use std::arch::x86_64::*;
 
+    // The words as floats' bits: the transpose only moves them.
     // SAFETY: each `words[k]` is 8 readable `u32`s; unaligned loads.
-    let w: [__m256i; 4] =
-        std::array::from_fn(|k| unsafe { _mm256_loadu_si256(words[k].as_ptr().cast()) });
-    // Words 0 and 1, and 2 and 3, interleaved, then pairs of pairs: `q[l]` holds block `l` in its
-    // low 128 bits and block `l + 4` in its high ones (x86 is little-endian, as the blocks are).
-    let (ab_lo, ab_hi) = (
-        _mm256_unpacklo_epi32(w[0], w[1]),
-        _mm256_unpackhi_epi32(w[0], w[1]),
-    );
-    let (cd_lo, cd_hi) = (
-        _mm256_unpacklo_epi32(w[2], w[3]),
-        _mm256_unpackhi_epi32(w[2], w[3]),
-    );
-    let q = [
-        _mm256_unpacklo_epi64(ab_lo, cd_lo),
-        _mm256_unpackhi_epi64(ab_lo, cd_lo),
-        _mm256_unpacklo_epi64(ab_hi, cd_hi),
-        _mm256_unpackhi_epi64(ab_hi, cd_hi),
-    ];
+    let w: [__m256; 4] =
+        std::array::from_fn(|k| unsafe { _mm256_loadu_ps(words[k].as_ptr().cast()) });
+    // `q[l]` holds block `l` in its low 128 bits and block `l + 4` in its high ones (x86 is
+    // little-endian, as the blocks are).
+    let q = transpose4(w);
     let pairs = [
-        _mm256_permute2x128_si256::<0x20>(q[0], q[1]),
-        _mm256_permute2x128_si256::<0x20>(q[2], q[3]),
-        _mm256_permute2x128_si256::<0x31>(q[0], q[1]),
-        _mm256_permute2x128_si256::<0x31>(q[2], q[3]),
+        _mm256_permute2f128_ps::<0x20>(q[0], q[1]),
+        _mm256_permute2f128_ps::<0x20>(q[2], q[3]),
+        _mm256_permute2f128_ps::<0x31>(q[0], q[1]),
+        _mm256_permute2f128_ps::<0x31>(q[2], q[3]),
     ];
-    let dst = out.as_mut_ptr();
+    let dst = out.as_mut_ptr().cast::<f32>();
     for (k, pair) in pairs.into_iter().enumerate() {
         // SAFETY: blocks `2k` and `2k + 1` are bytes `32k .. 32k + 32` of the 128 `out` holds;
         // an unaligned store.
-        unsafe { _mm256_storeu_si256(dst.add(32 * k).cast(), pair) };
+        unsafe { _mm256_storeu_ps(dst.add(8 * k), pair) };
     }
 }
 
