@@ -80,10 +80,11 @@ fn interleaved(encoders: &[Encoder], rounds: usize) -> Vec<(Vec<u8>, Vec<Duratio
     results
 }
 
-/// `profile MAP SIZE new|old CALLS`: one encoder only, for `perf record` or callgrind.
 /// One encoder's name, its encoded level, and its timed rounds (none for the untimed ones).
 type EncoderRun = (&'static str, Vec<u8>, Option<Vec<Duration>>);
 
+/// `profile MAP SIZE new|old CALLS`: one encoder only, for `perf record` or callgrind. Prints
+/// the rate and an FNV-1a hash of the encoded level.
 fn profile(args: &[String]) -> Result<(), Box<dyn std::error::Error>> {
     let map_name = args.first().map_or("bumps", String::as_str);
     let size: u32 = args.get(1).map_or(Ok(1024), |s| s.parse())?;
