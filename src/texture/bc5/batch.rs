@@ -7,13 +7,18 @@
 //! the best result it has seen until no lane's endpoints move, so it tries (up to float rounding in
 //! the sums) every candidate the early-exit loop would, and more. Across blocks the work is the
 //! same instruction on eight different numbers, with no horizontal sums and no branches, which is
-//! what makes it several times faster than SIMD across the 16 texels of one block.
+//! what makes it several times faster than SIMD across the 16 texels of one block. The one search
+//! that few blocks want, the 6-value mode's, waits until eight block channels want it
+//! ([`six_queue`]), so that it too runs on eight lanes that all need it.
 //!
 //! No fused multiply-adds are used, so the AVX2 build (chosen at run time) and the portable build
 //! produce the same bytes.
 
 use glam::Vec3;
 
+mod six_queue;
+
+use self::six_queue::SixQueue;
 use super::transpose::{self, BlockRow, BlockWords, Texels};
 use super::{BLOCK_BYTES, MIN_Z2};
 use crate::texture::lanes::{each_texel, F8, LANES, M8};
@@ -22,8 +27,6 @@ use crate::texture::lanes::{each_texel, F8, LANES, M8};
 const ITERATIONS: usize = 2;
 /// Try the 6-value mode on blocks reaching within this many codes of 0 or 255 (as `Effort::FAST`).
 const SIX_GATE: f32 = 16.0;
-/// The 6-value mode's interpolants span only texels this far from the exact 0/255 codes.
-const EDGE: f32 = 32.0;
 
 /// One channel of a batch: per texel (`4·y + x`), each lane's target in code units and its weight.
 struct Channel {
@@ -45,6 +48,17 @@ impl Channel {
             // In [0, 255] without a second clamp: 1 + 1 and 2 · 127.5 are exact, rounding monotonic.
             t[i] = (c[i].clamp(-1.0, 1.0) + F8::splat(1.0)) * F8::splat(127.5);
             w[i] = F8::splat(1.0) + c[i] * c[i] * inv_z2[i];
+            sw = sw + w[i];
+            swt = swt + w[i] * t[i];
+        });
+        Self { t, w, sw, swt }
+    }
+
+    /// From targets and weights made by [`Channel::new`] (the same sums, in the same order).
+    #[inline(always)]
+    fn from_targets(t: [F8; 16], w: [F8; 16]) -> Self {
+        let (mut sw, mut swt) = (F8::splat(0.0), F8::splat(0.0));
+        each_texel!(|i| {
             sw = sw + w[i];
             swt = swt + w[i] * t[i];
         });
@@ -211,9 +225,10 @@ fn refine<I: Isa, const SIX: bool>(c: &Channel, lo: F8, hi: F8) -> Choice {
     best
 }
 
-/// The endpoints and mode for one channel of every lane.
+/// The 8-value endpoints for one channel of every lane, and the lanes that want the 6-value
+/// search as well (which [`SixQueue`] runs later, on eight lanes that all want it).
 #[inline(always)]
-fn fit<I: Isa>(c: &Channel) -> Choice {
+fn fit<I: Isa>(c: &Channel) -> (Choice, M8) {
     let (mut min, mut max) = (c.t[0], c.t[0]);
     for &t in &c.t[1..] {
         min = min.min(t);
@@ -253,20 +268,10 @@ fn fit<I: Isa>(c: &Channel) -> Choice {
     }
 
     // The 6-value mode pays off when some texels sit near 0 or 255 and the rest cluster.
-    let gate = min
+    let six = min
         .lt(F8::splat(SIX_GATE))
         .or(F8::splat(255.0 - SIX_GATE).lt(max));
-    if gate.any() {
-        let (mut imin, mut imax) = (F8::splat(f32::MAX), F8::splat(f32::MIN));
-        for &t in &c.t {
-            let inner = F8::splat(EDGE).le(t).and(t.le(F8::splat(255.0 - EDGE)));
-            imin = F8::select(inner, imin.min(t), imin);
-            imax = F8::select(inner, imax.max(t), imax);
-        }
-        let six = refine::<I, true>(c, imin, imax);
-        best.take(gate.and(imin.le(imax)).and(six.err.lt(best.err)), six);
-    }
-    best
+    (best, six)
 }
 
 /// The chosen fit's 16 codes and endpoints packed into one BC4 block per lane, as `bc4::pack_fit`:
@@ -357,8 +362,8 @@ fn index_field<I: Isa, const ANY_SIX: bool>(c: &Channel, fit: &Choice) -> (F8, F
     (low, high)
 }
 
-/// The hot kernels, compiled once per instruction set. `pass` and `codes` are the only out-of-line
-/// calls in a batch: everything else inlines into the entry point, which carries the target
+/// The hot kernels, compiled once per instruction set. `pass`, `codes` and `six_search` are the
+/// only out-of-line calls in a batch: everything else inlines into the entry point, which carries the target
 /// feature, while these bodies (16 texels unrolled) are too big to copy into each of their call
 /// sites. `load` and `store` are the data movement of [`transpose`], inlined. The others are lane
 /// operations that the portable code spells out in several instructions (SSE2 has no rounding
@@ -367,6 +372,8 @@ fn index_field<I: Isa, const ANY_SIX: bool>(c: &Channel, fit: &Choice) -> (F8, F
 trait Isa {
     fn pass<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> (F8, F8, F8);
     fn codes(c: &Channel, fit: &Choice) -> (F8, F8);
+    /// [`SixQueue::search`].
+    fn six_search(queue: &mut SixQueue, out: &mut [u8]);
     fn load(rows: [&BlockRow; 4]) -> Texels;
     /// [`transpose::store_portable`] of a whole batch.
     fn store(words: &BlockWords, out: &mut [u8; BLOCK_BYTES * LANES]);
@@ -395,6 +402,10 @@ impl Isa for Portable {
     #[inline(never)]
     fn codes(c: &Channel, fit: &Choice) -> (F8, F8) {
         codes_body::<Self>(c, fit)
+    }
+    #[inline(never)]
+    fn six_search(queue: &mut SixQueue, out: &mut [u8]) {
+        queue.search::<Self>(out)
     }
     #[inline(always)]
     fn load(rows: [&BlockRow; 4]) -> Texels {
@@ -457,6 +468,16 @@ impl Isa for Avx2 {
         }
         // SAFETY: as for `pass`.
         unsafe { codes_avx2(c, fit) }
+    }
+    #[inline(always)]
+    fn six_search(queue: &mut SixQueue, out: &mut [u8]) {
+        #[target_feature(enable = "avx2")]
+        #[inline(never)]
+        unsafe fn six_search_avx2(queue: &mut SixQueue, out: &mut [u8]) {
+            queue.search::<Avx2>(out)
+        }
+        // SAFETY: as for `pass`.
+        unsafe { six_search_avx2(queue, out) }
     }
     #[inline(always)]
     fn load(rows: [&BlockRow; 4]) -> Texels {
@@ -528,25 +549,37 @@ impl Isa for Avx2 {
     }
 }
 
-/// Eight blocks of unit normals (per texel, per lane) to eight BC5 blocks, as words in lanes.
+/// Eight blocks of unit normals (per texel, per lane) to eight BC5 blocks, as words in lanes,
+/// with each channel's best 8-value fit; the channels of the first `live` lanes that want the
+/// 6-value search go to `six`, for the batch whose first block lies at byte `first`.
 #[inline(always)]
-fn encode_batch<I: Isa>(x: &[F8; 16], y: &[F8; 16], z: &[F8; 16]) -> BlockWords {
+fn encode_batch<I: Isa>(
+    [x, y, z]: &Texels,
+    six: &mut SixQueue,
+    first: usize,
+    live: usize,
+) -> BlockWords {
     let mut inv_z2 = [F8::splat(0.0); 16];
     for i in 0..16 {
         inv_z2[i] = F8::splat(1.0) / (z[i] * z[i]).max(F8::splat(MIN_Z2));
     }
     let (cx, cy) = (Channel::new(x, &inv_z2), Channel::new(y, &inv_z2));
-    let ([r0, r1], [g0, g1]) = (
-        pack::<I>(&cx, &fit::<I>(&cx)),
-        pack::<I>(&cy, &fit::<I>(&cy)),
-    );
+    let ((fx, six_x), (fy, six_y)) = (fit::<I>(&cx), fit::<I>(&cy));
+    if six_x.or(six_y).any() {
+        let live = M8(std::array::from_fn(|l| if l < live { u32::MAX } else { 0 }));
+        six.push(&cx, fx.err, six_x.and(live), first, 0);
+        six.push(&cy, fy.err, six_y.and(live), first, 1);
+    }
+    let ([r0, r1], [g0, g1]) = (pack::<I>(&cx, &fx), pack::<I>(&cy, &fy));
     [r0, r1, g0, g1]
 }
 
 /// Encodes block rows `first_row..` of a level into `out` (whole block rows, `BLOCK_BYTES` per
 /// block, as many rows as `out` holds). Batches run along block rows; a row's last batch repeats its
-/// last block in the unused lanes. Edge blocks clamp their reads. Each row depends on its index
-/// alone, so any split of the rows writes the bytes of the whole level.
+/// last block in the unused lanes. Edge blocks clamp their reads. The 6-value search runs on the
+/// block channels that want it, eight at a time, after their blocks are written. Each block's
+/// bytes depend on its own texels alone, so any split of the rows writes the bytes of the whole
+/// level.
 #[inline(always)]
 fn encode_rows_with<I: Isa>(
     width: u32,
@@ -557,7 +590,9 @@ fn encode_rows_with<I: Isa>(
 ) {
     let (w, h) = (width as usize, height as usize);
     let bw = w.div_ceil(4);
-    for (r, out_row) in out.chunks_exact_mut(bw * BLOCK_BYTES).enumerate() {
+    let row_bytes = bw * BLOCK_BYTES;
+    let mut six = SixQueue::new();
+    for r in 0..out.len() / row_bytes {
         let by = first_row + r;
         let rows: [&[Vec3]; 4] = std::array::from_fn(|r| {
             let y = (4 * by + r).min(h - 1);
@@ -566,7 +601,7 @@ fn encode_rows_with<I: Isa>(
         for bx0 in (0..bw).step_by(LANES) {
             // Returned by value, not filled in place: a zeroed array handed to the loader would
             // be copied in first (three 512-byte `memcpy`s a batch) and then overwritten.
-            let [x, y, z] = if 4 * (bx0 + LANES) <= w {
+            let texels = if 4 * (bx0 + LANES) <= w {
                 // All eight blocks inside the level: fixed-size row slices, no clamps or checks.
                 let block_rows: [&BlockRow; 4] = std::array::from_fn(|r| {
                     rows[r][4 * bx0..4 * (bx0 + LANES)]
@@ -585,15 +620,20 @@ fn encode_rows_with<I: Isa>(
                     })
                 })
             };
-            let words = encode_batch::<I>(&x, &y, &z);
+            // The unused lanes of a row's last batch repeat its last block: not searched again.
             let live = LANES.min(bw - bx0);
-            let dst = &mut out_row[bx0 * BLOCK_BYTES..(bx0 + live) * BLOCK_BYTES];
+            let first = r * row_bytes + bx0 * BLOCK_BYTES;
+            let words = encode_batch::<I>(&texels, &mut six, first, live);
+            let dst = &mut out[first..first + live * BLOCK_BYTES];
             match <&mut [u8; BLOCK_BYTES * LANES]>::try_from(&mut *dst) {
-                Ok(batch) => I::store(&words, batch),
+                Ok(blocks) => I::store(&words, blocks),
                 Err(_) => transpose::store_portable(&words, dst),
             }
+            // After the store: the search rewrites halves of blocks already written.
+            six.drain::<I>(out, false);
         }
     }
+    six.drain::<I>(out, true);
 }
 
 /// The same code compiled for AVX2 (8-wide registers).
@@ -705,28 +745,73 @@ mod tests {
         }
     }
 
+    /// Normals tipped to the horizon, in x on two texels of every five and in y on two others,
+    /// clustered elsewhere: the extremes 0 and 255 of both channels invite the 6-value mode.
+    fn six_value_texels(count: u32) -> Vec<Vec3> {
+        (0..count)
+            .map(|k| {
+                let cluster = 0.1 + 0.01 * (k % 7) as f32;
+                let (x, y) = match k % 5 {
+                    0 => (0.999, 0.0),
+                    1 => (-0.999, 0.0),
+                    2 => (cluster, 0.99),
+                    3 => (cluster, -0.99),
+                    _ => (cluster, 0.0),
+                };
+                Vec3::new(x, y, (1.0 - x * x - y * y).sqrt())
+            })
+            .collect()
+    }
+
+    /// Per block, whether its red and its green half are in the 6-value mode (BC4 says it by
+    /// e0 ≤ e1: bytes 0 and 1 of each half).
+    fn six_value_halves(level: &[u8]) -> Vec<[bool; 2]> {
+        level
+            .chunks_exact(BLOCK_BYTES)
+            .map(|b| [b[0] <= b[1], b[8] <= b[9]])
+            .collect()
+    }
+
     #[test]
     fn portable_and_avx2_builds_agree_in_the_six_value_mode() {
-        // Normals tipped to the horizon in x on every fifth texel, clustered elsewhere: the
-        // extremes 0 and 255 of the red channel invite the 6-value mode.
         let size = 64u32;
-        let texels: Vec<Vec3> = (0..size * size)
-            .map(|k| {
-                let x = match k % 5 {
-                    0 => 0.999,
-                    1 => -0.999,
-                    _ => 0.1 + 0.01 * (k % 7) as f32,
-                };
-                Vec3::new(x, 0.0, (1.0 - x * x).sqrt())
-            })
-            .collect();
-        let (best, portable) = both_builds(size, &texels);
+        let (best, portable) = both_builds(size, &six_value_texels(size * size));
         assert_eq!(best, portable);
-        // BC4 says the 6-value mode by e0 ≤ e1: red is bytes 0 and 1 of each 16-byte block.
-        let six = best
-            .chunks_exact(BLOCK_BYTES)
-            .filter(|b| b[0] <= b[1])
-            .count();
-        assert!(six > 0, "no block took the 6-value mode");
+        let halves = six_value_halves(&best);
+        for (c, name) in ["red", "green"].iter().enumerate() {
+            assert!(
+                halves.iter().any(|h| h[c]),
+                "no {name} half took the 6-value mode"
+            );
+        }
+    }
+
+    #[test]
+    fn the_deferred_six_value_search_gives_each_block_its_bytes_alone() {
+        // Rows of 11 blocks (a full batch and three lanes) and 55 blocks in all, so that the
+        // search runs on channels of different batches and rows, and last on a part-full queue;
+        // alone, a block's channels are searched with the other lanes empty.
+        let (w, h) = (44u32, 20u32);
+        let texels = six_value_texels(w * h);
+        let mut level = vec![0; super::super::level_bytes(w, h) as usize];
+        encode_rows(w, h, &texels, 0, &mut level);
+        let halves = six_value_halves(&level);
+        for (c, name) in ["red", "green"].iter().enumerate() {
+            let n = halves.iter().filter(|h| h[c]).count();
+            assert!(n > 8, "{n} 6-value {name} halves: too few to test");
+        }
+        let (bw, bh) = (w as usize / 4, h as usize / 4);
+        for by in 0..bh {
+            for bx in 0..bw {
+                let block =
+                    std::array::from_fn(|i| texels[(4 * by + i / 4) * w as usize + 4 * bx + i % 4]);
+                let at = (by * bw + bx) * BLOCK_BYTES;
+                assert_eq!(
+                    encode_block(&block),
+                    level[at..at + BLOCK_BYTES],
+                    "block ({bx}, {by})"
+                );
+            }
+        }
     }
 }
