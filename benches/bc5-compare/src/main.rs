@@ -84,7 +84,8 @@ fn interleaved(encoders: &[Encoder], rounds: usize) -> Vec<(Vec<u8>, Vec<Duratio
 type EncoderRun = (&'static str, Vec<u8>, Option<Vec<Duration>>);
 
 /// `profile MAP SIZE new|old CALLS`: one encoder only, for `perf record` or callgrind. Prints
-/// the rate and an FNV-1a hash of the encoded level.
+/// the rate, an FNV-1a hash of the encoded level and its angular errors (mean, p99, max), so a
+/// change meant for speed shows at once whether it kept the bytes, and if not, what it cost.
 fn profile(args: &[String]) -> Result<(), Box<dyn std::error::Error>> {
     let map_name = args.first().map_or("bumps", String::as_str);
     let size: u32 = args.get(1).map_or(Ok(1024), |s| s.parse())?;
@@ -105,9 +106,11 @@ fn profile(args: &[String]) -> Result<(), Box<dyn std::error::Error>> {
     let fnv = bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
         (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
     });
+    let rate = mpix / start.elapsed().as_secs_f64();
+    let e = angular_error(&map.texels, &bc5::decode_xy(size, size, &bytes)?);
     println!(
-        "{which} on {map_name} {size}²: {:.1} Mpix/s, bytes {fnv:016x}",
-        mpix / start.elapsed().as_secs_f64()
+        "{which} on {map_name} {size}²: {rate:.1} Mpix/s, bytes {fnv:016x}, error mean {:.4} p99 {:.4} max {:.3}",
+        e.mean, e.p99, e.max
     );
     Ok(())
 }
