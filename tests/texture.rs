@@ -571,6 +571,8 @@ fn a_block_encodes_alone_as_in_its_level() {
         (wavy(70, 45), 70, 45),
         (builtin("hard-edged", 64).unwrap(), 64, 64),
         (builtin("bumps", 48).unwrap(), 48, 48),
+        // Its steep waves reach near 0 and 255: blocks whose 6-value search is deferred.
+        (builtin("high-frequency", 64).unwrap(), 64, 64),
     ] {
         let level = bc5::encode(w, h, &map.texels, Bc5Quality::Fast).unwrap();
         let (bw, bh) = bc5::block_dims(w, h);
