@@ -43,18 +43,15 @@ impl Channel {
     fn new(c: &[F8; 16], inv_z2: &[F8; 16]) -> Self {
         let mut t = [F8::splat(0.0); 16];
         let mut w = [F8::splat(0.0); 16];
-        let (mut sw, mut swt) = (F8::splat(0.0), F8::splat(0.0));
         each_texel!(|i| {
             // In [0, 255] without a second clamp: 1 + 1 and 2 · 127.5 are exact, rounding monotonic.
             t[i] = (c[i].clamp(-1.0, 1.0) + F8::splat(1.0)) * F8::splat(127.5);
             w[i] = F8::splat(1.0) + c[i] * c[i] * inv_z2[i];
-            sw = sw + w[i];
-            swt = swt + w[i] * t[i];
         });
-        Self { t, w, sw, swt }
+        Self::from_targets(t, w)
     }
 
-    /// From targets and weights made by [`Channel::new`] (the same sums, in the same order).
+    /// From targets and weights made as in [`Channel::new`]: their normal-equation sums.
     #[inline(always)]
     fn from_targets(t: [F8; 16], w: [F8; 16]) -> Self {
         let (mut sw, mut swt) = (F8::splat(0.0), F8::splat(0.0));

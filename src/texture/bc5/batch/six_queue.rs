@@ -18,7 +18,7 @@ use crate::texture::lanes::{F8, LANES, M8};
 const EDGE: f32 = 32.0;
 
 /// One waiting block channel.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Default)]
 struct Waiting {
     t: [f32; 16],
     w: [f32; 16],
@@ -37,14 +37,8 @@ pub(super) struct SixQueue {
 
 impl SixQueue {
     pub(super) fn new() -> Self {
-        let none = Waiting {
-            t: [0.0; 16],
-            w: [0.0; 16],
-            err: 0.0,
-            at: 0,
-        };
         Self {
-            waiting: [none; 3 * LANES],
+            waiting: [Waiting::default(); 3 * LANES],
             len: 0,
         }
     }
@@ -53,9 +47,6 @@ impl SixQueue {
     /// errors are `err`, of the batch whose first block lies at byte `first` of the output.
     #[inline(always)]
     pub(super) fn push(&mut self, c: &Channel, err: F8, wanted: M8, first: usize, channel: usize) {
-        if !wanted.any() {
-            return;
-        }
         for l in (0..LANES).filter(|&l| wanted.0[l] != 0) {
             self.waiting[self.len] = Waiting {
                 t: std::array::from_fn(|i| c.t[i].0[l]),
