@@ -225,6 +225,51 @@ fn rendering_twice_is_deterministic_and_hazard_free() {
     gpu.finish();
 }
 
+/// The two MSAA resolves (render::resolve) give one frame the same pixels: the rendering
+/// pass's AVERAGE resolve attachment and the fragment-shader pass that averages the samples.
+/// Both average in linear light (on lavapipe they agree to the bit; another driver may round
+/// one level differently). The frame is checked to have pixels the samples disagree on (it
+/// differs from the single-sample frame), so a resolve that copied one sample would fail.
+#[test]
+fn the_shader_resolve_matches_the_resolve_attachment() {
+    use tessera::render::resolve::ResolveMethod;
+    let Some(gpu) = gpu() else { return };
+    let desc = tessera::scene::prepare(&Scene::builtin_default(), DeviceSupport::of(&gpu.device))
+        .expect("prepare the default scene");
+    let render = |samples, method| {
+        let mut renderer =
+            OffscreenRenderer::with_resolve(&gpu.device, &desc, extent(160, 96), samples, method)
+                .expect("renderer");
+        // Twice: the second frame starts while the first one's resolve has read the samples.
+        renderer.render(&desc).expect("first frame");
+        renderer.render(&desc).expect("second frame")
+    };
+    let four = vk::SampleCountFlags::TYPE_4;
+    let by_attachment = render(four, ResolveMethod::Attachment);
+    let by_shader = render(four, ResolveMethod::Shader);
+    let single = render(vk::SampleCountFlags::TYPE_1, ResolveMethod::Shader);
+
+    let channel_differences = |a: &image::RgbaImage, b: &image::RgbaImage| -> Vec<u8> {
+        a.as_raw()
+            .iter()
+            .zip(b.as_raw())
+            .map(|(x, y)| x.abs_diff(*y))
+            .collect()
+    };
+    let resolves = channel_differences(&by_attachment, &by_shader);
+    let worst = resolves.iter().copied().max().unwrap_or(0);
+    assert!(worst <= 1, "the resolves differ by up to {worst} levels");
+    let averaged = channel_differences(&by_shader, &single)
+        .iter()
+        .filter(|&&d| d > 8)
+        .count();
+    assert!(
+        averaged > 100,
+        "only {averaged} channels differ from the single-sample frame: nothing was averaged"
+    );
+    gpu.finish();
+}
+
 /// How many lights mesh.frag adds up, and their colours, are specialization constants of the
 /// scene's pipelines: moved lights draw, but a frame with another number of lights or another
 /// colour is refused with a message, not drawn with the wrong ones.

@@ -22,6 +22,7 @@ pub mod patches;
 pub mod presenter;
 pub mod queries;
 pub mod readback;
+pub mod resolve;
 pub mod scene;
 pub mod scene_renderer;
 pub mod shader_constants;

@@ -14,6 +14,7 @@
 //! it too: the presenter keeps a retired `SwapchainTarget` until the GPU is done with it.
 
 use super::readback::record_image_copy;
+use super::resolve::ResolveMethod;
 use super::target::{depth_image, depth_into_attachment, msaa_color_image, Attachments};
 use crate::vk::barrier::{self, ImageTransition};
 use crate::vk::buffer::Buffer;
@@ -52,6 +53,9 @@ impl SwapchainTarget {
             extent,
             swapchain.format.format,
             samples,
+            // The pass resolves into the swapchain image on every device: a window's first
+            // frame pays the CPU driver's blit compile once (render::resolve).
+            ResolveMethod::Attachment,
         )?;
         let depth = depth_image(device, "swapchain depth", extent, depth_format, samples)?;
         let rendered = (0..swapchain.images.len())

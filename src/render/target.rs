@@ -1,6 +1,7 @@
 //! The offscreen render target: an sRGB colour image (resolved from MSAA when asked),
 //! a depth buffer, and the attachments dynamic rendering needs to draw into them.
 
+use super::resolve::{msaa_color_usage, ResolveMethod};
 use crate::vk::barrier::ImageTransition;
 use crate::vk::image::{Image, ImageDesc};
 use crate::vk::{Device, VkError, VkResult};
@@ -42,22 +43,23 @@ pub fn check_samples(device: &Device, samples: vk::SampleCountFlags) -> VkResult
 }
 
 /// The multisampled colour image fragments are written to, or `None` without MSAA. Only ever
-/// resolved, never read back: tile memory can hold it on GPUs that have it.
+/// resolved, never read back; resolved by the pass (`Attachment`), tile memory can hold it
+/// on GPUs that have it.
 pub fn msaa_color_image(
     device: &Arc<Device>,
     name: &str,
     extent: vk::Extent2D,
     format: vk::Format,
     samples: vk::SampleCountFlags,
+    resolve: ResolveMethod,
 ) -> VkResult<Option<Image>> {
     if samples == vk::SampleCountFlags::TYPE_1 {
         return Ok(None);
     }
-    let usage = vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSIENT_ATTACHMENT;
     let desc = ImageDesc {
         extent,
         format,
-        usage,
+        usage: msaa_color_usage(resolve),
         samples,
         mip_levels: 1,
         aspect: vk::ImageAspectFlags::COLOR,
@@ -119,6 +121,8 @@ pub struct OffscreenTarget {
     /// The multisampled colour image, when `samples > 1`.
     pub msaa_color: Option<Image>,
     pub depth: Image,
+    /// How `msaa_color` becomes `color`.
+    pub resolve: ResolveMethod,
 }
 
 impl OffscreenTarget {
@@ -126,6 +130,7 @@ impl OffscreenTarget {
         device: &Arc<Device>,
         extent: vk::Extent2D,
         samples: vk::SampleCountFlags,
+        resolve: ResolveMethod,
     ) -> VkResult<Self> {
         let max = device.limits.max_image_dimension2_d;
         if extent.width == 0 || extent.height == 0 || extent.width > max || extent.height > max {
@@ -153,6 +158,7 @@ impl OffscreenTarget {
             extent,
             COLOR_FORMAT,
             samples,
+            resolve,
         )?;
         let depth = depth_image(
             device,
@@ -165,6 +171,7 @@ impl OffscreenTarget {
             color,
             msaa_color,
             depth,
+            resolve,
         })
     }
 
@@ -176,12 +183,17 @@ impl OffscreenTarget {
         self.depth.desc.samples
     }
 
-    /// The views a frame renders into, for `pass::record_scene`.
+    /// The views a frame renders into, for `pass::record_scene`. With the shader resolve the
+    /// pass has no resolve attachment: `ShaderResolve` writes `color` after it.
     pub fn attachments(&self) -> Attachments {
+        let resolve_attachment = match self.resolve {
+            ResolveMethod::Attachment => self.msaa_color.as_ref().map(|_| self.color.view),
+            ResolveMethod::Shader => None,
+        };
         Attachments {
             extent: self.extent(),
             color: self.msaa_color.as_ref().map_or(self.color.view, |m| m.view),
-            resolve: self.msaa_color.as_ref().map(|_| self.color.view),
+            resolve: resolve_attachment,
             depth: self.depth.view,
         }
     }
@@ -193,7 +205,7 @@ pub struct Attachments {
     pub extent: vk::Extent2D,
     /// Where fragments are written (the MSAA image when multisampling).
     pub color: vk::ImageView,
-    /// The single-sample image MSAA resolves into, if multisampling.
+    /// The single-sample image the pass resolves MSAA into, if it does.
     pub resolve: Option<vk::ImageView>,
     pub depth: vk::ImageView,
 }

@@ -1,0 +1,213 @@
+//! How a multisampled frame becomes its single-sample image: the rendering pass's own
+//! `AVERAGE` resolve attachment, or a fragment-shader pass that averages the samples.
+//!
+//! The resolve attachment is the Vulkan way, and the one a GPU wants: a tiler resolves in
+//! tile memory, so the multisampled image never leaves the chip (it is a transient
+//! attachment). On a CPU device it has a price the shader pass has not. Lavapipe runs the
+//! resolve through gallium's blitter, whose fragment shader llvmpipe compiles with LLVM when
+//! the first frame resolves, in every process, because Mesa's on-disk shader cache does not
+//! keep it: about 75 ms of a 0.3 s `tessera render` on two cores. A pipeline's own fragment
+//! shader is kept by that cache, so the shader pass costs its compile once per machine. The
+//! pixels are the same (the tests compare both methods on the same frame).
+
+use crate::spirv;
+use crate::vk::barrier::{self, ImageTransition};
+use crate::vk::descriptors::{DescriptorPool, DescriptorSetLayout};
+use crate::vk::image::Image;
+use crate::vk::pipeline::{GraphicsPipelineDesc, Pipeline, PipelineLayout};
+use crate::vk::shader::ShaderModule;
+use crate::vk::{Device, VkResult};
+use ash::vk;
+use std::sync::Arc;
+
+/// Which of the two resolves a multisampled target uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ResolveMethod {
+    /// The rendering pass's resolve attachment (`VK_RESOLVE_MODE_AVERAGE_BIT`).
+    Attachment,
+    /// A fragment-shader pass after the scene's ([`ShaderResolve`]).
+    Shader,
+}
+
+impl ResolveMethod {
+    /// The resolve attachment on GPUs, the shader pass on CPU implementations (the module's
+    /// comment says why).
+    pub fn for_device(device: &Device) -> Self {
+        match device.info.device_type {
+            vk::PhysicalDeviceType::CPU => Self::Shader,
+            _ => Self::Attachment,
+        }
+    }
+}
+
+/// The image usage a multisampled colour image needs for `method`: a transient attachment
+/// that only the pass's resolve reads, or one the shader pass samples.
+pub fn msaa_color_usage(method: ResolveMethod) -> vk::ImageUsageFlags {
+    vk::ImageUsageFlags::COLOR_ATTACHMENT
+        | match method {
+            ResolveMethod::Attachment => vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
+            ResolveMethod::Shader => vk::ImageUsageFlags::SAMPLED,
+        }
+}
+
+/// The resolve pass: a full-target triangle whose fragment shader (resolve.frag) averages
+/// each pixel's samples into the single-sample image. Field order is destruction order: the
+/// pipeline and its layout, then the set (freed with its pool) and its layout.
+pub struct ShaderResolve {
+    pipeline: Pipeline,
+    layout: PipelineLayout,
+    set: vk::DescriptorSet,
+    _pool: DescriptorPool,
+    _set_layout: DescriptorSetLayout,
+}
+
+impl ShaderResolve {
+    /// Builds the pass that resolves `multisampled` (made with
+    /// `msaa_color_usage(ResolveMethod::Shader)`) into single-sample images of its format.
+    pub fn new(device: &Arc<Device>, multisampled: &Image) -> VkResult<Self> {
+        let binding = [vk::DescriptorSetLayoutBinding::default()
+            .binding(0)
+            .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+            .descriptor_count(1)
+            .stage_flags(vk::ShaderStageFlags::FRAGMENT)];
+        let set_layout = DescriptorSetLayout::new(device, "resolve set layout", &binding)?;
+        let sizes = [vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::SAMPLED_IMAGE,
+            descriptor_count: 1,
+        }];
+        let pool = DescriptorPool::new(device, "resolve descriptor pool", 1, &sizes)?;
+        let set = pool.allocate(&set_layout, "resolve set")?;
+        // texelFetch without a sampler (GL_EXT_samplerless_texture_functions): a sampled
+        // image alone, read in the layout `record` puts it in.
+        let image_info = [vk::DescriptorImageInfo::default()
+            .image_view(multisampled.view)
+            .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)];
+        let write = [vk::WriteDescriptorSet::default()
+            .dst_set(set)
+            .dst_binding(0)
+            .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+            .image_info(&image_info)];
+        // SAFETY: the set was just allocated (binding 0: one sampled image) and no command
+        // buffer uses it yet; the view is live, and its owner outlives this pass (the caller
+        // drops the pass first).
+        unsafe { device.raw.update_descriptor_sets(&write, &[]) };
+
+        let layout = PipelineLayout::new(device, "resolve layout", &[&set_layout], &[])?;
+        let vertex = ShaderModule::new(device, spirv!("resolve.vert"))?;
+        let fragment = ShaderModule::new(device, spirv!("resolve.frag"))?;
+        let samples = multisampled.desc.samples.as_raw() as i32;
+        let entries = [vk::SpecializationMapEntry {
+            constant_id: 0,
+            offset: 0,
+            size: std::mem::size_of::<i32>(),
+        }];
+        let data = samples.to_ne_bytes();
+        let specialization = vk::SpecializationInfo::default()
+            .map_entries(&entries)
+            .data(&data);
+        let pipeline = Pipeline::graphics(
+            device,
+            &GraphicsPipelineDesc {
+                name: "MSAA resolve",
+                layout: &layout,
+                stages: &[
+                    (vk::ShaderStageFlags::VERTEX, &vertex),
+                    (vk::ShaderStageFlags::FRAGMENT, &fragment),
+                ],
+                specialization: Some((vk::ShaderStageFlags::FRAGMENT, &specialization)),
+                vertex_bindings: &[],
+                vertex_attributes: &[],
+                topology: vk::PrimitiveTopology::TRIANGLE_LIST,
+                patch_control_points: 0,
+                polygon_mode: vk::PolygonMode::FILL,
+                cull_mode: vk::CullModeFlags::NONE,
+                dynamic_cull_mode: false,
+                dynamic_vertex_stride: false,
+                blend: false,
+                color_format: multisampled.desc.format,
+                // No depth attachment: every pixel is written once.
+                depth_format: vk::Format::UNDEFINED,
+                samples: vk::SampleCountFlags::TYPE_1,
+                rasterizer_discard: false,
+            },
+        )?;
+        Ok(Self {
+            pipeline,
+            layout,
+            set,
+            _pool: pool,
+            _set_layout: set_layout,
+        })
+    }
+
+    /// Records the resolve of `multisampled` (the image this pass was made for) into
+    /// `resolved` (a single-sample view of its format and `extent`): a barrier after the
+    /// scene's writes, then the pass, which writes every pixel of `resolved`.
+    ///
+    /// # Safety
+    /// `cmd` is a command buffer of `device` in the recording state, outside a rendering pass,
+    /// after the scene pass left `multisampled` in `COLOR_ATTACHMENT_OPTIMAL` (it is left in
+    /// `SHADER_READ_ONLY_OPTIMAL`); `resolved`'s image is in `COLOR_ATTACHMENT_OPTIMAL`, with
+    /// any earlier access to it already made to happen before colour output; the images and
+    /// `self` stay alive until `cmd` has finished executing.
+    pub unsafe fn record(
+        &self,
+        device: &Device,
+        cmd: vk::CommandBuffer,
+        multisampled: &Image,
+        resolved: vk::ImageView,
+        extent: vk::Extent2D,
+    ) {
+        // The scene wrote the samples as colour output; the resolve reads them in its
+        // fragment shader (read-after-write).
+        let samples_readable = ImageTransition {
+            image: multisampled.raw,
+            aspect: vk::ImageAspectFlags::COLOR,
+            old_layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+            new_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            src_stage: vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
+            src_access: vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
+            dst_stage: vk::PipelineStageFlags2::FRAGMENT_SHADER,
+            dst_access: vk::AccessFlags2::SHADER_SAMPLED_READ,
+        };
+        let area = vk::Rect2D {
+            offset: vk::Offset2D::default(),
+            extent,
+        };
+        // Every pixel is written: nothing of the old contents needs loading.
+        let color = [vk::RenderingAttachmentInfo::default()
+            .image_view(resolved)
+            .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+            .load_op(vk::AttachmentLoadOp::DONT_CARE)
+            .store_op(vk::AttachmentStoreOp::STORE)];
+        let info = vk::RenderingInfo::default()
+            .render_area(area)
+            .layer_count(1)
+            .color_attachments(&color);
+        let viewport = vk::Viewport {
+            x: 0.0,
+            y: 0.0,
+            width: extent.width as f32,
+            height: extent.height as f32,
+            min_depth: 0.0,
+            max_depth: 1.0,
+        };
+        let raw = &device.raw;
+        // SAFETY: the caller's contract (recording, outside a pass, the layouts and
+        // lifetimes); the label's closure opens and closes the rendering pass, so it is
+        // balanced; the pipeline takes viewport and scissor as dynamic state and has no
+        // vertex input; the set is this pipeline layout's set 0.
+        unsafe {
+            barrier::images(device, cmd, &[samples_readable]);
+            device.debug.labelled(cmd, c"MSAA resolve pass", || {
+                raw.cmd_begin_rendering(cmd, &info);
+                raw.cmd_set_viewport(cmd, 0, &[viewport]);
+                raw.cmd_set_scissor(cmd, 0, &[area]);
+                self.pipeline.bind(device, cmd);
+                self.layout.bind_set(device, cmd, 0, self.set);
+                raw.cmd_draw(cmd, 3, 1, 0, 0);
+                raw.cmd_end_rendering(cmd);
+            })
+        }
+    }
+}
