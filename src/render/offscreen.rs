@@ -8,7 +8,7 @@ use super::overlay::{Overlay, OverlayLines, LAYERS};
 use super::pass;
 use super::queries::{FrameQueries, FrameReport};
 use super::readback::{readback_buffer, record_copy_to_buffer, to_rgba_image};
-use super::resolve::{ResolveMethod, ShaderResolve};
+use super::resolve::ResolveMethod;
 use super::scene::SceneDesc;
 use super::scene_renderer::{SceneRenderer, TargetFormat};
 use super::target::{self, OffscreenTarget};
@@ -39,9 +39,6 @@ pub struct OffscreenRenderer {
     // Outlives the pipelines and the set created with it.
     _frame_set_layout: DescriptorSetLayout,
     readback: Buffer,
-    /// The resolve pass, when the target is multisampled and resolved by a shader; its set
-    /// points at the target's MSAA image, so it goes first.
-    shader_resolve: Option<ShaderResolve>,
     target: OffscreenTarget,
     queries: FrameQueries,
     /// Whether frames record `queries` ([`OffscreenRenderer::measure_frames`]).
@@ -76,10 +73,6 @@ impl OffscreenRenderer {
     ) -> VkResult<Self> {
         let commands = CommandPool::new(device, "offscreen commands")?;
         let target = OffscreenTarget::new(device, extent, samples, resolve)?;
-        let shader_resolve = match (&target.msaa_color, resolve) {
-            (Some(msaa), ResolveMethod::Shader) => Some(ShaderResolve::new(device, msaa)?),
-            _ => None,
-        };
         let frame_set_layout = frame_set_layout(device)?;
         let format = TargetFormat {
             color: target::COLOR_FORMAT,
@@ -95,7 +88,6 @@ impl OffscreenRenderer {
             scene,
             _frame_set_layout: frame_set_layout,
             readback: readback_buffer(device, extent)?,
-            shader_resolve,
             target,
             queries: FrameQueries::new(device)?,
             measured: false,
@@ -233,9 +225,7 @@ impl OffscreenRenderer {
                     }
                 },
             );
-            if let (Some(resolve), Some(msaa)) = (&self.shader_resolve, &self.target.msaa_color) {
-                resolve.record(device, cmd, msaa, self.target.color.view, extent);
-            }
+            self.target.record_resolve(device, cmd);
             if let Some(hud) = &self.hud {
                 let color = &self.target.color;
                 hud.record(device, cmd, 0, color.raw, color.view, extent);
@@ -290,17 +280,9 @@ impl OffscreenRenderer {
         };
         let mut transitions = vec![color(self.target.color.raw)];
         if let Some(msaa) = &self.target.msaa_color {
-            // The previous frame wrote the samples (WAW) and, with the shader resolve, read
-            // them in a fragment shader (WAR).
-            let src_stage = match self.shader_resolve {
-                Some(_) => {
-                    vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT
-                        | vk::PipelineStageFlags2::FRAGMENT_SHADER
-                }
-                None => vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
-            };
+            // The previous frame wrote the samples (WAW) and resolved them (WAR).
             transitions.push(ImageTransition {
-                src_stage,
+                src_stage: self.target.resolve.samples_last_used_in(),
                 ..color(msaa.raw)
             });
         }

@@ -461,6 +461,7 @@ impl Presenter {
                     }
                 },
             );
+            target.record_resolve(device, cmd, index);
             if input.hud.is_some() {
                 // The HUD goes on the swapchain image itself, after the resolve into it.
                 let i = index as usize;

@@ -6,9 +6,10 @@
 //! attachment). On a CPU device it has a price the shader pass has not. Lavapipe runs the
 //! resolve through gallium's blitter, whose fragment shader llvmpipe compiles with LLVM when
 //! the first frame resolves, in every process, because Mesa's on-disk shader cache does not
-//! keep it: about 75 ms of a 0.3 s `tessera render` on two cores. A pipeline's own fragment
-//! shader is kept by that cache, so the shader pass costs its compile once per machine. The
-//! pixels are the same (the tests compare both methods on the same frame).
+//! keep it: 30–75 ms of a 0.28 s `tessera render` on two cores, and as much at a window's
+//! first frame. A pipeline's own fragment shader is kept by that cache, so the shader pass
+//! costs its compile once per machine. The pixels are the same (the tests compare both
+//! methods on the same frame). Both targets, offscreen and swapchain, choose the same way.
 
 use crate::spirv;
 use crate::vk::barrier::{self, ImageTransition};
@@ -36,6 +37,23 @@ impl ResolveMethod {
         match device.info.device_type {
             vk::PhysicalDeviceType::CPU => Self::Shader,
             _ => Self::Attachment,
+        }
+    }
+}
+
+impl ResolveMethod {
+    /// The stages in which a frame last touches its multisampled image: colour output (its
+    /// writes, and the resolve attachment's reads), and with the shader pass its fragment
+    /// shader. The next frame's first barrier on the image waits for them (write-after-write,
+    /// write-after-read). A source stage covers the logically earlier ones, so colour output
+    /// alone would already include the fragment shader; it is named for the reader.
+    pub fn samples_last_used_in(self) -> vk::PipelineStageFlags2 {
+        match self {
+            Self::Attachment => vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
+            Self::Shader => {
+                vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT
+                    | vk::PipelineStageFlags2::FRAGMENT_SHADER
+            }
         }
     }
 }

@@ -14,7 +14,7 @@
 //! it too: the presenter keeps a retired `SwapchainTarget` until the GPU is done with it.
 
 use super::readback::record_image_copy;
-use super::resolve::ResolveMethod;
+use super::resolve::{ResolveMethod, ShaderResolve};
 use super::target::{depth_image, depth_into_attachment, msaa_color_image, Attachments};
 use crate::vk::barrier::{self, ImageTransition};
 use crate::vk::buffer::Buffer;
@@ -26,8 +26,13 @@ use ash::vk;
 use std::sync::Arc;
 
 /// A swapchain, the attachments its frames draw with and the semaphores of its images.
-/// Field order is destruction order: our images and semaphores, then the swapchain.
+/// Field order is destruction order: the resolve pass (its set points at the multisampled
+/// image), our images and semaphores, then the swapchain.
 pub struct SwapchainTarget {
+    /// With MSAA resolved by a shader (on CPU devices, `render::resolve`), the pass that does
+    /// it; otherwise the scene pass resolves into the swapchain image itself.
+    resolve_pass: Option<ShaderResolve>,
+    resolve: ResolveMethod,
     /// The multisampled image the samples are drawn into (resolved into the swapchain image);
     /// `None` at one sample, where the pass draws into the swapchain image itself.
     msaa_color: Option<Image>,
@@ -47,21 +52,26 @@ impl SwapchainTarget {
         depth_format: vk::Format,
     ) -> VkResult<Self> {
         let extent = swapchain.extent;
+        let resolve = ResolveMethod::for_device(device);
         let msaa_color = msaa_color_image(
             device,
             "swapchain colour (MSAA)",
             extent,
             swapchain.format.format,
             samples,
-            // The pass resolves into the swapchain image on every device: a window's first
-            // frame pays the CPU driver's blit compile once (render::resolve).
-            ResolveMethod::Attachment,
+            resolve,
         )?;
+        let resolve_pass = match (&msaa_color, resolve) {
+            (Some(msaa), ResolveMethod::Shader) => Some(ShaderResolve::new(device, msaa)?),
+            _ => None,
+        };
         let depth = depth_image(device, "swapchain depth", extent, depth_format, samples)?;
         let rendered = (0..swapchain.images.len())
             .map(|i| Semaphore::new(device, &format!("swapchain image {i} rendered")))
             .collect::<VkResult<Vec<_>>>()?;
         Ok(Self {
+            resolve_pass,
+            resolve,
             msaa_color,
             depth,
             rendered,
@@ -87,10 +97,14 @@ impl SwapchainTarget {
     /// The views a frame into image `index` renders with, for `pass::record_scene`.
     pub fn attachments(&self, index: u32) -> Attachments {
         let swapchain_view = self.swapchain.views[index as usize];
+        let resolve_attachment = match self.resolve {
+            ResolveMethod::Attachment => self.msaa_color.as_ref().map(|_| swapchain_view),
+            ResolveMethod::Shader => None,
+        };
         Attachments {
             extent: self.extent(),
             color: self.msaa_color.as_ref().map_or(swapchain_view, |m| m.view),
-            resolve: self.msaa_color.as_ref().map(|_| swapchain_view),
+            resolve: resolve_attachment,
             depth: self.depth.view,
         }
     }
@@ -123,9 +137,10 @@ impl SwapchainTarget {
         let count = match &self.msaa_color {
             Some(msaa) => {
                 // The MSAA image was written, and read by the resolve, by the previous frame
-                // (write-after-write; the stage also covers the resolve's read).
+                // (write-after-write, write-after-read).
                 transitions[2] = ImageTransition {
                     image: msaa.raw,
+                    src_stage: self.resolve.samples_last_used_in(),
                     src_access: vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
                     ..transitions[0]
                 };
@@ -135,6 +150,24 @@ impl SwapchainTarget {
         };
         // SAFETY: the caller's contract; the images are this target's own.
         unsafe { barrier::images(device, cmd, &transitions[..count]) };
+    }
+
+    /// After the scene pass: with MSAA resolved by a shader, the pass that writes swapchain
+    /// image `index` from the samples (otherwise nothing: the scene pass resolved, or drew
+    /// into the image itself).
+    ///
+    /// # Safety
+    /// `cmd` is recording, outside a rendering pass, after the scene pass drew into
+    /// `self.attachments(index)` following `record_begin(…, index)`; `self` stays alive until
+    /// `cmd` has finished executing.
+    pub unsafe fn record_resolve(&self, device: &Device, cmd: vk::CommandBuffer, index: u32) {
+        if let (Some(pass), Some(msaa)) = (&self.resolve_pass, &self.msaa_color) {
+            let view = self.swapchain.views[index as usize];
+            // SAFETY: the caller's contract; `record_begin` brought the image into
+            // COLOR_ATTACHMENT_OPTIMAL after the presentation engine let go of it, and the
+            // scene pass left the samples in COLOR_ATTACHMENT_OPTIMAL.
+            unsafe { pass.record(device, cmd, msaa, view, self.extent()) };
+        }
     }
 
     /// Hands image `index` to the presentation engine (`PRESENT_SRC_KHR`). With `screenshot`,

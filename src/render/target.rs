@@ -1,7 +1,7 @@
 //! The offscreen render target: an sRGB colour image (resolved from MSAA when asked),
 //! a depth buffer, and the attachments dynamic rendering needs to draw into them.
 
-use super::resolve::{msaa_color_usage, ResolveMethod};
+use super::resolve::{msaa_color_usage, ResolveMethod, ShaderResolve};
 use crate::vk::barrier::ImageTransition;
 use crate::vk::image::{Image, ImageDesc};
 use crate::vk::{Device, VkError, VkResult};
@@ -114,8 +114,11 @@ pub struct TargetFormat {
     pub samples: vk::SampleCountFlags,
 }
 
-/// The images one frame draws into.
+/// The images one frame draws into. Field order is destruction order: the resolve pass, whose
+/// set points at the multisampled image, goes first.
 pub struct OffscreenTarget {
+    /// With MSAA resolved by a shader, the pass that does it.
+    resolve_pass: Option<ShaderResolve>,
     /// Single-sample result: what is read back (or, with MSAA, what the samples resolve into).
     pub color: Image,
     /// The multisampled colour image, when `samples > 1`.
@@ -167,7 +170,12 @@ impl OffscreenTarget {
             depth_format(device)?,
             samples,
         )?;
+        let resolve_pass = match (&msaa_color, resolve) {
+            (Some(msaa), ResolveMethod::Shader) => Some(ShaderResolve::new(device, msaa)?),
+            _ => None,
+        };
         Ok(Self {
+            resolve_pass,
             color,
             msaa_color,
             depth,
@@ -181,6 +189,20 @@ impl OffscreenTarget {
 
     pub fn samples(&self) -> vk::SampleCountFlags {
         self.depth.desc.samples
+    }
+
+    /// After the scene pass: with MSAA resolved by a shader, the pass that writes `color`
+    /// from the samples (with the resolve attachment, or without MSAA, nothing).
+    ///
+    /// # Safety
+    /// As [`ShaderResolve::record`]: `cmd` is recording, outside a rendering pass, after the
+    /// scene pass drew into `self.attachments()`; `self` outlives its execution.
+    pub unsafe fn record_resolve(&self, device: &Device, cmd: vk::CommandBuffer) {
+        if let (Some(pass), Some(msaa)) = (&self.resolve_pass, &self.msaa_color) {
+            // SAFETY: the caller's contract; the frame's first barrier brought `color` into
+            // COLOR_ATTACHMENT_OPTIMAL after its earlier uses, and the pass left `msaa` there.
+            unsafe { pass.record(device, cmd, msaa, self.color.view, self.extent()) };
+        }
     }
 
     /// The views a frame renders into, for `pass::record_scene`. With the shader resolve the
