@@ -80,6 +80,19 @@ pub struct ShaderResolve {
 }
 
 impl ShaderResolve {
+    /// The pass a target with `multisampled` (if any) needs under `method`: one only for a
+    /// multisampled image resolved by shader.
+    pub fn if_needed(
+        device: &Arc<Device>,
+        multisampled: Option<&Image>,
+        method: ResolveMethod,
+    ) -> VkResult<Option<Self>> {
+        match (multisampled, method) {
+            (Some(image), ResolveMethod::Shader) => Self::new(device, image).map(Some),
+            _ => Ok(None),
+        }
+    }
+
     /// Builds the pass that resolves `multisampled` (made with
     /// `msaa_color_usage(ResolveMethod::Shader)`) into single-sample images of its format.
     pub fn new(device: &Arc<Device>, multisampled: &Image) -> VkResult<Self> {

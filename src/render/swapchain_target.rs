@@ -61,10 +61,7 @@ impl SwapchainTarget {
             samples,
             resolve,
         )?;
-        let resolve_pass = match (&msaa_color, resolve) {
-            (Some(msaa), ResolveMethod::Shader) => Some(ShaderResolve::new(device, msaa)?),
-            _ => None,
-        };
+        let resolve_pass = ShaderResolve::if_needed(device, msaa_color.as_ref(), resolve)?;
         let depth = depth_image(device, "swapchain depth", extent, depth_format, samples)?;
         let rendered = (0..swapchain.images.len())
             .map(|i| Semaphore::new(device, &format!("swapchain image {i} rendered")))

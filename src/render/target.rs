@@ -43,8 +43,8 @@ pub fn check_samples(device: &Device, samples: vk::SampleCountFlags) -> VkResult
 }
 
 /// The multisampled colour image fragments are written to, or `None` without MSAA. Only ever
-/// resolved, never read back; resolved by the pass (`Attachment`), tile memory can hold it
-/// on GPUs that have it.
+/// resolved, never read back: resolved by the pass's attachment, it is transient, and tile
+/// memory can hold it on GPUs that have it.
 pub fn msaa_color_image(
     device: &Arc<Device>,
     name: &str,
@@ -170,10 +170,7 @@ impl OffscreenTarget {
             depth_format(device)?,
             samples,
         )?;
-        let resolve_pass = match (&msaa_color, resolve) {
-            (Some(msaa), ResolveMethod::Shader) => Some(ShaderResolve::new(device, msaa)?),
-            _ => None,
-        };
+        let resolve_pass = ShaderResolve::if_needed(device, msaa_color.as_ref(), resolve)?;
         Ok(Self {
             resolve_pass,
             color,
