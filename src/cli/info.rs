@@ -3,6 +3,7 @@
 use super::args::VulkanArgs;
 use super::gpu::validation_requested;
 use ash::vk;
+use tessera::render::resolve::ResolveMethod;
 use tessera::render::target;
 use tessera::vk::device::list_physical_devices;
 use tessera::vk::{Device, DeviceChoice, Instance, InstanceOptions};
@@ -92,6 +93,12 @@ pub fn run(args: &VulkanArgs) -> anyhow::Result<()> {
         "  MSAA (colour & depth)    {:?}",
         limits.framebuffer_color_sample_counts & limits.framebuffer_depth_sample_counts
     );
+    // render::resolve says why the two differ by device type.
+    let resolve = match ResolveMethod::for_device(&device) {
+        ResolveMethod::Attachment => "the pass's resolve attachment",
+        ResolveMethod::Shader => "a fragment-shader pass (CPU device)",
+    };
+    println!("  MSAA resolve             {resolve}");
     println!("formats (optimal tiling):");
     let sampled_linear =
         vk::FormatFeatureFlags::SAMPLED_IMAGE | vk::FormatFeatureFlags::SAMPLED_IMAGE_FILTER_LINEAR;
