@@ -3,7 +3,7 @@
 //!
 //! The resolve attachment is the Vulkan way, and the one a GPU wants: a tiler resolves in
 //! tile memory, so the multisampled image never leaves the chip (it is a transient
-//! attachment). On a CPU device it has a price the shader pass has not. Lavapipe runs the
+//! attachment). On a CPU device it costs what the shader pass does not. Lavapipe runs the
 //! resolve through gallium's blitter, whose fragment shader llvmpipe compiles with LLVM when
 //! the first frame resolves, in every process, because Mesa's on-disk shader cache does not
 //! keep it: 30–75 ms of a 0.28 s `tessera render` on two cores, and as much at a window's
@@ -39,9 +39,17 @@ impl ResolveMethod {
             _ => Self::Attachment,
         }
     }
-}
 
-impl ResolveMethod {
+    /// The image usage a multisampled colour image needs: a transient attachment that only
+    /// the pass's resolve reads, or one the shader pass samples.
+    pub fn msaa_usage(self) -> vk::ImageUsageFlags {
+        vk::ImageUsageFlags::COLOR_ATTACHMENT
+            | match self {
+                Self::Attachment => vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
+                Self::Shader => vk::ImageUsageFlags::SAMPLED,
+            }
+    }
+
     /// The stages in which a frame last touches its multisampled image: colour output (its
     /// writes, and the resolve attachment's reads), and with the shader pass its fragment
     /// shader. The next frame's first barrier on the image waits for them (write-after-write,
@@ -56,16 +64,6 @@ impl ResolveMethod {
             }
         }
     }
-}
-
-/// The image usage a multisampled colour image needs for `method`: a transient attachment
-/// that only the pass's resolve reads, or one the shader pass samples.
-pub fn msaa_color_usage(method: ResolveMethod) -> vk::ImageUsageFlags {
-    vk::ImageUsageFlags::COLOR_ATTACHMENT
-        | match method {
-            ResolveMethod::Attachment => vk::ImageUsageFlags::TRANSIENT_ATTACHMENT,
-            ResolveMethod::Shader => vk::ImageUsageFlags::SAMPLED,
-        }
 }
 
 /// The resolve pass: a full-target triangle whose fragment shader (resolve.frag) averages
@@ -94,7 +92,7 @@ impl ShaderResolve {
     }
 
     /// Builds the pass that resolves `multisampled` (made with
-    /// `msaa_color_usage(ResolveMethod::Shader)`) into single-sample images of its format.
+    /// `ResolveMethod::Shader.msaa_usage()`) into single-sample images of its format.
     pub fn new(device: &Arc<Device>, multisampled: &Image) -> VkResult<Self> {
         let binding = [vk::DescriptorSetLayoutBinding::default()
             .binding(0)

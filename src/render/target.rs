@@ -1,7 +1,7 @@
 //! The offscreen render target: an sRGB colour image (resolved from MSAA when asked),
 //! a depth buffer, and the attachments dynamic rendering needs to draw into them.
 
-use super::resolve::{msaa_color_usage, ResolveMethod, ShaderResolve};
+use super::resolve::{ResolveMethod, ShaderResolve};
 use crate::vk::barrier::ImageTransition;
 use crate::vk::image::{Image, ImageDesc};
 use crate::vk::{Device, VkError, VkResult};
@@ -59,7 +59,7 @@ pub fn msaa_color_image(
     let desc = ImageDesc {
         extent,
         format,
-        usage: msaa_color_usage(resolve),
+        usage: resolve.msaa_usage(),
         samples,
         mip_levels: 1,
         aspect: vk::ImageAspectFlags::COLOR,
