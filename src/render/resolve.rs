@@ -11,9 +11,10 @@
 //! costs its compile once per machine. The pixels are the same (the tests compare both
 //! methods on the same frame). Both targets, offscreen and swapchain, choose the same way.
 
+use super::pass::{self, ColourPass};
 use crate::spirv;
 use crate::vk::barrier::{self, ImageTransition};
-use crate::vk::descriptors::{DescriptorPool, DescriptorSetLayout};
+use crate::vk::descriptors::{write_sampled_image, DescriptorPool, DescriptorSetLayout};
 use crate::vk::image::Image;
 use crate::vk::pipeline::{GraphicsPipelineDesc, Pipeline, PipelineLayout};
 use crate::vk::shader::ShaderModule;
@@ -49,19 +50,74 @@ impl ResolveMethod {
                 Self::Shader => vk::ImageUsageFlags::SAMPLED,
             }
     }
+}
+
+/// What one target does to resolve its samples, chosen once with the target.
+pub enum TargetResolve {
+    /// One sample a pixel: the scene pass draws into the single-sample image itself.
+    Single,
+    /// The scene pass resolves into the single-sample image (its resolve attachment).
+    Attachment,
+    /// A pass of its own after the scene's.
+    Shader(ShaderResolve),
+}
+
+impl TargetResolve {
+    /// The resolve of a target whose multisampled image is `multisampled` (`None` at one
+    /// sample), made with `method.msaa_usage()`.
+    pub fn new(
+        device: &Arc<Device>,
+        multisampled: Option<&Image>,
+        method: ResolveMethod,
+    ) -> VkResult<Self> {
+        Ok(match (multisampled, method) {
+            (None, _) => Self::Single,
+            (Some(_), ResolveMethod::Attachment) => Self::Attachment,
+            (Some(image), ResolveMethod::Shader) => {
+                Self::Shader(ShaderResolve::new(device, image)?)
+            }
+        })
+    }
+
+    /// The view the scene pass resolves into: `resolved` with the resolve attachment, none
+    /// otherwise.
+    pub fn attachment(&self, resolved: vk::ImageView) -> Option<vk::ImageView> {
+        match self {
+            Self::Attachment => Some(resolved),
+            Self::Single | Self::Shader(_) => None,
+        }
+    }
 
     /// The stages in which a frame last touches its multisampled image: colour output (its
     /// writes, and the resolve attachment's reads), and with the shader pass its fragment
     /// shader. The next frame's first barrier on the image waits for them (write-after-write,
     /// write-after-read). A source stage covers the logically earlier ones, so colour output
     /// alone would already include the fragment shader; it is named for the reader.
-    pub fn samples_last_used_in(self) -> vk::PipelineStageFlags2 {
+    pub fn samples_last_used_in(&self) -> vk::PipelineStageFlags2 {
         match self {
-            Self::Attachment => vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
-            Self::Shader => {
+            Self::Single | Self::Attachment => vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
+            Self::Shader(_) => {
                 vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT
                     | vk::PipelineStageFlags2::FRAGMENT_SHADER
             }
+        }
+    }
+
+    /// After the scene pass: with the shader resolve, its pass into `resolved`; otherwise
+    /// nothing (the scene pass resolved, or drew into the image itself).
+    ///
+    /// # Safety
+    /// As [`ShaderResolve::record`].
+    pub unsafe fn record(
+        &self,
+        device: &Device,
+        cmd: vk::CommandBuffer,
+        resolved: vk::ImageView,
+        extent: vk::Extent2D,
+    ) {
+        if let Self::Shader(pass) = self {
+            // SAFETY: the caller's contract.
+            unsafe { pass.record(device, cmd, resolved, extent) };
         }
     }
 }
@@ -70,6 +126,8 @@ impl ResolveMethod {
 /// each pixel's samples into the single-sample image. Field order is destruction order: the
 /// pipeline and its layout, then the set (freed with its pool) and its layout.
 pub struct ShaderResolve {
+    /// The multisampled image the set points at (owned by the target, which drops this first).
+    multisampled: vk::Image,
     pipeline: Pipeline,
     layout: PipelineLayout,
     set: vk::DescriptorSet,
@@ -78,19 +136,6 @@ pub struct ShaderResolve {
 }
 
 impl ShaderResolve {
-    /// The pass a target with `multisampled` (if any) needs under `method`: one only for a
-    /// multisampled image resolved by shader.
-    pub fn if_needed(
-        device: &Arc<Device>,
-        multisampled: Option<&Image>,
-        method: ResolveMethod,
-    ) -> VkResult<Option<Self>> {
-        match (multisampled, method) {
-            (Some(image), ResolveMethod::Shader) => Self::new(device, image).map(Some),
-            _ => Ok(None),
-        }
-    }
-
     /// Builds the pass that resolves `multisampled` (made with
     /// `ResolveMethod::Shader.msaa_usage()`) into single-sample images of its format.
     pub fn new(device: &Arc<Device>, multisampled: &Image) -> VkResult<Self> {
@@ -106,20 +151,10 @@ impl ShaderResolve {
         }];
         let pool = DescriptorPool::new(device, "resolve descriptor pool", 1, &sizes)?;
         let set = pool.allocate(&set_layout, "resolve set")?;
-        // texelFetch without a sampler (GL_EXT_samplerless_texture_functions): a sampled
-        // image alone, read in the layout `record` puts it in.
-        let image_info = [vk::DescriptorImageInfo::default()
-            .image_view(multisampled.view)
-            .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)];
-        let write = [vk::WriteDescriptorSet::default()
-            .dst_set(set)
-            .dst_binding(0)
-            .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
-            .image_info(&image_info)];
         // SAFETY: the set was just allocated (binding 0: one sampled image) and no command
         // buffer uses it yet; the view is live, and its owner outlives this pass (the caller
-        // drops the pass first).
-        unsafe { device.raw.update_descriptor_sets(&write, &[]) };
+        // drops the pass first). `record` puts the image in SHADER_READ_ONLY_OPTIMAL.
+        unsafe { write_sampled_image(device, set, 0, multisampled.view) };
 
         let layout = PipelineLayout::new(device, "resolve layout", &[&set_layout], &[])?;
         let vertex = ShaderModule::new(device, spirv!("resolve.vert"))?;
@@ -161,6 +196,7 @@ impl ShaderResolve {
             },
         )?;
         Ok(Self {
+            multisampled: multisampled.raw,
             pipeline,
             layout,
             set,
@@ -169,28 +205,27 @@ impl ShaderResolve {
         })
     }
 
-    /// Records the resolve of `multisampled` (the image this pass was made for) into
-    /// `resolved` (a single-sample view of its format and `extent`): a barrier after the
-    /// scene's writes, then the pass, which writes every pixel of `resolved`.
+    /// Records the resolve of the image this pass was made for into `resolved` (a
+    /// single-sample view of its format and `extent`): a barrier after the scene's writes,
+    /// then the pass, which writes every pixel of `resolved`.
     ///
     /// # Safety
     /// `cmd` is a command buffer of `device` in the recording state, outside a rendering pass,
-    /// after the scene pass left `multisampled` in `COLOR_ATTACHMENT_OPTIMAL` (it is left in
-    /// `SHADER_READ_ONLY_OPTIMAL`); `resolved`'s image is in `COLOR_ATTACHMENT_OPTIMAL`, with
-    /// any earlier access to it already made to happen before colour output; the images and
-    /// `self` stay alive until `cmd` has finished executing.
+    /// after the scene pass left the multisampled image in `COLOR_ATTACHMENT_OPTIMAL` (it is
+    /// left in `SHADER_READ_ONLY_OPTIMAL`); `resolved`'s image is in
+    /// `COLOR_ATTACHMENT_OPTIMAL`, with any earlier access to it already made to happen before
+    /// colour output; the images and `self` stay alive until `cmd` has finished executing.
     pub unsafe fn record(
         &self,
         device: &Device,
         cmd: vk::CommandBuffer,
-        multisampled: &Image,
         resolved: vk::ImageView,
         extent: vk::Extent2D,
     ) {
         // The scene wrote the samples as colour output; the resolve reads them in its
         // fragment shader (read-after-write).
         let samples_readable = ImageTransition {
-            image: multisampled.raw,
+            image: self.multisampled,
             aspect: vk::ImageAspectFlags::COLOR,
             old_layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
             new_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
@@ -203,39 +238,23 @@ impl ShaderResolve {
             offset: vk::Offset2D::default(),
             extent,
         };
-        // Every pixel is written: nothing of the old contents needs loading.
-        let color = [vk::RenderingAttachmentInfo::default()
-            .image_view(resolved)
-            .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-            .load_op(vk::AttachmentLoadOp::DONT_CARE)
-            .store_op(vk::AttachmentStoreOp::STORE)];
-        let info = vk::RenderingInfo::default()
-            .render_area(area)
-            .layer_count(1)
-            .color_attachments(&color);
-        let viewport = vk::Viewport {
-            x: 0.0,
-            y: 0.0,
-            width: extent.width as f32,
-            height: extent.height as f32,
-            min_depth: 0.0,
-            max_depth: 1.0,
+        let pass = ColourPass {
+            label: c"MSAA resolve pass",
+            view: resolved,
+            // Every pixel is written: nothing of the old contents needs loading.
+            load: vk::AttachmentLoadOp::DONT_CARE,
+            extent,
+            area,
         };
-        let raw = &device.raw;
         // SAFETY: the caller's contract (recording, outside a pass, the layouts and
-        // lifetimes); the label's closure opens and closes the rendering pass, so it is
-        // balanced; the pipeline takes viewport and scissor as dynamic state and has no
+        // lifetimes); the pipeline takes viewport and scissor as dynamic state and has no
         // vertex input; the set is this pipeline layout's set 0.
         unsafe {
             barrier::images(device, cmd, &[samples_readable]);
-            device.debug.labelled(cmd, c"MSAA resolve pass", || {
-                raw.cmd_begin_rendering(cmd, &info);
-                raw.cmd_set_viewport(cmd, 0, &[viewport]);
-                raw.cmd_set_scissor(cmd, 0, &[area]);
+            pass::record_colour_pass(device, cmd, &pass, |cmd| {
                 self.pipeline.bind(device, cmd);
                 self.layout.bind_set(device, cmd, 0, self.set);
-                raw.cmd_draw(cmd, 3, 1, 0, 0);
-                raw.cmd_end_rendering(cmd);
+                device.raw.cmd_draw(cmd, 3, 1, 0, 0);
             })
         }
     }

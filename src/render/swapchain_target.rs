@@ -14,7 +14,7 @@
 //! it too: the presenter keeps a retired `SwapchainTarget` until the GPU is done with it.
 
 use super::readback::record_image_copy;
-use super::resolve::{ResolveMethod, ShaderResolve};
+use super::resolve::{ResolveMethod, TargetResolve};
 use super::target::{depth_image, depth_into_attachment, msaa_color_image, Attachments};
 use crate::vk::barrier::{self, ImageTransition};
 use crate::vk::buffer::Buffer;
@@ -26,13 +26,12 @@ use ash::vk;
 use std::sync::Arc;
 
 /// A swapchain, the attachments its frames draw with and the semaphores of its images.
-/// Field order is destruction order: the resolve pass (its set points at the multisampled
+/// Field order is destruction order: the resolve (its shader pass points at the multisampled
 /// image), our images and semaphores, then the swapchain.
 pub struct SwapchainTarget {
-    /// With MSAA resolved by a shader (on CPU devices, `render::resolve`), the pass that does
-    /// it; otherwise the scene pass resolves into the swapchain image itself.
-    resolve_pass: Option<ShaderResolve>,
-    resolve: ResolveMethod,
+    /// How the samples reach the swapchain image: the scene pass's resolve attachment, or on
+    /// CPU devices a shader pass of its own (`render::resolve`).
+    resolve: TargetResolve,
     /// The multisampled image the samples are drawn into (resolved into the swapchain image);
     /// `None` at one sample, where the pass draws into the swapchain image itself.
     msaa_color: Option<Image>,
@@ -52,22 +51,21 @@ impl SwapchainTarget {
         depth_format: vk::Format,
     ) -> VkResult<Self> {
         let extent = swapchain.extent;
-        let resolve = ResolveMethod::for_device(device);
+        let method = ResolveMethod::for_device(device);
         let msaa_color = msaa_color_image(
             device,
             "swapchain colour (MSAA)",
             extent,
             swapchain.format.format,
             samples,
-            resolve,
+            method,
         )?;
-        let resolve_pass = ShaderResolve::if_needed(device, msaa_color.as_ref(), resolve)?;
+        let resolve = TargetResolve::new(device, msaa_color.as_ref(), method)?;
         let depth = depth_image(device, "swapchain depth", extent, depth_format, samples)?;
         let rendered = (0..swapchain.images.len())
             .map(|i| Semaphore::new(device, &format!("swapchain image {i} rendered")))
             .collect::<VkResult<Vec<_>>>()?;
         Ok(Self {
-            resolve_pass,
             resolve,
             msaa_color,
             depth,
@@ -94,14 +92,10 @@ impl SwapchainTarget {
     /// The views a frame into image `index` renders with, for `pass::record_scene`.
     pub fn attachments(&self, index: u32) -> Attachments {
         let swapchain_view = self.swapchain.views[index as usize];
-        let resolve_attachment = match self.resolve {
-            ResolveMethod::Attachment => self.msaa_color.as_ref().map(|_| swapchain_view),
-            ResolveMethod::Shader => None,
-        };
         Attachments {
             extent: self.extent(),
             color: self.msaa_color.as_ref().map_or(swapchain_view, |m| m.view),
-            resolve: resolve_attachment,
+            resolve: self.resolve.attachment(swapchain_view),
             depth: self.depth.view,
         }
     }
@@ -158,13 +152,11 @@ impl SwapchainTarget {
     /// `self.attachments(index)` following `record_begin(…, index)`; `self` stays alive until
     /// `cmd` has finished executing.
     pub unsafe fn record_resolve(&self, device: &Device, cmd: vk::CommandBuffer, index: u32) {
-        if let (Some(pass), Some(msaa)) = (&self.resolve_pass, &self.msaa_color) {
-            let view = self.swapchain.views[index as usize];
-            // SAFETY: the caller's contract; `record_begin` brought the image into
-            // COLOR_ATTACHMENT_OPTIMAL after the presentation engine let go of it, and the
-            // scene pass left the samples in COLOR_ATTACHMENT_OPTIMAL.
-            unsafe { pass.record(device, cmd, msaa, view, self.extent()) };
-        }
+        let view = self.swapchain.views[index as usize];
+        // SAFETY: the caller's contract; `record_begin` brought the image into
+        // COLOR_ATTACHMENT_OPTIMAL after the presentation engine let go of it, and the scene
+        // pass left the samples in COLOR_ATTACHMENT_OPTIMAL.
+        unsafe { self.resolve.record(device, cmd, view, self.extent()) };
     }
 
     /// Hands image `index` to the presentation engine (`PRESENT_SRC_KHR`). With `screenshot`,

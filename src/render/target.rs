@@ -1,7 +1,7 @@
 //! The offscreen render target: an sRGB colour image (resolved from MSAA when asked),
 //! a depth buffer, and the attachments dynamic rendering needs to draw into them.
 
-use super::resolve::{ResolveMethod, ShaderResolve};
+use super::resolve::{ResolveMethod, TargetResolve};
 use crate::vk::barrier::ImageTransition;
 use crate::vk::image::{Image, ImageDesc};
 use crate::vk::{Device, VkError, VkResult};
@@ -114,18 +114,16 @@ pub struct TargetFormat {
     pub samples: vk::SampleCountFlags,
 }
 
-/// The images one frame draws into. Field order is destruction order: the resolve pass, whose
-/// set points at the multisampled image, goes first.
+/// The images one frame draws into. Field order is destruction order: the resolve, whose
+/// shader pass points at the multisampled image, goes first.
 pub struct OffscreenTarget {
-    /// With MSAA resolved by a shader, the pass that does it.
-    resolve_pass: Option<ShaderResolve>,
+    /// How `msaa_color` becomes `color`.
+    pub resolve: TargetResolve,
     /// Single-sample result: what is read back (or, with MSAA, what the samples resolve into).
     pub color: Image,
     /// The multisampled colour image, when `samples > 1`.
     pub msaa_color: Option<Image>,
     pub depth: Image,
-    /// How `msaa_color` becomes `color`.
-    pub resolve: ResolveMethod,
 }
 
 impl OffscreenTarget {
@@ -170,13 +168,11 @@ impl OffscreenTarget {
             depth_format(device)?,
             samples,
         )?;
-        let resolve_pass = ShaderResolve::if_needed(device, msaa_color.as_ref(), resolve)?;
         Ok(Self {
-            resolve_pass,
+            resolve: TargetResolve::new(device, msaa_color.as_ref(), resolve)?,
             color,
             msaa_color,
             depth,
-            resolve,
         })
     }
 
@@ -192,27 +188,25 @@ impl OffscreenTarget {
     /// from the samples (with the resolve attachment, or without MSAA, nothing).
     ///
     /// # Safety
-    /// As [`ShaderResolve::record`]: `cmd` is recording, outside a rendering pass, after the
-    /// scene pass drew into `self.attachments()`; `self` outlives its execution.
+    /// `cmd` is recording, outside a rendering pass, after the scene pass drew into
+    /// `self.attachments()`; `self` outlives its execution.
     pub unsafe fn record_resolve(&self, device: &Device, cmd: vk::CommandBuffer) {
-        if let (Some(pass), Some(msaa)) = (&self.resolve_pass, &self.msaa_color) {
-            // SAFETY: the caller's contract; the frame's first barrier brought `color` into
-            // COLOR_ATTACHMENT_OPTIMAL after its earlier uses, and the pass left `msaa` there.
-            unsafe { pass.record(device, cmd, msaa, self.color.view, self.extent()) };
-        }
+        // SAFETY: the caller's contract; the frame's first barrier brought `color` into
+        // COLOR_ATTACHMENT_OPTIMAL after its earlier uses, and the scene pass left the samples
+        // in COLOR_ATTACHMENT_OPTIMAL.
+        unsafe {
+            self.resolve
+                .record(device, cmd, self.color.view, self.extent())
+        };
     }
 
     /// The views a frame renders into, for `pass::record_scene`. With the shader resolve the
     /// pass has no resolve attachment: `ShaderResolve` writes `color` after it.
     pub fn attachments(&self) -> Attachments {
-        let resolve_attachment = match self.resolve {
-            ResolveMethod::Attachment => self.msaa_color.as_ref().map(|_| self.color.view),
-            ResolveMethod::Shader => None,
-        };
         Attachments {
             extent: self.extent(),
             color: self.msaa_color.as_ref().map_or(self.color.view, |m| m.view),
-            resolve: resolve_attachment,
+            resolve: self.resolve.attachment(self.color.view),
             depth: self.depth.view,
         }
     }

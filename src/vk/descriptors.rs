@@ -153,6 +153,41 @@ pub unsafe fn write_combined_image_sampler(
     view: vk::ImageView,
     sampler: vk::Sampler,
 ) {
+    let ty = vk::DescriptorType::COMBINED_IMAGE_SAMPLER;
+    // SAFETY: the caller's contract.
+    unsafe { write_image(device, set, binding, ty, view, sampler) };
+}
+
+/// Points `binding` of `set` at an image (in `SHADER_READ_ONLY_OPTIMAL`) without a sampler:
+/// what `texelFetch` reads (`GL_EXT_samplerless_texture_functions`).
+///
+/// # Safety
+/// `set` is a live set of `device` whose `binding` is a single sampled image, no command buffer
+/// that binds `set` is recording or pending, and `view` is live and stays alive while `set` is
+/// used.
+pub unsafe fn write_sampled_image(
+    device: &Device,
+    set: vk::DescriptorSet,
+    binding: u32,
+    view: vk::ImageView,
+) {
+    let ty = vk::DescriptorType::SAMPLED_IMAGE;
+    // SAFETY: the caller's contract; a sampled image's write ignores the sampler.
+    unsafe { write_image(device, set, binding, ty, view, vk::Sampler::null()) };
+}
+
+/// One image descriptor write of type `ty`, the image in `SHADER_READ_ONLY_OPTIMAL`.
+///
+/// # Safety
+/// As the public writers above, for a binding of type `ty`.
+unsafe fn write_image(
+    device: &Device,
+    set: vk::DescriptorSet,
+    binding: u32,
+    ty: vk::DescriptorType,
+    view: vk::ImageView,
+    sampler: vk::Sampler,
+) {
     let info = [vk::DescriptorImageInfo::default()
         .image_view(view)
         .sampler(sampler)
@@ -160,7 +195,7 @@ pub unsafe fn write_combined_image_sampler(
     let write = [vk::WriteDescriptorSet::default()
         .dst_set(set)
         .dst_binding(binding)
-        .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
+        .descriptor_type(ty)
         .image_info(&info)];
     // SAFETY: the caller's contract.
     unsafe { device.raw.update_descriptor_sets(&write, &[]) };

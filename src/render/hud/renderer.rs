@@ -10,6 +10,7 @@
 
 use super::atlas;
 use super::layout::{HudInstance, MAX_INSTANCES};
+use crate::render::pass::{self, ColourPass};
 use crate::spirv;
 use crate::vk::barrier::{self, ImageTransition};
 use crate::vk::buffer::Buffer;
@@ -257,38 +258,24 @@ impl HudRenderer {
             dst_access: vk::AccessFlags2::COLOR_ATTACHMENT_READ
                 | vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
         };
-        let color = [vk::RenderingAttachmentInfo::default()
-            .image_view(view)
-            .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-            .load_op(vk::AttachmentLoadOp::LOAD)
-            .store_op(vk::AttachmentStoreOp::STORE)];
-        let info = vk::RenderingInfo::default()
-            .render_area(area)
-            .layer_count(1)
-            .color_attachments(&color);
-        // The whole image, so that instance pixels are image pixels; the render area and the
-        // scissor are the HUD's bounds. Not flipped (unlike the scene's): HUD pixels are
-        // y-down, as the image is stored.
-        let viewport = vk::Viewport {
-            x: 0.0,
-            y: 0.0,
-            width: extent.width as f32,
-            height: extent.height as f32,
-            min_depth: 0.0,
-            max_depth: 1.0,
+        let pass = ColourPass {
+            label: c"HUD pass",
+            view,
+            load: vk::AttachmentLoadOp::LOAD,
+            extent,
+            area,
         };
         let size = [extent.width as f32, extent.height as f32];
         let raw = &device.raw;
         // SAFETY: the caller's contract (recording, outside a pass, the image's layout and
-        // lifetime); the label's closure opens and closes the rendering pass, so it is
-        // balanced; the pipeline takes viewport and scissor as dynamic state; the push range
-        // is the layout's; the draw reads `count` instances, all inside the slot's buffer.
+        // lifetime); the area is clamped inside `extent`; the pipeline takes viewport and
+        // scissor as dynamic state; the push range is the layout's; the draw reads `count`
+        // instances, all inside the slot's buffer. The whole image is the viewport, so that
+        // instance pixels are image pixels, and the HUD's bounds are the render area: the
+        // image is loaded and stored only there (`LOAD` keeps the scene).
         unsafe {
             barrier::images(device, cmd, &[after_scene]);
-            device.debug.labelled(cmd, c"HUD pass", || {
-                raw.cmd_begin_rendering(cmd, &info);
-                raw.cmd_set_viewport(cmd, 0, &[viewport]);
-                raw.cmd_set_scissor(cmd, 0, &[area]);
+            pass::record_colour_pass(device, cmd, &pass, |cmd| {
                 self.pipeline.bind(device, cmd);
                 self.layout.bind_set(device, cmd, 0, self.set);
                 self.layout.push(
@@ -300,7 +287,6 @@ impl HudRenderer {
                 );
                 raw.cmd_bind_vertex_buffers(cmd, 0, &[self.instances[slot].raw], &[0]);
                 raw.cmd_draw(cmd, 4, count, 0, 0);
-                raw.cmd_end_rendering(cmd);
             })
         }
     }
