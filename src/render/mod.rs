@@ -6,6 +6,7 @@
 #![deny(unsafe_op_in_unsafe_fn)]
 
 pub mod camera;
+pub mod colour_pass;
 pub mod draw_options;
 pub mod frame;
 pub mod hud;

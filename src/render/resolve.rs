@@ -11,7 +11,7 @@
 //! costs its compile once per machine. The pixels are the same (the tests compare both
 //! methods on the same frame). Both targets, offscreen and swapchain, choose the same way.
 
-use super::pass::{self, ColourPass};
+use super::colour_pass::{record_colour_pass, ColourPass};
 use crate::spirv;
 use crate::vk::barrier::{self, ImageTransition};
 use crate::vk::descriptors::{write_sampled_image, DescriptorPool, DescriptorSetLayout};
@@ -251,7 +251,7 @@ impl ShaderResolve {
         // vertex input; the set is this pipeline layout's set 0.
         unsafe {
             barrier::images(device, cmd, &[samples_readable]);
-            pass::record_colour_pass(device, cmd, &pass, |cmd| {
+            record_colour_pass(device, cmd, &pass, |cmd| {
                 self.pipeline.bind(device, cmd);
                 self.layout.bind_set(device, cmd, 0, self.set);
                 device.raw.cmd_draw(cmd, 3, 1, 0, 0);

@@ -10,7 +10,7 @@
 
 use super::atlas;
 use super::layout::{HudInstance, MAX_INSTANCES};
-use crate::render::pass::{self, ColourPass};
+use crate::render::colour_pass::{record_colour_pass, ColourPass};
 use crate::spirv;
 use crate::vk::barrier::{self, ImageTransition};
 use crate::vk::buffer::Buffer;
@@ -275,7 +275,7 @@ impl HudRenderer {
         // image is loaded and stored only there (`LOAD` keeps the scene).
         unsafe {
             barrier::images(device, cmd, &[after_scene]);
-            pass::record_colour_pass(device, cmd, &pass, |cmd| {
+            record_colour_pass(device, cmd, &pass, |cmd| {
                 self.pipeline.bind(device, cmd);
                 self.layout.bind_set(device, cmd, 0, self.set);
                 self.layout.push(
