@@ -1,5 +1,7 @@
-//! Tessellation speed, side by side: the table-driven tessellator — into `f32` vertices and
-//! straight into the GPU's 28-byte packed vertices, which is what the renderer uploads —
+//! Tessellation speed, side by side: the table-driven tessellator — into an `f32` mesh with its
+//! index list, and straight into the GPU's 28-byte packed vertices with no index list (a
+//! `PatchGrid`, every patch drawn with one shared index pattern), which is what the renderer
+//! uploads —
 //! against its previous version (a frozen copy in `tessellate/baseline.rs`, whose `f32` meshes
 //! it must reproduce bit for bit), the write-only floors of both vertex sizes, and the two
 //! textbook ways of evaluating a patch per vertex. Run with `cargo bench --bench tessellate`;
@@ -14,8 +16,8 @@
 //! frozen baseline; `floor`: the packed write-only floor), for `perf record` or
 //! `valgrind --tool=callgrind` on the bench binary.
 //!
-//! All three produce the same mesh (position, normal, tangent, texcoord, indices); only the
-//! evaluation strategy differs:
+//! All of them produce the same mesh (position, normal, tangent, texcoord, indices; the packed
+//! grid's written-out pattern is the same index list); only the evaluation strategy differs:
 //! - `tessellate`: basis tables per (degree, N), row contraction per `v`, SoA short sums per `u`;
 //! - naive Bernstein: per vertex, the full double sums `Σ_r Σ_c B_r(v) B_c(u) P[r][c]` for P, Pu, Pv;
 //! - de Casteljau: per vertex, repeated lerps along each row, then across rows.
@@ -29,7 +31,7 @@ mod baseline;
 use glam::DVec3;
 use tessera::geometry::{
     bernstein, teapot, tessellate, tessellate_into, tessellate_packed, tessellate_packed_into,
-    tessellate_parallel, BezierPatch, Mesh, PackedMesh, PackedVertex, Vertex,
+    tessellate_parallel, BezierPatch, Mesh, PackedMesh, PackedVertex, PatchGrid, Vertex,
 };
 
 /// `d/dt B_i^n(t) = n (B_{i−1}^{n−1}(t) − B_i^{n−1}(t))`.
@@ -157,18 +159,17 @@ fn write_only_into(patches: &[BezierPatch], segments: u32, mesh: &mut Mesh) {
     mesh.indices.extend(0..indices as u32);
 }
 
-/// The same floor for the packed vertex the renderer uploads (28 bytes instead of 48).
-fn write_only_packed_into(patches: &[BezierPatch], segments: u32, mesh: &mut PackedMesh) {
+/// The same floor for what the renderer uploads: packed vertices (28 bytes instead of 48), and no
+/// index list.
+fn write_only_packed_into(patches: &[BezierPatch], segments: u32, grid: &mut PatchGrid) {
     let vertices = patches.len() * Mesh::vertices_per_patch(segments);
-    let indices = patches.len() * Mesh::indices_per_patch(segments);
-    mesh.vertices.clear();
-    mesh.indices.clear();
-    mesh.vertices.extend((0..vertices).map(|k| PackedVertex {
+    grid.segments = segments;
+    grid.vertices.clear();
+    grid.vertices.extend((0..vertices).map(|k| PackedVertex {
         position: [k as f32, 0.0, 1.0],
         frame: [0, 0, 32767, 16384],
         texcoord: [0.5, k as f32],
     }));
-    mesh.indices.extend(0..indices as u32);
 }
 
 /// Runs every contender once per round, in turn, for `rounds` rounds (after one warm-up call each);
@@ -225,7 +226,7 @@ fn profile(args: &[String]) {
     let calls: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(100);
     let threads: usize = args.get(3).and_then(|a| a.parse().ok()).unwrap_or(1);
     let patches = teapot();
-    let (mut mesh, mut packed) = (Mesh::default(), PackedMesh::default());
+    let (mut mesh, mut packed) = (Mesh::default(), PatchGrid::default());
     let start = Instant::now();
     for _ in 0..calls {
         match which {
@@ -263,11 +264,12 @@ fn main() {
         &tessellate_parallel(&many, 16, 2),
         &baseline::tessellate(&many, 16)
     ));
-    // The packed tessellator writes what packing the f32 mesh gives, bit for bit.
+    // The packed tessellator writes what packing the f32 mesh gives, bit for bit, and its shared
+    // pattern written out is the f32 mesh's index list.
     let packed_bits = |m: &PackedMesh| -> Vec<u32> { bytemuck::cast_slice(&m.vertices).to_vec() };
     for n in [1, 7, 8, 9, 16, 17, 63, 64] {
         let (direct, packed) = (
-            tessellate_packed(&patches, n),
+            tessellate_packed(&patches, n).to_mesh(),
             PackedMesh::from(&tessellate(&patches, n)),
         );
         assert!(
@@ -302,20 +304,21 @@ fn main() {
     );
 
     println!(
-        "Teapot (32 bicubic patches), one thread, ns per vertex (everything written: vertices \
+        "Teapot (32 bicubic patches), one thread, ns per vertex (everything each writes: the \
+         packed grid's vertices, whose indices are one shared pattern; the f32 meshes' vertices \
          and 32-bit indices), median (fastest–slowest) of interleaved rounds; the output mesh is \
          reused (`tessellate_packed_into`, `tessellate_into`):\n"
     );
     println!(
         "| N | vertices | packed (uploaded) | f32 | previous (f32) | previous / packed \
-         | floor, 28 B | packed / floor | floor, 48 B | naive Bernstein | de Casteljau |"
+         | floor, 28 B | packed / floor | floor, 48 B + indices | naive Bernstein | de Casteljau |"
     );
     println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for (n, rounds, slow_runs) in [(8u32, 2001, 51), (32, 201, 11), (64, 101, 7)] {
         let p = black_box(&patches);
         let vertices = patches.len() * Mesh::vertices_per_patch(n);
         let (mut now, mut before, mut floor) = (Mesh::default(), Mesh::default(), Mesh::default());
-        let (mut packed, mut packed_floor) = (PackedMesh::default(), PackedMesh::default());
+        let (mut packed, mut packed_floor) = (PatchGrid::default(), PatchGrid::default());
         let times = interleaved(
             rounds,
             &mut [
@@ -382,7 +385,7 @@ fn main() {
         )
     };
     let fresh_packed = |threads| {
-        let mut mesh = PackedMesh::default();
+        let mut mesh = PatchGrid::default();
         tessellate_packed_into(m, n, threads, &mut mesh);
         (Mesh::default(), mesh)
     };
@@ -391,13 +394,13 @@ fn main() {
         &mut [
             &mut || fresh_packed(1),
             &mut || fresh_packed(2),
-            &mut || (tessellate_parallel(m, n, 1), PackedMesh::default()),
-            &mut || (tessellate_parallel(m, n, 2), PackedMesh::default()),
+            &mut || (tessellate_parallel(m, n, 1), PatchGrid::default()),
+            &mut || (tessellate_parallel(m, n, 2), PatchGrid::default()),
         ],
     );
-    let (mut p1, mut p2) = (PackedMesh::default(), PackedMesh::default());
+    let (mut p1, mut p2) = (PatchGrid::default(), PatchGrid::default());
     let (mut r1, mut r2) = (Mesh::default(), Mesh::default());
-    let none = || (Mesh::<Vertex>::default(), PackedMesh::default());
+    let none = || (Mesh::<Vertex>::default(), PatchGrid::default());
     let kept = interleaved(
         11,
         &mut [

@@ -270,6 +270,52 @@ fn the_shader_resolve_matches_the_resolve_attachment() {
     gpu.finish();
 }
 
+/// A CPU-tessellated object is uploaded as a patch grid: its vertices and one patch's index
+/// pattern, drawn once per patch with the patch's first vertex as the draw's vertex offset. It
+/// must draw exactly the pixels of the same mesh with its whole index list in one draw (the
+/// same vertices, the same triangles in the same order). With a wrong offset some patches
+/// would draw another's vertices, or none.
+#[test]
+fn per_patch_draws_of_a_patch_grid_match_the_whole_index_list() {
+    use tessera::geometry::{teapot, tessellate_packed};
+    use tessera::render::Geometry;
+    let Some(gpu) = gpu() else { return };
+    let mut desc =
+        tessera::scene::prepare(&Scene::builtin_default(), DeviceSupport::of(&gpu.device))
+            .expect("prepare the default scene");
+    let render = |desc: &tessera::render::SceneDesc| {
+        let mut renderer = OffscreenRenderer::new(
+            &gpu.device,
+            desc,
+            extent(160, 96),
+            vk::SampleCountFlags::TYPE_4,
+        )
+        .expect("renderer");
+        renderer.render(desc).expect("frame")
+    };
+    for segments in [3, 16] {
+        let grid = tessellate_packed(&teapot(), segments);
+        assert_eq!(grid.patch_count(), 32);
+        desc.objects[0].geometry = Geometry::PatchGrid(grid);
+        let per_patch = render(&desc);
+        desc.objects[0].geometry = Geometry::Mesh(tessellate(&teapot(), segments));
+        let whole = render(&desc);
+        let differing = per_patch
+            .pixels()
+            .zip(whole.pixels())
+            .filter(|(a, b)| a != b)
+            .count();
+        assert_eq!(differing, 0, "N = {segments}: {differing} pixels differ");
+        let background = whole.get_pixel(0, 0);
+        let covered = whole.pixels().filter(|p| *p != background).count();
+        assert!(
+            covered > 160 * 96 / 10,
+            "N = {segments}: the teapot is missing"
+        );
+    }
+    gpu.finish();
+}
+
 /// How many lights mesh.frag adds up, and their colours, are specialization constants of the
 /// scene's pipelines: moved lights draw, but a frame with another number of lights or another
 /// colour is refused with a message, not drawn with the wrong ones.

@@ -604,7 +604,8 @@ fn bombs() -> Vec<Bomb> {
             gpu: false,
         },
         Bomb {
-            label: "a teapot at 128 on the CPU (26 MiB of packed mesh) with a 24 MiB device heap",
+            label:
+                "a teapot at 128 on the CPU (15 MiB of packed vertices) with a 12 MiB device heap",
             files: scene(objects(
                 1,
                 "patches = \"builtin:teapot\"\ntessellation = 128\nevaluate = \"cpu\"",
@@ -612,13 +613,13 @@ fn bombs() -> Vec<Bomb> {
             gltf: None,
             args: render.clone(),
             env_limit: None,
-            env: &[("TESSERA_DEVICE_HEAP_LIMIT", "24M")],
+            env: &[("TESSERA_DEVICE_HEAP_LIMIT", "12M")],
             seconds_under: 3.0,
             needles: vec![
                 "scene.toml",
                 "object 'object0'",
-                "tessellation 128 of 32 patches needs 26 MiB of device memory",
-                "the device's heap is 24 MiB",
+                "tessellation 128 of 32 patches needs 15 MiB of device memory",
+                "the device's heap is 12 MiB",
             ],
             peak_under: 200 * MIB,
             gpu: true,

@@ -111,7 +111,7 @@ fn compare(
     }
     let mut desc = prepare(&scene, support)?;
     let object = &desc.objects[0];
-    if !matches!(object.geometry, Geometry::PackedMesh(_)) {
+    if !matches!(object.geometry, Geometry::PatchGrid(_)) {
         anyhow::bail!("the teapot was not tessellated on the CPU");
     }
     // The reference tessellates the same patches itself, in f32, and keeps what it draws:

@@ -4,7 +4,8 @@
 //! [`bernstein`](mod@bernstein) (the basis), [`curve`] (curves by de Casteljau and by Bernstein
 //! sums), [`patch`] (tensor-product surfaces, normals, tangent frames), [`mesh`](mod@mesh) (the
 //! triangle mesh), [`tessellate`](mod@tessellate) (fast sampling into a mesh), [`packed_vertex`]
-//! (the 28-byte vertex the GPU reads, which the tessellator writes directly), [`bpt`] (the file
+//! (the 28-byte vertex the GPU reads, which the tessellator writes directly), [`patch_grid`]
+//! (what the renderer uploads: those vertices, and one index pattern for every patch), [`bpt`] (the file
 //! format), and
 //! [`camera_path`] (the lecture's camera flight through keys).
 //! Conventions (Z-up, `u` along a row, `(s, t) = (u, 1 − v)`) are in docs/conventions.md.
@@ -17,6 +18,7 @@ pub mod curve;
 pub mod mesh;
 pub mod packed_vertex;
 pub mod patch;
+pub mod patch_grid;
 mod row_curves;
 pub mod tangents;
 pub mod tessellate;
@@ -28,6 +30,7 @@ pub use curve::BezierCurve;
 pub use mesh::{Mesh, Vertex};
 pub use packed_vertex::{PackedMesh, PackedVertex};
 pub use patch::{BezierPatch, TangentFrame};
+pub use patch_grid::{grid_indices, PatchGrid};
 pub use tessellate::{
     tessellate, tessellate_into, tessellate_packed, tessellate_packed_into, tessellate_parallel,
 };

@@ -21,8 +21,11 @@
 //! FMA the same code is also compiled for those (chosen at run time), doubling the SIMD width.
 //!
 //! When N is a multiple of 8 a row's last block holds the single sample `u = 1`, where the sums
-//! reduce exactly to the curves' last points; it skips them (`end_of_row`). A patch's indices go
-//! out one band of quads between its rows, so that their stores drain while the next row computes.
+//! reduce exactly to the curves' last points; it skips them (`end_of_row`). Where a mesh wants its
+//! indices written out ([`tessellate`]), a patch's go out one band of quads between its rows, so
+//! that their stores drain while the next row computes; what the renderer uploads
+//! ([`tessellate_packed`]) is vertices only, every patch sharing one index pattern
+//! (`patch_grid`).
 //!
 //! Degenerate samples need care. A collapsed row (a whole row of control points in one place, as at
 //! the teapot lid's apex) is detected exactly and gets the limit normal of [`BezierPatch::normal`]
@@ -35,8 +38,8 @@ use std::sync::{Mutex, PoisonError};
 use super::bernstein::bernstein_all_into;
 use super::block_writer::{Lanes3, Samples, VertexLayout, LANES};
 use super::mesh::Mesh;
-use super::packed_vertex::PackedMesh;
 use super::patch::BezierPatch;
+use super::patch_grid::{grid_indices, PatchGrid};
 use super::row_curves::RowCurves;
 
 /// Chunks of patches per thread in [`tessellate_parallel`]: enough that the threads finish
@@ -183,27 +186,11 @@ impl Tables {
         let params = (0..samples.div_ceil(LANES))
             .map(|b| std::array::from_fn(|l| ((b * LANES + l) as f64 / segments as f64) as f32))
             .collect();
-        // Two triangles per grid quad, counter-clockwise in (u, v). Since N ∝ Pu × Pv, a triangle
-        // that is CCW in the parameter plane is CCW seen from the normal side in space.
-        let stride = samples as u32;
-        let mut quad_indices = Vec::with_capacity(6 * segments * segments);
-        for j in 0..segments as u32 {
-            for a in j * stride..j * stride + segments as u32 {
-                quad_indices.extend_from_slice(&[
-                    a,
-                    a + 1,
-                    a + 1 + stride,
-                    a,
-                    a + 1 + stride,
-                    a + stride,
-                ]);
-            }
-        }
         Self {
             segments,
             params,
             bases,
-            quad_indices,
+            quad_indices: grid_indices(segments as u32),
         }
     }
 
@@ -380,8 +367,8 @@ fn fix_degenerate(
     blk
 }
 
-/// Tessellates one patch into its `(N + 1)²` vertices and `6 N²` indices; `base` is the index of its
-/// first vertex in the whole mesh.
+/// Tessellates one patch into its `(N + 1)²` vertices and, where `indices` is given, its `6 N²`
+/// indices; `base` is the index of its first vertex in the whole mesh.
 #[inline(always)]
 fn tessellate_patch<const AVX2: bool, D: Degrees, V: VertexLayout>(
     degrees: D,
@@ -390,7 +377,7 @@ fn tessellate_patch<const AVX2: bool, D: Degrees, V: VertexLayout>(
     s: &mut Scratch,
     base: u32,
     vertices: &mut [MaybeUninit<V>],
-    indices: &mut [MaybeUninit<u32>],
+    indices: Option<&mut [MaybeUninit<u32>]>,
 ) {
     let segments = tables.segments;
     let samples = segments + 1;
@@ -424,15 +411,15 @@ fn tessellate_patch<const AVX2: bool, D: Degrees, V: VertexLayout>(
     // spread among the rows' arithmetic: written in one 24-bytes-a-vertex burst after the patch's
     // vertices, they drew a fifth of perf's samples, between rows a tenth.
     let band = 6 * segments;
-    let mut bands = indices
-        .chunks_exact_mut(band)
-        .zip(tables.quad_indices.chunks_exact(band));
+    let mut bands = indices.map(|indices| {
+        indices
+            .chunks_exact_mut(band)
+            .zip(tables.quad_indices.chunks_exact(band))
+    });
     for (j, row) in vertices.chunks_exact_mut(samples).enumerate() {
-        if j > 0 {
-            if let Some((slots, pattern)) = bands.next() {
-                for (slot, &i) in slots.iter_mut().zip(pattern) {
-                    slot.write(base + i);
-                }
+        if let Some((slots, pattern)) = bands.as_mut().filter(|_| j > 0).and_then(Iterator::next) {
+            for (slot, &i) in slots.iter_mut().zip(pattern) {
+                slot.write(base + i);
             }
         }
         let inward = if 2 * j < segments { 1.0 } else { -1.0 };
@@ -496,36 +483,40 @@ fn tessellate_patch<const AVX2: bool, D: Degrees, V: VertexLayout>(
     }
 
     debug_assert!(
-        bands.next().is_none(),
+        bands.is_none_or(|mut rest| rest.next().is_none()),
         "a band of quads between each pair of rows"
     );
 }
 
 /// Tessellates consecutive patches into the given (uninitialised) slices, which must hold exactly
-/// their vertices and indices; every element is written.
+/// their vertices and, where given, their indices; every element is written.
 #[inline(always)]
 fn tessellate_range_with<const AVX2: bool, V: VertexLayout>(
     patches: &[BezierPatch],
     tables: &Tables,
     first_vertex: u32,
     vertices: &mut [MaybeUninit<V>],
-    indices: &mut [MaybeUninit<u32>],
+    mut indices: Option<&mut [MaybeUninit<u32>]>,
 ) {
     let segments = tables.segments as u32;
     let (per_v, per_i) = (
         Mesh::vertices_per_patch(segments),
         Mesh::indices_per_patch(segments),
     );
-    assert_eq!(
-        (vertices.len(), indices.len()),
-        (patches.len() * per_v, patches.len() * per_i)
-    );
+    assert_eq!(vertices.len(), patches.len() * per_v);
+    assert!(indices
+        .as_ref()
+        .is_none_or(|i| i.len() == patches.len() * per_i));
     let mut scratch = Scratch::default();
-    let chunks = vertices
-        .chunks_exact_mut(per_v)
-        .zip(indices.chunks_exact_mut(per_i));
-    for (i, (patch, (v, ix))) in patches.iter().zip(chunks).enumerate() {
+    for (i, (patch, v)) in patches
+        .iter()
+        .zip(vertices.chunks_exact_mut(per_v))
+        .enumerate()
+    {
         let base = first_vertex + (i * per_v) as u32;
+        let ix = indices
+            .as_deref_mut()
+            .map(|ix| &mut ix[i * per_i..(i + 1) * per_i]);
         match (patch.degree_u, patch.degree_v) {
             (3, 3) => {
                 tessellate_patch::<AVX2, _, V>(Bicubic, patch, tables, &mut scratch, base, v, ix)
@@ -549,7 +540,7 @@ unsafe fn tessellate_range_avx2<V: VertexLayout>(
     tables: &Tables,
     first_vertex: u32,
     vertices: &mut [MaybeUninit<V>],
-    indices: &mut [MaybeUninit<u32>],
+    indices: Option<&mut [MaybeUninit<u32>]>,
 ) {
     tessellate_range_with::<true, V>(patches, tables, first_vertex, vertices, indices)
 }
@@ -570,7 +561,7 @@ fn tessellate_range<V: VertexLayout>(
     tables: &Tables,
     first_vertex: u32,
     vertices: &mut [MaybeUninit<V>],
-    indices: &mut [MaybeUninit<u32>],
+    indices: Option<&mut [MaybeUninit<u32>]>,
     variant: Variant,
 ) {
     #[cfg(target_arch = "x86_64")]
@@ -585,19 +576,18 @@ fn tessellate_range<V: VertexLayout>(
     tessellate_range_with::<false, V>(patches, tables, first_vertex, vertices, indices)
 }
 
-/// Output sizes for `patches` at `segments`, checking the mesh is addressable with `u32` indices.
-fn mesh_size(patches: &[BezierPatch], segments: u32) -> (usize, usize) {
+/// Vertices for `patches` at `segments`, checking the mesh is addressable with `u32` indices.
+fn vertex_count(patches: &[BezierPatch], segments: u32) -> usize {
     let vertices = patches
         .len()
         .checked_mul(Mesh::vertices_per_patch(segments));
     let vertices = vertices.filter(|&v| v <= u32::MAX as usize + 1);
-    let vertices = vertices.unwrap_or_else(|| {
+    vertices.unwrap_or_else(|| {
         panic!(
             "{} patches at N = {segments} exceed u32 indices",
             patches.len()
         )
-    });
-    (vertices, patches.len() * Mesh::indices_per_patch(segments))
+    })
 }
 
 /// Tessellates every patch at `segments` (N, clamped to ≥ 1) per edge: `(N + 1)²` vertices and
@@ -623,43 +613,69 @@ pub fn tessellate_parallel(patches: &[BezierPatch], segments: u32, threads: usiz
 /// every frame (a level-of-detail change, an animated control net) without fresh memory, whose
 /// first touch costs a page fault per 4 KiB — more than the tessellation itself for big meshes.
 pub fn tessellate_into(patches: &[BezierPatch], segments: u32, threads: usize, mesh: &mut Mesh) {
-    tessellate_with(patches, segments, threads, Variant::Best, mesh);
+    let Mesh { vertices, indices } = mesh;
+    tessellate_with(
+        patches,
+        segments,
+        threads,
+        Variant::Best,
+        vertices,
+        Some(indices),
+    );
 }
 
-/// [`tessellate`] straight into the GPU's vertex format: the same mesh as
-/// `PackedMesh::from(&tessellate(patches, segments))`, bit for bit, without the `f32` mesh
-/// in between. What the renderer uploads for CPU-tessellated patches.
-pub fn tessellate_packed(patches: &[BezierPatch], segments: u32) -> PackedMesh {
-    let mut mesh = PackedMesh::default();
-    tessellate_packed_into(patches, segments, 1, &mut mesh);
-    mesh
+/// [`tessellate`] straight into what the renderer uploads: the GPU's vertex format, and no index
+/// list (every patch's triangles are one shared pattern, see [`PatchGrid`]). Its vertices are
+/// those of `PackedMesh::from(&tessellate(patches, segments))` bit for bit, and
+/// [`PatchGrid::to_mesh`] gives that mesh's indices, without the `f32` mesh in between.
+pub fn tessellate_packed(patches: &[BezierPatch], segments: u32) -> PatchGrid {
+    let mut grid = PatchGrid::default();
+    tessellate_packed_into(patches, segments, 1, &mut grid);
+    grid
 }
 
-/// [`tessellate_into`] for [`PackedMesh`]: `threads` groups, the allocations reused.
+/// [`tessellate_into`] for a [`PatchGrid`]: `threads` groups, the allocation reused.
 pub fn tessellate_packed_into(
     patches: &[BezierPatch],
     segments: u32,
     threads: usize,
-    mesh: &mut PackedMesh,
+    grid: &mut PatchGrid,
 ) {
-    tessellate_with(patches, segments, threads, Variant::Best, mesh);
+    grid.segments = segments.max(1);
+    tessellate_with(
+        patches,
+        segments,
+        threads,
+        Variant::Best,
+        &mut grid.vertices,
+        None,
+    );
 }
 
+/// Fills `vertices` (and `indices`, where given) with the tessellation of `patches`, replacing
+/// what they held but reusing their allocations.
 fn tessellate_with<V: VertexLayout>(
     patches: &[BezierPatch],
     segments: u32,
     threads: usize,
     variant: Variant,
-    mesh: &mut Mesh<V>,
+    vertices: &mut Vec<V>,
+    mut indices: Option<&mut Vec<u32>>,
 ) {
     let segments = segments.max(1);
     let tables = Tables::new(patches, segments as usize);
-    let (total_v, total_i) = mesh_size(patches, segments);
-    let Mesh { vertices, indices } = mesh;
+    let (per_v, per_i) = (
+        Mesh::vertices_per_patch(segments),
+        Mesh::indices_per_patch(segments),
+    );
+    let total_v = vertex_count(patches, segments);
+    let total_i = patches.len() * per_i;
     vertices.clear();
-    indices.clear();
     vertices.reserve(total_v);
-    indices.reserve(total_i);
+    if let Some(indices) = indices.as_deref_mut() {
+        indices.clear();
+        indices.reserve(total_i);
+    }
 
     // The patches go in chunks, handed out in order to whichever thread is free. On cores that
     // other programs share, a thread that loses its core for a while then does less of the work
@@ -672,17 +688,18 @@ fn tessellate_with<V: VertexLayout>(
         _ => patches.len().div_ceil(threads * CHUNKS_PER_THREAD),
     }
     .max(1);
-    let (per_v, per_i) = (
-        Mesh::vertices_per_patch(segments),
-        Mesh::indices_per_patch(segments),
-    );
     let v_out = &mut vertices.spare_capacity_mut()[..total_v];
-    let i_out = &mut indices.spare_capacity_mut()[..total_i];
-    let work = patches.chunks(chunk).zip(
-        v_out
-            .chunks_mut(chunk * per_v)
-            .zip(i_out.chunks_mut(chunk * per_i)),
-    );
+    let mut i_chunks = indices
+        .as_deref_mut()
+        .map(|indices| indices.spare_capacity_mut()[..total_i].chunks_mut(chunk * per_i));
+    let work = patches
+        .chunks(chunk)
+        .zip(v_out.chunks_mut(chunk * per_v))
+        .map(move |(group, v)| {
+            // As many index chunks as vertex chunks: both cover `chunk` patches at a time.
+            let i = i_chunks.as_mut().and_then(Iterator::next);
+            (group, (v, i))
+        });
     let first_vertex = |c: usize| (c * chunk * per_v) as u32;
     if threads == 1 {
         for (c, (group, (v, i))) in work.enumerate() {
@@ -707,20 +724,22 @@ fn tessellate_with<V: VertexLayout>(
         });
     }
     // SAFETY: `tessellate_range` writes every element of the slices it is handed (it asserts their
-    // lengths match its patches, and each patch writes exactly `per_v` vertices and `per_i` indices
-    // through `chunks_exact_mut`); the chunks above cover `..total_v` and `..total_i` exactly, and
-    // every chunk is taken by some worker before the scope ends. A panicking thread propagates out
-    // of `scope` before we get here, with the lengths still 0.
+    // lengths match its patches, and each patch writes exactly `per_v` vertices and, where asked,
+    // `per_i` indices through `chunks_exact_mut`); the chunks above cover `..total_v` and
+    // `..total_i` exactly, and every chunk is taken by some worker before the scope ends. A
+    // panicking thread propagates out of `scope` before we get here, with the lengths still 0.
     unsafe {
         vertices.set_len(total_v);
-        indices.set_len(total_i);
+        if let Some(indices) = indices {
+            indices.set_len(total_i);
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::{teapot, Vertex};
+    use crate::geometry::{teapot, PackedMesh, Vertex};
 
     #[test]
     fn portable_and_best_variants_agree() {
@@ -730,7 +749,15 @@ mod tests {
         for segments in [1, 7, 8, 9, 16] {
             let best = tessellate(&patches, segments);
             let mut portable: Mesh = Mesh::default();
-            tessellate_with(&patches, segments, 2, Variant::Portable, &mut portable);
+            let Mesh { vertices, indices } = &mut portable;
+            tessellate_with(
+                &patches,
+                segments,
+                2,
+                Variant::Portable,
+                vertices,
+                Some(indices),
+            );
             assert_eq!(best.indices, portable.indices);
             for (a, b) in best.vertices.iter().zip(&portable.vertices) {
                 let (fa, fb): (&[f32], &[f32]) = (
@@ -750,16 +777,29 @@ mod tests {
     #[test]
     fn packed_tessellation_is_the_packed_f32_mesh_bit_for_bit() {
         // Both variants, serial and parallel, every block shape (full, partial, N = 1): the
-        // direct writer must give exactly what packing the f32 mesh gives.
+        // direct writer must give exactly what packing the f32 mesh gives, and the grid's shared
+        // pattern exactly the f32 mesh's indices.
         let patches = teapot();
         for segments in [1, 7, 8, 9, 16, 17, 64] {
             for variant in [Variant::Best, Variant::Portable] {
                 let mut f32_mesh: Mesh = Mesh::default();
-                tessellate_with(&patches, segments, 1, variant, &mut f32_mesh);
+                let Mesh { vertices, indices } = &mut f32_mesh;
+                tessellate_with(&patches, segments, 1, variant, vertices, Some(indices));
                 let want = PackedMesh::from(&f32_mesh);
                 for threads in [1, 2, 3] {
-                    let mut packed = PackedMesh::default();
-                    tessellate_with(&patches, segments, threads, variant, &mut packed);
+                    let mut grid = PatchGrid {
+                        segments,
+                        vertices: Vec::new(),
+                    };
+                    tessellate_with(
+                        &patches,
+                        segments,
+                        threads,
+                        variant,
+                        &mut grid.vertices,
+                        None,
+                    );
+                    let packed = grid.to_mesh();
                     assert_eq!(packed.indices, want.indices);
                     let bits =
                         |m: &PackedMesh| bytemuck::cast_slice::<_, u32>(&m.vertices).to_vec();
@@ -770,6 +810,22 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_packed_grid_reuses_its_allocation_and_records_its_level() {
+        let patches = teapot();
+        let mut grid = tessellate_packed(&patches, 16);
+        assert_eq!((grid.segments, grid.patch_count()), (16, 32));
+        let capacity = grid.vertices.capacity();
+        tessellate_packed_into(&patches, 8, 2, &mut grid);
+        assert_eq!((grid.segments, grid.patch_count()), (8, 32));
+        assert_eq!(grid.vertices.capacity(), capacity);
+        assert_eq!(
+            grid.triangle_count(),
+            tessellate(&patches, 8).triangle_count()
+        );
+        assert_eq!(tessellate_packed(&patches, 0).segments, 1);
     }
 
     /// One patch through `tessellate_patch` with the given degree handling: vertex bits, indices.
@@ -790,7 +846,7 @@ mod tests {
             &mut scratch,
             7,
             &mut v,
-            &mut i,
+            Some(&mut i),
         );
         // SAFETY: `tessellate_patch` writes every element of both slices (see `tessellate_with`).
         let (v, i): (Vec<Vertex>, Vec<u32>) = unsafe {

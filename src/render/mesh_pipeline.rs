@@ -84,7 +84,8 @@ impl MeshPipeline {
         let (colors, color_stride) = mesh.color_binding(&absent.color);
         let (second_uvs, second_uv_stride) = mesh.second_uv_binding(&absent.second_uv);
         let vertex_stride = Binding::Vertices.stride();
-        // SAFETY: the caller's contract; the indices were built for these vertices, the colour
+        // SAFETY: the caller's contract; the indices were built for these vertices (each draw's
+        // vertex offset plus its largest index stays inside the buffer, `IndexedDraws`), the colour
         // and second-UV buffers have one element per vertex or a stride of 0; the pipeline's
         // strides are dynamic, so all three are given here.
         unsafe {
@@ -100,9 +101,11 @@ impl MeshPipeline {
             device
                 .raw
                 .cmd_bind_index_buffer(cmd, mesh.indices.raw, 0, vk::IndexType::UINT32);
-            device
-                .raw
-                .cmd_draw_indexed(cmd, mesh.index_count, 1, 0, 0, 0);
+            for (index_count, vertex_offset) in mesh.draws.draws() {
+                device
+                    .raw
+                    .cmd_draw_indexed(cmd, index_count, 1, 0, vertex_offset, 0);
+            }
         }
     }
 }

@@ -7,7 +7,7 @@ use super::mesh::{SecondUv, VertexColor};
 use super::patch_pipeline::Levels;
 use super::texture_coords::UvReadings;
 use super::uniforms::{Alpha, Light, Material};
-use crate::geometry::{BezierPatch, Mesh, PackedMesh};
+use crate::geometry::{BezierPatch, Mesh, PatchGrid};
 use glam::Vec3;
 
 /// A scene ready to render.
@@ -85,7 +85,7 @@ impl ObjectDesc {
 pub struct ObjectDesc {
     pub name: String,
     pub geometry: Geometry,
-    /// Per vertex of a `Geometry::Mesh` or `PackedMesh`, linear RGBA multiplying the albedo and alpha (glTF
+    /// Per vertex of a `Geometry::Mesh` or `PatchGrid`, linear RGBA multiplying the albedo and alpha (glTF
     /// `COLOR_0`); `None` is white.
     pub vertex_colors: Option<Vec<VertexColor>>,
     /// Per vertex of a `Geometry::Mesh`, the second texture coordinates (glTF `TEXCOORD_1`),
@@ -124,9 +124,9 @@ pub enum Geometry {
     /// A mesh in `geometry::Vertex` (glTF's, or one built in `f32`), packed into the GPU's
     /// vertex format at upload.
     Mesh(Mesh),
-    /// A mesh in the GPU's vertex format, uploaded as it is: patches tessellated on the CPU by
-    /// `geometry::tessellate_packed`.
-    PackedMesh(PackedMesh),
+    /// Patches tessellated on the CPU by `geometry::tessellate_packed`: vertices in the GPU's
+    /// format, uploaded as they are, and one index pattern drawn once per patch.
+    PatchGrid(PatchGrid),
     /// Bicubic patches evaluated on the GPU by the tessellation stages.
     Patches {
         patches: Vec<BezierPatch>,

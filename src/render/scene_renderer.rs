@@ -70,9 +70,6 @@ impl SceneRenderer {
                 Geometry::Mesh(mesh) if o.alpha.mode == AlphaMode::Blend => {
                     Some(bounds_centre(mesh.vertices.iter().map(|v| v.position)))
                 }
-                Geometry::PackedMesh(mesh) if o.alpha.mode == AlphaMode::Blend => {
-                    Some(bounds_centre(mesh.vertices.iter().map(|v| v.position)))
-                }
                 _ => None,
             })
             .collect();
@@ -105,7 +102,7 @@ impl SceneRenderer {
         let is_mesh = |index: usize| {
             matches!(
                 scene.objects[index].geometry,
-                Geometry::Mesh(_) | Geometry::PackedMesh(_)
+                Geometry::Mesh(_) | Geometry::PatchGrid(_)
             )
         };
         let opaque_mesh_paths = paths_where(&|i| is_mesh(i) && blended_centres[i].is_none());
@@ -159,10 +156,10 @@ impl SceneRenderer {
                         object.vertex_colors.as_deref(),
                         object.second_uvs.as_deref(),
                     )?)),
-                    Geometry::PackedMesh(mesh) => Drawable::Mesh(Box::new(GpuMesh::upload(
+                    Geometry::PatchGrid(grid) => Drawable::Mesh(Box::new(GpuMesh::upload_grid(
                         &mut batch,
                         &object.name,
-                        mesh,
+                        grid,
                         object.vertex_colors.as_deref(),
                         object.second_uvs.as_deref(),
                     )?)),

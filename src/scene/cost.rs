@@ -66,14 +66,14 @@ pub fn drawn_bytes(bytes: u64, cpu_device: bool) -> u64 {
     bytes.saturating_add(upload_copies_bytes(bytes, cpu_device))
 }
 
-/// Bytes of `object`'s patches tessellated on the CPU at its level: packed vertices and 32-bit
-/// indices, the same on the CPU and on the device.
+/// Bytes of `object`'s patches tessellated on the CPU at its level: packed vertices, and the one
+/// patch's 32-bit index pattern every patch is drawn with (`geometry::PatchGrid`), the same on
+/// the CPU and on the device.
 pub fn cpu_mesh_bytes(object: &Object) -> u64 {
     let patches = object.patches.len() as u64;
     let n = object.tessellation;
     let vertices = patches.saturating_mul(Mesh::vertices_per_patch(n) as u64);
-    let indices = patches.saturating_mul(Mesh::indices_per_patch(n) as u64);
-    packed_mesh_bytes(vertices, indices)
+    packed_mesh_bytes(vertices, Mesh::indices_per_patch(n) as u64)
 }
 
 /// Triangles of `object`'s patches tessellated on the CPU at its level.

@@ -599,7 +599,7 @@ fn geometry_of(object: &Object, placement: Placement) -> Geometry {
             },
         },
         Placement::Cpu => {
-            Geometry::PackedMesh(tessellate_packed(&object.patches, object.tessellation))
+            Geometry::PatchGrid(tessellate_packed(&object.patches, object.tessellation))
         }
     }
 }

@@ -87,7 +87,7 @@ impl ViewApp {
                         ..
                     } => Some(n),
                     Geometry::Patches { .. } => Some(16),
-                    Geometry::Mesh(_) | Geometry::PackedMesh(_) => None,
+                    Geometry::Mesh(_) | Geometry::PatchGrid(_) => None,
                 })
         });
         let Some(current) = current else {

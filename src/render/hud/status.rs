@@ -131,8 +131,8 @@ pub fn write_status(out: &mut String, status: &HudStatus, desc: &SceneDesc) {
             Geometry::Mesh(mesh) => {
                 let _ = write!(out, "{} triangles, CPU mesh", mesh.triangle_count());
             }
-            Geometry::PackedMesh(mesh) => {
-                let _ = write!(out, "{} triangles, CPU mesh", mesh.triangle_count());
+            Geometry::PatchGrid(grid) => {
+                let _ = write!(out, "{} triangles, CPU mesh", grid.triangle_count());
             }
         }
     }
@@ -145,7 +145,7 @@ pub fn write_status(out: &mut String, status: &HudStatus, desc: &SceneDesc) {
 fn write_levels(out: &mut String, desc: &SceneDesc, draw: &DrawOptions) {
     let levels = desc.objects.iter().find_map(|o| match &o.geometry {
         Geometry::Patches { levels, .. } => Some(*levels),
-        Geometry::Mesh(_) | Geometry::PackedMesh(_) => None,
+        Geometry::Mesh(_) | Geometry::PatchGrid(_) => None,
     });
     let _ = match (draw.gpu_levels, levels) {
         (_, None) => writeln!(out, "tessellation|CPU only"),
