@@ -316,6 +316,30 @@ fn per_patch_draws_of_a_patch_grid_match_the_whole_index_list() {
     gpu.finish();
 }
 
+/// The frame's pipeline statistics count the scene's primitives and nothing else: the default
+/// scene's 32 patches at N = 16 are 32 · 2 · 16² triangles reaching the clipper, with the MSAA
+/// resolve (on a CPU device a fragment-shader pass drawing one triangle) after the scene pass.
+#[test]
+fn the_frame_statistics_count_the_scene_triangles_only() {
+    let Some(gpu) = gpu() else { return };
+    let desc = tessera::scene::prepare(&Scene::builtin_default(), DeviceSupport::of(&gpu.device))
+        .expect("prepare the default scene");
+    let mut renderer = OffscreenRenderer::new(
+        &gpu.device,
+        &desc,
+        extent(64, 48),
+        vk::SampleCountFlags::TYPE_4,
+    )
+    .expect("renderer");
+    renderer.measure_frames(true);
+    let report = renderer.draw(&desc, false).expect("frame");
+    if gpu.device.features.pipeline_statistics_query {
+        assert_eq!(report.primitives, Some(32 * 2 * 16 * 16));
+    }
+    drop(renderer);
+    gpu.finish();
+}
+
 /// How many lights mesh.frag adds up, and their colours, are specialization constants of the
 /// scene's pipelines: moved lights draw, but a frame with another number of lights or another
 /// colour is refused with a message, not drawn with the wrong ones.

@@ -225,6 +225,9 @@ impl OffscreenRenderer {
                     }
                 },
             );
+            if self.measured {
+                self.queries.record_scene_end(device, cmd);
+            }
             self.target.record_resolve(device, cmd);
             if let Some(hud) = &self.hud {
                 let color = &self.target.color;

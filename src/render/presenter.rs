@@ -461,6 +461,9 @@ impl Presenter {
                     }
                 },
             );
+            if timed {
+                slot.queries.record_scene_end(device, cmd);
+            }
             target.record_resolve(device, cmd, index);
             if input.hud.is_some() {
                 // The HUD goes on the swapchain image itself, after the resolve into it.

@@ -1,6 +1,8 @@
-//! What a frame cost on the GPU: a timestamp pair around the scene pass and, where the
-//! device has `pipelineStatisticsQuery`, the number of primitives that reached the clipper
-//! (after tessellation, so it counts what the GPU path generated).
+//! What a frame cost on the GPU: a timestamp pair around the frame's passes and, where the
+//! device has `pipelineStatisticsQuery`, the number of primitives of the scene pass that
+//! reached the clipper (after tessellation, so it counts what the GPU path generated). The
+//! statistics end with the scene pass: the passes after it (a shader resolve's one triangle,
+//! the HUD's quads) are the frame's cost but not the scene's primitives.
 //!
 //! Recorded only where something shows them: `OffscreenRenderer::measure_frames` (the
 //! benchmarks, `render --hud`) and frames with a HUD in the presenter. Other frames write no
@@ -133,17 +135,29 @@ impl FrameQueries {
         }
     }
 
-    /// After the pass: the end timestamp once every stage has finished.
+    /// After the scene pass, before any pass that draws something else: the end of the
+    /// statistics.
     ///
     /// # Safety
-    /// `cmd` is a command buffer of `device` in the recording state, outside a rendering pass, after `record_begin`; the pools stay alive
-    /// until `cmd` has finished executing.
-    pub unsafe fn record_end(&self, device: &Device, cmd: vk::CommandBuffer) {
+    /// `cmd` is a command buffer of `device` in the recording state, outside a rendering pass,
+    /// after `record_begin`; the pools stay alive until `cmd` has finished executing.
+    pub unsafe fn record_scene_end(&self, device: &Device, cmd: vk::CommandBuffer) {
         // SAFETY: the caller's contract; the statistics query was begun by `record_begin`.
         unsafe {
             if let Some(pool) = &self.statistics {
                 device.raw.cmd_end_query(cmd, pool.raw, 0);
             }
+        }
+    }
+
+    /// After the frame's last pass: the end timestamp once every stage has finished.
+    ///
+    /// # Safety
+    /// `cmd` is a command buffer of `device` in the recording state, outside a rendering pass,
+    /// after `record_scene_end`; the pools stay alive until `cmd` has finished executing.
+    pub unsafe fn record_end(&self, device: &Device, cmd: vk::CommandBuffer) {
+        // SAFETY: the caller's contract.
+        unsafe {
             if let Some(pool) = &self.timestamps {
                 device.raw.cmd_write_timestamp2(
                     cmd,
