@@ -37,6 +37,7 @@ use std::sync::{Mutex, PoisonError};
 
 use super::bernstein::bernstein_all_into;
 use super::block_writer::{Lanes3, Samples, VertexLayout, LANES};
+use super::huge_pages;
 use super::mesh::Mesh;
 use super::patch::BezierPatch;
 use super::patch_grid::{grid_indices, PatchGrid};
@@ -672,9 +673,11 @@ fn tessellate_with<V: VertexLayout>(
     let total_i = patches.len() * per_i;
     vertices.clear();
     vertices.reserve(total_v);
+    huge_pages::advise(vertices);
     if let Some(indices) = indices.as_deref_mut() {
         indices.clear();
         indices.reserve(total_i);
+        huge_pages::advise(indices);
     }
 
     // The patches go in chunks, handed out in order to whichever thread is free. On cores that
