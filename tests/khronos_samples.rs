@@ -111,7 +111,9 @@ enum Hue {
     Red,
     Green,
     Blue,
+    /// Cyan.
     Teal,
+    Magenta,
     /// The arrow: an unsaturated dark grey.
     Arrow,
     Other,
@@ -130,6 +132,7 @@ fn hue([r, g, b]: [u8; 3]) -> Hue {
         _ if clearly(g, r) && clearly(g, b) => Hue::Green,
         _ if clearly(b, r) && clearly(b, g) => Hue::Blue,
         _ if clearly(g, r) && clearly(b, r) && (g - b).abs() < 60 => Hue::Teal,
+        _ if clearly(r, g) && clearly(b, g) && (r - b).abs() < 60 => Hue::Magenta,
         _ => Hue::Other,
     }
 }
@@ -291,6 +294,44 @@ fn the_texture_settings_sample_shows_no_red() {
         let path = save_failure_images("khronos-texture-settings", &image, &image);
         panic!(
             "{red} red and {green} green pixels (image: {})",
+            path.display()
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    gpu.finish();
+}
+
+/// Vertex colours multiply the base colour (VertexColorTest, CC-BY 4.0, Analytical Graphics, Ed
+/// Mackey). Its test row's red, green and blue check marks are white check marks crossed by X
+/// marks in the other two channels, multiplied by red, green and blue vertex colours; a
+/// renderer that ignores the colours shows a cyan, magenta or yellow X on each. So a correct
+/// image has check marks of all three colours and none of those three.
+#[test]
+fn the_vertex_color_sample_shows_its_checks_without_crosses() {
+    let Some(gpu) = gpu() else { return };
+    let gltf = sample("VertexColorTest/VertexColorTest.gltf");
+    let dir = scratch("vertex-color");
+    let view = View {
+        centre: DVec2::ZERO,
+        px_per_unit: 200.0,
+    };
+    let image = render(&gpu, &head_on_scene(&dir, &gltf, view));
+    // The model's square, [-1, 1]², inside the purple background (whose hue is magenta).
+    let pixels = square(&image, view, view.centre, 0.98, 0.0);
+    let counts = [
+        Hue::Red,
+        Hue::Green,
+        Hue::Blue,
+        Hue::Teal,
+        Hue::Magenta,
+        Hue::Yellow,
+    ]
+    .map(|hue| count(&pixels, hue));
+    let [red, green, _, cyan, magenta, yellow] = counts;
+    if red < 2000 || green < 2000 || cyan + magenta + yellow > 0 {
+        let path = save_failure_images("khronos-vertex-color", &image, &image);
+        panic!(
+            "red, green, blue, cyan, magenta, yellow pixels: {counts:?} (image: {})",
             path.display()
         );
     }
