@@ -58,14 +58,18 @@ fn head_on_scene(dir: &Path, gltf: &Path, view: View) -> PathBuf {
     path
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("tessera-khronos-{}-{name}", std::process::id()));
+/// `model` (under tests/assets/khronos) rendered as `view` says, at 4× MSAA; the scene file
+/// lives in a scratch directory for the call.
+fn render_head_on(gpu: &Gpu, model: &str, view: View) -> image::RgbaImage {
+    let dir = std::env::temp_dir().join(format!(
+        "tessera-khronos-{}-{}",
+        std::process::id(),
+        model.replace('/', "-")
+    ));
     std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
-}
-
-fn render(gpu: &Gpu, scene: &Path) -> image::RgbaImage {
-    let scene = Scene::load(scene).unwrap_or_else(|e| panic!("{e}"));
+    let scene =
+        Scene::load(&head_on_scene(&dir, &sample(model), view)).unwrap_or_else(|e| panic!("{e}"));
+    let _ = std::fs::remove_dir_all(&dir);
     let desc = prepare(&scene, DeviceSupport::of(&gpu.device)).expect("prepare");
     let extent = vk::Extent2D {
         width: WIDTH,
@@ -75,6 +79,12 @@ fn render(gpu: &Gpu, scene: &Path) -> image::RgbaImage {
         OffscreenRenderer::new(&gpu.device, &desc, extent, vk::SampleCountFlags::TYPE_4)
             .expect("renderer");
     renderer.render(&desc).expect("render")
+}
+
+/// Fails the test with `message`, saving `image` as `target/test-output/NAME.actual.png`.
+fn fail(name: &str, image: &image::RgbaImage, message: &str) -> ! {
+    let path = save_failure_images(name, image, image);
+    panic!("{message} (image: {})", path.display());
 }
 
 /// The pixels of the square of half-size `half` (glTF units) around `centre`, less the square of
@@ -205,14 +215,13 @@ fn placed_nodes(gltf: &Path) -> Vec<Placed> {
 #[test]
 fn the_texture_transform_sample_draws_what_its_readme_calls_correct() {
     let Some(gpu) = gpu() else { return };
-    let gltf = sample("TextureTransformTest/TextureTransformTest.gltf");
-    let dir = scratch("texture-transform");
+    let model = "TextureTransformTest/TextureTransformTest.gltf";
     let view = View {
         centre: DVec2::ZERO,
         px_per_unit: 200.0,
     };
-    let image = render(&gpu, &head_on_scene(&dir, &gltf, view));
-    let nodes = placed_nodes(&gltf);
+    let image = render_head_on(&gpu, model, view);
+    let nodes = placed_nodes(&sample(model));
     let mut failures = Vec::new();
 
     // The offsets: each quad (1 × 1) shows the quarter its offset moves it to, and none shows the
@@ -263,10 +272,8 @@ fn the_texture_transform_sample_draws_what_its_readme_calls_correct() {
     assert_eq!(markers, 6, "the model's six markers");
 
     if !failures.is_empty() {
-        let path = save_failure_images("khronos-texture-transform", &image, &image);
-        panic!("{} (image: {})", failures.join("; "), path.display());
+        fail("khronos-texture-transform", &image, &failures.join("; "));
     }
-    let _ = std::fs::remove_dir_all(&dir);
     gpu.finish();
 }
 
@@ -278,26 +285,20 @@ fn the_texture_transform_sample_draws_what_its_readme_calls_correct() {
 #[test]
 fn the_texture_settings_sample_shows_no_red() {
     let Some(gpu) = gpu() else { return };
-    let gltf = sample("TextureSettingsTest/TextureSettingsTest.gltf");
-    let dir = scratch("texture-settings");
     // The model spans x in [-5.2, 5.2], y in [-5.6, 4.5] (its root turns the glTF file's XZ
     // plane into XY).
     let view = View {
         centre: DVec2::new(0.0, -0.58),
         px_per_unit: 44.0,
     };
-    let image = render(&gpu, &head_on_scene(&dir, &gltf, view));
+    let image = render_head_on(&gpu, "TextureSettingsTest/TextureSettingsTest.gltf", view);
     let pixels = square(&image, view, view.centre, 5.5, 0.0);
     let (red, green) = (count(&pixels, Hue::Red), count(&pixels, Hue::Green));
     // Twelve check marks and two solid boxes of about a unit each: thousands of green pixels.
     if red > 0 || green < 5000 {
-        let path = save_failure_images("khronos-texture-settings", &image, &image);
-        panic!(
-            "{red} red and {green} green pixels (image: {})",
-            path.display()
-        );
+        let message = format!("{red} red and {green} green pixels");
+        fail("khronos-texture-settings", &image, &message);
     }
-    let _ = std::fs::remove_dir_all(&dir);
     gpu.finish();
 }
 
@@ -309,13 +310,11 @@ fn the_texture_settings_sample_shows_no_red() {
 #[test]
 fn the_vertex_color_sample_shows_its_checks_without_crosses() {
     let Some(gpu) = gpu() else { return };
-    let gltf = sample("VertexColorTest/VertexColorTest.gltf");
-    let dir = scratch("vertex-color");
     let view = View {
         centre: DVec2::ZERO,
         px_per_unit: 200.0,
     };
-    let image = render(&gpu, &head_on_scene(&dir, &gltf, view));
+    let image = render_head_on(&gpu, "VertexColorTest/VertexColorTest.gltf", view);
     // The model's square, [-1, 1]², inside the purple background (whose hue is magenta).
     let pixels = square(&image, view, view.centre, 0.98, 0.0);
     let counts = [
@@ -329,12 +328,8 @@ fn the_vertex_color_sample_shows_its_checks_without_crosses() {
     .map(|hue| count(&pixels, hue));
     let [red, green, _, cyan, magenta, yellow] = counts;
     if red < 2000 || green < 2000 || cyan + magenta + yellow > 0 {
-        let path = save_failure_images("khronos-vertex-color", &image, &image);
-        panic!(
-            "red, green, blue, cyan, magenta, yellow pixels: {counts:?} (image: {})",
-            path.display()
-        );
+        let message = format!("red, green, blue, cyan, magenta, yellow pixels: {counts:?}");
+        fail("khronos-vertex-color", &image, &message);
     }
-    let _ = std::fs::remove_dir_all(&dir);
     gpu.finish();
 }

@@ -45,26 +45,22 @@ pub fn advise<T>(v: &mut Vec<T>) {
 mod tests {
     use super::*;
 
-    /// `AnonHugePages` of the mapping holding `addr`, in KiB, from /proc/self/smaps.
+    /// `AnonHugePages` of the mapping holding `addr`, in KiB, from /proc/self/smaps: each
+    /// mapping's header line starts with its address range, its fields follow.
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     fn huge_kib_at(addr: usize) -> Option<u64> {
+        let range = |line: &str| -> Option<(usize, usize)> {
+            let (lo, hi) = line.split_once(' ')?.0.split_once('-')?;
+            let hex = |h: &str| usize::from_str_radix(h, 16).ok();
+            Some((hex(lo)?, hex(hi)?))
+        };
         let smaps = std::fs::read_to_string("/proc/self/smaps").ok()?;
         let mut inside = false;
         for line in smaps.lines() {
-            if let Some((range, _)) = line.split_once(' ') {
-                if let Some((lo, hi)) = range.split_once('-') {
-                    if let (Ok(lo), Ok(hi)) =
-                        (usize::from_str_radix(lo, 16), usize::from_str_radix(hi, 16))
-                    {
-                        inside = (lo..hi).contains(&addr);
-                        continue;
-                    }
-                }
-            }
-            if inside {
-                if let Some(kib) = line.strip_prefix("AnonHugePages:") {
-                    return kib.trim().trim_end_matches(" kB").trim().parse().ok();
-                }
+            if let Some((lo, hi)) = range(line) {
+                inside = (lo..hi).contains(&addr);
+            } else if let Some(kib) = line.strip_prefix("AnonHugePages:").filter(|_| inside) {
+                return kib.trim().trim_end_matches("kB").trim().parse().ok();
             }
         }
         None

@@ -126,11 +126,6 @@ impl IndexedDraws {
         // `upload_grid` checked that the last patch's first vertex fits an `i32`.
         (0..patches).map(move |p| (index_count, (p * step) as i32))
     }
-
-    /// Triangles over all draws.
-    pub fn triangle_count(self) -> u64 {
-        self.draws().map(|(count, _)| u64::from(count / 3)).sum()
-    }
 }
 
 /// A mesh whose vertices and indices live in GPU memory.

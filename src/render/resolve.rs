@@ -14,7 +14,7 @@
 use super::colour_pass::{record_colour_pass, ColourPass};
 use crate::spirv;
 use crate::vk::barrier::{self, ImageTransition};
-use crate::vk::descriptors::{write_sampled_image, DescriptorPool, DescriptorSetLayout};
+use crate::vk::descriptors::{write_sampled_image, SingleDescriptorSet};
 use crate::vk::image::Image;
 use crate::vk::pipeline::{GraphicsPipelineDesc, Pipeline, PipelineLayout};
 use crate::vk::shader::ShaderModule;
@@ -130,33 +130,25 @@ pub struct ShaderResolve {
     multisampled: vk::Image,
     pipeline: Pipeline,
     layout: PipelineLayout,
-    set: vk::DescriptorSet,
-    _pool: DescriptorPool,
-    _set_layout: DescriptorSetLayout,
+    set: SingleDescriptorSet,
 }
 
 impl ShaderResolve {
     /// Builds the pass that resolves `multisampled` (made with
     /// `ResolveMethod::Shader.msaa_usage()`) into single-sample images of its format.
     pub fn new(device: &Arc<Device>, multisampled: &Image) -> VkResult<Self> {
-        let binding = [vk::DescriptorSetLayoutBinding::default()
-            .binding(0)
-            .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
-            .descriptor_count(1)
-            .stage_flags(vk::ShaderStageFlags::FRAGMENT)];
-        let set_layout = DescriptorSetLayout::new(device, "resolve set layout", &binding)?;
-        let sizes = [vk::DescriptorPoolSize {
-            ty: vk::DescriptorType::SAMPLED_IMAGE,
-            descriptor_count: 1,
-        }];
-        let pool = DescriptorPool::new(device, "resolve descriptor pool", 1, &sizes)?;
-        let set = pool.allocate(&set_layout, "resolve set")?;
+        let set = SingleDescriptorSet::new(
+            device,
+            "resolve",
+            vk::DescriptorType::SAMPLED_IMAGE,
+            vk::ShaderStageFlags::FRAGMENT,
+        )?;
         // SAFETY: the set was just allocated (binding 0: one sampled image) and no command
         // buffer uses it yet; the view is live, and its owner outlives this pass (the caller
         // drops the pass first). `record` puts the image in SHADER_READ_ONLY_OPTIMAL.
-        unsafe { write_sampled_image(device, set, 0, multisampled.view) };
+        unsafe { write_sampled_image(device, set.set, 0, multisampled.view) };
 
-        let layout = PipelineLayout::new(device, "resolve layout", &[&set_layout], &[])?;
+        let layout = PipelineLayout::new(device, "resolve layout", &[&set.layout], &[])?;
         let vertex = ShaderModule::new(device, spirv!("resolve.vert"))?;
         let fragment = ShaderModule::new(device, spirv!("resolve.frag"))?;
         let samples = multisampled.desc.samples.as_raw() as i32;
@@ -200,8 +192,6 @@ impl ShaderResolve {
             pipeline,
             layout,
             set,
-            _pool: pool,
-            _set_layout: set_layout,
         })
     }
 
@@ -253,7 +243,7 @@ impl ShaderResolve {
             barrier::images(device, cmd, &[samples_readable]);
             record_colour_pass(device, cmd, &pass, |cmd| {
                 self.pipeline.bind(device, cmd);
-                self.layout.bind_set(device, cmd, 0, self.set);
+                self.layout.bind_set(device, cmd, 0, self.set.set);
                 device.raw.cmd_draw(cmd, 3, 1, 0, 0);
             })
         }

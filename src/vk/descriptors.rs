@@ -97,6 +97,46 @@ impl Drop for DescriptorPool {
     }
 }
 
+/// One descriptor set whose layout has a single binding (0) of one descriptor, with the pool
+/// it comes from: what a pass that reads one image (the HUD's atlas, the shader resolve's
+/// samples) binds. Field order is destruction order: the pool (freeing the set), then the
+/// layout.
+pub struct SingleDescriptorSet {
+    pub set: vk::DescriptorSet,
+    _pool: DescriptorPool,
+    /// For the pipeline layouts that bind `set`.
+    pub layout: DescriptorSetLayout,
+}
+
+impl SingleDescriptorSet {
+    /// A set with one `ty` descriptor at binding 0, visible to `stages`; its objects are named
+    /// "`name` set layout", "`name` descriptor pool" and "`name` set".
+    pub fn new(
+        device: &Arc<Device>,
+        name: &str,
+        ty: vk::DescriptorType,
+        stages: vk::ShaderStageFlags,
+    ) -> VkResult<Self> {
+        let binding = [vk::DescriptorSetLayoutBinding::default()
+            .binding(0)
+            .descriptor_type(ty)
+            .descriptor_count(1)
+            .stage_flags(stages)];
+        let layout = DescriptorSetLayout::new(device, &format!("{name} set layout"), &binding)?;
+        let sizes = [vk::DescriptorPoolSize {
+            ty,
+            descriptor_count: 1,
+        }];
+        let pool = DescriptorPool::new(device, &format!("{name} descriptor pool"), 1, &sizes)?;
+        let set = pool.allocate(&layout, &format!("{name} set"))?;
+        Ok(Self {
+            set,
+            _pool: pool,
+            layout,
+        })
+    }
+}
+
 /// Points `binding` of `set` at the whole of a uniform buffer.
 ///
 /// # Safety

@@ -15,7 +15,7 @@ use crate::spirv;
 use crate::vk::barrier::{self, ImageTransition};
 use crate::vk::buffer::Buffer;
 use crate::vk::commands::CommandPool;
-use crate::vk::descriptors::{write_combined_image_sampler, DescriptorPool, DescriptorSetLayout};
+use crate::vk::descriptors::{write_combined_image_sampler, SingleDescriptorSet};
 use crate::vk::image::Image;
 use crate::vk::pipeline::{GraphicsPipelineDesc, Pipeline, PipelineLayout};
 use crate::vk::sampler::Sampler;
@@ -37,9 +37,7 @@ const PUSH_BYTES: u32 = 8;
 pub struct HudRenderer {
     pipeline: Pipeline,
     layout: PipelineLayout,
-    set: vk::DescriptorSet,
-    _pool: DescriptorPool,
-    _set_layout: DescriptorSetLayout,
+    set: SingleDescriptorSet,
     atlas: Image,
     _sampler: Sampler,
     /// One per frame in flight, each `MAX_INSTANCES` instances, mapped for the CPU.
@@ -86,29 +84,23 @@ impl HudRenderer {
         )?;
         // SAFETY: just created on this thread.
         unsafe { device.name(sampler.raw, "HUD atlas sampler") };
-        let binding = [vk::DescriptorSetLayoutBinding::default()
-            .binding(0)
-            .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
-            .descriptor_count(1)
-            .stage_flags(vk::ShaderStageFlags::FRAGMENT)];
-        let set_layout = DescriptorSetLayout::new(device, "HUD set layout", &binding)?;
-        let sizes = [vk::DescriptorPoolSize {
-            ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-            descriptor_count: 1,
-        }];
-        let pool = DescriptorPool::new(device, "HUD descriptor pool", 1, &sizes)?;
-        let set = pool.allocate(&set_layout, "HUD set")?;
+        let set = SingleDescriptorSet::new(
+            device,
+            "HUD",
+            vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+            vk::ShaderStageFlags::FRAGMENT,
+        )?;
         // SAFETY: the set was just allocated (binding 0: one combined image sampler), so no
         // command buffer uses it; the atlas (in SHADER_READ_ONLY_OPTIMAL after the upload) and
         // the sampler are fields of `Self`, destroyed after the pool that frees the set.
-        unsafe { write_combined_image_sampler(device, set, 0, atlas.view, sampler.raw) };
+        unsafe { write_combined_image_sampler(device, set.set, 0, atlas.view, sampler.raw) };
 
         let push = [vk::PushConstantRange {
             stage_flags: vk::ShaderStageFlags::VERTEX,
             offset: 0,
             size: PUSH_BYTES,
         }];
-        let layout = PipelineLayout::new(device, "HUD layout", &[&set_layout], &push)?;
+        let layout = PipelineLayout::new(device, "HUD layout", &[&set.layout], &push)?;
         let vertex = ShaderModule::new(device, spirv!("hud.vert"))?;
         let fragment = ShaderModule::new(device, spirv!("hud.frag"))?;
         let attribute = |location, format, offset| vk::VertexInputAttributeDescription {
@@ -169,8 +161,6 @@ impl HudRenderer {
             pipeline,
             layout,
             set,
-            _pool: pool,
-            _set_layout: set_layout,
             atlas,
             _sampler: sampler,
             counts: vec![0; slots],
@@ -277,7 +267,7 @@ impl HudRenderer {
             barrier::images(device, cmd, &[after_scene]);
             record_colour_pass(device, cmd, &pass, |cmd| {
                 self.pipeline.bind(device, cmd);
-                self.layout.bind_set(device, cmd, 0, self.set);
+                self.layout.bind_set(device, cmd, 0, self.set.set);
                 self.layout.push(
                     device,
                     cmd,
