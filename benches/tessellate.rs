@@ -244,6 +244,25 @@ fn profile(args: &[String]) {
     );
 }
 
+/// Whether two packed meshes have the same positions and texture coordinates, bit for bit, and
+/// normals and tangents within 3·10⁻⁴ rad (three steps of the tangent's 15-bit code).
+fn same_packed_vertices(a: &PackedMesh, b: &PackedMesh) -> bool {
+    let angle = |x: [f32; 3], y: [f32; 3]| {
+        let (x, y) = (glam::Vec3::from(x), glam::Vec3::from(y));
+        x.cross(y).length().atan2(x.dot(y))
+    };
+    let direction = |t: [f32; 4]| [t[0], t[1], t[2]];
+    a.vertices.len() == b.vertices.len()
+        && a.vertices.iter().zip(&b.vertices).all(|(u, v)| {
+            let bits = |x: &[f32]| x.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+            bits(&u.position) == bits(&v.position)
+                && bits(&u.texcoord) == bits(&v.texcoord)
+                && angle(u.normal(), v.normal()) < 3e-4
+                && angle(direction(u.tangent()), direction(v.tangent())) < 3e-4
+                && u.tangent()[3] == v.tangent()[3]
+        })
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     if let Some(at) = args.iter().position(|a| a == "profile") {
@@ -264,16 +283,17 @@ fn main() {
         &tessellate_parallel(&many, 16, 2),
         &baseline::tessellate(&many, 16)
     ));
-    // The packed tessellator writes what packing the f32 mesh gives, bit for bit, and its shared
-    // pattern written out is the f32 mesh's index list.
-    let packed_bits = |m: &PackedMesh| -> Vec<u32> { bytemuck::cast_slice(&m.vertices).to_vec() };
+    // The packed tessellator writes the positions and texture coordinates of the f32 mesh bit for
+    // bit, and frames that name its directions to the codes' resolution (it encodes the raw
+    // partials' directions, not the f32 mesh's unit vectors); its shared pattern written out is
+    // the f32 mesh's index list.
     for n in [1, 7, 8, 9, 16, 17, 63, 64] {
         let (direct, packed) = (
             tessellate_packed(&patches, n).to_mesh(),
             PackedMesh::from(&tessellate(&patches, n)),
         );
         assert!(
-            direct.indices == packed.indices && packed_bits(&direct) == packed_bits(&packed),
+            direct.indices == packed.indices && same_packed_vertices(&direct, &packed),
             "N = {n}: the packed mesh differs from the packed f32 mesh"
         );
     }
@@ -300,7 +320,7 @@ fn main() {
     }
     println!(
         "Meshes bit-identical to the previous tessellator at N = 1..64 (serial and 2 threads); \
-         packed meshes bit-identical to the packed f32 meshes.\n"
+         packed meshes the packed f32 meshes (positions and texture coordinates bit for bit, frames to the codes' resolution).\n"
     );
 
     println!(

@@ -277,7 +277,7 @@ fn the_shader_resolve_matches_the_resolve_attachment() {
 /// would draw another's vertices, or none.
 #[test]
 fn per_patch_draws_of_a_patch_grid_match_the_whole_index_list() {
-    use tessera::geometry::{teapot, tessellate_packed};
+    use tessera::geometry::{teapot, PackedMesh, PatchGrid};
     use tessera::render::Geometry;
     let Some(gpu) = gpu() else { return };
     let mut desc =
@@ -294,11 +294,20 @@ fn per_patch_draws_of_a_patch_grid_match_the_whole_index_list() {
         renderer.render(desc).expect("frame")
     };
     for segments in [3, 16] {
-        let grid = tessellate_packed(&teapot(), segments);
-        assert_eq!(grid.patch_count(), 32);
+        // The grid's vertices are the f32 mesh's, packed, so that both draws read the same
+        // vertex buffer (the tessellator's own grid may round a frame code the other way).
+        let mesh = tessellate(&teapot(), segments);
+        let grid = PatchGrid {
+            segments,
+            vertices: PackedMesh::from(&mesh).vertices,
+        };
+        assert_eq!(
+            (grid.patch_count(), grid.to_mesh().indices),
+            (32, mesh.indices.clone())
+        );
         desc.objects[0].geometry = Geometry::PatchGrid(grid);
         let per_patch = render(&desc);
-        desc.objects[0].geometry = Geometry::Mesh(tessellate(&teapot(), segments));
+        desc.objects[0].geometry = Geometry::Mesh(mesh);
         let whole = render(&desc);
         let differing = per_patch
             .pixels()

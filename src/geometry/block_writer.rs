@@ -22,8 +22,9 @@ pub(super) type Lanes3 = [[f32; LANES]; 3];
 /// One block of samples on one row, as the layouts read it.
 pub(super) struct Samples<'a> {
     pub position: &'a Lanes3,
+    /// The normals' and tangents' directions, unit vectors where the layout's
+    /// [`VertexLayout::UNIT_FRAME`] asks for them. The handedness of a patch's frame is always +1.
     pub normal: &'a Lanes3,
-    /// Unit tangents; the handedness of a patch's frame is always +1.
     pub tangent: &'a Lanes3,
     /// The texture coordinate: `s` per lane, `t` shared by the row.
     pub s: &'a [f32; LANES],
@@ -38,6 +39,9 @@ impl Samples<'_> {
 
 /// A vertex format the tessellator writes directly.
 pub(super) trait VertexLayout: bytemuck::Pod + Send {
+    /// Whether the layout needs unit normals and tangents, or takes any positive multiple.
+    const UNIT_FRAME: bool;
+
     /// Lane `l`'s vertex.
     fn lane(samples: &Samples, l: usize) -> Self;
 
@@ -50,6 +54,8 @@ pub(super) trait VertexLayout: bytemuck::Pod + Send {
 }
 
 impl VertexLayout for Vertex {
+    const UNIT_FRAME: bool = true;
+
     #[inline(always)]
     fn lane(s: &Samples, l: usize) -> Self {
         let [tx, ty, tz] = Samples::lane3(s.tangent, l);
@@ -70,6 +76,9 @@ impl VertexLayout for Vertex {
 }
 
 impl VertexLayout for PackedVertex {
+    /// The octahedral code of a direction does not depend on its length.
+    const UNIT_FRAME: bool = false;
+
     #[inline(always)]
     fn lane(s: &Samples, l: usize) -> Self {
         let frame = frame_lanes(
@@ -87,31 +96,20 @@ impl VertexLayout for PackedVertex {
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
     unsafe fn write_block_avx2(out: &mut [MaybeUninit<Self>; LANES], samples: &Samples) {
-        // The octahedral encoding lane by lane, as `lane` does it: in this AVX2 context the
-        // eight iterations become one 8-wide pass (a division, a select, roundings).
-        let mut frame = [[0.0f32; LANES]; 4];
-        for l in 0..LANES {
-            let f = frame_lanes(
-                Samples::lane3(samples.normal, l),
-                Samples::lane3(samples.tangent, l),
-                1.0,
-            );
-            for (component, value) in frame.iter_mut().zip(f) {
-                component[l] = value;
-            }
-        }
         // SAFETY: the caller's contract (AVX2 and FMA present).
-        unsafe { x86::write_packed_block(out, samples, &frame) }
+        unsafe { x86::write_packed_block(out, samples) }
     }
 }
 
-/// Hand-written x86-64 interleaves the compiler does not find by itself.
+/// Hand-written x86-64 interleaves the compiler does not find by itself, and the octahedral
+/// encoding on eight lanes.
 #[cfg(target_arch = "x86_64")]
 mod x86 {
     use std::arch::x86_64::*;
     use std::mem::MaybeUninit;
 
-    use super::{PackedVertex, Samples, Vertex, LANES};
+    use super::super::packed_vertex::{OFFSET, SCALE, TANGENT_HALF};
+    use super::{Lanes3, PackedVertex, Samples, Vertex, LANES};
 
     /// Four 8-lane vectors → for each `l < 4`, `[a_l b_l c_l d_l | a_{l+4} b_{l+4} c_{l+4} d_{l+4}]`:
     /// the classic unpack/shuffle pattern.
@@ -171,8 +169,67 @@ mod x86 {
         }
     }
 
-    /// Writes a full block of 8 [`PackedVertex`]es, given the frame's four integer-valued lanes
-    /// (`frame[k][l]`, `PackedVertex::frame[k]` of vertex `l`).
+    /// `|v|`, lane by lane.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn abs(v: __m256) -> __m256 {
+        _mm256_andnot_ps(_mm256_set1_ps(-0.0), v)
+    }
+
+    /// `magnitude.copysign(sign)`, lane by lane.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn copysign(magnitude: __m256, sign: __m256) -> __m256 {
+        _mm256_or_ps(abs(magnitude), _mm256_and_ps(_mm256_set1_ps(-0.0), sign))
+    }
+
+    /// [`encode_octahedral`] on eight lanes: the same operations in the same order, so the same
+    /// bits.
+    ///
+    /// [`encode_octahedral`]: super::super::packed_vertex::encode_octahedral
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn octahedral([x, y, z]: [__m256; 3]) -> (__m256, __m256) {
+        let one = _mm256_set1_ps(1.0);
+        let inv = _mm256_div_ps(one, _mm256_add_ps(_mm256_add_ps(abs(x), abs(y)), abs(z)));
+        let (u, v) = (_mm256_mul_ps(x, inv), _mm256_mul_ps(y, inv));
+        let folded_u = copysign(_mm256_sub_ps(one, abs(v)), u);
+        let folded_v = copysign(_mm256_sub_ps(one, abs(u)), v);
+        // `z < 0`, false for NaN as in the scalar select.
+        let below = _mm256_cmp_ps::<_CMP_LT_OQ>(z, _mm256_setzero_ps());
+        (
+            _mm256_blendv_ps(u, folded_u, below),
+            _mm256_blendv_ps(v, folded_v, below),
+        )
+    }
+
+    /// `(x · scale).round_ties_even()`, lane by lane.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn quantize(x: __m256, scale: f32) -> __m256 {
+        let x = _mm256_mul_ps(x, _mm256_set1_ps(scale));
+        _mm256_round_ps::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(x)
+    }
+
+    /// Two lanes of integer-valued floats in `i16` range → `lo as u16 | (hi as u16) << 16`, the
+    /// little-endian memory order of `[lo, hi]: [i16; 2]`.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn join_i16_pairs(lo: __m256, hi: __m256) -> __m256 {
+        let (lo, hi) = (_mm256_cvtps_epi32(lo), _mm256_cvtps_epi32(hi));
+        let low_half = _mm256_and_si256(lo, _mm256_set1_epi32(0xFFFF));
+        _mm256_castsi256_ps(_mm256_or_si256(low_half, _mm256_slli_epi32::<16>(hi)))
+    }
+
+    /// One unaligned load of each coordinate's lanes.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn load3(x: &Lanes3) -> [__m256; 3] {
+        [load(&x[0]), load(&x[1]), load(&x[2])]
+    }
+
+    /// Writes a full block of 8 [`PackedVertex`]es: [`frame_lanes`] with handedness +1 on all
+    /// lanes at once (the same operations, so the same bits), then the interleave.
     ///
     /// A packed vertex is seven 32-bit words, `px py pz (nu nv) (tu tv) s t`. The two pairs of
     /// `i16`s are converted and joined lane-wise first; then an 8 × 8 transpose (two
@@ -180,25 +237,18 @@ mod x86 {
     /// with an eighth, unused word. Vertices 0..7 go out as overlapping 32-byte stores in order,
     /// each one's spare word overwritten by the next vertex; the last one as 16 + 8 + 4 bytes, so
     /// nothing past the block is touched.
+    ///
+    /// [`frame_lanes`]: super::super::packed_vertex::frame_lanes
     #[target_feature(enable = "avx2,fma")]
     #[inline]
-    pub(super) fn write_packed_block(
-        out: &mut [MaybeUninit<PackedVertex>; LANES],
-        s: &Samples,
-        frame: &[[f32; LANES]; 4],
-    ) {
-        /// Two lanes of integer-valued floats in `i16` range → `lo as u16 | (hi as u16) << 16`,
-        /// the little-endian memory order of `[lo, hi]: [i16; 2]`.
-        #[target_feature(enable = "avx2,fma")]
-        #[inline]
-        fn join_i16_pairs(lo: &[f32; LANES], hi: &[f32; LANES]) -> __m256 {
-            let (lo, hi) = (_mm256_cvtps_epi32(load(lo)), _mm256_cvtps_epi32(load(hi)));
-            let low_half = _mm256_and_si256(lo, _mm256_set1_epi32(0xFFFF));
-            _mm256_castsi256_ps(_mm256_or_si256(low_half, _mm256_slli_epi32::<16>(hi)))
-        }
+    pub(super) fn write_packed_block(out: &mut [MaybeUninit<PackedVertex>; LANES], s: &Samples) {
+        let (nu, nv) = octahedral(load3(s.normal));
+        let (tu, tv) = octahedral(load3(s.tangent));
+        let offset = _mm256_add_ps(_mm256_set1_ps(OFFSET), quantize(tv, TANGENT_HALF));
+        let normal = join_i16_pairs(quantize(nu, SCALE), quantize(nv, SCALE));
+        // `copysign(+1)` of a handedness that is always +1.
+        let tangent = join_i16_pairs(quantize(tu, SCALE), abs(offset));
         let p = s.position;
-        let normal = join_i16_pairs(&frame[0], &frame[1]);
-        let tangent = join_i16_pairs(&frame[2], &frame[3]);
         let a = transpose4(load(&p[0]), load(&p[1]), load(&p[2]), normal);
         let b = transpose4(tangent, load(s.s), _mm256_set1_ps(s.t), _mm256_setzero_ps());
         let vertex = [
@@ -230,5 +280,70 @@ mod x86 {
             _mm_storel_epi64(at.add(4).cast(), _mm_castps_si128(next4));
             _mm_store_ss(at.add(6), _mm_movehl_ps(next4, next4));
         }
+    }
+}
+
+#[cfg(all(test, target_arch = "x86_64"))]
+mod tests {
+    use super::*;
+
+    /// The AVX2 writers of both layouts against their lane-by-lane definitions, bit for bit, on
+    /// blocks of arbitrary directions: every octant, signed zeros on the octahedral fold, raw
+    /// lengths from 1e-3 to 1e3.
+    #[test]
+    fn the_avx2_writers_are_the_lane_by_lane_ones_bit_for_bit() {
+        if !(is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")) {
+            eprintln!("no AVX2 and FMA on this CPU: the AVX2 writers never run here");
+            return;
+        }
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut component = move || match next() % 8 {
+            0 => 0.0,
+            1 => -0.0,
+            k => {
+                let unit = (next() >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0;
+                unit * 10f32.powi(k as i32 - 4)
+            }
+        };
+        let mut lanes =
+            || -> Lanes3 { std::array::from_fn(|_| std::array::from_fn(|_| component())) };
+        for _ in 0..2000 {
+            let (position, normal, tangent) = (lanes(), lanes(), lanes());
+            let s: [f32; LANES] = std::array::from_fn(|l| l as f32 / 7.0);
+            let samples = Samples {
+                position: &position,
+                normal: &normal,
+                tangent: &tangent,
+                s: &s,
+                t: 0.25,
+            };
+            assert_eq!(
+                written::<PackedVertex>(&samples),
+                by_lane::<PackedVertex>(&samples)
+            );
+            assert_eq!(written::<Vertex>(&samples), by_lane::<Vertex>(&samples));
+        }
+    }
+
+    /// The block's bytes as [`VertexLayout::write_block_avx2`] writes them.
+    fn written<V: VertexLayout>(samples: &Samples) -> Vec<u8> {
+        let mut out = [std::mem::MaybeUninit::<V>::uninit(); LANES];
+        // SAFETY: the caller checked for AVX2 and FMA.
+        unsafe { V::write_block_avx2(&mut out, samples) };
+        // SAFETY: the writer initialises all eight vertices.
+        let out = out.map(|v| unsafe { v.assume_init() });
+        bytemuck::cast_slice(&out).to_vec()
+    }
+
+    /// The block's bytes as [`VertexLayout::lane`] builds them.
+    fn by_lane<V: VertexLayout>(samples: &Samples) -> Vec<u8> {
+        let out: [V; LANES] = std::array::from_fn(|l| V::lane(samples, l));
+        bytemuck::cast_slice(&out).to_vec()
     }
 }

@@ -11,6 +11,8 @@
 //! Conventions (Z-up, `u` along a row, `(s, t) = (u, 1 − v)`) are in docs/conventions.md.
 
 pub mod bernstein;
+#[cfg(target_arch = "x86_64")]
+mod block_sums_avx2;
 mod block_writer;
 pub mod bpt;
 pub mod camera_path;

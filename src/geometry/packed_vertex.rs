@@ -45,10 +45,10 @@ pub struct PackedVertex {
 pub type PackedMesh = Mesh<PackedVertex>;
 
 /// Full scale of a 16-bit octahedral coordinate: `[−1, 1]` ↦ `[−32767, 32767]`.
-const SCALE: f32 = 32767.0;
-/// The tangent's `v` with the handedness beside it: `[−1, 1]` ↦ `OFFSET + [−HALF, HALF]`.
-const HALF: f32 = 16383.0;
-const OFFSET: f32 = 16384.0;
+pub(super) const SCALE: f32 = 32767.0;
+/// The tangent's `v` with the handedness beside it: `[−1, 1]` ↦ `OFFSET + [−TANGENT_HALF, TANGENT_HALF]`.
+pub(super) const TANGENT_HALF: f32 = 16383.0;
+pub(super) const OFFSET: f32 = 16384.0;
 
 /// Octahedral coordinates `(u, v) ∈ [−1, 1]²` of the unit vector `(x, y, z)`.
 ///
@@ -78,10 +78,18 @@ pub fn decode_octahedral(u: f32, v: f32) -> [f32; 3] {
     [x / len, y / len, z / len]
 }
 
-/// Rounds `x · scale` to the nearest integer (ties to even, as SIMD conversion does).
+/// Rounds `x · scale` to the nearest integer, ties to even, as SIMD rounding does, for
+/// `|x · scale| < 2²²` (here at most 32767).
+///
+/// Adding and subtracting 1.5·2²³ leaves no fraction bits, so the addition rounds to an integer
+/// in the current rounding mode, nearest-even. `round_ties_even` would give the same integer,
+/// but without SSE4.1 it is a call to `rintf` per value (a fifth of the baseline x86-64 build's
+/// time in the tessellator); this is two additions, and vectorises. (Only the sign of a zero can
+/// differ, which the conversion to `i16` does not see.)
 #[inline(always)]
 fn quantize(x: f32, scale: f32) -> f32 {
-    (x * scale).round_ties_even()
+    const ROUND: f32 = 12_582_912.0;
+    (x * scale + ROUND) - ROUND
 }
 
 /// The four `i16`s of [`PackedVertex::frame`], as floats holding integers (the tessellator's
@@ -90,7 +98,7 @@ fn quantize(x: f32, scale: f32) -> f32 {
 pub(super) fn frame_lanes(normal: [f32; 3], tangent: [f32; 3], handedness: f32) -> [f32; 4] {
     let (nu, nv) = encode_octahedral(normal[0], normal[1], normal[2]);
     let (tu, tv) = encode_octahedral(tangent[0], tangent[1], tangent[2]);
-    let tv = (OFFSET + quantize(tv, HALF)).copysign(handedness);
+    let tv = (OFFSET + quantize(tv, TANGENT_HALF)).copysign(handedness);
     [
         quantize(nu, SCALE),
         quantize(nv, SCALE),
@@ -121,7 +129,7 @@ impl PackedVertex {
     /// The unit tangent and handedness (`xyzw`) mesh.vert decodes.
     pub fn tangent(&self) -> [f32; 4] {
         let [_, _, u, signed_v] = self.frame;
-        let v = (f32::from(signed_v).abs() - OFFSET) / HALF;
+        let v = (f32::from(signed_v).abs() - OFFSET) / TANGENT_HALF;
         let [x, y, z] = decode_octahedral(f32::from(u) / SCALE, v);
         [x, y, z, if signed_v < 0 { -1.0 } else { 1.0 }]
     }
@@ -208,7 +216,7 @@ mod tests {
             (-1.0, -1.0, -1),
             (1.0, -1.0, -32767),
         ] {
-            let tv = (OFFSET + quantize(v, HALF)).copysign(w);
+            let tv = (OFFSET + quantize(v, TANGENT_HALF)).copysign(w);
             assert_eq!(tv as i16, want);
         }
     }

@@ -15,6 +15,8 @@
 
 use glam::DVec3;
 
+use super::block_writer::{Lanes3, LANES};
+
 /// Columns of control points per SIMD group: four `f64`s fill an AVX2 register.
 const GROUP: usize = 4;
 type Group = [f64; GROUP];
@@ -131,6 +133,35 @@ impl RowCurves {
             ]);
         }
         collapsed
+    }
+}
+
+/// A row's curves `Q`, `Qv` and `ΔQ` with every coordinate repeated across the lanes,
+/// `q[c][axis] = [Q[c][axis]; LANES]`.
+///
+/// Each short-sum term is `weights × coordinate`: eight samples' weights times one number. Read
+/// from a splatted table, that number is the memory operand of the multiply-add itself; read
+/// from the curve, it is first broadcast into a register, one more instruction per term, 33 in
+/// every bicubic block. The row builds the table once for its `N / 8` blocks.
+#[derive(Default)]
+pub(super) struct RowSplats {
+    pub q: Vec<Lanes3>,
+    pub qv: Vec<Lanes3>,
+    pub dq: Vec<Lanes3>,
+}
+
+impl RowSplats {
+    #[inline(always)]
+    pub fn fill(&mut self, curves: &RowCurves) {
+        let splat = |to: &mut Vec<Lanes3>, from: &[[f32; 3]]| {
+            to.resize(from.len(), [[0.0; LANES]; 3]);
+            for (lanes, &[x, y, z]) in to.iter_mut().zip(from) {
+                *lanes = [[x; LANES], [y; LANES], [z; LANES]];
+            }
+        };
+        splat(&mut self.q, &curves.q);
+        splat(&mut self.qv, &curves.qv);
+        splat(&mut self.dq, &curves.dq);
     }
 }
 

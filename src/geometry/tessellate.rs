@@ -36,12 +36,14 @@ use std::mem::MaybeUninit;
 use std::sync::{Mutex, PoisonError};
 
 use super::bernstein::bernstein_all_into;
+#[cfg(target_arch = "x86_64")]
+use super::block_sums_avx2;
 use super::block_writer::{Lanes3, Samples, VertexLayout, LANES};
 use super::huge_pages;
 use super::mesh::Mesh;
 use super::patch::BezierPatch;
 use super::patch_grid::{grid_indices, PatchGrid};
-use super::row_curves::RowCurves;
+use super::row_curves::{RowCurves, RowSplats};
 
 /// Chunks of patches per thread in [`tessellate_parallel`]: enough that the threads finish
 /// within a chunk of each other, few enough that taking one (a lock) costs nothing.
@@ -209,6 +211,8 @@ impl Tables {
 struct Scratch {
     /// The patch's nets and the current row's curves.
     curves: RowCurves,
+    /// The current row's curves again, splatted for the short sums.
+    splats: RowSplats,
 }
 
 /// `a · b + c`, fused in the AVX2 + FMA build (one rounding, one instruction), else plain (a
@@ -222,12 +226,13 @@ fn madd<const AVX2: bool>(a: f32, b: f32, c: f32) -> f32 {
     }
 }
 
-/// `acc[x][l] += w[l] · q[x]` for all three coordinates and all lanes: the short sums' inner step.
+/// `acc[x][l] += w[l] · q[x][l]` for all three coordinates and all lanes: the short sums' inner
+/// step, `q` splatted (every lane the same).
 #[inline(always)]
-fn accumulate<const AVX2: bool>(acc: &mut Lanes3, w: &[f32; LANES], q: [f32; 3]) {
-    for (axis, &qx) in acc.iter_mut().zip(&q) {
-        for (a, &wl) in axis.iter_mut().zip(w) {
-            *a = madd::<AVX2>(wl, qx, *a);
+fn accumulate<const AVX2: bool>(acc: &mut Lanes3, w: &[f32; LANES], q: &Lanes3) {
+    for (axis, qx) in acc.iter_mut().zip(q) {
+        for ((a, &wl), &ql) in axis.iter_mut().zip(w).zip(qx) {
+            *a = madd::<AVX2>(wl, ql, *a);
         }
     }
 }
@@ -235,15 +240,52 @@ fn accumulate<const AVX2: bool>(acc: &mut Lanes3, w: &[f32; LANES], q: [f32; 3])
 /// The vertex quantities of one block of samples.
 struct Block {
     p: Lanes3,
+    /// The normal's and the tangent's directions, unit vectors where the layout asks for them
+    /// ([`VertexLayout::UNIT_FRAME`]).
     n: Lanes3,
     t: Lanes3,
     /// Lanes whose normal or tangent is too short to trust (bit `l` for lane `l`).
     degenerate: u32,
 }
 
-/// Position, partials, normal and tangent for block `b` of the current row: everything per vertex.
+/// Position, normal and tangent for block `b` of the current row: everything per vertex. `m` is
+/// the patch's degree in `u`, a constant for a bicubic patch.
 #[inline(always)]
-fn block<const AVX2: bool>(s: &Scratch, bu: &SampledBasis, b: usize, floors: (f32, f32)) -> Block {
+fn block<const AVX2: bool, V: VertexLayout>(
+    s: &Scratch,
+    bu: &SampledBasis,
+    m: usize,
+    b: usize,
+    floors: (f32, f32),
+) -> Block {
+    #[cfg(target_arch = "x86_64")]
+    if raw_frame::<AVX2, V>() {
+        // Sliced by the constant `m`, so that the intrinsics' loops unroll.
+        let weights = &bu.blocks[b * (m + 1)..][..m + 1];
+        let lowered = &bu.lowered_blocks[b * m..][..m];
+        let s = &s.splats;
+        let splats = (&s.q[..m + 1], &s.qv[..m + 1], &s.dq[..m]);
+        // SAFETY: `AVX2` is true only in `tessellate_range_avx2`, which runs after the CPU was
+        // found to support AVX2 and FMA.
+        let raw = unsafe { block_sums_avx2::raw_block(weights, lowered, splats, floors) };
+        return Block {
+            p: raw.p,
+            n: raw.n,
+            t: raw.t,
+            degenerate: raw.degenerate,
+        };
+    }
+    block_lanes::<AVX2, V>(s, bu, b, floors)
+}
+
+/// [`block`] stated lane by lane, for any layout and CPU.
+#[inline(always)]
+fn block_lanes<const AVX2: bool, V: VertexLayout>(
+    s: &Scratch,
+    bu: &SampledBasis,
+    b: usize,
+    floors: (f32, f32),
+) -> Block {
     // The degree comes from the table, at run time even where the caller knows it: with a constant
     // trip count LLVM unrolls these loops and then vectorises the unrolled sums badly (scalar FMAs
     // on single lanes), while the rolled loops run one 8-lane FMA per step.
@@ -251,12 +293,12 @@ fn block<const AVX2: bool>(s: &Scratch, bu: &SampledBasis, b: usize, floors: (f3
     let weights = &bu.blocks[b * (d + 1)..(b + 1) * (d + 1)];
     let lowered = &bu.lowered_blocks[b * d..(b + 1) * d];
     let (mut p, mut pu, mut pv) = ([[0.0; LANES]; 3], [[0.0; LANES]; 3], [[0.0; LANES]; 3]);
-    let curves = &s.curves;
-    for ((w, &q), &qv) in weights.iter().zip(&curves.q).zip(&curves.qv) {
+    let curves = &s.splats;
+    for ((w, q), qv) in weights.iter().zip(&curves.q).zip(&curves.qv) {
         accumulate::<AVX2>(&mut p, w, q);
         accumulate::<AVX2>(&mut pv, w, qv);
     }
-    for (w, &dq) in lowered.iter().zip(&curves.dq) {
+    for (w, dq) in lowered.iter().zip(&curves.dq) {
         accumulate::<AVX2>(&mut pu, w, dq);
     }
 
@@ -264,7 +306,7 @@ fn block<const AVX2: bool>(s: &Scratch, bu: &SampledBasis, b: usize, floors: (f3
     let mut degenerate = 0;
     for l in 0..LANES {
         let lane = |x: &Lanes3| [x[0][l], x[1][l], x[2][l]];
-        let f = frame(lane(&pu), lane(&pv), floors);
+        let f = frame(lane(&pu), lane(&pv), floors, raw_frame::<AVX2, V>());
         (n[0][l], n[1][l], n[2][l]) = (f.n[0], f.n[1], f.n[2]);
         (t[0][l], t[1][l], t[2][l]) = (f.t[0], f.t[1], f.t[2]);
         degenerate |= u32::from(f.degenerate) << l;
@@ -277,24 +319,49 @@ fn block<const AVX2: bool>(s: &Scratch, bu: &SampledBasis, b: usize, floors: (f3
     }
 }
 
-/// One sample's unit normal and tangent, and whether they are too short to trust.
+/// Whether blocks carry the raw frame directions: where the layout takes them and the build is
+/// AVX2's, whose blocks [`block_sums_avx2`] computes. Lane by lane, LLVM compiles the raw frame
+/// worse than the unit one (the baseline SSE2 build of the packed teapot at N = 64 took 1.3× the
+/// instructions), so the portable build normalises, and its codes may differ from AVX2's by a
+/// rounding, as its fused and unfused sums already make them.
+#[inline(always)]
+const fn raw_frame<const AVX2: bool, V: VertexLayout>() -> bool {
+    AVX2 && !V::UNIT_FRAME
+}
+
+/// One sample's normal and tangent directions, and whether they are too short to trust.
 struct Frame {
     n: [f32; 3],
     t: [f32; 3],
     degenerate: bool,
 }
 
-/// N = normalize(Pu × Pv), T = normalize(Pu − N (N·Pu)) for one sample. [`block`] runs it on
-/// all lanes at once (SIMD across lanes), [`end_of_row`] on one sample, with the same bits.
+/// N = Pu × Pv and T = Pu − N (N·Pu) for one sample, as unit vectors or, with `raw`, as the
+/// directions `Pu × Pv` and `Pu`. [`block_lanes`] runs it on all lanes at once (SIMD across
+/// lanes), [`end_of_row`] on one sample, with the same bits.
 ///
 /// N ⟂ Pu by construction, so N·Pu is only rounding noise (~1e-7 |Pu|) and the projected vector's
 /// length is |Pu| to ~1e-14: taking the tangent's scale from |Pu| lets both square roots and
-/// divisions run side by side instead of one waiting on the other.
+/// divisions run side by side instead of one waiting on the other. For the same reason the
+/// tangent's *direction* is Pu's to ~1e-7 rad, which is what a layout without unit vectors can
+/// take: the octahedral code depends on a direction only, so [`PackedVertex`] skips both
+/// normalisations, two square roots and four divisions on a block's longest dependency chain.
+///
+/// [`PackedVertex`]: super::packed_vertex::PackedVertex
 #[inline(always)]
-fn frame([a, b, c]: [f32; 3], [x, y, z]: [f32; 3], floors: (f32, f32)) -> Frame {
+fn frame([a, b, c]: [f32; 3], [x, y, z]: [f32; 3], floors: (f32, f32), raw: bool) -> Frame {
     let (cx, cy, cz) = (b * z - c * y, c * x - a * z, a * y - b * x);
     let n2 = cx * cx + cy * cy + cz * cz;
     let t2 = a * a + b * b + c * c;
+    // `!(x > floor)` is also true for NaN.
+    let degenerate = !(n2 > floors.0 && t2 > floors.1);
+    if raw {
+        return Frame {
+            n: [cx, cy, cz],
+            t: [a, b, c],
+            degenerate,
+        };
+    }
     let inv = 1.0 / n2.sqrt();
     let inv_t = 1.0 / t2.sqrt();
     let (nx, ny, nz) = (cx * inv, cy * inv, cz * inv);
@@ -303,8 +370,7 @@ fn frame([a, b, c]: [f32; 3], [x, y, z]: [f32; 3], floors: (f32, f32)) -> Frame 
     Frame {
         n: [nx, ny, nz],
         t: [ex * inv_t, ey * inv_t, ez * inv_t],
-        // `!(x > floor)` is also true for NaN.
-        degenerate: !(n2 > floors.0 && t2 > floors.1),
+        degenerate,
     }
 }
 
@@ -318,13 +384,13 @@ fn frame([a, b, c]: [f32; 3], [x, y, z]: [f32; 3], floors: (f32, f32)) -> Frame 
 /// since `0·q` is a signed zero and `±0 + 0 = +0` — so the position and partials are the curves'
 /// last points, and the frame is [`frame`]: the block's bits.
 #[inline(always)]
-fn end_of_row(curves: &RowCurves, floors: (f32, f32)) -> Block {
+fn end_of_row<const AVX2: bool, V: VertexLayout>(curves: &RowCurves, floors: (f32, f32)) -> Block {
     let last = |curve: &[[f32; 3]]| match curve.last() {
         Some(&[x, y, z]) => [x + 0.0, y + 0.0, z + 0.0],
         None => [0.0; 3], // degree 0 in u: no Pu terms
     };
     let (p, pu, pv) = (last(&curves.q), last(&curves.dq), last(&curves.qv));
-    let f = frame(pu, pv, floors);
+    let f = frame(pu, pv, floors, raw_frame::<AVX2, V>());
     let mut blk = Block {
         p: [[0.0; LANES]; 3],
         n: [[0.0; LANES]; 3],
@@ -337,35 +403,179 @@ fn end_of_row(curves: &RowCurves, floors: (f32, f32)) -> Block {
     blk
 }
 
-/// Recomputes the lanes in `fix` (bit `l` for lane `l`) of block `b` on row `v` exactly in `f64`,
+/// The lanes in `fix` (bit `l` for lane `l`) of block `b` on row `v`, computed exactly in `f64`,
 /// position included, so that all copies of a degenerate point round to the same `f32` (the `f32`
-/// sum `Σ B_c q` is `q` only to an ulp).
+/// sum `Σ B_c q` is `q` only to an ulp). The frame is unit, which every layout accepts; lanes not
+/// in `fix` are zero.
 #[cold]
 #[inline(never)]
-fn fix_degenerate(
-    mut blk: Block,
-    mut fix: u32,
-    patch: &BezierPatch,
-    b: usize,
-    v: f64,
-    segments: usize,
-) -> Block {
+fn exact_lanes(mut fix: u32, patch: &BezierPatch, b: usize, v: f64, segments: usize) -> Block {
+    let mut exact = Block {
+        p: [[0.0; LANES]; 3],
+        n: [[0.0; LANES]; 3],
+        t: [[0.0; LANES]; 3],
+        degenerate: 0,
+    };
     while fix != 0 {
         let l = fix.trailing_zeros() as usize;
         fix &= fix - 1;
         let u = (b * LANES + l) as f64 / segments as f64;
         let f = patch.frame(u, v);
         let lanes = [
-            (&mut blk.p, patch.position(u, v)),
-            (&mut blk.n, f.n),
-            (&mut blk.t, f.t),
+            (&mut exact.p, patch.position(u, v)),
+            (&mut exact.n, f.n),
+            (&mut exact.t, f.t),
         ];
         for (target, value) in lanes {
             (target[0][l], target[1][l], target[2][l]) =
                 (value.x as f32, value.y as f32, value.z as f32);
         }
     }
-    blk
+    exact
+}
+
+/// What the blocks of one row share when they are written.
+struct RowState<'a> {
+    patch: &'a BezierPatch,
+    /// `u_k` in blocks, as [`Tables::params`].
+    params: &'a [[f32; LANES]],
+    segments: usize,
+    v: f64,
+    /// The texture coordinate `t = 1 − v`.
+    tex_t: f32,
+    /// For a collapsed row, its one point.
+    apex: Option<[f32; 3]>,
+}
+
+/// Writes `blk`, block `b` of a row, or, where the row is collapsed or some of its lanes are
+/// degenerate, hands it to [`write_fixed_block`].
+#[inline(always)]
+fn finish_block<const AVX2: bool, V: VertexLayout>(
+    out: &mut [MaybeUninit<V>],
+    blk: Block,
+    row: &RowState,
+    b: usize,
+) {
+    let fix = blk.degenerate & ((1u32 << out.len()) - 1);
+    if fix == 0 && row.apex.is_none() {
+        write_block::<AVX2, V>(out, &blk, &row.params[b], row.tex_t);
+    } else {
+        write_fixed_block::<AVX2, V>(out, blk, row, b, fix);
+    }
+}
+
+/// Writes block `b` of a row that needs fixing, out of line: the row is collapsed, or the lanes
+/// in `fix` (bit `l` for lane `l`) are degenerate.
+#[cold]
+#[inline(never)]
+fn write_fixed_block<const AVX2: bool, V: VertexLayout>(
+    out: &mut [MaybeUninit<V>],
+    blk: Block,
+    row: &RowState,
+    b: usize,
+    fix: u32,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        // SAFETY: `AVX2` is true only in `tessellate_range_avx2`, which runs after the CPU was
+        // found to support AVX2 and FMA.
+        return unsafe { write_fixed_block_avx2(out, blk, row, b, fix) };
+    }
+    write_fixed_block_with::<AVX2, V>(out, blk, row, b, fix)
+}
+
+/// [`write_fixed_block`] compiled for AVX2 (its interleave).
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn write_fixed_block_avx2<V: VertexLayout>(
+    out: &mut [MaybeUninit<V>],
+    blk: Block,
+    row: &RowState,
+    b: usize,
+    fix: u32,
+) {
+    write_fixed_block_with::<true, V>(out, blk, row, b, fix)
+}
+
+#[inline(always)]
+fn write_fixed_block_with<const AVX2: bool, V: VertexLayout>(
+    out: &mut [MaybeUninit<V>],
+    mut blk: Block,
+    row: &RowState,
+    b: usize,
+    fix: u32,
+) {
+    if let Some(apex) = row.apex {
+        // One point, bit for bit, so the edge's triangles have exactly zero area.
+        blk.p = apex.map(|x| [x; LANES]);
+    }
+    // The remaining degenerate samples (a collapsed column's end, a doubly degenerate corner)
+    // are recomputed exactly.
+    if fix != 0 {
+        let exact = exact_lanes(fix, row.patch, b, row.v, row.segments);
+        for l in (0..LANES).filter(|l| fix & (1 << l) != 0) {
+            for (to, from) in [
+                (&mut blk.p, &exact.p),
+                (&mut blk.n, &exact.n),
+                (&mut blk.t, &exact.t),
+            ] {
+                for axis in 0..3 {
+                    to[axis][l] = from[axis][l];
+                }
+            }
+        }
+    }
+    write_block::<AVX2, V>(out, &blk, &row.params[b], row.tex_t);
+}
+
+/// Interleaves a block's lanes into `out`, the row's vertices `b · LANES ..`, in the layout `V`.
+#[inline(always)]
+fn write_block<const AVX2: bool, V: VertexLayout>(
+    out: &mut [MaybeUninit<V>],
+    blk: &Block,
+    params: &[f32; LANES],
+    tex_t: f32,
+) {
+    let samples = Samples {
+        position: &blk.p,
+        normal: &blk.n,
+        tangent: &blk.t,
+        s: params,
+        t: tex_t,
+    };
+    match <&mut [MaybeUninit<V>; LANES]>::try_from(&mut *out) {
+        Ok(full) => write_full_block::<AVX2, V>(full, &samples),
+        Err(_) => {
+            // A row's short last block goes out whole into a block of scratch first. Written lane
+            // by lane at a variable index instead, the block would have to live in memory, and
+            // the register allocator would put every block there.
+            let mut whole = [MaybeUninit::uninit(); LANES];
+            write_full_block::<AVX2, V>(&mut whole, &samples);
+            out.copy_from_slice(&whole[..out.len()]);
+        }
+    }
+}
+
+/// All eight lanes of `samples` into `out`, in the layout `V`. Through a fixed-size array, with
+/// constant lane indices, the layout can turn the interleave into register shuffles and wide
+/// stores instead of one scalar store per component.
+#[inline(always)]
+fn write_full_block<const AVX2: bool, V: VertexLayout>(
+    out: &mut [MaybeUninit<V>; LANES],
+    samples: &Samples,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        // SAFETY: `AVX2` is true only in `tessellate_range_avx2`, which runs after the CPU was
+        // found to support AVX2 and FMA.
+        return unsafe { V::write_block_avx2(out, samples) };
+    }
+    for (l, slot) in out.iter_mut().enumerate() {
+        slot.write(V::lane(samples, l));
+    }
 }
 
 /// Tessellates one patch into its `(N + 1)²` vertices and, where `indices` is given, its `6 N²`
@@ -429,56 +639,25 @@ fn tessellate_patch<const AVX2: bool, D: Degrees, V: VertexLayout>(
             &bv.lowered_by_sample[j * n..(j + 1) * n],
         );
         let collapsed = s.curves.contract(cols, weights, inward, m_unit);
+        s.splats.fill(&s.curves);
 
         let v = j as f64 / segments as f64;
-        let tex_t = (1.0 - v) as f32;
+        let state = RowState {
+            patch,
+            params: &tables.params,
+            segments,
+            v,
+            tex_t: (1.0 - v) as f32,
+            apex: collapsed.then(|| s.curves.q[0]),
+        };
         for (b, out) in row.chunks_mut(LANES).enumerate() {
-            // Only a row's last block can be short, so a block of one is the sample u = 1.
-            let lone_end = out.len() == 1 && bu.ends_exactly;
-            let mut blk = if lone_end {
-                end_of_row(&s.curves, floors)
+            // Only a row's last block can be short, so a block of one is the sample u = 1. The
+            // two kinds of block each get their own copy of `finish_block`: merged into one,
+            // they would meet in memory instead of registers.
+            if out.len() == 1 && bu.ends_exactly {
+                finish_block::<AVX2, V>(out, end_of_row::<AVX2, V>(&s.curves, floors), &state, b);
             } else {
-                block::<AVX2>(s, bu, b, floors)
-            };
-            if collapsed {
-                // One point, bit for bit, so the edge's triangles have exactly zero area.
-                for (axis, &x) in blk.p.iter_mut().zip(&s.curves.q[0]) {
-                    *axis = [x; LANES];
-                }
-            }
-            // The rare remaining degenerate samples (a collapsed column's end, a doubly degenerate
-            // corner) are recomputed exactly.
-            let live = (1u32 << out.len()) - 1;
-            if blk.degenerate & live != 0 {
-                // Out of line and by value, so the common block never leaves registers.
-                let fix = blk.degenerate & live;
-                blk = fix_degenerate(blk, fix, patch, b, v, segments);
-            }
-            // Interleave the lanes into the vertex layout. A full block is written through a
-            // fixed-size array: with constant lane indices the layout can turn the transpose
-            // into register shuffles and wide stores instead of one scalar store per component.
-            let samples = Samples {
-                position: &blk.p,
-                normal: &blk.n,
-                tangent: &blk.t,
-                s: &tables.params[b],
-                t: tex_t,
-            };
-            match <&mut [MaybeUninit<V>; LANES]>::try_from(&mut *out) {
-                #[cfg(target_arch = "x86_64")]
-                // SAFETY: `AVX2` is true only in `tessellate_range_avx2`, which runs after the CPU
-                // was found to support AVX2 and FMA.
-                Ok(full) if AVX2 => unsafe { V::write_block_avx2(full, &samples) },
-                Ok(full) => {
-                    for (l, slot) in full.iter_mut().enumerate() {
-                        slot.write(V::lane(&samples, l));
-                    }
-                }
-                Err(_) => {
-                    for (l, slot) in out.iter_mut().enumerate() {
-                        slot.write(V::lane(&samples, l));
-                    }
-                }
+                finish_block::<AVX2, V>(out, block::<AVX2, V>(s, bu, m, b, floors), &state, b);
             }
         }
     }
@@ -742,7 +921,7 @@ fn tessellate_with<V: VertexLayout>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::{teapot, PackedMesh, Vertex};
+    use crate::geometry::{teapot, PackedMesh, PackedVertex, Vertex};
 
     #[test]
     fn portable_and_best_variants_agree() {
@@ -778,11 +957,13 @@ mod tests {
     }
 
     #[test]
-    fn packed_tessellation_is_the_packed_f32_mesh_bit_for_bit() {
-        // Both variants, serial and parallel, every block shape (full, partial, N = 1): the
-        // direct writer must give exactly what packing the f32 mesh gives, and the grid's shared
-        // pattern exactly the f32 mesh's indices.
+    fn packed_tessellation_is_the_packed_f32_mesh_to_the_codes_resolution() {
+        // Both variants, serial and parallel, every block shape (full, partial, N = 1). Positions
+        // and texture coordinates must be the f32 mesh's bits, and the grid's shared pattern
+        // exactly its indices. The frame's octahedral codes come from the raw directions, not the
+        // unit vectors the f32 mesh holds, so they may round the other way, rarely.
         let patches = teapot();
+        let (mut frames, mut differ) = (0usize, 0usize);
         for segments in [1, 7, 8, 9, 16, 17, 64] {
             for variant in [Variant::Best, Variant::Portable] {
                 let mut f32_mesh: Mesh = Mesh::default();
@@ -804,15 +985,96 @@ mod tests {
                     );
                     let packed = grid.to_mesh();
                     assert_eq!(packed.indices, want.indices);
-                    let bits =
-                        |m: &PackedMesh| bytemuck::cast_slice::<_, u32>(&m.vertices).to_vec();
-                    assert!(
-                        bits(&packed) == bits(&want),
-                        "N = {segments}, {variant:?}, {threads} thread(s)"
-                    );
+                    let at = format!("N = {segments}, {variant:?}, {threads} thread(s)");
+                    assert_eq!(packed.vertices.len(), want.vertices.len(), "{at}");
+                    for (got, want) in packed.vertices.iter().zip(&want.vertices) {
+                        let bits = |x: [f32; 2]| x.map(f32::to_bits);
+                        assert_eq!(
+                            got.position.map(f32::to_bits),
+                            want.position.map(f32::to_bits)
+                        );
+                        assert_eq!(bits(got.texcoord), bits(want.texcoord), "{at}");
+                        // Both codes must name the same direction, to the codes' resolution
+                        // (1.1e-4 rad for the tangent's 15-bit v): a code on the octahedral
+                        // square's edge may also come out as its mirror twin across the seam.
+                        let angle = |a: [f32; 3], b: [f32; 3]| {
+                            let (a, b) = (glam::Vec3::from(a), glam::Vec3::from(b));
+                            a.cross(b).length().atan2(a.dot(b))
+                        };
+                        let tangent = |v: &PackedVertex| {
+                            let [x, y, z, _] = v.tangent();
+                            [x, y, z]
+                        };
+                        let (dn, dt) = (
+                            angle(got.normal(), want.normal()),
+                            angle(tangent(got), tangent(want)),
+                        );
+                        let (g, w) = (got.frame, want.frame);
+                        assert!(dn < 3e-4 && dt < 3e-4, "{at}: {g:?} vs {w:?}");
+                        assert_eq!(got.tangent()[3], want.tangent()[3], "{at}: {g:?} vs {w:?}");
+                        frames += 1;
+                        differ += usize::from(got.frame != want.frame);
+                    }
                 }
             }
         }
+        // Rounding the other way is a near tie: 2.5 % of the frames (about 0.6 % of the codes).
+        assert!(differ * 20 < frames, "{differ} of {frames} frames differ");
+    }
+
+    /// Every block of the teapot's rows at `segments`, through the given block function.
+    #[cfg(target_arch = "x86_64")]
+    fn every_block(segments: usize, mut each: impl FnMut(&Scratch, &SampledBasis, usize, usize)) {
+        let patches = teapot();
+        let tables = Tables::new(&patches, segments);
+        let mut s = Scratch::default();
+        for patch in &patches {
+            let (m, n) = (patch.degree_u, patch.degree_v);
+            let unit = 1.0 / patch.size();
+            s.curves.start_patch(&patch.points, (m + 1, n), unit);
+            let (bu, bv) = (tables.basis(m), tables.basis(n));
+            for j in 0..=segments {
+                let weights = (
+                    &bv.by_sample[j * (n + 1)..(j + 1) * (n + 1)],
+                    &bv.lowered_by_sample[j * n..(j + 1) * n],
+                );
+                let inward = if 2 * j < segments { 1.0 } else { -1.0 };
+                s.curves.contract(m + 1, weights, inward, m as f64 * unit);
+                s.splats.fill(&s.curves);
+                for b in 0..(segments + 1).div_ceil(LANES) {
+                    each(&s, bu, m, b);
+                }
+            }
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_avx2_block_is_the_lane_by_lane_block_bit_for_bit() {
+        if !(is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")) {
+            eprintln!("no AVX2 and FMA on this CPU: the intrinsics block never runs here");
+            return;
+        }
+        let floors = (
+            FALLBACK_NORMAL * FALLBACK_NORMAL,
+            FALLBACK_TANGENT * FALLBACK_TANGENT,
+        );
+        let bits = |x: &Lanes3| x.map(|axis| axis.map(f32::to_bits));
+        let mut blocks = 0;
+        // Full blocks, a short last block (N = 9: 8 + 2), the zero-padded lanes included.
+        for segments in [9, 16] {
+            every_block(segments, |s, bu, m, b| {
+                // The AVX2 build's lane-by-lane code, fused like the intrinsics (`mul_add`).
+                let want = block_lanes::<true, PackedVertex>(s, bu, b, floors);
+                let got = block::<true, PackedVertex>(s, bu, m, b, floors);
+                assert_eq!(bits(&got.p), bits(&want.p));
+                assert_eq!(bits(&got.n), bits(&want.n));
+                assert_eq!(bits(&got.t), bits(&want.t));
+                assert_eq!(got.degenerate, want.degenerate);
+                blocks += 1;
+            });
+        }
+        assert_eq!(blocks, 32 * (10 * 2 + 17 * 3));
     }
 
     #[test]
