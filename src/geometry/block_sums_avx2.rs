@@ -65,10 +65,10 @@ pub(super) struct RawBlock {
 
 /// `tessellate::block` for a layout without unit vectors: the short sums of block `weights`
 /// (`B_c(u)` per lane) and `lowered` (`B_c^{m−1}(u)`) against the row's splatted curves `Q`,
-/// `Qv` and `ΔQ` ([`RowSplats`]), then
+/// `Qv` and `ΔQ` ([`RowCurves::q`]), then
 /// `N = Pu × Pv`, `T = Pu`, and the lanes where `|N|²` or `|T|²` is not above its floor.
 ///
-/// [`RowSplats`]: super::row_curves::RowSplats
+/// [`RowCurves::q`]: super::row_curves::RowCurves::q
 ///
 /// # Safety
 /// The CPU must support AVX2 and FMA.

@@ -31,10 +31,17 @@ pub(super) struct RowCurves {
     /// The row's `Q[c]` and `Qv[c]` in `f64`, at `[axis][g][i]`.
     q64: [Vec<Group>; 3],
     qv64: [Vec<Group>; 3],
-    /// The row's curves as the vertex sums read them: `Q[c]`, `Qv[c]` and `ΔQ[c]` in `f32`.
-    pub q: Vec<[f32; 3]>,
-    pub qv: Vec<[f32; 3]>,
-    pub dq: Vec<[f32; 3]>,
+    /// The row's curves as the vertex sums read them: `Q[c]`, `Qv[c]` and `ΔQ[c]` in `f32`, each
+    /// coordinate repeated across the lanes (`q[c][axis] = [Q[c][axis]; LANES]`).
+    ///
+    /// Each short-sum term is `weights × coordinate`: eight samples' weights times one number.
+    /// Read from a splatted point, that number is the memory operand of the multiply-add
+    /// itself; read from a plain one, it is first broadcast into a register, one more
+    /// instruction per term, 33 in every bicubic block. The row writes its points splatted
+    /// once for its `N / 8` blocks.
+    pub q: Vec<Lanes3>,
+    pub qv: Vec<Lanes3>,
+    pub dq: Vec<Lanes3>,
 }
 
 impl RowCurves {
@@ -68,9 +75,9 @@ impl RowCurves {
         for row in self.q64.iter_mut().chain(&mut self.qv64) {
             row.resize(groups, [0.0; GROUP]);
         }
-        self.q.resize(cols, [0.0; 3]);
-        self.qv.resize(cols, [0.0; 3]);
-        self.dq.resize(cols - 1, [0.0; 3]);
+        self.q.resize(cols, [[0.0; LANES]; 3]);
+        self.qv.resize(cols, [[0.0; LANES]; 3]);
+        self.dq.resize(cols - 1, [[0.0; LANES]; 3]);
     }
 
     /// The curves of the row whose `v`-weights are `wv` (`B_r^n(v)`, `n + 1` of them) and `wv1`
@@ -117,8 +124,8 @@ impl RowCurves {
             &mut self.dq[..cols - 1],
         );
         for c in 0..cols {
-            q[c] = to_f32(at(&q64, c));
-            qv[c] = to_f32(at(&qv64, c));
+            q[c] = splat(at(&q64, c));
+            qv[c] = splat(at(&qv64, c));
         }
         let (pu_curve, scale) = match collapsed {
             false => (&q64, m_unit),
@@ -126,42 +133,13 @@ impl RowCurves {
         };
         for (c, dq) in dq.iter_mut().enumerate() {
             let (a, b) = (at(pu_curve, c), at(pu_curve, c + 1));
-            *dq = to_f32([
+            *dq = splat([
                 (b[0] - a[0]) * scale,
                 (b[1] - a[1]) * scale,
                 (b[2] - a[2]) * scale,
             ]);
         }
         collapsed
-    }
-}
-
-/// A row's curves `Q`, `Qv` and `ΔQ` with every coordinate repeated across the lanes,
-/// `q[c][axis] = [Q[c][axis]; LANES]`.
-///
-/// Each short-sum term is `weights × coordinate`: eight samples' weights times one number. Read
-/// from a splatted table, that number is the memory operand of the multiply-add itself; read
-/// from the curve, it is first broadcast into a register, one more instruction per term, 33 in
-/// every bicubic block. The row builds the table once for its `N / 8` blocks.
-#[derive(Default)]
-pub(super) struct RowSplats {
-    pub q: Vec<Lanes3>,
-    pub qv: Vec<Lanes3>,
-    pub dq: Vec<Lanes3>,
-}
-
-impl RowSplats {
-    #[inline(always)]
-    pub fn fill(&mut self, curves: &RowCurves) {
-        let splat = |to: &mut Vec<Lanes3>, from: &[[f32; 3]]| {
-            to.resize(from.len(), [[0.0; LANES]; 3]);
-            for (lanes, &[x, y, z]) in to.iter_mut().zip(from) {
-                *lanes = [[x; LANES], [y; LANES], [z; LANES]];
-            }
-        };
-        splat(&mut self.q, &curves.q);
-        splat(&mut self.qv, &curves.qv);
-        splat(&mut self.dq, &curves.dq);
     }
 }
 
@@ -177,9 +155,10 @@ fn sum_rows(net: &[Group], w: &[f64]) -> Group {
     sum
 }
 
+/// A point rounded to `f32`, each coordinate repeated across the lanes.
 #[inline(always)]
-fn to_f32(v: [f64; 3]) -> [f32; 3] {
-    [v[0] as f32, v[1] as f32, v[2] as f32]
+fn splat(v: [f64; 3]) -> Lanes3 {
+    v.map(|x| [x as f32; LANES])
 }
 
 #[cfg(test)]
@@ -254,11 +233,11 @@ mod tests {
                         assert_eq!(curves.qv64[a][g][i].to_bits(), qv[c][a].to_bits());
                     }
                 }
-                let f32s = |p: &DVec3| p.as_vec3().to_array();
+                let f32s = |p: &DVec3| p.as_vec3().to_array().map(|x| [x; LANES]);
                 assert_eq!(collapsed, cols == 1, "degrees ({m}, {n}), v = {v}");
                 assert_eq!(curves.q, q.iter().map(f32s).collect::<Vec<_>>());
                 assert_eq!(curves.qv, qv.iter().map(f32s).collect::<Vec<_>>());
-                let dq: Vec<[f32; 3]> = q
+                let dq: Vec<Lanes3> = q
                     .windows(2)
                     .map(|w| f32s(&((w[1] - w[0]) * m_unit)))
                     .collect();
@@ -277,9 +256,14 @@ mod tests {
         let (wv, wv1) = (bernstein_all(3, 0.0), bernstein_all(2, 0.0));
         assert!(curves.contract(4, (&wv, &wv1), 1.0, 3.0));
         let (_, qv) = plain(&points, (4, 3), 0.0, 1.0);
-        let dq: Vec<[f32; 3]> = qv
+        let dq: Vec<Lanes3> = qv
             .windows(2)
-            .map(|w| ((w[1] - w[0]) * 3.0).as_vec3().to_array())
+            .map(|w| {
+                ((w[1] - w[0]) * 3.0)
+                    .as_vec3()
+                    .to_array()
+                    .map(|x| [x; LANES])
+            })
             .collect();
         assert_eq!(curves.dq, dq);
     }

@@ -43,7 +43,7 @@ use super::huge_pages;
 use super::mesh::Mesh;
 use super::patch::BezierPatch;
 use super::patch_grid::{grid_indices, PatchGrid};
-use super::row_curves::{RowCurves, RowSplats};
+use super::row_curves::RowCurves;
 
 /// Chunks of patches per thread in [`tessellate_parallel`]: enough that the threads finish
 /// within a chunk of each other, few enough that taking one (a lock) costs nothing.
@@ -211,8 +211,6 @@ impl Tables {
 struct Scratch {
     /// The patch's nets and the current row's curves.
     curves: RowCurves,
-    /// The current row's curves again, splatted for the short sums.
-    splats: RowSplats,
 }
 
 /// `a · b + c`, fused in the AVX2 + FMA build (one rounding, one instruction), else plain (a
@@ -263,8 +261,8 @@ fn block<const AVX2: bool, V: VertexLayout>(
         // Sliced by the constant `m`, so that the intrinsics' loops unroll.
         let weights = &bu.blocks[b * (m + 1)..][..m + 1];
         let lowered = &bu.lowered_blocks[b * m..][..m];
-        let s = &s.splats;
-        let splats = (&s.q[..m + 1], &s.qv[..m + 1], &s.dq[..m]);
+        let c = &s.curves;
+        let splats = (&c.q[..m + 1], &c.qv[..m + 1], &c.dq[..m]);
         // SAFETY: `AVX2` is true only in `tessellate_range_avx2`, which runs after the CPU was
         // found to support AVX2 and FMA.
         let raw = unsafe { block_sums_avx2::raw_block(weights, lowered, splats, floors) };
@@ -293,7 +291,7 @@ fn block_lanes<const AVX2: bool, V: VertexLayout>(
     let weights = &bu.blocks[b * (d + 1)..(b + 1) * (d + 1)];
     let lowered = &bu.lowered_blocks[b * d..(b + 1) * d];
     let (mut p, mut pu, mut pv) = ([[0.0; LANES]; 3], [[0.0; LANES]; 3], [[0.0; LANES]; 3]);
-    let curves = &s.splats;
+    let curves = &s.curves;
     for ((w, q), qv) in weights.iter().zip(&curves.q).zip(&curves.qv) {
         accumulate::<AVX2>(&mut p, w, q);
         accumulate::<AVX2>(&mut pv, w, qv);
@@ -385,8 +383,8 @@ fn frame([a, b, c]: [f32; 3], [x, y, z]: [f32; 3], floors: (f32, f32), raw: bool
 /// last points, and the frame is [`frame`]: the block's bits.
 #[inline(always)]
 fn end_of_row<const AVX2: bool, V: VertexLayout>(curves: &RowCurves, floors: (f32, f32)) -> Block {
-    let last = |curve: &[[f32; 3]]| match curve.last() {
-        Some(&[x, y, z]) => [x + 0.0, y + 0.0, z + 0.0],
+    let last = |curve: &[Lanes3]| match curve.last() {
+        Some([x, y, z]) => [x[0] + 0.0, y[0] + 0.0, z[0] + 0.0],
         None => [0.0; 3], // degree 0 in u: no Pu terms
     };
     let (p, pu, pv) = (last(&curves.q), last(&curves.dq), last(&curves.qv));
@@ -639,7 +637,6 @@ fn tessellate_patch<const AVX2: bool, D: Degrees, V: VertexLayout>(
             &bv.lowered_by_sample[j * n..(j + 1) * n],
         );
         let collapsed = s.curves.contract(cols, weights, inward, m_unit);
-        s.splats.fill(&s.curves);
 
         let v = j as f64 / segments as f64;
         let state = RowState {
@@ -648,7 +645,7 @@ fn tessellate_patch<const AVX2: bool, D: Degrees, V: VertexLayout>(
             segments,
             v,
             tex_t: (1.0 - v) as f32,
-            apex: collapsed.then(|| s.curves.q[0]),
+            apex: collapsed.then(|| s.curves.q[0].map(|axis| axis[0])),
         };
         for (b, out) in row.chunks_mut(LANES).enumerate() {
             // Only a row's last block can be short, so a block of one is the sample u = 1. The
@@ -1040,7 +1037,6 @@ mod tests {
                 );
                 let inward = if 2 * j < segments { 1.0 } else { -1.0 };
                 s.curves.contract(m + 1, weights, inward, m as f64 * unit);
-                s.splats.fill(&s.curves);
                 for b in 0..(segments + 1).div_ceil(LANES) {
                     each(&s, bu, m, b);
                 }
