@@ -246,12 +246,41 @@ struct Block {
     degenerate: u32,
 }
 
+/// What the blocks of one row read: the `u` basis and its blocks, and the row's curves, sliced
+/// once per row. Taken apart in every block instead, the vectors' lengths were reloaded and
+/// checked again in every block (its stores might have changed them, for all LLVM knows).
+#[derive(Clone, Copy)]
+struct RowInputs<'a> {
+    bu: &'a SampledBasis,
+    /// `bu.blocks` and `bu.lowered_blocks`.
+    weights: &'a [[f32; LANES]],
+    lowered: &'a [[f32; LANES]],
+    /// `Q` and `Qv` (`m + 1` points) and `ΔQ` (`m`), splatted ([`RowCurves::q`]).
+    q: &'a [Lanes3],
+    qv: &'a [Lanes3],
+    dq: &'a [Lanes3],
+}
+
+impl<'a> RowInputs<'a> {
+    /// The inputs of a row of a patch of degree `m` in `u`, whose curves are `curves`.
+    #[inline(always)]
+    fn new(bu: &'a SampledBasis, curves: &'a RowCurves, m: usize) -> Self {
+        Self {
+            bu,
+            weights: &bu.blocks,
+            lowered: &bu.lowered_blocks,
+            q: &curves.q[..m + 1],
+            qv: &curves.qv[..m + 1],
+            dq: &curves.dq[..m],
+        }
+    }
+}
+
 /// Position, normal and tangent for block `b` of the current row: everything per vertex. `m` is
 /// the patch's degree in `u`, a constant for a bicubic patch.
 #[inline(always)]
 fn block<const AVX2: bool, V: VertexLayout>(
-    s: &Scratch,
-    bu: &SampledBasis,
+    row: RowInputs,
     m: usize,
     b: usize,
     floors: (f32, f32),
@@ -259,13 +288,12 @@ fn block<const AVX2: bool, V: VertexLayout>(
     #[cfg(target_arch = "x86_64")]
     if raw_frame::<AVX2, V>() {
         // Sliced by the constant `m`, so that the intrinsics' loops unroll.
-        let weights = &bu.blocks[b * (m + 1)..][..m + 1];
-        let lowered = &bu.lowered_blocks[b * m..][..m];
-        let c = &s.curves;
-        let splats = (&c.q[..m + 1], &c.qv[..m + 1], &c.dq[..m]);
+        let weights = &row.weights[b * (m + 1)..][..m + 1];
+        let lowered = &row.lowered[b * m..][..m];
+        let curves = (&row.q[..m + 1], &row.qv[..m + 1], &row.dq[..m]);
         // SAFETY: `AVX2` is true only in `tessellate_range_avx2`, which runs after the CPU was
         // found to support AVX2 and FMA.
-        let raw = unsafe { block_sums_avx2::raw_block(weights, lowered, splats, floors) };
+        let raw = unsafe { block_sums_avx2::raw_block(weights, lowered, curves, floors) };
         return Block {
             p: raw.p,
             n: raw.n,
@@ -273,30 +301,28 @@ fn block<const AVX2: bool, V: VertexLayout>(
             degenerate: raw.degenerate,
         };
     }
-    block_lanes::<AVX2, V>(s, bu, b, floors)
+    block_lanes::<AVX2, V>(row, b, floors)
 }
 
 /// [`block`] stated lane by lane, for any layout and CPU.
 #[inline(always)]
 fn block_lanes<const AVX2: bool, V: VertexLayout>(
-    s: &Scratch,
-    bu: &SampledBasis,
+    row: RowInputs,
     b: usize,
     floors: (f32, f32),
 ) -> Block {
     // The degree comes from the table, at run time even where the caller knows it: with a constant
     // trip count LLVM unrolls these loops and then vectorises the unrolled sums badly (scalar FMAs
     // on single lanes), while the rolled loops run one 8-lane FMA per step.
-    let d = bu.degree;
-    let weights = &bu.blocks[b * (d + 1)..(b + 1) * (d + 1)];
-    let lowered = &bu.lowered_blocks[b * d..(b + 1) * d];
+    let d = row.bu.degree;
+    let weights = &row.weights[b * (d + 1)..(b + 1) * (d + 1)];
+    let lowered = &row.lowered[b * d..(b + 1) * d];
     let (mut p, mut pu, mut pv) = ([[0.0; LANES]; 3], [[0.0; LANES]; 3], [[0.0; LANES]; 3]);
-    let curves = &s.curves;
-    for ((w, q), qv) in weights.iter().zip(&curves.q).zip(&curves.qv) {
+    for ((w, q), qv) in weights.iter().zip(row.q).zip(row.qv) {
         accumulate::<AVX2>(&mut p, w, q);
         accumulate::<AVX2>(&mut pv, w, qv);
     }
-    for (w, dq) in lowered.iter().zip(&curves.dq) {
+    for (w, dq) in lowered.iter().zip(row.dq) {
         accumulate::<AVX2>(&mut pu, w, dq);
     }
 
@@ -382,12 +408,12 @@ fn frame([a, b, c]: [f32; 3], [x, y, z]: [f32; 3], floors: (f32, f32), raw: bool
 /// since `0·q` is a signed zero and `±0 + 0 = +0` — so the position and partials are the curves'
 /// last points, and the frame is [`frame`]: the block's bits.
 #[inline(always)]
-fn end_of_row<const AVX2: bool, V: VertexLayout>(curves: &RowCurves, floors: (f32, f32)) -> Block {
+fn end_of_row<const AVX2: bool, V: VertexLayout>(row: RowInputs, floors: (f32, f32)) -> Block {
     let last = |curve: &[Lanes3]| match curve.last() {
         Some([x, y, z]) => [x[0] + 0.0, y[0] + 0.0, z[0] + 0.0],
         None => [0.0; 3], // degree 0 in u: no Pu terms
     };
-    let (p, pu, pv) = (last(&curves.q), last(&curves.dq), last(&curves.qv));
+    let (p, pu, pv) = (last(row.q), last(row.dq), last(row.qv));
     let f = frame(pu, pv, floors, raw_frame::<AVX2, V>());
     let mut blk = Block {
         p: [[0.0; LANES]; 3],
@@ -647,14 +673,15 @@ fn tessellate_patch<const AVX2: bool, D: Degrees, V: VertexLayout>(
             tex_t: (1.0 - v) as f32,
             apex: collapsed.then(|| s.curves.q[0].map(|axis| axis[0])),
         };
+        let inputs = RowInputs::new(bu, &s.curves, m);
         for (b, out) in row.chunks_mut(LANES).enumerate() {
             // Only a row's last block can be short, so a block of one is the sample u = 1. The
             // two kinds of block each get their own copy of `finish_block`: merged into one,
             // they would meet in memory instead of registers.
             if out.len() == 1 && bu.ends_exactly {
-                finish_block::<AVX2, V>(out, end_of_row::<AVX2, V>(&s.curves, floors), &state, b);
+                finish_block::<AVX2, V>(out, end_of_row::<AVX2, V>(inputs, floors), &state, b);
             } else {
-                finish_block::<AVX2, V>(out, block::<AVX2, V>(s, bu, m, b, floors), &state, b);
+                finish_block::<AVX2, V>(out, block::<AVX2, V>(inputs, m, b, floors), &state, b);
             }
         }
     }
@@ -1021,7 +1048,7 @@ mod tests {
 
     /// Every block of the teapot's rows at `segments`, through the given block function.
     #[cfg(target_arch = "x86_64")]
-    fn every_block(segments: usize, mut each: impl FnMut(&Scratch, &SampledBasis, usize, usize)) {
+    fn every_block(segments: usize, mut each: impl FnMut(RowInputs, usize, usize)) {
         let patches = teapot();
         let tables = Tables::new(&patches, segments);
         let mut s = Scratch::default();
@@ -1038,7 +1065,7 @@ mod tests {
                 let inward = if 2 * j < segments { 1.0 } else { -1.0 };
                 s.curves.contract(m + 1, weights, inward, m as f64 * unit);
                 for b in 0..(segments + 1).div_ceil(LANES) {
-                    each(&s, bu, m, b);
+                    each(RowInputs::new(bu, &s.curves, m), m, b);
                 }
             }
         }
@@ -1059,10 +1086,10 @@ mod tests {
         let mut blocks = 0;
         // Full blocks, a short last block (N = 9: 8 + 2), the zero-padded lanes included.
         for segments in [9, 16] {
-            every_block(segments, |s, bu, m, b| {
+            every_block(segments, |row, m, b| {
                 // The AVX2 build's lane-by-lane code, fused like the intrinsics (`mul_add`).
-                let want = block_lanes::<true, PackedVertex>(s, bu, b, floors);
-                let got = block::<true, PackedVertex>(s, bu, m, b, floors);
+                let want = block_lanes::<true, PackedVertex>(row, b, floors);
+                let got = block::<true, PackedVertex>(row, m, b, floors);
                 assert_eq!(bits(&got.p), bits(&want.p));
                 assert_eq!(bits(&got.n), bits(&want.n));
                 assert_eq!(bits(&got.t), bits(&want.t));
