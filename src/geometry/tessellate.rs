@@ -570,10 +570,15 @@ fn write_block<const AVX2: bool, V: VertexLayout>(
         s: params,
         t: tex_t,
     };
+    if let [lone] = out {
+        // A block of one (a row's sample `u = 1` when N is a multiple of 8): its lane alone.
+        lone.write(V::lane(&samples, 0));
+        return;
+    }
     match <&mut [MaybeUninit<V>; LANES]>::try_from(&mut *out) {
         Ok(full) => write_full_block::<AVX2, V>(full, &samples),
         Err(_) => {
-            // A row's short last block goes out whole into a block of scratch first. Written lane
+            // Another short last block goes out whole into a block of scratch first. Written lane
             // by lane at a variable index instead, the block would have to live in memory, and
             // the register allocator would put every block there.
             let mut whole = [MaybeUninit::uninit(); LANES];
