@@ -669,6 +669,44 @@ fn tessellates_any_degree() {
     }
 }
 
+/// What the renderer uploads, for patches of mixed degrees (linear ones among them): the
+/// f32 mesh's positions and texture coordinates bit for bit, its normals and tangents to the
+/// octahedral codes' resolution, through the AVX2 block, the short last block and the lone
+/// sample at u = 1.
+#[test]
+fn the_packed_grid_tessellates_any_degree() {
+    use tessera::geometry::{tessellate_packed, PackedMesh};
+    let mut rng = Rng::new(78);
+    let patches: Vec<BezierPatch> = [(1, 2), (1, 1), (2, 5), (3, 1), (4, 1), (7, 3)]
+        .iter()
+        .map(|&(m, n)| random_patch(&mut rng, m, n))
+        .collect();
+    let angle = |a: [f32; 3], b: [f32; 3]| {
+        let (a, b) = (Vec3::from(a), Vec3::from(b));
+        a.cross(b).length().atan2(a.dot(b))
+    };
+    let direction = |t: [f32; 4]| [t[0], t[1], t[2]];
+    for n in [8, 9, 16] {
+        let want = PackedMesh::from(&tessellate(&patches, n));
+        let grid = tessellate_packed(&patches, n);
+        assert_eq!(grid.vertices.len(), want.vertices.len());
+        for (got, want) in grid.vertices.iter().zip(&want.vertices) {
+            assert_eq!(
+                got.position.map(f32::to_bits),
+                want.position.map(f32::to_bits)
+            );
+            assert_eq!(
+                got.texcoord.map(f32::to_bits),
+                want.texcoord.map(f32::to_bits)
+            );
+            let dn = angle(got.normal(), want.normal());
+            let dt = angle(direction(got.tangent()), direction(want.tangent()));
+            assert!(dn < 3e-4 && dt < 3e-4, "N = {n}: {got:?} vs {want:?}");
+            assert_eq!(got.tangent()[3], want.tangent()[3]);
+        }
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // .bpt parsing
 

@@ -111,7 +111,8 @@ struct SampledBasis {
     /// `B_i^d(t_{b·LANES + l})` at `[b][i][l]`, zero-padded past `k = N`. One block's weights are
     /// contiguous, and the loop over `i` reads them in order.
     blocks: Vec<[f32; LANES]>,
-    /// The same for the lowered degree `d − 1`, at `[b][i][l]`.
+    /// The same for the lowered degree `d − 1`, at `[b][i][l]` (for `d = 0`, one zero weight a
+    /// block).
     lowered_blocks: Vec<[f32; LANES]>,
     /// Whether both tables' `f32` weights at `t = 1` are exactly `[0, …, 0, 1]` (they are: the
     /// recurrence multiplies by `1 − t = 0`), which [`end_of_row`] relies on.
@@ -149,7 +150,13 @@ impl SampledBasis {
             blocks
         };
         let blocks = to_blocks(&by_sample, degree + 1);
-        let lowered_blocks = to_blocks(&lowered_by_sample, degree);
+        // Degree 0 (which `BezierPatch::new` refuses, but the fields are public) has no lowered
+        // basis; one zero weight a block keeps the blocks' weights in step all the same
+        // (`tessellate_patch` walks them in chunks).
+        let lowered_blocks = match degree {
+            0 => vec![[0.0; LANES]; samples.div_ceil(LANES)],
+            d => to_blocks(&lowered_by_sample, d),
+        };
         let ends_at_one = |table: &[[f32; LANES]], width: usize| {
             let (b, l) = (segments / LANES, segments % LANES);
             (0..width).all(|i| table[b * width + i][l] == if i + 1 == width { 1.0 } else { 0.0 })
@@ -281,6 +288,7 @@ impl<'a> RowInputs<'a> {
 #[inline(always)]
 fn block<const AVX2: bool, V: VertexLayout>(
     row: RowInputs,
+    (weights, lowered): BlockWeights,
     m: usize,
     b: usize,
     floors: (f32, f32),
@@ -288,8 +296,7 @@ fn block<const AVX2: bool, V: VertexLayout>(
     #[cfg(target_arch = "x86_64")]
     if raw_frame::<AVX2, V>() {
         // Sliced by the constant `m`, so that the intrinsics' loops unroll.
-        let weights = &row.weights[b * (m + 1)..][..m + 1];
-        let lowered = &row.lowered[b * m..][..m];
+        let (weights, lowered) = (&weights[..m + 1], &lowered[..m]);
         let curves = (&row.q[..m + 1], &row.qv[..m + 1], &row.dq[..m]);
         // SAFETY: `AVX2` is true only in `tessellate_range_avx2`, which runs after the CPU was
         // found to support AVX2 and FMA.
@@ -301,8 +308,13 @@ fn block<const AVX2: bool, V: VertexLayout>(
             degenerate: raw.degenerate,
         };
     }
+    let _ = (weights, lowered); // the lane-by-lane code takes its own, at the table's degree
     block_lanes::<AVX2, V>(row, b, floors)
 }
+
+/// Block `b`'s basis weights, `B_c(u)` and `B_c^{m−1}(u)` per lane: `m + 1` and `max(m, 1)`
+/// entries of [`SampledBasis::blocks`] and [`SampledBasis::lowered_blocks`].
+type BlockWeights<'a> = (&'a [[f32; LANES]], &'a [[f32; LANES]]);
 
 /// [`block`] stated lane by lane, for any layout and CPU.
 #[inline(always)]
@@ -679,15 +691,26 @@ fn tessellate_patch<const AVX2: bool, D: Degrees, V: VertexLayout>(
             apex: collapsed.then(|| s.curves.q[0].map(|axis| axis[0])),
         };
         let inputs = RowInputs::new(bu, &s.curves, m);
-        for (b, out) in row.chunks_mut(LANES).enumerate() {
-            // Only a row's last block can be short, so a block of one is the sample u = 1. The
-            // two kinds of block each get their own copy of `finish_block`: merged into one,
-            // they would meet in memory instead of registers.
-            if out.len() == 1 && bu.ends_exactly {
-                finish_block::<AVX2, V>(out, end_of_row::<AVX2, V>(inputs, floors), &state, b);
-            } else {
-                finish_block::<AVX2, V>(out, block::<AVX2, V>(inputs, m, b, floors), &state, b);
-            }
+        // The full blocks, their weights taken in step with them: no index, no bounds checks.
+        let mut full = row.chunks_exact_mut(LANES);
+        let (width, lowered_width) = (m + 1, m.max(1));
+        let weights =
+            (inputs.weights.chunks_exact(width)).zip(inputs.lowered.chunks_exact(lowered_width));
+        for (b, (out, w)) in (&mut full).zip(weights).enumerate() {
+            finish_block::<AVX2, V>(out, block::<AVX2, V>(inputs, w, m, b, floors), &state, b);
+        }
+        // The row's short last block, where N + 1 is not a multiple of 8; a block of one is the
+        // sample u = 1. Each kind of block gets its own copy of `finish_block`: merged into
+        // one, they would meet in memory instead of registers.
+        let (rest, b) = (full.into_remainder(), samples / LANES);
+        if rest.len() == 1 && bu.ends_exactly {
+            finish_block::<AVX2, V>(rest, end_of_row::<AVX2, V>(inputs, floors), &state, b);
+        } else if !rest.is_empty() {
+            let w = (
+                &inputs.weights[b * width..][..width],
+                &inputs.lowered[b * lowered_width..][..lowered_width],
+            );
+            finish_block::<AVX2, V>(rest, block::<AVX2, V>(inputs, w, m, b, floors), &state, b);
         }
     }
 
@@ -1094,7 +1117,11 @@ mod tests {
             every_block(segments, |row, m, b| {
                 // The AVX2 build's lane-by-lane code, fused like the intrinsics (`mul_add`).
                 let want = block_lanes::<true, PackedVertex>(row, b, floors);
-                let got = block::<true, PackedVertex>(row, m, b, floors);
+                let w = (
+                    &row.weights[b * (m + 1)..][..m + 1],
+                    &row.lowered[b * m..][..m],
+                );
+                let got = block::<true, PackedVertex>(row, w, m, b, floors);
                 assert_eq!(bits(&got.p), bits(&want.p));
                 assert_eq!(bits(&got.n), bits(&want.n));
                 assert_eq!(bits(&got.t), bits(&want.t));
