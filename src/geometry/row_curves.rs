@@ -96,14 +96,18 @@ impl RowCurves {
         m_unit: f64,
     ) -> bool {
         let (groups, n) = (cols.div_ceil(GROUP), wv1.len());
-        for axis in 0..3 {
-            let net = &self.net[axis][..groups * (n + 1)];
-            let dv = &self.dv_net[axis][..groups * n];
-            for g in 0..groups {
-                // Summed from zero in row order, so at v = 0 and v = 1 (weights exactly 1 and 0)
-                // the curve's control points are the net's rows bit for bit.
-                self.q64[axis][g] = sum_rows(&net[g * (n + 1)..(g + 1) * (n + 1)], wv);
-                self.qv64[axis][g] = sum_rows(&dv[g * n..(g + 1) * n], wv1);
+        let [x, y, z] = &self.net;
+        let net = [x, y, z].map(|axis| &axis[..groups * (n + 1)]);
+        let [x, y, z] = &self.dv_net;
+        let dv = [x, y, z].map(|axis| &axis[..groups * n]);
+        for g in 0..groups {
+            // Summed from zero in row order, so at v = 0 and v = 1 (weights exactly 1 and 0)
+            // the curve's control points are the net's rows bit for bit.
+            let q = sum_rows(net.map(|axis| &axis[g * (n + 1)..(g + 1) * (n + 1)]), wv);
+            let qv = sum_rows(dv.map(|axis| &axis[g * n..(g + 1) * n]), wv1);
+            for axis in 0..3 {
+                self.q64[axis][g] = q[axis];
+                self.qv64[axis][g] = qv[axis];
             }
         }
         // Sliced to their lengths first, so that (constant for a bicubic patch) the lookups below
@@ -143,13 +147,17 @@ impl RowCurves {
     }
 }
 
-/// `Σ_r net[r] · w[r]` for four columns at once, summed from zero in order of `r`.
+/// `Σ_r net[r] · w[r]` for four columns of all three coordinates at once, summed from zero in
+/// order of `r`. (The coordinates inside the loop over rows, so that each weight is broadcast
+/// once for the three.)
 #[inline(always)]
-fn sum_rows(net: &[Group], w: &[f64]) -> Group {
-    let mut sum = [0.0; GROUP];
-    for (row, &wr) in net.iter().zip(w) {
-        for (s, &p) in sum.iter_mut().zip(row) {
-            *s += p * wr;
+fn sum_rows(net: [&[Group]; 3], w: &[f64]) -> [Group; 3] {
+    let mut sum = [[0.0; GROUP]; 3];
+    for (r, &wr) in w.iter().enumerate() {
+        for (s, axis) in sum.iter_mut().zip(net) {
+            for (s, &p) in s.iter_mut().zip(&axis[r]) {
+                *s += p * wr;
+            }
         }
     }
     sum
