@@ -20,6 +20,12 @@
 //! buffer — while the tables and the row contraction stay in `f64`. On x86-64 CPUs with AVX2 and
 //! FMA the same code is also compiled for those (chosen at run time), doubling the SIMD width.
 //!
+//! The GPU's packed vertex needs no unit vectors (its octahedral code depends on a direction
+//! only), so for it the frame is the raw `Pu × Pv` and `Pu`, without square roots or divisions;
+//! the AVX2 build computes that block in intrinsics (`block_sums_avx2`), with the operations of
+//! the lane-by-lane code in the same order, so that the whole block stays in registers from its
+//! sums to its stores.
+//!
 //! When N is a multiple of 8 a row's last block holds the single sample `u = 1`, where the sums
 //! reduce exactly to the curves' last points; it skips them (`end_of_row`). Where a mesh wants its
 //! indices written out ([`tessellate`]), a patch's go out one band of quads between its rows, so
@@ -857,9 +863,11 @@ pub fn tessellate_into(patches: &[BezierPatch], segments: u32, threads: usize, m
 }
 
 /// [`tessellate`] straight into what the renderer uploads: the GPU's vertex format, and no index
-/// list (every patch's triangles are one shared pattern, see [`PatchGrid`]). Its vertices are
-/// those of `PackedMesh::from(&tessellate(patches, segments))` bit for bit, and
-/// [`PatchGrid::to_mesh`] gives that mesh's indices, without the `f32` mesh in between.
+/// list (every patch's triangles are one shared pattern, see [`PatchGrid`]), without the `f32`
+/// mesh in between. Its vertices are those of `PackedMesh::from(&tessellate(patches, segments))`:
+/// positions and texture coordinates bit for bit, and frames whose octahedral codes may round
+/// the other way near a tie (they encode the raw directions `Pu × Pv` and `Pu`, not the `f32`
+/// mesh's unit vectors). [`PatchGrid::to_mesh`] gives that mesh's indices.
 pub fn tessellate_packed(patches: &[BezierPatch], segments: u32) -> PatchGrid {
     let mut grid = PatchGrid::default();
     tessellate_packed_into(patches, segments, 1, &mut grid);
