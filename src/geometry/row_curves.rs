@@ -87,8 +87,11 @@ impl RowCurves {
     /// inward derivative `±Puv`, the `u`-difference of the `Qv` curve: `inward` is that sign
     /// (+1 at `v = 0`, −1 at `v = 1`). `m_unit` is `m / size`. (`cols` is passed in, not read
     /// from the patch, so that for a bicubic patch it is a constant and the loops unroll.)
+    ///
+    /// With `AVX2` (true only where the CPU has AVX2 and FMA) a row of four columns rounds and
+    /// splats its points four at a time (`x86::splat_group`), with the same bits.
     #[inline(always)]
-    pub fn contract(
+    pub fn contract<const AVX2: bool>(
         &mut self,
         cols: usize,
         (wv, wv1): (&[f64], &[f64]),
@@ -127,6 +130,23 @@ impl RowCurves {
             &mut self.qv[..cols],
             &mut self.dq[..cols - 1],
         );
+        #[cfg(target_arch = "x86_64")]
+        if let (true, Ok(q), Ok(qv), Ok(dq)) = (AVX2, q.try_into(), qv.try_into(), dq.try_into()) {
+            let (pu_curve, scale) = match collapsed {
+                false => (&self.q64, m_unit),
+                true => (&self.qv64, inward * m_unit),
+            };
+            fn group(table: &[Vec<Group>; 3]) -> [&Group; 3] {
+                [&table[0][0], &table[1][0], &table[2][0]]
+            }
+            let (from, to) = (
+                (group(&self.q64), group(&self.qv64), group(pu_curve)),
+                (q, qv, dq),
+            );
+            // SAFETY: `AVX2` is true only where the CPU was found to support AVX2 and FMA.
+            unsafe { x86::splat_group(from, scale, to) };
+            return collapsed;
+        }
         for c in 0..cols {
             q[c] = splat(at(&q64, c));
             qv[c] = splat(at(&qv64, c));
@@ -144,6 +164,74 @@ impl RowCurves {
             ]);
         }
         collapsed
+    }
+}
+
+/// The splatting of a row of one group of four columns (a bicubic row) in AVX2 intrinsics.
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use std::arch::x86_64::*;
+
+    use super::{Group, Lanes3, GROUP, LANES};
+
+    /// Lane `c` (`c < 4`) of `v` in all eight lanes.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn lane(v: __m128, c: usize) -> __m256 {
+        _mm256_permutevar8x32_ps(_mm256_castps128_ps256(v), _mm256_set1_epi32(c as i32))
+    }
+
+    /// One unaligned load of a group.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn load(g: &Group) -> __m256d {
+        // SAFETY: `g` is exactly 4 readable `f64`s.
+        unsafe { _mm256_loadu_pd(g.as_ptr()) }
+    }
+
+    /// Stores `v` into a lane array.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn store(to: &mut [f32; LANES], v: __m256) {
+        // SAFETY: `to` is exactly 8 writable `f32`s.
+        unsafe { _mm256_storeu_ps(to.as_mut_ptr(), v) }
+    }
+
+    /// `Q` and `Qv` rounded to `f32` and splatted, and `ΔQ[c] = scale (P[c+1] − P[c])` of the
+    /// row's `Pu` curve `P`, four columns to an instruction: the scalar code's conversions and
+    /// `f64` operations, so its bits.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    pub(super) unsafe fn splat_group(
+        (q64, qv64, pu_curve): ([&Group; 3], [&Group; 3], [&Group; 3]),
+        scale: f64,
+        (q, qv, dq): (
+            &mut [Lanes3; GROUP],
+            &mut [Lanes3; GROUP],
+            &mut [Lanes3; GROUP - 1],
+        ),
+    ) {
+        for axis in 0..3 {
+            let (qa, qva) = (
+                _mm256_cvtpd_ps(load(q64[axis])),
+                _mm256_cvtpd_ps(load(qv64[axis])),
+            );
+            for c in 0..GROUP {
+                store(&mut q[c][axis], lane(qa, c));
+                store(&mut qv[c][axis], lane(qva, c));
+            }
+            // [P1 P2 P3 P3] − [P0 P1 P2 P3]: the three differences, and one unused.
+            let p = load(pu_curve[axis]);
+            let next = _mm256_permute4x64_pd::<0b11_11_10_01>(p);
+            let d = _mm256_mul_pd(_mm256_sub_pd(next, p), _mm256_set1_pd(scale));
+            let da = _mm256_cvtpd_ps(d);
+            for (c, dq) in dq.iter_mut().enumerate() {
+                store(&mut dq[axis], lane(da, c));
+            }
+        }
     }
 }
 
@@ -197,6 +285,37 @@ mod tests {
         (q, qv)
     }
 
+    /// `contract` in both variants where the CPU has AVX2 and FMA, which must agree bit for bit:
+    /// the curves and the result of the portable one.
+    fn contract_both(
+        curves: &mut RowCurves,
+        cols: usize,
+        weights: (&[f64], &[f64]),
+        inward: f64,
+        m_unit: f64,
+    ) -> bool {
+        let collapsed = curves.contract::<false>(cols, weights, inward, m_unit);
+        #[cfg(target_arch = "x86_64")]
+        if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
+            let bits = |c: &RowCurves| {
+                let lanes = |v: &[Lanes3]| -> Vec<u32> {
+                    v.iter().flatten().flatten().map(|x| x.to_bits()).collect()
+                };
+                (lanes(&c.q), lanes(&c.qv), lanes(&c.dq))
+            };
+            let portable = bits(curves);
+            assert_eq!(
+                curves.contract::<true>(cols, weights, inward, m_unit),
+                collapsed
+            );
+            assert!(
+                bits(curves) == portable,
+                "{cols} columns: the AVX2 splats differ"
+            );
+        }
+        collapsed
+    }
+
     #[test]
     fn the_groups_give_the_plain_sums_bits() {
         // A deterministic spread of control points with mixed signs and magnitudes.
@@ -230,7 +349,7 @@ mod tests {
                 let (wv, wv1) = (bernstein_all(n, v), bernstein_all(n.max(1) - 1, v));
                 let wv1 = &wv1[..n];
                 let m_unit = m as f64 * unit;
-                let collapsed = curves.contract(cols, (&wv, wv1), 1.0, m_unit);
+                let collapsed = contract_both(&mut curves, cols, (&wv, wv1), 1.0, m_unit);
                 let (q, qv) = plain(&points, (cols, n), v, unit);
                 for c in 0..cols {
                     let (g, i) = (c / GROUP, c % GROUP);
@@ -262,7 +381,7 @@ mod tests {
         let mut curves = RowCurves::default();
         curves.start_patch(&points, (4, 3), 1.0);
         let (wv, wv1) = (bernstein_all(3, 0.0), bernstein_all(2, 0.0));
-        assert!(curves.contract(4, (&wv, &wv1), 1.0, 3.0));
+        assert!(contract_both(&mut curves, 4, (&wv, &wv1), 1.0, 3.0));
         let (_, qv) = plain(&points, (4, 3), 0.0, 1.0);
         let dq: Vec<Lanes3> = qv
             .windows(2)

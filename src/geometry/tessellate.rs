@@ -685,7 +685,7 @@ fn tessellate_patch<const AVX2: bool, D: Degrees, V: VertexLayout>(
             &bv.by_sample[j * (n + 1)..(j + 1) * (n + 1)],
             &bv.lowered_by_sample[j * n..(j + 1) * n],
         );
-        let collapsed = s.curves.contract(cols, weights, inward, m_unit);
+        let collapsed = s.curves.contract::<AVX2>(cols, weights, inward, m_unit);
 
         let v = j as f64 / segments as f64;
         let state = RowState {
@@ -1099,7 +1099,8 @@ mod tests {
                     &bv.lowered_by_sample[j * n..(j + 1) * n],
                 );
                 let inward = if 2 * j < segments { 1.0 } else { -1.0 };
-                s.curves.contract(m + 1, weights, inward, m as f64 * unit);
+                s.curves
+                    .contract::<false>(m + 1, weights, inward, m as f64 * unit);
                 for b in 0..(segments + 1).div_ceil(LANES) {
                     each(RowInputs::new(bu, &s.curves, m), m, b);
                 }
