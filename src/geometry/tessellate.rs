@@ -506,8 +506,12 @@ fn finish_block<const AVX2: bool, V: VertexLayout>(
     }
 }
 
-/// Writes block `b` of a row that needs fixing, out of line: the row is collapsed, or the lanes
-/// in `fix` (bit `l` for lane `l`) are degenerate.
+/// Writes block `b` of a row that needs fixing: the row is collapsed, or the lanes in `fix` (bit
+/// `l` for lane `l`) are degenerate.
+///
+/// Out of line, and given the block by value: handed a reference to the block, the call made
+/// it addressable memory, and the register allocator then kept every block, the common ones
+/// too, in memory.
 #[cold]
 #[inline(never)]
 fn write_fixed_block<const AVX2: bool, V: VertexLayout>(
@@ -542,6 +546,7 @@ unsafe fn write_fixed_block_avx2<V: VertexLayout>(
     write_fixed_block_with::<true, V>(out, blk, row, b, fix)
 }
 
+/// The body of [`write_fixed_block`], for either build.
 #[inline(always)]
 fn write_fixed_block_with<const AVX2: bool, V: VertexLayout>(
     out: &mut [MaybeUninit<V>],
