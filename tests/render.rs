@@ -31,6 +31,22 @@ fn extent(width: u32, height: u32) -> vk::Extent2D {
     vk::Extent2D { width, height }
 }
 
+/// The built-in scene, prepared for `gpu`'s device.
+fn default_scene(gpu: &common::Gpu) -> SceneDesc {
+    tessera::scene::prepare(&Scene::builtin_default(), DeviceSupport::of(&gpu.device))
+        .expect("prepare the default scene")
+}
+
+/// An offscreen renderer of `desc` at `width × height`, `samples` per pixel.
+fn new_renderer(
+    gpu: &common::Gpu,
+    desc: &SceneDesc,
+    (width, height): (u32, u32),
+    samples: vk::SampleCountFlags,
+) -> OffscreenRenderer {
+    OffscreenRenderer::new(&gpu.device, desc, extent(width, height), samples).expect("renderer")
+}
+
 /// The built-in scene at a small size, against `tests/reference/default_scene.png`.
 /// Tolerance: mean channel difference ≤ 1.0 level and ≤ 0.5 % of pixels off by more than
 /// 16 levels (room for another driver's rasterisation and MSAA pattern, none for a wrong
@@ -46,13 +62,7 @@ fn default_scene_matches_reference() {
     };
     let desc = tessera::scene::prepare(&Scene::builtin_default(), support)
         .expect("prepare the default scene");
-    let mut renderer = OffscreenRenderer::new(
-        &gpu.device,
-        &desc,
-        extent(320, 180),
-        vk::SampleCountFlags::TYPE_4,
-    )
-    .expect("create offscreen renderer");
+    let mut renderer = new_renderer(&gpu, &desc, (320, 180), vk::SampleCountFlags::TYPE_4);
     let actual = renderer.render(&desc).expect("render");
     drop(renderer);
 
@@ -142,13 +152,7 @@ fn flat_patch_follows_the_lighting_formula_per_pixel() {
         }],
     };
     let size = 64;
-    let mut renderer = OffscreenRenderer::new(
-        &gpu.device,
-        &desc,
-        extent(size, size),
-        vk::SampleCountFlags::TYPE_1,
-    )
-    .expect("renderer");
+    let mut renderer = new_renderer(&gpu, &desc, (size, size), vk::SampleCountFlags::TYPE_1);
     let actual = renderer.render(&desc).expect("render");
     drop(renderer);
 
@@ -202,15 +206,8 @@ fn flat_patch_follows_the_lighting_formula_per_pixel() {
 #[test]
 fn rendering_twice_is_deterministic_and_hazard_free() {
     let Some(gpu) = gpu() else { return };
-    let desc = tessera::scene::prepare(&Scene::builtin_default(), DeviceSupport::of(&gpu.device))
-        .expect("prepare the default scene");
-    let mut renderer = OffscreenRenderer::new(
-        &gpu.device,
-        &desc,
-        extent(96, 64),
-        vk::SampleCountFlags::TYPE_4,
-    )
-    .expect("renderer");
+    let desc = default_scene(&gpu);
+    let mut renderer = new_renderer(&gpu, &desc, (96, 64), vk::SampleCountFlags::TYPE_4);
     let first = renderer.render(&desc).expect("first frame");
     let second = renderer.render(&desc).expect("second frame");
     assert!(first == second, "two renders of the same scene differ");
@@ -234,8 +231,7 @@ fn rendering_twice_is_deterministic_and_hazard_free() {
 fn the_shader_resolve_matches_the_resolve_attachment() {
     use tessera::render::resolve::ResolveMethod;
     let Some(gpu) = gpu() else { return };
-    let desc = tessera::scene::prepare(&Scene::builtin_default(), DeviceSupport::of(&gpu.device))
-        .expect("prepare the default scene");
+    let desc = default_scene(&gpu);
     let render = |samples, method| {
         let mut renderer =
             OffscreenRenderer::with_resolve(&gpu.device, &desc, extent(160, 96), samples, method)
@@ -280,17 +276,9 @@ fn per_patch_draws_of_a_patch_grid_match_the_whole_index_list() {
     use tessera::geometry::{teapot, PackedMesh, PatchGrid};
     use tessera::render::Geometry;
     let Some(gpu) = gpu() else { return };
-    let mut desc =
-        tessera::scene::prepare(&Scene::builtin_default(), DeviceSupport::of(&gpu.device))
-            .expect("prepare the default scene");
+    let mut desc = default_scene(&gpu);
     let render = |desc: &tessera::render::SceneDesc| {
-        let mut renderer = OffscreenRenderer::new(
-            &gpu.device,
-            desc,
-            extent(160, 96),
-            vk::SampleCountFlags::TYPE_4,
-        )
-        .expect("renderer");
+        let mut renderer = new_renderer(&gpu, desc, (160, 96), vk::SampleCountFlags::TYPE_4);
         renderer.render(desc).expect("frame")
     };
     for segments in [3, 16] {
@@ -331,15 +319,8 @@ fn per_patch_draws_of_a_patch_grid_match_the_whole_index_list() {
 #[test]
 fn the_frame_statistics_count_the_scene_triangles_only() {
     let Some(gpu) = gpu() else { return };
-    let desc = tessera::scene::prepare(&Scene::builtin_default(), DeviceSupport::of(&gpu.device))
-        .expect("prepare the default scene");
-    let mut renderer = OffscreenRenderer::new(
-        &gpu.device,
-        &desc,
-        extent(64, 48),
-        vk::SampleCountFlags::TYPE_4,
-    )
-    .expect("renderer");
+    let desc = default_scene(&gpu);
+    let mut renderer = new_renderer(&gpu, &desc, (64, 48), vk::SampleCountFlags::TYPE_4);
     renderer.measure_frames(true);
     let report = renderer.draw(&desc, false).expect("frame");
     if gpu.device.features.pipeline_statistics_query {
@@ -355,21 +336,13 @@ fn the_frame_statistics_count_the_scene_triangles_only() {
 #[test]
 fn frames_with_another_light_count_or_colour_are_refused() {
     let Some(gpu) = gpu() else { return };
-    let mut desc =
-        tessera::scene::prepare(&Scene::builtin_default(), DeviceSupport::of(&gpu.device))
-            .expect("prepare the default scene");
+    let mut desc = default_scene(&gpu);
     assert_eq!(
         desc.lights.len(),
         2,
         "the built-in scene has a key and a fill light"
     );
-    let mut renderer = OffscreenRenderer::new(
-        &gpu.device,
-        &desc,
-        extent(32, 32),
-        vk::SampleCountFlags::TYPE_1,
-    )
-    .expect("renderer");
+    let mut renderer = new_renderer(&gpu, &desc, (32, 32), vk::SampleCountFlags::TYPE_1);
     let before = renderer.render(&desc).expect("the scene's own lights");
     desc.lights[0].position += Vec3::new(0.0, 3.0, 0.0);
     let moved = renderer.render(&desc).expect("moved lights");
@@ -423,15 +396,8 @@ fn validation_reports_a_leaked_object() {
 #[test]
 fn odd_sizes_render_or_fail_cleanly() {
     let Some(gpu) = gpu() else { return };
-    let desc = tessera::scene::prepare(&Scene::builtin_default(), DeviceSupport::of(&gpu.device))
-        .expect("prepare the default scene");
-    let mut tiny = OffscreenRenderer::new(
-        &gpu.device,
-        &desc,
-        extent(1, 1),
-        vk::SampleCountFlags::TYPE_1,
-    )
-    .expect("1x1");
+    let desc = default_scene(&gpu);
+    let mut tiny = new_renderer(&gpu, &desc, (1, 1), vk::SampleCountFlags::TYPE_1);
     assert_eq!(tiny.render(&desc).expect("render 1x1").dimensions(), (1, 1));
     drop(tiny);
     let too_big = gpu.device.limits.max_image_dimension2_d + 1;

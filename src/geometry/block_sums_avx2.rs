@@ -14,15 +14,8 @@
 
 use std::arch::x86_64::*;
 
+use super::block_writer::x86::load;
 use super::block_writer::{Lanes3, LANES};
-
-/// One unaligned load of a lane array.
-#[target_feature(enable = "avx2,fma")]
-#[inline]
-fn load(x: &[f32; LANES]) -> __m256 {
-    // SAFETY: `x` is exactly 8 readable floats.
-    unsafe { _mm256_loadu_ps(x.as_ptr()) }
-}
 
 /// A register's lanes as an array.
 #[target_feature(enable = "avx2,fma")]

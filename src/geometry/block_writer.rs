@@ -104,7 +104,7 @@ impl VertexLayout for PackedVertex {
 /// Hand-written x86-64 interleaves the compiler does not find by itself, and the octahedral
 /// encoding on eight lanes.
 #[cfg(target_arch = "x86_64")]
-mod x86 {
+pub(super) mod x86 {
     use std::arch::x86_64::*;
     use std::mem::MaybeUninit;
 
@@ -127,10 +127,10 @@ mod x86 {
         ]
     }
 
-    /// One unaligned 8-lane load of a lane array.
+    /// One unaligned 8-lane load of a lane array (also the AVX2 block sums').
     #[target_feature(enable = "avx2,fma")]
     #[inline]
-    fn load(x: &[f32; LANES]) -> __m256 {
+    pub(in crate::geometry) fn load(x: &[f32; LANES]) -> __m256 {
         // SAFETY: `x` is exactly 8 readable floats.
         unsafe { _mm256_loadu_ps(x.as_ptr()) }
     }
