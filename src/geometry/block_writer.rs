@@ -6,7 +6,8 @@
 //! runs, and how to write a whole block with AVX2 ([`VertexLayout::write_block_avx2`]), where
 //! the interleave is a register transpose and a few wide stores instead of one scalar store per
 //! component. Both compute the same values from the same operations, so a mesh's bits do not
-//! depend on which ran.
+//! depend on which ran. The packed layout also has a writer for a wide block of sixteen samples
+//! in AVX-512 registers ([`VertexLayout::WRITE_WIDE_AVX512`], in `avx512`).
 
 use std::mem::MaybeUninit;
 
@@ -18,6 +19,38 @@ pub(super) const LANES: usize = 8;
 
 /// Three coordinates × [`LANES`] samples.
 pub(super) type Lanes3 = [[f32; LANES]; 3];
+
+/// Samples per wide block, two blocks: 16 × f32 fills an AVX-512 register.
+pub(super) const WIDE_LANES: usize = 2 * LANES;
+
+/// A wide block's quantities in AVX-512 registers: position, and the normal's and the tangent's
+/// raw directions (`Pu × Pv` and `Pu`), by coordinate.
+#[cfg(target_arch = "x86_64")]
+pub(super) struct WideBlock {
+    pub p: [std::arch::x86_64::__m512; 3],
+    pub n: [std::arch::x86_64::__m512; 3],
+    pub t: [std::arch::x86_64::__m512; 3],
+}
+
+/// Whether this CPU runs wide blocks: AVX-512 F, DQ and VL, besides the AVX2 and FMA that the
+/// rest of that build uses.
+#[cfg(target_arch = "x86_64")]
+pub(super) fn has_avx512() -> bool {
+    is_x86_feature_detected!("avx2")
+        && is_x86_feature_detected!("fma")
+        && is_x86_feature_detected!("avx512f")
+        && is_x86_feature_detected!("avx512dq")
+        && is_x86_feature_detected!("avx512vl")
+}
+
+/// A layout's writer of a [`WideBlock`] into sixteen vertices, given the lanes' `s` and the
+/// row's `t`.
+///
+/// # Safety
+/// The CPU must support AVX-512 F, DQ and VL.
+#[cfg(target_arch = "x86_64")]
+pub(super) type WideWriter<V> =
+    unsafe fn(&mut [MaybeUninit<V>; WIDE_LANES], &WideBlock, &[f32; WIDE_LANES], f32);
 
 /// One block of samples on one row, as the layouts read it.
 pub(super) struct Samples<'a> {
@@ -51,10 +84,18 @@ pub(super) trait VertexLayout: bytemuck::Pod + Send {
     /// The CPU must support AVX2 and FMA.
     #[cfg(target_arch = "x86_64")]
     unsafe fn write_block_avx2(out: &mut [MaybeUninit<Self>; LANES], samples: &Samples);
+
+    /// The layout's writer of a wide block, where it has one: only layouts that take the raw
+    /// frame (the wide block has no unit vectors). The others are written block by block on
+    /// every CPU.
+    #[cfg(target_arch = "x86_64")]
+    const WRITE_WIDE_AVX512: Option<WideWriter<Self>>;
 }
 
 impl VertexLayout for Vertex {
     const UNIT_FRAME: bool = true;
+    #[cfg(target_arch = "x86_64")]
+    const WRITE_WIDE_AVX512: Option<WideWriter<Self>> = None;
 
     #[inline(always)]
     fn lane(s: &Samples, l: usize) -> Self {
@@ -78,6 +119,8 @@ impl VertexLayout for Vertex {
 impl VertexLayout for PackedVertex {
     /// The octahedral code of a direction does not depend on its length.
     const UNIT_FRAME: bool = false;
+    #[cfg(target_arch = "x86_64")]
+    const WRITE_WIDE_AVX512: Option<WideWriter<Self>> = Some(avx512::write_packed_wide);
 
     #[inline(always)]
     fn lane(s: &Samples, l: usize) -> Self {
@@ -100,6 +143,9 @@ impl VertexLayout for PackedVertex {
         unsafe { x86::write_packed_block(out, samples) }
     }
 }
+
+#[cfg(target_arch = "x86_64")]
+pub(super) mod avx512;
 
 /// Hand-written x86-64 interleaves the compiler does not find by itself, and the octahedral
 /// encoding on eight lanes.

@@ -13,6 +13,8 @@
 pub mod bernstein;
 #[cfg(target_arch = "x86_64")]
 mod block_sums_avx2;
+#[cfg(target_arch = "x86_64")]
+mod block_sums_avx512;
 mod block_writer;
 pub mod bpt;
 pub mod camera_path;

@@ -44,7 +44,11 @@ use std::sync::{Mutex, PoisonError};
 use super::bernstein::bernstein_all_into;
 #[cfg(target_arch = "x86_64")]
 use super::block_sums_avx2;
-use super::block_writer::{Lanes3, Samples, VertexLayout, LANES};
+#[cfg(target_arch = "x86_64")]
+use super::block_sums_avx512;
+#[cfg(target_arch = "x86_64")]
+use super::block_writer::has_avx512;
+use super::block_writer::{Lanes3, Samples, VertexLayout, LANES, WIDE_LANES};
 use super::huge_pages;
 use super::mesh::Mesh;
 use super::patch::BezierPatch;
@@ -120,6 +124,10 @@ struct SampledBasis {
     /// The same for the lowered degree `d − 1`, at `[b][i][l]` (for `d = 0`, one zero weight a
     /// block).
     lowered_blocks: Vec<[f32; LANES]>,
+    /// `blocks` and `lowered_blocks` for wide blocks of [`WIDE_LANES`] samples, the row's full
+    /// ones only: `B_i(t_{w·WIDE_LANES + l})` at `[w][i][l]`.
+    wide_blocks: Vec<[f32; WIDE_LANES]>,
+    wide_lowered_blocks: Vec<[f32; WIDE_LANES]>,
     /// Whether both tables' `f32` weights at `t = 1` are exactly `[0, …, 0, 1]` (they are: the
     /// recurrence multiplies by `1 − t = 0`), which [`end_of_row`] relies on.
     ends_exactly: bool,
@@ -163,6 +171,25 @@ impl SampledBasis {
             0 => vec![[0.0; LANES]; samples.div_ceil(LANES)],
             d => to_blocks(&lowered_by_sample, d),
         };
+        // A wide block is two blocks' lanes side by side.
+        let to_wide = |blocks: &[[f32; LANES]], width: usize| -> Vec<[f32; WIDE_LANES]> {
+            let wide = samples / WIDE_LANES;
+            let pairs = blocks.chunks_exact(2 * width).take(wide);
+            let mut out = Vec::with_capacity(wide * width);
+            for pair in pairs {
+                let (first, second) = pair.split_at(width);
+                for (a, b) in first.iter().zip(second) {
+                    out.push(std::array::from_fn(|l| {
+                        if l < LANES {
+                            a[l]
+                        } else {
+                            b[l - LANES]
+                        }
+                    }));
+                }
+            }
+            out
+        };
         let ends_at_one = |table: &[[f32; LANES]], width: usize| {
             let (b, l) = (segments / LANES, segments % LANES);
             (0..width).all(|i| table[b * width + i][l] == if i + 1 == width { 1.0 } else { 0.0 })
@@ -170,6 +197,8 @@ impl SampledBasis {
         Self {
             degree,
             ends_exactly: ends_at_one(&blocks, degree + 1) && ends_at_one(&lowered_blocks, degree),
+            wide_blocks: to_wide(&blocks, degree + 1),
+            wide_lowered_blocks: to_wide(&lowered_blocks, degree.max(1)),
             blocks,
             lowered_blocks,
             by_sample,
@@ -581,6 +610,80 @@ fn write_fixed_block_with<const AVX2: bool, V: VertexLayout>(
     write_block::<AVX2, V>(out, &blk, &row.params[b], row.tex_t);
 }
 
+/// Writes the row's full wide blocks of [`WIDE_LANES`] samples from its start, where `WIDE` (the
+/// AVX-512 build) and the layout has a wide writer; returns how many samples that was (none
+/// elsewhere). A wide block with a degenerate lane, or on a collapsed row, goes out as its two
+/// blocks instead ([`write_wide_by_blocks`]), with the same bits.
+#[inline(always)]
+fn write_wide_blocks<const WIDE: bool, V: VertexLayout>(
+    row: &mut [MaybeUninit<V>],
+    inputs: RowInputs,
+    state: &RowState,
+    m: usize,
+    floors: (f32, f32),
+) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    if let (true, Some(write)) = (WIDE, V::WRITE_WIDE_AVX512) {
+        debug_assert!(!V::UNIT_FRAME, "a wide block holds raw frame directions");
+        let (width, lowered_width) = (m + 1, m.max(1));
+        let weights = (inputs.bu.wide_blocks.chunks_exact(width))
+            .zip(inputs.bu.wide_lowered_blocks.chunks_exact(lowered_width));
+        let (params, _) = state.params.as_flattened().as_chunks::<WIDE_LANES>();
+        // Sliced by the constant `m`, so that the intrinsics' loops unroll.
+        let curves = (&inputs.q[..m + 1], &inputs.qv[..m + 1], &inputs.dq[..m]);
+        let (wide, _) = row.as_chunks_mut::<WIDE_LANES>();
+        let mut written = 0;
+        for (w, ((out, (weights, lowered)), s)) in
+            wide.iter_mut().zip(weights).zip(params).enumerate()
+        {
+            let (weights, lowered) = (&weights[..m + 1], &lowered[..m]);
+            // SAFETY: `WIDE` is true only in `tessellate_range_avx512`, which runs after the CPU
+            // was found to support AVX-512 F, DQ and VL, AVX2 and FMA (also for the calls below).
+            let sums =
+                unsafe { block_sums_avx512::raw_wide_block(weights, lowered, curves, floors) };
+            let (block, degenerate) = sums;
+            if degenerate == 0 && state.apex.is_none() {
+                // SAFETY: as above.
+                unsafe { write(out, &block, s, state.tex_t) };
+            } else {
+                // SAFETY: as above.
+                unsafe { write_wide_by_blocks::<V>(out, inputs, state, 2 * w, m, floors) };
+            }
+            written += WIDE_LANES;
+        }
+        return written;
+    }
+    let _ = (row, inputs, state, m, floors);
+    0
+}
+
+/// A wide block that needs fixing, written as its two blocks `first` and `first + 1`.
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[cold]
+#[inline(never)]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn write_wide_by_blocks<V: VertexLayout>(
+    out: &mut [MaybeUninit<V>; WIDE_LANES],
+    row: RowInputs,
+    state: &RowState,
+    first: usize,
+    m: usize,
+    floors: (f32, f32),
+) {
+    let (width, lowered_width) = (m + 1, m.max(1));
+    for (h, half) in out.chunks_exact_mut(LANES).enumerate() {
+        let b = first + h;
+        let w = (
+            &row.weights[b * width..][..width],
+            &row.lowered[b * lowered_width..][..lowered_width],
+        );
+        finish_block::<true, V>(half, block::<true, V>(row, w, m, b, floors), state, b);
+    }
+}
+
 /// Interleaves a block's lanes into `out`, the row's vertices `b · LANES ..`, in the layout `V`.
 #[inline(always)]
 fn write_block<const AVX2: bool, V: VertexLayout>(
@@ -636,7 +739,7 @@ fn write_full_block<const AVX2: bool, V: VertexLayout>(
 /// Tessellates one patch into its `(N + 1)²` vertices and, where `indices` is given, its `6 N²`
 /// indices; `base` is the index of its first vertex in the whole mesh.
 #[inline(always)]
-fn tessellate_patch<const AVX2: bool, D: Degrees, V: VertexLayout>(
+fn tessellate_patch<const AVX2: bool, const WIDE: bool, D: Degrees, V: VertexLayout>(
     degrees: D,
     patch: &BezierPatch,
     tables: &Tables,
@@ -705,12 +808,16 @@ fn tessellate_patch<const AVX2: bool, D: Degrees, V: VertexLayout>(
             apex: collapsed.then(|| s.curves.q[0].map(|axis| axis[0])),
         };
         let inputs = RowInputs::new(bu, &s.curves, m);
-        // The full blocks, their weights taken in step with them: no index, no bounds checks.
+        // On AVX-512 the wide blocks first; then the (other) full blocks, their weights taken in
+        // step with them: no index, no bounds checks.
+        let wide = write_wide_blocks::<WIDE, V>(row, inputs, &state, m, floors);
+        let (row, first) = (&mut row[wide..], wide / LANES);
         let mut full = row.chunks_exact_mut(LANES);
         let (width, lowered_width) = (m + 1, m.max(1));
-        let weights =
-            (inputs.weights.chunks_exact(width)).zip(inputs.lowered.chunks_exact(lowered_width));
-        for (b, (out, w)) in (&mut full).zip(weights).enumerate() {
+        let weights = (inputs.weights[first * width..].chunks_exact(width))
+            .zip(inputs.lowered[first * lowered_width..].chunks_exact(lowered_width));
+        for (i, (out, w)) in (&mut full).zip(weights).enumerate() {
+            let b = first + i;
             finish_block::<AVX2, V>(out, block::<AVX2, V>(inputs, w, m, b, floors), &state, b);
         }
         // The row's short last block, where N + 1 is not a multiple of 8; a block of one is the
@@ -737,7 +844,7 @@ fn tessellate_patch<const AVX2: bool, D: Degrees, V: VertexLayout>(
 /// Tessellates consecutive patches into the given (uninitialised) slices, which must hold exactly
 /// their vertices and, where given, their indices; every element is written.
 #[inline(always)]
-fn tessellate_range_with<const AVX2: bool, V: VertexLayout>(
+fn tessellate_range_with<const AVX2: bool, const WIDE: bool, V: VertexLayout>(
     patches: &[BezierPatch],
     tables: &Tables,
     first_vertex: u32,
@@ -764,12 +871,26 @@ fn tessellate_range_with<const AVX2: bool, V: VertexLayout>(
             .as_deref_mut()
             .map(|ix| &mut ix[i * per_i..(i + 1) * per_i]);
         match (patch.degree_u, patch.degree_v) {
-            (3, 3) => {
-                tessellate_patch::<AVX2, _, V>(Bicubic, patch, tables, &mut scratch, base, v, ix)
-            }
+            (3, 3) => tessellate_patch::<AVX2, WIDE, _, V>(
+                Bicubic,
+                patch,
+                tables,
+                &mut scratch,
+                base,
+                v,
+                ix,
+            ),
             (u, v_deg) => {
                 let degrees = AnyDegrees { u, v: v_deg };
-                tessellate_patch::<AVX2, _, V>(degrees, patch, tables, &mut scratch, base, v, ix)
+                tessellate_patch::<AVX2, WIDE, _, V>(
+                    degrees,
+                    patch,
+                    tables,
+                    &mut scratch,
+                    base,
+                    v,
+                    ix,
+                )
             }
         }
     }
@@ -788,7 +909,24 @@ unsafe fn tessellate_range_avx2<V: VertexLayout>(
     vertices: &mut [MaybeUninit<V>],
     indices: Option<&mut [MaybeUninit<u32>]>,
 ) {
-    tessellate_range_with::<true, V>(patches, tables, first_vertex, vertices, indices)
+    tessellate_range_with::<true, false, V>(patches, tables, first_vertex, vertices, indices)
+}
+
+/// The same code compiled for AVX-512 (F, DQ, VL), AVX2 and FMA: the AVX2 build, with its rows'
+/// full wide blocks of sixteen samples in 512-bit registers where the layout has a wide writer.
+///
+/// # Safety
+/// The CPU must support AVX-512 F, DQ and VL, AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+unsafe fn tessellate_range_avx512<V: VertexLayout>(
+    patches: &[BezierPatch],
+    tables: &Tables,
+    first_vertex: u32,
+    vertices: &mut [MaybeUninit<V>],
+    indices: Option<&mut [MaybeUninit<u32>]>,
+) {
+    tessellate_range_with::<true, true, V>(patches, tables, first_vertex, vertices, indices)
 }
 
 /// Which compiled variant of the inner loops to run.
@@ -797,6 +935,10 @@ enum Variant {
     /// The widest this CPU supports. The choice depends only on the CPU, so serial and parallel
     /// tessellation on one machine always use the same arithmetic.
     Best,
+    /// AVX2 and FMA where the CPU has them, even if it has AVX-512 (to test the wide blocks
+    /// against the blocks they replace).
+    #[cfg_attr(not(test), allow(dead_code))]
+    Avx2,
     /// Baseline instructions only (to test the path other CPUs take).
     #[cfg_attr(not(test), allow(dead_code))]
     Portable,
@@ -811,15 +953,23 @@ fn tessellate_range<V: VertexLayout>(
     variant: Variant,
 ) {
     #[cfg(target_arch = "x86_64")]
-    if variant == Variant::Best
-        && is_x86_feature_detected!("avx2")
-        && is_x86_feature_detected!("fma")
     {
-        // SAFETY: both features were just detected on this CPU.
-        return unsafe { tessellate_range_avx2(patches, tables, first_vertex, vertices, indices) };
+        let avx2 = is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma");
+        if variant == Variant::Best && has_avx512() {
+            // SAFETY: all five features were just detected on this CPU.
+            return unsafe {
+                tessellate_range_avx512(patches, tables, first_vertex, vertices, indices)
+            };
+        }
+        if variant != Variant::Portable && avx2 {
+            // SAFETY: both features were just detected on this CPU.
+            return unsafe {
+                tessellate_range_avx2(patches, tables, first_vertex, vertices, indices)
+            };
+        }
     }
     let _ = variant; // only x86-64 has a choice
-    tessellate_range_with::<false, V>(patches, tables, first_vertex, vertices, indices)
+    tessellate_range_with::<false, false, V>(patches, tables, first_vertex, vertices, indices)
 }
 
 /// Vertices for `patches` at `segments`, checking the mesh is addressable with `u32` indices.
@@ -1149,6 +1299,39 @@ mod tests {
         assert_eq!(blocks, 32 * (10 * 2 + 17 * 3));
     }
 
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_wide_blocks_are_the_avx2_blocks_bit_for_bit() {
+        if !has_avx512() {
+            eprintln!("no AVX-512 on this CPU: the wide blocks never run here");
+            return;
+        }
+        // The teapot (its lid's collapsed rows and the degenerate lanes of its bottom take the
+        // fallback through two blocks) and patches of other degrees, at every count of wide
+        // blocks a row can hold and every kind of remainder after them.
+        let mut patches = teapot();
+        let wavy = |m: usize, n: usize| {
+            let points = (0..=n)
+                .flat_map(|r| {
+                    (0..=m).map(move |c| {
+                        let (x, y) = (c as f64 / m as f64, r as f64 / n as f64);
+                        glam::DVec3::new(x, y, (3.0 * x + 2.0 * y).sin() * 0.3)
+                    })
+                })
+                .collect();
+            BezierPatch::new(m, n, points).unwrap()
+        };
+        patches.extend([(1, 1), (2, 5), (4, 1), (7, 3)].map(|(m, n)| wavy(m, n)));
+        for segments in [1, 7, 15, 16, 17, 24, 31, 32, 33, 47, 64] {
+            let grid = |variant| {
+                let mut vertices: Vec<PackedVertex> = Vec::new();
+                tessellate_with(&patches, segments, 2, variant, &mut vertices, None);
+                bytemuck::cast_slice::<_, u8>(&vertices).to_vec()
+            };
+            assert!(grid(Variant::Best) == grid(Variant::Avx2), "N = {segments}");
+        }
+    }
+
     #[test]
     fn the_packed_grid_reuses_its_allocation_and_records_its_level() {
         let patches = teapot();
@@ -1176,7 +1359,7 @@ mod tests {
         let mut v = vec![MaybeUninit::<Vertex>::uninit(); Mesh::vertices_per_patch(n)];
         let mut i = vec![MaybeUninit::<u32>::uninit(); Mesh::indices_per_patch(n)];
         let mut scratch = Scratch::default();
-        tessellate_patch::<false, D, Vertex>(
+        tessellate_patch::<false, false, D, Vertex>(
             degrees,
             patch,
             &tables,
