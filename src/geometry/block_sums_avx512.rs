@@ -30,8 +30,7 @@ fn sum(weights: &[[f32; WIDE_LANES]], curve: &[Lanes3]) -> [__m512; 3] {
 
 /// `raw_block` of the AVX2 build on a wide block: the short sums of its `weights` (`B_c(u)`
 /// per lane) and `lowered` (`B_c^{m−1}(u)`) against the row's curves `Q`, `Qv` and `ΔQ`, then
-/// `N = Pu × Pv`, `T = Pu`, and the lanes where `|N|²` or `|T|²` is not above its floor (bit `l`
-/// for lane `l`).
+/// [`raw_frame`].
 ///
 /// # Safety
 /// The CPU must support AVX-512 F, DQ and VL.
@@ -44,8 +43,22 @@ pub(super) unsafe fn raw_wide_block(
     floors: (f32, f32),
 ) -> (WideBlock, u32) {
     let p = sum(weights, q);
-    let [x, y, z] = sum(weights, qv);
-    let [a, b, c] = sum(lowered, dq);
+    let pv = sum(weights, qv);
+    let pu = sum(lowered, dq);
+    raw_frame(p, pu, pv, floors)
+}
+
+/// A wide block from its positions and partials: `N = Pu × Pv`, `T = Pu`, and the lanes where
+/// `|N|²` or `|T|²` is not above its floor (bit `l` for lane `l`), as `tessellate::frame` with
+/// raw directions computes them lane by lane.
+#[target_feature(enable = "avx512f,avx512dq,avx512vl")]
+#[inline]
+pub(super) fn raw_frame(
+    p: [__m512; 3],
+    [a, b, c]: [__m512; 3],
+    [x, y, z]: [__m512; 3],
+    floors: (f32, f32),
+) -> (WideBlock, u32) {
     let mul = |u, v| _mm512_mul_ps(u, v);
     let cross = [
         _mm512_sub_ps(mul(b, z), mul(c, y)),

@@ -43,14 +43,26 @@ pub(super) fn has_avx512() -> bool {
         && is_x86_feature_detected!("avx512vl")
 }
 
-/// A layout's writer of a [`WideBlock`] into sixteen vertices, given the lanes' `s` and the
-/// row's `t`.
+/// Where a wide block's sixteen vertices go.
+pub(super) enum WideOut<'a, V> {
+    /// Sixteen consecutive vertices: part of a row.
+    Run(&'a mut [MaybeUninit<V>; WIDE_LANES]),
+    /// Every `stride`-th vertex of the slice from its first, as many as it holds (at most
+    /// sixteen): part of a column of the grid.
+    Column {
+        vertices: &'a mut [MaybeUninit<V>],
+        stride: usize,
+    },
+}
+
+/// A layout's writer of a [`WideBlock`] into sixteen vertices, given the lanes' texture
+/// coordinates `(s, t)`.
 ///
 /// # Safety
 /// The CPU must support AVX-512 F, DQ and VL.
 #[cfg(target_arch = "x86_64")]
 pub(super) type WideWriter<V> =
-    unsafe fn(&mut [MaybeUninit<V>; WIDE_LANES], &WideBlock, &[f32; WIDE_LANES], f32);
+    unsafe fn(WideOut<V>, &WideBlock, (&[f32; WIDE_LANES], &[f32; WIDE_LANES]));
 
 /// One block of samples on one row, as the layouts read it.
 pub(super) struct Samples<'a> {

@@ -48,12 +48,17 @@ use super::block_sums_avx2;
 use super::block_sums_avx512;
 #[cfg(target_arch = "x86_64")]
 use super::block_writer::has_avx512;
+#[cfg(target_arch = "x86_64")]
+use super::block_writer::WideOut;
 use super::block_writer::{Lanes3, Samples, VertexLayout, LANES, WIDE_LANES};
 use super::huge_pages;
 use super::mesh::Mesh;
 use super::patch::BezierPatch;
 use super::patch_grid::{grid_indices, PatchGrid};
 use super::row_curves::RowCurves;
+
+#[cfg(target_arch = "x86_64")]
+mod end_column;
 
 /// Chunks of patches per thread in [`tessellate_parallel`]: enough that the threads finish
 /// within a chunk of each other, few enough that taking one (a lock) costs nothing.
@@ -213,12 +218,14 @@ struct Tables {
     /// `u_k = k / N` as stored in the texture coordinate, in blocks like the basis.
     params: Vec<[f32; LANES]>,
     bases: Vec<SampledBasis>,
-    /// One patch's indices relative to its first vertex; every patch adds its base.
+    /// One patch's indices relative to its first vertex; every patch adds its base. Empty where
+    /// the call writes no indices (a `PatchGrid`): built for nothing, they were 3 % of the packed
+    /// tessellation's time at N = 64.
     quad_indices: Vec<u32>,
 }
 
 impl Tables {
-    fn new(patches: &[BezierPatch], segments: usize) -> Self {
+    fn new(patches: &[BezierPatch], segments: usize, with_indices: bool) -> Self {
         let mut bases: Vec<SampledBasis> = Vec::new();
         for p in patches {
             for degree in [p.degree_u, p.degree_v] {
@@ -235,7 +242,10 @@ impl Tables {
             segments,
             params,
             bases,
-            quad_indices: grid_indices(segments as u32),
+            quad_indices: match with_indices {
+                true => grid_indices(segments as u32),
+                false => Vec::new(),
+            },
         }
     }
 
@@ -253,6 +263,9 @@ impl Tables {
 struct Scratch {
     /// The patch's nets and the current row's curves.
     curves: RowCurves,
+    /// The rows' samples `u = 1`, where the build writes them as a column.
+    #[cfg(target_arch = "x86_64")]
+    ends: end_column::EndColumn,
 }
 
 /// `a · b + c`, fused in the AVX2 + FMA build (one rounding, one instruction), else plain (a
@@ -459,11 +472,25 @@ fn frame([a, b, c]: [f32; 3], [x, y, z]: [f32; 3], floors: (f32, f32), raw: bool
 /// last points, and the frame is [`frame`]: the block's bits.
 #[inline(always)]
 fn end_of_row<const AVX2: bool, V: VertexLayout>(row: RowInputs, floors: (f32, f32)) -> Block {
+    end_block::<AVX2, V>(row_end(row), floors)
+}
+
+/// `P`, `Pu` and `Pv` at the row's sample `u = 1`, as [`end_of_row`] sums them.
+#[inline(always)]
+fn row_end(row: RowInputs) -> [[f32; 3]; 3] {
     let last = |curve: &[Lanes3]| match curve.last() {
         Some([x, y, z]) => [x[0] + 0.0, y[0] + 0.0, z[0] + 0.0],
         None => [0.0; 3], // degree 0 in u: no Pu terms
     };
-    let (p, pu, pv) = (last(row.q), last(row.dq), last(row.qv));
+    [last(row.q), last(row.dq), last(row.qv)]
+}
+
+/// The block of one sample, in lane 0, from its `P`, `Pu` and `Pv`.
+#[inline(always)]
+fn end_block<const AVX2: bool, V: VertexLayout>(
+    [p, pu, pv]: [[f32; 3]; 3],
+    floors: (f32, f32),
+) -> Block {
     let f = frame(pu, pv, floors, raw_frame::<AVX2, V>());
     let mut blk = Block {
         p: [[0.0; LANES]; 3],
@@ -632,6 +659,7 @@ fn write_wide_blocks<const WIDE: bool, V: VertexLayout>(
         // Sliced by the constant `m`, so that the intrinsics' loops unroll.
         let curves = (&inputs.q[..m + 1], &inputs.qv[..m + 1], &inputs.dq[..m]);
         let (wide, _) = row.as_chunks_mut::<WIDE_LANES>();
+        let t = [state.tex_t; WIDE_LANES];
         let mut written = 0;
         for (w, ((out, (weights, lowered)), s)) in
             wide.iter_mut().zip(weights).zip(params).enumerate()
@@ -644,7 +672,7 @@ fn write_wide_blocks<const WIDE: bool, V: VertexLayout>(
             let (block, degenerate) = sums;
             if degenerate == 0 && state.apex.is_none() {
                 // SAFETY: as above.
-                unsafe { write(out, &block, s, state.tex_t) };
+                unsafe { write(WideOut::Run(out), &block, (s, &t)) };
             } else {
                 // SAFETY: as above.
                 unsafe { write_wide_by_blocks::<V>(out, inputs, state, 2 * w, m, floors) };
@@ -775,6 +803,12 @@ fn tessellate_patch<const AVX2: bool, const WIDE: bool, D: Degrees, V: VertexLay
 
     s.curves.start_patch(points, (cols, n), unit);
     let m_unit = m as f64 * unit;
+    // On AVX-512, the rows' samples u = 1 are gathered and written as a column after the rows
+    // (`end_column`).
+    #[cfg(target_arch = "x86_64")]
+    let ends_in_column = WIDE && V::WRITE_WIDE_AVX512.is_some();
+    #[cfg(target_arch = "x86_64")]
+    s.ends.clear();
 
     // The indices go out one band of quads at a time, between the rows, so that their stores
     // spread among the rows' arithmetic: written in one 24-bytes-a-vertex burst after the patch's
@@ -785,7 +819,10 @@ fn tessellate_patch<const AVX2: bool, const WIDE: bool, D: Degrees, V: VertexLay
             .chunks_exact_mut(band)
             .zip(tables.quad_indices.chunks_exact(band))
     });
-    for (j, row) in vertices.chunks_exact_mut(samples).enumerate() {
+    let params = &tables.params;
+    // By index, not `chunks_exact_mut`: the column of samples u = 1 writes into earlier rows.
+    for j in 0..samples {
+        let row = &mut vertices[j * samples..][..samples];
         if let Some((slots, pattern)) = bands.as_mut().filter(|_| j > 0).and_then(Iterator::next) {
             for (slot, &i) in slots.iter_mut().zip(pattern) {
                 slot.write(base + i);
@@ -801,7 +838,7 @@ fn tessellate_patch<const AVX2: bool, const WIDE: bool, D: Degrees, V: VertexLay
         let v = j as f64 / segments as f64;
         let state = RowState {
             patch,
-            params: &tables.params,
+            params,
             segments,
             v,
             tex_t: (1.0 - v) as f32,
@@ -825,6 +862,16 @@ fn tessellate_patch<const AVX2: bool, const WIDE: bool, D: Degrees, V: VertexLay
         // one, they would meet in memory instead of registers.
         let (rest, b) = (full.into_remainder(), samples / LANES);
         if rest.len() == 1 && bu.ends_exactly {
+            #[cfg(target_arch = "x86_64")]
+            if let (true, Some(write)) = (ends_in_column, V::WRITE_WIDE_AVX512) {
+                if s.ends.push(row_end(inputs), state.tex_t, state.apex) {
+                    let ends = (&mut s.ends, write);
+                    // SAFETY: `WIDE` is true only in `tessellate_range_avx512`, which runs after
+                    // the CPU was found to support AVX-512 F, DQ and VL, AVX2 and FMA.
+                    unsafe { end_column::write(vertices, ends, patch, params, segments, floors) };
+                }
+                continue;
+            }
             finish_block::<AVX2, V>(rest, end_of_row::<AVX2, V>(inputs, floors), &state, b);
         } else if !rest.is_empty() {
             let w = (
@@ -839,6 +886,14 @@ fn tessellate_patch<const AVX2: bool, const WIDE: bool, D: Degrees, V: VertexLay
         bands.is_none_or(|mut rest| rest.next().is_none()),
         "a band of quads between each pair of rows"
     );
+    #[cfg(target_arch = "x86_64")]
+    if let (true, Some(write)) = (WIDE, V::WRITE_WIDE_AVX512) {
+        if !s.ends.is_empty() {
+            let ends = (&mut s.ends, write);
+            // SAFETY: as in the rows' loop.
+            unsafe { end_column::write(vertices, ends, patch, params, segments, floors) };
+        }
+    }
 }
 
 /// Tessellates consecutive patches into the given (uninitialised) slices, which must hold exactly
@@ -1061,7 +1116,7 @@ fn tessellate_with<V: VertexLayout>(
     mut indices: Option<&mut Vec<u32>>,
 ) {
     let segments = segments.max(1);
-    let tables = Tables::new(patches, segments as usize);
+    let tables = Tables::new(patches, segments as usize, indices.is_some());
     let (per_v, per_i) = (
         Mesh::vertices_per_patch(segments),
         Mesh::indices_per_patch(segments),
@@ -1244,7 +1299,7 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     fn every_block(segments: usize, mut each: impl FnMut(RowInputs, usize, usize)) {
         let patches = teapot();
-        let tables = Tables::new(&patches, segments);
+        let tables = Tables::new(&patches, segments, false);
         let mut s = Scratch::default();
         for patch in &patches {
             let (m, n) = (patch.degree_u, patch.degree_v);
@@ -1354,7 +1409,7 @@ mod tests {
         patch: &BezierPatch,
         segments: usize,
     ) -> (Vec<u32>, Vec<u32>) {
-        let tables = Tables::new(std::slice::from_ref(patch), segments);
+        let tables = Tables::new(std::slice::from_ref(patch), segments, true);
         let n = segments as u32;
         let mut v = vec![MaybeUninit::<Vertex>::uninit(); Mesh::vertices_per_patch(n)];
         let mut i = vec![MaybeUninit::<u32>::uninit(); Mesh::indices_per_patch(n)];

@@ -12,7 +12,7 @@ use std::arch::x86_64::*;
 use std::mem::MaybeUninit;
 
 use super::super::packed_vertex::{OFFSET, SCALE, TANGENT_HALF};
-use super::{PackedVertex, WideBlock, WIDE_LANES};
+use super::{PackedVertex, WideBlock, WideOut, WIDE_LANES};
 
 /// One unaligned 16-lane load of a lane array.
 #[target_feature(enable = "avx512f,avx512dq,avx512vl")]
@@ -63,12 +63,20 @@ fn quantize(x: __m512, scale: f32) -> __m512 {
     _mm512_roundscale_ps::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(x)
 }
 
-/// Two lanes of integer-valued floats in `i16` range → `lo as u16 | (hi as u16) << 16`, the
-/// little-endian memory order of `[lo, hi]: [i16; 2]`.
+/// `(x · scale).round_ties_even()` as an integer, lane by lane: one conversion with the rounding
+/// to nearest even built in, the bits of [`quantize`] and then a conversion (exact on integers).
 #[target_feature(enable = "avx512f,avx512dq,avx512vl")]
 #[inline]
-fn join_i16_pairs(lo: __m512, hi: __m512) -> __m512 {
-    let (lo, hi) = (_mm512_cvtps_epi32(lo), _mm512_cvtps_epi32(hi));
+fn quantize_to_int(x: __m512, scale: f32) -> __m512i {
+    let x = _mm512_mul_ps(x, _mm512_set1_ps(scale));
+    _mm512_cvt_roundps_epi32::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(x)
+}
+
+/// Two lanes of integers in `i16` range → `lo as u16 | (hi as u16) << 16`, the little-endian
+/// memory order of `[lo, hi]: [i16; 2]`.
+#[target_feature(enable = "avx512f,avx512dq,avx512vl")]
+#[inline]
+fn join_i16_pairs(lo: __m512i, hi: __m512i) -> __m512 {
     let low_half = _mm512_and_si512(lo, _mm512_set1_epi32(0xFFFF));
     _mm512_castsi512_ps(_mm512_or_si512(low_half, _mm512_slli_epi32::<16>(hi)))
 }
@@ -88,64 +96,83 @@ fn transpose4(a: __m512, b: __m512, c: __m512, d: __m512) -> [__m512; 4] {
     ]
 }
 
-/// Writes a wide block of 16 [`PackedVertex`]es: `write_packed_block`'s frame codes on all
-/// sixteen lanes, then the interleave.
+/// A wide block's sixteen [`PackedVertex`]es, each as eight words in a register (the eighth
+/// spare): `write_packed_block`'s frame codes on all sixteen lanes, then the interleave.
 ///
-/// The words of a vertex are `px py pz (nu nv) (tu tv) s t` and a spare eighth. Two
-/// [`transpose4`]s leave, for `r < 4`, words 0–3 of samples `r, r + 4, r + 8, r + 12` in the
-/// 128-bit lanes of one register and words 4–7 in another; one two-register permute then makes
-/// two vertices of eight words each (`r` and `r + 4`, or `r + 8` and `r + 12`) a register. The
-/// vertices go out in order as overlapping 32-byte stores, each one's spare word overwritten by
-/// the next vertex; the last one as a masked store of seven words, so nothing past the block is
-/// touched.
+/// The words of a vertex are `px py pz (nu nv) (tu tv) s t`. Two [`transpose4`]s leave, for
+/// `r < 4`, words 0–3 of samples `r, r + 4, r + 8, r + 12` in the 128-bit lanes of one register
+/// and words 4–7 in another; one two-register permute then makes two vertices of eight words
+/// each (`r` and `r + 4`, or `r + 8` and `r + 12`) a register.
+#[target_feature(enable = "avx512f,avx512dq,avx512vl")]
+#[inline]
+fn packed_vertices(block: &WideBlock, s: __m512, t: __m512) -> [__m256; WIDE_LANES] {
+    let (nu, nv) = octahedral(block.n);
+    let (tu, tv) = octahedral(block.t);
+    let offset = _mm512_add_ps(_mm512_set1_ps(OFFSET), quantize(tv, TANGENT_HALF));
+    let normal = join_i16_pairs(quantize_to_int(nu, SCALE), quantize_to_int(nv, SCALE));
+    // `copysign(+1)` of a handedness that is always +1.
+    let tangent = join_i16_pairs(quantize_to_int(tu, SCALE), _mm512_cvtps_epi32(abs(offset)));
+    let [px, py, pz] = block.p;
+    let low = transpose4(px, py, pz, normal);
+    let high = transpose4(tangent, s, t, _mm512_setzero_ps());
+    // Lanes 0–3 of `low`'s lane k, then of `high`'s, for k = 0, 1 (`first`) or k = 2, 3.
+    let first = _mm512_setr_epi32(0, 1, 2, 3, 16, 17, 18, 19, 4, 5, 6, 7, 20, 21, 22, 23);
+    let second = _mm512_setr_epi32(8, 9, 10, 11, 24, 25, 26, 27, 12, 13, 14, 15, 28, 29, 30, 31);
+    // `pairs[h][r]` holds samples `8 h + r` (low 256 bits) and `8 h + r + 4` (high).
+    // Hidden from LLVM, which otherwise replaces the eight permutes by 24 128-bit lane shuffles.
+    let (first, second) = std::hint::black_box((first, second));
+    let pairs = [first, second].map(|index| {
+        std::array::from_fn::<_, 4, _>(|r| _mm512_permutex2var_ps(low[r], index, high[r]))
+    });
+    std::array::from_fn(|v| {
+        let (h, half, r) = (v / 8, v / 4 % 2, v % 4);
+        match half {
+            0 => _mm512_castps512_ps256(pairs[h][r]),
+            _ => _mm512_extractf32x8_ps::<1>(pairs[h][r]),
+        }
+    })
+}
+
+/// Writes a wide block of 16 [`PackedVertex`]es ([`packed_vertices`]), given each lane's
+/// texture coordinate.
+///
+/// A run of sixteen vertices goes out in order as overlapping 32-byte stores, each one's spare
+/// word overwritten by the next vertex; the last one, and every vertex of a column, as a masked
+/// store of its seven words, so nothing outside the block's vertices is touched.
 ///
 /// # Safety
 /// The CPU must support AVX-512 F, DQ and VL.
 #[target_feature(enable = "avx512f,avx512dq,avx512vl")]
 #[inline]
 pub(in crate::geometry) unsafe fn write_packed_wide(
-    out: &mut [MaybeUninit<PackedVertex>; WIDE_LANES],
+    out: WideOut<PackedVertex>,
     block: &WideBlock,
-    s: &[f32; WIDE_LANES],
-    t: f32,
+    (s, t): (&[f32; WIDE_LANES], &[f32; WIDE_LANES]),
 ) {
-    let (nu, nv) = octahedral(block.n);
-    let (tu, tv) = octahedral(block.t);
-    let offset = _mm512_add_ps(_mm512_set1_ps(OFFSET), quantize(tv, TANGENT_HALF));
-    let normal = join_i16_pairs(quantize(nu, SCALE), quantize(nv, SCALE));
-    // `copysign(+1)` of a handedness that is always +1.
-    let tangent = join_i16_pairs(quantize(tu, SCALE), abs(offset));
-    let [px, py, pz] = block.p;
-    let low = transpose4(px, py, pz, normal);
-    let high = transpose4(tangent, load16(s), _mm512_set1_ps(t), _mm512_setzero_ps());
-    // Lanes 0–3 of `low`'s lane k, then of `high`'s, for k = 0, 1 (`FIRST`) or k = 2, 3.
-    let first = _mm512_setr_epi32(0, 1, 2, 3, 16, 17, 18, 19, 4, 5, 6, 7, 20, 21, 22, 23);
-    let second = _mm512_setr_epi32(8, 9, 10, 11, 24, 25, 26, 27, 12, 13, 14, 15, 28, 29, 30, 31);
-    // `pairs[h][r]` holds samples `8 h + r` (low 256 bits) and `8 h + r + 4` (high).
-    let pairs = [first, second].map(|index| {
-        std::array::from_fn::<_, 4, _>(|r| _mm512_permutex2var_ps(low[r], index, high[r]))
-    });
-    // `PackedVertex` is `repr(C)`, 7 four-byte words with no padding: 112 consecutive words.
-    let dst = out.as_mut_ptr().cast::<f32>();
-    for (h, pair) in pairs.iter().enumerate() {
-        for (half, sample_offset) in [(0, 0), (1, 4)] {
-            for (r, &two) in pair.iter().enumerate() {
-                let vertex = 8 * h + sample_offset + r;
-                let words = match half {
-                    0 => _mm512_castps512_ps256(two),
-                    _ => _mm512_extractf32x8_ps::<1>(two),
-                };
+    let vertices = packed_vertices(block, load16(s), load16(t));
+    // `PackedVertex` is `repr(C)`, 7 four-byte words with no padding.
+    let seven_words = |at: &mut MaybeUninit<PackedVertex>, words: __m256| {
+        // SAFETY: the masked store writes words 0..7 of `at`, exactly its 28 bytes.
+        unsafe { _mm256_mask_storeu_ps(at.as_mut_ptr().cast(), 0x7F, words) }
+    };
+    match out {
+        WideOut::Run(run) => {
+            let dst = run.as_mut_ptr().cast::<f32>();
+            let [first @ .., last] = vertices;
+            for (v, words) in first.into_iter().enumerate() {
                 // SAFETY: words `7 v .. 7 v + 8` lie within the block's 112 for v ≤ 14; the
-                // eighth is vertex `v + 1`'s first, rewritten by the next store. The last
-                // vertex's store is masked to its seven words. Unaligned stores.
-                unsafe {
-                    let at = dst.add(7 * vertex);
-                    if vertex + 1 < WIDE_LANES {
-                        _mm256_storeu_ps(at, words);
-                    } else {
-                        _mm256_mask_storeu_ps(at, 0x7F, words);
-                    }
-                }
+                // eighth is vertex `v + 1`'s first, rewritten by the next store. Unaligned.
+                unsafe { _mm256_storeu_ps(dst.add(7 * v), words) };
+            }
+            seven_words(&mut run[WIDE_LANES - 1], last);
+        }
+        WideOut::Column {
+            vertices: column,
+            stride,
+        } => {
+            let slots = column.iter_mut().step_by(stride);
+            for (slot, words) in slots.zip(vertices) {
+                seven_words(slot, words);
             }
         }
     }
@@ -199,7 +226,7 @@ mod tests {
                     n: load(&n),
                     t: load(&t),
                 };
-                write_packed_wide(&mut got, &block, &s, 0.25);
+                write_packed_wide(WideOut::Run(&mut got), &block, (&s, &[0.25; WIDE_LANES]));
             }
             let mut want = [MaybeUninit::<PackedVertex>::uninit(); WIDE_LANES];
             for (h, out) in want.chunks_exact_mut(LANES).enumerate() {
