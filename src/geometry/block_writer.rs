@@ -7,7 +7,7 @@
 //! the interleave is a register transpose and a few wide stores instead of one scalar store per
 //! component. Both compute the same values from the same operations, so a mesh's bits do not
 //! depend on which ran. The packed layout also has a writer for a wide block of sixteen samples
-//! in AVX-512 registers ([`VertexLayout::WRITE_WIDE_AVX512`], in `avx512`).
+//! in AVX-512 registers ([`VertexLayout::write_wide_avx512`], in `avx512`).
 
 use std::mem::MaybeUninit;
 
@@ -55,15 +55,6 @@ pub(super) enum WideOut<'a, V> {
     },
 }
 
-/// A layout's writer of a [`WideBlock`] into sixteen vertices, given the lanes' texture
-/// coordinates `(s, t)`.
-///
-/// # Safety
-/// The CPU must support AVX-512 F, DQ and VL.
-#[cfg(target_arch = "x86_64")]
-pub(super) type WideWriter<V> =
-    unsafe fn(WideOut<V>, &WideBlock, (&[f32; WIDE_LANES], &[f32; WIDE_LANES]));
-
 /// One block of samples on one row, as the layouts read it.
 pub(super) struct Samples<'a> {
     pub position: &'a Lanes3,
@@ -97,17 +88,29 @@ pub(super) trait VertexLayout: bytemuck::Pod + Send {
     #[cfg(target_arch = "x86_64")]
     unsafe fn write_block_avx2(out: &mut [MaybeUninit<Self>; LANES], samples: &Samples);
 
-    /// The layout's writer of a wide block, where it has one: only layouts that take the raw
-    /// frame (the wide block has no unit vectors). The others are written block by block on
-    /// every CPU.
+    /// Whether the layout has a writer of wide blocks ([`VertexLayout::write_wide_avx512`]):
+    /// only layouts that take the raw frame can (a wide block has no unit vectors). The others
+    /// are written block by block on every CPU.
     #[cfg(target_arch = "x86_64")]
-    const WRITE_WIDE_AVX512: Option<WideWriter<Self>>;
+    const WIDE_AVX512: bool;
+
+    /// A [`WideBlock`]'s sixteen vertices, given the lanes' texture coordinates `(s, t)`;
+    /// called only where [`VertexLayout::WIDE_AVX512`].
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512 F, DQ and VL.
+    #[cfg(target_arch = "x86_64")]
+    unsafe fn write_wide_avx512(
+        out: WideOut<Self>,
+        block: &WideBlock,
+        st: (&[f32; WIDE_LANES], &[f32; WIDE_LANES]),
+    );
 }
 
 impl VertexLayout for Vertex {
     const UNIT_FRAME: bool = true;
     #[cfg(target_arch = "x86_64")]
-    const WRITE_WIDE_AVX512: Option<WideWriter<Self>> = None;
+    const WIDE_AVX512: bool = false;
 
     #[inline(always)]
     fn lane(s: &Samples, l: usize) -> Self {
@@ -126,13 +129,22 @@ impl VertexLayout for Vertex {
         // SAFETY: the caller's contract (AVX2 and FMA present).
         unsafe { x86::write_f32_block(out, samples) }
     }
+
+    #[cfg(target_arch = "x86_64")]
+    unsafe fn write_wide_avx512(
+        _: WideOut<Self>,
+        _: &WideBlock,
+        _: (&[f32; WIDE_LANES], &[f32; WIDE_LANES]),
+    ) {
+        unreachable!("the f32 layout has no wide writer (`WIDE_AVX512` is false)")
+    }
 }
 
 impl VertexLayout for PackedVertex {
     /// The octahedral code of a direction does not depend on its length.
     const UNIT_FRAME: bool = false;
     #[cfg(target_arch = "x86_64")]
-    const WRITE_WIDE_AVX512: Option<WideWriter<Self>> = Some(avx512::write_packed_wide);
+    const WIDE_AVX512: bool = true;
 
     #[inline(always)]
     fn lane(s: &Samples, l: usize) -> Self {
@@ -153,6 +165,17 @@ impl VertexLayout for PackedVertex {
     unsafe fn write_block_avx2(out: &mut [MaybeUninit<Self>; LANES], samples: &Samples) {
         // SAFETY: the caller's contract (AVX2 and FMA present).
         unsafe { x86::write_packed_block(out, samples) }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn write_wide_avx512(
+        out: WideOut<Self>,
+        block: &WideBlock,
+        st: (&[f32; WIDE_LANES], &[f32; WIDE_LANES]),
+    ) {
+        // SAFETY: the caller's contract (AVX-512 F, DQ and VL present).
+        unsafe { avx512::write_packed_wide(out, block, st) }
     }
 }
 

@@ -20,6 +20,10 @@ use super::block_writer::{Lanes3, LANES};
 /// Columns of control points per SIMD group: four `f64`s fill an AVX2 register.
 const GROUP: usize = 4;
 type Group = [f64; GROUP];
+/// A group rounded to `f32`.
+type Group32 = [f32; GROUP];
+/// A curve's control points in `f32` by coordinate: `x`, `y` and `z` over the columns.
+pub(super) type Curve32<'a> = [&'a [f32]; 3];
 
 /// One patch's control nets and one row's curves, reused from patch to patch and row to row.
 #[derive(Default)]
@@ -31,14 +35,20 @@ pub(super) struct RowCurves {
     /// The row's `Q[c]` and `Qv[c]` in `f64`, at `[axis][g][i]`.
     q64: [Vec<Group>; 3],
     qv64: [Vec<Group>; 3],
-    /// The row's curves as the vertex sums read them: `Q[c]`, `Qv[c]` and `ΔQ[c]` in `f32`, each
-    /// coordinate repeated across the lanes (`q[c][axis] = [Q[c][axis]; LANES]`).
+    /// The row's curves rounded to `f32`, by coordinate ([`RowCurves::rounded`]): `Q`, `Qv`
+    /// and `ΔQ` one after the other, each as runs of `x`, `y` and `z` over the columns (padded to
+    /// whole groups of four). The AVX-512 build's wide blocks read their coordinates from here,
+    /// as broadcast memory operands; in one vector, a bicubic row's nine runs are constant
+    /// offsets from one address.
+    rounded: Vec<f32>,
+    /// The same curves as the eight-lane blocks read them, each coordinate repeated across the
+    /// lanes (`q[c][axis] = [Q[c][axis]; LANES]`), written by [`RowCurves::splat`].
     ///
     /// Each short-sum term is `weights × coordinate`: eight samples' weights times one number.
     /// Read from a splatted point, that number is the memory operand of the multiply-add
     /// itself; read from a plain one, it is first broadcast into a register, one more
-    /// instruction per term, 33 in every bicubic block. The row writes its points splatted
-    /// once for its `N / 8` blocks.
+    /// instruction per term, 33 in every bicubic block. A row writes its points splatted
+    /// once for its `N / 8` blocks, or, where wide blocks take the whole row, not at all.
     pub q: Vec<Lanes3>,
     pub qv: Vec<Lanes3>,
     pub dq: Vec<Lanes3>,
@@ -75,6 +85,7 @@ impl RowCurves {
         for row in self.q64.iter_mut().chain(&mut self.qv64) {
             row.resize(groups, [0.0; GROUP]);
         }
+        self.rounded.resize(9 * groups * GROUP, 0.0);
         self.q.resize(cols, [[0.0; LANES]; 3]);
         self.qv.resize(cols, [[0.0; LANES]; 3]);
         self.dq.resize(cols - 1, [[0.0; LANES]; 3]);
@@ -88,8 +99,10 @@ impl RowCurves {
     /// (+1 at `v = 0`, −1 at `v = 1`). `m_unit` is `m / size`. (`cols` is passed in, not read
     /// from the patch, so that for a bicubic patch it is a constant and the loops unroll.)
     ///
-    /// With `AVX2` (true only where the CPU has AVX2 and FMA) a row of four columns rounds and
-    /// splats its points four at a time (`x86::splat_group`), with the same bits.
+    /// The curves come out in `f32` ([`RowCurves::rounded`]); [`RowCurves::splat`] then repeats them
+    /// across lanes where eight-lane blocks need them. With `AVX2` (true only where the CPU has
+    /// AVX2 and FMA) a row of four columns rounds its points four at a time
+    /// (`x86::round_group`), with the same bits.
     #[inline(always)]
     pub fn contract<const AVX2: bool>(
         &mut self,
@@ -125,61 +138,80 @@ impl RowCurves {
         };
         let first = at(&q64, 0);
         let collapsed = (1..cols).all(|c| at(&q64, c) == first);
+        let (pu_curve, scale) = match collapsed {
+            false => (&self.q64, m_unit),
+            true => (&self.qv64, inward * m_unit),
+        };
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 && groups == 1 {
+            fn group(table: &[Vec<Group>; 3]) -> [&Group; 3] {
+                [&table[0][0], &table[1][0], &table[2][0]]
+            }
+            let from = (group(&self.q64), group(&self.qv64), group(pu_curve));
+            let to = runs_mut(&mut self.rounded, cols);
+            // SAFETY: `AVX2` is true only where the CPU was found to support AVX2 and FMA.
+            unsafe { x86::round_group(from, scale, to) };
+            return collapsed;
+        }
+        let pu_curve = match collapsed {
+            false => q64,
+            true => qv64,
+        };
+        let [q, qv, dq] = runs_mut(&mut self.rounded, cols);
+        for (axis, ((q32, qv32), dq32)) in q.into_iter().zip(qv).zip(dq).enumerate() {
+            let (q32, qv32, dq32) = (&mut q32[..cols], &mut qv32[..cols], &mut dq32[..cols - 1]);
+            for c in 0..cols {
+                q32[c] = at(&q64, c)[axis] as f32;
+                qv32[c] = at(&qv64, c)[axis] as f32;
+            }
+            for (c, dq) in dq32.iter_mut().enumerate() {
+                let (a, b) = (at(&pu_curve, c)[axis], at(&pu_curve, c + 1)[axis]);
+                *dq = ((b - a) * scale) as f32;
+            }
+        }
+        collapsed
+    }
+
+    /// The row's curves in `f32`, `[Q, Qv, ΔQ]`, each by coordinate, for a patch of `cols`
+    /// columns: `cols` points (`cols − 1` for `ΔQ`) and the groups' padding.
+    #[inline(always)]
+    pub fn rounded(&self, cols: usize) -> [Curve32<'_>; 3] {
+        runs(&self.rounded, cols)
+    }
+
+    /// Writes the row's splatted curves ([`RowCurves::q`]) from its `f32` ones, for a patch of
+    /// `cols` columns.
+    #[inline(always)]
+    pub fn splat(&mut self, cols: usize) {
         let (q, qv, dq) = (
             &mut self.q[..cols],
             &mut self.qv[..cols],
             &mut self.dq[..cols - 1],
         );
-        #[cfg(target_arch = "x86_64")]
-        if let (true, Ok(q), Ok(qv), Ok(dq)) = (AVX2, q.try_into(), qv.try_into(), dq.try_into()) {
-            let (pu_curve, scale) = match collapsed {
-                false => (&self.q64, m_unit),
-                true => (&self.qv64, inward * m_unit),
-            };
-            fn group(table: &[Vec<Group>; 3]) -> [&Group; 3] {
-                [&table[0][0], &table[1][0], &table[2][0]]
-            }
-            let (from, to) = (
-                (group(&self.q64), group(&self.qv64), group(pu_curve)),
-                (q, qv, dq),
+        let [q32, qv32, dq32] = runs(&self.rounded, cols);
+        for axis in 0..3 {
+            let (q32, qv32, dq32) = (
+                &q32[axis][..cols],
+                &qv32[axis][..cols],
+                &dq32[axis][..cols - 1],
             );
-            // SAFETY: `AVX2` is true only where the CPU was found to support AVX2 and FMA.
-            unsafe { x86::splat_group(from, scale, to) };
-            return collapsed;
+            for c in 0..cols {
+                q[c][axis] = [q32[c]; LANES];
+                qv[c][axis] = [qv32[c]; LANES];
+            }
+            for (dq, &x) in dq.iter_mut().zip(dq32) {
+                dq[axis] = [x; LANES];
+            }
         }
-        for c in 0..cols {
-            q[c] = splat(at(&q64, c));
-            qv[c] = splat(at(&qv64, c));
-        }
-        let (pu_curve, scale) = match collapsed {
-            false => (&q64, m_unit),
-            true => (&qv64, inward * m_unit),
-        };
-        for (c, dq) in dq.iter_mut().enumerate() {
-            let (a, b) = (at(pu_curve, c), at(pu_curve, c + 1));
-            *dq = splat([
-                (b[0] - a[0]) * scale,
-                (b[1] - a[1]) * scale,
-                (b[2] - a[2]) * scale,
-            ]);
-        }
-        collapsed
     }
 }
 
-/// The splatting of a row of one group of four columns (a bicubic row) in AVX2 intrinsics.
+/// The rounding of a row of one group of four columns (a bicubic row) in AVX2 intrinsics.
 #[cfg(target_arch = "x86_64")]
 mod x86 {
     use std::arch::x86_64::*;
 
-    use super::{Group, Lanes3, GROUP, LANES};
-
-    /// Lane `c` (`c < 4`) of `v` in all eight lanes.
-    #[target_feature(enable = "avx2,fma")]
-    #[inline]
-    fn lane(v: __m128, c: usize) -> __m256 {
-        _mm256_permutevar8x32_ps(_mm256_castps128_ps256(v), _mm256_set1_epi32(c as i32))
-    }
+    use super::{Group, Group32, GROUP};
 
     /// One unaligned load of a group.
     #[target_feature(enable = "avx2,fma")]
@@ -189,50 +221,56 @@ mod x86 {
         unsafe { _mm256_loadu_pd(g.as_ptr()) }
     }
 
-    /// Stores `v` into a lane array.
+    /// Stores `v` into the first group of `f32`s of `to`.
     #[target_feature(enable = "avx2,fma")]
     #[inline]
-    fn store(to: &mut [f32; LANES], v: __m256) {
-        // SAFETY: `to` is exactly 8 writable `f32`s.
-        unsafe { _mm256_storeu_ps(to.as_mut_ptr(), v) }
+    fn store(to: &mut [f32], v: __m128) {
+        let to: &mut Group32 = (&mut to[..GROUP]).try_into().expect("a group");
+        // SAFETY: `to` is exactly 4 writable `f32`s.
+        unsafe { _mm_storeu_ps(to.as_mut_ptr(), v) }
     }
 
-    /// `Q` and `Qv` rounded to `f32` and splatted, and `ΔQ[c] = scale (P[c+1] − P[c])` of the
-    /// row's `Pu` curve `P`, four columns to an instruction: the scalar code's conversions and
-    /// `f64` operations, so its bits.
+    /// `Q` and `Qv` rounded to `f32`, and `ΔQ[c] = scale (P[c+1] − P[c])` of the row's `Pu`
+    /// curve `P`, four columns to an instruction: the scalar code's conversions and `f64`
+    /// operations, so its bits.
     ///
     /// # Safety
     /// The CPU must support AVX2 and FMA.
     #[target_feature(enable = "avx2,fma")]
     #[inline]
-    pub(super) unsafe fn splat_group(
+    pub(super) unsafe fn round_group(
         (q64, qv64, pu_curve): ([&Group; 3], [&Group; 3], [&Group; 3]),
         scale: f64,
-        (q, qv, dq): (
-            &mut [Lanes3; GROUP],
-            &mut [Lanes3; GROUP],
-            &mut [Lanes3; GROUP - 1],
-        ),
+        [q, qv, dq]: [[&mut [f32]; 3]; 3],
     ) {
         for axis in 0..3 {
-            let (qa, qva) = (
-                _mm256_cvtpd_ps(load(q64[axis])),
-                _mm256_cvtpd_ps(load(qv64[axis])),
-            );
-            for c in 0..GROUP {
-                store(&mut q[c][axis], lane(qa, c));
-                store(&mut qv[c][axis], lane(qva, c));
-            }
-            // [P1 P2 P3 P3] − [P0 P1 P2 P3]: the three differences, and one unused.
+            store(q[axis], _mm256_cvtpd_ps(load(q64[axis])));
+            store(qv[axis], _mm256_cvtpd_ps(load(qv64[axis])));
+            // [P1 P2 P3 P3] − [P0 P1 P2 P3]: the three differences, and a zero.
             let p = load(pu_curve[axis]);
             let next = _mm256_permute4x64_pd::<0b11_11_10_01>(p);
             let d = _mm256_mul_pd(_mm256_sub_pd(next, p), _mm256_set1_pd(scale));
-            let da = _mm256_cvtpd_ps(d);
-            for (c, dq) in dq.iter_mut().enumerate() {
-                store(&mut dq[axis], lane(da, c));
-            }
+            store(dq[axis], _mm256_cvtpd_ps(d));
         }
     }
+}
+
+/// The nine runs of [`RowCurves::rounded`] (`[curve][axis]`) for a patch of `cols` columns.
+#[inline(always)]
+fn runs(rounded: &[f32], cols: usize) -> [Curve32<'_>; 3] {
+    let stride = cols.div_ceil(GROUP) * GROUP;
+    std::array::from_fn(|curve| {
+        std::array::from_fn(|axis| &rounded[(3 * curve + axis) * stride..][..stride])
+    })
+}
+
+/// [`runs`], writable.
+#[inline(always)]
+fn runs_mut(rounded: &mut [f32], cols: usize) -> [[&mut [f32]; 3]; 3] {
+    let stride = cols.div_ceil(GROUP) * GROUP;
+    let mut runs = rounded.chunks_exact_mut(stride);
+    let mut run = || runs.next().expect("nine runs: `start_patch` sized them");
+    std::array::from_fn(|_| std::array::from_fn(|_| run()))
 }
 
 /// `Σ_r net[r] · w[r]` for four columns of all three coordinates at once, summed from zero in
@@ -249,12 +287,6 @@ fn sum_rows(net: [&[Group]; 3], w: &[f64]) -> [Group; 3] {
         }
     }
     sum
-}
-
-/// A point rounded to `f32`, each coordinate repeated across the lanes.
-#[inline(always)]
-fn splat(v: [f64; 3]) -> Lanes3 {
-    v.map(|x| [x as f32; LANES])
 }
 
 #[cfg(test)]
@@ -295,19 +327,33 @@ mod tests {
         m_unit: f64,
     ) -> bool {
         let collapsed = curves.contract::<false>(cols, weights, inward, m_unit);
+        curves.splat(cols);
         #[cfg(target_arch = "x86_64")]
         if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
             let bits = |c: &RowCurves| {
                 let lanes = |v: &[Lanes3]| -> Vec<u32> {
                     v.iter().flatten().flatten().map(|x| x.to_bits()).collect()
                 };
-                (lanes(&c.q), lanes(&c.qv), lanes(&c.dq))
+                // The points, not the groups' padding.
+                let points = |v: [&[f32]; 3], len: usize| -> Vec<u32> {
+                    v.iter()
+                        .flat_map(|axis| &axis[..len])
+                        .map(|x| x.to_bits())
+                        .collect()
+                };
+                let splatted = (lanes(&c.q), lanes(&c.qv), lanes(&c.dq));
+                let [q, qv, dq] = c.rounded(cols);
+                let rounded = (points(q, cols), points(qv, cols), points(dq, cols - 1));
+                (splatted, rounded)
             };
             let portable = bits(curves);
+            // Overwritten first, so that a curve the AVX2 path leaves alone cannot pass.
+            curves.rounded.fill(f32::NAN);
             assert_eq!(
                 curves.contract::<true>(cols, weights, inward, m_unit),
                 collapsed
             );
+            curves.splat(cols);
             assert!(
                 bits(curves) == portable,
                 "{cols} columns: the AVX2 splats differ"

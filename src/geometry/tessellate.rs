@@ -55,7 +55,7 @@ use super::huge_pages;
 use super::mesh::Mesh;
 use super::patch::BezierPatch;
 use super::patch_grid::{grid_indices, PatchGrid};
-use super::row_curves::RowCurves;
+use super::row_curves::{Curve32, RowCurves};
 
 #[cfg(target_arch = "x86_64")]
 mod end_column;
@@ -310,16 +310,22 @@ struct RowInputs<'a> {
     /// `bu.blocks` and `bu.lowered_blocks`.
     weights: &'a [[f32; LANES]],
     lowered: &'a [[f32; LANES]],
-    /// `Q` and `Qv` (`m + 1` points) and `ΔQ` (`m`), splatted ([`RowCurves::q`]).
+    /// `Q` and `Qv` (`m + 1` points) and `ΔQ` (`m`), splatted ([`RowCurves::q`]): valid only
+    /// once the row has splatted them ([`RowCurves::splat`]).
     q: &'a [Lanes3],
     qv: &'a [Lanes3],
     dq: &'a [Lanes3],
+    /// The same curves in `f32` by coordinate ([`RowCurves::rounded`]).
+    q32: Curve32<'a>,
+    qv32: Curve32<'a>,
+    dq32: Curve32<'a>,
 }
 
 impl<'a> RowInputs<'a> {
     /// The inputs of a row of a patch of degree `m` in `u`, whose curves are `curves`.
     #[inline(always)]
     fn new(bu: &'a SampledBasis, curves: &'a RowCurves, m: usize) -> Self {
+        let [q32, qv32, dq32] = curves.rounded(m + 1);
         Self {
             bu,
             weights: &bu.blocks,
@@ -327,6 +333,9 @@ impl<'a> RowInputs<'a> {
             q: &curves.q[..m + 1],
             qv: &curves.qv[..m + 1],
             dq: &curves.dq[..m],
+            q32: q32.map(|axis| &axis[..m + 1]),
+            qv32: qv32.map(|axis| &axis[..m + 1]),
+            dq32: dq32.map(|axis| &axis[..m]),
         }
     }
 }
@@ -478,11 +487,9 @@ fn end_of_row<const AVX2: bool, V: VertexLayout>(row: RowInputs, floors: (f32, f
 /// `P`, `Pu` and `Pv` at the row's sample `u = 1`, as [`end_of_row`] sums them.
 #[inline(always)]
 fn row_end(row: RowInputs) -> [[f32; 3]; 3] {
-    let last = |curve: &[Lanes3]| match curve.last() {
-        Some([x, y, z]) => [x[0] + 0.0, y[0] + 0.0, z[0] + 0.0],
-        None => [0.0; 3], // degree 0 in u: no Pu terms
-    };
-    [last(row.q), last(row.dq), last(row.qv)]
+    // Degree 0 in u has no Pu terms: zero.
+    let last = |curve: [&[f32]; 3]| curve.map(|axis| axis.last().map_or(0.0, |&x| x + 0.0));
+    [last(row.q32), last(row.dq32), last(row.qv32)]
 }
 
 /// The block of one sample, in lane 0, from its `P`, `Pu` and `Pv`.
@@ -639,8 +646,8 @@ fn write_fixed_block_with<const AVX2: bool, V: VertexLayout>(
 
 /// Writes the row's full wide blocks of [`WIDE_LANES`] samples from its start, where `WIDE` (the
 /// AVX-512 build) and the layout has a wide writer; returns how many samples that was (none
-/// elsewhere). A wide block with a degenerate lane, or on a collapsed row, goes out as its two
-/// blocks instead ([`write_wide_by_blocks`]), with the same bits.
+/// elsewhere). It stops short of a wide block with a degenerate lane, and writes none on a
+/// collapsed row: those go out block by block, with the same bits.
 #[inline(always)]
 fn write_wide_blocks<const WIDE: bool, V: VertexLayout>(
     row: &mut [MaybeUninit<V>],
@@ -650,66 +657,39 @@ fn write_wide_blocks<const WIDE: bool, V: VertexLayout>(
     floors: (f32, f32),
 ) -> usize {
     #[cfg(target_arch = "x86_64")]
-    if let (true, Some(write)) = (WIDE, V::WRITE_WIDE_AVX512) {
+    if let (true, None) = (WIDE && V::WIDE_AVX512, state.apex) {
         debug_assert!(!V::UNIT_FRAME, "a wide block holds raw frame directions");
         let (width, lowered_width) = (m + 1, m.max(1));
         let weights = (inputs.bu.wide_blocks.chunks_exact(width))
             .zip(inputs.bu.wide_lowered_blocks.chunks_exact(lowered_width));
         let (params, _) = state.params.as_flattened().as_chunks::<WIDE_LANES>();
         // Sliced by the constant `m`, so that the intrinsics' loops unroll.
-        let curves = (&inputs.q[..m + 1], &inputs.qv[..m + 1], &inputs.dq[..m]);
+        let curves = (
+            inputs.q32.map(|axis| &axis[..m + 1]),
+            inputs.qv32.map(|axis| &axis[..m + 1]),
+            inputs.dq32.map(|axis| &axis[..m]),
+        );
         let (wide, _) = row.as_chunks_mut::<WIDE_LANES>();
         let t = [state.tex_t; WIDE_LANES];
         let mut written = 0;
-        for (w, ((out, (weights, lowered)), s)) in
-            wide.iter_mut().zip(weights).zip(params).enumerate()
-        {
+        for ((out, (weights, lowered)), s) in wide.iter_mut().zip(weights).zip(params) {
             let (weights, lowered) = (&weights[..m + 1], &lowered[..m]);
             // SAFETY: `WIDE` is true only in `tessellate_range_avx512`, which runs after the CPU
-            // was found to support AVX-512 F, DQ and VL, AVX2 and FMA (also for the calls below).
+            // was found to support AVX-512 F, DQ and VL, AVX2 and FMA (also for the call below).
             let sums =
                 unsafe { block_sums_avx512::raw_wide_block(weights, lowered, curves, floors) };
             let (block, degenerate) = sums;
-            if degenerate == 0 && state.apex.is_none() {
-                // SAFETY: as above.
-                unsafe { write(WideOut::Run(out), &block, (s, &t)) };
-            } else {
-                // SAFETY: as above.
-                unsafe { write_wide_by_blocks::<V>(out, inputs, state, 2 * w, m, floors) };
+            if degenerate != 0 {
+                break;
             }
+            // SAFETY: as above.
+            unsafe { V::write_wide_avx512(WideOut::Run(out), &block, (s, &t)) };
             written += WIDE_LANES;
         }
         return written;
     }
     let _ = (row, inputs, state, m, floors);
     0
-}
-
-/// A wide block that needs fixing, written as its two blocks `first` and `first + 1`.
-///
-/// # Safety
-/// The CPU must support AVX2 and FMA.
-#[cfg(target_arch = "x86_64")]
-#[cold]
-#[inline(never)]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn write_wide_by_blocks<V: VertexLayout>(
-    out: &mut [MaybeUninit<V>; WIDE_LANES],
-    row: RowInputs,
-    state: &RowState,
-    first: usize,
-    m: usize,
-    floors: (f32, f32),
-) {
-    let (width, lowered_width) = (m + 1, m.max(1));
-    for (h, half) in out.chunks_exact_mut(LANES).enumerate() {
-        let b = first + h;
-        let w = (
-            &row.weights[b * width..][..width],
-            &row.lowered[b * lowered_width..][..lowered_width],
-        );
-        finish_block::<true, V>(half, block::<true, V>(row, w, m, b, floors), state, b);
-    }
 }
 
 /// Interleaves a block's lanes into `out`, the row's vertices `b · LANES ..`, in the layout `V`.
@@ -803,10 +783,12 @@ fn tessellate_patch<const AVX2: bool, const WIDE: bool, D: Degrees, V: VertexLay
 
     s.curves.start_patch(points, (cols, n), unit);
     let m_unit = m as f64 * unit;
-    // On AVX-512, the rows' samples u = 1 are gathered and written as a column after the rows
-    // (`end_column`).
+    // On AVX-512 the rows are written in wide blocks, and their samples u = 1 gathered and written
+    // as a column every sixteen rows (`end_column`).
     #[cfg(target_arch = "x86_64")]
-    let ends_in_column = WIDE && V::WRITE_WIDE_AVX512.is_some();
+    let wide_rows = WIDE && V::WIDE_AVX512;
+    #[cfg(not(target_arch = "x86_64"))]
+    let wide_rows = false;
     #[cfg(target_arch = "x86_64")]
     s.ends.clear();
 
@@ -842,12 +824,26 @@ fn tessellate_patch<const AVX2: bool, const WIDE: bool, D: Degrees, V: VertexLay
             segments,
             v,
             tex_t: (1.0 - v) as f32,
-            apex: collapsed.then(|| s.curves.q[0].map(|axis| axis[0])),
+            apex: collapsed.then(|| s.curves.rounded(cols)[0].map(|axis| axis[0])),
         };
-        let inputs = RowInputs::new(bu, &s.curves, m);
         // On AVX-512 the wide blocks first; then the (other) full blocks, their weights taken in
-        // step with them: no index, no bounds checks.
-        let wide = write_wide_blocks::<WIDE, V>(row, inputs, &state, m, floors);
+        // step with them: no index, no bounds checks. The eight-lane blocks read the curves
+        // splatted, which a row of wide blocks and a column sample need not write.
+        let wide = match wide_rows {
+            true => write_wide_blocks::<WIDE, V>(
+                row,
+                RowInputs::new(bu, &s.curves, m),
+                &state,
+                m,
+                floors,
+            ),
+            false => 0,
+        };
+        let left = samples - wide;
+        if !wide_rows || !(left == 0 || (left == 1 && bu.ends_exactly)) {
+            s.curves.splat(cols);
+        }
+        let inputs = RowInputs::new(bu, &s.curves, m);
         let (row, first) = (&mut row[wide..], wide / LANES);
         let mut full = row.chunks_exact_mut(LANES);
         let (width, lowered_width) = (m + 1, m.max(1));
@@ -863,9 +859,9 @@ fn tessellate_patch<const AVX2: bool, const WIDE: bool, D: Degrees, V: VertexLay
         let (rest, b) = (full.into_remainder(), samples / LANES);
         if rest.len() == 1 && bu.ends_exactly {
             #[cfg(target_arch = "x86_64")]
-            if let (true, Some(write)) = (ends_in_column, V::WRITE_WIDE_AVX512) {
+            if wide_rows {
                 if s.ends.push(row_end(inputs), state.tex_t, state.apex) {
-                    let ends = (&mut s.ends, write);
+                    let ends = &mut s.ends;
                     // SAFETY: `WIDE` is true only in `tessellate_range_avx512`, which runs after
                     // the CPU was found to support AVX-512 F, DQ and VL, AVX2 and FMA.
                     unsafe { end_column::write(vertices, ends, patch, params, segments, floors) };
@@ -886,13 +882,12 @@ fn tessellate_patch<const AVX2: bool, const WIDE: bool, D: Degrees, V: VertexLay
         bands.is_none_or(|mut rest| rest.next().is_none()),
         "a band of quads between each pair of rows"
     );
+    // The column's last rows, fewer than sixteen.
     #[cfg(target_arch = "x86_64")]
-    if let (true, Some(write)) = (WIDE, V::WRITE_WIDE_AVX512) {
-        if !s.ends.is_empty() {
-            let ends = (&mut s.ends, write);
-            // SAFETY: as in the rows' loop.
-            unsafe { end_column::write(vertices, ends, patch, params, segments, floors) };
-        }
+    if wide_rows && !s.ends.is_empty() {
+        let ends = &mut s.ends;
+        // SAFETY: as in the rows' loop.
+        unsafe { end_column::write(vertices, ends, patch, params, segments, floors) };
     }
 }
 
@@ -1314,6 +1309,7 @@ mod tests {
                 let inward = if 2 * j < segments { 1.0 } else { -1.0 };
                 s.curves
                     .contract::<false>(m + 1, weights, inward, m as f64 * unit);
+                s.curves.splat(m + 1);
                 for b in 0..(segments + 1).div_ceil(LANES) {
                     each(RowInputs::new(bu, &s.curves, m), m, b);
                 }

@@ -103,34 +103,52 @@ fn transpose4(a: __m512, b: __m512, c: __m512, d: __m512) -> [__m512; 4] {
 /// `r < 4`, words 0–3 of samples `r, r + 4, r + 8, r + 12` in the 128-bit lanes of one register
 /// and words 4–7 in another; one two-register permute then makes two vertices of eight words
 /// each (`r` and `r + 4`, or `r + 8` and `r + 12`) a register.
+///
+/// # Safety
+/// The CPU must support AVX-512 F, DQ and VL. (Not a `target_feature` function, which could not
+/// be `inline(always)`: as one, LLVM left the writer out of line, a call for every wide block.
+/// Always inlined, it compiles with its caller's features.)
+#[inline(always)]
+unsafe fn packed_vertices(block: &WideBlock, s: __m512, t: __m512) -> [__m256; WIDE_LANES] {
+    // SAFETY: the intrinsics need the features the caller guarantees.
+    unsafe {
+        let (nu, nv) = octahedral(block.n);
+        let (tu, tv) = octahedral(block.t);
+        let offset = _mm512_add_ps(_mm512_set1_ps(OFFSET), quantize(tv, TANGENT_HALF));
+        let normal = join_i16_pairs(quantize_to_int(nu, SCALE), quantize_to_int(nv, SCALE));
+        // `copysign(+1)` of a handedness that is always +1.
+        let tangent = join_i16_pairs(quantize_to_int(tu, SCALE), _mm512_cvtps_epi32(abs(offset)));
+        let [px, py, pz] = block.p;
+        let low = transpose4(px, py, pz, normal);
+        let high = transpose4(tangent, s, t, _mm512_setzero_ps());
+        // Lanes 0–3 of `low`'s lane k, then of `high`'s, for k = 0, 1 (`first`) or k = 2, 3.
+        let first = _mm512_setr_epi32(0, 1, 2, 3, 16, 17, 18, 19, 4, 5, 6, 7, 20, 21, 22, 23);
+        let second =
+            _mm512_setr_epi32(8, 9, 10, 11, 24, 25, 26, 27, 12, 13, 14, 15, 28, 29, 30, 31);
+        // `pairs[h][r]` holds samples `8 h + r` (low 256 bits) and `8 h + r + 4` (high).
+        // Hidden from LLVM, which otherwise replaces the eight permutes by 24 128-bit lane
+        // shuffles. (Plain loops, no closures: a closure here would not have the caller's
+        // features, and its intrinsics would stay calls.)
+        let indices = std::hint::black_box([first, second]);
+        let mut vertices = [_mm256_setzero_ps(); WIDE_LANES];
+        for (h, index) in indices.into_iter().enumerate() {
+            for r in 0..4 {
+                let two = _mm512_permutex2var_ps(low[r], index, high[r]);
+                vertices[8 * h + r] = _mm512_castps512_ps256(two);
+                vertices[8 * h + 4 + r] = _mm512_extractf32x8_ps::<1>(two);
+            }
+        }
+        vertices
+    }
+}
+
+/// Stores a vertex's seven words (of `words`' eight) into `at`.
 #[target_feature(enable = "avx512f,avx512dq,avx512vl")]
 #[inline]
-fn packed_vertices(block: &WideBlock, s: __m512, t: __m512) -> [__m256; WIDE_LANES] {
-    let (nu, nv) = octahedral(block.n);
-    let (tu, tv) = octahedral(block.t);
-    let offset = _mm512_add_ps(_mm512_set1_ps(OFFSET), quantize(tv, TANGENT_HALF));
-    let normal = join_i16_pairs(quantize_to_int(nu, SCALE), quantize_to_int(nv, SCALE));
-    // `copysign(+1)` of a handedness that is always +1.
-    let tangent = join_i16_pairs(quantize_to_int(tu, SCALE), _mm512_cvtps_epi32(abs(offset)));
-    let [px, py, pz] = block.p;
-    let low = transpose4(px, py, pz, normal);
-    let high = transpose4(tangent, s, t, _mm512_setzero_ps());
-    // Lanes 0–3 of `low`'s lane k, then of `high`'s, for k = 0, 1 (`first`) or k = 2, 3.
-    let first = _mm512_setr_epi32(0, 1, 2, 3, 16, 17, 18, 19, 4, 5, 6, 7, 20, 21, 22, 23);
-    let second = _mm512_setr_epi32(8, 9, 10, 11, 24, 25, 26, 27, 12, 13, 14, 15, 28, 29, 30, 31);
-    // `pairs[h][r]` holds samples `8 h + r` (low 256 bits) and `8 h + r + 4` (high).
-    // Hidden from LLVM, which otherwise replaces the eight permutes by 24 128-bit lane shuffles.
-    let (first, second) = std::hint::black_box((first, second));
-    let pairs = [first, second].map(|index| {
-        std::array::from_fn::<_, 4, _>(|r| _mm512_permutex2var_ps(low[r], index, high[r]))
-    });
-    std::array::from_fn(|v| {
-        let (h, half, r) = (v / 8, v / 4 % 2, v % 4);
-        match half {
-            0 => _mm512_castps512_ps256(pairs[h][r]),
-            _ => _mm512_extractf32x8_ps::<1>(pairs[h][r]),
-        }
-    })
+fn seven_words(at: &mut MaybeUninit<PackedVertex>, words: __m256) {
+    // SAFETY: `PackedVertex` is `repr(C)`, 7 four-byte words with no padding: the masked store
+    // writes words 0..7 of `at`, exactly its 28 bytes.
+    unsafe { _mm256_mask_storeu_ps(at.as_mut_ptr().cast(), 0x7F, words) }
 }
 
 /// Writes a wide block of 16 [`PackedVertex`]es ([`packed_vertices`]), given each lane's
@@ -141,20 +159,15 @@ fn packed_vertices(block: &WideBlock, s: __m512, t: __m512) -> [__m256; WIDE_LAN
 /// store of its seven words, so nothing outside the block's vertices is touched.
 ///
 /// # Safety
-/// The CPU must support AVX-512 F, DQ and VL.
-#[target_feature(enable = "avx512f,avx512dq,avx512vl")]
-#[inline]
+/// The CPU must support AVX-512 F, DQ and VL. (Always inlined, as [`packed_vertices`].)
+#[inline(always)]
 pub(in crate::geometry) unsafe fn write_packed_wide(
     out: WideOut<PackedVertex>,
     block: &WideBlock,
     (s, t): (&[f32; WIDE_LANES], &[f32; WIDE_LANES]),
 ) {
-    let vertices = packed_vertices(block, load16(s), load16(t));
-    // `PackedVertex` is `repr(C)`, 7 four-byte words with no padding.
-    let seven_words = |at: &mut MaybeUninit<PackedVertex>, words: __m256| {
-        // SAFETY: the masked store writes words 0..7 of `at`, exactly its 28 bytes.
-        unsafe { _mm256_mask_storeu_ps(at.as_mut_ptr().cast(), 0x7F, words) }
-    };
+    // SAFETY: the caller's contract (AVX-512 F, DQ and VL present).
+    let vertices = unsafe { packed_vertices(block, load16(s), load16(t)) };
     match out {
         WideOut::Run(run) => {
             let dst = run.as_mut_ptr().cast::<f32>();
@@ -164,7 +177,8 @@ pub(in crate::geometry) unsafe fn write_packed_wide(
                 // eighth is vertex `v + 1`'s first, rewritten by the next store. Unaligned.
                 unsafe { _mm256_storeu_ps(dst.add(7 * v), words) };
             }
-            seven_words(&mut run[WIDE_LANES - 1], last);
+            // SAFETY: the caller's contract (AVX-512 F, DQ and VL present).
+            unsafe { seven_words(&mut run[WIDE_LANES - 1], last) };
         }
         WideOut::Column {
             vertices: column,
@@ -172,7 +186,8 @@ pub(in crate::geometry) unsafe fn write_packed_wide(
         } => {
             let slots = column.iter_mut().step_by(stride);
             for (slot, words) in slots.zip(vertices) {
-                seven_words(slot, words);
+                // SAFETY: as above.
+                unsafe { seven_words(slot, words) };
             }
         }
     }

@@ -15,7 +15,7 @@ use std::mem::MaybeUninit;
 
 use super::super::block_sums_avx512::raw_frame;
 use super::super::block_writer::avx512::load16;
-use super::super::block_writer::{VertexLayout, WideOut, WideWriter, LANES, WIDE_LANES};
+use super::super::block_writer::{VertexLayout, WideOut, LANES, WIDE_LANES};
 use super::super::patch::BezierPatch;
 use super::{end_block, finish_block, RowState};
 
@@ -78,7 +78,7 @@ impl EndColumn {
 #[inline]
 pub(super) unsafe fn write<V: VertexLayout>(
     vertices: &mut [MaybeUninit<V>],
-    (column, write_wide): (&mut EndColumn, WideWriter<V>),
+    column: &mut EndColumn,
     patch: &BezierPatch,
     params: &[[f32; LANES]],
     segments: usize,
@@ -87,7 +87,8 @@ pub(super) unsafe fn write<V: VertexLayout>(
     let (first_row, len, samples) = (column.first_row, column.len, segments + 1);
     let load = |x: &[[f32; WIDE_LANES]; 3]| x.each_ref().map(|axis| load16(axis));
     let (p, pu, pv) = (load(&column.p), load(&column.pu), load(&column.pv));
-    let (block, degenerate) = raw_frame(p, pu, pv, floors);
+    // SAFETY: the caller's contract (AVX-512 F, DQ and VL).
+    let (block, degenerate) = unsafe { raw_frame(p, pu, pv, floors) };
     // Lanes past `len` hold earlier rows' values; the strided stores end at the slice's end.
     let end = (first_row + len - 1) * samples + segments + 1;
     let out = WideOut::Column {
@@ -96,7 +97,7 @@ pub(super) unsafe fn write<V: VertexLayout>(
     };
     let s = [params.as_flattened()[segments]; WIDE_LANES];
     // SAFETY: the caller's contract (AVX-512 F, DQ and VL).
-    unsafe { write_wide(out, &block, (&s, &column.tex_t)) };
+    unsafe { V::write_wide_avx512(out, &block, (&s, &column.tex_t)) };
     // The samples that need fixing, again, one at a time as their rows would write them.
     for lane in 0..len {
         if degenerate & (1 << lane) == 0 && column.apex[lane].is_none() {
