@@ -44,6 +44,7 @@ pub(super) fn has_avx512() -> bool {
 }
 
 /// Where a wide block's sixteen vertices go.
+#[cfg(target_arch = "x86_64")]
 pub(super) enum WideOut<'a, V> {
     /// Sixteen consecutive vertices: part of a row.
     Run(&'a mut [MaybeUninit<V>; WIDE_LANES]),

@@ -21,6 +21,7 @@ use super::block_writer::{Lanes3, LANES};
 const GROUP: usize = 4;
 type Group = [f64; GROUP];
 /// A group rounded to `f32`.
+#[cfg(target_arch = "x86_64")]
 type Group32 = [f32; GROUP];
 /// A curve's control points in `f32` by coordinate: `x`, `y` and `z` over the columns.
 pub(super) type Curve32<'a> = [&'a [f32]; 3];
