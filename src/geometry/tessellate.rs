@@ -45,11 +45,7 @@ use super::bernstein::bernstein_all_into;
 #[cfg(target_arch = "x86_64")]
 use super::block_sums_avx2;
 #[cfg(target_arch = "x86_64")]
-use super::block_sums_avx512;
-#[cfg(target_arch = "x86_64")]
 use super::block_writer::has_avx512;
-#[cfg(target_arch = "x86_64")]
-use super::block_writer::WideOut;
 use super::block_writer::{Lanes3, Samples, VertexLayout, LANES, WIDE_LANES};
 use super::huge_pages;
 use super::mesh::Mesh;
@@ -59,6 +55,9 @@ use super::row_curves::{Curve32, RowCurves};
 
 #[cfg(target_arch = "x86_64")]
 mod end_column;
+mod wide_rows;
+
+use wide_rows::write_wide_blocks;
 
 /// Chunks of patches per thread in [`tessellate_parallel`]: enough that the threads finish
 /// within a chunk of each other, few enough that taking one (a lock) costs nothing.
@@ -642,54 +641,6 @@ fn write_fixed_block_with<const AVX2: bool, V: VertexLayout>(
         }
     }
     write_block::<AVX2, V>(out, &blk, &row.params[b], row.tex_t);
-}
-
-/// Writes the row's full wide blocks of [`WIDE_LANES`] samples from its start, where `WIDE` (the
-/// AVX-512 build) and the layout has a wide writer; returns how many samples that was (none
-/// elsewhere). It stops short of a wide block with a degenerate lane, and writes none on a
-/// collapsed row: those go out block by block, with the same bits.
-#[inline(always)]
-fn write_wide_blocks<const WIDE: bool, V: VertexLayout>(
-    row: &mut [MaybeUninit<V>],
-    inputs: RowInputs,
-    state: &RowState,
-    m: usize,
-    floors: (f32, f32),
-) -> usize {
-    #[cfg(target_arch = "x86_64")]
-    if let (true, None) = (WIDE && V::WIDE_AVX512, state.apex) {
-        debug_assert!(!V::UNIT_FRAME, "a wide block holds raw frame directions");
-        let (width, lowered_width) = (m + 1, m.max(1));
-        let weights = (inputs.bu.wide_blocks.chunks_exact(width))
-            .zip(inputs.bu.wide_lowered_blocks.chunks_exact(lowered_width));
-        let (params, _) = state.params.as_flattened().as_chunks::<WIDE_LANES>();
-        // Sliced by the constant `m`, so that the intrinsics' loops unroll.
-        let curves = (
-            inputs.q32.map(|axis| &axis[..m + 1]),
-            inputs.qv32.map(|axis| &axis[..m + 1]),
-            inputs.dq32.map(|axis| &axis[..m]),
-        );
-        let (wide, _) = row.as_chunks_mut::<WIDE_LANES>();
-        let t = [state.tex_t; WIDE_LANES];
-        let mut written = 0;
-        for ((out, (weights, lowered)), s) in wide.iter_mut().zip(weights).zip(params) {
-            let (weights, lowered) = (&weights[..m + 1], &lowered[..m]);
-            // SAFETY: `WIDE` is true only in `tessellate_range_avx512`, which runs after the CPU
-            // was found to support AVX-512 F, DQ and VL, AVX2 and FMA (also for the call below).
-            let sums =
-                unsafe { block_sums_avx512::raw_wide_block(weights, lowered, curves, floors) };
-            let (block, degenerate) = sums;
-            if degenerate != 0 {
-                break;
-            }
-            // SAFETY: as above.
-            unsafe { V::write_wide_avx512(WideOut::Run(out), &block, (s, &t)) };
-            written += WIDE_LANES;
-        }
-        return written;
-    }
-    let _ = (row, inputs, state, m, floors);
-    0
 }
 
 /// Interleaves a block's lanes into `out`, the row's vertices `b · LANES ..`, in the layout `V`.
