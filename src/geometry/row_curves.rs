@@ -260,8 +260,10 @@ mod x86 {
 #[inline(always)]
 fn runs(rounded: &[f32], cols: usize) -> [Curve32<'_>; 3] {
     let stride = cols.div_ceil(GROUP) * GROUP;
+    // Sliced to the nine runs first: one length check, and (for a constant stride) none below.
+    let all = &rounded[..9 * stride];
     std::array::from_fn(|curve| {
-        std::array::from_fn(|axis| &rounded[(3 * curve + axis) * stride..][..stride])
+        std::array::from_fn(|axis| &all[(3 * curve + axis) * stride..][..stride])
     })
 }
 
@@ -269,7 +271,7 @@ fn runs(rounded: &[f32], cols: usize) -> [Curve32<'_>; 3] {
 #[inline(always)]
 fn runs_mut(rounded: &mut [f32], cols: usize) -> [[&mut [f32]; 3]; 3] {
     let stride = cols.div_ceil(GROUP) * GROUP;
-    let mut runs = rounded.chunks_exact_mut(stride);
+    let mut runs = rounded[..9 * stride].chunks_exact_mut(stride);
     let mut run = || runs.next().expect("nine runs: `start_patch` sized them");
     std::array::from_fn(|_| std::array::from_fn(|_| run()))
 }

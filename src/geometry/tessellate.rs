@@ -486,9 +486,17 @@ fn end_of_row<const AVX2: bool, V: VertexLayout>(row: RowInputs, floors: (f32, f
 /// `P`, `Pu` and `Pv` at the row's sample `u = 1`, as [`end_of_row`] sums them.
 #[inline(always)]
 fn row_end(row: RowInputs) -> [[f32; 3]; 3] {
+    // By index, from lengths that are constants for a bicubic patch: `last()` left a branch per
+    // coordinate.
+    let m = row.dq32[0].len();
+    let point = |curve: Curve32, c: usize| curve.map(|axis| axis[c] + 0.0);
     // Degree 0 in u has no Pu terms: zero.
-    let last = |curve: [&[f32]; 3]| curve.map(|axis| axis.last().map_or(0.0, |&x| x + 0.0));
-    [last(row.q32), last(row.dq32), last(row.qv32)]
+    let pu = if m > 0 {
+        point(row.dq32, m - 1)
+    } else {
+        [0.0; 3]
+    };
+    [point(row.q32, m), pu, point(row.qv32, m)]
 }
 
 /// The block of one sample, in lane 0, from its `P`, `Pu` and `Pv`.
