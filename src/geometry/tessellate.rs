@@ -1316,9 +1316,9 @@ mod tests {
             eprintln!("no AVX-512 on this CPU: the wide blocks never run here");
             return;
         }
-        // The teapot (its lid's collapsed rows and the degenerate lanes of its bottom take the
-        // fallback through two blocks) and patches of other degrees, at every count of wide
-        // blocks a row can hold and every kind of remainder after them.
+        // The teapot (its lid's collapsed rows and the degenerate lanes of its bottom go block by
+        // block) and patches of other degrees, at every count of wide blocks a row can hold and
+        // every kind of remainder after them.
         let mut patches = teapot();
         let wavy = |m: usize, n: usize| {
             let points = (0..=n)
@@ -1332,6 +1332,14 @@ mod tests {
             BezierPatch::new(m, n, points).unwrap()
         };
         patches.extend([(1, 1), (2, 5), (4, 1), (7, 3)].map(|(m, n)| wavy(m, n)));
+        // A patch whose edge u = 1 is one point: every row's last sample is degenerate, and the
+        // column of row ends has to write it again exactly.
+        let mut cone = wavy(3, 3);
+        let tip = cone.points[3];
+        for row in cone.points.chunks_exact_mut(4) {
+            row[3] = tip;
+        }
+        patches.push(cone);
         for segments in [1, 7, 15, 16, 17, 24, 31, 32, 33, 47, 64] {
             let grid = |variant| {
                 let mut vertices: Vec<PackedVertex> = Vec::new();
