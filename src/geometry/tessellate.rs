@@ -24,7 +24,9 @@
 //! only), so for it the frame is the raw `Pu × Pv` and `Pu`, without square roots or divisions;
 //! the AVX2 build computes that block in intrinsics (`block_sums_avx2`), with the operations of
 //! the lane-by-lane code in the same order, so that the whole block stays in registers from its
-//! sums to its stores.
+//! sums to its stores. On CPUs with AVX-512 a third build writes a row's full pairs of blocks as
+//! blocks of sixteen samples (`wide_rows`) and the rows' samples `u = 1` as a column of them
+//! (`end_column`), again with the same operations, so the same bits.
 //!
 //! When N is a multiple of 8 a row's last block holds the single sample `u = 1`, where the sums
 //! reduce exactly to the curves' last points; it skips them (`end_of_row`). Where a mesh wants its
@@ -336,6 +338,16 @@ impl<'a> RowInputs<'a> {
             qv32: qv32.map(|axis| &axis[..m + 1]),
             dq32: dq32.map(|axis| &axis[..m]),
         }
+    }
+
+    /// Block `b`'s weights for a patch of degree `m` in `u`.
+    #[inline(always)]
+    fn block_weights(&self, b: usize, m: usize) -> BlockWeights<'a> {
+        let (width, lowered_width) = (m + 1, m.max(1));
+        (
+            &self.weights[b * width..][..width],
+            &self.lowered[b * lowered_width..][..lowered_width],
+        )
     }
 }
 
@@ -798,8 +810,10 @@ fn tessellate_patch<const AVX2: bool, const WIDE: bool, D: Degrees, V: VertexLay
             ),
             false => 0,
         };
+        // What the wide blocks left: nothing, or the sample u = 1 that goes to the column.
         let left = samples - wide;
-        if !wide_rows || !(left == 0 || (left == 1 && bu.ends_exactly)) {
+        let wide_row_done = left == 0 || (left == 1 && bu.ends_exactly);
+        if !(wide_rows && wide_row_done) {
             s.curves.splat(cols);
         }
         let inputs = RowInputs::new(bu, &s.curves, m);
@@ -829,10 +843,7 @@ fn tessellate_patch<const AVX2: bool, const WIDE: bool, D: Degrees, V: VertexLay
             }
             finish_block::<AVX2, V>(rest, end_of_row::<AVX2, V>(inputs, floors), &state, b);
         } else if !rest.is_empty() {
-            let w = (
-                &inputs.weights[b * width..][..width],
-                &inputs.lowered[b * lowered_width..][..lowered_width],
-            );
+            let w = inputs.block_weights(b, m);
             finish_block::<AVX2, V>(rest, block::<AVX2, V>(inputs, w, m, b, floors), &state, b);
         }
     }
@@ -1294,11 +1305,7 @@ mod tests {
             every_block(segments, |row, m, b| {
                 // The AVX2 build's lane-by-lane code, fused like the intrinsics (`mul_add`).
                 let want = block_lanes::<true, PackedVertex>(row, b, floors);
-                let w = (
-                    &row.weights[b * (m + 1)..][..m + 1],
-                    &row.lowered[b * m..][..m],
-                );
-                let got = block::<true, PackedVertex>(row, w, m, b, floors);
+                let got = block::<true, PackedVertex>(row, row.block_weights(b, m), m, b, floors);
                 assert_eq!(bits(&got.p), bits(&want.p));
                 assert_eq!(bits(&got.n), bits(&want.n));
                 assert_eq!(bits(&got.t), bits(&want.t));
