@@ -66,7 +66,10 @@ fn transpose4([a, b, c, d]: [std::arch::x86_64::__m256; 4]) -> [std::arch::x86_6
 pub(super) fn avx2(rows: [&BlockRow; 4]) -> Texels {
     use std::arch::x86_64::*;
 
-    let mut outputs = [[F8::splat(0.0); 16]; 3];
+    // Not zeroed first: LLVM does not see that the row loop below overwrites every vector, and
+    // clears the 1.5 KB before each batch: a `memset` call, 3 % of the encoder's `perf` samples.
+    let mut outputs = std::mem::MaybeUninit::<Texels>::uninit();
+    let first = outputs.as_mut_ptr().cast::<F8>();
     for (r, row) in rows.iter().enumerate() {
         let p = row.as_ptr().cast::<f32>();
         // Lane l's floats 0..8 and 8..12. 96 floats in all: the last read ends at 12·7 + 12.
@@ -92,10 +95,14 @@ pub(super) fn avx2(rows: [&BlockRow; 4]) -> Texels {
         let c: [__m256; 4] = std::array::from_fn(|l| _mm256_set_m128(b[l + 4], b[l]));
         columns[8..].copy_from_slice(&transpose4(c));
         for (k, &column) in columns.iter().enumerate() {
-            outputs[k % 3][4 * r + k / 3] = F8::from_m256(column);
+            // SAFETY: vector `4r + k/3` of axis `k % 3` (below 16 and 3: `r < 4`, `k < 12`) lies
+            // inside `outputs`, whose `[[F8; 16]; 3]` is 48 contiguous `F8`.
+            unsafe { first.add(16 * (k % 3) + 4 * r + k / 3).write(F8::from_m256(column)) };
         }
     }
-    outputs
+    // SAFETY: the loops wrote all 48 vectors: for each of the 4 rows, texel column `k / 3` of
+    // every axis `k % 3` for `k < 12`, that is the row's 4 texels in 3 axes.
+    unsafe { outputs.assume_init() }
 }
 
 /// Blocks `0..out.len() / 16` of `words` into `out`, one after the other.
