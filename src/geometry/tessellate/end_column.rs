@@ -9,7 +9,7 @@
 //! written; samples with a degenerate frame, and those of collapsed rows, are then written again
 //! one at a time, exactly as the rows would have.
 //!
-//! [`end_of_row`]: super::end_of_row
+//! [`end_of_row`]: super::blocks::end_of_row
 
 use std::mem::MaybeUninit;
 
@@ -17,7 +17,7 @@ use super::super::block_sums_avx512::raw_frame;
 use super::super::block_writer::avx512::load16;
 use super::super::block_writer::{VertexLayout, WideOut, LANES, WIDE_LANES};
 use super::super::patch::BezierPatch;
-use super::{end_block, finish_block, RowState};
+use super::blocks::{end_block, finish_block, RowState};
 
 /// Up to sixteen consecutive rows' samples `u = 1`, by coordinate, in row order.
 #[derive(Default)]

@@ -8,7 +8,7 @@ use super::super::block_sums_avx512;
 use super::super::block_writer::VertexLayout;
 #[cfg(target_arch = "x86_64")]
 use super::super::block_writer::{WideOut, WIDE_LANES};
-use super::{RowInputs, RowState};
+use super::blocks::{RowInputs, RowState};
 
 /// Writes the row's full wide blocks of [`WIDE_LANES`] samples from its start, where `WIDE` (the
 /// AVX-512 build) and the layout has a wide writer; returns how many samples that was (none
