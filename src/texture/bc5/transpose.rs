@@ -97,7 +97,11 @@ pub(super) fn avx2(rows: [&BlockRow; 4]) -> Texels {
         for (k, &column) in columns.iter().enumerate() {
             // SAFETY: vector `4r + k/3` of axis `k % 3` (below 16 and 3: `r < 4`, `k < 12`) lies
             // inside `outputs`, whose `[[F8; 16]; 3]` is 48 contiguous `F8`.
-            unsafe { first.add(16 * (k % 3) + 4 * r + k / 3).write(F8::from_m256(column)) };
+            unsafe {
+                first
+                    .add(16 * (k % 3) + 4 * r + k / 3)
+                    .write(F8::from_m256(column))
+            };
         }
     }
     // SAFETY: the loops wrote all 48 vectors: for each of the 4 rows, texel column `k / 3` of
