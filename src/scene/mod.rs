@@ -1,5 +1,5 @@
 //! The scene layer: what tessera draws, as read from files — a camera, point lights, and objects
-//! made of Bézier patches or glTF models — and [`prepare`], which turns it into the renderer's
+//! made of Bézier patches or glTF models — and [`prepare()`], which turns it into the renderer's
 //! [`SceneDesc`](crate::render::SceneDesc) once the device is known.
 //!
 //! This file holds the model. A scene file (TOML) becomes one in two steps: serde reads the text

@@ -42,7 +42,7 @@ impl<'de, T: TomlValue> Deserialize<'de> for InToml<T> {
 
 /// The visitor of a [`TomlValue`]: each kind implements the `visit_*` it accepts; every other
 /// kind is refused by serde's defaults, except tables and arrays, which serde would call "map"
-/// and "sequence" ([`refuse_tables_and_arrays`]).
+/// and "sequence" (`refuse_tables_and_arrays!`, below).
 struct Expect<T>(PhantomData<T>);
 
 impl<T> Expect<T> {

@@ -164,7 +164,7 @@ impl Table {
         }
     }
 
-    /// Prefix of a key path: "", "camera.", "object[1].".
+    /// Prefix of a key path: `""`, `"camera."`, `"object[1]."`.
     fn path(&self) -> String {
         match self {
             Table::Top => String::new(),

@@ -2,14 +2,14 @@
 //!
 //! It runs the search of the per-block code in [`crate::texture::bc4`] at `Effort::FAST` — least squares
 //! from the min/max endpoints, the one-code-step palette for narrow blocks, the 6-value mode where
-//! texels reach near 0 or 255 — plus a widened-range candidate for hard edges (see [`fit`]). Data-
+//! texels reach near 0 or 255 — plus a widened-range candidate for hard edges (see `fit`). Data-
 //! dependent control flow becomes per-lane selects: every lane runs the refinement rounds and keeps
 //! the best result it has seen until no lane's endpoints move, so it tries (up to float rounding in
 //! the sums) every candidate the early-exit loop would, and more. Across blocks the work is the
 //! same instruction on eight different numbers, with no horizontal sums and no branches, which is
 //! what makes it several times faster than SIMD across the 16 texels of one block. The one search
 //! that few blocks want, the 6-value mode's, waits until eight block channels want it
-//! ([`six_queue`]), so that it too runs on eight lanes that all need it.
+//! (`six_queue`), so that it too runs on eight lanes that all need it.
 //!
 //! No fused multiply-adds are used, so the AVX2 build (chosen at run time) and the portable build
 //! produce the same bytes.
