@@ -140,24 +140,20 @@ impl RowCurves {
         let first = at(&q64, 0);
         let collapsed = (1..cols).all(|c| at(&q64, c) == first);
         let (pu_curve, scale) = match collapsed {
-            false => (&self.q64, m_unit),
-            true => (&self.qv64, inward * m_unit),
+            false => (q64, m_unit),
+            true => (qv64, inward * m_unit),
         };
         #[cfg(target_arch = "x86_64")]
         if AVX2 && groups == 1 {
-            fn group(table: &[Vec<Group>; 3]) -> [&Group; 3] {
-                [&table[0][0], &table[1][0], &table[2][0]]
+            fn group(table: [&[Group]; 3]) -> [&Group; 3] {
+                table.map(|axis| &axis[0])
             }
-            let from = (group(&self.q64), group(&self.qv64), group(pu_curve));
+            let from = (group(q64), group(qv64), group(pu_curve));
             let to = runs_mut(&mut self.rounded, cols);
             // SAFETY: `AVX2` is true only where the CPU was found to support AVX2 and FMA.
             unsafe { x86::round_group(from, scale, to) };
             return collapsed;
         }
-        let pu_curve = match collapsed {
-            false => q64,
-            true => qv64,
-        };
         let [q, qv, dq] = runs_mut(&mut self.rounded, cols);
         for (axis, ((q32, qv32), dq32)) in q.into_iter().zip(qv).zip(dq).enumerate() {
             let (q32, qv32, dq32) = (&mut q32[..cols], &mut qv32[..cols], &mut dq32[..cols - 1]);

@@ -125,7 +125,8 @@ unsafe fn packed_vertices(block: &WideBlock, s: __m512, t: __m512) -> [__m256; W
         let first = _mm512_setr_epi32(0, 1, 2, 3, 16, 17, 18, 19, 4, 5, 6, 7, 20, 21, 22, 23);
         let second =
             _mm512_setr_epi32(8, 9, 10, 11, 24, 25, 26, 27, 12, 13, 14, 15, 28, 29, 30, 31);
-        // `pairs[h][r]` holds samples `8 h + r` (low 256 bits) and `8 h + r + 4` (high).
+        // The permute for index `h` and row `r` holds samples `8 h + r` (low 256 bits) and
+        // `8 h + r + 4` (high).
         // Hidden from LLVM, which otherwise replaces the eight permutes by 24 128-bit lane
         // shuffles. (Plain loops, no closures: a closure here would not have the caller's
         // features, and its intrinsics would stay calls.)
