@@ -75,6 +75,14 @@ vec3 shade_blinn_phong(vec3 p, vec3 n, Material m) {
     return c;
 }
 
+// The Blinn-Phong exponent of a glTF roughness (alpha = roughness^2):
+//   s = 2 / alpha^2 - 2, clamped to [1, 1024] (1024 where alpha = 0).
+float shininess_of_roughness(float roughness) {
+    roughness = clamp(roughness, 0.0, 1.0);
+    float alpha = roughness * roughness;
+    return alpha > 0.0 ? clamp(2.0 / (alpha * alpha) - 2.0, 1.0, 1024.0) : 1024.0;
+}
+
 // glTF metallic-roughness as the terms above (docs/gltf.md; scene::gltf_load::blinn_phong_of is
 // the same formula on the CPU, for materials without a texture), with alpha = roughness^2:
 //   shininess s = 2 / alpha^2 - 2, clamped to [1, 1024] (1024 where alpha = 0),
@@ -83,11 +91,22 @@ vec3 shade_blinn_phong(vec3 p, vec3 n, Material m) {
 // colour's share.
 vec2 metallic_roughness_terms(float metallic, float roughness) {
     metallic = clamp(metallic, 0.0, 1.0);
-    roughness = clamp(roughness, 0.0, 1.0);
-    float alpha = roughness * roughness;
-    float shininess = alpha > 0.0 ? clamp(2.0 / (alpha * alpha) - 2.0, 1.0, 1024.0) : 1024.0;
+    float shininess = shininess_of_roughness(roughness);
     float f0 = 0.04 + 0.96 * metallic;
     return vec2(f0 * (shininess + 8.0) / 8.0, shininess);
+}
+
+// glTF KHR_materials_pbrSpecularGlossiness as a Material (docs/gltf.md): the same exponent of
+// roughness = 1 - glossiness, a highlight F0 (s + 8) / 8 whose colour F0 is the specular colour
+// itself, and the extension's diffuse colour, diffuse * (1 - max(F0)): what a surface reflects
+// specularly it does not scatter. `diffuse` is the base colour (the extension's diffuse factor
+// times its texture and the vertex colour).
+Material specular_glossiness_material(vec3 diffuse, vec3 specular, float glossiness,
+                                      float ambient) {
+    vec3 f0 = clamp(specular, 0.0, 1.0);
+    float shininess = shininess_of_roughness(1.0 - clamp(glossiness, 0.0, 1.0));
+    float kept = 1.0 - max(f0.r, max(f0.g, f0.b));
+    return Material(diffuse * kept, ambient, f0 * ((shininess + 8.0) / 8.0), shininess);
 }
 
 // A metal reflects no diffuse light: the diffuse colour is the base colour times 1 - metallic.

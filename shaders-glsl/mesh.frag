@@ -39,8 +39,10 @@ layout(set = 1, binding = 2) uniform sampler2D base_color;
 // both sRGB.
 layout(set = 1, binding = 3) uniform sampler2D emissive;
 layout(set = 1, binding = 4) uniform sampler2D occlusion;
-// glTF metallicRoughnessTexture: G roughness, B metallic, linear (a UNORM format).
-layout(set = 1, binding = 6) uniform sampler2D metallic_roughness;
+// The lighting texture (render::material::FragmentLighting): glTF metallicRoughnessTexture (G
+// roughness, B metallic, linear: a UNORM format) or specularGlossinessTexture (RGB the specular
+// colour, sRGB; A glossiness, linear: exactly what an sRGB format decodes).
+layout(set = 1, binding = 6) uniform sampler2D lighting_texture;
 
 // Which coordinates each texture reads (render::texture_coords): per slot, the rows of a 2x3
 // transform (glTF KHR_texture_transform) and in u_row.w the set (0: TEXCOORD_0, 1: TEXCOORD_1).
@@ -52,10 +54,12 @@ const uint SLOT_BASE_COLOR = 0u;
 const uint SLOT_NORMAL = 1u;
 const uint SLOT_EMISSIVE = 2u;
 const uint SLOT_OCCLUSION = 3u;
-const uint SLOT_METALLIC_ROUGHNESS = 4u;
+const uint SLOT_LIGHTING = 4u;
 layout(set = 1, binding = 5, std140) uniform MaterialBlock {
     UvReading readings[5];
-    vec4 metallic_roughness_factors; // x: metallicFactor, y: roughnessFactor
+    // Metallic-roughness: x metallicFactor, y roughnessFactor. Specular-glossiness: rgb
+    // specularFactor, a glossinessFactor.
+    vec4 lighting_factors;
 } block;
 
 layout(push_constant) uniform MaterialConstants {
@@ -64,9 +68,10 @@ layout(push_constant) uniform MaterialConstants {
     layout(offset = 24) uint alpha;  // UNORM16 pair: base colour alpha factor, alpha cutoff
     // bit 0: Toksvig, 1: base colour texture, 2-3: alpha mode, 4: unlit, 5: emissive,
     // 6: occlusion, 7-8: normal map (0 none, 1 two channels, z rebuilt; 2 three channels),
-    // 9: metallic-roughness texture (the lighting terms from it and the block's factors),
-    // 10: vertex colours, 11: metallic tint, 12: emission (10-12 only choose the variant, see
-    // SHADER_PATHS)
+    // 9: lighting texture (metallic-roughness: the lighting terms from it and the block's
+    // factors; with 13 specular-glossiness), 10: vertex colours, 11: metallic tint, 12: emission
+    // (10-12 only choose the variant, see SHADER_PATHS), 13: specular-glossiness (the lighting
+    // terms from the block's factors, times the lighting texture with 9)
     layout(offset = 28) uint flags;
     layout(offset = 32) vec2 normal_uv_scale;
     layout(offset = 40) float normal_strength;
@@ -86,10 +91,11 @@ const uint FLAG_OCCLUSION = 64u;
 const uint NORMAL_MAP_SHIFT = 7u;
 const uint NORMAL_MAP_BITS = 3u << NORMAL_MAP_SHIFT;
 const uint NORMAL_MAP_THREE_CHANNELS = 2u;
-const uint FLAG_METALLIC_ROUGHNESS = 512u;
+const uint FLAG_LIGHTING_TEXTURE = 512u;
 const uint FLAG_VERTEX_COLORS = 1024u;
 const uint FLAG_METALLIC = 2048u;
 const uint FLAG_EMITS = 4096u; // an emissive factor above black
+const uint FLAG_SPECULAR_GLOSSINESS = 8192u; // glTF KHR_materials_pbrSpecularGlossiness
 const uint ALPHA_MASK = 1u;  // glTF alphaMode MASK: discard below the cutoff
 const uint ALPHA_BLEND = 2u; // glTF alphaMode BLEND: the pipeline blends with this alpha
 
@@ -114,11 +120,12 @@ const bool NORMAL_MAP_PATH = (SHADER_PATHS & NORMAL_MAP_BITS) != 0u;
 const bool TOKSVIG_PATH = (SHADER_PATHS & FLAG_TOKSVIG) != 0u;
 const bool EMISSIVE_PATH = (SHADER_PATHS & FLAG_EMISSIVE) != 0u;
 const bool OCCLUSION_PATH = (SHADER_PATHS & FLAG_OCCLUSION) != 0u;
-const bool METALLIC_ROUGHNESS_PATH = (SHADER_PATHS & FLAG_METALLIC_ROUGHNESS) != 0u;
+const bool LIGHTING_TEXTURE_PATH = (SHADER_PATHS & FLAG_LIGHTING_TEXTURE) != 0u;
+const bool SPECULAR_GLOSSINESS_PATH = (SHADER_PATHS & FLAG_SPECULAR_GLOSSINESS) != 0u;
 const bool ALPHA_TEST_PATH = (SHADER_PATHS & (ALPHA_MASK << 2)) != 0u;
 const bool ALPHA_BLEND_PATH = (SHADER_PATHS & (ALPHA_BLEND << 2)) != 0u;
 const bool VERTEX_COLOR_PATH = (SHADER_PATHS & FLAG_VERTEX_COLORS) != 0u;
-const bool METALLIC_PATH = (SHADER_PATHS & (FLAG_METALLIC | FLAG_METALLIC_ROUGHNESS)) != 0u;
+const bool METALLIC_PATH = (SHADER_PATHS & (FLAG_METALLIC | FLAG_LIGHTING_TEXTURE)) != 0u;
 const bool UNLIT_PATH = (SHADER_PATHS & FLAG_UNLIT) != 0u;
 const bool EMISSION_PATH = (SHADER_PATHS & FLAG_EMITS) != 0u;
 
@@ -165,21 +172,33 @@ void main() {
         discard;
     }
 
-    float metallic = material.metallic;
-    vec2 specular_shininess = material.specular_shininess;
-    if (METALLIC_ROUGHNESS_PATH && (material.flags & FLAG_METALLIC_ROUGHNESS) != 0u) {
-        // Per fragment, the formula that materials without a texture get once at load.
-        vec4 texel = texture(metallic_roughness, uv_of(SLOT_METALLIC_ROUGHNESS));
-        metallic = block.metallic_roughness_factors.x * texel.b;
-        specular_shininess =
-            metallic_roughness_terms(metallic, block.metallic_roughness_factors.y * texel.g);
+    bool textured_lighting =
+        LIGHTING_TEXTURE_PATH && (material.flags & FLAG_LIGHTING_TEXTURE) != 0u;
+    Material m;
+    if (SPECULAR_GLOSSINESS_PATH && (material.flags & FLAG_SPECULAR_GLOSSINESS) != 0u) {
+        // Specular colour and glossiness: the factors times the texture (white where none).
+        vec4 factors = block.lighting_factors;
+        if (textured_lighting) {
+            factors *= texture(lighting_texture, uv_of(SLOT_LIGHTING));
+        }
+        m = specular_glossiness_material(base, factors.rgb, factors.a, material.albedo_ambient.a);
+    } else {
+        float metallic = material.metallic;
+        vec2 specular_shininess = material.specular_shininess;
+        if (textured_lighting) {
+            // Per fragment, the formula that materials without a texture get once at load.
+            vec4 texel = texture(lighting_texture, uv_of(SLOT_LIGHTING));
+            metallic = block.lighting_factors.x * texel.b;
+            specular_shininess =
+                metallic_roughness_terms(metallic, block.lighting_factors.y * texel.g);
+        }
+        m = Material(
+            METALLIC_PATH ? diffuse_color(base, metallic) : base,
+            material.albedo_ambient.a,
+            METALLIC_PATH ? specular_color(specular_shininess.x, base, metallic)
+                          : vec3(specular_shininess.x),
+            specular_shininess.y);
     }
-    Material m = Material(
-        METALLIC_PATH ? diffuse_color(base, metallic) : base,
-        material.albedo_ambient.a,
-        METALLIC_PATH ? specular_color(specular_shininess.x, base, metallic)
-                      : vec3(specular_shininess.x),
-        specular_shininess.y);
 
     if (NORMAL_MAP_PATH && (material.flags & NORMAL_MAP_BITS) != 0u) {
         vec2 uv = uv_of(SLOT_NORMAL) * material.normal_uv_scale;

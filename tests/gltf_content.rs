@@ -1871,6 +1871,146 @@ fn a_metallic_roughness_texture_is_sampled_per_fragment() {
     gpu.finish();
 }
 
+/// `KHR_materials_pbrSpecularGlossiness` as docs/gltf.md restates the extension: roughness
+/// = 1 − glossiness takes the exponent of [`blinn_phong`], the highlight is F0·(s + 8)/8 with F0
+/// the specular colour itself, and the diffuse colour is diffuse·(1 − max(F0)). Returns (diffuse
+/// colour, highlight colour, shininess).
+fn specular_glossiness(diffuse: DVec3, specular: DVec3, glossiness: f64) -> (DVec3, DVec3, f64) {
+    let r = 1.0 - glossiness;
+    let a = r * r;
+    let s = (2.0 / (a * a) - 2.0).clamp(1.0, 1024.0);
+    (
+        diffuse * (1.0 - specular.max_element()),
+        specular * (s + 8.0) / 8.0,
+        s,
+    )
+}
+
+/// An RGBA PNG of `texels[row][column]`, the bytes as given.
+fn png_rgba_of<const W: usize, const H: usize>(texels: [[[u8; 4]; W]; H]) -> Vec<u8> {
+    let image = image::RgbaImage::from_fn(W as u32, H as u32, |x, y| {
+        image::Rgba(texels[y as usize][x as usize])
+    });
+    let mut bytes = Vec::new();
+    image
+        .write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            image::ImageFormat::Png,
+        )
+        .unwrap();
+    bytes
+}
+
+/// Specular-glossiness, three quads: factors alone, on a material that also has a
+/// metallic-roughness fallback (green and metallic: drawn, it would be a green metal); under the
+/// light, a 2 × 1 `specularGlossinessTexture` (sRGB colour, linear glossiness) whose halves draw
+/// two different coloured highlights; and a `diffuseTexture` in the base colour's place. The file
+/// requires the extension, which must not skip it. Then the same with `specular` and
+/// `shininess` on the object, which replace the model: the diffuse colour, a white highlight.
+#[test]
+fn specular_glossiness_draws_its_coloured_highlight_and_diffuse_colour() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("specular-glossiness");
+    const DIFFUSE: [f64; 3] = [0.9, 0.5, 0.3];
+    const SPECULAR_FACTOR: [f64; 3] = [0.25, 0.5, 0.125];
+    const GLOSSINESS: f64 = 0.625;
+    // [R, G, B] the specular colour (sRGB), A glossiness (linear), left and right half.
+    const TEXELS: [[[u8; 4]; 2]; 1] = [[[255, 200, 120, 250], [120, 220, 255, 140]]];
+    const DIFFUSE_TEXEL: [u8; 3] = [200, 120, 61];
+    let n = 3;
+    let quads: Vec<QuadSpec> = (0..n)
+        .map(|material| QuadSpec {
+            material,
+            ..Default::default()
+        })
+        .collect();
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let sg_texture = w.view(&png_rgba_of(TEXELS), None);
+    let diffuse_texture = w.view(&png_of([[DIFFUSE_TEXEL]]), None);
+    let [r, g, b] = DIFFUSE;
+    let [sr, sg, sb] = SPECULAR_FACTOR;
+    let factors = format!(
+        "\"diffuseFactor\":[{r},{g},{b},1],\"specularFactor\":[{sr},{sg},{sb}],\
+         \"glossinessFactor\":{GLOSSINESS}"
+    );
+    let ext = |body: String| {
+        format!("\"extensions\":{{\"KHR_materials_pbrSpecularGlossiness\":{{{body}}}}}")
+    };
+    let materials = [
+        format!(
+            "{{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[0,1,0,1],\"metallicFactor\":1}},{}}}",
+            ext(factors.clone())
+        ),
+        format!(
+            "{{{}}}",
+            ext(format!(
+                "\"diffuseFactor\":[{r},{g},{b},1],\"specularFactor\":[1,1,1],\
+                 \"specularGlossinessTexture\":{{\"index\":0}}"
+            ))
+        ),
+        format!(
+            "{{{}}}",
+            ext(format!("{factors},\"diffuseTexture\":{{\"index\":1}}"))
+        ),
+    ];
+    let rest = format!(
+        "{row},\"extensionsUsed\":[\"KHR_materials_pbrSpecularGlossiness\"],\
+         \"extensionsRequired\":[\"KHR_materials_pbrSpecularGlossiness\"],\
+         \"materials\":[{}],\
+         \"samplers\":[{{\"magFilter\":9728,\"minFilter\":9728}}],\
+         \"textures\":[{{\"source\":0,\"sampler\":0}},{{\"source\":1,\"sampler\":0}}],\
+         \"images\":[{{\"bufferView\":{sg_texture},\"mimeType\":\"image/png\"}},\
+                     {{\"bufferView\":{diffuse_texture},\"mimeType\":\"image/png\"}}]",
+        materials.join(",")
+    );
+    khronos_validator::write_valid(&dir.join("spec-gloss.glb"), &w.glb(&rest));
+    let diffuse = DVec3::from_array(DIFFUSE);
+    let factor_terms = specular_glossiness(diffuse, DVec3::from_array(SPECULAR_FACTOR), GLOSSINESS);
+    let halves: Vec<(DVec3, DVec3, f64)> = TEXELS[0]
+        .iter()
+        .map(|t| {
+            let f0 = srgb([t[0], t[1], t[2]]);
+            specular_glossiness(diffuse, f0, f64::from(t[3]) / 255.0)
+        })
+        .collect();
+    assert!(
+        (halves[0].2 - halves[1].2).abs() > 10.0,
+        "two different highlights: {halves:?}"
+    );
+    let textured_diffuse = diffuse * srgb(DIFFUSE_TEXEL);
+    for keys in [false, true] {
+        let scene = write_scene(&dir, "spec-gloss.glb", "");
+        let mut text = std::fs::read_to_string(&scene).unwrap();
+        if !keys {
+            text = text
+                .replace(&format!("specular = {SPECULAR}\n"), "")
+                .replace(&format!("shininess = {SHININESS}\n"), "");
+        }
+        std::fs::write(&scene, text).unwrap();
+        let (_, actual) = render(&gpu, &scene, n);
+        let name = if keys {
+            "gltf_spec_gloss_keys"
+        } else {
+            "gltf_spec_gloss"
+        };
+        assert_pixels(name, &actual, n, 1, |p, k| {
+            let base = if k == 2 { textured_diffuse } else { diffuse };
+            let (albedo, highlight, shininess) = if keys {
+                (base, DVec3::splat(SPECULAR), SHININESS)
+            } else if k == 1 {
+                let u = p.x - f64::from(quad_x0(k, n));
+                halves[usize::from(u >= 0.5)]
+            } else {
+                let (albedo, highlight, shininess) = factor_terms;
+                (albedo * base / diffuse, highlight, shininess)
+            };
+            shade_with(p, albedo, highlight, shininess)
+        });
+    }
+    gpu.finish();
+}
+
 // ---------------------------------------------------------------------------------------------
 // Messages.
 

@@ -333,3 +333,76 @@ fn the_vertex_color_sample_shows_its_checks_without_crosses() {
     }
     gpu.finish();
 }
+
+/// `KHR_materials_pbrSpecularGlossiness` (SpecGlossVsMetalRough, CC0, Microsoft; its textures
+/// reduced to 128², tests/assets/README.md): the water bottle twice, at glTF x = −0.08 in
+/// metallic-roughness and at x = +0.08 in specular-glossiness (a file that requires the
+/// extension, so it must not be skipped). Its README: "if the two water bottles don't look
+/// almost exactly the same, then that does constitute a test failure", and the labels above
+/// them should look alike apart from their text. At 1250 pixels a unit the bottles lie exactly
+/// 200 pixels apart, so each pixel of one is compared with the pixel 200 to its right.
+#[test]
+fn the_specular_glossiness_sample_draws_its_two_bottles_alike() {
+    let Some(gpu) = gpu() else { return };
+    let view = View {
+        centre: DVec2::new(0.0, 0.03),
+        px_per_unit: 1250.0,
+    };
+    let image = render_head_on(
+        &gpu,
+        "SpecGlossVsMetalRough/SpecGlossVsMetalRough.gltf",
+        view,
+    );
+    const SHIFT: i64 = 200;
+    let background = image.get_pixel(0, 0).0;
+    // Over the metallic-roughness side's box (glTF `centre` ± `half`), pairs of pixels of which
+    // `keep` keeps some: their count, the mean of the largest channel difference, and the mean
+    // difference of each channel (specular-glossiness minus metallic-roughness).
+    let compare = |centre: DVec2, half: DVec2, keep: &dyn Fn([u8; 4], [u8; 4]) -> bool| {
+        let (x0, y0) = view.pixel_of(centre - half);
+        let (x1, y1) = view.pixel_of(centre + half);
+        let (mut n, mut largest, mut signed) = (0usize, 0.0, [0.0f64; 3]);
+        for y in y1..=y0 {
+            for x in x0..=x1 {
+                let a = image.get_pixel(x as u32, y as u32).0;
+                let b = image.get_pixel((x + SHIFT) as u32, y as u32).0;
+                if !keep(a, b) {
+                    continue;
+                }
+                n += 1;
+                let d: [f64; 3] = std::array::from_fn(|c| f64::from(b[c]) - f64::from(a[c]));
+                largest += d.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                signed.iter_mut().zip(d).for_each(|(s, v)| *s += v);
+            }
+        }
+        let n_f = n.max(1) as f64;
+        (n, largest / n_f, signed.map(|s| s / n_f))
+    };
+    let mut failures = Vec::new();
+    // The bottle: 0.109 wide and 0.26 tall around (−0.08, 0); pixels where either side drew.
+    let drawn = |a: [u8; 4], b: [u8; 4]| a != background || b != background;
+    let (n, mean, signed) = compare(DVec2::new(-0.08, 0.0), DVec2::new(0.06, 0.135), &drawn);
+    println!("bottles: {n} pixels, mean largest difference {mean:.2}, per channel {signed:.2?}");
+    if n < 20_000 || mean > 3.0 || signed.iter().any(|s| s.abs() > 1.0) {
+        failures.push(format!(
+            "the bottles: {n} pixels differ by {mean:.2} levels on average, by channel \
+             {signed:.2?} (want at least 20000 pixels, at most 3 levels, at most 1 by channel)"
+        ));
+    }
+    // The labels, 0.15 × 0.019 around (−0.08, 0.18): their white ground, away from the text.
+    // The metallic-roughness one is a rough dielectric (roughness 1, F0 = 0.04), whose broad
+    // highlight the other's zero specular colour lacks: a little brighter (1.6 levels here).
+    let white = |a: [u8; 4], b: [u8; 4]| a[..3].iter().chain(&b[..3]).all(|&c| c > 200);
+    let (n, _, signed) = compare(DVec2::new(-0.08, 0.18), DVec2::new(0.075, 0.009), &white);
+    println!("label grounds: {n} pixels, per channel {signed:.2?}");
+    if n < 2000 || signed.iter().any(|s| s.abs() > 4.0) {
+        failures.push(format!(
+            "the labels' white: {n} pixels differ by channel {signed:.2?} (want at least 2000 \
+             pixels, at most 4 levels)"
+        ));
+    }
+    if !failures.is_empty() {
+        fail("khronos-spec-gloss", &image, &failures.join("; "));
+    }
+    gpu.finish();
+}

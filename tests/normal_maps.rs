@@ -80,7 +80,7 @@ fn scene(normal_map: NormalMapDesc, height: f32) -> SceneDesc {
             unlit: false,
             emissive: None,
             occlusion: None,
-            metallic_roughness: None,
+            fragment_lighting: None,
             uv_readings: Default::default(),
         }],
     }

@@ -147,7 +147,7 @@ fn flat_patch_follows_the_lighting_formula_per_pixel() {
             unlit: false,
             emissive: None,
             occlusion: None,
-            metallic_roughness: None,
+            fragment_lighting: None,
             uv_readings: Default::default(),
         }],
     };

@@ -145,13 +145,14 @@ fn variant_name(paths: ShaderPaths) -> String {
         (ShaderPaths::TOKSVIG, "Toksvig"),
         (ShaderPaths::EMISSIVE, "emissive"),
         (ShaderPaths::OCCLUSION, "occlusion"),
-        (ShaderPaths::METALLIC_ROUGHNESS, "metallic-roughness"),
+        (ShaderPaths::LIGHTING_TEXTURE, "lighting texture"),
         (ShaderPaths::ALPHA_MASK, "alpha test"),
         (ShaderPaths::ALPHA_BLEND, "blend alpha"),
         (ShaderPaths::UNLIT, "unlit"),
         (ShaderPaths::VERTEX_COLORS, "vertex colours"),
         (ShaderPaths::METALLIC, "metallic tint"),
         (ShaderPaths::EMISSION, "emission"),
+        (ShaderPaths::SPECULAR_GLOSSINESS, "specular-glossiness"),
     ];
     let used: Vec<&str> = names
         .iter()

@@ -1,7 +1,8 @@
 //! Materials on the GPU: each object's normal map, Toksvig length map, base colour, emissive,
-//! occlusion and metallic-roughness textures, sampled through descriptor set 1, with the
-//! material's uniform block (each texture's coordinate set and transform, the metallic and
-//! roughness factors: `texture_coords`), plus the push constants that say how to apply them.
+//! occlusion and lighting (metallic-roughness or specular-glossiness) textures, sampled through
+//! descriptor set 1, with the material's uniform block (each texture's coordinate set and
+//! transform, the lighting model's factors: `texture_coords`), plus the push constants that say
+//! how to apply them.
 //!
 //! Every object gets a set, with or without textures: objects without a normal map point at a
 //! 1×1 flat map, objects without a base colour texture at a 1×1 white one, and the push constants
@@ -10,7 +11,9 @@
 //! `render::lit_pipeline`).
 
 use super::texture_coords::{MaterialBlock, UvReadings};
-use super::uniforms::{Alpha, Material, MaterialConstants, NormalMapping, ShaderPaths};
+use super::uniforms::{
+    Alpha, FragmentModel, Material, MaterialConstants, NormalMapping, ShaderPaths,
+};
 use crate::vk::buffer::Buffer;
 use crate::vk::commands::CommandPool;
 use crate::vk::descriptors::{
@@ -104,6 +107,62 @@ pub struct Emissive {
     pub texture: Option<BaseColorDesc>,
 }
 
+/// A glTF material whose lighting terms the fragment shader works out itself, from factors in
+/// the material's uniform block and, where there is one, a texture in binding 6 (the *lighting
+/// texture*). Either the metallic-roughness model with its texture, or the specular-glossiness
+/// model with or without one (its highlight has a colour of its own, which the push constants'
+/// scalar strength cannot carry).
+#[derive(Clone, Debug)]
+pub enum FragmentLighting {
+    MetallicRoughness(MetallicRoughness),
+    SpecularGlossiness(SpecularGlossiness),
+}
+
+impl FragmentLighting {
+    /// The texture of binding 6, if any.
+    pub fn texture(&self) -> Option<&BaseColorDesc> {
+        match self {
+            Self::MetallicRoughness(m) => Some(&m.texture),
+            Self::SpecularGlossiness(s) => s.texture.as_ref(),
+        }
+    }
+
+    pub fn texture_mut(&mut self) -> Option<&mut BaseColorDesc> {
+        match self {
+            Self::MetallicRoughness(m) => Some(&mut m.texture),
+            Self::SpecularGlossiness(s) => s.texture.as_mut(),
+        }
+    }
+
+    /// How binding 6's texels are stored: roughness and metalness are numbers (`UNORM`, read as
+    /// they are); a specular colour is sRGB like any colour, with glossiness linear in alpha,
+    /// which is exactly what an `_SRGB` format decodes.
+    pub fn texture_format(&self) -> vk::Format {
+        match self {
+            Self::MetallicRoughness(_) => vk::Format::R8G8B8A8_UNORM,
+            Self::SpecularGlossiness(_) => vk::Format::R8G8B8A8_SRGB,
+        }
+    }
+
+    /// The material block's `lighting_factors` (mesh.frag).
+    pub fn factors(&self) -> [f32; 4] {
+        match self {
+            Self::MetallicRoughness(m) => [m.metallic, m.roughness, 0.0, 0.0],
+            Self::SpecularGlossiness(s) => s.specular.extend(s.glossiness).to_array(),
+        }
+    }
+
+    /// What the push constants' flags say of it.
+    pub fn model(&self) -> FragmentModel {
+        match self {
+            Self::MetallicRoughness(_) => FragmentModel::MetallicRoughnessTexture,
+            Self::SpecularGlossiness(s) => FragmentModel::SpecularGlossiness {
+                textured: s.texture.is_some(),
+            },
+        }
+    }
+}
+
 /// glTF metallic-roughness with a texture, evaluated per fragment: metallic = `metallic` ×
 /// blue, roughness = `roughness` × green, then the Blinn-Phong terms of docs/gltf.md's formula
 /// (lighting.glsl's `metallic_roughness_terms`). Without a texture the same formula is applied
@@ -115,6 +174,22 @@ pub struct MetallicRoughness {
     /// The image's channels as they are (linear, not colours): RGBA8 levels in a
     /// `BaseColorDesc`, uploaded `R8G8B8A8_UNORM` rather than sRGB.
     pub texture: BaseColorDesc,
+}
+
+/// glTF `KHR_materials_pbrSpecularGlossiness`, evaluated per fragment (lighting.glsl's
+/// `specular_glossiness_material`): the highlight's colour F0 = `specular` × the texture's RGB,
+/// glossiness = `glossiness` × its alpha, roughness = 1 − glossiness; the diffuse colour is the
+/// base colour (the extension's diffuse factor × texture, which the loader puts in the base
+/// colour's place) times 1 − max(F0).
+#[derive(Clone, Debug)]
+pub struct SpecularGlossiness {
+    /// `specularFactor`: linear F0 per channel.
+    pub specular: glam::Vec3,
+    /// `glossinessFactor`.
+    pub glossiness: f32,
+    /// `specularGlossinessTexture`: sRGB specular colour, linear glossiness in alpha, held like
+    /// a base colour (one upload with any colour use of the image).
+    pub texture: Option<BaseColorDesc>,
 }
 
 /// A base colour (albedo) texture: sRGB RGBA8, level 0 first, each level half the one above.
@@ -250,7 +325,8 @@ impl Sampling {
 /// Set 1 of the scene pipelines: binding 0 = normal map, binding 1 = Toksvig length map,
 /// binding 2 = base colour texture, binding 3 = emissive colour, binding 4 = ambient occlusion
 /// (both stored like base colours: sRGB RGBA8, see `ObjectDesc`), binding 5 = the material's
-/// uniform block ([`MaterialBlock`]), binding 6 = metallic-roughness (linear RGBA8).
+/// uniform block ([`MaterialBlock`]), binding 6 = the lighting texture ([`FragmentLighting`]:
+/// metallic-roughness in linear RGBA8, or specular-glossiness in sRGB RGBA8).
 pub fn material_set_layout(device: &Arc<Device>) -> VkResult<DescriptorSetLayout> {
     let binding = |index, ty| {
         vk::DescriptorSetLayoutBinding::default()
@@ -296,7 +372,7 @@ pub struct MaterialInput<'a> {
     pub unlit: bool,
     pub emissive: Option<&'a Emissive>,
     pub occlusion: Option<&'a BaseColorDesc>,
-    pub metallic_roughness: Option<&'a MetallicRoughness>,
+    pub fragment_lighting: Option<&'a FragmentLighting>,
     /// Each texture's coordinate set and transform.
     pub uv_readings: &'a UvReadings,
     /// Whether the object's mesh has vertex colours.
@@ -476,14 +552,14 @@ impl Materials {
             let albedo = rgba8_texture(object.base_color, srgb)?;
             let emissive = rgba8_texture(object.emissive.and_then(|e| e.texture.as_ref()), srgb)?;
             let occlusion = rgba8_texture(object.occlusion, srgb)?;
-            // Roughness and metalness are numbers, not colours: no sRGB decode.
-            let metal_rough = rgba8_texture(
-                object.metallic_roughness.map(|m| &m.texture),
-                vk::Format::R8G8B8A8_UNORM,
-            )?;
+            let lighting = object.fragment_lighting;
+            let lighting_texture = match lighting {
+                Some(l) => rgba8_texture(l.texture(), l.texture_format())?,
+                None => None,
+            };
             let block = MaterialBlock::new(
                 object.uv_readings,
-                object.metallic_roughness.map(|m| [m.metallic, m.roughness]),
+                lighting.map_or([1.0; 4], FragmentLighting::factors),
             );
             // One set per encoding of the normal map: bindings 0 and 1 differ, 2 is shared.
             let mut make_set =
@@ -506,7 +582,7 @@ impl Materials {
                     let (albedo_view, albedo_sampler) = view_of(albedo);
                     let (emissive_view, emissive_sampler) = view_of(emissive);
                     let (occlusion_view, occlusion_sampler) = view_of(occlusion);
-                    let (metal_rough_view, metal_rough_sampler) = view_of(metal_rough);
+                    let (lighting_view, lighting_sampler) = view_of(lighting_texture);
                     let offset = next_block * block_stride;
                     next_block += 1;
                     block_bytes[offset as usize..(offset + block_size) as usize]
@@ -522,8 +598,8 @@ impl Materials {
                             device,
                             set,
                             6,
-                            metal_rough_view,
-                            metal_rough_sampler,
+                            lighting_view,
+                            lighting_sampler,
                         );
                         write_combined_image_sampler(device, set, 0, normal_view, sampler);
                         write_combined_image_sampler(device, set, 1, lengths_view, sampler);
@@ -552,7 +628,7 @@ impl Materials {
                                 object.emissive.map(|e| (e.factor, e.texture.is_some())),
                                 object.occlusion.is_some(),
                             )
-                            .with_metallic_roughness_texture(object.metallic_roughness.is_some())
+                            .with_fragment_lighting(lighting.map(FragmentLighting::model))
                             .with_vertex_colors(object.vertex_colors);
                     Ok((constants, set))
                 };
@@ -687,7 +763,7 @@ fn upload_rgba8(
     format: vk::Format,
 ) -> VkResult<Image> {
     let what = if format == vk::Format::R8G8B8A8_SRGB {
-        "base colour"
+        "colour texture"
     } else {
         "metallic-roughness"
     };

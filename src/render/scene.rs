@@ -2,7 +2,7 @@
 //! Filled by the app layer from a scene file; knows nothing of TOML.
 
 use super::camera::Camera;
-use super::material::{BaseColorDesc, Emissive, MetallicRoughness, NormalMapDesc};
+use super::material::{BaseColorDesc, Emissive, FragmentLighting, NormalMapDesc};
 use super::mesh::{SecondUv, VertexColor};
 use super::patch_pipeline::Levels;
 use super::texture_coords::UvReadings;
@@ -68,12 +68,15 @@ impl ObjectDesc {
             .chain(&mut self.normal_map_variants);
         maps.for_each(NormalMapDesc::release_texels);
         let emissive = self.emissive.as_mut().and_then(|e| e.texture.as_mut());
-        let metal_rough = self.metallic_roughness.as_mut().map(|m| &mut m.texture);
+        let lighting = self
+            .fragment_lighting
+            .as_mut()
+            .and_then(FragmentLighting::texture_mut);
         let textures = [
             self.base_color.as_mut(),
             emissive,
             self.occlusion.as_mut(),
-            metal_rough,
+            lighting,
         ];
         for texture in textures {
             texture.into_iter().for_each(BaseColorDesc::release_texels);
@@ -111,9 +114,9 @@ pub struct ObjectDesc {
     /// The ambient term's factor in its red channel (glTF `occlusionTexture` with its
     /// `strength` baked in), sRGB-encoded like a base colour so it is filtered in linear light.
     pub occlusion: Option<BaseColorDesc>,
-    /// A metallic-roughness texture and its factors, evaluated per fragment (then `material`'s
-    /// specular, shininess and metallic are unused).
-    pub metallic_roughness: Option<MetallicRoughness>,
+    /// A glTF lighting model evaluated per fragment: metallic-roughness with its texture, or
+    /// specular-glossiness (then `material`'s specular, shininess and metallic are unused).
+    pub fragment_lighting: Option<FragmentLighting>,
     /// Which coordinate set each texture reads, and its transform (identity on set 0 for
     /// tessera's own objects).
     pub uv_readings: UvReadings,

@@ -86,7 +86,7 @@ impl SceneRenderer {
                 unlit: o.unlit,
                 emissive: o.emissive.as_ref(),
                 occlusion: o.occlusion.as_ref(),
-                metallic_roughness: o.metallic_roughness.as_ref(),
+                fragment_lighting: o.fragment_lighting.as_ref(),
                 uv_readings: &o.uv_readings,
                 vertex_colors: o.vertex_colors.is_some(),
             })

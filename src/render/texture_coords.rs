@@ -20,7 +20,8 @@ pub enum TextureSlot {
     Normal = 1,
     Emissive = 2,
     Occlusion = 3,
-    MetallicRoughness = 4,
+    /// The lighting texture: metallic-roughness or specular-glossiness.
+    Lighting = 4,
 }
 
 /// How many texture slots a material has.
@@ -87,14 +88,15 @@ struct GpuReading {
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct MaterialBlock {
     readings: [GpuReading; SLOT_COUNT],
-    /// x: glTF `metallicFactor`, y: `roughnessFactor` (multiplied by the metallic-roughness
-    /// texture where flag bit 9 says there is one); z, w unused.
-    metallic_roughness: [f32; 4],
+    /// The factors of a material lit per fragment (`render::material::FragmentLighting`,
+    /// multiplied by the lighting texture where flag bit 9 says there is one): metallic-roughness
+    /// x = `metallicFactor`, y = `roughnessFactor`; specular-glossiness (flag bit 13) rgb =
+    /// `specularFactor`, a = `glossinessFactor`.
+    lighting_factors: [f32; 4],
 }
 
 impl MaterialBlock {
-    pub fn new(readings: &UvReadings, metallic_roughness: Option<[f32; 2]>) -> Self {
-        let [metallic, roughness] = metallic_roughness.unwrap_or([1.0, 1.0]);
+    pub fn new(readings: &UvReadings, lighting_factors: [f32; 4]) -> Self {
         Self {
             readings: readings.0.map(|r| {
                 let m = r.transform.matrix2;
@@ -104,7 +106,7 @@ impl MaterialBlock {
                     v_row: [m.x_axis.y, m.y_axis.y, t.y, 0.0],
                 }
             }),
-            metallic_roughness: [metallic, roughness, 0.0, 0.0],
+            lighting_factors,
         }
     }
 }
@@ -126,7 +128,7 @@ mod tests {
         };
         let mut readings = UvReadings::default();
         readings.set(TextureSlot::Occlusion, reading);
-        let block = MaterialBlock::new(&readings, None);
+        let block = MaterialBlock::new(&readings, [1.0; 4]);
         let row = block.readings[TextureSlot::Occlusion as usize];
         let (u, v) = (0.3f32, -0.6f32);
         let by_rows = Vec2::new(

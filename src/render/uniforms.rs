@@ -67,6 +67,16 @@ pub struct NormalMapping {
     pub toksvig: bool,
 }
 
+/// A lighting model evaluated per fragment (`render::material::FragmentLighting`), as the
+/// push constants' flags say it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FragmentModel {
+    /// Metallic-roughness from its texture and the block's factors.
+    MetallicRoughnessTexture,
+    /// Specular-glossiness from the block's factors, times its texture where `textured`.
+    SpecularGlossiness { textured: bool },
+}
+
 /// `MaterialConstants` push constants in mesh.frag: 64 bytes (patch.tesc's constants start
 /// after them, at `TESSELLATION_OFFSET`; new switches go into `flags`).
 #[repr(C)]
@@ -80,12 +90,14 @@ pub struct MaterialConstants {
     alpha: u32,
     /// Bit 0: Toksvig on; bit 1: base colour texture; bits 2–3: alpha mode (0 opaque, 1 mask,
     /// 2 blend); bit 4: unlit; bit 5: emissive texture; bit 6: occlusion texture; bits 7–8:
-    /// normal map (0 none, 1 two channels with z rebuilt, 2 three channels); bit 9:
-    /// metallic-roughness texture (the lighting terms and metallic come from it per fragment,
-    /// with the factors of the material block, not from `specular_shininess` and `metallic`);
-    /// bit 10: vertex colours; bit 11: metallic tint; bit 12: emission (bits 10–12 only choose
-    /// a pipeline variant: the shader's paths for them give the same result where they are not
-    /// needed).
+    /// normal map (0 none, 1 two channels with z rebuilt, 2 three channels); bit 9: the
+    /// lighting texture (binding 6: metallic-roughness, whose lighting terms and metallic then
+    /// come per fragment from it and the factors of the material block, not from
+    /// `specular_shininess` and `metallic`; or with bit 13 specular-glossiness); bit 10: vertex
+    /// colours; bit 11: metallic tint; bit 12: emission (bits 10–12 only choose a pipeline
+    /// variant: the shader's paths for them give the same result where they are not needed);
+    /// bit 13: specular-glossiness (the lighting terms per fragment from the block's factors,
+    /// times the lighting texture with bit 9).
     flags: u32,
     /// Texture-coordinate scale of the normal map (repeats across a patch).
     normal_uv_scale: [f32; 2],
@@ -100,9 +112,9 @@ pub struct MaterialConstants {
 /// Which of mesh.frag's code paths a pipeline variant contains (its specialization constant
 /// `SHADER_PATHS`), as the `flags` bits of the materials that need them, in the same positions:
 /// the texture lookups — Toksvig (bit 0), base colour (1), emissive (5), occlusion (6), the
-/// normal map (7–8), metallic-roughness (9) — and the other work only some materials do: the
+/// normal map (7–8), the lighting texture (9) — and the other work only some materials do: the
 /// alpha test (bit 2, alpha mode MASK), blending's alpha (bit 3, BLEND), unlit (4), vertex
-/// colours (10), a metallic tint (11) and emission (12). mesh.vert reads the same constant and
+/// colours (10), a metallic tint (11), emission (12) and specular-glossiness lighting (13). mesh.vert reads the same constant and
 /// writes only the outputs the paths read.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct ShaderPaths(pub u32);
@@ -116,10 +128,11 @@ impl ShaderPaths {
     pub const EMISSIVE: Self = Self(32);
     pub const OCCLUSION: Self = Self(64);
     pub const NORMAL_MAP: Self = Self(NORMAL_MAP_MASK);
-    pub const METALLIC_ROUGHNESS: Self = Self(METALLIC_ROUGHNESS);
+    pub const LIGHTING_TEXTURE: Self = Self(LIGHTING_TEXTURE);
     pub const VERTEX_COLORS: Self = Self(VERTEX_COLORS);
     pub const METALLIC: Self = Self(METALLIC);
     pub const EMISSION: Self = Self(EMITS);
+    pub const SPECULAR_GLOSSINESS: Self = Self(SPECULAR_GLOSSINESS);
     /// Every path: draws any material (its flags still switch each path per draw).
     pub const ALL: Self = Self(
         Self::TOKSVIG.0
@@ -130,10 +143,11 @@ impl ShaderPaths {
             | Self::EMISSIVE.0
             | Self::OCCLUSION.0
             | NORMAL_MAP_MASK
-            | METALLIC_ROUGHNESS
+            | LIGHTING_TEXTURE
             | VERTEX_COLORS
             | METALLIC
-            | EMITS,
+            | EMITS
+            | SPECULAR_GLOSSINESS,
     );
     /// No optional path: an opaque, lit, untextured, non-metallic, non-emitting material on a
     /// mesh without vertex colours.
@@ -154,7 +168,7 @@ impl ShaderPaths {
             | ShaderPaths::EMISSIVE.0
             | ShaderPaths::OCCLUSION.0
             | NORMAL_MAP_MASK
-            | METALLIC_ROUGHNESS;
+            | LIGHTING_TEXTURE;
         self.0 & (LOOKUPS | VERTEX_COLORS) == 0
     }
 }
@@ -176,8 +190,11 @@ const EMITS: u32 = 1 << 12;
 /// `flags` bits 7–8: which normal map the shader reads.
 const NORMAL_MAP_SHIFT: u32 = 7;
 const NORMAL_MAP_MASK: u32 = 0b11 << NORMAL_MAP_SHIFT;
-/// `flags` bit 9: a metallic-roughness texture (set 1, binding 6).
-const METALLIC_ROUGHNESS: u32 = 1 << 9;
+/// `flags` bit 9: a lighting texture (set 1, binding 6): metallic-roughness, or with bit 13
+/// specular-glossiness.
+const LIGHTING_TEXTURE: u32 = 1 << 9;
+/// `flags` bit 13: the specular-glossiness model, per fragment.
+const SPECULAR_GLOSSINESS: u32 = 1 << 13;
 
 impl MaterialConstants {
     /// The same material with its normal map switched off (the shader's mode 0).
@@ -269,13 +286,20 @@ impl MaterialConstants {
 }
 
 impl MaterialConstants {
-    /// Sets whether the lighting terms and metallic come per fragment from the
-    /// metallic-roughness texture (set 1, binding 6) and the material block's factors; with it
-    /// the metallic tint is on too.
-    pub fn with_metallic_roughness_texture(mut self, on: bool) -> Self {
-        self.flags = (self.flags & !METALLIC_ROUGHNESS) | (u32::from(on) * METALLIC_ROUGHNESS);
-        if on {
-            self.flags |= METALLIC;
+    /// Sets which lighting model, if any, the shader evaluates per fragment from the material
+    /// block's factors (and the lighting texture, set 1 binding 6), in place of the push
+    /// constants' `specular_shininess` and `metallic`.
+    pub fn with_fragment_lighting(mut self, model: Option<FragmentModel>) -> Self {
+        self.flags &= !(LIGHTING_TEXTURE | SPECULAR_GLOSSINESS);
+        match model {
+            None => {}
+            // It reads metallic, so the metallic tint is on too.
+            Some(FragmentModel::MetallicRoughnessTexture) => {
+                self.flags |= LIGHTING_TEXTURE | METALLIC;
+            }
+            Some(FragmentModel::SpecularGlossiness { textured }) => {
+                self.flags |= SPECULAR_GLOSSINESS | (u32::from(textured) * LIGHTING_TEXTURE);
+            }
         }
         self
     }
@@ -385,11 +409,25 @@ mod tests {
             .with_emissive_and_occlusion(Some((glam::Vec3::ZERO, false)), false);
         assert_eq!(dark.shader_paths(), ShaderPaths::NONE);
         // A metallic-roughness texture reads metallic, so it tints too.
-        let metal_rough = MaterialConstants::new(&m, None).with_metallic_roughness_texture(true);
+        let lit_by = |model| {
+            MaterialConstants::new(&m, None)
+                .with_fragment_lighting(model)
+                .shader_paths()
+        };
         assert_eq!(
-            metal_rough.shader_paths(),
-            ShaderPaths(ShaderPaths::METALLIC_ROUGHNESS.0 | ShaderPaths::METALLIC.0)
+            lit_by(Some(FragmentModel::MetallicRoughnessTexture)),
+            ShaderPaths(ShaderPaths::LIGHTING_TEXTURE.0 | ShaderPaths::METALLIC.0)
         );
+        // Specular-glossiness has a path of its own, and its texture is the lighting texture's
+        // lookup; without a texture it reads no texture coordinates.
+        let sg = |textured| lit_by(Some(FragmentModel::SpecularGlossiness { textured }));
+        assert_eq!(sg(false), ShaderPaths::SPECULAR_GLOSSINESS);
+        assert!(sg(false).reads_position_and_normal_only());
+        assert_eq!(
+            sg(true),
+            ShaderPaths(ShaderPaths::SPECULAR_GLOSSINESS.0 | ShaderPaths::LIGHTING_TEXTURE.0)
+        );
+        assert_eq!(lit_by(None), ShaderPaths::NONE);
         // Metallic from the factor alone, and vertex colours.
         let metal = MaterialConstants::new(&Material { metallic: 0.5, ..m }, None);
         assert_eq!(metal.shader_paths(), ShaderPaths::METALLIC);
@@ -411,7 +449,7 @@ mod tests {
             ShaderPaths::EMISSIVE,
             ShaderPaths::OCCLUSION,
             ShaderPaths::NORMAL_MAP,
-            ShaderPaths::METALLIC_ROUGHNESS,
+            ShaderPaths::LIGHTING_TEXTURE,
             ShaderPaths::VERTEX_COLORS,
         ];
         let plain = [
@@ -421,6 +459,7 @@ mod tests {
             ShaderPaths::UNLIT,
             ShaderPaths::METALLIC,
             ShaderPaths::EMISSION,
+            ShaderPaths::SPECULAR_GLOSSINESS,
         ];
         for paths in needs_more {
             assert!(!paths.reads_position_and_normal_only(), "{paths:?}");

@@ -7,7 +7,7 @@ use super::input_file::quoted;
 use super::normal_source;
 use super::{Evaluate, GltfObject, Object, Scene};
 use crate::geometry::tessellate_packed;
-use crate::render::material::{BaseColorDesc, MetallicRoughness};
+use crate::render::material::BaseColorDesc;
 use crate::render::patches::GpuPatches;
 use crate::render::{self, Geometry, Levels, ObjectDesc, SceneDesc};
 use crate::vk::texture_upload::can_sample_linear;
@@ -440,7 +440,7 @@ fn prepare_cached(
             unlit: false,
             emissive: None,
             occlusion: None,
-            metallic_roughness: None,
+            fragment_lighting: None,
             uv_readings: Default::default(),
         });
     }
@@ -468,10 +468,11 @@ fn gltf_objects(
         .iter()
         .map(|primitive| {
             let name = format!("{} ({})", object.name, primitive.label);
-            // The texture's mapping, where the material's terms are the ones drawn (see
+            // The lighting the shader works out (a metallic-roughness texture's mapping, or
+            // specular-glossiness), where the material's terms are the ones drawn (see
             // `material` below).
             let per_fragment = primitive
-                .metallic_roughness
+                .fragment_lighting
                 .clone()
                 .filter(|_| !object.specular_given && !object.shininess_given)
                 .filter(|_| !primitive.unlit);
@@ -510,7 +511,8 @@ fn gltf_objects(
                 // The material's metallic-roughness terms, unless the scene writes `specular` or
                 // `shininess` on the object (then the scene's terms replace the whole mapping),
                 // or the primitive has no material; unlit draws the base colour as it is. With a
-                // metallic-roughness texture the shader maps it per fragment, metallic included.
+                // metallic-roughness texture the shader maps it per fragment, metallic included;
+                // specular-glossiness is all per fragment.
                 material: {
                     let mapped = primitive
                         .lit
@@ -525,12 +527,11 @@ fn gltf_objects(
                         metallic: mapped.map_or(0.0, |l| l.metallic),
                     }
                 },
-                metallic_roughness: per_fragment.map(|m| MetallicRoughness {
-                    texture: BaseColorDesc {
-                        max_anisotropy: support.max_anisotropy,
-                        ..m.texture
-                    },
-                    ..m
+                fragment_lighting: per_fragment.map(|mut lighting| {
+                    if let Some(texture) = lighting.texture_mut() {
+                        texture.max_anisotropy = support.max_anisotropy;
+                    }
+                    lighting
                 }),
                 normal_map,
                 normal_map_variants,

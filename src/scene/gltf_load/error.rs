@@ -94,6 +94,11 @@ pub enum GltfError {
     OcclusionStrength(f32),
     #[error("metallicFactor or roughnessFactor is not finite")]
     MetallicRoughnessFactor,
+    #[error(
+        "KHR_materials_pbrSpecularGlossiness: diffuseFactor, specularFactor or glossinessFactor \
+         is not finite"
+    )]
+    SpecularGlossinessFactor,
     #[error("KHR_texture_transform has a value that is not finite")]
     TextureTransformNotFinite,
     #[error("bad KHR_texture_transform: {}", escape_controls(&.0.to_string()))]
@@ -370,6 +375,12 @@ mod tests {
             (
                 GltfError::MetallicRoughnessFactor,
                 "metallicFactor or roughnessFactor is not finite".into(),
+            ),
+            (
+                GltfError::SpecularGlossinessFactor,
+                "KHR_materials_pbrSpecularGlossiness: diffuseFactor, specularFactor or \
+                 glossinessFactor is not finite"
+                    .into(),
             ),
             (
                 GltfError::TextureTransformNotFinite,

@@ -1,6 +1,7 @@
 //! The file's images: their encoded bytes, decoded once each (in parallel, within limits).
 
 use super::buffers;
+use super::material;
 use super::{GltfError, ImageRefused, Loader};
 use gltf::json::mesh::Mode;
 use gltf::json::validation::Checked;
@@ -39,12 +40,9 @@ impl Loader<'_> {
             .filter(|p| matches!(p.mode, Checked::Valid(Mode::Triangles)))
             .filter_map(|p| root.materials.get(p.material?.value()))
             .flat_map(|mat| {
-                let pbr = &mat.pbr_metallic_roughness;
                 [
-                    pbr.base_color_texture.as_ref().map(|t| t.index.value()),
-                    pbr.metallic_roughness_texture
-                        .as_ref()
-                        .map(|t| t.index.value()),
+                    material::base_color_texture(mat).map(|t| t.index.value()),
+                    material::lighting_texture(mat).map(|t| t.index.value()),
                     mat.normal_texture.as_ref().map(|t| t.index.value()),
                     mat.occlusion_texture.as_ref().map(|t| t.index.value()),
                     mat.emissive_texture.as_ref().map(|t| t.index.value()),

@@ -1,10 +1,53 @@
-//! Material terms besides textures' pixels: emission, occlusion, metallic-roughness.
+//! Material terms besides textures' pixels: emission, occlusion, and the lighting model
+//! (metallic-roughness, or `KHR_materials_pbrSpecularGlossiness` where a material has it).
 
 use super::baked;
 use super::{GltfError, Loader};
 use glam::Vec3;
+use gltf::json::extensions::material::PbrSpecularGlossiness;
 
-use crate::render::material::{BaseColorDesc, Emissive, MetallicRoughness};
+use crate::render::material::{
+    BaseColorDesc, Emissive, FragmentLighting, MetallicRoughness, SpecularGlossiness,
+};
+
+/// The material's `KHR_materials_pbrSpecularGlossiness`. Where a material has it, it is the
+/// material's model and its `pbrMetallicRoughness` is ignored: the extension's own rule, the
+/// metallic-roughness being the fallback for viewers that do not read it.
+pub(super) fn specular_glossiness(mat: &gltf::json::Material) -> Option<&PbrSpecularGlossiness> {
+    mat.extensions.as_ref()?.pbr_specular_glossiness.as_ref()
+}
+
+/// The base colour factor: `baseColorFactor`, or specular-glossiness's `diffuseFactor`, which
+/// takes its place (the diffuse colour and alpha); white without a material.
+pub(super) fn base_color_factor(mat: Option<&gltf::json::Material>) -> [f32; 4] {
+    match mat {
+        None => [1.0; 4],
+        Some(mat) => match specular_glossiness(mat) {
+            Some(sg) => sg.diffuse_factor.0,
+            None => mat.pbr_metallic_roughness.base_color_factor.0,
+        },
+    }
+}
+
+/// The base colour texture and its `texCoord`: `baseColorTexture`, or specular-glossiness's
+/// `diffuseTexture` (sRGB RGBA, not premultiplied: a base colour's encoding).
+pub(super) fn base_color_texture(mat: &gltf::json::Material) -> Option<&gltf::json::texture::Info> {
+    match specular_glossiness(mat) {
+        Some(sg) => sg.diffuse_texture.as_ref(),
+        None => mat.pbr_metallic_roughness.base_color_texture.as_ref(),
+    }
+}
+
+/// The lighting texture: `metallicRoughnessTexture`, or `specularGlossinessTexture`.
+pub(super) fn lighting_texture(mat: &gltf::json::Material) -> Option<&gltf::json::texture::Info> {
+    match specular_glossiness(mat) {
+        Some(sg) => sg.specular_glossiness_texture.as_ref(),
+        None => mat
+            .pbr_metallic_roughness
+            .metallic_roughness_texture
+            .as_ref(),
+    }
+}
 
 impl Loader<'_> {
     /// The material's emission: `emissiveFactor` × `KHR_materials_emissive_strength` (linear,
@@ -76,11 +119,59 @@ impl Loader<'_> {
         Ok(Some(BaseColorDesc { sampling, ..desc }))
     }
 
+    /// The material's lighting, where the fragment shader works it out: specular-glossiness
+    /// always (its highlight colour is per channel), metallic-roughness with a texture. `None`
+    /// for metallic-roughness factors alone, mapped once ([`super::blinn_phong_of`]).
+    pub(super) fn fragment_lighting(
+        &mut self,
+        mat: &gltf::json::Material,
+    ) -> Result<Option<FragmentLighting>, GltfError> {
+        Ok(match specular_glossiness(mat) {
+            Some(sg) => Some(FragmentLighting::SpecularGlossiness(
+                self.specular_glossiness(sg)?,
+            )),
+            None => self
+                .metallic_roughness(mat)?
+                .map(FragmentLighting::MetallicRoughness),
+        })
+    }
+
+    /// Specular-glossiness's factors and `specularGlossinessTexture` (held like a base colour:
+    /// sRGB RGB, linear alpha, one upload with any colour use of the image). An image that
+    /// cannot be decoded leaves the factors alone, as glTF reads a missing texture as 1.
+    fn specular_glossiness(
+        &mut self,
+        sg: &PbrSpecularGlossiness,
+    ) -> Result<SpecularGlossiness, GltfError> {
+        let (specular, glossiness) = (
+            Vec3::from_array(sg.specular_factor.0),
+            sg.glossiness_factor.0,
+        );
+        let diffuse_finite = sg.diffuse_factor.0.iter().all(|c| c.is_finite());
+        if !specular.is_finite() || !glossiness.is_finite() || !diffuse_finite {
+            return Err(GltfError::SpecularGlossinessFactor);
+        }
+        let texture = match &sg.specular_glossiness_texture {
+            Some(info) => {
+                let t = info.index.value();
+                let sampling = self.sampling(t)?;
+                self.base_color(t)?
+                    .map(|desc| BaseColorDesc { sampling, ..desc })
+            }
+            None => None,
+        };
+        Ok(SpecularGlossiness {
+            specular,
+            glossiness,
+            texture,
+        })
+    }
+
     /// The material's `metallicRoughnessTexture` with its factors, sampled per fragment
     /// (`render::material::MetallicRoughness`); `None` without a texture (the factors alone
     /// are mapped once, [`super::blinn_phong_of`]) or where its image cannot be decoded (then
     /// the factors alone, as glTF reads a missing texture as 1).
-    pub(super) fn metallic_roughness(
+    fn metallic_roughness(
         &mut self,
         mat: &gltf::json::Material,
     ) -> Result<Option<MetallicRoughness>, GltfError> {

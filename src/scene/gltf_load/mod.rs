@@ -24,7 +24,9 @@
 //! `alphaCutoff`, each texture's sampler (filters, mip mode, wrap per axis), `KHR_materials_unlit`
 //! the metallic-roughness factors as Blinn-Phong terms ([`blinn_phong_of`]), emission (factor ×
 //! `KHR_materials_emissive_strength`, unbounded, times the texture), occlusion baked into a
-//! texture ([`baked`]) and the metallic-roughness texture, mapped by the same formula per fragment.
+//! texture ([`baked`]) and the metallic-roughness texture, mapped by the same formula per fragment,
+//! or in its place `KHR_materials_pbrSpecularGlossiness` (its diffuse colour in the base colour's
+//! place, its specular colour and glossiness lit per fragment).
 //! docs/gltf.md is the user's view.
 //!
 //! The file is untrusted: [`access`] checks every number before reading, and nothing here indexes
@@ -82,6 +84,7 @@ use crate::render::material::BaseColorDesc;
 pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &[
     "KHR_materials_unlit",
     "KHR_materials_emissive_strength",
+    "KHR_materials_pbrSpecularGlossiness",
     "KHR_texture_transform",
 ];
 

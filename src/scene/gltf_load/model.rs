@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use crate::geometry::tangents::TangentMethod;
 use crate::geometry::Mesh;
-use crate::render::material::{BaseColorDesc, Emissive, MetallicRoughness, Sampling};
+use crate::render::material::{BaseColorDesc, Emissive, FragmentLighting, Sampling};
 use crate::render::mesh::{SecondUv, VertexColor};
 use crate::render::texture_coords::UvReadings;
 use crate::render::Alpha;
@@ -47,7 +47,8 @@ pub struct GltfPrimitive {
     pub second_uvs: Option<Vec<SecondUv>>,
     /// Each texture's coordinate set and `KHR_texture_transform`, applied per fragment.
     pub uv_readings: UvReadings,
-    /// Linear RGBA; alpha is ignored (drawn opaque).
+    /// Linear RGBA (`baseColorFactor`, or specular-glossiness's `diffuseFactor`), its alpha
+    /// used as `alpha` says.
     pub base_color_factor: Vec4,
     /// Shared (its levels are one allocation) by every primitive whose texture names the image.
     pub base_color: Option<BaseColorDesc>,
@@ -66,11 +67,13 @@ pub struct GltfPrimitive {
     /// factor's alpha.
     pub alpha: Alpha,
     /// Metallic-roughness factors as Blinn-Phong terms ([`blinn_phong_of`]); `None` for a
-    /// primitive without a material, which takes the scene object's terms.
+    /// primitive without a material, which takes the scene object's terms, and for a
+    /// specular-glossiness material, lit by `fragment_lighting` alone.
     pub lit: Option<BlinnPhongTerms>,
-    /// The `metallicRoughnessTexture` with the factors: the same mapping per fragment, in
-    /// place of `lit`'s.
-    pub metallic_roughness: Option<MetallicRoughness>,
+    /// The lighting the fragment shader works out: the `metallicRoughnessTexture` with the
+    /// factors (the same mapping as `lit`'s, per fragment, in its place), or
+    /// `KHR_materials_pbrSpecularGlossiness`.
+    pub fragment_lighting: Option<FragmentLighting>,
     /// `KHR_materials_unlit`: the base colour is drawn as it is, without lighting.
     pub unlit: bool,
     /// `emissiveFactor` × `KHR_materials_emissive_strength` × `emissiveTexture`; `None` where

@@ -1,6 +1,7 @@
 //! One primitive: its attributes read and checked, baked into a mesh, with its material.
 
 use super::access::{self, Expect};
+use super::material as terms;
 use super::{
     blinn_phong_of, GltfError, GltfPrimitive, Loader, Skip, MAX_COORDINATE, MAX_TOTAL_VERTICES,
 };
@@ -60,10 +61,7 @@ impl Loader<'_> {
             None => None,
             Some(i) => Some(root.materials.get(i).ok_or(GltfError::NoSuchMaterial(i))?),
         };
-        let factor = material.map_or([1.0; 4], |mat| {
-            mat.pbr_metallic_roughness.base_color_factor.0
-        });
-        let base_color_factor = Vec4::from_array(factor);
+        let base_color_factor = Vec4::from_array(terms::base_color_factor(material));
         if !base_color_factor.is_finite() {
             return Err(GltfError::BaseColorFactor);
         }
@@ -83,12 +81,9 @@ impl Loader<'_> {
             let transform = reading.transform.affine();
             uv_readings.set(reading.slot, UvReading { set, transform });
         }
-        let base_info = material.and_then(|mat| {
-            mat.pbr_metallic_roughness
-                .base_color_texture
-                .as_ref()
-                .map(|t| (t.index.value(), t.tex_coord))
-        });
+        let base_info = material
+            .and_then(terms::base_color_texture)
+            .map(|t| (t.index.value(), t.tex_coord));
         let normal_info = material.and_then(|mat| {
             mat.normal_texture
                 .as_ref()
@@ -103,11 +98,11 @@ impl Loader<'_> {
                     .map(|desc| BaseColorDesc { sampling, ..desc })
             }
         };
-        let (emissive, occlusion, metallic_roughness) = match material {
+        let (emissive, occlusion, fragment_lighting) = match material {
             Some(mat) => (
                 self.emissive(mat)?,
                 self.occlusion(mat)?,
-                self.metallic_roughness(mat)?,
+                self.fragment_lighting(mat)?,
             ),
             None => (None, None, None),
         };
@@ -444,11 +439,14 @@ impl Loader<'_> {
             normal_sampling,
             file_tangents,
             double_sided: material.is_some_and(|m| m.double_sided),
-            lit: material.map(|m| {
-                let pbr = &m.pbr_metallic_roughness;
-                blinn_phong_of(pbr.metallic_factor.0, pbr.roughness_factor.0)
-            }),
-            metallic_roughness,
+            // Specular-glossiness is lit per fragment only (`fragment_lighting`).
+            lit: material
+                .filter(|m| terms::specular_glossiness(m).is_none())
+                .map(|m| {
+                    let pbr = &m.pbr_metallic_roughness;
+                    blinn_phong_of(pbr.metallic_factor.0, pbr.roughness_factor.0)
+                }),
+            fragment_lighting,
             unlit: material
                 .and_then(|m| m.extensions.as_ref())
                 .is_some_and(|e| e.others.contains_key("KHR_materials_unlit")),

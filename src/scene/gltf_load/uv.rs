@@ -107,7 +107,6 @@ pub fn texture_readings(mat: &Material) -> Result<Vec<TextureReading>, GltfError
             transform,
         })
     };
-    let pbr = &mat.pbr_metallic_roughness;
     // Plain texture infos: the gltf crate parses their KHR_texture_transform itself.
     let typed = |t: &gltf::json::texture::Info| {
         let transform = t
@@ -116,8 +115,10 @@ pub fn texture_readings(mat: &Material) -> Result<Vec<TextureReading>, GltfError
             .and_then(|e| e.texture_transform.as_ref());
         reading(t.tex_coord, transform, None)
     };
-    if let Some(t) = &pbr.base_color_texture {
-        push(TextureSlot::BaseColor, "base colour", typed(t)?);
+    let sg = super::material::specular_glossiness(mat).is_some();
+    if let Some(t) = super::material::base_color_texture(mat) {
+        let what = if sg { "diffuse" } else { "base colour" };
+        push(TextureSlot::BaseColor, what, typed(t)?);
     }
     if let Some(t) = &mat.normal_texture {
         let raw = t.extensions.as_ref().and_then(|e| e.others.get(KEY));
@@ -138,12 +139,13 @@ pub fn texture_readings(mat: &Material) -> Result<Vec<TextureReading>, GltfError
             reading(t.tex_coord, None, raw)?,
         );
     }
-    if let Some(t) = &pbr.metallic_roughness_texture {
-        push(
-            TextureSlot::MetallicRoughness,
-            "metallic-roughness",
-            typed(t)?,
-        );
+    if let Some(t) = super::material::lighting_texture(mat) {
+        let what = if sg {
+            "specular-glossiness"
+        } else {
+            "metallic-roughness"
+        };
+        push(TextureSlot::Lighting, what, typed(t)?);
     }
     Ok(out)
 }
