@@ -11,9 +11,7 @@
 //! `render::lit_pipeline`).
 
 use super::texture_coords::{MaterialBlock, UvReadings};
-use super::uniforms::{
-    Alpha, FragmentModel, Material, MaterialConstants, NormalMapping, ShaderPaths,
-};
+use super::uniforms::{Alpha, Material, MaterialConstants, NormalMapping, ShaderPaths};
 use crate::vk::buffer::Buffer;
 use crate::vk::commands::CommandPool;
 use crate::vk::descriptors::{
@@ -27,6 +25,12 @@ use ash::vk;
 use glam::Vec2;
 use std::collections::HashMap;
 use std::sync::Arc;
+
+mod lighting;
+mod sampling;
+
+pub use lighting::{FragmentLighting, MetallicRoughness, SpecularGlossiness};
+pub use sampling::{Filter, Sampling, Wrap};
 
 /// How a normal map is stored on the GPU.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -107,91 +111,6 @@ pub struct Emissive {
     pub texture: Option<BaseColorDesc>,
 }
 
-/// A glTF material whose lighting terms the fragment shader works out itself, from factors in
-/// the material's uniform block and, where there is one, a texture in binding 6 (the *lighting
-/// texture*). Either the metallic-roughness model with its texture, or the specular-glossiness
-/// model with or without one (its highlight has a colour of its own, which the push constants'
-/// scalar strength cannot carry).
-#[derive(Clone, Debug)]
-pub enum FragmentLighting {
-    MetallicRoughness(MetallicRoughness),
-    SpecularGlossiness(SpecularGlossiness),
-}
-
-impl FragmentLighting {
-    /// The texture of binding 6, if any.
-    pub fn texture(&self) -> Option<&BaseColorDesc> {
-        match self {
-            Self::MetallicRoughness(m) => Some(&m.texture),
-            Self::SpecularGlossiness(s) => s.texture.as_ref(),
-        }
-    }
-
-    pub fn texture_mut(&mut self) -> Option<&mut BaseColorDesc> {
-        match self {
-            Self::MetallicRoughness(m) => Some(&mut m.texture),
-            Self::SpecularGlossiness(s) => s.texture.as_mut(),
-        }
-    }
-
-    /// How binding 6's texels are stored: roughness and metalness are numbers (`UNORM`, read as
-    /// they are); a specular colour is sRGB like any colour, with glossiness linear in alpha,
-    /// which is exactly what an `_SRGB` format decodes.
-    pub fn texture_format(&self) -> vk::Format {
-        match self {
-            Self::MetallicRoughness(_) => vk::Format::R8G8B8A8_UNORM,
-            Self::SpecularGlossiness(_) => vk::Format::R8G8B8A8_SRGB,
-        }
-    }
-
-    /// The material block's `lighting_factors` (mesh.frag).
-    pub fn factors(&self) -> [f32; 4] {
-        match self {
-            Self::MetallicRoughness(m) => [m.metallic, m.roughness, 0.0, 0.0],
-            Self::SpecularGlossiness(s) => s.specular.extend(s.glossiness).to_array(),
-        }
-    }
-
-    /// What the push constants' flags say of it.
-    pub fn model(&self) -> FragmentModel {
-        match self {
-            Self::MetallicRoughness(_) => FragmentModel::MetallicRoughnessTexture,
-            Self::SpecularGlossiness(s) => FragmentModel::SpecularGlossiness {
-                textured: s.texture.is_some(),
-            },
-        }
-    }
-}
-
-/// glTF metallic-roughness with a texture, evaluated per fragment: metallic = `metallic` ×
-/// blue, roughness = `roughness` × green, then the Blinn-Phong terms of docs/gltf.md's formula
-/// (lighting.glsl's `metallic_roughness_terms`). Without a texture the same formula is applied
-/// once at load and the object's `Material` carries the result.
-#[derive(Clone, Debug)]
-pub struct MetallicRoughness {
-    pub metallic: f32,
-    pub roughness: f32,
-    /// The image's channels as they are (linear, not colours): RGBA8 levels in a
-    /// `BaseColorDesc`, uploaded `R8G8B8A8_UNORM` rather than sRGB.
-    pub texture: BaseColorDesc,
-}
-
-/// glTF `KHR_materials_pbrSpecularGlossiness`, evaluated per fragment (lighting.glsl's
-/// `specular_glossiness_material`): the highlight's colour F0 = `specular` × the texture's RGB,
-/// glossiness = `glossiness` × its alpha, roughness = 1 − glossiness; the diffuse colour is the
-/// base colour (the extension's diffuse factor × texture, which the loader puts in the base
-/// colour's place) times 1 − max(F0).
-#[derive(Clone, Debug)]
-pub struct SpecularGlossiness {
-    /// `specularFactor`: linear F0 per channel.
-    pub specular: glam::Vec3,
-    /// `glossinessFactor`.
-    pub glossiness: f32,
-    /// `specularGlossinessTexture`: sRGB specular colour, linear glossiness in alpha, held like
-    /// a base colour (one upload with any colour use of the image).
-    pub texture: Option<BaseColorDesc>,
-}
-
 /// A base colour (albedo) texture: sRGB RGBA8, level 0 first, each level half the one above.
 /// Sampled from an `_SRGB` format, so the shader reads linear values. (A metallic-roughness
 /// texture is held in the same shape, its levels linear: [`MetallicRoughness`].)
@@ -223,103 +142,6 @@ fn check_not_released(name: &str, what: &str, levels: &[Vec<u8>]) -> VkResult<()
         )));
     }
     Ok(())
-}
-
-/// How a texture is filtered and wrapped (glTF's sampler). Anisotropy applies only to the fully
-/// linear (trilinear) case: asking for NEAREST anywhere means texels must stay visible.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct Sampling {
-    pub mag: Filter,
-    pub min: Filter,
-    /// Between mip levels; `None`: level 0 only (glTF's NEAREST and LINEAR min filters).
-    pub mip: Option<Filter>,
-    pub wrap_u: Wrap,
-    pub wrap_v: Wrap,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Filter {
-    Nearest,
-    Linear,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Wrap {
-    Repeat,
-    MirroredRepeat,
-    ClampToEdge,
-}
-
-impl Default for Sampling {
-    /// Trilinear, repeating: what tessera's own maps use and glTF leaves to the renderer.
-    fn default() -> Self {
-        Self {
-            mag: Filter::Linear,
-            min: Filter::Linear,
-            mip: Some(Filter::Linear),
-            wrap_u: Wrap::Repeat,
-            wrap_v: Wrap::Repeat,
-        }
-    }
-}
-
-impl Filter {
-    fn vk(self) -> vk::Filter {
-        match self {
-            Filter::Nearest => vk::Filter::NEAREST,
-            Filter::Linear => vk::Filter::LINEAR,
-        }
-    }
-}
-
-impl Wrap {
-    fn vk(self) -> vk::SamplerAddressMode {
-        match self {
-            Wrap::Repeat => vk::SamplerAddressMode::REPEAT,
-            Wrap::MirroredRepeat => vk::SamplerAddressMode::MIRRORED_REPEAT,
-            Wrap::ClampToEdge => vk::SamplerAddressMode::CLAMP_TO_EDGE,
-        }
-    }
-}
-
-impl Sampling {
-    /// The Vulkan sampler. Without mips the LOD is clamped to 0.25, not 0: Vulkan picks the
-    /// min filter for λ > 0 only, so a clamp to 0 would magnify everything, while 0.25 still
-    /// rounds to level 0 with NEAREST mip selection. Anisotropy up to `max_anisotropy` (clamped
-    /// to the device limit) where the device has it and the sampling is trilinear.
-    pub fn create_info(
-        &self,
-        device: &Device,
-        max_anisotropy: f32,
-    ) -> vk::SamplerCreateInfo<'static> {
-        let trilinear = *self
-            == Sampling {
-                wrap_u: self.wrap_u,
-                wrap_v: self.wrap_v,
-                ..Sampling::default()
-            };
-        let anisotropy = trilinear && device.features.sampler_anisotropy && max_anisotropy > 1.0;
-        let (mipmap_mode, max_lod) = match self.mip {
-            Some(Filter::Nearest) => (vk::SamplerMipmapMode::NEAREST, vk::LOD_CLAMP_NONE),
-            Some(Filter::Linear) => (vk::SamplerMipmapMode::LINEAR, vk::LOD_CLAMP_NONE),
-            None => (vk::SamplerMipmapMode::NEAREST, 0.25),
-        };
-        vk::SamplerCreateInfo::default()
-            .mag_filter(self.mag.vk())
-            .min_filter(self.min.vk())
-            .mipmap_mode(mipmap_mode)
-            .address_mode_u(self.wrap_u.vk())
-            .address_mode_v(self.wrap_v.vk())
-            .address_mode_w(vk::SamplerAddressMode::REPEAT)
-            .anisotropy_enable(anisotropy)
-            .max_anisotropy(if anisotropy {
-                device.limits.max_sampler_anisotropy.min(max_anisotropy)
-            } else {
-                1.0
-            })
-            .min_lod(0.0)
-            .max_lod(max_lod)
-    }
 }
 
 /// Set 1 of the scene pipelines: binding 0 = normal map, binding 1 = Toksvig length map,
