@@ -2012,6 +2012,109 @@ fn specular_glossiness_draws_its_coloured_highlight_and_diffuse_colour() {
 }
 
 // ---------------------------------------------------------------------------------------------
+// KHR_mesh_quantization.
+
+/// The same textured two-quad row twice: in floats, and quantized as `gltfpack`-style tools
+/// write it under `KHR_mesh_quantization`: positions as plain shorts that the node's scale
+/// (0.5) brings back, normals as normalized bytes, texture coordinates as plain unsigned shorts
+/// scaled back by a `KHR_texture_transform` (1/1024) on quad 0 and as normalized bytes on quad 1.
+/// Every stored value is exact, so the two files must draw the same pixels, and both the
+/// lighting formula on the checker texture. The quantized file requires the extension.
+#[test]
+fn quantized_attributes_draw_what_their_floats_draw() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("quantized");
+    let n = 2;
+    let quads: Vec<QuadSpec> = (0..n)
+        .map(|_| QuadSpec {
+            material: 0,
+            ..Default::default()
+        })
+        .collect();
+    let texture = "\"samplers\":[{\"magFilter\":9728,\"minFilter\":9728}],\
+                   \"textures\":[{\"source\":0,\"sampler\":0}]";
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let image = w.view(&checker_png(), None);
+    let images = format!("\"images\":[{{\"bufferView\":{image},\"mimeType\":\"image/png\"}}]");
+    let rest = format!(
+        "{row},\"materials\":[{{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":0}}}}}}],\
+         {texture},{images}"
+    );
+    khronos_validator::write_valid(&dir.join("floats.glb"), &w.glb(&rest));
+
+    // The quantized row: quad k's corners in tessera's (x, y) as quad_row has them, stored in
+    // glTF's axes at twice their size.
+    let mut w = Writer::default();
+    let corners = [[0.0f32, -0.5], [1.0, -0.5], [1.0, 0.5], [0.0, 0.5]];
+    let mut meshes = Vec::new();
+    let mut nodes = Vec::new();
+    for k in 0..n {
+        let x0 = quad_x0(k, n);
+        let p: Vec<[i32; 3]> = corners
+            .iter()
+            .map(|[x, y]| to_gltf([x0 + x, *y, 0.0]).map(|c| (2.0 * c) as i32))
+            .collect();
+        let p = w.ints(&p, "VEC3", 5122, false);
+        let normal = w.ints(&[[0, 127, 0]; 4], "VEC3", 5120, true);
+        // quad_row's coordinates: s = x − x0, t = 0.5 − y.
+        let st = corners.map(|[x, y]| [x, 0.5 - y]);
+        let uv = match k {
+            0 => w.ints(
+                &st.map(|c| c.map(|v| (v * 1024.0) as i32)),
+                "VEC2",
+                5123,
+                false,
+            ),
+            _ => w.ints(
+                &st.map(|c| c.map(|v| (v * 127.0) as i32)),
+                "VEC2",
+                5120,
+                true,
+            ),
+        };
+        let i = w.indices(&[0, 1, 2, 0, 2, 3]);
+        meshes.push(format!(
+            "{{\"primitives\":[{{\"attributes\":{{\"POSITION\":{p},\"NORMAL\":{normal},\
+             \"TEXCOORD_0\":{uv}}},\"indices\":{i},\"material\":{k}}}]}}"
+        ));
+        nodes.push(format!("{{\"mesh\":{k},\"scale\":[0.5,0.5,0.5]}}"));
+    }
+    let image = w.view(&checker_png(), None);
+    let images = format!("\"images\":[{{\"bufferView\":{image},\"mimeType\":\"image/png\"}}]");
+    let rest = format!(
+        "\"extensionsUsed\":[\"KHR_mesh_quantization\",\"KHR_texture_transform\"],\
+         \"extensionsRequired\":[\"KHR_mesh_quantization\",\"KHR_texture_transform\"],\
+         \"meshes\":[{}],\"nodes\":[{}],\"scenes\":[{{\"nodes\":[0,1]}}],\
+         \"materials\":[\
+           {{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":0,\"extensions\":\
+             {{\"KHR_texture_transform\":{{\"scale\":[0.0009765625,0.0009765625]}}}}}}}}}},\
+           {{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":0}}}}}}],\
+         {texture},{images}",
+        meshes.join(","),
+        nodes.join(",")
+    );
+    khronos_validator::write_valid(&dir.join("quantized.glb"), &w.glb(&rest));
+
+    let mut drawn = Vec::new();
+    for file in ["floats.glb", "quantized.glb"] {
+        let scene = write_scene(&dir, file, "");
+        let (_, actual) = render(&gpu, &scene, n);
+        assert_pixels(&format!("gltf_{file}"), &actual, n, 1, |p, k| {
+            let (u, v) = (p.x - f64::from(quad_x0(k, n)), 0.5 - p.y);
+            shade(p, DVec3::Z, srgb(nearest_2x2(CHECKER, u, v)))
+        });
+        drawn.push(actual);
+    }
+    let (difference, _) = compare(&drawn[1], &drawn[0], 0);
+    assert_eq!(
+        difference.max, 0,
+        "quantized against floats: {difference:?}"
+    );
+    gpu.finish();
+}
+
+// ---------------------------------------------------------------------------------------------
 // Messages.
 
 /// Skip reasons come grouped by kind with a count (one line per kind, at most three places

@@ -90,6 +90,55 @@ impl Writer {
         self.accessors.len() - 1
     }
 
+    /// `data` as 8- or 16-bit integers of `component_type` (5120 byte, 5121 unsigned byte,
+    /// 5122 short, 5123 unsigned short), each value stored as it is (the caller keeps them in
+    /// range), the accessor `normalized` as asked (KHR_mesh_quantization's forms); elements
+    /// padded to a multiple of 4 bytes; a VEC3's bounds, as POSITION needs them, in the stored
+    /// values.
+    pub fn ints<const N: usize>(
+        &mut self,
+        data: &[[i32; N]],
+        type_: &str,
+        component_type: u32,
+        normalized: bool,
+    ) -> usize {
+        let size = if matches!(component_type, 5120 | 5121) {
+            1
+        } else {
+            2
+        };
+        let element = N * size;
+        let stride = element.next_multiple_of(4);
+        let mut bytes = Vec::new();
+        for v in data {
+            for &c in v {
+                bytes.extend_from_slice(&c.to_le_bytes()[..size]);
+            }
+            bytes.resize(bytes.len() + stride - element, 0);
+        }
+        let view = self.view(&bytes, (stride != element).then_some(stride));
+        let bounds = if type_ == "VEC3" {
+            let bound = |pick: fn(i32, i32) -> i32| {
+                (0..N)
+                    .map(|c| data.iter().map(|v| v[c]).reduce(pick).unwrap().to_string())
+                    .collect::<Vec<_>>()
+                    .join(",")
+            };
+            format!(
+                ",\"min\":[{}],\"max\":[{}]",
+                bound(i32::min),
+                bound(i32::max)
+            )
+        } else {
+            String::new()
+        };
+        self.accessors.push(format!(
+            "{{\"bufferView\":{view},\"componentType\":{component_type},\"normalized\":{normalized},\"count\":{},\"type\":\"{type_}\"{bounds}}}",
+            data.len()
+        ));
+        self.accessors.len() - 1
+    }
+
     pub fn indices(&mut self, data: &[u16]) -> usize {
         let bytes: Vec<u8> = data.iter().flat_map(|i| i.to_le_bytes()).collect();
         let view = self.view(&bytes, None);

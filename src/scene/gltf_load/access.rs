@@ -16,8 +16,21 @@ pub struct Expect {
     pub what: &'static str,
     pub types: &'static [Type],
     pub components: &'static [ComponentType],
-    /// Integer components must be `normalized` (texture coordinates); false for indices.
-    pub normalized_ints: bool,
+    /// How integer components may be read.
+    pub integers: Integers,
+}
+
+/// How an accessor's integer components may be read: as fractions (`normalized`: 0..=1, or
+/// −1..=1 for signed types), as the integers they are, or either, as the accessor says.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Integers {
+    /// Texture coordinates, colours and weights in core glTF.
+    Normalized,
+    /// Joint indices.
+    AsIntegers,
+    /// KHR_mesh_quantization's positions and texture coordinates, which the node's transform or
+    /// the texture's transform scales back.
+    Either,
 }
 
 /// Accessor `index` of `root`, which must exist (`what` names its role for the error).
@@ -71,10 +84,13 @@ fn attribute(
         _ => return Err(AccessorProblem::ComponentNotAmong(expect.components)),
     };
     let is_int = component != ComponentType::F32;
-    if is_int && expect.normalized_ints != a.normalized {
-        return Err(AccessorProblem::Normalization {
-            required: expect.normalized_ints,
-        });
+    let required = match expect.integers {
+        Integers::Normalized => Some(true),
+        Integers::AsIntegers => Some(false),
+        Integers::Either => None,
+    };
+    if let Some(required) = required.filter(|&r| is_int && r != a.normalized) {
+        return Err(AccessorProblem::Normalization { required });
     }
     let count = checked_count(a)?;
     let comps = type_.multiplicity() as u64;

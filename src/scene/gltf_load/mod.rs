@@ -26,7 +26,8 @@
 //! `KHR_materials_emissive_strength`, unbounded, times the texture), occlusion baked into a
 //! texture ([`baked`]) and the metallic-roughness texture, mapped by the same formula per fragment,
 //! or in its place `KHR_materials_pbrSpecularGlossiness` (its diffuse colour in the base colour's
-//! place, its specular colour and glossiness lit per fragment).
+//! place, its specular colour and glossiness lit per fragment). Attributes may be stored as
+//! `KHR_mesh_quantization`'s integers where the file uses it (`attribute_types`).
 //! docs/gltf.md is the user's view.
 //!
 //! The file is untrusted: [`access`] checks every number before reading, and nothing here indexes
@@ -52,6 +53,7 @@
 
 pub mod access;
 pub mod access_error;
+mod attribute_types;
 pub mod baked;
 pub mod buffers;
 mod error;
@@ -85,6 +87,7 @@ pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &[
     "KHR_materials_unlit",
     "KHR_materials_emissive_strength",
     "KHR_materials_pbrSpecularGlossiness",
+    "KHR_mesh_quantization",
     "KHR_texture_transform",
 ];
 
@@ -183,6 +186,7 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
     let buffers = buffers::load_buffers(&root, container.bin, base_dir, &mut files)?;
     let mut loader = Loader {
         root: &root,
+        attribute_types: attribute_types::AttributeTypes::of(&root),
         buffers: &buffers,
         base_dir,
         options,
@@ -222,6 +226,8 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
 
 struct Loader<'a> {
     root: &'a Root,
+    /// What the file's vertex attributes may be stored as (`KHR_mesh_quantization`).
+    attribute_types: attribute_types::AttributeTypes,
     buffers: &'a [Vec<u8>],
     base_dir: &'a Path,
     options: &'a GltfOptions,

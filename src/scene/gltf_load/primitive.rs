@@ -1,6 +1,7 @@
 //! One primitive: its attributes read and checked, baked into a mesh, with its material.
 
-use super::access::{self, Expect};
+use super::access::{self, Expect, Integers};
+use super::attribute_types::Stored;
 use super::material as terms;
 use super::{
     blinn_phong_of, GltfError, GltfPrimitive, Loader, Skip, MAX_COORDINATE, MAX_TOTAL_VERTICES,
@@ -138,8 +139,8 @@ impl Loader<'_> {
         )?;
 
         // Vertex data, every accessor checked.
-        let f32_only: &[ComponentType] = &[ComponentType::F32];
-        let read = |at: usize, what, types: &'static [Type], components| {
+        let stored = self.attribute_types;
+        let read = |at: usize, what, types: &'static [Type], how: Stored| {
             access::read_accessor(
                 root,
                 self.buffers,
@@ -147,12 +148,17 @@ impl Loader<'_> {
                 &Expect {
                     what,
                     types,
-                    components,
-                    normalized_ints: true,
+                    components: how.components,
+                    integers: how.integers,
                 },
             )
         };
-        let positions = read(positions_at, "POSITION", &[Type::Vec3], f32_only)?;
+        // Colours and weights: floats, or normalized unsigned bytes or shorts (core glTF).
+        let unit_fractions = Stored {
+            components: &[ComponentType::F32, ComponentType::U8, ComponentType::U16],
+            integers: Integers::Normalized,
+        };
+        let positions = read(positions_at, "POSITION", &[Type::Vec3], stored.position)?;
         let n = positions.len();
         let same_count = |what: &'static str, v: &Vec<[f32; 4]>| {
             if v.len() == n {
@@ -166,22 +172,16 @@ impl Loader<'_> {
             }
         };
         let normals = match attr.get(&Semantic::Normals) {
-            Some(&at) => Some(read(at, "NORMAL", &[Type::Vec3], f32_only)?),
+            Some(&at) => Some(read(at, "NORMAL", &[Type::Vec3], stored.normal)?),
             None => None,
         };
         let tangents = match attr.get(&Semantic::Tangents) {
-            Some(&at) => Some(read(at, "TANGENT", &[Type::Vec4], f32_only)?),
+            Some(&at) => Some(read(at, "TANGENT", &[Type::Vec4], stored.tangent)?),
             None => None,
         };
         // TEXCOORD_0 always (it is the mesh's `texcoord`), TEXCOORD_1 where a texture reads it.
         let read_uvs = |set: u32, name| match attr.get(&Semantic::TexCoords(set)) {
-            Some(&at) => read(
-                at,
-                name,
-                &[Type::Vec2],
-                &[ComponentType::F32, ComponentType::U8, ComponentType::U16],
-            )
-            .map(Some),
+            Some(&at) => read(at, name, &[Type::Vec2], stored.texcoord).map(Some),
             None => Ok(None),
         };
         let texcoords = read_uvs(0, "TEXCOORD_0")?;
@@ -197,12 +197,7 @@ impl Loader<'_> {
                     root.accessors.get(at).map(|a| &a.type_),
                     Some(Checked::Valid(Type::Vec3))
                 );
-                let colors = read(
-                    at,
-                    "COLOR_0",
-                    &[Type::Vec3, Type::Vec4],
-                    &[ComponentType::F32, ComponentType::U8, ComponentType::U16],
-                )?;
+                let colors = read(at, "COLOR_0", &[Type::Vec3, Type::Vec4], unit_fractions)?;
                 Some(
                     colors
                         .into_iter()
@@ -238,8 +233,8 @@ impl Loader<'_> {
                 if w == 0.0 {
                     continue;
                 }
-                let add = |at: usize, what: &'static str, to: &mut Vec<[f32; 4]>| {
-                    let delta = read(at, what, &[Type::Vec3], f32_only)?;
+                let add = |at: usize, what: &'static str, how, to: &mut Vec<[f32; 4]>| {
+                    let delta = read(at, what, &[Type::Vec3], how)?;
                     same_count(what, &delta)?;
                     for (v, d) in to.iter_mut().zip(&delta) {
                         for c in 0..3 {
@@ -249,10 +244,16 @@ impl Loader<'_> {
                     Ok::<(), GltfError>(())
                 };
                 if let Some(at) = target.positions {
-                    add(at.value(), "morph target POSITION", &mut positions)?;
+                    let how = stored.position_delta;
+                    add(at.value(), "morph target POSITION", how, &mut positions)?;
                 }
                 if let (Some(at), Some(normals)) = (target.normals, normals.as_mut()) {
-                    add(at.value(), "morph target NORMAL", normals)?;
+                    add(
+                        at.value(),
+                        "morph target NORMAL",
+                        stored.normal_delta,
+                        normals,
+                    )?;
                 }
             }
         }
@@ -277,15 +278,10 @@ impl Loader<'_> {
                             what: "JOINTS",
                             types: &[Type::Vec4],
                             components: &[ComponentType::U8, ComponentType::U16],
-                            normalized_ints: false,
+                            integers: Integers::AsIntegers,
                         },
                     )?;
-                    let weights = read(
-                        w,
-                        "WEIGHTS",
-                        &[Type::Vec4],
-                        &[ComponentType::F32, ComponentType::U8, ComponentType::U16],
-                    )?;
+                    let weights = read(w, "WEIGHTS", &[Type::Vec4], unit_fractions)?;
                     same_count("JOINTS", &joints)?;
                     same_count("WEIGHTS", &weights)?;
                     sets.push(skin::Influences { joints, weights });
