@@ -59,8 +59,9 @@ fn a_lost_device_mid_animation_leaves_no_apng() {
         return;
     }
     // Late enough that a few frames have been drawn and encoded into the APNG in memory.
+    let dir = scratch("apng-scene");
     let scene = write(
-        &scratch("apng-scene"),
+        &dir,
         "flight.toml",
         "[camera]\nposition = [6, -6, 4]\n\n[camera.path]\nkeys = [[7, -5, 3], [5, 6, 4.5], [-6, 5, 2.5]]\n\n\
          [[light]]\nposition = [-3, -7, 8]\n\n[[object]]\npatches = \"builtin:teapot\"\ntessellation = 4\n",

@@ -13,12 +13,15 @@ mod common;
 mod gltf_writer;
 #[path = "support/khronos_validator.rs"]
 mod khronos_validator;
+#[path = "support/scratch.rs"]
+mod scratch_dir;
 
 use ash::vk;
 use common::{compare, gpu, linear_to_srgb8, save_failure_images, srgb_to_linear};
 use glam::{DVec3, Vec3};
 use gltf_writer::{glb, png, Writer};
-use std::path::{Path, PathBuf};
+use scratch_dir::ScratchDir;
+use std::path::Path;
 use tessera::geometry::tangents::{
     angle_deg, lengyel_tangents, mikktspace_tangents, TangentMethod,
 };
@@ -29,11 +32,8 @@ use tessera::scene::normal_source::StorageFormat;
 use tessera::scene::Scene;
 use tessera::scene::{prepare, DeviceSupport};
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("tessera-gltf-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("create scratch dir");
-    dir
+fn scratch(name: &str) -> ScratchDir {
+    ScratchDir::new(&format!("gltf-{name}"))
 }
 
 // ---------------------------------------------------------------------------------------------

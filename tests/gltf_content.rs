@@ -12,11 +12,14 @@ mod common;
 mod gltf_writer;
 #[path = "support/khronos_validator.rs"]
 mod khronos_validator;
+#[path = "support/scratch.rs"]
+mod scratch_dir;
 
 use ash::vk;
 use common::{compare, gpu, linear_to_srgb8, save_failure_images, srgb_to_linear, Gpu};
 use glam::DVec3;
 use gltf_writer::Writer;
+use scratch_dir::ScratchDir;
 use std::path::{Path, PathBuf};
 use tessera::render::{OffscreenRenderer, SceneDesc};
 use tessera::scene::Scene;
@@ -37,14 +40,8 @@ fn gpu_with_heap(device_heap: u64) -> DeviceSupport {
     }
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!(
-        "tessera-gltf-content-{}-{name}",
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("create scratch dir");
-    dir
+fn scratch(name: &str) -> ScratchDir {
+    ScratchDir::new(&format!("gltf-content-{name}"))
 }
 
 fn asset(name: &str) -> Vec<u8> {

@@ -1,13 +1,15 @@
 //! `tessera render --bench N`: times N offscreen frames on whatever device is present, with
 //! validation on, prints its statistics and writes no PNG.
 
+#[path = "support/scratch.rs"]
+mod scratch_dir;
+
+use scratch_dir::ScratchDir;
 use std::process::Command;
 
 #[test]
 fn render_bench_prints_frame_and_cpu_times_and_writes_nothing() {
-    let dir = std::env::temp_dir().join(format!("tessera-render-bench-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("create scratch dir");
+    let dir = ScratchDir::new("render-bench");
     let output = Command::new(env!("CARGO_BIN_EXE_tessera"))
         .env("TESSERA_VALIDATE", "1")
         .env_remove("RUST_LOG")

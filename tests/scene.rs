@@ -620,7 +620,8 @@ fn tessellation_modes_and_evaluation() {
 #[test]
 fn normal_map_keys() {
     use tessera::scene::normal_source::StorageFormat;
-    let dir = std::env::temp_dir().join(format!("tessera-scene-nm-{}", std::process::id()));
+    let scratch = TempDir::new("nm");
+    let dir = scratch.0.clone();
     std::fs::create_dir_all(dir.join("maps")).unwrap();
     // A 4x2 map tilted toward +x, and a grey image (not a normal map).
     image::RgbImage::from_pixel(4, 2, image::Rgb([200, 128, 230]))

@@ -129,7 +129,8 @@ fn view_survives_a_resize_storm() {
     if !has_vulkan() {
         return;
     }
-    let scene = light_scene(&scratch("storm"));
+    let dir = scratch("storm");
+    let scene = light_scene(&dir);
     // 60 steps: sizes from 1x1 to 640x480, bursts of three before a frame, six minimises.
     let output = view(
         &display,
@@ -160,7 +161,8 @@ fn view_runs_with_every_present_mode_and_without_msaa() {
     if !has_vulkan() {
         return;
     }
-    let scene = light_scene(&scratch("present"));
+    let dir = scratch("present");
+    let scene = light_scene(&dir);
     for mode in ["mailbox", "immediate"] {
         let output = view(
             &display,

@@ -5,6 +5,10 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+#[path = "scratch.rs"]
+mod scratch_dir;
+pub use scratch_dir::ScratchDir;
+
 /// `tessera` with validation on (any validation message, leak reports at device destruction
 /// included, makes it fail) and the default log filter, so stderr is what a user would see.
 pub fn tessera() -> Command {
@@ -32,12 +36,9 @@ pub fn assert_clean(output: &Output, what: &str) -> String {
     stdout
 }
 
-/// A fresh, empty directory for one test, unique to this process.
-pub fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("tessera-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("create scratch dir");
-    dir
+/// A fresh, empty directory for one test, unique to this process, removed when dropped.
+pub fn scratch(name: &str) -> ScratchDir {
+    ScratchDir::new(&format!("test-{name}"))
 }
 
 pub fn write(dir: &Path, name: &str, bytes: impl AsRef<[u8]>) -> PathBuf {
