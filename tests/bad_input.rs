@@ -64,6 +64,18 @@ const GLTF_SHORT_ACCESSOR: &str = r#"{"asset":{"version":"2.0"},
 "meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],
 "nodes":[{"mesh":0}],"scenes":[{"nodes":[0]}],"scene":0}"#;
 
+/// A glTF triangle whose base colour texture names its WebP image by a negative index.
+const GLTF_BAD_WEBP_SOURCE: &str = r#"{"asset":{"version":"2.0"},
+"buffers":[{"byteLength":60,"uri":"data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAAAAAAAAAAAAAAAIA/AAAAAAAAAAAAAIA/"}],
+"bufferViews":[{"buffer":0,"byteLength":36},{"buffer":0,"byteOffset":36,"byteLength":24}],
+"accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]},
+  {"bufferView":1,"componentType":5126,"count":3,"type":"VEC2"}],
+"meshes":[{"primitives":[{"attributes":{"POSITION":0,"TEXCOORD_0":1},"material":0}]}],
+"materials":[{"pbrMetallicRoughness":{"baseColorTexture":{"index":0}}}],
+"textures":[{"extensions":{"EXT_texture_webp":{"source":-2}}}],
+"extensionsUsed":["EXT_texture_webp"],
+"nodes":[{"mesh":0}],"scenes":[{"nodes":[0]}],"scene":0}"#;
+
 /// A glTF whose buffer is fetched from the network.
 const GLTF_URL_BUFFER: &str = r#"{"asset":{"version":"2.0"},
 "buffers":[{"byteLength":12,"uri":"https://example.com/mesh.bin"}],
@@ -169,6 +181,7 @@ fn cases() -> Vec<Case> {
         with(render("glTF garbage", scene("gltf = \"model.glb\""), &["model.glb"]), vec![("model.glb", bytes("glTF but not really"))]),
         with(render("glTF accessor past its buffer", scene("gltf = \"short.gltf\""), &["short.gltf", "accessor"]), vec![("short.gltf", bytes(GLTF_SHORT_ACCESSOR))]),
         with(render("glTF buffer from a URL", scene("gltf = \"url.gltf\""), &["url.gltf", "URL"]), vec![("url.gltf", bytes(GLTF_URL_BUFFER))]),
+        with(render("glTF WebP source not an index", scene("gltf = \"webp.gltf\""), &["webp.gltf", "EXT_texture_webp", "-2"]), vec![("webp.gltf", bytes(GLTF_BAD_WEBP_SOURCE))]),
         render("patch key on glTF", scene("gltf = \"m.glb\"\ntessellation = 4"), &["tessellation"]),
         // --- command-line flags ---
         case("zero size", vec![], &["--size", "0x10", "-o", "OUT.png"], &["size"]),

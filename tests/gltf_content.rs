@@ -392,6 +392,65 @@ fn jpeg_textures_draw_and_an_undecodable_image_falls_back() {
     gpu.finish();
 }
 
+/// A lossless WebP of one colour, `size × size` (the image crate's encoder).
+fn webp_of(size: u32, rgb: [u8; 3]) -> Vec<u8> {
+    let image =
+        image::RgbaImage::from_pixel(size, size, image::Rgba([rgb[0], rgb[1], rgb[2], 255]));
+    let mut bytes = Vec::new();
+    image
+        .write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            image::ImageFormat::WebP,
+        )
+        .unwrap();
+    bytes
+}
+
+/// `EXT_texture_webp`: quad 0's texture names a PNG as its `source` and a WebP of another colour
+/// in the extension, which a viewer that decodes WebP takes; quad 1's texture has the WebP alone
+/// (no `source`), which is why the file requires the extension.
+#[test]
+fn webp_textures_are_taken_over_their_fallbacks() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("webp");
+    const FALLBACK: [u8; 3] = [250, 20, 20];
+    const WEBP: [[u8; 3]; 2] = [[40, 90, 230], [30, 200, 120]];
+    let n = 2;
+    let quads: Vec<QuadSpec> = (0..n)
+        .map(|material| QuadSpec {
+            material,
+            ..Default::default()
+        })
+        .collect();
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let png = w.view(&gltf_writer::png(4, 4, FALLBACK), None);
+    let webp: Vec<usize> = WEBP.iter().map(|&c| w.view(&webp_of(4, c), None)).collect();
+    let material = |t: usize| {
+        format!("{{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":{t}}}}}}}")
+    };
+    let rest = format!(
+        "{row},\"extensionsUsed\":[\"EXT_texture_webp\"],\"extensionsRequired\":[\"EXT_texture_webp\"],\
+         \"materials\":[{},{}],\
+         \"textures\":[{{\"source\":0,\"extensions\":{{\"EXT_texture_webp\":{{\"source\":1}}}}}},\
+                       {{\"extensions\":{{\"EXT_texture_webp\":{{\"source\":2}}}}}}],\
+         \"images\":[{{\"bufferView\":{png},\"mimeType\":\"image/png\"}},\
+                     {{\"bufferView\":{},\"mimeType\":\"image/webp\"}},\
+                     {{\"bufferView\":{},\"mimeType\":\"image/webp\"}}]",
+        material(0),
+        material(1),
+        webp[0],
+        webp[1]
+    );
+    khronos_validator::write_valid(&dir.join("webp.glb"), &w.glb(&rest));
+    let scene = write_scene(&dir, "webp.glb", "");
+    let (_, actual) = render(&gpu, &scene, n);
+    assert_pixels("gltf_webp", &actual, n, 1, |p, k| {
+        shade(p, DVec3::Z, srgb(WEBP[k]))
+    });
+    gpu.finish();
+}
+
 // ---------------------------------------------------------------------------------------------
 // Sides: mirrored nodes, doubleSided, and the patch objects' double_sided key.
 

@@ -91,7 +91,7 @@ pub fn image_reader(bytes: &[u8]) -> std::io::Result<image::ImageReader<std::io:
 /// ("'x.png' is not an image tessera decodes"), so callers prefix the name.
 #[derive(Debug, thiserror::Error)]
 pub enum ImageError {
-    #[error("is not an image tessera decodes (PNG, JPEG)")]
+    #[error("is not an image tessera decodes (PNG, JPEG, WebP)")]
     UnknownFormat,
     #[error("cannot be read: {0}")]
     Read(#[from] std::io::Error),

@@ -136,6 +136,12 @@ pub enum GltfError {
     NoSuchTexture(usize),
     #[error("texture {texture}: sampler {sampler} does not exist")]
     NoSuchSampler { texture: usize, sampler: usize },
+    /// The extension's value as the file wrote it (JSON, so any control character is escaped).
+    #[error("texture {texture}: EXT_texture_webp: source {value} is not an image index")]
+    WebpSource {
+        texture: usize,
+        value: gltf::json::Value,
+    },
     #[error("image {0} does not exist")]
     NoSuchImage(usize),
     #[error("image {0} has neither uri nor bufferView")]
@@ -391,6 +397,13 @@ mod tests {
                 "bad KHR_texture_transform: offset\\u{1b}".into(),
             ),
             (GltfError::NoSuchTexture(3), "texture 3 does not exist".into()),
+            (
+                GltfError::WebpSource {
+                    texture: 1,
+                    value: gltf::json::Value::from(-2),
+                },
+                "texture 1: EXT_texture_webp: source -2 is not an image index".into(),
+            ),
             (
                 GltfError::NoSuchSampler {
                     texture: 3,

@@ -49,7 +49,8 @@ impl Loader<'_> {
                 ]
             })
             .flatten()
-            .filter_map(|t| root.textures.get(t).map(|texture| texture.source.value()))
+            // A bad texture or image index is reported where the texture is read.
+            .filter_map(|t| self.image_of(t).ok())
             .filter(|&i| i < root.images.len())
             .collect();
         used.sort_unstable();
@@ -150,7 +151,7 @@ pub fn decode_images(
 
 /// Decodes with size and allocation limits, so a hostile header cannot ask for gigabytes.
 /// `Err`: an image beyond the size limits (the file is refused). `Ok(Err)`: an image this build
-/// cannot decode, a format other than PNG and JPEG or damaged data (its textures are left out,
+/// cannot decode, a format other than PNG, JPEG and WebP or damaged data (its textures are left out,
 /// with this reason in a warning).
 pub(super) fn decode_image(
     bytes: &[u8],
@@ -159,12 +160,14 @@ pub(super) fn decode_image(
     if reader.format().is_none() {
         // Never the bytes themselves: the file may be anything (a URI allowed outside the
         // model's directory can name any file), and its first bytes are its content.
-        return Ok(Err("not an image format tessera decodes (PNG, JPEG)".into()));
+        return Ok(Err(
+            "not an image format tessera decodes (PNG, JPEG, WebP)".into()
+        ));
     }
     match reader.decode() {
         Ok(image) => Ok(Ok(image)),
         Err(image::ImageError::Unsupported(e)) => {
-            Ok(Err(format!("{e} (tessera decodes PNG and JPEG)")))
+            Ok(Err(format!("{e} (tessera decodes PNG, JPEG and WebP)")))
         }
         Err(e @ image::ImageError::Limits(_)) => Err(ImageRefused::TooLarge(e)),
         Err(e) => Ok(Err(e.to_string())),

@@ -6,7 +6,7 @@
 //! and `normalTexture` (with its `scale`). Y-up glTF data becomes tessera's Z-up world by +90° about X: the inverse of the −90° that
 //! `scene::export` puts on each node, so an exported file loads back to the exact vertices it came from.
 //!
-//! Images are PNG or JPEG (baseline and progressive). An image that cannot be decoded (another
+//! Images are PNG, JPEG (baseline and progressive) or WebP (`EXT_texture_webp`). An image that cannot be decoded (another
 //! format, or damaged data) is one warning naming it, and every texture that uses it falls back to
 //! none (the base colour factor alone, the vertex normals): the primitive is still drawn.
 //!
@@ -89,6 +89,7 @@ pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &[
     "KHR_materials_pbrSpecularGlossiness",
     "KHR_mesh_quantization",
     "KHR_texture_transform",
+    "EXT_texture_webp",
 ];
 
 /// Most nodes visited and primitives drawn per file: more is an absurd file, not a model.

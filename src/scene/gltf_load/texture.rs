@@ -110,13 +110,30 @@ impl Loader<'_> {
         })
     }
 
-    /// The image index texture `t` samples.
+    /// The image index texture `t` samples: `EXT_texture_webp`'s `source` where the texture
+    /// has one (its `source`, if any, is the fallback for viewers that do not decode WebP, and
+    /// tessera does), else its own. The index is checked when the image is read.
     pub(super) fn image_of(&self, t: usize) -> Result<usize, GltfError> {
-        self.root
+        let texture = self
+            .root
             .textures
             .get(t)
-            .map(|texture| texture.source.value())
-            .ok_or(GltfError::NoSuchTexture(t))
+            .ok_or(GltfError::NoSuchTexture(t))?;
+        let webp = texture
+            .extensions
+            .as_ref()
+            .and_then(|e| e.others.get("EXT_texture_webp"))
+            .and_then(|e| e.get("source"));
+        match webp {
+            None => Ok(texture.source.value()),
+            Some(value) => match value.as_u64().and_then(|i| usize::try_from(i).ok()) {
+                Some(i) => Ok(i),
+                None => Err(GltfError::WebpSource {
+                    texture: t,
+                    value: value.clone(),
+                }),
+            },
+        }
     }
 
     pub(super) fn normal_map_spec(
