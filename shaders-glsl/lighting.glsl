@@ -86,13 +86,14 @@ float shininess_of_roughness(float roughness) {
 // glTF metallic-roughness as the terms above (docs/gltf.md; scene::gltf_load::blinn_phong_of is
 // the same formula on the CPU, for materials without a texture), with alpha = roughness^2:
 //   shininess s = 2 / alpha^2 - 2, clamped to [1, 1024] (1024 where alpha = 0),
-//   specular strength F0 (s + 8) / 8 with F0 = 0.04 + 0.96 metallic.
+//   specular strength F0 (s + 8) / 8 with F0 = f + (1 - f) metallic, f the dielectric F0
+//   (0.04 at glTF's default ior 1.5; KHR_materials_ior's ((ior - 1) / (ior + 1))^2).
 // Returns (specular strength, shininess); `specular_color` and `diffuse_color` take the base
 // colour's share.
-vec2 metallic_roughness_terms(float metallic, float roughness) {
+vec2 metallic_roughness_terms(float metallic, float roughness, float dielectric_f0) {
     metallic = clamp(metallic, 0.0, 1.0);
     float shininess = shininess_of_roughness(roughness);
-    float f0 = 0.04 + 0.96 * metallic;
+    float f0 = dielectric_f0 + (1.0 - dielectric_f0) * metallic;
     return vec2(f0 * (shininess + 8.0) / 8.0, shininess);
 }
 
@@ -114,13 +115,15 @@ vec3 diffuse_color(vec3 base, float metallic) {
     return base * (1.0 - clamp(metallic, 0.0, 1.0));
 }
 
-// The highlight's colour: glTF's reflectance at normal incidence is mix(0.04, base, metallic) per
-// channel, white for a dielectric and the base colour for a metal. With the strength above
-// carrying F0 = 0.04 + 0.96 metallic (its value for a white base), the colour that multiplies it
-// is mix(1, base, t) with t = metallic / F0: strength * mix(1, base, t)
-// = (s + 8) / 8 * mix(0.04, base, metallic). A scene material has metallic 0: a white highlight.
-vec3 specular_color(float strength, vec3 base, float metallic) {
+// The highlight's colour: glTF's reflectance at normal incidence is mix(f, base, metallic) per
+// channel (f the dielectric F0), white for a dielectric and the base colour for a metal. With the
+// strength above carrying F0 = f + (1 - f) metallic (its value for a white base), the colour
+// that multiplies it is mix(1, base, t) with t = metallic / F0: strength * mix(1, base, t)
+// = (s + 8) / 8 * mix(f, base, metallic). A scene material has metallic 0: a white highlight.
+vec3 specular_color(float strength, vec3 base, float metallic, float dielectric_f0) {
     metallic = clamp(metallic, 0.0, 1.0);
-    float t = metallic / (0.04 + 0.96 * metallic);
+    float f0 = dielectric_f0 + (1.0 - dielectric_f0) * metallic;
+    // ior 1 reflects nothing: no highlight to tint (its strength is 0).
+    float t = f0 > 0.0 ? metallic / f0 : 0.0;
     return strength * mix(vec3(1.0), base, t);
 }

@@ -79,7 +79,8 @@ layout(push_constant) uniform MaterialConstants {
     // darkens the diffuse colour and tints the highlight (lighting.glsl, `specular_color`).
     layout(offset = 44) float metallic;
     // rgb: emitted light (glTF emissiveFactor x emissiveStrength), times the emissive texture
-    // where flag 5 says there is one; linear and unbounded.
+    // where flag 5 says there is one; linear and unbounded. a: the dielectric F0 (glTF
+    // ((ior - 1) / (ior + 1))^2, 0.04 by default), which the metallic tint needs.
     layout(offset = 48) vec4 emissive;
 } material;
 
@@ -190,13 +191,15 @@ void main() {
             vec4 texel = texture(lighting_texture, uv_of(SLOT_LIGHTING));
             metallic = block.lighting_factors.x * texel.b;
             specular_shininess =
-                metallic_roughness_terms(metallic, block.lighting_factors.y * texel.g);
+                metallic_roughness_terms(metallic, block.lighting_factors.y * texel.g,
+                                         material.emissive.a);
         }
         m = Material(
             METALLIC_PATH ? diffuse_color(base, metallic) : base,
             material.albedo_ambient.a,
-            METALLIC_PATH ? specular_color(specular_shininess.x, base, metallic)
-                          : vec3(specular_shininess.x),
+            METALLIC_PATH
+                ? specular_color(specular_shininess.x, base, metallic, material.emissive.a)
+                : vec3(specular_shininess.x),
             specular_shininess.y);
     }
 

@@ -1056,9 +1056,15 @@ fn shade_with(p: DVec3, albedo: DVec3, specular: DVec3, shininess: f64) -> DVec3
 /// the highlight F0·(s + 8)/8 and the diffuse colour base·(1 − metallic). Returns (diffuse colour,
 /// highlight colour, shininess).
 fn blinn_phong(base: DVec3, metallic: f64, roughness: f64) -> (DVec3, DVec3, f64) {
+    blinn_phong_with_f0(base, metallic, roughness, 0.04)
+}
+
+/// [`blinn_phong`] with the dielectric reflectance `f` in glTF's 0.04's place:
+/// F0 = f·(1 − metallic) + base·metallic.
+fn blinn_phong_with_f0(base: DVec3, metallic: f64, roughness: f64, f: f64) -> (DVec3, DVec3, f64) {
     let a = roughness * roughness;
     let s = (2.0 / (a * a) - 2.0).clamp(1.0, 1024.0);
-    let f0 = DVec3::splat(0.04 * (1.0 - metallic)) + base * metallic;
+    let f0 = DVec3::splat(f * (1.0 - metallic)) + base * metallic;
     (base * (1.0 - metallic), f0 * (s + 8.0) / 8.0, s)
 }
 
@@ -1922,6 +1928,82 @@ fn a_metallic_roughness_texture_is_sampled_per_fragment() {
             _ => p.x - f64::from(quad_x0(k, n)),
         };
         let (diffuse, specular, shininess) = halves[usize::from(u >= 0.5)];
+        shade_with(p, diffuse, specular, shininess)
+    });
+    gpu.finish();
+}
+
+/// `KHR_materials_ior`: the dielectric reflectance ((ior − 1) / (ior + 1))² in glTF's 4 %'s
+/// place, for the highlight's strength and for the metallic tint's share of it. Four quads:
+/// water (1.33) on a dielectric, a half-metal at 2.42, ior 1 (no reflection at all: no
+/// highlight), and under the light a metallic-roughness texture with ior 1.8 (the per-fragment
+/// path). The file requires the extension, which must not skip it.
+#[test]
+fn ior_sets_the_dielectric_reflectance() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("ior");
+    const BASE: [f64; 3] = [0.9, 0.5, 0.3];
+    // (ior, metallic, roughness); the last one's metallic and roughness are factors × texel.
+    const MATERIALS: [(f64, f64, f64); 4] = [
+        (1.33, 0.0, 0.5),
+        (2.42, 0.5, 0.4),
+        (1.0, 0.0, 0.3),
+        (1.8, 0.6, 0.7),
+    ];
+    // [R unused, G roughness, B metallic], one texel.
+    const TEXEL: [u8; 3] = [255, 160, 200];
+    let n = MATERIALS.len();
+    let quads: Vec<QuadSpec> = (0..n)
+        .map(|material| QuadSpec {
+            material,
+            ..Default::default()
+        })
+        .collect();
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let texture = w.view(&png_of([[TEXEL]]), None);
+    let [r, g, b] = BASE;
+    let materials: Vec<String> = MATERIALS
+        .iter()
+        .enumerate()
+        .map(|(k, &(ior, metallic, roughness))| {
+            let textured = if k == 3 {
+                ",\"metallicRoughnessTexture\":{\"index\":0}"
+            } else {
+                ""
+            };
+            format!(
+                "{{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[{r},{g},{b},1],\
+                   \"metallicFactor\":{metallic},\"roughnessFactor\":{roughness}{textured}}},\
+                   \"extensions\":{{\"KHR_materials_ior\":{{\"ior\":{ior}}}}}}}"
+            )
+        })
+        .collect();
+    let rest = format!(
+        "{row},\"extensionsUsed\":[\"KHR_materials_ior\"],\
+         \"extensionsRequired\":[\"KHR_materials_ior\"],\"materials\":[{}],\
+         \"samplers\":[{{\"magFilter\":9728,\"minFilter\":9728}}],\
+         \"textures\":[{{\"source\":0,\"sampler\":0}}],\
+         \"images\":[{{\"bufferView\":{texture},\"mimeType\":\"image/png\"}}]",
+        materials.join(",")
+    );
+    khronos_validator::write_valid(&dir.join("ior.glb"), &w.glb(&rest));
+    let scene = write_scene(&dir, "ior.glb", "");
+    let text = std::fs::read_to_string(&scene).unwrap();
+    let text = text
+        .replace(&format!("specular = {SPECULAR}\n"), "")
+        .replace(&format!("shininess = {SHININESS}\n"), "");
+    std::fs::write(&scene, text).unwrap();
+    let (_, actual) = render(&gpu, &scene, n);
+    let base = DVec3::from_array(BASE);
+    assert_pixels("gltf_ior", &actual, n, 1, |p, k| {
+        let (ior, mut metallic, mut roughness) = MATERIALS[k];
+        if k == 3 {
+            metallic *= f64::from(TEXEL[2]) / 255.0;
+            roughness *= f64::from(TEXEL[1]) / 255.0;
+        }
+        let f = ((ior - 1.0) / (ior + 1.0)).powi(2);
+        let (diffuse, specular, shininess) = blinn_phong_with_f0(base, metallic, roughness, f);
         shade_with(p, diffuse, specular, shininess)
     });
     gpu.finish();

@@ -37,6 +37,7 @@ fn material() -> Material {
         shininess: 20.0,
         ambient: 0.04,
         metallic: 0.0,
+        dielectric_f0: tessera::render::DIELECTRIC_F0,
     }
 }
 

@@ -110,6 +110,7 @@ fn flat_patch_follows_the_lighting_formula_per_pixel() {
         shininess: 24.0,
         ambient: 0.05,
         metallic: 0.0,
+        dielectric_f0: tessera::render::DIELECTRIC_F0,
     };
     let lights = vec![
         Light {

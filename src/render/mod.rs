@@ -37,4 +37,4 @@ pub use draw_options::DrawOptions;
 pub use offscreen::OffscreenRenderer;
 pub use patch_pipeline::Levels;
 pub use scene::{Geometry, ObjectDesc, SceneDesc};
-pub use uniforms::{Alpha, AlphaMode, Light, Material};
+pub use uniforms::{Alpha, AlphaMode, Light, Material, DIELECTRIC_F0};

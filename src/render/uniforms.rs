@@ -52,7 +52,16 @@ pub struct Material {
     /// takes the colour of `color` in proportion (docs/gltf.md). 0 for a scene material: the
     /// lecture's white highlight and `color` as the albedo.
     pub metallic: f32,
+    /// The reflectance at normal incidence of the non-metallic part (glTF: ((ior − 1) /
+    /// (ior + 1))², [`DIELECTRIC_F0`] at glTF's default ior 1.5): the shader's metallic tint
+    /// needs it to share the highlight between white and `color`. A scene material has metallic
+    /// 0, whose highlight it does not change.
+    pub dielectric_f0: f32,
 }
+
+/// glTF's dielectric reflectance at normal incidence without `KHR_materials_ior`: 4 %, an index
+/// of refraction of 1.5.
+pub const DIELECTRIC_F0: f32 = 0.04;
 
 /// How a material's normal map is applied: what the push constants say about it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -105,7 +114,8 @@ pub struct MaterialConstants {
     normal_strength: f32,
     /// glTF metallic: darkens the diffuse colour and tints the highlight in the shader.
     metallic: f32,
-    /// rgb: the emitted colour, or its factor where bit 5 adds a texture (linear, unbounded).
+    /// rgb: the emitted colour, or its factor where bit 5 adds a texture (linear, unbounded);
+    /// a: the dielectric F0 ([`Material::dielectric_f0`]), which the metallic tint reads.
     emissive: [f32; 4],
 }
 
@@ -222,7 +232,7 @@ impl MaterialConstants {
             normal_uv_scale: scale.to_array(),
             normal_strength: strength,
             metallic: m.metallic,
-            emissive: [0.0; 4],
+            emissive: [0.0, 0.0, 0.0, m.dielectric_f0],
         }
     }
 
@@ -275,7 +285,7 @@ impl MaterialConstants {
         occlusion: bool,
     ) -> Self {
         let (factor, textured) = emissive.unwrap_or((glam::Vec3::ZERO, false));
-        self.emissive = factor.extend(0.0).to_array();
+        self.emissive = factor.extend(self.emissive[3]).to_array();
         let emits = factor.max_element() > 0.0;
         self.flags = (self.flags & !EMITS) | (u32::from(emits) * EMITS);
         self.flags = (self.flags & !(ShaderPaths::EMISSIVE.0 | ShaderPaths::OCCLUSION.0))
@@ -365,6 +375,7 @@ mod tests {
             shininess: 16.0,
             ambient: 0.0,
             metallic: 0.0,
+            dielectric_f0: DIELECTRIC_F0,
         };
         let mapped = MaterialConstants::new(
             &m,
@@ -482,6 +493,7 @@ mod tests {
             shininess: 16.0,
             ambient: 0.0,
             metallic: 0.0,
+            dielectric_f0: DIELECTRIC_F0,
         };
         let c = MaterialConstants::new(&m, None)
             .with_base_color_texture(true)

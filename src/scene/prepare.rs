@@ -430,6 +430,7 @@ fn prepare_cached(
                 shininess: object.shininess,
                 ambient: object.ambient,
                 metallic: 0.0,
+                dielectric_f0: render::DIELECTRIC_F0,
             },
             normal_map,
             normal_map_variants,
@@ -525,6 +526,7 @@ fn gltf_objects(
                         ambient: object.ambient,
                         // With a texture the shader reads metallic per fragment instead.
                         metallic: mapped.map_or(0.0, |l| l.metallic),
+                        dielectric_f0: mapped.map_or(render::DIELECTRIC_F0, |l| l.dielectric_f0),
                     }
                 },
                 fragment_lighting: per_fragment.map(|mut lighting| {

@@ -94,6 +94,9 @@ pub enum GltfError {
     OcclusionStrength(f32),
     #[error("metallicFactor or roughnessFactor is not finite")]
     MetallicRoughnessFactor,
+    /// The extension's value as the file wrote it (JSON, so any control character is escaped).
+    #[error("KHR_materials_ior: ior {0} is neither 0 nor a finite number ≥ 1")]
+    Ior(gltf::json::Value),
     #[error(
         "KHR_materials_pbrSpecularGlossiness: diffuseFactor, specularFactor or glossinessFactor \
          is not finite"
@@ -381,6 +384,10 @@ mod tests {
             (
                 GltfError::MetallicRoughnessFactor,
                 "metallicFactor or roughnessFactor is not finite".into(),
+            ),
+            (
+                GltfError::Ior(gltf::json::Value::from(0.5)),
+                "KHR_materials_ior: ior 0.5 is neither 0 nor a finite number ≥ 1".into(),
             ),
             (
                 GltfError::SpecularGlossinessFactor,

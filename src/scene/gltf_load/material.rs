@@ -17,6 +17,28 @@ pub(super) fn specular_glossiness(mat: &gltf::json::Material) -> Option<&PbrSpec
     mat.extensions.as_ref()?.pbr_specular_glossiness.as_ref()
 }
 
+/// The reflectance at normal incidence of the material's non-metallic part: glTF's 4 % (ior
+/// 1.5), or `KHR_materials_ior`'s `((ior − 1) / (ior + 1))²`; ior 0, which the extension allows
+/// for files written before it, is an infinite index: F0 = 1.
+pub(super) fn dielectric_f0(mat: &gltf::json::Material) -> Result<f32, GltfError> {
+    let ior = mat
+        .extensions
+        .as_ref()
+        .and_then(|e| e.others.get("KHR_materials_ior"))
+        .and_then(|e| e.get("ior"));
+    let Some(value) = ior else {
+        return Ok(crate::render::DIELECTRIC_F0);
+    };
+    match value.as_f64() {
+        Some(0.0) => Ok(1.0),
+        Some(ior) if ior.is_finite() && ior >= 1.0 => {
+            let f = (ior - 1.0) / (ior + 1.0);
+            Ok((f * f) as f32)
+        }
+        _ => Err(GltfError::Ior(value.clone())),
+    }
+}
+
 /// The base colour factor: `baseColorFactor`, or specular-glossiness's `diffuseFactor`, which
 /// takes its place (the diffuse colour and alpha); white without a material.
 pub(super) fn base_color_factor(mat: Option<&gltf::json::Material>) -> [f32; 4] {

@@ -91,6 +91,8 @@ pub struct BlinnPhongTerms {
     pub metallic: f32,
     pub specular: f32,
     pub shininess: f32,
+    /// The non-metallic part's F0 (`KHR_materials_ior`), which the shader's tint needs.
+    pub dielectric_f0: f32,
 }
 
 /// glTF metallic-roughness as Blinn-Phong, with α = roughness² (applied here to the factors of
@@ -99,13 +101,14 @@ pub struct BlinnPhongTerms {
 ///
 /// - shininess `s = 2 / α² − 2`, clamped to [1, 1024]: the Blinn-Phong exponent whose lobe
 ///   matches a Beckmann distribution of roughness α (Walter et al. 2007);
-/// - specular `F0 · (s + 8) / 8` with `F0 = 0.04 + 0.96 · metallic`: normalised Blinn-Phong
-///   (its lobe integrates to F0 whatever the exponent), with the dielectric 4 % reflectance;
-///   F0 is the value for a white base colour: the shader tints it, glTF's `mix(0.04, base,
-///   metallic)` per channel (lighting.glsl's `specular_color`);
+/// - specular `F0 · (s + 8) / 8` with `F0 = f + (1 − f) · metallic`: normalised Blinn-Phong
+///   (its lobe integrates to F0 whatever the exponent), `f` the dielectric reflectance
+///   (`dielectric_f0`: 4 % for glTF's default ior 1.5, else `KHR_materials_ior`'s); F0 is the
+///   value for a white base colour: the shader tints it, glTF's `mix(f, base, metallic)` per
+///   channel (lighting.glsl's `specular_color`);
 /// - diffuse colour `base · (1 − metallic)` (the light a metal reflects is all in the
 ///   highlight), also applied in the shader.
-pub fn blinn_phong_of(metallic: f32, roughness: f32) -> BlinnPhongTerms {
+pub fn blinn_phong_of(metallic: f32, roughness: f32, dielectric_f0: f32) -> BlinnPhongTerms {
     let (metallic, roughness) = (metallic.clamp(0.0, 1.0), roughness.clamp(0.0, 1.0));
     let alpha = roughness * roughness;
     let shininess = if alpha > 0.0 {
@@ -113,10 +116,11 @@ pub fn blinn_phong_of(metallic: f32, roughness: f32) -> BlinnPhongTerms {
     } else {
         1024.0
     };
-    let f0 = 0.04 + 0.96 * metallic;
+    let f0 = dielectric_f0 + (1.0 - dielectric_f0) * metallic;
     BlinnPhongTerms {
         metallic,
         specular: f0 * (shininess + 8.0) / 8.0,
         shininess,
+        dielectric_f0,
     }
 }

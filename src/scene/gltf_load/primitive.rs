@@ -436,12 +436,18 @@ impl Loader<'_> {
             file_tangents,
             double_sided: material.is_some_and(|m| m.double_sided),
             // Specular-glossiness is lit per fragment only (`fragment_lighting`).
-            lit: material
-                .filter(|m| terms::specular_glossiness(m).is_none())
-                .map(|m| {
+            lit: match material.filter(|m| terms::specular_glossiness(m).is_none()) {
+                Some(m) => {
                     let pbr = &m.pbr_metallic_roughness;
-                    blinn_phong_of(pbr.metallic_factor.0, pbr.roughness_factor.0)
-                }),
+                    let (metallic, roughness) = (pbr.metallic_factor.0, pbr.roughness_factor.0);
+                    Some(blinn_phong_of(
+                        metallic,
+                        roughness,
+                        terms::dielectric_f0(m)?,
+                    ))
+                }
+                None => None,
+            },
             fragment_lighting,
             unlit: material
                 .and_then(|m| m.extensions.as_ref())
