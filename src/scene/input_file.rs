@@ -96,11 +96,19 @@ pub enum ImageError {
     #[error("cannot be read: {0}")]
     Read(#[from] std::io::Error),
     #[error(
-        "is too large to decode (at most {MAX_IMAGE_DIMENSION}x{MAX_IMAGE_DIMENSION} pixels): {0}"
+        "is too large to decode (at most {MAX_IMAGE_DIMENSION}x{MAX_IMAGE_DIMENSION} pixels): {}",
+        decoder_message(.0)
     )]
     TooLarge(image::ImageError),
-    #[error("cannot be decoded: {0}")]
+    #[error("cannot be decoded: {}", decoder_message(.0))]
     Undecodable(image::ImageError),
+}
+
+/// A decoder's own message as the end of one line: trailing white space dropped and control
+/// characters escaped ([`escape_controls`]). Decoders word their errors for themselves, and some
+/// end them with a line break (the JPEG decoder's "not enough bytes", found by fuzzing).
+pub fn decoder_message(error: &image::ImageError) -> String {
+    escape_controls(error.to_string().trim_end()).into_owned()
 }
 
 impl From<image::ImageError> for ImageError {

@@ -170,7 +170,10 @@ pub enum GltfError {
 pub enum ImageRefused {
     #[error("{0}")]
     Read(std::io::Error),
-    #[error("{0} (at most {MAX_IMAGE_DIMENSION}x{MAX_IMAGE_DIMENSION} pixels)")]
+    #[error(
+        "{} (at most {MAX_IMAGE_DIMENSION}x{MAX_IMAGE_DIMENSION} pixels)",
+        crate::scene::input_file::decoder_message(.0)
+    )]
     TooLarge(image::ImageError),
 }
 

@@ -166,10 +166,11 @@ pub(super) fn decode_image(
     }
     match reader.decode() {
         Ok(image) => Ok(Ok(image)),
-        Err(image::ImageError::Unsupported(e)) => {
-            Ok(Err(format!("{e} (tessera decodes PNG, JPEG and WebP)")))
-        }
+        Err(e @ image::ImageError::Unsupported(_)) => Ok(Err(format!(
+            "{} (tessera decodes PNG, JPEG and WebP)",
+            input_file::decoder_message(&e)
+        ))),
         Err(e @ image::ImageError::Limits(_)) => Err(ImageRefused::TooLarge(e)),
-        Err(e) => Ok(Err(e.to_string())),
+        Err(e) => Ok(Err(input_file::decoder_message(&e))),
     }
 }
