@@ -629,6 +629,41 @@ fn unsupported_features_are_skipped_and_named() {
     assert!(e.contains("tangents has no effect on patches"), "{e}");
 }
 
+/// Extensions a file uses without requiring them, which tessera does not read, are named in one
+/// warning (the model is drawn without them); the ones it reads are not. Past five names, the
+/// rest are counted.
+#[test]
+fn extensions_used_but_not_read_are_named_once() {
+    let dir = scratch("unread-extensions");
+    let load = |used: &[&str]| {
+        let (w, rest) = triangle_parts();
+        let list: Vec<String> = used.iter().map(|e| format!("\"{e}\"")).collect();
+        let rest = format!("{rest},\"extensionsUsed\":[{}]", list.join(","));
+        let model = gltf_load::load_bytes(&w.glb(&rest), &dir, &options()).expect("loads");
+        assert_eq!(model.primitives.len(), 1, "drawn: {:?}", model.skipped);
+        model.warnings
+    };
+    let warnings = load(&[
+        "KHR_materials_ior",
+        "KHR_materials_specular",
+        "KHR_texture_transform",
+        "KHR_lights_punctual",
+    ]);
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert_eq!(
+        warnings[0],
+        "extensions not read, drawn without them: 'KHR_materials_specular', 'KHR_lights_punctual'"
+    );
+    assert!(load(&["KHR_materials_ior", "EXT_texture_webp"]).is_empty());
+    let many: Vec<String> = (0..7).map(|k| format!("EXT_unknown_{k}")).collect();
+    let many: Vec<&str> = many.iter().map(String::as_str).collect();
+    let warnings = load(&many);
+    assert!(
+        warnings[0].ends_with("'EXT_unknown_4', and 2 more"),
+        "{warnings:?}"
+    );
+}
+
 /// Damaged files never panic: every truncation and thousands of byte flips of a textured GLB
 /// load or fail with an error.
 #[test]

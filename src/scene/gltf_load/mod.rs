@@ -82,7 +82,7 @@ use super::input_file;
 use super::normal_source::NormalMapSpec;
 use crate::render::material::BaseColorDesc;
 
-/// Extensions a file may require and still be drawn right.
+/// Extensions a file may require and still be drawn right: the ones tessera reads.
 pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &[
     "KHR_materials_unlit",
     "KHR_materials_emissive_strength",
@@ -210,6 +210,9 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
     };
     loader.decode_used_images()?;
     loader.scene()?;
+    if let Some(line) = unread_extensions(&root) {
+        loader.out.warnings.push(line);
+    }
     if loader.morphed || loader.skinned || !root.animations.is_empty() {
         let mut drawn = Vec::new();
         if loader.morphed || !loader.skinned {
@@ -224,6 +227,34 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
             .push(format!("animation is not played: {}", drawn.join(", ")));
     }
     Ok(loader.out)
+}
+
+/// One warning naming the extensions the file uses (without requiring them) that tessera does
+/// not read, so that a model drawn without its clearcoat or its lights says so; `None` where it
+/// reads them all. At most five names, each quoted as untrusted text.
+fn unread_extensions(root: &Root) -> Option<String> {
+    const SHOWN: usize = 5;
+    let unread: Vec<&str> = root
+        .extensions_used
+        .iter()
+        .map(String::as_str)
+        .filter(|e| !SUPPORTED_REQUIRED_EXTENSIONS.contains(e))
+        .collect();
+    if unread.is_empty() {
+        return None;
+    }
+    let mut names: Vec<String> = unread
+        .iter()
+        .take(SHOWN)
+        .map(|e| input_file::quoted(e))
+        .collect();
+    if unread.len() > SHOWN {
+        names.push(format!("and {} more", unread.len() - SHOWN));
+    }
+    Some(format!(
+        "extensions not read, drawn without them: {}",
+        names.join(", ")
+    ))
 }
 
 struct Loader<'a> {
