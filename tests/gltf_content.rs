@@ -202,6 +202,18 @@ fn write_scene(dir: &Path, file: &str, extra_object_keys: &str) -> PathBuf {
     path
 }
 
+/// [`write_scene`] without `specular` and `shininess` on the object, so that the materials'
+/// own terms are drawn.
+fn write_scene_with_material_terms(dir: &Path, file: &str) -> PathBuf {
+    let scene = write_scene(dir, file, "");
+    let text = std::fs::read_to_string(&scene).unwrap();
+    let text = text
+        .replace(&format!("specular = {SPECULAR}\n"), "")
+        .replace(&format!("shininess = {SHININESS}\n"), "");
+    std::fs::write(&scene, text).unwrap();
+    scene
+}
+
 /// Renders the scene at `n × PX` by `PX` pixels (1× MSAA).
 fn render(gpu: &Gpu, scene: &Path, n: usize) -> (SceneDesc, image::RgbaImage) {
     let scene = Scene::load(scene).unwrap_or_else(|e| panic!("{e}"));
@@ -394,16 +406,9 @@ fn jpeg_textures_draw_and_an_undecodable_image_falls_back() {
 
 /// A lossless WebP of one colour, `size × size` (the image crate's encoder).
 fn webp_of(size: u32, rgb: [u8; 3]) -> Vec<u8> {
-    let image =
-        image::RgbaImage::from_pixel(size, size, image::Rgba([rgb[0], rgb[1], rgb[2], 255]));
-    let mut bytes = Vec::new();
-    image
-        .write_to(
-            &mut std::io::Cursor::new(&mut bytes),
-            image::ImageFormat::WebP,
-        )
-        .unwrap();
-    bytes
+    let [r, g, b] = rgb;
+    let image = image::RgbaImage::from_pixel(size, size, image::Rgba([r, g, b, 255]));
+    encoded(image, image::ImageFormat::WebP)
 }
 
 /// `EXT_texture_webp`: quad 0's texture names a PNG as its `source` and a WebP of another colour
@@ -710,15 +715,7 @@ fn a_texture_shared_by_many_primitives_is_uploaded_once() {
 const CHECKER: [[[u8; 3]; 2]; 2] = [[[255, 0, 0], [0, 255, 0]], [[0, 0, 255], [255, 255, 0]]];
 
 fn checker_png() -> Vec<u8> {
-    let image = image::RgbImage::from_fn(2, 2, |x, y| image::Rgb(CHECKER[y as usize][x as usize]));
-    let mut bytes = Vec::new();
-    image
-        .write_to(
-            &mut std::io::Cursor::new(&mut bytes),
-            image::ImageFormat::Png,
-        )
-        .unwrap();
-    bytes
+    png_of(CHECKER)
 }
 
 #[derive(Clone, Copy)]
@@ -952,11 +949,7 @@ fn mask_discards_and_blend_composites_back_to_front() {
     let Some(gpu) = gpu() else { return };
     let dir = scratch("alpha");
     let texel = [[200u8, 120, 60, 51], [90, 160, 210, 204]];
-    let image = image::RgbaImage::from_fn(2, 1, |x, _| image::Rgba(texel[x as usize]));
-    let mut png = Vec::new();
-    image
-        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
-        .unwrap();
+    let png = png_rgba_of([texel]);
     // (slot, z, material)
     let layout = [
         (0, 0.0, 0),
@@ -1679,19 +1672,22 @@ fn a_second_texture_coordinate_set_counts_against_the_device_heap() {
     );
 }
 
+/// `image` encoded as `format` by the image crate.
+fn encoded(image: impl Into<image::DynamicImage>, format: image::ImageFormat) -> Vec<u8> {
+    let mut bytes = Vec::new();
+    image
+        .into()
+        .write_to(&mut std::io::Cursor::new(&mut bytes), format)
+        .unwrap();
+    bytes
+}
+
 /// An RGB PNG of `texels[row][column]`, the bytes as given.
 fn png_of<const W: usize, const H: usize>(texels: [[[u8; 3]; W]; H]) -> Vec<u8> {
     let image = image::RgbImage::from_fn(W as u32, H as u32, |x, y| {
         image::Rgb(texels[y as usize][x as usize])
     });
-    let mut bytes = Vec::new();
-    image
-        .write_to(
-            &mut std::io::Cursor::new(&mut bytes),
-            image::ImageFormat::Png,
-        )
-        .unwrap();
-    bytes
+    encoded(image, image::ImageFormat::Png)
 }
 
 /// A 2 × 2 texture's texel at (u, v), NEAREST with REPEAT.
@@ -1898,13 +1894,7 @@ fn a_metallic_roughness_texture_is_sampled_per_fragment() {
         material(1)
     );
     khronos_validator::write_valid(&dir.join("metal-rough.glb"), &w.glb(&rest));
-    // Without `specular` and `shininess` on the object: the material's terms are drawn.
-    let scene = write_scene(&dir, "metal-rough.glb", "");
-    let text = std::fs::read_to_string(&scene).unwrap();
-    let text = text
-        .replace(&format!("specular = {SPECULAR}\n"), "")
-        .replace(&format!("shininess = {SHININESS}\n"), "");
-    std::fs::write(&scene, text).unwrap();
+    let scene = write_scene_with_material_terms(&dir, "metal-rough.glb");
     let (_, actual) = render(&gpu, &scene, n);
     let base = DVec3::from_array(BASE);
     let halves: Vec<(DVec3, DVec3, f64)> = TEXELS[0]
@@ -1988,12 +1978,7 @@ fn ior_sets_the_dielectric_reflectance() {
         materials.join(",")
     );
     khronos_validator::write_valid(&dir.join("ior.glb"), &w.glb(&rest));
-    let scene = write_scene(&dir, "ior.glb", "");
-    let text = std::fs::read_to_string(&scene).unwrap();
-    let text = text
-        .replace(&format!("specular = {SPECULAR}\n"), "")
-        .replace(&format!("shininess = {SHININESS}\n"), "");
-    std::fs::write(&scene, text).unwrap();
+    let scene = write_scene_with_material_terms(&dir, "ior.glb");
     let (_, actual) = render(&gpu, &scene, n);
     let base = DVec3::from_array(BASE);
     assert_pixels("gltf_ior", &actual, n, 1, |p, k| {
@@ -2029,14 +2014,7 @@ fn png_rgba_of<const W: usize, const H: usize>(texels: [[[u8; 4]; W]; H]) -> Vec
     let image = image::RgbaImage::from_fn(W as u32, H as u32, |x, y| {
         image::Rgba(texels[y as usize][x as usize])
     });
-    let mut bytes = Vec::new();
-    image
-        .write_to(
-            &mut std::io::Cursor::new(&mut bytes),
-            image::ImageFormat::Png,
-        )
-        .unwrap();
-    bytes
+    encoded(image, image::ImageFormat::Png)
 }
 
 /// Specular-glossiness, three quads: factors alone, on a material that also has a
@@ -2118,14 +2096,10 @@ fn specular_glossiness_draws_its_coloured_highlight_and_diffuse_colour() {
     );
     let textured_diffuse = diffuse * srgb(DIFFUSE_TEXEL);
     for keys in [false, true] {
-        let scene = write_scene(&dir, "spec-gloss.glb", "");
-        let mut text = std::fs::read_to_string(&scene).unwrap();
-        if !keys {
-            text = text
-                .replace(&format!("specular = {SPECULAR}\n"), "")
-                .replace(&format!("shininess = {SHININESS}\n"), "");
-        }
-        std::fs::write(&scene, text).unwrap();
+        let scene = match keys {
+            true => write_scene(&dir, "spec-gloss.glb", ""),
+            false => write_scene_with_material_terms(&dir, "spec-gloss.glb"),
+        };
         let (_, actual) = render(&gpu, &scene, n);
         let name = if keys {
             "gltf_spec_gloss_keys"
@@ -2555,14 +2529,7 @@ fn images_decode_alike_on_one_and_two_threads() {
                 let [r, g, b, _] = state.to_le_bytes();
                 image::Rgb([r, g, b])
             });
-            let mut bytes = Vec::new();
-            image
-                .write_to(
-                    &mut std::io::Cursor::new(&mut bytes),
-                    image::ImageFormat::Png,
-                )
-                .unwrap();
-            bytes
+            encoded(image, image::ImageFormat::Png)
         })
         .collect();
     let mut decoded = Vec::new();

@@ -284,8 +284,20 @@ impl Uploads<'_> {
         if let Some(&at) = self.sampler_index.get(&key) {
             return Ok(self.samplers[at].raw);
         }
+        let Sampling {
+            mag,
+            min,
+            mip,
+            wrap_u,
+            wrap_v,
+        } = sampling;
+        let name = format!(
+            "material sampler {mag:?}/{min:?}/mip {mip:?}, {wrap_u:?} × {wrap_v:?}, \
+             anisotropy ≤ {max_anisotropy}"
+        );
         let sampler = Sampler::from_info(
             self.device,
+            &name,
             &sampling.create_info(self.device, max_anisotropy),
         )?;
         self.samplers.push(sampler);

@@ -60,40 +60,30 @@ impl Writer {
     }
 
     /// `data` (each component in 0..=1) as normalized unsigned bytes (`component_type` 5121) or
-    /// shorts (5123), `round(v · max)`; elements padded to a multiple of 4 bytes, glTF's rule for
-    /// vertex attributes (a `byteStride` says so where the element is shorter).
+    /// shorts (5123), `round(v · max)`: [`Writer::ints`] of those values.
     pub fn unorm<const N: usize>(
         &mut self,
         data: &[[f32; N]],
         type_: &str,
         component_type: u32,
     ) -> usize {
-        let size = if component_type == 5121 { 1 } else { 2 };
-        let element = N * size;
-        let stride = element.next_multiple_of(4);
-        let mut bytes = Vec::new();
-        for v in data {
-            for &c in v {
-                if size == 1 {
-                    bytes.push((c * 255.0).round() as u8);
-                } else {
-                    bytes.extend_from_slice(&((c * 65535.0).round() as u16).to_le_bytes());
-                }
-            }
-            bytes.resize(bytes.len() + stride - element, 0);
-        }
-        let view = self.view(&bytes, (stride != element).then_some(stride));
-        self.accessors.push(format!(
-            "{{\"bufferView\":{view},\"componentType\":{component_type},\"normalized\":true,\"count\":{},\"type\":\"{type_}\"}}",
-            data.len()
-        ));
-        self.accessors.len() - 1
+        let max = if component_type == 5121 {
+            255.0
+        } else {
+            65535.0
+        };
+        let ints: Vec<[i32; N]> = data
+            .iter()
+            .map(|v| v.map(|c| (c * max).round() as i32))
+            .collect();
+        self.ints(&ints, type_, component_type, true)
     }
 
     /// `data` as 8- or 16-bit integers of `component_type` (5120 byte, 5121 unsigned byte,
     /// 5122 short, 5123 unsigned short), each value stored as it is (the caller keeps them in
     /// range), the accessor `normalized` as asked (KHR_mesh_quantization's forms); elements
-    /// padded to a multiple of 4 bytes; a VEC3's bounds, as POSITION needs them, in the stored
+    /// padded to a multiple of 4 bytes, glTF's rule for vertex attributes (a `byteStride` says
+    /// so where the element is shorter); a VEC3's bounds, as POSITION needs them, in the stored
     /// values.
     pub fn ints<const N: usize>(
         &mut self,

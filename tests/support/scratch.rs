@@ -17,10 +17,6 @@ impl ScratchDir {
         std::fs::create_dir_all(&dir).expect("create scratch dir");
         Self(dir)
     }
-
-    pub fn path(&self) -> &Path {
-        &self.0
-    }
 }
 
 impl Deref for ScratchDir {

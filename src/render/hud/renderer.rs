@@ -73,6 +73,7 @@ impl HudRenderer {
         // texelFetch ignores filtering; the sampler is only what a combined image sampler needs.
         let sampler = Sampler::from_info(
             device,
+            "HUD atlas sampler",
             &vk::SamplerCreateInfo::default()
                 .mag_filter(vk::Filter::NEAREST)
                 .min_filter(vk::Filter::NEAREST)
@@ -82,8 +83,6 @@ impl HudRenderer {
                 .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE)
                 .max_lod(0.0),
         )?;
-        // SAFETY: just created on this thread.
-        unsafe { device.name(sampler.raw, "HUD atlas sampler") };
         let set = SingleDescriptorSet::new(
             device,
             "HUD",

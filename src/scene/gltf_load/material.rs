@@ -3,7 +3,7 @@
 
 use super::baked;
 use super::{GltfError, Loader};
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 use gltf::json::extensions::material::PbrSpecularGlossiness;
 
 use crate::render::material::{
@@ -40,14 +40,24 @@ pub(super) fn dielectric_f0(mat: &gltf::json::Material) -> Result<f32, GltfError
 }
 
 /// The base colour factor: `baseColorFactor`, or specular-glossiness's `diffuseFactor`, which
-/// takes its place (the diffuse colour and alpha); white without a material.
-pub(super) fn base_color_factor(mat: Option<&gltf::json::Material>) -> [f32; 4] {
-    match mat {
-        None => [1.0; 4],
+/// takes its place (the diffuse colour and alpha); white without a material. Checked finite,
+/// the error naming the model's own field.
+pub(super) fn base_color_factor(mat: Option<&gltf::json::Material>) -> Result<Vec4, GltfError> {
+    let (factor, not_finite) = match mat {
+        None => return Ok(Vec4::ONE),
         Some(mat) => match specular_glossiness(mat) {
-            Some(sg) => sg.diffuse_factor.0,
-            None => mat.pbr_metallic_roughness.base_color_factor.0,
+            Some(sg) => (sg.diffuse_factor.0, GltfError::SpecularGlossinessFactor),
+            None => (
+                mat.pbr_metallic_roughness.base_color_factor.0,
+                GltfError::BaseColorFactor,
+            ),
         },
+    };
+    let factor = Vec4::from_array(factor);
+    if factor.is_finite() {
+        Ok(factor)
+    } else {
+        Err(not_finite)
     }
 }
 
@@ -101,12 +111,7 @@ impl Loader<'_> {
             return Ok(None);
         }
         let texture = match &mat.emissive_texture {
-            Some(info) => {
-                let t = info.index.value();
-                let sampling = self.sampling(t)?;
-                self.base_color(t)?
-                    .map(|desc| BaseColorDesc { sampling, ..desc })
-            }
+            Some(info) => self.base_color(info.index.value())?,
             None => None,
         };
         Ok(Some(Emissive { factor, texture }))
@@ -169,17 +174,12 @@ impl Loader<'_> {
             Vec3::from_array(sg.specular_factor.0),
             sg.glossiness_factor.0,
         );
-        let diffuse_finite = sg.diffuse_factor.0.iter().all(|c| c.is_finite());
-        if !specular.is_finite() || !glossiness.is_finite() || !diffuse_finite {
+        // (The diffuse factor is checked with the base colour's, whose place it takes.)
+        if !specular.is_finite() || !glossiness.is_finite() {
             return Err(GltfError::SpecularGlossinessFactor);
         }
         let texture = match &sg.specular_glossiness_texture {
-            Some(info) => {
-                let t = info.index.value();
-                let sampling = self.sampling(t)?;
-                self.base_color(t)?
-                    .map(|desc| BaseColorDesc { sampling, ..desc })
-            }
+            Some(info) => self.base_color(info.index.value())?,
             None => None,
         };
         Ok(SpecularGlossiness {
@@ -205,14 +205,12 @@ impl Loader<'_> {
         if !metallic.is_finite() || !roughness.is_finite() {
             return Err(GltfError::MetallicRoughnessFactor);
         }
-        let t = info.index.value();
-        let sampling = self.sampling(t)?;
         Ok(self
-            .metallic_roughness_map(t)?
-            .map(|desc| MetallicRoughness {
+            .metallic_roughness_map(info.index.value())?
+            .map(|texture| MetallicRoughness {
                 metallic,
                 roughness,
-                texture: BaseColorDesc { sampling, ..desc },
+                texture,
             }))
     }
 }

@@ -167,12 +167,7 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
     if !root.asset.version.starts_with("2.") {
         return Err(GltfError::Version(root.asset.version.clone()));
     }
-    let unsupported: Vec<&str> = root
-        .extensions_required
-        .iter()
-        .map(String::as_str)
-        .filter(|e| !SUPPORTED_REQUIRED_EXTENSIONS.contains(e))
-        .collect();
+    let unsupported = not_read(&root.extensions_required);
     if !unsupported.is_empty() {
         return Ok(GltfModel {
             primitives: Vec::new(),
@@ -229,17 +224,21 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
     Ok(loader.out)
 }
 
+/// The names in `extensions` that tessera does not read.
+fn not_read(extensions: &[String]) -> Vec<&str> {
+    extensions
+        .iter()
+        .map(String::as_str)
+        .filter(|e| !SUPPORTED_REQUIRED_EXTENSIONS.contains(e))
+        .collect()
+}
+
 /// One warning naming the extensions the file uses (without requiring them) that tessera does
 /// not read, so that a model drawn without its clearcoat or its lights says so; `None` where it
 /// reads them all. At most five names, each quoted as untrusted text.
 fn unread_extensions(root: &Root) -> Option<String> {
     const SHOWN: usize = 5;
-    let unread: Vec<&str> = root
-        .extensions_used
-        .iter()
-        .map(String::as_str)
-        .filter(|e| !SUPPORTED_REQUIRED_EXTENSIONS.contains(e))
-        .collect();
+    let unread = not_read(&root.extensions_used);
     if unread.is_empty() {
         return None;
     }

@@ -7,7 +7,7 @@ use super::{
     blinn_phong_of, GltfError, GltfPrimitive, Loader, Skip, MAX_COORDINATE, MAX_TOTAL_VERTICES,
 };
 use super::{skin, uv};
-use glam::{Mat3, Mat4, Vec3, Vec4};
+use glam::{Mat3, Mat4, Vec3};
 use gltf::json::accessor::{ComponentType, Type};
 use gltf::json::mesh::{Mode, Semantic};
 use gltf::json::validation::Checked;
@@ -15,7 +15,7 @@ use std::collections::HashMap;
 
 use crate::geometry::tangents::{area_weighted_normals, normalize_robust};
 use crate::geometry::{Mesh, Vertex};
-use crate::render::material::{BaseColorDesc, Sampling};
+use crate::render::material::Sampling;
 use crate::render::mesh::VertexColor;
 use crate::render::texture_coords::{TextureSlot, UvReading, UvReadings};
 use crate::render::{Alpha, AlphaMode};
@@ -62,10 +62,7 @@ impl Loader<'_> {
             None => None,
             Some(i) => Some(root.materials.get(i).ok_or(GltfError::NoSuchMaterial(i))?),
         };
-        let base_color_factor = Vec4::from_array(terms::base_color_factor(material));
-        if !base_color_factor.is_finite() {
-            return Err(GltfError::BaseColorFactor);
-        }
+        let base_color_factor = terms::base_color_factor(material)?;
         // Each texture's coordinate set and transform, applied per fragment (see `uv`).
         let mut uv_readings = UvReadings::default();
         for reading in match material {
@@ -93,11 +90,7 @@ impl Loader<'_> {
         // An image that cannot be decoded leaves its texture out (warned once per image).
         let base_color = match base_info {
             None => None,
-            Some((t, _)) => {
-                let sampling = self.sampling(t)?;
-                self.base_color(t)?
-                    .map(|desc| BaseColorDesc { sampling, ..desc })
-            }
+            Some((t, _)) => self.base_color(t)?,
         };
         let (emissive, occlusion, fragment_lighting) = match material {
             Some(mat) => (

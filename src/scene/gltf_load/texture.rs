@@ -11,11 +11,16 @@ use crate::scene::normal_source::{NormalMapSpec, NormalSource};
 use crate::texture::{DecodeOptions, MipChain, NormalMap};
 
 impl Loader<'_> {
-    /// Texture `t`'s image as a base colour, mip-mapped once per image.
+    /// Texture `t`'s image as a colour (sRGB, mip-mapped once per image, shared by every
+    /// colour use of the image), with `t`'s own sampler.
     pub(super) fn base_color(&mut self, t: usize) -> Result<Option<BaseColorDesc>, GltfError> {
+        let sampling = self.sampling(t)?;
         let i = self.image_of(t)?;
         if let Some(done) = self.base_colors.get(&i) {
-            return Ok(Some(done.clone()));
+            return Ok(Some(BaseColorDesc {
+                sampling,
+                ..done.clone()
+            }));
         }
         let Some(image) = self.texture_image(t)? else {
             return Ok(None);
@@ -25,18 +30,22 @@ impl Loader<'_> {
         let _working = crate::scene::cost::reserve_colour_texture("base colour", t, size)?;
         let desc = base_color_desc(&image.to_rgba8());
         self.base_colors.insert(i, desc.clone());
-        Ok(Some(desc))
+        Ok(Some(BaseColorDesc { sampling, ..desc }))
     }
 
     /// Texture `t`'s image as a metallic-roughness map: its channels as they are (linear),
-    /// mip-mapped once per image.
+    /// mip-mapped once per image, with `t`'s own sampler.
     pub(super) fn metallic_roughness_map(
         &mut self,
         t: usize,
     ) -> Result<Option<BaseColorDesc>, GltfError> {
+        let sampling = self.sampling(t)?;
         let i = self.image_of(t)?;
         if let Some(done) = self.metallic_roughness_maps.get(&i) {
-            return Ok(Some(done.clone()));
+            return Ok(Some(BaseColorDesc {
+                sampling,
+                ..done.clone()
+            }));
         }
         let Some(image) = self.texture_image(t)? else {
             return Ok(None);
@@ -45,7 +54,7 @@ impl Loader<'_> {
         let _working = crate::scene::cost::reserve_colour_texture("metallic-roughness", t, size)?;
         let desc = rgba8_desc(&image.to_rgba8(), Channels::Linear);
         self.metallic_roughness_maps.insert(i, desc.clone());
-        Ok(Some(desc))
+        Ok(Some(BaseColorDesc { sampling, ..desc }))
     }
 
     /// Texture `t`'s image as a normal map, its mip chain built once per image.
