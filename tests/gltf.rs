@@ -583,7 +583,7 @@ fn unsupported_features_are_skipped_and_named() {
     assert_eq!(model.primitives.len(), 6, "{:?}", model.skipped);
     let skipped = model.skipped.join("; ");
     println!("{skipped}");
-    assert_eq!(skipped, "mesh 0 primitive 1: mode Lines (only TRIANGLES)");
+    assert_eq!(skipped, "mesh 0 primitive 1: mode LINES (only triangles)");
     // A flat triangle without normals gets its face normal: it lies in glTF z = 0 facing +Z, which
     // the Y-up → Z-up turn makes tessera's −Y.
     let n = model.primitives[0].mesh.vertices[0].normal;

@@ -1448,9 +1448,28 @@ fn sparse_index_accessors_substitute_their_values() {
     khronos_validator::write_valid(&dir.join("sparse_indices.glb"), &good);
     let model = tessera::scene::gltf_load::load_bytes(&good, &dir, &options).expect("loads");
     assert_eq!(model.primitives.len(), 2, "{:?}", model.skipped);
+    // Without normals each triangle corner is a vertex of its own (flat normals): the corners
+    // must be the quad's vertices 0 1 2 0 2 3, turned Z-up.
+    let quad = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 0.0, 1.0],
+        [0.0, 0.0, 1.0],
+    ];
     for primitive in &model.primitives {
         let mesh = &primitive.mesh;
-        assert_eq!(mesh.indices, [0, 1, 2, 0, 2, 3], "{}", primitive.label);
+        let corners: Vec<[f32; 3]> = mesh
+            .indices
+            .iter()
+            .map(|&i| mesh.vertices[i as usize].position)
+            .collect();
+        let expected = [0, 1, 2, 0, 2, 3].map(|i| glam::Vec3::from_array(quad[i]));
+        let near = corners.len() == 6
+            && corners
+                .iter()
+                .zip(expected)
+                .all(|(&c, e)| glam::Vec3::from_array(c).distance(e) < 1e-6);
+        assert!(near, "{}: {corners:?}", primitive.label);
         // The two triangles cover the unit quad: their areas sum to 1, none degenerate.
         let area = |t: &[u32]| {
             let at = |k: usize| glam::Vec3::from_array(mesh.vertices[t[k] as usize].position);

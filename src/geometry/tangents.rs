@@ -1,8 +1,5 @@
-//! Normals and tangent frames for arbitrary triangle meshes (glTF models), pure math.
+//! Tangent frames for arbitrary triangle meshes (glTF models), pure math.
 //!
-//! - [`area_weighted_normals`]: each vertex gets the sum of its triangles' `(b − a) × (c − a)`, whose length
-//!   is twice the triangle's area, so big triangles count more; a vertex used by one triangle (a mesh
-//!   with no shared vertices) gets that triangle's normal: flat shading.
 //! - [`lengyel_tangents`]: the lecture's method (Lengyel, "Computing Tangent Space Basis Vectors for an
 //!   Arbitrary Mesh"): per triangle solve `Q1 = Δs1 T + Δt1 B`, `Q2 = Δs2 T + Δt2 B` for the directions of
 //!   increasing s and t, sum them per vertex, Gram–Schmidt T against N, and take the handedness from
@@ -35,27 +32,6 @@ pub fn normalize_robust(v: Vec3) -> Option<Vec3> {
         return None;
     }
     (v / largest).try_normalize()
-}
-
-/// Area-weighted vertex normals of an indexed triangle list (`indices.len()` a multiple of 3, every
-/// index `< positions.len()`: callers validate). A vertex whose triangles are all degenerate, or that
-/// no triangle uses, gets +Z so the result is always finite and unit length.
-pub fn area_weighted_normals(positions: &[Vec3], indices: &[u32]) -> Vec<Vec3> {
-    let mut sums = vec![Vec3::ZERO; positions.len()];
-    for tri in indices.chunks_exact(3) {
-        let [a, b, c] = [tri[0], tri[1], tri[2]].map(|i| i as usize);
-        // Unnormalised: its length is twice the area, which is the weight.
-        let n = (positions[b] - positions[a]).cross(positions[c] - positions[a]);
-        if !n.is_finite() {
-            continue;
-        }
-        for i in [a, b, c] {
-            sums[i] += n;
-        }
-    }
-    sums.into_iter()
-        .map(|n| normalize_robust(n).unwrap_or(Vec3::Z))
-        .collect()
 }
 
 /// Which tangent generator to use for a mesh that has a normal map but no TANGENT attribute.
@@ -276,26 +252,6 @@ mod tests {
             vertices,
             indices: vec![0, 1, 2, 0, 2, 3, 1, 4, 5, 1, 5, 2],
         }
-    }
-
-    #[test]
-    fn flat_normals_without_shared_vertices_and_area_weights() {
-        let p = [
-            Vec3::ZERO,
-            Vec3::X,
-            Vec3::Y,
-            Vec3::ZERO,
-            Vec3::Y,
-            Vec3::Z * 3.0,
-        ];
-        let n = area_weighted_normals(&p, &[0, 1, 2, 3, 4, 5]);
-        assert_eq!(n[0], Vec3::Z);
-        assert_eq!(n[5], Vec3::X);
-        // Shared vertex: the big triangle (area 4.5 in x = 0) outweighs the small one (0.5 in z = 0).
-        let p = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z * 9.0];
-        let n = area_weighted_normals(&p, &[0, 1, 2, 0, 2, 3]);
-        assert!(n[0].x > 0.99 && n[0].z > 0.0, "{}", n[0]);
-        assert_eq!(n[1], Vec3::Z);
     }
 
     #[test]

@@ -126,8 +126,8 @@ pub enum GltfError {
         at: usize,
         vertices: usize,
     },
-    #[error("{0} indices is not a whole number of triangles")]
-    NotTriangles(usize),
+    #[error("{indices} indices is not a whole number of {mode}")]
+    NotWholePrimitives { indices: usize, mode: &'static str },
     #[error("more than {MAX_TOTAL_VERTICES} vertices in all")]
     TooManyVertices,
     #[error("vertex {vertex}: its transformed position {position} is beyond ±{MAX_COORDINATE:e}")]
@@ -280,9 +280,12 @@ mod tests {
             (
                 GltfError::InPrimitive {
                     label: "mesh 2 primitive 0".into(),
-                    problem: Box::new(GltfError::NotTriangles(4)),
+                    problem: Box::new(GltfError::NotWholePrimitives {
+                        indices: 4,
+                        mode: "TRIANGLES",
+                    }),
                 },
-                "mesh 2 primitive 0: 4 indices is not a whole number of triangles".into(),
+                "mesh 2 primitive 0: 4 indices is not a whole number of TRIANGLES".into(),
             ),
             (
                 GltfError::NoSuchMaterial(3),

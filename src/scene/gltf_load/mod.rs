@@ -33,8 +33,9 @@
 //! The file is untrusted: [`access`] checks every number before reading, and nothing here indexes
 //! the document without `get`, so a malformed file is an error, never a panic.
 //!
-//! Order of work per primitive: read and bounds-check → bake the node transform → compute missing
-//! normals (area-weighted, see `geometry::tangents`) → generate missing tangents where a normal map
+//! Order of work per primitive: read and bounds-check → every mode as a list of its class
+//! (`topology`) → bake the node transform → flat normals where there are none (each triangle
+//! corner its own vertex, `topology`) → generate missing tangents where a normal map
 //! needs them (MikkTSpace or Lengyel). Under a mirroring node (negative determinant) glTF's front faces
 //! are the clockwise ones: each triangle's winding is reversed while baking, so front faces stay
 //! counter-clockwise for the renderer, and normals generated afterwards point to the front; tangents
@@ -65,6 +66,7 @@ mod primitive;
 pub mod skin;
 mod tangent_frames;
 mod texture;
+mod topology;
 pub mod uv;
 
 pub use error::{GltfError, ImageRefused};

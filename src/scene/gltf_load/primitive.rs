@@ -9,11 +9,12 @@ use super::{
 use super::{skin, uv};
 use glam::{Mat3, Mat4, Vec3};
 use gltf::json::accessor::{ComponentType, Type};
-use gltf::json::mesh::{Mode, Semantic};
+use gltf::json::mesh::Semantic;
 use gltf::json::validation::Checked;
 use std::collections::HashMap;
 
-use crate::geometry::tangents::{area_weighted_normals, normalize_robust};
+use super::topology::{self, Topology};
+use crate::geometry::tangents::normalize_robust;
 use crate::geometry::{Mesh, Vertex};
 use crate::render::material::Sampling;
 use crate::render::mesh::VertexColor;
@@ -35,11 +36,11 @@ impl Loader<'_> {
         macro_rules! skip {
             ($($t:tt)*) => { return Ok(Err(Skip(format!($($t)*)))) };
         }
-        match prim.mode {
-            Checked::Valid(Mode::Triangles) => {}
-            Checked::Valid(mode) => skip!("mode {mode:?} (only TRIANGLES)"),
+        let mode = match prim.mode {
+            Checked::Valid(mode) if Topology::of(mode) == Topology::Triangles => mode,
+            Checked::Valid(mode) => skip!("mode {} (only triangles)", topology::mode_name(mode)),
             Checked::Invalid => skip!("unknown primitive mode"),
-        }
+        };
         let mut attr = HashMap::new();
         for (semantic, accessor) in &prim.attributes {
             match semantic {
@@ -123,10 +124,16 @@ impl Loader<'_> {
                 .filter(|&c| c <= super::MAX_ACCESSOR_COUNT)
                 .unwrap_or(0)
         };
-        let _working = crate::scene::cost::reserve_gltf_primitive(
-            count(positions_at),
+        // Without normals every triangle corner becomes a vertex of its own (flat normals).
+        let list_len = topology::list_len(
+            mode,
             prim.indices
                 .map_or(count(positions_at), |at| count(at.value())),
+        );
+        let flat = !attr.contains_key(&Semantic::Normals);
+        let _working = crate::scene::cost::reserve_gltf_primitive(
+            if flat { list_len } else { count(positions_at) },
+            list_len,
             attr.contains_key(&Semantic::Colors(0)),
             uv_readings.uses_set_1(),
         )?;
@@ -292,7 +299,7 @@ impl Loader<'_> {
                 Mat4::IDENTITY
             }
         };
-        let mut indices = match prim.indices {
+        let indices = match prim.indices {
             Some(at) => {
                 let indices = access::read_indices(root, self.buffers, at.value())?;
                 if let Some((k, &i)) = indices.iter().enumerate().find(|(_, &i)| i as usize >= n) {
@@ -306,13 +313,7 @@ impl Loader<'_> {
             }
             None => (0..n as u32).collect(),
         };
-        if indices.len() % 3 != 0 {
-            return Err(GltfError::NotTriangles(indices.len()));
-        }
-        self.total_vertices += n;
-        if self.total_vertices > MAX_TOTAL_VERTICES {
-            return Err(GltfError::TooManyVertices);
-        }
+        let mut indices = topology::as_list(mode, indices)?;
 
         // Bake the node transform: positions by M, normals by its inverse transpose, tangents by M
         // (with w flipped where M mirrors).
@@ -327,6 +328,23 @@ impl Loader<'_> {
             for triangle in indices.chunks_exact_mut(3) {
                 triangle.swap(1, 2);
             }
+        }
+        // glTF: without normals, flat ones, and any tangents ignored. Each corner becomes a vertex
+        // (after the winding is settled, so each face's three vertices are in front order).
+        let (mut positions, mut texcoords, mut second_uvs, mut colors, mut n) =
+            (positions, texcoords, second_uvs, colors, n);
+        if flat {
+            let unweld = |s: Option<Vec<[f32; 4]>>| s.map(|s| topology::remap(&s, &indices));
+            positions = topology::remap(&positions, &indices);
+            (texcoords, second_uvs, colors) =
+                (unweld(texcoords), unweld(second_uvs), unweld(colors));
+            tangents = None;
+            n = indices.len();
+            indices = (0..n as u32).collect();
+        }
+        self.total_vertices += n;
+        if self.total_vertices > MAX_TOTAL_VERTICES {
+            return Err(GltfError::TooManyVertices);
         }
         let normal_matrix = linear.inverse().transpose();
         let w_sign = det.signum();
@@ -351,7 +369,6 @@ impl Loader<'_> {
                 });
             }
         }
-        // glTF: without normals, compute them and ignore any tangents.
         let (world_normals, tangents) = match &normals {
             Some(normals) => (
                 normals
@@ -363,7 +380,7 @@ impl Loader<'_> {
                     .collect(),
                 tangents,
             ),
-            None => (area_weighted_normals(&world_positions, &indices), None),
+            None => (topology::flat_normals(&world_positions), None),
         };
         let file_tangents = tangents.is_some();
         let vertices = (0..n)
