@@ -12,7 +12,8 @@
 //! `patch.tese.capture.spv`: the variant the shared-edge test reads vertices back through.
 //! `mesh.vert`, `patch.tese` and `mesh.frag` are also compiled with `PLAIN_VARYINGS` defined,
 //! into `*.plain.spv`: the stages whose interface is the position and normal alone
-//! (render::lit_pipeline says why).
+//! (render::lit_pipeline says why). `mesh.vert` is also compiled with `POINTS` defined, into
+//! `mesh.vert.points.spv`: the vertex stage of point lists, which writes the point size.
 
 use glslang::include::{IncludeHandler, IncludeResult, IncludeType};
 use glslang::{
@@ -117,6 +118,8 @@ fn main() {
     capture_defines.push(("CAPTURE", Some("1")));
     let mut plain_defines = defines.clone();
     plain_defines.push(("PLAIN_VARYINGS", Some("1")));
+    let mut points_defines = defines.clone();
+    points_defines.push(("POINTS", Some("1")));
     let out_dir = PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
     let compiler = Compiler::acquire().expect("glslang could not be initialised");
 
@@ -139,6 +142,9 @@ fn main() {
         }
         if ["mesh.vert", "mesh.frag", "patch.tese"].contains(&name.as_ref()) {
             variants.push((format!("{name}.plain.spv"), &plain_defines));
+        }
+        if name == "mesh.vert" {
+            variants.push((format!("{name}.points.spv"), &points_defines));
         }
         for (output, defines) in variants {
             match compile(compiler, path, stage, defines) {

@@ -72,4 +72,11 @@ void main() {
         out_color = in_color;
     }
     gl_Position = frame.view_proj * vec4(in_position, 1.0);
+#ifdef POINTS
+    // mesh.vert.points (build.rs), for glTF POINTS: a pipeline drawing a point list must say
+    // how large its points are (Vulkan without maintenance5 leaves the size undefined
+    // otherwise); glTF gives points no size, and one pixel is what its viewers draw. Only this
+    // variant declares the output, so the triangle and line pipelines carry nothing more.
+    gl_PointSize = 1.0;
+#endif
 }

@@ -561,7 +561,7 @@ fn unsupported_features_are_skipped_and_named() {
     let rest = format!(
         "\"meshes\":[{{\"primitives\":[\
            {{\"attributes\":{{\"POSITION\":{p}}}}},\
-           {{\"attributes\":{{\"POSITION\":{p}}},\"mode\":1}},\
+           {{\"attributes\":{{\"POSITION\":{p},\"TEXCOORD_0\":{t}}},\"material\":3}},\
            {{\"attributes\":{{\"POSITION\":{p},\"COLOR_0\":{c}}}}},\
            {{\"attributes\":{{\"POSITION\":{p},\"TEXCOORD_1\":{t}}},\"material\":0}},\
            {{\"attributes\":{{\"POSITION\":{p}}},\"targets\":[{{\"POSITION\":{p}}}]}},\
@@ -569,7 +569,8 @@ fn unsupported_features_are_skipped_and_named() {
            {{\"attributes\":{{\"POSITION\":{p},\"TEXCOORD_0\":{t}}},\"material\":2}}]}}],\
          \"materials\":[{{\"normalTexture\":{{\"index\":0,\"texCoord\":1}}}},\
            {{\"pbrMetallicRoughness\":{{\"baseColorTexture\":{{\"index\":0,\"extensions\":{{\"KHR_texture_transform\":{{\"scale\":[2,2]}}}}}}}}}},\
-           {{\"normalTexture\":{{\"index\":0,\"extensions\":{{\"KHR_texture_transform\":{{\"offset\":[0.5,0]}}}}}}}}],\
+           {{\"normalTexture\":{{\"index\":0,\"extensions\":{{\"KHR_texture_transform\":{{\"offset\":[0.5,0]}}}}}}}},\
+           {{\"emissiveTexture\":{{\"index\":0,\"texCoord\":2}}}}],\
          \"extensionsUsed\":[\"KHR_texture_transform\"],\"textures\":[{{\"source\":0}}],\
          \"images\":[{{\"uri\":\"n.png\"}}],\
          \"nodes\":[{{\"mesh\":0}}],\"scenes\":[{{\"nodes\":[0]}}]"
@@ -583,7 +584,10 @@ fn unsupported_features_are_skipped_and_named() {
     assert_eq!(model.primitives.len(), 6, "{:?}", model.skipped);
     let skipped = model.skipped.join("; ");
     println!("{skipped}");
-    assert_eq!(skipped, "mesh 0 primitive 1: mode LINES (only triangles)");
+    assert_eq!(
+        skipped,
+        "mesh 0 primitive 1: its emissive texture reads TEXCOORD_2 (tessera carries TEXCOORD_0 and TEXCOORD_1)"
+    );
     // A flat triangle without normals gets its face normal: it lies in glTF z = 0 facing +Z, which
     // the Y-up → Z-up turn makes tessera's −Y.
     let n = model.primitives[0].mesh.vertices[0].normal;

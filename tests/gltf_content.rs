@@ -2253,14 +2253,14 @@ fn quantized_attributes_draw_what_their_floats_draw() {
 #[test]
 fn skips_are_grouped_and_a_scene_with_nothing_to_draw_is_an_error() {
     let skipped: Vec<String> = (0..5)
-        .map(|p| format!("mesh 0 primitive {p}: mode Lines (only TRIANGLES)"))
+        .map(|p| format!("mesh 0 primitive {p}: its node transform is singular (determinant 0)"))
         .chain(["mesh 1 primitive 0: vertex colours (COLOR_0) are not supported".to_string()])
         .collect();
     let groups = tessera::scene::gltf_load::grouped_skips(&skipped);
     assert_eq!(
         groups,
         [
-            "mode Lines (only TRIANGLES) [5×: mesh 0 primitive 0, mesh 0 primitive 1, mesh 0 primitive 2 and 2 more]",
+            "its node transform is singular (determinant 0) [5×: mesh 0 primitive 0, mesh 0 primitive 1, mesh 0 primitive 2 and 2 more]",
             "vertex colours (COLOR_0) are not supported [1×: mesh 1 primitive 0]",
         ]
     );
@@ -2269,11 +2269,11 @@ fn skips_are_grouped_and_a_scene_with_nothing_to_draw_is_an_error() {
     let mut w = Writer::default();
     let p = w.floats(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], "VEC3");
     let rest = format!(
-        "\"meshes\":[{{\"primitives\":[{{\"attributes\":{{\"POSITION\":{p}}},\"mode\":1}}]}}],\
-         \"nodes\":[{{\"mesh\":0}}],\"scenes\":[{{\"nodes\":[0]}}]"
+        "\"meshes\":[{{\"primitives\":[{{\"attributes\":{{\"POSITION\":{p}}}}}]}}],\
+         \"nodes\":[{{\"mesh\":0,\"scale\":[1,1,0]}}],\"scenes\":[{{\"nodes\":[0]}}]"
     );
-    khronos_validator::write_valid(&dir.join("lines.glb"), &w.glb(&rest));
-    let scene = write_scene(&dir, "lines.glb", "");
+    khronos_validator::write_valid(&dir.join("flattened.glb"), &w.glb(&rest));
+    let scene = write_scene(&dir, "flattened.glb", "");
     let e = Scene::load(&scene).unwrap_err().to_string();
     assert!(
         e.contains("scene.toml") && e.contains("nothing to draw") && !e.contains('\n'),

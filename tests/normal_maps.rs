@@ -76,6 +76,7 @@ fn scene(normal_map: NormalMapDesc, height: f32) -> SceneDesc {
             normal_map: Some(normal_map),
             normal_map_variants: Vec::new(),
             base_color: None,
+            topology: Default::default(),
             double_sided: true,
             alpha: tessera::render::Alpha::default(),
             unlit: false,

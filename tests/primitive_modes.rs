@@ -25,9 +25,11 @@ use std::path::{Path, PathBuf};
 use tessera::render::OffscreenRenderer;
 use tessera::scene::{prepare, DeviceSupport, Scene};
 
-/// The image is `SIZE²` pixels, `PX_PER_UNIT` a glTF unit, centred on the glTF origin.
+/// The image is `SIZE²` pixels, `PX_PER_UNIT` a glTF unit, its centre half a pixel left of and
+/// below the glTF origin, so that the lines x = ±0.5 and y = ±0.5 run through pixel centres.
 const SIZE: u32 = 96;
 const PX_PER_UNIT: f64 = 64.0;
+const HALF_PIXEL: f64 = 0.5 / PX_PER_UNIT;
 
 fn generated(file: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -42,9 +44,10 @@ fn render_head_on(gpu: &Gpu, dir: &Path, gltf: &Path, light: [f64; 3]) -> image:
     let height = f64::from(SIZE) / PX_PER_UNIT;
     // glTF (x, y, z) is tessera (x, −z, y).
     let [lx, ly, lz] = light.map(|c| c * 100.0);
+    let c = HALF_PIXEL;
     let text = format!(
         "background = [0.3, 0.0, 0.3]\n\
-         [camera]\nposition = [0, -50, 0]\ntarget = [0, 0, 0]\nup = [0, 0, 1]\n\
+         [camera]\nposition = [{c}, -50, {c}]\ntarget = [{c}, 0, {c}]\nup = [0, 0, 1]\n\
          projection = \"orthographic\"\nheight = {height}\nfar = 100\n\
          [[light]]\nposition = [{lx}, {}, {ly}]\n\
          [[object]]\ngltf = \"{}\"\n",
@@ -74,8 +77,8 @@ fn rgb(image: &image::RgbaImage, x: u32, y: u32) -> [u8; 3] {
 fn gltf_xy(x: u32, y: u32) -> (f64, f64) {
     let half = f64::from(SIZE) / 2.0;
     (
-        (f64::from(x) + 0.5 - half) / PX_PER_UNIT,
-        (half - f64::from(y) - 0.5) / PX_PER_UNIT,
+        (f64::from(x) + 0.5 - half) / PX_PER_UNIT + HALF_PIXEL,
+        (half - f64::from(y) - 0.5) / PX_PER_UNIT + HALF_PIXEL,
     )
 }
 
@@ -222,6 +225,180 @@ fn a_primitive_without_normals_is_flat_shaded() {
             flat,
             "the roof without normals differs from the one with its face normals written out",
         );
+    }
+    gpu.finish();
+}
+
+/// The outline every line and point file of the set draws: a quadrilateral whose top-right corner
+/// is lowered to (0.5, 0.3), which shows the image's orientation.
+const OUTLINE: [(f64, f64); 4] = [(0.5, -0.5), (-0.5, -0.5), (-0.5, 0.5), (0.5, 0.3)];
+
+/// Distance in pixels from glTF `(x, y)` to the nearest side of [`OUTLINE`].
+fn pixels_from_outline(x: f64, y: f64) -> f64 {
+    (0..4)
+        .map(|k| {
+            let (a, b) = (OUTLINE[k], OUTLINE[(k + 1) % 4]);
+            let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+            let t = (((x - a.0) * dx + (y - a.1) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
+            (x - a.0 - t * dx).hypot(y - a.1 - t * dy)
+        })
+        .fold(f64::INFINITY, f64::min)
+        * PX_PER_UNIT
+}
+
+/// Checks that `image` draws [`OUTLINE`] in `colour`: no drawn pixel farther than one pixel from
+/// it, and every pixel centre on its three axis-aligned sides drawn (the sides run through pixel
+/// centres, see [`HALF_PIXEL`]), but for the pixel at each end of a side, which Vulkan's
+/// line-end rules may leave out.
+fn assert_outline(name: &str, image: &image::RgbaImage, colour: [u8; 3]) {
+    let background = rgb(image, 0, 0);
+    for y in 0..SIZE {
+        for x in 0..SIZE {
+            let (gx, gy) = gltf_xy(x, y);
+            let drawn = rgb(image, x, y);
+            let distance = pixels_from_outline(gx, gy);
+            if drawn != background && (drawn != colour || distance > 1.0) {
+                fail(
+                    name,
+                    image,
+                    &format!("({x}, {y}) is {drawn:?}, {distance:.2} px off"),
+                );
+            }
+            let at_half = |v: f64| (v.abs() - 0.5).abs() < 1e-9;
+            let within = |v: f64, from: f64, to: f64| {
+                v > from + 1.5 / PX_PER_UNIT && v < to - 1.5 / PX_PER_UNIT
+            };
+            let on_axis_side = at_half(gy) && gy < 0.0 && within(gx, -0.5, 0.5)
+                || at_half(gx) && gx < 0.0 && within(gy, -0.5, 0.5)
+                || at_half(gx) && gx > 0.0 && within(gy, -0.5, 0.3);
+            if on_axis_side && drawn != colour {
+                fail(
+                    name,
+                    image,
+                    &format!("({x}, {y}) on the outline is {drawn:?}"),
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn every_line_and_point_mode_draws_the_outline_unlit() {
+    let Some(gpu) = gpu() else { return };
+    let dir = ScratchDir::new("primitive-modes-lines");
+    // Lines, loop and strip without indices and with 32-bit ones; points without and with.
+    let lines = ["01", "02", "03", "08", "09", "10"];
+    let points = ["00", "07"];
+    for set in [&lines[..], &points[..]] {
+        let mut first: Option<(&str, image::RgbaImage)> = None;
+        for &number in set {
+            let file = generated(&format!("Mesh_PrimitiveMode_{number}.gltf"));
+            khronos_validator::validate(&file, true);
+            let image = render_head_on(&gpu, &dir, &file, [0.0, 0.0, 1.0]);
+            let name = format!("primitive-mode-{number}");
+            // No normals: glTF §3.9.7 draws them unlit, in the base colour, here the default
+            // material's white (lit, the default metal would not be white).
+            assert_outline(&name, &image, [255, 255, 255]);
+            match &first {
+                None => first = Some((number, image)),
+                Some((other, reference)) => {
+                    if reference.as_raw() != image.as_raw() {
+                        fail(&name, &image, &format!("{number} differs from {other}"));
+                    }
+                }
+            }
+        }
+    }
+    gpu.finish();
+}
+
+/// Two red lines across the image at glTF y = ±0.25 with normals written out: the upper one's
+/// facing the light (+Z), the lower one's away from it.
+fn lit_lines() -> Vec<u8> {
+    let mut w = Writer::default();
+    let positions = w.floats(
+        &[
+            [-0.5, 0.25, 0.0],
+            [0.5, 0.25, 0.0],
+            [-0.5, -0.25, 0.0],
+            [0.5, -0.25, 0.0],
+        ],
+        "VEC3",
+    );
+    let (toward, away) = ([0.0, 0.0, 1.0], [0.0, 0.0, -1.0]);
+    let normals = w.floats(&[toward, toward, away, away], "VEC3");
+    let rest = format!(
+        "\"meshes\":[{{\"primitives\":[{{\"attributes\":{{\"POSITION\":{positions},\
+         \"NORMAL\":{normals}}},\"mode\":1,\"material\":0}}]}}],\
+         \"materials\":[{{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[0.8,0.1,0.1,1],\
+         \"metallicFactor\":0,\"roughnessFactor\":1}}}}],\
+         \"nodes\":[{{\"mesh\":0}}],\"scenes\":[{{\"nodes\":[0]}}],\"scene\":0"
+    );
+    w.glb(&rest)
+}
+
+#[test]
+fn lines_with_normals_are_lit() {
+    let Some(gpu) = gpu() else { return };
+    let dir = ScratchDir::new("primitive-modes-lit-lines");
+    let path = dir.join("lines.glb");
+    khronos_validator::write_valid(&path, &lit_lines());
+    let image = render_head_on(&gpu, &dir, &path, [0.0, 0.0, 1.0]);
+    // glTF y = ±0.25 runs through the centres of rows 32 and 64 (`HALF_PIXEL`).
+    let (upper, lower) = (rgb(&image, 48, 32), rgb(&image, 48, 64));
+    let background = rgb(&image, 0, 0);
+    if upper == background || lower == background {
+        fail("lit-lines", &image, "a line is missing");
+    }
+    // Lit: the line facing the light is brighter than the one facing away, which keeps only
+    // the ambient term (0 here). Unlit, both would be the base colour alike, sRGB (231, 89, 89).
+    if upper[0] <= lower[0] + 100 || upper == [231, 89, 89] || lower == [231, 89, 89] {
+        fail(
+            "lit-lines",
+            &image,
+            &format!("upper {upper:?}, lower {lower:?}: not lit by their normals"),
+        );
+    }
+    gpu.finish();
+}
+
+/// A half-transparent white line at glTF y = 0.25 and a point at the origin, without normals
+/// (unlit), alphaMode BLEND.
+fn blended_line_and_point() -> Vec<u8> {
+    let mut w = Writer::default();
+    let line = w.floats(&[[-0.5, 0.25, 0.0], [0.5, 0.25, 0.0]], "VEC3");
+    let point = w.floats(&[[0.0, 0.0, 0.0]], "VEC3");
+    let rest = format!(
+        "\"meshes\":[{{\"primitives\":[\
+           {{\"attributes\":{{\"POSITION\":{line}}},\"mode\":1,\"material\":0}},\
+           {{\"attributes\":{{\"POSITION\":{point}}},\"mode\":0,\"material\":0}}]}}],\
+         \"materials\":[{{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[1,1,1,0.5]}},\
+         \"alphaMode\":\"BLEND\"}}],\
+         \"nodes\":[{{\"mesh\":0}}],\"scenes\":[{{\"nodes\":[0]}}],\"scene\":0"
+    );
+    w.glb(&rest)
+}
+
+#[test]
+fn blended_lines_and_points_composite_over_the_background() {
+    let Some(gpu) = gpu() else { return };
+    let dir = ScratchDir::new("primitive-modes-blended");
+    let path = dir.join("blended.glb");
+    khronos_validator::write_valid(&path, &blended_line_and_point());
+    let image = render_head_on(&gpu, &dir, &path, [0.0, 0.0, 1.0]);
+    // Half white over the linear background (0.3, 0, 0.3): linear (0.65, 0.5, 0.65).
+    let expected = [0.65, 0.5, 0.65].map(common::linear_to_srgb8);
+    // The line's row 32 (`HALF_PIXEL`), the point's pixel (47, 48).
+    for (x, y) in [(48, 32), (20, 32), (47, 48)] {
+        let drawn = rgb(&image, x, y);
+        let off = (0..3).map(|c| (i32::from(drawn[c]) - i32::from(expected[c])).abs());
+        if off.max() > Some(1) {
+            fail(
+                "blended-lines",
+                &image,
+                &format!("({x}, {y}) is {drawn:?}, not {expected:?}"),
+            );
+        }
     }
     gpu.finish();
 }

@@ -143,6 +143,7 @@ fn flat_patch_follows_the_lighting_formula_per_pixel() {
             normal_map: None,
             normal_map_variants: Vec::new(),
             base_color: None,
+            topology: Default::default(),
             double_sided: true,
             alpha: tessera::render::Alpha::default(),
             unlit: false,

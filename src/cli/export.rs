@@ -3,6 +3,7 @@
 use super::args::ExportArgs;
 use super::render::{check_output, load_scene};
 use tessera::geometry::tessellate;
+use tessera::render::mesh::Topology;
 use tessera::scene::export::{write_glb, ExportedMesh};
 
 pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
@@ -24,13 +25,23 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
             .keep();
     }
     let mut meshes = Vec::new();
+    // glTF points and lines are drawn, but the export writes triangle meshes only.
+    let mut not_triangles = 0;
     for object in &scene.objects {
         match &object.gltf {
-            Some(gltf) => meshes.extend(gltf.model.primitives.iter().map(|p| ExportedMesh {
-                name: format!("{} ({})", object.name, p.label),
-                mesh: p.mesh.clone(),
-                double_sided: object.double_sided.unwrap_or(p.double_sided),
-            })),
+            Some(gltf) => {
+                let (triangles, others): (Vec<_>, Vec<_>) = gltf
+                    .model
+                    .primitives
+                    .iter()
+                    .partition(|p| p.topology == Topology::Triangles);
+                not_triangles += others.len();
+                meshes.extend(triangles.into_iter().map(|p| ExportedMesh {
+                    name: format!("{} ({})", object.name, p.label),
+                    mesh: p.mesh.clone(),
+                    double_sided: object.double_sided.unwrap_or(p.double_sided),
+                }));
+            }
             None => meshes.push(ExportedMesh {
                 name: object.name.clone(),
                 mesh: tessellate(&object.patches, object.tessellation),
@@ -38,6 +49,12 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
                 double_sided: object.double_sided.unwrap_or(true),
             }),
         }
+    }
+    if not_triangles > 0 {
+        log::warn!(
+            "{not_triangles} glTF primitive(s) of points or lines left out: the export writes \
+             triangle meshes"
+        );
     }
     write_glb(&meshes, &args.output)?;
     let vertices: usize = meshes.iter().map(|m| m.mesh.vertices.len()).sum();

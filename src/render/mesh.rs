@@ -38,6 +38,51 @@ pub type VertexColor = [u16; 4];
 /// What a vertex without a colour reads: opaque white, which multiplies nothing.
 pub const WHITE: VertexColor = [u16::MAX; 4];
 
+/// How a mesh's index list is read: glTF's seven primitive modes come to the renderer as one of
+/// these lists (strips, fans and loops are turned into lists at load), each drawn by a pipeline
+/// of its own topology.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Topology {
+    /// Three indices a triangle.
+    #[default]
+    Triangles,
+    /// Two indices a line, drawn one pixel wide.
+    Lines,
+    /// One index a point, drawn as one pixel.
+    Points,
+}
+
+impl Topology {
+    /// Every topology, in the order the opaque pass draws them.
+    pub const ALL: [Self; 3] = [Self::Triangles, Self::Lines, Self::Points];
+
+    /// Indices per primitive.
+    pub fn corners(self) -> usize {
+        match self {
+            Self::Triangles => 3,
+            Self::Lines => 2,
+            Self::Points => 1,
+        }
+    }
+
+    pub fn vk(self) -> vk::PrimitiveTopology {
+        match self {
+            Self::Triangles => vk::PrimitiveTopology::TRIANGLE_LIST,
+            Self::Lines => vk::PrimitiveTopology::LINE_LIST,
+            Self::Points => vk::PrimitiveTopology::POINT_LIST,
+        }
+    }
+
+    /// The primitives' name, plural, as a status line prints it.
+    pub fn plural(self) -> &'static str {
+        match self {
+            Self::Triangles => "triangles",
+            Self::Lines => "lines",
+            Self::Points => "points",
+        }
+    }
+}
+
 /// The mesh pipeline's vertex bindings, in binding-number order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u32)]

@@ -1,7 +1,10 @@
-//! The pipeline that draws CPU-tessellated meshes with per-fragment Blinn-Phong lighting.
+//! The pipelines that draw CPU-tessellated meshes (and glTF's triangles, lines and points) with
+//! per-fragment Blinn-Phong lighting.
 
 use super::lit_pipeline::{LitPipeline, LitPipelineDesc};
-use super::mesh::{vertex_attributes, vertex_bindings, AbsentAttributes, Binding, GpuMesh};
+use super::mesh::{
+    vertex_attributes, vertex_bindings, AbsentAttributes, Binding, GpuMesh, Topology,
+};
 use super::target::TargetFormat;
 use super::uniforms::{MaterialConstants, ShaderPaths};
 use crate::spirv;
@@ -12,61 +15,103 @@ use ash::vk;
 use glam::Vec3;
 use std::sync::Arc;
 
-/// A lit pipeline whose vertices come ready-made from the CPU tessellator (or a glTF file),
-/// and its blending twin for translucent meshes.
+/// What a mesh pipeline draws: one topology, opaque (or alpha-tested) or blended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MeshClass {
+    pub topology: Topology,
+    /// Blended with the fragment's alpha, depth writes off (glTF alphaMode BLEND).
+    pub blend: bool,
+}
+
+/// The lit pipelines whose vertices come ready-made from the CPU tessellator (or a glTF file):
+/// one per [`MeshClass`] the scene has, as the topology of a pipeline is fixed when it is made.
+/// Opaque triangles are always built (they are what almost every scene draws).
 pub struct MeshPipeline {
-    /// `lit.bind` before the draws.
-    pub lit: LitPipeline,
-    /// Alpha-blended, no depth writes; built only for scenes with translucent meshes.
-    pub blended: Option<LitPipeline>,
+    pipelines: Vec<(MeshClass, LitPipeline)>,
 }
 
 impl MeshPipeline {
     /// `set_layouts`: set 0 = frame uniforms, set 1 = material (shared with the patch pipeline).
-    /// `with_wireframe` also builds the edges-only variant (where the device allows it);
-    /// `light_colors`: the scene's lights' colours; `shader_paths`: those of the opaque meshes'
-    /// materials (both specialization constants of mesh.frag); `blended_paths`, where the
-    /// scene has translucent meshes, those of theirs, for the blending pipeline.
+    /// `with_wireframe` also builds the edges-only variant of the triangle pipelines (where the
+    /// device allows it; lines and points are drawn as they are); `light_colors`: the scene's
+    /// lights' colours; `classes`: each class the scene's meshes take and the shader paths of
+    /// their materials (both specialization constants of mesh.frag).
     pub fn new(
         device: &Arc<Device>,
         set_layouts: &[&DescriptorSetLayout],
         target: TargetFormat,
         light_colors: &[Vec3],
         with_wireframe: bool,
-        shader_paths: &[ShaderPaths],
-        blended_paths: Option<&[ShaderPaths]>,
+        classes: &[(MeshClass, Vec<ShaderPaths>)],
     ) -> VkResult<Self> {
         let vertex = ShaderModule::new(device, spirv!("mesh.vert"))?;
         let stages = [(vk::ShaderStageFlags::VERTEX, &vertex)];
         // Its outputs are the position and normal alone, for the variants that read no more.
         let plain_vertex = ShaderModule::new(device, spirv!("mesh.vert.plain"))?;
         let plain_stages = [(vk::ShaderStageFlags::VERTEX, &plain_vertex)];
-        let (bindings, attributes) = (vertex_bindings(), vertex_attributes());
-        let desc = |blend, shader_paths| LitPipelineDesc {
-            set_layouts,
-            extra_push: None,
-            stages: &stages,
-            plain_stages: Some(&plain_stages),
-            vertex_bindings: &bindings,
-            vertex_attributes: &attributes,
-            dynamic_vertex_stride: true,
-            topology: vk::PrimitiveTopology::TRIANGLE_LIST,
-            patch_control_points: 0,
-            target,
-            light_colors,
-            shader_paths,
-            with_wireframe,
-            blend,
+        let has_points = classes
+            .iter()
+            .any(|(class, _)| class.topology == Topology::Points);
+        let points_vertex = if has_points {
+            Some(ShaderModule::new(device, spirv!("mesh.vert.points"))?)
+        } else {
+            None
         };
-        let lit = LitPipeline::new(device, &desc(false, shader_paths))?;
-        let blended = blended_paths
-            .map(|paths| LitPipeline::new(device, &desc(true, paths)))
-            .transpose()?;
-        Ok(Self { lit, blended })
+        let points_stages = points_vertex
+            .as_ref()
+            .map(|module| [(vk::ShaderStageFlags::VERTEX, module)]);
+        let (bindings, attributes) = (vertex_bindings(), vertex_attributes());
+        let opaque_triangles = MeshClass {
+            topology: Topology::Triangles,
+            blend: false,
+        };
+        let mut wanted: Vec<(MeshClass, &[ShaderPaths])> = classes
+            .iter()
+            .map(|(class, paths)| (*class, &paths[..]))
+            .collect();
+        if !wanted.iter().any(|(class, _)| *class == opaque_triangles) {
+            wanted.push((opaque_triangles, &[]));
+        }
+        let pipelines = wanted
+            .into_iter()
+            .map(|(class, shader_paths)| {
+                let (stages, plain_stages): (&[_], Option<&[_]>) = match class.topology {
+                    // Points have no plain variant: every one writes the point size.
+                    Topology::Points => (points_stages.as_ref().expect("built above"), None),
+                    Topology::Triangles | Topology::Lines => (&stages, Some(&plain_stages)),
+                };
+                let desc = LitPipelineDesc {
+                    set_layouts,
+                    extra_push: None,
+                    stages,
+                    plain_stages,
+                    vertex_bindings: &bindings,
+                    vertex_attributes: &attributes,
+                    dynamic_vertex_stride: true,
+                    topology: class.topology.vk(),
+                    patch_control_points: 0,
+                    target,
+                    light_colors,
+                    shader_paths,
+                    with_wireframe: with_wireframe && class.topology == Topology::Triangles,
+                    blend: class.blend,
+                };
+                Ok((class, LitPipeline::new(device, &desc)?))
+            })
+            .collect::<VkResult<Vec<_>>>()?;
+        Ok(Self { pipelines })
     }
 
-    /// Draws one mesh with its material (constants and set 1) through `lit` (this pipeline's
-    /// `lit` or `blended`), whose `bind` came first; `absent` is what meshes without vertex
+    /// The pipeline that draws `class`, if the scene has such meshes (opaque triangles always).
+    pub fn get(&self, class: MeshClass) -> Option<&LitPipeline> {
+        self.pipelines
+            .iter()
+            .find(|(c, _)| *c == class)
+            .map(|(_, pipeline)| pipeline)
+    }
+
+    /// Draws one mesh with its material (constants and set 1) through `lit` (the pipeline of
+    /// its class, [`MeshPipeline::get`]), whose `bind` came first; `absent` is what meshes without vertex
     /// colours or second coordinates read instead.
     ///
     /// # Safety

@@ -3,7 +3,7 @@
 
 use super::camera::Camera;
 use super::material::{BaseColorDesc, Emissive, FragmentLighting, NormalMapDesc};
-use super::mesh::{SecondUv, VertexColor};
+use super::mesh::{SecondUv, Topology, VertexColor};
 use super::patch_pipeline::Levels;
 use super::texture_coords::UvReadings;
 use super::uniforms::{Alpha, Light, Material};
@@ -102,6 +102,9 @@ pub struct ObjectDesc {
     pub normal_map_variants: Vec<NormalMapDesc>,
     /// An sRGB albedo texture (glTF base colour), multiplied into `material.color`.
     pub base_color: Option<BaseColorDesc>,
+    /// How a `Geometry::Mesh`'s indices are read: triangles (tessera's own meshes and most
+    /// glTF ones), or glTF's lines or points. Patches are always triangles.
+    pub topology: Topology,
     /// Both faces drawn (the back lit with the normal reversed); `false` culls back faces, the
     /// counter-clockwise side being the front.
     pub double_sided: bool,

@@ -3,8 +3,8 @@
 
 use super::draw_options::DrawOptions;
 use super::material::{material_set_layout, MaterialInput, Materials};
-use super::mesh::{AbsentAttributes, GpuMesh};
-use super::mesh_pipeline::MeshPipeline;
+use super::mesh::{AbsentAttributes, GpuMesh, Topology};
+use super::mesh_pipeline::{MeshClass, MeshPipeline};
 use super::patch_pipeline::{Levels, PatchPipeline, TessellationConstants};
 use super::patches::GpuPatches;
 use super::scene::{Geometry, SceneDesc};
@@ -33,6 +33,8 @@ pub struct SceneRenderer {
     objects: Vec<Drawable>,
     /// Per object, in scene order: draw back faces too.
     double_sided: Vec<bool>,
+    /// Per object, in scene order: how its mesh's indices are read (patches: triangles).
+    topologies: Vec<Topology>,
     /// Per object, in scene order: the centre of its bounds if it is a blended mesh (drawn
     /// last, farthest first), else `None`.
     blended_centres: Vec<Option<Vec3>>,
@@ -105,8 +107,29 @@ impl SceneRenderer {
                 Geometry::Mesh(_) | Geometry::PatchGrid(_)
             )
         };
-        let opaque_mesh_paths = paths_where(&|i| is_mesh(i) && blended_centres[i].is_none());
-        let blended_mesh_paths = paths_where(&|i| blended_centres[i].is_some());
+        let topologies: Vec<Topology> = scene
+            .objects
+            .iter()
+            .map(|o| match o.geometry {
+                Geometry::Mesh(_) => o.topology,
+                Geometry::PatchGrid(_) | Geometry::Patches { .. } => Topology::Triangles,
+            })
+            .collect();
+        let class_of = |index: usize| MeshClass {
+            topology: topologies[index],
+            blend: blended_centres[index].is_some(),
+        };
+        // Each mesh class the scene has, with its materials' shader paths.
+        let mut mesh_classes: Vec<MeshClass> = Vec::new();
+        for index in (0..scene.objects.len()).filter(|&i| is_mesh(i)) {
+            if !mesh_classes.contains(&class_of(index)) {
+                mesh_classes.push(class_of(index));
+            }
+        }
+        let mesh_classes: Vec<(MeshClass, Vec<ShaderPaths>)> = mesh_classes
+            .into_iter()
+            .map(|class| (class, paths_where(&|i| is_mesh(i) && class_of(i) == class)))
+            .collect();
         let patch_paths = paths_where(&|i| !is_mesh(i));
         let light_colors: Vec<Vec3> = scene
             .lights
@@ -120,11 +143,7 @@ impl SceneRenderer {
             format,
             &light_colors,
             with_wireframe,
-            &opaque_mesh_paths,
-            blended_centres
-                .iter()
-                .any(Option::is_some)
-                .then_some(&blended_mesh_paths[..]),
+            &mesh_classes,
         )?;
         let needs_patches = scene
             .objects
@@ -185,6 +204,7 @@ impl SceneRenderer {
         Ok(Self {
             objects,
             double_sided: scene.objects.iter().map(|o| o.double_sided).collect(),
+            topologies,
             blended_centres,
             absent_attributes,
             materials,
@@ -276,31 +296,51 @@ impl SceneRenderer {
         // SAFETY: the caller's contract; meshes, patches, materials and pipelines are owned
         // by `self`, so they live as long as it does.
         unsafe {
-            device.debug.labelled(cmd, c"meshes", || {
-                self.mesh_pipeline
-                    .lit
-                    .bind(device, cmd, frame_set, options.wireframe);
-                let lit = &self.mesh_pipeline.lit;
-                // Each material binds the variant made for it (once per run of equal ones).
-                let mut variant = None;
-                for (index, (drawable, constants, set, double_sided)) in
-                    with_materials().enumerate()
-                {
-                    if let (Drawable::Mesh(mesh), None) = (drawable, self.blended_centres[index]) {
-                        lit.bind_variant(device, cmd, options.wireframe, &constants, &mut variant);
-                        lit.set_sides(device, cmd, double_sided);
-                        MeshPipeline::draw(
-                            lit,
-                            device,
-                            cmd,
-                            mesh,
-                            &self.absent_attributes,
-                            &constants,
-                            set,
-                        );
+            for topology in Topology::ALL {
+                let class = MeshClass {
+                    topology,
+                    blend: false,
+                };
+                let Some(lit) = self.mesh_pipeline.get(class) else {
+                    continue;
+                };
+                let label = match topology {
+                    Topology::Triangles => c"meshes",
+                    Topology::Lines => c"lines",
+                    Topology::Points => c"points",
+                };
+                device.debug.labelled(cmd, label, || {
+                    lit.bind(device, cmd, frame_set, options.wireframe);
+                    // Each material binds the variant made for it (once per run of equal ones).
+                    let mut variant = None;
+                    for (index, (drawable, constants, set, double_sided)) in
+                        with_materials().enumerate()
+                    {
+                        let opaque = self.blended_centres[index].is_none();
+                        if let (Drawable::Mesh(mesh), true) =
+                            (drawable, opaque && self.topologies[index] == topology)
+                        {
+                            lit.bind_variant(
+                                device,
+                                cmd,
+                                options.wireframe,
+                                &constants,
+                                &mut variant,
+                            );
+                            lit.set_sides(device, cmd, double_sided);
+                            MeshPipeline::draw(
+                                lit,
+                                device,
+                                cmd,
+                                mesh,
+                                &self.absent_attributes,
+                                &constants,
+                                set,
+                            );
+                        }
                     }
-                }
-            });
+                });
+            }
             if let Some(pipeline) = &self.patch_pipeline {
                 device
                     .debug
@@ -325,28 +365,28 @@ impl SceneRenderer {
                     });
             }
         }
-        if let Some(blended) = &self.mesh_pipeline.blended {
-            // SAFETY: as above; the blended pipeline is owned by `self` too.
+        if self.blended_centres.iter().any(Option::is_some) {
+            // SAFETY: as above; the blended pipelines are owned by `self` too.
             unsafe {
                 device.debug.labelled(cmd, c"blended meshes", || {
-                    blended.bind(device, cmd, frame_set, options.wireframe);
-                    self.record_blended(device, cmd, blended, options, camera);
+                    self.record_blended(device, cmd, frame_set, options, camera);
                 });
             }
         }
     }
 
     /// The blended meshes, farthest from `camera` first (by the centre of their bounds; ties in
-    /// scene order). Selection without allocating: each pass picks the farthest object not yet
-    /// drawn, O(n²) in the blended objects, which are few.
+    /// scene order), each through the blending pipeline of its topology (bound where it changes).
+    /// Selection without allocating: each pass picks the farthest object not yet drawn, O(n²) in
+    /// the blended objects, which are few.
     ///
     /// # Safety
-    /// As [`Self::record_draws`], with `blended` bound.
+    /// As [`Self::record_draws`].
     unsafe fn record_blended(
         &self,
         device: &Device,
         cmd: vk::CommandBuffer,
-        blended: &super::lit_pipeline::LitPipeline,
+        frame_set: vk::DescriptorSet,
         options: &DrawOptions,
         camera: Vec3,
     ) {
@@ -354,7 +394,8 @@ impl SceneRenderer {
         let key = |index: usize, centre: Vec3| (centre.distance_squared(camera), index);
         let below = |a: (f32, usize), b: (f32, usize)| a.0 < b.0 || (a.0 == b.0 && a.1 > b.1);
         let mut last: Option<(f32, usize)> = None;
-        // Each material binds the variant made for it (once per run of equal ones).
+        // The topology bound, and the variant of its pipeline bound (once per run of equal ones).
+        let mut bound: Option<Topology> = None;
         let mut variant = None;
         loop {
             let next = self
@@ -370,6 +411,15 @@ impl SceneRenderer {
             let Drawable::Mesh(mesh) = &self.objects[index] else {
                 continue;
             };
+            let topology = self.topologies[index];
+            let class = MeshClass {
+                topology,
+                blend: true,
+            };
+            let blended = self
+                .mesh_pipeline
+                .get(class)
+                .expect("a blending pipeline for every blended mesh's topology");
             let (constants, set) = self.materials.choose(index, options.normal_format);
             let constants = if options.normal_maps {
                 constants
@@ -378,6 +428,10 @@ impl SceneRenderer {
             };
             // SAFETY: the caller's contract; the mesh and its material set are owned by `self`.
             unsafe {
+                if bound != Some(topology) {
+                    blended.bind(device, cmd, frame_set, options.wireframe);
+                    (bound, variant) = (Some(topology), None);
+                }
                 blended.bind_variant(device, cmd, options.wireframe, &constants, &mut variant);
                 blended.set_sides(device, cmd, self.double_sided[index]);
                 MeshPipeline::draw(

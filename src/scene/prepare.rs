@@ -435,6 +435,7 @@ fn prepare_cached(
             normal_map,
             normal_map_variants,
             base_color: None,
+            topology: render::mesh::Topology::Triangles,
             // Patches are open surfaces (the teapot has no lid seal): both sides by default.
             double_sided: object.double_sided.unwrap_or(true),
             alpha: render::Alpha::default(),
@@ -541,6 +542,7 @@ fn gltf_objects(
                     max_anisotropy: support.max_anisotropy,
                     ..texture
                 }),
+                topology: primitive.topology,
                 double_sided: object.double_sided.unwrap_or(primitive.double_sided),
                 alpha: primitive.alpha,
                 unlit: primitive.unlit,

@@ -129,7 +129,9 @@ pub fn write_status(out: &mut String, status: &HudStatus, desc: &SceneDesc) {
                 let _ = write!(out, "{} patches, GPU tessellation", patches.len());
             }
             Geometry::Mesh(mesh) => {
-                let _ = write!(out, "{} triangles, CPU mesh", mesh.triangle_count());
+                let topology = object.topology;
+                let count = mesh.indices.len() / topology.corners();
+                let _ = write!(out, "{count} {}, CPU mesh", topology.plural());
             }
             Geometry::PatchGrid(grid) => {
                 let _ = write!(out, "{} triangles, CPU mesh", grid.triangle_count());

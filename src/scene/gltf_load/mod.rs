@@ -109,9 +109,10 @@ pub const MAX_ACCESSOR_COUNT: u64 = 1 << 26;
 /// few bytes of JSON must not allocate gigabytes of zeros.
 pub const MAX_ZERO_ACCESSOR_COUNT: u64 = 1 << 20;
 
-/// Skip reasons ("mesh 2 primitive 0: mode Lines (only TRIANGLES)") grouped by reason, one line
-/// each in order of first appearance, with a count and at most three places: "mode Lines (only
-/// TRIANGLES) [4×: mesh 2 primitive 0, mesh 2 primitive 1, mesh 5 primitive 0 and 1 more]".
+/// Skip reasons ("mesh 2 primitive 0: its node transform is singular (determinant 0)") grouped by
+/// reason, one line each in order of first appearance, with a count and at most three places:
+/// "its node transform is singular (determinant 0) [4×: mesh 2 primitive 0, mesh 2 primitive 1,
+/// mesh 5 primitive 0 and 1 more]".
 pub fn grouped_skips(skipped: &[String]) -> Vec<String> {
     let mut groups: Vec<(&str, Vec<&str>)> = Vec::new();
     for line in skipped {

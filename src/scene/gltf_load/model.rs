@@ -7,7 +7,7 @@ use std::sync::Arc;
 use crate::geometry::tangents::TangentMethod;
 use crate::geometry::Mesh;
 use crate::render::material::{BaseColorDesc, Emissive, FragmentLighting, Sampling};
-use crate::render::mesh::{SecondUv, VertexColor};
+use crate::render::mesh::{SecondUv, Topology, VertexColor};
 use crate::render::texture_coords::UvReadings;
 use crate::render::Alpha;
 use crate::scene::normal_source::{NormalMapSpec, StorageFormat};
@@ -40,6 +40,8 @@ pub struct GltfPrimitive {
     /// "mesh M primitive P" (tessera builds `gltf` without names).
     pub label: String,
     pub mesh: Mesh,
+    /// How `mesh`'s indices are read: glTF's mode, as a list of its class.
+    pub topology: Topology,
     /// `COLOR_0`, one per vertex of `mesh`: linear RGBA multiplying the base colour and alpha.
     pub vertex_colors: Option<Vec<VertexColor>>,
     /// `TEXCOORD_1`, one per vertex of `mesh`, where some texture reads it (`TEXCOORD_0` is

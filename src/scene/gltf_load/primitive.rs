@@ -13,10 +13,11 @@ use gltf::json::mesh::Semantic;
 use gltf::json::validation::Checked;
 use std::collections::HashMap;
 
-use super::topology::{self, Topology};
+use super::topology;
 use crate::geometry::tangents::normalize_robust;
 use crate::geometry::{Mesh, Vertex};
 use crate::render::material::Sampling;
+use crate::render::mesh::Topology;
 use crate::render::mesh::VertexColor;
 use crate::render::texture_coords::{TextureSlot, UvReading, UvReadings};
 use crate::render::{Alpha, AlphaMode};
@@ -37,10 +38,13 @@ impl Loader<'_> {
             ($($t:tt)*) => { return Ok(Err(Skip(format!($($t)*)))) };
         }
         let mode = match prim.mode {
-            Checked::Valid(mode) if Topology::of(mode) == Topology::Triangles => mode,
-            Checked::Valid(mode) => skip!("mode {} (only triangles)", topology::mode_name(mode)),
+            Checked::Valid(mode) => mode,
             Checked::Invalid => skip!("unknown primitive mode"),
         };
+        // Points and lines have no surface: no faces to cull or flip, no tangent space for a
+        // normal texture; without normals they are drawn unlit (glTF §3.9.7 below).
+        let class = topology::class_of(mode);
+        let triangles = class == Topology::Triangles;
         let mut attr = HashMap::new();
         for (semantic, accessor) in &prim.attributes {
             match semantic {
@@ -83,7 +87,7 @@ impl Loader<'_> {
         let base_info = material
             .and_then(terms::base_color_texture)
             .map(|t| (t.index.value(), t.tex_coord));
-        let normal_info = material.and_then(|mat| {
+        let normal_info = material.filter(|_| triangles).and_then(|mat| {
             mat.normal_texture
                 .as_ref()
                 .map(|t| (t.index.value(), t.tex_coord, t.scale))
@@ -130,7 +134,7 @@ impl Loader<'_> {
             prim.indices
                 .map_or(count(positions_at), |at| count(at.value())),
         );
-        let flat = !attr.contains_key(&Semantic::Normals);
+        let flat = triangles && !attr.contains_key(&Semantic::Normals);
         let _working = crate::scene::cost::reserve_gltf_primitive(
             if flat { list_len } else { count(positions_at) },
             list_len,
@@ -322,7 +326,7 @@ impl Loader<'_> {
         if !det.is_finite() || det.abs() < 1e-12 {
             skip!("its node transform is singular (determinant {det})");
         }
-        if det < 0.0 {
+        if det < 0.0 && triangles {
             // glTF: a negative determinant makes clockwise the front; the renderer's front is
             // counter-clockwise.
             for triangle in indices.chunks_exact_mut(3) {
@@ -380,9 +384,15 @@ impl Loader<'_> {
                     .collect(),
                 tangents,
             ),
-            None => (topology::flat_normals(&world_positions), None),
+            None if triangles => (topology::flat_normals(&world_positions), None),
+            // Never read: such points and lines are drawn unlit.
+            None => (vec![Vec3::Z; n], None),
         };
         let file_tangents = tangents.is_some();
+        // "Points or Lines with no user-defined normals MUST be rendered without lighting and
+        // instead use the sum of the base color value (as defined above, multiplied by COLOR_0
+        // when present) and the emissive value" (glTF §3.9.7).
+        let unlit_without_normals = !triangles && normals.is_none();
         let vertices = (0..n)
             .map(|i| {
                 let normal: Vec3 = world_normals[i];
@@ -435,6 +445,7 @@ impl Loader<'_> {
         Ok(Ok(GltfPrimitive {
             label: String::new(),
             mesh,
+            topology: class,
             vertex_colors,
             second_uvs,
             uv_readings,
@@ -459,9 +470,10 @@ impl Loader<'_> {
                 None => None,
             },
             fragment_lighting,
-            unlit: material
-                .and_then(|m| m.extensions.as_ref())
-                .is_some_and(|e| e.others.contains_key("KHR_materials_unlit")),
+            unlit: unlit_without_normals
+                || material
+                    .and_then(|m| m.extensions.as_ref())
+                    .is_some_and(|e| e.others.contains_key("KHR_materials_unlit")),
             emissive,
             occlusion,
             alpha: Alpha {

@@ -19,33 +19,16 @@
 
 use super::GltfError;
 use crate::geometry::tangents::normalize_robust;
+use crate::render::mesh::Topology;
 use glam::Vec3;
 use gltf::json::mesh::Mode;
 
-/// The three topology classes, each drawn as a list.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Topology {
-    Triangles,
-    Lines,
-    Points,
-}
-
-impl Topology {
-    pub fn of(mode: Mode) -> Self {
-        match mode {
-            Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan => Self::Triangles,
-            Mode::Lines | Mode::LineStrip | Mode::LineLoop => Self::Lines,
-            Mode::Points => Self::Points,
-        }
-    }
-
-    /// Indices per primitive of the list.
-    pub fn corners(self) -> usize {
-        match self {
-            Self::Triangles => 3,
-            Self::Lines => 2,
-            Self::Points => 1,
-        }
+/// The class of `mode`: the list it is drawn as.
+pub fn class_of(mode: Mode) -> Topology {
+    match mode {
+        Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan => Topology::Triangles,
+        Mode::Lines | Mode::LineStrip | Mode::LineLoop => Topology::Lines,
+        Mode::Points => Topology::Points,
     }
 }
 
@@ -69,7 +52,7 @@ pub fn as_list(mode: Mode, indices: Vec<u32>) -> Result<Vec<u32>, GltfError> {
     let n = v.len();
     Ok(match mode {
         Mode::Triangles | Mode::Lines | Mode::Points => {
-            let corners = Topology::of(mode).corners();
+            let corners = class_of(mode).corners();
             if !n.is_multiple_of(corners) {
                 return Err(GltfError::NotWholePrimitives {
                     indices: n,
@@ -189,7 +172,7 @@ mod tests {
             for count in 0..7u32 {
                 if let Ok(list) = as_list(mode, (0..count).collect()) {
                     assert_eq!(list.len() as u64, list_len(mode, count as u64), "{mode:?}");
-                    assert!(list.len().is_multiple_of(Topology::of(mode).corners()));
+                    assert!(list.len().is_multiple_of(class_of(mode).corners()));
                 }
             }
         }
