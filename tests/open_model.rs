@@ -186,13 +186,13 @@ fn a_model_opened_directly_names_itself_once_in_its_warnings() {
         return;
     }
     let dir = scratch("model-warnings");
-    // Two primitives on the same triangle: one drawn, one of points (skipped with a warning).
+    // Two primitives: the triangle, drawn, and one without positions (skipped with a warning).
     let gltf = write(
         &dir,
         "tri.gltf",
         one_triangle_gltf(
             r#""meshes": [{"primitives": [{"attributes": {"POSITION": 0}},
-                             {"attributes": {"POSITION": 0}, "mode": 0}]}]"#,
+                             {"attributes": {"NORMAL": 0}}]}]"#,
         ),
     );
     let output = tessera()

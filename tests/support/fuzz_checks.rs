@@ -82,8 +82,9 @@ pub fn empty_dir() -> &'static Path {
 /// Mesh invariants shared by tessellated patches and glTF primitives: whole triangles, every index
 /// in range, every number finite, unit normals, unit tangents with handedness ±1.
 #[track_caller]
-fn check_mesh(what: &str, mesh: &Mesh) {
-    assert_eq!(mesh.indices.len() % 3, 0, "{what}: partial triangle");
+/// `corners`: indices per primitive (3 triangles, 2 lines, 1 points).
+fn check_mesh(what: &str, mesh: &Mesh, corners: usize) {
+    assert_eq!(mesh.indices.len() % corners, 0, "{what}: partial primitive");
     let n = mesh.vertices.len();
     if let Some(i) = mesh.indices.iter().find(|&&i| i as usize >= n) {
         panic!("{what}: index {i} out of range ({n} vertices)");
@@ -156,7 +157,7 @@ pub fn bpt(data: &[u8]) {
             .all(|q| q.abs().max_element() <= BPT_SANE_COORDINATE)
     });
     if sane {
-        check_mesh("tessellated .bpt", &mesh);
+        check_mesh("tessellated .bpt", &mesh, 3);
         for v in &mesh.vertices {
             assert!(
                 v.texcoord.iter().all(|c| (0.0..=1.0).contains(c)),
@@ -313,7 +314,7 @@ pub fn gltf(data: &[u8]) {
     }
     for p in &model.primitives {
         assert_one_line("glTF primitive label", &p.label);
-        check_mesh(&p.label, &p.mesh);
+        check_mesh(&p.label, &p.mesh, p.topology.corners());
         for v in &p.mesh.vertices {
             assert!(
                 v.position.iter().all(|c| c.abs() <= MAX_COORDINATE),
