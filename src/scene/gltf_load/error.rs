@@ -161,6 +161,11 @@ pub enum GltfError {
     /// The memory budget refused what the file needs.
     #[error(transparent)]
     Budget(#[from] Refused),
+    #[error("bufferView {view}: EXT_meshopt_compression: {problem}")]
+    Meshopt {
+        view: usize,
+        problem: super::meshopt::MeshoptError,
+    },
 }
 
 /// An image the file is refused for (as opposed to one that merely cannot be decoded, whose

@@ -60,6 +60,7 @@ pub mod buffers;
 mod error;
 mod images;
 mod material;
+pub mod meshopt;
 mod model;
 mod nodes;
 mod primitive;
@@ -93,6 +94,7 @@ pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &[
     "KHR_mesh_quantization",
     "KHR_texture_transform",
     "EXT_texture_webp",
+    "EXT_meshopt_compression",
 ];
 
 /// Most nodes visited and primitives drawn per file: more is an absurd file, not a model.
@@ -183,7 +185,12 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
         });
     }
     let mut files = Vec::new();
-    let buffers = buffers::load_buffers(&root, container.bin, base_dir, &mut files)?;
+    let mut root = root;
+    let mut buffers = buffers::load_buffers(&root, container.bin, base_dir, &mut files)?;
+    // Compressed views become plain views of buffers holding their decoded bytes, held against
+    // the memory budget while the model is read.
+    let _decoded = meshopt::decode_views(&mut root, &mut buffers)?;
+    let root = root;
     let mut loader = Loader {
         root: &root,
         attribute_types: attribute_types::AttributeTypes::of(&root),

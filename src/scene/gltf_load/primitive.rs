@@ -323,7 +323,12 @@ impl Loader<'_> {
         // (with w flipped where M mirrors).
         let linear = Mat3::from_mat4(world);
         let det = linear.determinant();
-        if !det.is_finite() || det.abs() < 1e-12 {
+        // Singular relative to its own scale: columns (nearly) dependent. A small determinant
+        // alone is not: dequantizing KHR_mesh_quantization's integer positions (gltfpack)
+        // scales every axis by ~1e-7 or less, a determinant of 1e-20 for an invertible map.
+        let column_volume =
+            linear.x_axis.length() * linear.y_axis.length() * linear.z_axis.length();
+        if !det.is_finite() || det.abs() <= 1e-6 * column_volume {
             skip!("its node transform is singular (determinant {det})");
         }
         if det < 0.0 && triangles {
