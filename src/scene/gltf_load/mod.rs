@@ -97,6 +97,17 @@ pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &[
     "EXT_meshopt_compression",
 ];
 
+/// Whether a node or skin transform's linear part is singular relative to its own scale: its
+/// determinant not finite, or at most 10⁻⁶ of its columns' lengths multiplied (columns nearly
+/// dependent). A small determinant alone is not singular: dequantizing KHR_mesh_quantization's
+/// integer positions (as gltfpack writes them) scales each axis by 10⁻⁷ or less, a determinant
+/// of 10⁻²⁰ for a map that inverts well.
+pub(super) fn nearly_singular(linear: glam::Mat3) -> bool {
+    let det = linear.determinant();
+    let columns = linear.x_axis.length() * linear.y_axis.length() * linear.z_axis.length();
+    !det.is_finite() || det.abs() <= 1e-6 * columns
+}
+
 /// Most nodes visited and primitives drawn per file: more is an absurd file, not a model.
 pub const MAX_NODES: usize = 1 << 16;
 pub const MAX_PRIMITIVES: usize = 1 << 14;
@@ -293,3 +304,21 @@ struct Loader<'a> {
 
 /// A primitive that cannot be drawn right: skipped with this reason.
 struct Skip(String);
+
+#[cfg(test)]
+mod tests {
+    use super::nearly_singular;
+    use glam::{Mat3, Vec3};
+
+    #[test]
+    fn singularity_is_relative_to_the_transforms_own_scale() {
+        // gltfpack's dequantization: tiny, but uniform and invertible.
+        assert!(!nearly_singular(Mat3::from_diagonal(Vec3::splat(6.1e-5))));
+        assert!(!nearly_singular(Mat3::from_diagonal(Vec3::splat(1e-7))));
+        // Flattened, or two columns almost the same direction, at any scale.
+        assert!(nearly_singular(Mat3::from_diagonal(Vec3::new(1.0, 1.0, 0.0))));
+        let sheared = Mat3::from_cols(Vec3::X, Vec3::new(1.0, 1e-7, 0.0), Vec3::Z);
+        assert!(nearly_singular(sheared * 1e3));
+        assert!(nearly_singular(Mat3::from_diagonal(Vec3::splat(f32::NAN))));
+    }
+}

@@ -4,7 +4,8 @@ use super::access::{self, Expect, Integers};
 use super::attribute_types::Stored;
 use super::material as terms;
 use super::{
-    blinn_phong_of, GltfError, GltfPrimitive, Loader, Skip, MAX_COORDINATE, MAX_TOTAL_VERTICES,
+    blinn_phong_of, nearly_singular, GltfError, GltfPrimitive, Loader, Skip, MAX_COORDINATE,
+    MAX_TOTAL_VERTICES,
 };
 use super::{skin, uv};
 use glam::{Mat3, Mat4, Vec3};
@@ -323,12 +324,7 @@ impl Loader<'_> {
         // (with w flipped where M mirrors).
         let linear = Mat3::from_mat4(world);
         let det = linear.determinant();
-        // Singular relative to its own scale: columns (nearly) dependent. A small determinant
-        // alone is not: dequantizing KHR_mesh_quantization's integer positions (gltfpack)
-        // scales every axis by ~1e-7 or less, a determinant of 1e-20 for an invertible map.
-        let column_volume =
-            linear.x_axis.length() * linear.y_axis.length() * linear.z_axis.length();
-        if !det.is_finite() || det.abs() <= 1e-6 * column_volume {
+        if nearly_singular(linear) {
             skip!("its node transform is singular (determinant {det})");
         }
         if det < 0.0 && triangles {

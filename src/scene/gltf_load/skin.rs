@@ -93,7 +93,7 @@ pub fn apply(
             let linear = Mat3::from_mat4(*m);
             // A degenerate blend (weights cancelling) has no inverse: its linear part still
             // points the normal somewhere sensible, and the loader renormalises.
-            let normal_matrix = if linear.determinant().abs() > 1e-12 {
+            let normal_matrix = if !super::nearly_singular(linear) {
                 linear.inverse().transpose()
             } else {
                 linear
