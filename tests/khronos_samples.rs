@@ -407,9 +407,10 @@ fn the_specular_glossiness_sample_draws_its_two_bottles_alike() {
     gpu.finish();
 }
 
-/// `EXT_meshopt_compression` on real output: VertexColorTest as gltfpack 1.3 compresses it
-/// (`-cc -ce ext`: quantized positions, texture coordinates and colours under
-/// `KHR_mesh_quantization`, octahedral normals, the triangle codec; tests/assets/README.md),
+/// `EXT_` and `KHR_meshopt_compression` on real output: VertexColorTest as gltfpack 1.3
+/// compresses it (`-cc -ce ext` and `-ce khr`: quantized positions, texture coordinates and
+/// colours under `KHR_mesh_quantization`, octahedral normals, the triangle codec;
+/// tests/assets/README.md),
 /// drawn beside the original. Quantization moves vertices by up to 1/2¹⁴ of the model's extent
 /// and normals by up to 1/2⁸, so edges may shift by a sample and shading by a level; everything
 /// else must be the same picture, and its checks still show without crosses.
@@ -421,23 +422,28 @@ fn the_vertex_color_sample_compressed_by_gltfpack_draws_as_the_original() {
         px_per_unit: 200.0,
     };
     let original = render_head_on(&gpu, "VertexColorTest/VertexColorTest.gltf", view);
-    let packed = render_head_on(&gpu, "../meshopt/VertexColorTest.glb", view);
-    let (difference, _) = common::compare(&packed, &original, 8);
-    println!("gltfpack'd against the original: {difference:?}");
-    if difference.mean > 0.05 || difference.outlier_fraction > 0.0002 {
-        fail(
-            "khronos-vertex-color-meshopt",
-            &packed,
-            &format!("against the original: {difference:?}"),
+    // EXT_meshopt_compression, and KHR_meshopt_compression with its version-1 attribute codec
+    // and the colour filter on COLOR_0.
+    for file in ["VertexColorTest.glb", "VertexColorTest-khr.glb"] {
+        let packed = render_head_on(&gpu, &format!("../meshopt/{file}"), view);
+        let (difference, _) = common::compare(&packed, &original, 8);
+        println!("{file} against the original: {difference:?}");
+        if difference.mean > 0.05 || difference.outlier_fraction > 0.0002 {
+            fail(
+                "khronos-vertex-color-meshopt",
+                &packed,
+                &format!("{file} against the original: {difference:?}"),
+            );
+        }
+        let pixels = square(&packed, view, view.centre, 0.98, 0.0);
+        let [red, green, cyan, magenta, yellow] =
+            [Hue::Red, Hue::Green, Hue::Teal, Hue::Magenta, Hue::Yellow]
+                .map(|hue| count(&pixels, hue));
+        assert!(
+            red >= 2000 && green >= 2000 && cyan + magenta + yellow == 0,
+            "{file}: red {red}, green {green}, crosses {}",
+            cyan + magenta + yellow
         );
     }
-    let pixels = square(&packed, view, view.centre, 0.98, 0.0);
-    let [red, green, cyan, magenta, yellow] =
-        [Hue::Red, Hue::Green, Hue::Teal, Hue::Magenta, Hue::Yellow].map(|hue| count(&pixels, hue));
-    assert!(
-        red >= 2000 && green >= 2000 && cyan + magenta + yellow == 0,
-        "red {red}, green {green}, crosses {}",
-        cyan + magenta + yellow
-    );
     gpu.finish();
 }

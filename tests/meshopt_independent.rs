@@ -13,7 +13,7 @@ use scratch_dir::ScratchDir;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use tessera::scene::gltf_load::buffers;
-use tessera::scene::gltf_load::meshopt::{compressed_views, Compressed, Filter, Mode};
+use tessera::scene::gltf_load::meshopt::{compressed_views, Compressed, Extension, Filter, Mode};
 
 fn reference_available() -> bool {
     let probe = Command::new("node")
@@ -40,6 +40,11 @@ struct Case {
     count: usize,
     stride: usize,
     bits: u32,
+    /// The vertex codec's version: 0 (`EXT_meshopt_compression`) or 1 (`KHR_` only).
+    version: u32,
+    /// The encoder's compression level for attributes: 2 (what glTF files get), or 3, where
+    /// version 1 also tries XOR deltas.
+    level: u32,
     raw: Option<Vec<u8>>,
     encoded: Option<Vec<u8>>,
 }
@@ -51,8 +56,16 @@ fn run_reference(dir: &Path, cases: &[Case]) -> Vec<(Vec<u8>, Vec<u8>)> {
         .iter()
         .map(|c| {
             format!(
-                "{{\"name\":\"{}\",\"mode\":\"{}\",\"filter\":\"{}\",\"count\":{},\"stride\":{},\"bits\":{},\"encode\":{}}}",
-                c.name, c.mode, c.filter, c.count, c.stride, c.bits, c.raw.is_some()
+                "{{\"name\":\"{}\",\"mode\":\"{}\",\"filter\":\"{}\",\"count\":{},\"stride\":{},\"bits\":{},\"version\":{},\"level\":{},\"encode\":{}}}",
+                c.name,
+                c.mode,
+                c.filter,
+                c.count,
+                c.stride,
+                c.bits,
+                c.version,
+                c.level,
+                c.raw.is_some()
             )
         })
         .collect();
@@ -181,25 +194,107 @@ fn cases(rng: &mut Rng) -> Vec<Case> {
         count,
         stride,
         bits,
+        version: 0,
+        level: 2,
         raw: Some(raw),
         encoded: None,
     };
     let mut out = Vec::new();
     // Attributes: strides from 4 to 256; counts around the 16-element groups and the 256-element
-    // blocks (a stride of 64 or more makes blocks shorter: 8192 / stride, in sixteens).
-    for stride in [4, 8, 12, 20, 64, 100, 256] {
-        for count in [1, 15, 16, 17, 255, 256, 257, 1000] {
-            let raw = attribute_bytes(rng, count, stride);
-            out.push(case(
-                format!("attr-{stride}-{count}"),
+    // blocks (a stride of 64 or more makes blocks shorter: 8192 / stride, in sixteens); in
+    // both codec versions.
+    for version in [0, 1] {
+        for stride in [4, 8, 12, 20, 64, 100, 256] {
+            for count in [1, 15, 16, 17, 255, 256, 257, 1000] {
+                let raw = attribute_bytes(rng, count, stride);
+                out.push(Case {
+                    version,
+                    ..case(
+                        format!("attr-v{version}-{stride}-{count}"),
+                        "ATTRIBUTES",
+                        "NONE",
+                        count,
+                        stride,
+                        0,
+                        raw,
+                    )
+                });
+            }
+        }
+        // Version 1's channel modes: 16-bit values that change smoothly (16-bit deltas) and
+        // floats (XOR deltas).
+        let count = 700;
+        let shorts: Vec<u8> = (0..count * 4)
+            .map(|i| ((i as f32 * 0.37).sin() * 20000.0) as i16 as u16)
+            .flat_map(u16::to_le_bytes)
+            .collect();
+        let reals: Vec<f32> = (0..count * 3)
+            .map(|i| (i as f32 * 0.01).cos() * 3.0 + rng.unit() * 1e-3)
+            .collect();
+        out.push(Case {
+            version,
+            ..case(
+                format!("shorts-v{version}"),
+                "ATTRIBUTES",
+                "NONE",
+                count,
+                8,
+                0,
+                shorts,
+            )
+        });
+        out.push(Case {
+            version,
+            ..case(
+                format!("floats-v{version}"),
+                "ATTRIBUTES",
+                "NONE",
+                count,
+                12,
+                0,
+                floats(&reals),
+            )
+        });
+    }
+    // XOR deltas (version 1, level 3): floats that flip sign, and words whose top bits change.
+    let count = 1000;
+    let flips: Vec<f32> = (0..count * 3)
+        .map(|i| if i % 2 == 1 { -1.0 } else { 1.0 } * (1.0 + (i % 5) as f32 * 1e-7))
+        .collect();
+    let tops: Vec<u8> = (0..count as u32)
+        .flat_map(|i: u32| ((((i * 13) % 16) << 27) | 0x1234).to_le_bytes())
+        .collect();
+    for (name, stride, raw) in [("xor-floats", 12, floats(&flips)), ("xor-words", 4, tops)] {
+        out.push(Case {
+            version: 1,
+            level: 3,
+            ..case(
+                name.to_string(),
                 "ATTRIBUTES",
                 "NONE",
                 count,
                 stride,
                 0,
                 raw,
-            ));
-        }
+            )
+        });
+    }
+    // The colour filter (KHR only), 8- and 16-bit.
+    for (stride, bits) in [(4, 8), (4, 6), (8, 12), (8, 16)] {
+        let count = 300;
+        let rgba: Vec<f32> = (0..count * 4).map(|_| rng.unit()).collect();
+        out.push(Case {
+            version: 1,
+            ..case(
+                format!("color-{stride}-{bits}"),
+                "ATTRIBUTES",
+                "COLOR",
+                count,
+                stride,
+                bits,
+                floats(&rgba),
+            )
+        });
     }
     // Filters on random unit vectors (w passed through), unit quaternions, and floats.
     for (stride, bits) in [(4, 8), (8, 12), (8, 16)] {
@@ -288,6 +383,8 @@ fn cases(rng: &mut Rng) -> Vec<Case> {
 /// tessera's decoding of `case`'s stream.
 fn decode(case: &Case, encoded: &[u8]) -> Vec<u8> {
     let compressed = Compressed {
+        // The KHR extension reads both versions and every filter.
+        extension: Extension::Khr,
         buffer: 0,
         byte_offset: 0,
         byte_length: encoded.len(),
@@ -302,6 +399,7 @@ fn decode(case: &Case, encoded: &[u8]) -> Vec<u8> {
             "OCTAHEDRAL" => Filter::Octahedral,
             "QUATERNION" => Filter::Quaternion,
             "EXPONENTIAL" => Filter::Exponential,
+            "COLOR" => Filter::Color,
             _ => Filter::None,
         },
     };
@@ -320,6 +418,21 @@ fn assert_same(case: &Case, ours: &[u8], reference: &[u8]) {
             .iter()
             .zip(reference)
             .map(|(&a, &b)| (i32::from(a as i8) - i32::from(b as i8)).abs())
+            .max()
+            .unwrap_or(0),
+        ("COLOR", 4) => ours
+            .iter()
+            .zip(reference)
+            .map(|(&a, &b)| (i32::from(a) - i32::from(b)).abs())
+            .max()
+            .unwrap_or(0),
+        ("COLOR", _) => ours
+            .chunks_exact(2)
+            .zip(reference.chunks_exact(2))
+            .map(|(a, b)| {
+                let v = |c: &[u8]| i32::from(u16::from_le_bytes([c[0], c[1]]));
+                (v(a) - v(b)).abs()
+            })
             .max()
             .unwrap_or(0),
         ("OCTAHEDRAL" | "QUATERNION", _) => ours
@@ -399,13 +512,17 @@ fn gltfpacks_compressed_views_decode_as_meshoptimizer_decodes_them() {
     }
     let dir = ScratchDir::new("meshopt-gltfpack");
     let mut cases = Vec::new();
-    for file in ["VertexColorTest.glb", "MetalRoughSpheresNoTextures.glb"] {
+    for file in [
+        "VertexColorTest.glb",
+        "MetalRoughSpheresNoTextures.glb",
+        "VertexColorTest-khr.glb",
+    ] {
         let bytes = std::fs::read(asset(file)).unwrap();
         let container = buffers::container(&bytes).unwrap();
         let root = gltf::json::Root::from_slice(container.json).unwrap();
         let bin = container.bin.unwrap();
-        for (view, json) in compressed_views(&root) {
-            let c = Compressed::from_json(json).unwrap();
+        for (view, extension, json) in compressed_views(&root) {
+            let c = Compressed::from_json(extension, json).unwrap();
             let encoded = bin[c.byte_offset..c.byte_offset + c.byte_length].to_vec();
             let name = |m: Mode| match m {
                 Mode::Attributes => "ATTRIBUTES",
@@ -417,6 +534,7 @@ fn gltfpacks_compressed_views_decode_as_meshoptimizer_decodes_them() {
                 Filter::Octahedral => "OCTAHEDRAL",
                 Filter::Quaternion => "QUATERNION",
                 Filter::Exponential => "EXPONENTIAL",
+                Filter::Color => "COLOR",
             };
             cases.push(Case {
                 name: format!("{}-view-{view}", file.trim_end_matches(".glb")),
@@ -425,15 +543,19 @@ fn gltfpacks_compressed_views_decode_as_meshoptimizer_decodes_them() {
                 count: c.count,
                 stride: c.byte_stride,
                 bits: 0,
+                version: 0,
+                level: 2,
                 raw: None,
                 encoded: Some(encoded),
             });
         }
     }
     // Vertex colours, quantized positions and texture coordinates, octahedral normals, and
-    // triangle lists of 108 and 36,621 indices.
-    assert_eq!(cases.len(), 8);
+    // triangle lists of 108 and 36,621 indices; the KHR file's in version 1, its colours
+    // through the colour filter.
+    assert_eq!(cases.len(), 13);
     assert!(cases.iter().any(|c| c.filter == "OCTAHEDRAL"));
+    assert!(cases.iter().any(|c| c.filter == "COLOR"));
     assert!(cases
         .iter()
         .any(|c| c.mode == "TRIANGLES" && c.count > 30_000));
@@ -514,8 +636,8 @@ fn hostile_compressed_views_are_one_line_errors() {
         state
     };
     let (mut decoded, mut refused) = (0, 0);
-    for (_, value) in compressed_views(&root) {
-        let c = Compressed::from_json(value).unwrap();
+    for (_, extension, value) in compressed_views(&root) {
+        let c = Compressed::from_json(extension, value).unwrap();
         let stream = &bin[c.byte_offset..c.byte_offset + c.byte_length];
         for len in 0..stream.len() {
             refused += usize::from(c.decode(&stream[..len]).is_err());

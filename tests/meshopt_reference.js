@@ -3,12 +3,13 @@
 //
 //   node tests/meshopt_reference.js DIR
 //
-// DIR/manifest.json lists cases {name, mode, filter, count, stride, bits, encode}. For a case
-// with `encode`, DIR/NAME.raw holds its input: for the filters, float32 values (four per
-// element for OCTAHEDRAL and QUATERNION, stride / 4 for EXPONENTIAL), else the element bytes
-// (indices as little-endian integers of `stride` bytes); the filter (at `bits` bits) and the
-// glTF codec (encodeGltfBuffer: vertex codec version 0, as EXT_meshopt_compression requires)
-// write DIR/NAME.enc. For every case, DIR/NAME.enc is then decoded by the reference decoder
+// DIR/manifest.json lists cases {name, mode, filter, count, stride, bits, version, level,
+// encode}.
+// For a case with `encode`, DIR/NAME.raw holds its input: for the filters, float32 values
+// (four per element for OCTAHEDRAL, QUATERNION and COLOR, stride / 4 for EXPONENTIAL), else the
+// element bytes (indices as little-endian integers of `stride` bytes); the filter (at `bits`
+// bits) and the glTF codec (encodeGltfBuffer, vertex codec `version`: 0 is the only one
+// EXT_meshopt_compression has, KHR_meshopt_compression adds 1) write DIR/NAME.enc. For every case, DIR/NAME.enc is then decoded by the reference decoder
 // into DIR/NAME.ref.
 const fs = require('fs');
 const path = require('path');
@@ -37,8 +38,15 @@ async function main() {
         input = MeshoptEncoder.encodeFilterQuat(floats(), c.count, c.stride, c.bits);
       } else if (c.filter === 'EXPONENTIAL') {
         input = MeshoptEncoder.encodeFilterExp(floats(), c.count, c.stride, c.bits);
+      } else if (c.filter === 'COLOR') {
+        input = MeshoptEncoder.encodeFilterColor(floats(), c.count, c.stride, c.bits);
       }
-      fs.writeFileSync(file('enc'), MeshoptEncoder.encodeGltfBuffer(input, c.count, c.stride, c.mode));
+      // Attributes at compression level 3 (encodeGltfBuffer uses 2), where the encoder also
+      // tries version 1's XOR deltas.
+      const encoded = c.level === 3
+        ? MeshoptEncoder.encodeVertexBufferLevel(input, c.count, c.stride, 3, c.version)
+        : MeshoptEncoder.encodeGltfBuffer(input, c.count, c.stride, c.mode, c.version);
+      fs.writeFileSync(file('enc'), encoded);
     }
     const encoded = new Uint8Array(fs.readFileSync(file('enc')));
     const decoded = new Uint8Array(c.count * c.stride);

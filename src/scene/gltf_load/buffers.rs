@@ -88,13 +88,13 @@ pub fn load_buffers(
     files: &mut Vec<PathBuf>,
 ) -> Result<Vec<Vec<u8>>, GltfError> {
     let mut out = Vec::with_capacity(root.buffers.len());
-    // EXT_meshopt_compression: a buffer with no data of its own may stand in for the decoded
+    // EXT_ and KHR_meshopt_compression: a buffer with no data of its own may stand in for the decoded
     // bytes of the compressed views that name it (their "fallback"). It is read as empty: a
     // view into it that is not compressed is then past its end, an error.
     let meshopt = root
         .extensions_used
         .iter()
-        .any(|e| e == "EXT_meshopt_compression");
+        .any(|e| e == "EXT_meshopt_compression" || e == "KHR_meshopt_compression");
     for (i, buffer) in root.buffers.iter().enumerate() {
         let declared = buffer.byte_length.0;
         let data = match &buffer.uri {

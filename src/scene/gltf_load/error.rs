@@ -161,9 +161,10 @@ pub enum GltfError {
     /// The memory budget refused what the file needs.
     #[error(transparent)]
     Budget(#[from] Refused),
-    #[error("bufferView {view}: EXT_meshopt_compression: {problem}")]
+    #[error("bufferView {view}: {extension}: {problem}")]
     Meshopt {
         view: usize,
+        extension: &'static str,
         problem: super::meshopt::MeshoptError,
     },
 }

@@ -1,6 +1,8 @@
-//! `EXT_meshopt_compression`: bufferViews stored compressed by meshoptimizer's codecs (what
-//! gltfpack and gltf-transform write), decoded at load from the extension's bitstream
-//! specification (its Appendix A and B), not from meshoptimizer's code.
+//! `EXT_meshopt_compression` and its Khronos successor `KHR_meshopt_compression`: bufferViews
+//! stored compressed by meshoptimizer's codecs (what gltfpack and gltf-transform write),
+//! decoded at load from the extensions' bitstream specifications (their Appendix A and B), not
+//! from meshoptimizer's code. The KHR extension adds version 1 of the attribute codec and the
+//! colour filter; everything else is the same bitstream.
 //!
 //! A compressed view names its compressed bytes (a buffer range) and how to decode them: `count`
 //! elements of `byteStride` bytes, in one of three modes, and for attributes an optional filter.
@@ -37,8 +39,6 @@ pub enum MeshoptError {
     Truncated(&'static str),
     #[error("its {mode} stream holds {extra} byte(s) past its last element")]
     Trailing { mode: &'static str, extra: usize },
-    #[error("an index it decodes ({0}) does not fit its {1}-byte indices")]
-    IndexTooLarge(u32, usize),
     #[error("{0}")]
     Parameters(String),
 }
@@ -68,14 +68,15 @@ impl<'a> Reader<'a> {
         Ok(self.take(1)?[0])
     }
 
-    /// Unsigned LEB128, at most 32 bits.
+    /// Unsigned LEB128 of 1 to 5 bytes; bits past the 32nd are ignored (as the KHR
+    /// specification says).
     fn varint(&mut self) -> Result<u32, MeshoptError> {
         let mut value: u64 = 0;
         for shift in (0..35).step_by(7) {
             let byte = self.byte()?;
             value |= u64::from(byte & 0x7f) << shift;
             if byte & 0x80 == 0 {
-                return u32::try_from(value).map_err(|_| MeshoptError::Truncated(self.mode));
+                return Ok(value as u32);
             }
         }
         Err(MeshoptError::Truncated(self.mode))
@@ -128,6 +129,15 @@ fn unzigzag8(v: u8) -> u8 {
     }
 }
 
+/// The signed value a zigzag-coded 16-bit integer stands for.
+fn unzigzag16(v: u16) -> u16 {
+    if v & 1 != 0 {
+        !(v >> 1)
+    } else {
+        v >> 1
+    }
+}
+
 /// The signed value a zigzag-coded 32-bit integer stands for.
 fn unzigzag32(v: u32) -> u32 {
     if v & 1 != 0 {
@@ -137,38 +147,126 @@ fn unzigzag32(v: u32) -> u32 {
     }
 }
 
-/// Mode 0: `count` elements of `stride` bytes.
+/// The attribute bitstream versions a stream may use: `EXT_meshopt_compression` has version 0
+/// only; `KHR_meshopt_compression` adds version 1 (and the colour filter).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Extension {
+    Ext,
+    Khr,
+}
+
+impl Extension {
+    pub const ALL: [Self; 2] = [Self::Ext, Self::Khr];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Ext => "EXT_meshopt_compression",
+            Self::Khr => "KHR_meshopt_compression",
+        }
+    }
+}
+
+/// Mode 0: `count` elements of `stride` bytes, in version 0 (`0xa0`) or, where `extension`
+/// allows, version 1 (`0xa1`).
+///
+/// Version 1 adds, per attribute block, a 2-bit *control* per byte lane (0: codes of 0, 1, 2 or
+/// 4 bits; 1: of 1, 2, 4 or 8 bits; 2: all deltas zero; 3: the deltas stored as they are, one
+/// byte per element), and in
+/// the tail a *channel mode* per 4 bytes of the element saying how deltas add up: byte-wise
+/// (version 0's only way), as 16-bit zigzag deltas, or as a 32-bit XOR, rotated.
 pub fn decode_attributes(
     data: &[u8],
     count: usize,
     stride: usize,
+    extension: Extension,
 ) -> Result<Vec<u8>, MeshoptError> {
     if stride == 0 || stride > 256 || !stride.is_multiple_of(4) {
         return Err(MeshoptError::Parameters(format!(
             "byteStride {stride} is not a multiple of 4 up to 256"
         )));
     }
-    // The tail: the baseline element verbatim at its very end, the tail at least 32 bytes.
-    let tail = stride.max(32);
-    let mut reader = open(data, ATTRIBUTES, 0xa0, tail)?;
-    let mut last: Vec<u8> = data[data.len() - stride..].to_vec();
+    let v1 = extension == Extension::Khr && data.first() == Some(&0xa1);
+    let channels = stride / 4;
+    // The tail: the baseline element (and in version 1 the channel modes) at its very end,
+    // zero-padded in front to at least 32 bytes (24 in version 1).
+    let tail_block = stride + if v1 { channels } else { 0 };
+    let tail = tail_block.max(if v1 { 24 } else { 32 });
+    let mut reader = open(data, ATTRIBUTES, if v1 { 0xa1 } else { 0xa0 }, tail)?;
+    let baseline_at = data.len() - tail_block;
+    let mut last: Vec<u8> = data[baseline_at..baseline_at + stride].to_vec();
+    let channel_modes: Vec<u8> = if v1 {
+        data[data.len() - channels..].to_vec()
+    } else {
+        vec![0; channels]
+    };
+    for &m in &channel_modes {
+        // Byte and 16-bit deltas take no rotation; only the XOR mode (2) has one.
+        if !(m & 15 == 2 || m < 2) {
+            return Err(MeshoptError::Parameters(format!(
+                "its channel mode {m:#04x} is not one of byte, 16-bit or XOR deltas"
+            )));
+        }
+    }
     let mut out = vec![0u8; count * stride];
     let block_max = ((8192 / stride) & !15).min(256);
-    let mut deltas = [0u8; 16];
+    // One block's deltas, lane by lane (`lane * padded + element`).
+    let mut deltas = Vec::new();
     for block_start in (0..count).step_by(block_max) {
         let elements = block_max.min(count - block_start);
         let groups = elements.div_ceil(16);
-        for (lane, previous) in last.iter_mut().enumerate() {
-            let header = reader.take(groups.div_ceil(4))?;
-            for group in 0..groups {
-                let bits = (header[group / 4] >> ((group % 4) * 2)) & 3;
-                group_deltas(&mut reader, bits, &mut deltas)?;
-                let first = block_start + group * 16;
-                let live = (block_start + elements - first).min(16);
-                for (i, &delta) in deltas[..live].iter().enumerate() {
-                    *previous = previous.wrapping_add(unzigzag8(delta));
-                    out[(first + i) * stride + lane] = *previous;
+        let padded = groups * 16;
+        deltas.clear();
+        deltas.resize(stride * padded, 0);
+        let controls = if v1 { reader.take(channels)? } else { &[][..] };
+        for lane in 0..stride {
+            let lane_deltas = &mut deltas[lane * padded..(lane + 1) * padded];
+            // Bits per delta for each 2-bit group header.
+            let widths: [u32; 4] = match v1.then(|| (controls[lane / 4] >> ((lane % 4) * 2)) & 3) {
+                None => [0, 2, 4, 8],
+                Some(0) => [0, 1, 2, 4],
+                Some(1) => [1, 2, 4, 8],
+                Some(2) => continue,
+                Some(_) => {
+                    // Literal: one byte per element of the block, not rounded up to the group.
+                    lane_deltas[..elements].copy_from_slice(reader.take(elements)?);
+                    continue;
                 }
+            };
+            let header = reader.take(groups.div_ceil(4))?;
+            for (group, group_deltas) in lane_deltas.chunks_exact_mut(16).enumerate() {
+                let bits = (header[group / 4] >> ((group % 4) * 2)) & 3;
+                decode_group(&mut reader, widths[bits as usize], group_deltas)?;
+            }
+        }
+        for e in 0..elements {
+            let element = &mut out[(block_start + e) * stride..][..stride];
+            let delta = |lane: usize| deltas[lane * padded + e];
+            for (c, &mode) in channel_modes.iter().enumerate() {
+                let at = 4 * c;
+                let previous = &mut last[at..at + 4];
+                match mode & 15 {
+                    0 => {
+                        for (k, byte) in previous.iter_mut().enumerate() {
+                            *byte = byte.wrapping_add(unzigzag8(delta(at + k)));
+                        }
+                    }
+                    1 => {
+                        for half in [0, 2] {
+                            let d = u16::from_le_bytes([delta(at + half), delta(at + half + 1)]);
+                            let p = u16::from_le_bytes([previous[half], previous[half + 1]]);
+                            let v = p.wrapping_add(unzigzag16(d));
+                            previous[half..half + 2].copy_from_slice(&v.to_le_bytes());
+                        }
+                    }
+                    _ => {
+                        let d = u32::from_le_bytes([0, 1, 2, 3].map(|k| delta(at + k)));
+                        let p = u32::from_le_bytes([0, 1, 2, 3].map(|k| previous[k]));
+                        // The encoder stored the XOR rotated left by the mode's high nibble.
+                        let v = p ^ d.rotate_right(u32::from(mode >> 4));
+                        previous.copy_from_slice(&v.to_le_bytes());
+                    }
+                }
+                element[at..at + 4].copy_from_slice(previous);
             }
         }
     }
@@ -176,33 +274,32 @@ pub fn decode_attributes(
     Ok(out)
 }
 
-/// One group's 16 zigzag-coded deltas, stored as `bits` says (0 zeros, 1 two-bit codes, 2
-/// four-bit codes, 3 whole bytes); a code of all ones escapes to a byte after the codes.
-fn group_deltas(reader: &mut Reader, bits: u8, deltas: &mut [u8; 16]) -> Result<(), MeshoptError> {
-    let width = match bits {
-        0 => {
-            *deltas = [0; 16];
-            return Ok(());
+/// One group's 16 deltas (`deltas` is 16 long) at `width` bits each: 0 all zero, 8 whole
+/// bytes, else packed codes of which an all-ones code escapes to a byte after them. Codes of 2
+/// and 4 bits fill a byte from its most significant bits; 1-bit codes from its least.
+fn decode_group(reader: &mut Reader, width: u32, deltas: &mut [u8]) -> Result<(), MeshoptError> {
+    match width {
+        0 => deltas.fill(0),
+        8 => deltas.copy_from_slice(reader.take(16)?),
+        _ => {
+            let per_byte = (8 / width) as usize;
+            let codes = reader.take(16 / per_byte)?;
+            let sentinel = ((1u32 << width) - 1) as u8;
+            for (i, delta) in deltas.iter_mut().enumerate() {
+                let slot = (i % per_byte) as u32;
+                let shift = if width == 1 {
+                    slot
+                } else {
+                    8 - width * (slot + 1)
+                };
+                let code = (codes[i / per_byte] >> shift) & sentinel;
+                *delta = if code == sentinel {
+                    reader.byte()?
+                } else {
+                    code
+                };
+            }
         }
-        3 => {
-            deltas.copy_from_slice(reader.take(16)?);
-            return Ok(());
-        }
-        1 => 2,
-        _ => 4,
-    };
-    let per_byte = 8 / width;
-    let codes = reader.take(16 / per_byte)?;
-    let sentinel = (1u8 << width) - 1;
-    for (i, delta) in deltas.iter_mut().enumerate() {
-        // The first delta in a byte is in its most significant bits.
-        let shift = 8 - width * (i % per_byte + 1);
-        let code = (codes[i / per_byte] >> shift) & sentinel;
-        *delta = if code == sentinel {
-            reader.byte()?
-        } else {
-            code
-        };
     }
     Ok(())
 }
@@ -374,6 +471,8 @@ pub enum Filter {
     Octahedral,
     Quaternion,
     Exponential,
+    /// `KHR_meshopt_compression` only: RGBA as YCoCg and alpha, at a precision per element.
+    Color,
 }
 
 /// Applies `filter` to decoded elements of `stride` bytes, in place.
@@ -412,6 +511,26 @@ pub fn unfilter(filter: Filter, data: &mut [u8], stride: usize) {
                 put_i16s(e, q);
             }
         }
+        Filter::Color if stride == 4 => {
+            for e in data.chunks_exact_mut(4) {
+                let [y, a] = [e[0], e[3]].map(i32::from);
+                let [co, cg] = [e[1], e[2]].map(|c| i32::from(c as i8));
+                let rgba = ycocg(y, co, cg, a, 255.0);
+                for (out, c) in e.iter_mut().zip(rgba) {
+                    *out = c.round() as u8;
+                }
+            }
+        }
+        Filter::Color => {
+            for e in data.chunks_exact_mut(8) {
+                let v = i16s(e);
+                let [y, a] = [v[0], v[3]].map(|c| i32::from(c as u16));
+                let rgba = ycocg(y, i32::from(v[1]), i32::from(v[2]), a, 65535.0);
+                for (k, c) in rgba.into_iter().enumerate() {
+                    e[2 * k..2 * k + 2].copy_from_slice(&(c.round() as u16).to_le_bytes());
+                }
+            }
+        }
         Filter::Exponential => {
             for e in data.chunks_exact_mut(4) {
                 let v = i32::from_le_bytes([e[0], e[1], e[2], e[3]]);
@@ -423,6 +542,20 @@ pub fn unfilter(filter: Filter, data: &mut [u8], stride: usize) {
             }
         }
     }
+}
+
+/// RGBA from luma `y`, chroma `co` and `cg` and alpha `a` stored at K bits, K read from the
+/// alpha's top bit (set at bit K − 1), scaled to `max` (255 or 65535). Out-of-range input, which
+/// the encoder never writes, decodes to something saturated, never a panic.
+fn ycocg(y: i32, co: i32, cg: i32, a: i32, max: f32) -> [f32; 4] {
+    let top = 31 - a.max(1).leading_zeros() as i32;
+    let full = (1i32 << (top + 1)) - 1;
+    let (r, g, b) = (y + co - cg, y + cg, y - co - cg);
+    // Alpha has one bit fewer: widen it, repeating its last bit.
+    let a = a & (full >> 1);
+    let a = (a << 1) | (a & 1);
+    let scale = max / full as f32;
+    [r, g, b, a].map(|c| c as f32 * scale)
 }
 
 /// A unit vector from octahedral coordinates `(x, y)` in units of `one`.
@@ -450,6 +583,8 @@ fn put_i16s<const N: usize>(e: &mut [u8], v: [i16; N]) {
 /// What a bufferView's `EXT_meshopt_compression` object says, checked against its rules.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Compressed {
+    /// Which of the two extensions names the view: it decides the bitstream versions and filters.
+    pub extension: Extension,
     pub buffer: usize,
     pub byte_offset: usize,
     pub byte_length: usize,
@@ -468,7 +603,7 @@ pub enum Mode {
 
 impl Compressed {
     /// Reads the extension object of a bufferView; `Err` names the property that is wrong.
-    pub fn from_json(value: &Value) -> Result<Self, MeshoptError> {
+    pub fn from_json(extension: Extension, value: &Value) -> Result<Self, MeshoptError> {
         let bad = |what: &str| MeshoptError::Parameters(format!("its {what}"));
         let number = |key: &str, default: Option<usize>| match value.get(key) {
             None => default.ok_or_else(|| bad(&format!("'{key}' is missing"))),
@@ -494,9 +629,16 @@ impl Compressed {
             "OCTAHEDRAL" => Filter::Octahedral,
             "QUATERNION" => Filter::Quaternion,
             "EXPONENTIAL" => Filter::Exponential,
-            other => return Err(bad(&format!("filter {:?} is not one of the four", other))),
+            "COLOR" if extension == Extension::Khr => Filter::Color,
+            other => {
+                return Err(bad(&format!(
+                    "filter {other:?} is not one {} defines",
+                    extension.name()
+                )))
+            }
         };
         let compressed = Self {
+            extension,
             buffer: number("buffer", None)?,
             byte_offset: number("byteOffset", Some(0))?,
             byte_length: number("byteLength", None)?,
@@ -518,7 +660,7 @@ impl Compressed {
                     && (1..=256).contains(&stride)
                     && match filter {
                         Filter::None | Filter::Exponential => true,
-                        Filter::Octahedral => stride == 4 || stride == 8,
+                        Filter::Octahedral | Filter::Color => stride == 4 || stride == 8,
                         Filter::Quaternion => stride == 8,
                     }
             }
@@ -544,18 +686,19 @@ impl Compressed {
         let stride = self.byte_stride;
         let indices = match self.mode {
             Mode::Attributes => {
-                let mut out = decode_attributes(data, self.count, stride)?;
+                let mut out = decode_attributes(data, self.count, stride, self.extension)?;
                 unfilter(self.filter, &mut out, stride);
                 return Ok(out);
             }
             Mode::Triangles => decode_triangles(data, self.count)?,
             Mode::Indices => decode_indices(data, self.count)?,
         };
+        // 16-bit indices keep the low 16 bits (the specification's wraparound); an index past
+        // the mesh's vertices is then the accessor reader's error.
         let mut out = Vec::with_capacity(indices.len() * stride);
         for i in indices {
             if stride == 2 {
-                let i16 = u16::try_from(i).map_err(|_| MeshoptError::IndexTooLarge(i, 2))?;
-                out.extend_from_slice(&i16.to_le_bytes());
+                out.extend_from_slice(&(i as u16).to_le_bytes());
             } else {
                 out.extend_from_slice(&i.to_le_bytes());
             }
@@ -564,14 +707,17 @@ impl Compressed {
     }
 }
 
-/// The compressed views of `root` (index and extension object), in view order.
-pub fn compressed_views(root: &Root) -> Vec<(usize, &Value)> {
+/// The compressed views of `root` (index, extension and its object), in view order; a view
+/// with both extensions is read by the KHR one.
+pub fn compressed_views(root: &Root) -> Vec<(usize, Extension, &Value)> {
     root.buffer_views
         .iter()
         .enumerate()
         .filter_map(|(i, view)| {
             let others = &view.extensions.as_ref()?.others;
-            Some((i, others.get("EXT_meshopt_compression")?))
+            [Extension::Khr, Extension::Ext]
+                .into_iter()
+                .find_map(|e| Some((i, e, others.get(e.name())?)))
         })
         .collect()
 }
@@ -588,10 +734,14 @@ pub fn decode_views(
 ) -> Result<Option<Reservation>, GltfError> {
     let views: Vec<(usize, Compressed)> = compressed_views(root)
         .into_iter()
-        .map(|(view, json)| {
-            Compressed::from_json(json)
+        .map(|(view, extension, json)| {
+            Compressed::from_json(extension, json)
                 .map(|c| (view, c))
-                .map_err(|problem| GltfError::Meshopt { view, problem })
+                .map_err(|problem| GltfError::Meshopt {
+                    view,
+                    extension: extension.name(),
+                    problem,
+                })
         })
         .collect::<Result<_, _>>()?;
     if views.is_empty() {
@@ -600,6 +750,7 @@ pub fn decode_views(
     let total = views.iter().try_fold(0u64, |sum, (view, c)| {
         let len = c.decoded_len().ok_or_else(|| GltfError::Meshopt {
             view: *view,
+            extension: c.extension.name(),
             problem: MeshoptError::Parameters("its count × byteStride overflows".into()),
         })?;
         Ok::<u64, GltfError>(sum.saturating_add(len as u64))
@@ -611,7 +762,12 @@ pub fn decode_views(
         "the file's EXT_meshopt_compression streams claim more than fits",
     )?;
     for (view, compressed) in views {
-        let fail = |problem| GltfError::Meshopt { view, problem };
+        let extension = compressed.extension.name();
+        let fail = |problem| GltfError::Meshopt {
+            view,
+            extension,
+            problem,
+        };
         let parent = &root.buffer_views[view];
         // The decoded data must fill the view as declared (the extension's rule).
         if parent.byte_length.0 != compressed.decoded_len().unwrap_or(0) as u64 {
@@ -671,7 +827,7 @@ mod tests {
             mode: ATTRIBUTES,
         };
         let mut deltas = [0u8; 16];
-        group_deltas(&mut reader, 2, &mut deltas).unwrap();
+        decode_group(&mut reader, 4, &mut deltas).unwrap();
         let signed: Vec<i8> = deltas.iter().map(|&d| unzigzag8(d) as i8).collect();
         assert_eq!(
             signed,
@@ -716,15 +872,18 @@ mod tests {
         let mut stream = vec![0xa0, 0, 0, 0, 0];
         stream.extend([0u8; 28]);
         stream.extend([1, 2, 3, 4]);
-        assert_eq!(decode_attributes(&stream, 1, 4), Ok(vec![1, 2, 3, 4]));
+        assert_eq!(
+            decode_attributes(&stream, 1, 4, Extension::Ext),
+            Ok(vec![1, 2, 3, 4])
+        );
         let mut padded = stream.clone();
         padded.insert(5, 0);
         assert!(matches!(
-            decode_attributes(&padded, 1, 4),
+            decode_attributes(&padded, 1, 4, Extension::Ext),
             Err(MeshoptError::Trailing { extra: 1, .. })
         ));
-        assert!(decode_attributes(&stream[..20], 1, 4).is_err());
-        assert!(decode_attributes(&[0xa1; 40], 1, 4).is_err());
+        assert!(decode_attributes(&stream[..20], 1, 4, Extension::Ext).is_err());
+        assert!(decode_attributes(&[0xa1; 40], 1, 4, Extension::Ext).is_err());
         // A triangle naming an edge before any was pushed.
         let mut triangles = vec![0xe1, 0x00];
         triangles.extend([0u8; 16]);

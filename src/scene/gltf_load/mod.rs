@@ -95,6 +95,7 @@ pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &[
     "KHR_texture_transform",
     "EXT_texture_webp",
     "EXT_meshopt_compression",
+    "KHR_meshopt_compression",
 ];
 
 /// Whether a node or skin transform's linear part is singular relative to its own scale: its
@@ -316,7 +317,9 @@ mod tests {
         assert!(!nearly_singular(Mat3::from_diagonal(Vec3::splat(6.1e-5))));
         assert!(!nearly_singular(Mat3::from_diagonal(Vec3::splat(1e-7))));
         // Flattened, or two columns almost the same direction, at any scale.
-        assert!(nearly_singular(Mat3::from_diagonal(Vec3::new(1.0, 1.0, 0.0))));
+        assert!(nearly_singular(Mat3::from_diagonal(Vec3::new(
+            1.0, 1.0, 0.0
+        ))));
         let sheared = Mat3::from_cols(Vec3::X, Vec3::new(1.0, 1e-7, 0.0), Vec3::Z);
         assert!(nearly_singular(sheared * 1e3));
         assert!(nearly_singular(Mat3::from_diagonal(Vec3::splat(f32::NAN))));
