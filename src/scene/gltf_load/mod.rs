@@ -49,8 +49,10 @@
 //! `primitive` (attributes into a mesh), `uv` (each texture's coordinates), `tangent_frames`
 //! (generated tangents on the normal texture's coordinates), `material` and `texture` (material
 //! terms, samplers, mip-mapped images), `images` (encoded bytes and decoding); `model` is what a
-//! load returns. Under them, `buffers` reads the container, buffers and bufferViews and `access`
-//! the accessors; `error` and `access_error` say why a file is refused.
+//! load returns; `topology` turns the primitive modes into lists and unwelds for flat normals.
+//! Under them, `buffers` reads the container, buffers and bufferViews, `meshopt` decodes the
+//! compressed bufferViews into plain ones, and `access` reads the accessors; `error` and
+//! `access_error` say why a file is refused.
 
 pub mod access;
 pub mod access_error;
