@@ -901,3 +901,60 @@ fn exported_patches_load_back_and_render_the_same() {
     }
     gpu.finish();
 }
+
+/// The newer paths — strips, fans, loops, lines and points, flat normals, and meshopt-compressed
+/// views with their fallback buffers — meet damage too: every truncation and thousands of byte
+/// flips of small files of each kind (the fuzz seeds, buffers as data URIs) load or fail with
+/// one line, never a panic.
+#[test]
+fn damaged_mode_and_meshopt_files_never_panic() {
+    let dir = scratch("fuzz-modes");
+    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz-corpus/gltf");
+    let mut state = 0x1234_5678_9ABC_DEF1u64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    for seed in [
+        "seed-meshopt.gltf",
+        "seed-line-loop.gltf",
+        "seed-triangle-fan.gltf",
+        "seed-lines.gltf",
+    ] {
+        let good = std::fs::read(corpus.join(seed)).unwrap();
+        assert!(
+            gltf_load::load_bytes(&good, &dir, &options()).is_ok(),
+            "{seed}"
+        );
+        let mut refused = 0;
+        let mut check = |bytes: &[u8]| {
+            if let Err(e) = gltf_load::load_bytes(bytes, &dir, &options()) {
+                assert!(!e.to_string().contains('\n'), "{seed}: {e}");
+                refused += 1;
+            }
+        };
+        for len in 0..good.len() {
+            check(&good[..len]);
+        }
+        for _ in 0..2000 {
+            let mut bytes = good.clone();
+            for _ in 0..1 + next() % 3 {
+                let at = (next() % bytes.len() as u64) as usize;
+                // Digits and base64 letters as often as anything: the numbers and the data are
+                // where these paths look.
+                bytes[at] = match next() % 3 {
+                    0 => b'0' + (next() % 10) as u8,
+                    1 => b'A' + (next() % 26) as u8,
+                    _ => next() as u8,
+                };
+            }
+            check(&bytes);
+        }
+        println!(
+            "{seed}: {refused} of {} damaged copies refused",
+            good.len() + 2000
+        );
+    }
+}
