@@ -649,14 +649,14 @@ fn extensions_used_but_not_read_are_named_once() {
     };
     let warnings = load(&[
         "KHR_materials_ior",
-        "KHR_materials_specular",
+        "KHR_materials_clearcoat",
         "KHR_texture_transform",
         "KHR_lights_punctual",
     ]);
     assert_eq!(warnings.len(), 1, "{warnings:?}");
     assert_eq!(
         warnings[0],
-        "extensions not read, drawn without them: 'KHR_materials_specular', 'KHR_lights_punctual'"
+        "extensions not read, drawn without them: 'KHR_materials_clearcoat', 'KHR_lights_punctual'"
     );
     assert!(load(&["KHR_materials_ior", "EXT_texture_webp"]).is_empty());
     let many: Vec<String> = (0..7).map(|k| format!("EXT_unknown_{k}")).collect();

@@ -40,6 +40,15 @@ fn gpu_with_heap(device_heap: u64) -> DeviceSupport {
     }
 }
 
+/// The loader's options the tests use when they load a file directly.
+fn gltf_options() -> tessera::scene::gltf_load::GltfOptions {
+    tessera::scene::gltf_load::GltfOptions {
+        tangents: tessera::geometry::tangents::TangentMethod::MikkTSpace,
+        normal_format: tessera::scene::normal_source::StorageFormat::Rg8,
+        toksvig: false,
+    }
+}
+
 fn scratch(name: &str) -> ScratchDir {
     ScratchDir::new(&format!("gltf-content-{name}"))
 }
@@ -358,15 +367,8 @@ fn jpeg_textures_draw_and_an_undecodable_image_falls_back() {
     std::fs::write(dir.join("row.gltf"), w.json(Some("row.bin"), &rest)).unwrap();
     khronos_validator::validate(&dir.join("row.gltf"), true);
 
-    let model = tessera::scene::gltf_load::load(
-        &dir.join("row.gltf"),
-        &tessera::scene::gltf_load::GltfOptions {
-            tangents: tessera::geometry::tangents::TangentMethod::MikkTSpace,
-            normal_format: tessera::scene::normal_source::StorageFormat::Rg8,
-            toksvig: false,
-        },
-    )
-    .expect("loads");
+    let model =
+        tessera::scene::gltf_load::load(&dir.join("row.gltf"), &gltf_options()).expect("loads");
     assert_eq!(model.primitives.len(), 4, "skipped: {:?}", model.skipped);
     assert!(model.skipped.is_empty(), "{:?}", model.skipped);
     assert_eq!(model.warnings.len(), 1, "{:?}", model.warnings);
@@ -905,16 +907,8 @@ fn every_min_filter_maps_to_its_mip_mode() {
         samplers.join(",")
     );
     khronos_validator::write_valid(&dir.join("model.glb"), &w.glb(&rest));
-    let model = tessera::scene::gltf_load::load_bytes(
-        &w.glb(&rest),
-        &dir,
-        &tessera::scene::gltf_load::GltfOptions {
-            tangents: tessera::geometry::tangents::TangentMethod::MikkTSpace,
-            normal_format: tessera::scene::normal_source::StorageFormat::Rg8,
-            toksvig: false,
-        },
-    )
-    .expect("loads");
+    let model =
+        tessera::scene::gltf_load::load_bytes(&w.glb(&rest), &dir, &gltf_options()).expect("loads");
     for (k, (min_filter, min, mip)) in cases.iter().enumerate() {
         let primitive = &model.primitives[k];
         let sampling = primitive.base_color.as_ref().unwrap().sampling;
@@ -1276,16 +1270,8 @@ fn morph_targets_are_drawn_at_their_default_weights() {
          \"nodes\":[{{\"mesh\":0}},{{\"mesh\":0,\"weights\":[1,0]}}],\"scenes\":[{{\"nodes\":[0,1]}}]"
     );
     khronos_validator::write_valid(&dir.join("model.glb"), &w.glb(&rest));
-    let model = tessera::scene::gltf_load::load_bytes(
-        &w.glb(&rest),
-        &dir,
-        &tessera::scene::gltf_load::GltfOptions {
-            tangents: tessera::geometry::tangents::TangentMethod::MikkTSpace,
-            normal_format: tessera::scene::normal_source::StorageFormat::Rg8,
-            toksvig: false,
-        },
-    )
-    .expect("loads");
+    let model =
+        tessera::scene::gltf_load::load_bytes(&w.glb(&rest), &dir, &gltf_options()).expect("loads");
     assert_eq!(model.primitives.len(), 2, "{:?}", model.skipped);
     assert_eq!(model.warnings.len(), 1, "{:?}", model.warnings);
     assert!(model.warnings[0].contains("animation is not played"));
@@ -2013,6 +1999,101 @@ fn ior_sets_the_dielectric_reflectance() {
     gpu.finish();
 }
 
+/// `KHR_materials_specular`'s factors scale the dielectric reflectance: F0 = specularFactor ·
+/// min(F0(ior) · specularColorFactor, 1), so half the factor halves the highlight of a
+/// dielectric, a colour factor of 2 doubles it (to 8 %), a factor of 0 removes it, and with a
+/// metallic-roughness texture and an ior the same terms apply per fragment. The formula (and
+/// docs/gltf.md's mapping) against every pixel, to 1 level; a material with a specular texture
+/// draws its factors and is named in one warning.
+#[test]
+fn specular_factors_scale_the_dielectric_reflectance() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("specular");
+    const BASE: [f64; 3] = [0.8, 0.45, 0.3];
+    // (specularFactor, grey specularColorFactor, ior, metallic, roughness); the fourth reads a
+    // metallic-roughness texture, the fifth also names a specular texture (not applied).
+    const MATERIALS: [(f64, f64, f64, f64, f64); 5] = [
+        (0.5, 1.0, 1.5, 0.0, 0.3),
+        (1.0, 2.0, 1.5, 0.0, 0.3),
+        (0.0, 1.0, 1.5, 0.2, 0.4),
+        (0.7, 0.5, 2.0, 0.5, 0.6),
+        (0.6, 1.5, 1.5, 0.0, 0.35),
+    ];
+    const TEXEL: [u8; 3] = [255, 160, 200];
+    let n = MATERIALS.len();
+    let quads: Vec<QuadSpec> = (0..n)
+        .map(|material| QuadSpec {
+            material,
+            ..Default::default()
+        })
+        .collect();
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let texture = w.view(&png_of([[TEXEL]]), None);
+    let [r, g, b] = BASE;
+    let materials: Vec<String> = MATERIALS
+        .iter()
+        .enumerate()
+        .map(|(k, &(factor, colour, ior, metallic, roughness))| {
+            let textured = if k == 3 {
+                ",\"metallicRoughnessTexture\":{\"index\":0}"
+            } else {
+                ""
+            };
+            let specular_texture = if k == 4 {
+                ",\"specularTexture\":{\"index\":0}"
+            } else {
+                ""
+            };
+            format!(
+                "{{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[{r},{g},{b},1],\
+                   \"metallicFactor\":{metallic},\"roughnessFactor\":{roughness}{textured}}},\
+                   \"extensions\":{{\"KHR_materials_ior\":{{\"ior\":{ior}}},\
+                   \"KHR_materials_specular\":{{\"specularFactor\":{factor},\
+                   \"specularColorFactor\":[{colour},{colour},{colour}]{specular_texture}}}}}}}"
+            )
+        })
+        .collect();
+    let rest = format!(
+        "{row},\"extensionsUsed\":[\"KHR_materials_ior\",\"KHR_materials_specular\"],\
+         \"materials\":[{}],\
+         \"samplers\":[{{\"magFilter\":9728,\"minFilter\":9728}}],\
+         \"textures\":[{{\"source\":0,\"sampler\":0}}],\
+         \"images\":[{{\"bufferView\":{texture},\"mimeType\":\"image/png\"}}]",
+        materials.join(",")
+    );
+    let file = dir.join("specular.glb");
+    khronos_validator::write_valid(&file, &w.glb(&rest));
+    let model = tessera::scene::gltf_load::load(&file, &gltf_options()).expect("loads");
+    assert_eq!(
+        model.warnings,
+        [
+            "KHR_materials_specular is read in part (material 4): its textures are not applied, \
+          and a coloured specularColorFactor is drawn grey at its largest component"
+        ]
+    );
+    let scene = write_scene_with_material_terms(&dir, "specular.glb");
+    let (_, actual) = render(&gpu, &scene, n);
+    let base = DVec3::from_array(BASE);
+    assert_pixels("gltf_specular", &actual, n, 1, |p, k| {
+        let (factor, colour, ior, mut metallic, mut roughness) = MATERIALS[k];
+        if k == 3 {
+            metallic *= f64::from(TEXEL[2]) / 255.0;
+            roughness *= f64::from(TEXEL[1]) / 255.0;
+        }
+        let f = factor * (((ior - 1.0) / (ior + 1.0)).powi(2) * colour).min(1.0);
+        let (diffuse, specular, shininess) = blinn_phong_with_f0(base, metallic, roughness, f);
+        shade_with(p, diffuse, specular, shininess)
+    });
+    // A factor that is not a number ≥ 0 is an error naming it.
+    let bad = w.glb(&rest.replacen("\"specularFactor\":0.5", "\"specularFactor\":-1", 1));
+    let e = tessera::scene::gltf_load::load_bytes(&bad, &dir, &gltf_options())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("specularFactor"), "{e}");
+    gpu.finish();
+}
+
 /// `KHR_materials_pbrSpecularGlossiness` as docs/gltf.md restates the extension: roughness
 /// = 1 − glossiness takes the exponent of [`blinn_phong`], the highlight is F0·(s + 8)/8 with F0
 /// the specular colour itself, and the diffuse colour is diffuse·(1 − max(F0)). Returns (diffuse
@@ -2504,15 +2585,8 @@ fn skinned_meshes_are_drawn_in_the_rest_pose_of_their_joints() {
         primitive(joints_b, weights_b)
     );
     khronos_validator::write_valid(&dir.join("skin.glb"), &w.glb(&rest));
-    let model = tessera::scene::gltf_load::load(
-        &dir.join("skin.glb"),
-        &tessera::scene::gltf_load::GltfOptions {
-            tangents: tessera::geometry::tangents::TangentMethod::MikkTSpace,
-            normal_format: tessera::scene::normal_source::StorageFormat::Rg8,
-            toksvig: false,
-        },
-    )
-    .expect("loads");
+    let model =
+        tessera::scene::gltf_load::load(&dir.join("skin.glb"), &gltf_options()).expect("loads");
     assert_eq!(model.primitives.len(), 2, "{:?}", model.skipped);
     assert_eq!(model.warnings.len(), 1, "{:?}", model.warnings);
     assert!(

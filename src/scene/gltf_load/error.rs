@@ -97,6 +97,8 @@ pub enum GltfError {
     /// The extension's value as the file wrote it (JSON, so any control character is escaped).
     #[error("KHR_materials_ior: ior {0} is neither 0 nor a finite number ≥ 1")]
     Ior(gltf::json::Value),
+    #[error("KHR_materials_specular: {0} is not a finite number ≥ 0 (or three)")]
+    Specular(&'static str),
     #[error(
         "KHR_materials_pbrSpecularGlossiness: diffuseFactor, specularFactor or glossinessFactor \
          is not finite"

@@ -19,24 +19,60 @@ pub(super) fn specular_glossiness(mat: &gltf::json::Material) -> Option<&PbrSpec
 
 /// The reflectance at normal incidence of the material's non-metallic part: glTF's 4 % (ior
 /// 1.5), or `KHR_materials_ior`'s `((ior − 1) / (ior + 1))²`; ior 0, which the extension allows
-/// for files written before it, is an infinite index: F0 = 1.
+/// for files written before it, is an infinite index: F0 = 1. `KHR_materials_specular` then
+/// scales it: `specularFactor · min(F0 · specularColorFactor, 1)`, with the colour factor's
+/// largest component standing for a coloured one (tessera's dielectric highlight is grey; the
+/// load warns, `partly_read_specular`).
 pub(super) fn dielectric_f0(mat: &gltf::json::Material) -> Result<f32, GltfError> {
-    let ior = mat
-        .extensions
-        .as_ref()
-        .and_then(|e| e.others.get("KHR_materials_ior"))
+    let extensions = mat.extensions.as_ref().map(|e| &e.others);
+    let ior = extensions
+        .and_then(|e| e.get("KHR_materials_ior"))
         .and_then(|e| e.get("ior"));
-    let Some(value) = ior else {
-        return Ok(crate::render::DIELECTRIC_F0);
+    let f = match ior {
+        None => crate::render::DIELECTRIC_F0,
+        Some(value) => match value.as_f64() {
+            Some(0.0) => 1.0,
+            Some(ior) if ior.is_finite() && ior >= 1.0 => {
+                let f = (ior - 1.0) / (ior + 1.0);
+                (f * f) as f32
+            }
+            _ => return Err(GltfError::Ior(value.clone())),
+        },
     };
-    match value.as_f64() {
-        Some(0.0) => Ok(1.0),
-        Some(ior) if ior.is_finite() && ior >= 1.0 => {
-            let f = (ior - 1.0) / (ior + 1.0);
-            Ok((f * f) as f32)
+    let Some(specular) = extensions.and_then(|e| e.get("KHR_materials_specular")) else {
+        return Ok(f);
+    };
+    let (factor, colour) = specular_factors(specular)?;
+    Ok(factor * (f * colour.max_element()).min(1.0))
+}
+
+/// `KHR_materials_specular`'s `specularFactor` (default 1) and `specularColorFactor` (default
+/// white), each checked to be finite and ≥ 0.
+pub(super) fn specular_factors(specular: &gltf::json::Value) -> Result<(f32, Vec3), GltfError> {
+    let bad = |what: &'static str| GltfError::Specular(what);
+    let factor = match specular.get("specularFactor") {
+        None => 1.0,
+        Some(v) => v
+            .as_f64()
+            .filter(|f| f.is_finite() && *f >= 0.0)
+            .ok_or(bad("specularFactor"))? as f32,
+    };
+    let colour = match specular.get("specularColorFactor") {
+        None => Vec3::ONE,
+        Some(v) => {
+            let c: Vec<f64> = v
+                .as_array()
+                .map(|a| a.iter().filter_map(|c| c.as_f64()).collect())
+                .unwrap_or_default();
+            match c[..] {
+                [r, g, b] if [r, g, b].iter().all(|c| c.is_finite() && *c >= 0.0) => {
+                    Vec3::new(r as f32, g as f32, b as f32)
+                }
+                _ => return Err(bad("specularColorFactor")),
+            }
         }
-        _ => Err(GltfError::Ior(value.clone())),
-    }
+    };
+    Ok((factor, colour))
 }
 
 /// The base colour factor: `baseColorFactor`, or specular-glossiness's `diffuseFactor`, which

@@ -92,6 +92,7 @@ pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &[
     "KHR_materials_unlit",
     "KHR_materials_emissive_strength",
     "KHR_materials_ior",
+    "KHR_materials_specular",
     "KHR_materials_pbrSpecularGlossiness",
     "KHR_mesh_quantization",
     "KHR_texture_transform",
@@ -99,6 +100,44 @@ pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &[
     "EXT_meshopt_compression",
     "KHR_meshopt_compression",
 ];
+
+/// One warning for the materials whose `KHR_materials_specular` tessera reads only in part:
+/// its `specularTexture` and `specularColorTexture` are not applied, and a coloured
+/// `specularColorFactor` is drawn grey at its largest component (`material::dielectric_f0`).
+fn partly_read_specular(root: &Root) -> Option<String> {
+    let partly: Vec<String> = root
+        .materials
+        .iter()
+        .enumerate()
+        .filter(|(_, m)| {
+            let specular = m
+                .extensions
+                .as_ref()
+                .and_then(|e| e.others.get("KHR_materials_specular"));
+            specular.is_some_and(|s| {
+                let textured =
+                    s.get("specularTexture").is_some() || s.get("specularColorTexture").is_some();
+                let coloured = material::specular_factors(s)
+                    .is_ok_and(|(_, c)| c.min_element() != c.max_element());
+                textured || coloured
+            })
+        })
+        .map(|(i, _)| i.to_string())
+        .collect();
+    if partly.is_empty() {
+        return None;
+    }
+    let shown = partly.len().min(5);
+    let more = match partly.len() - shown {
+        0 => String::new(),
+        n => format!(" and {n} more"),
+    };
+    Some(format!(
+        "KHR_materials_specular is read in part (material {}{more}): its textures are not \
+         applied, and a coloured specularColorFactor is drawn grey at its largest component",
+        partly[..shown].join(", ")
+    ))
+}
 
 /// Whether a node or skin transform's linear part is singular relative to its own scale: its
 /// determinant not finite, or at most 10⁻⁶ of its columns' lengths multiplied (columns nearly
@@ -230,6 +269,9 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
     loader.decode_used_images()?;
     loader.scene()?;
     if let Some(line) = unread_extensions(&root) {
+        loader.out.warnings.push(line);
+    }
+    if let Some(line) = partly_read_specular(&root) {
         loader.out.warnings.push(line);
     }
     if loader.morphed || loader.skinned || !root.animations.is_empty() {
