@@ -1,5 +1,6 @@
-//! `EXT_meshopt_compression` against meshoptimizer itself: tessera's decoder (written from the
-//! extension's specification) must give back exactly what meshoptimizer's own decoder gives,
+//! `EXT_` and `KHR_meshopt_compression` against meshoptimizer itself: tessera's decoder
+//! (written from the extensions' specifications) must give back exactly what meshoptimizer's
+//! own decoder gives (the lossy filters within one unit),
 //! on streams written by meshoptimizer's own encoder (the npm package `meshoptimizer`, run by
 //! tests/meshopt_reference.js) and on the compressed views of files gltfpack wrote
 //! (tests/assets/meshopt, see tests/assets/README.md).

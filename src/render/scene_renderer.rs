@@ -316,10 +316,12 @@ impl SceneRenderer {
                     for (index, (drawable, constants, set, double_sided)) in
                         with_materials().enumerate()
                     {
-                        let opaque = self.blended_centres[index].is_none();
-                        if let (Drawable::Mesh(mesh), true) =
-                            (drawable, opaque && self.topologies[index] == topology)
-                        {
+                        let in_this_pass = self.blended_centres[index].is_none()
+                            && self.topologies[index] == topology;
+                        let Drawable::Mesh(mesh) = drawable else {
+                            continue;
+                        };
+                        if in_this_pass {
                             lit.bind_variant(
                                 device,
                                 cmd,
