@@ -391,60 +391,51 @@ fn decode(case: &Case, encoded: &[u8]) -> Vec<u8> {
         byte_length: encoded.len(),
         byte_stride: case.stride,
         count: case.count,
-        mode: match case.mode {
-            "ATTRIBUTES" => Mode::Attributes,
-            "TRIANGLES" => Mode::Triangles,
-            _ => Mode::Indices,
-        },
-        filter: match case.filter {
-            "OCTAHEDRAL" => Filter::Octahedral,
-            "QUATERNION" => Filter::Quaternion,
-            "EXPONENTIAL" => Filter::Exponential,
-            "COLOR" => Filter::Color,
-            _ => Filter::None,
-        },
+        mode: Mode::ALL
+            .into_iter()
+            .find(|m| m.name() == case.mode)
+            .unwrap(),
+        filter: Filter::ALL
+            .into_iter()
+            .find(|f| f.name() == case.filter)
+            .unwrap(),
     };
     compressed
         .decode(encoded)
         .unwrap_or_else(|e| panic!("{}: {e}", case.name))
 }
 
-/// Compares tessera's bytes with the reference's: exactly, or for the octahedral and
-/// quaternion filters within one unit of each signed component (the specification allows one
-/// unit in the last place).
+/// The largest difference between components of `size` bytes of `a` and `b`, each read by `value`.
+fn largest_gap(a: &[u8], b: &[u8], value: impl Fn(&[u8]) -> i32, size: usize) -> i32 {
+    a.chunks_exact(size)
+        .zip(b.chunks_exact(size))
+        .map(|(a, b)| (value(a) - value(b)).abs())
+        .max()
+        .unwrap_or(0)
+}
+
+/// Compares tessera's bytes with the reference's: exactly, or for the lossy filters
+/// (octahedral, quaternion, colour) within one unit of each component (the specifications allow
+/// one unit in the last place).
 fn assert_same(case: &Case, ours: &[u8], reference: &[u8]) {
     assert_eq!(ours.len(), reference.len(), "{}", case.name);
-    let off_by: i32 = match (case.filter, case.stride) {
-        ("OCTAHEDRAL", 4) => ours
-            .iter()
-            .zip(reference)
-            .map(|(&a, &b)| (i32::from(a as i8) - i32::from(b as i8)).abs())
-            .max()
-            .unwrap_or(0),
-        ("COLOR", 4) => ours
-            .iter()
-            .zip(reference)
-            .map(|(&a, &b)| (i32::from(a) - i32::from(b)).abs())
-            .max()
-            .unwrap_or(0),
-        ("COLOR", _) => ours
-            .chunks_exact(2)
-            .zip(reference.chunks_exact(2))
-            .map(|(a, b)| {
-                let v = |c: &[u8]| i32::from(u16::from_le_bytes([c[0], c[1]]));
-                (v(a) - v(b)).abs()
-            })
-            .max()
-            .unwrap_or(0),
-        ("OCTAHEDRAL" | "QUATERNION", _) => ours
-            .chunks_exact(2)
-            .zip(reference.chunks_exact(2))
-            .map(|(a, b)| {
-                let v = |c: &[u8]| i32::from(i16::from_le_bytes([c[0], c[1]]));
-                (v(a) - v(b)).abs()
-            })
-            .max()
-            .unwrap_or(0),
+    // The lossy filters' components: signed bytes or shorts (octahedral, quaternion), unsigned
+    // ones (colour).
+    let off_by = match (case.filter, case.stride) {
+        ("OCTAHEDRAL", 4) => largest_gap(ours, reference, |c| i32::from(c[0] as i8), 1),
+        ("COLOR", 4) => largest_gap(ours, reference, |c| i32::from(c[0]), 1),
+        ("COLOR", _) => largest_gap(
+            ours,
+            reference,
+            |c| i32::from(u16::from_le_bytes([c[0], c[1]])),
+            2,
+        ),
+        ("OCTAHEDRAL" | "QUATERNION", _) => largest_gap(
+            ours,
+            reference,
+            |c| i32::from(i16::from_le_bytes([c[0], c[1]])),
+            2,
+        ),
         _ => {
             if let Some(i) = ours.iter().zip(reference).position(|(a, b)| a != b) {
                 panic!(
@@ -525,22 +516,10 @@ fn gltfpacks_compressed_views_decode_as_meshoptimizer_decodes_them() {
         for (view, extension, json) in compressed_views(&root) {
             let c = Compressed::from_json(extension, json).unwrap();
             let encoded = bin[c.byte_offset..c.byte_offset + c.byte_length].to_vec();
-            let name = |m: Mode| match m {
-                Mode::Attributes => "ATTRIBUTES",
-                Mode::Triangles => "TRIANGLES",
-                Mode::Indices => "INDICES",
-            };
-            let filter = match c.filter {
-                Filter::None => "NONE",
-                Filter::Octahedral => "OCTAHEDRAL",
-                Filter::Quaternion => "QUATERNION",
-                Filter::Exponential => "EXPONENTIAL",
-                Filter::Color => "COLOR",
-            };
             cases.push(Case {
                 name: format!("{}-view-{view}", file.trim_end_matches(".glb")),
-                mode: name(c.mode),
-                filter,
+                mode: c.mode.name(),
+                filter: c.filter.name(),
                 count: c.count,
                 stride: c.byte_stride,
                 bits: 0,

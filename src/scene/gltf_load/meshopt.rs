@@ -39,6 +39,7 @@ pub use indices::{decode_indices, decode_triangles};
 use super::GltfError;
 use crate::scene::budget::{self, Reservation};
 use gltf::json::{Root, Value};
+use stream::{ATTRIBUTES, INDICES, TRIANGLES};
 
 /// Why a compressed view cannot be decoded.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -97,6 +98,19 @@ pub enum Mode {
     Indices,
 }
 
+impl Mode {
+    pub const ALL: [Self; 3] = [Self::Attributes, Self::Triangles, Self::Indices];
+
+    /// The extension JSON's name for it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Attributes => ATTRIBUTES,
+            Self::Triangles => TRIANGLES,
+            Self::Indices => INDICES,
+        }
+    }
+}
+
 impl Compressed {
     /// Reads the extension object of a bufferView; `Err` names the property that is wrong.
     pub fn from_json(extension: Extension, value: &Value) -> Result<Self, MeshoptError> {
@@ -114,24 +128,18 @@ impl Compressed {
                 .as_str()
                 .ok_or_else(|| bad(&format!("'{key}' is not a string"))),
         };
-        let mode = match text("mode", "")? {
-            "ATTRIBUTES" => Mode::Attributes,
-            "TRIANGLES" => Mode::Triangles,
-            "INDICES" => Mode::Indices,
-            other => return Err(bad(&format!("mode {:?} is not one of the three", other))),
+        let mode = text("mode", "")?;
+        let Some(mode) = Mode::ALL.into_iter().find(|m| m.name() == mode) else {
+            return Err(bad(&format!("mode {mode:?} is not one of the three")));
         };
-        let filter = match text("filter", "NONE")? {
-            "NONE" => Filter::None,
-            "OCTAHEDRAL" => Filter::Octahedral,
-            "QUATERNION" => Filter::Quaternion,
-            "EXPONENTIAL" => Filter::Exponential,
-            "COLOR" if extension == Extension::Khr => Filter::Color,
-            other => {
-                return Err(bad(&format!(
-                    "filter {other:?} is not one {} defines",
-                    extension.name()
-                )))
-            }
+        let filter = text("filter", "NONE")?;
+        let defined =
+            |f: &Filter| f.name() == filter && (*f != Filter::Color || extension == Extension::Khr);
+        let Some(filter) = Filter::ALL.into_iter().find(defined) else {
+            return Err(bad(&format!(
+                "filter {filter:?} is not one {} defines",
+                extension.name()
+            )));
         };
         let compressed = Self {
             extension,
@@ -228,36 +236,37 @@ pub fn decode_views(
     root: &mut Root,
     buffers: &mut Vec<Vec<u8>>,
 ) -> Result<Option<Reservation>, GltfError> {
-    let views: Vec<(usize, Compressed)> = compressed_views(root)
+    // Each view with its decoded length, count × byteStride.
+    let views: Vec<(usize, Compressed, usize)> = compressed_views(root)
         .into_iter()
         .map(|(view, extension, json)| {
-            Compressed::from_json(extension, json)
-                .map(|c| (view, c))
-                .map_err(|problem| GltfError::Meshopt {
-                    view,
-                    extension: extension.name(),
-                    problem,
-                })
+            let fail = |problem| GltfError::Meshopt {
+                view,
+                extension: extension.name(),
+                problem,
+            };
+            let compressed = Compressed::from_json(extension, json).map_err(fail)?;
+            let len = compressed.decoded_len().ok_or_else(|| {
+                fail(MeshoptError::Parameters(
+                    "its count × byteStride overflows".into(),
+                ))
+            })?;
+            Ok((view, compressed, len))
         })
-        .collect::<Result<_, _>>()?;
+        .collect::<Result<_, GltfError>>()?;
     if views.is_empty() {
         return Ok(None);
     }
-    let total = views.iter().try_fold(0u64, |sum, (view, c)| {
-        let len = c.decoded_len().ok_or_else(|| GltfError::Meshopt {
-            view: *view,
-            extension: c.extension.name(),
-            problem: MeshoptError::Parameters("its count × byteStride overflows".into()),
-        })?;
-        Ok::<u64, GltfError>(sum.saturating_add(len as u64))
-    })?;
+    let total = views
+        .iter()
+        .fold(0u64, |sum, (_, _, len)| sum.saturating_add(*len as u64));
     let reservation = budget::process().reserve_for(
         total,
         &format!("decoding {} compressed bufferViews", views.len()),
         "decoded vertex and index data",
         "the file's EXT_meshopt_compression streams claim more than fits",
     )?;
-    for (view, compressed) in views {
+    for (view, compressed, len) in views {
         let extension = compressed.extension.name();
         let fail = |problem| GltfError::Meshopt {
             view,
@@ -266,10 +275,9 @@ pub fn decode_views(
         };
         let parent = &root.buffer_views[view];
         // The decoded data must fill the view as declared (the extension's rule).
-        if parent.byte_length.0 != compressed.decoded_len().unwrap_or(0) as u64 {
+        if parent.byte_length.0 != len as u64 {
             return Err(fail(MeshoptError::Parameters(format!(
-                "count × byteStride is {} bytes but the bufferView's byteLength is {}",
-                compressed.decoded_len().unwrap_or(0),
+                "count × byteStride is {len} bytes but the bufferView's byteLength is {}",
                 parent.byte_length.0
             ))));
         }

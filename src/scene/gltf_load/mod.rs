@@ -127,15 +127,10 @@ fn partly_read_specular(root: &Root) -> Option<String> {
     if partly.is_empty() {
         return None;
     }
-    let shown = partly.len().min(5);
-    let more = match partly.len() - shown {
-        0 => String::new(),
-        n => format!(" and {n} more"),
-    };
     Some(format!(
-        "KHR_materials_specular is read in part (material {}{more}): its textures are not \
-         applied, and a coloured specularColorFactor is drawn grey at its largest component",
-        partly[..shown].join(", ")
+        "KHR_materials_specular is read in part (material {}): its textures are not applied, \
+         and a coloured specularColorFactor is drawn grey at its largest component",
+        first_few(&partly)
     ))
 }
 
@@ -303,23 +298,28 @@ fn not_read(extensions: &[String]) -> Vec<&str> {
 /// not read, so that a model drawn without its clearcoat or its lights says so; `None` where it
 /// reads them all. At most five names, each quoted as untrusted text.
 fn unread_extensions(root: &Root) -> Option<String> {
-    const SHOWN: usize = 5;
     let unread = not_read(&root.extensions_used);
     if unread.is_empty() {
         return None;
     }
-    let mut names: Vec<String> = unread
-        .iter()
-        .take(SHOWN)
-        .map(|e| input_file::quoted(e))
-        .collect();
-    if unread.len() > SHOWN {
-        names.push(format!("and {} more", unread.len() - SHOWN));
-    }
+    let names: Vec<String> = unread.iter().map(|e| input_file::quoted(e)).collect();
     Some(format!(
         "extensions not read, drawn without them: {}",
-        names.join(", ")
+        first_few(&names)
     ))
+}
+
+/// `items` for a one-line warning: the first five, and a count of the rest ("a, b, c, d, e,
+/// and 2 more").
+fn first_few(items: &[String]) -> String {
+    const SHOWN: usize = 5;
+    let mut shown: Vec<&str> = items.iter().take(SHOWN).map(String::as_str).collect();
+    let more = items.len().saturating_sub(SHOWN);
+    let more = format!("and {more} more");
+    if items.len() > SHOWN {
+        shown.push(&more);
+    }
+    shown.join(", ")
 }
 
 struct Loader<'a> {

@@ -12,6 +12,27 @@ pub enum Filter {
     Color,
 }
 
+impl Filter {
+    pub const ALL: [Self; 5] = [
+        Self::None,
+        Self::Octahedral,
+        Self::Quaternion,
+        Self::Exponential,
+        Self::Color,
+    ];
+
+    /// The extension JSON's name for it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::None => "NONE",
+            Self::Octahedral => "OCTAHEDRAL",
+            Self::Quaternion => "QUATERNION",
+            Self::Exponential => "EXPONENTIAL",
+            Self::Color => "COLOR",
+        }
+    }
+}
+
 /// Applies `filter` to decoded elements of `stride` bytes, in place.
 pub fn unfilter(filter: Filter, data: &mut [u8], stride: usize) {
     match filter {
