@@ -5,7 +5,9 @@
 //! texels reach near 0 or 255 — plus a widened-range candidate for hard edges (see `fit`). Data-
 //! dependent control flow becomes per-lane selects: every lane runs the refinement rounds and keeps
 //! the best result it has seen until no lane's endpoints move, so it tries (up to float rounding in
-//! the sums) every candidate the early-exit loop would, and more. Across blocks the work is the
+//! the sums) every candidate the early-exit loop would, and more. One thing it does not copy: the
+//! last round's endpoints are judged by an upper bound on their error that the previous pass's
+//! normal equations give, not by a pass of their own (see `refine`). Across blocks the work is the
 //! same instruction on eight different numbers, with no horizontal sums and no branches, which is
 //! what makes it several times faster than SIMD across the 16 texels of one block. The one search
 //! that few blocks want, the 6-value mode's, waits until eight block channels want it
@@ -89,14 +91,56 @@ impl Choice {
     }
 }
 
-/// One assignment pass for endpoints `(lo, hi)` in every lane: the weighted squared error of the
-/// nearest codes, and (with `FIT`) the least-squares endpoints for that assignment (the current ones
-/// where no texel uses an interpolant). See `bc4::pass_mode`, which this mirrors lane for lane,
-/// except that the sums run on palette positions `j` rather than fractions `j / steps` (one
-/// multiplication less per texel; the normal equations are scaled once at the end). Runs through
-/// [`Isa::pass`].
+/// What one assignment pass finds in every lane.
+#[derive(Clone, Copy)]
+struct Pass {
+    /// The weighted squared error of the nearest codes to the pass's endpoints.
+    err: F8,
+    /// With `FIT`: the least-squares endpoints for that assignment (the pass's own where no texel
+    /// uses an interpolant); the pass's own endpoints without.
+    next: (F8, F8),
+    /// With `FIT`: the assignment's normal equations.
+    normal: Normal,
+}
+
+/// The normal equations `A x = b` of one assignment's least-squares fit, `x` the endpoints
+/// `(lo, hi)`, `A = [[a00, a01], [a01, a11]]`. For a fixed assignment the weighted squared error
+/// is the quadratic `Q(x) = xᵀA x − 2 bᵀx + Σ w t²`.
+#[derive(Clone, Copy)]
+struct Normal {
+    a00: F8,
+    a01: F8,
+    a11: F8,
+    b0: F8,
+    b1: F8,
+}
+
+impl Normal {
+    /// `Q(to) − Q(from)`, as `dᵀ(2(A·from − b) + A d)` with `d = to − from`: a few operations a
+    /// lane, no pass over the texels, and no large terms cancelling (the change is computed,
+    /// not the error from its parts).
+    #[inline(always)]
+    fn rise(&self, from: (F8, F8), to: (F8, F8)) -> F8 {
+        let Self {
+            a00,
+            a01,
+            a11,
+            b0,
+            b1,
+        } = *self;
+        let (d0, d1) = (to.0 - from.0, to.1 - from.1);
+        let g0 = a00 * from.0 + a01 * from.1 - b0;
+        let g1 = a01 * from.0 + a11 * from.1 - b1;
+        d0 * (g0 + g0 + a00 * d0 + a01 * d1) + d1 * (g1 + g1 + a01 * d0 + a11 * d1)
+    }
+}
+
+/// One assignment pass for endpoints `(lo, hi)` in every lane (see [`Pass`]). See
+/// `bc4::pass_mode`, which this mirrors lane for lane, except that the sums run on palette
+/// positions `j` rather than fractions `j / steps` (one multiplication less per texel; the normal
+/// equations are scaled once at the end). Runs through [`Isa::pass`].
 #[inline(always)]
-fn pass_body<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> (F8, F8, F8) {
+fn pass_body<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> Pass {
     let steps = if SIX { 5.0 } else { 7.0 };
     let zero = F8::splat(0.0);
     let range = hi - lo;
@@ -139,7 +183,18 @@ fn pass_body<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> (
         err = err * (step * step);
     }
     if !FIT {
-        return (err, lo, hi);
+        let zero = Normal {
+            a00: zero,
+            a01: zero,
+            a11: zero,
+            b0: zero,
+            b1: zero,
+        };
+        return Pass {
+            err,
+            next: (lo, hi),
+            normal: zero,
+        };
     }
     // Normal equations for v = lo·(1−f) + hi·f, f = j / steps, over the texels on an interpolant.
     let inv_steps = F8::splat(1.0 / steps);
@@ -159,7 +214,17 @@ fn pass_body<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> (
     let mean_hi = zero.lt_select(sw, mean, hi);
     let next_lo = F8::select(solvable, (b0 * a11 - b1 * a01) / det, mean);
     let next_hi = F8::select(solvable, (a00 * b1 - a01 * b0) / det, mean_hi);
-    (err, next_lo, next_hi)
+    Pass {
+        err,
+        next: (next_lo, next_hi),
+        normal: Normal {
+            a00,
+            a01,
+            a11,
+            b0,
+            b1,
+        },
+    }
 }
 
 /// Float endpoints to legal integer ones, as `bc4::round_pair`: floor/ceil for tiny ranges, nearest
@@ -185,30 +250,33 @@ fn round_pair<I: Isa, const SIX: bool>(lo: F8, hi: F8) -> (F8, F8) {
 /// Least squares from `[lo, hi]`: every lane runs every round and keeps its best, until no lane's
 /// endpoints move. A lane whose endpoints did not move would repeat its previous pass exactly (same
 /// error, so nothing taken, and the same next endpoints), so stopping then gives the bytes that
-/// running all rounds gives. The last round needs only the error, not the next endpoints.
+/// running all rounds gives. The last round's endpoints are judged without a pass of their own:
+/// by their error with the previous pass's codes ([`Normal::rise`]), an upper bound on their
+/// error with the nearest codes, which the index field then uses. On the high-frequency map,
+/// where nearly every block takes all the rounds, that is one pass in three.
 #[inline(always)]
 fn refine<I: Isa, const SIX: bool>(c: &Channel, lo: F8, hi: F8) -> Choice {
     let (mut l, mut h) = round_pair::<I, SIX>(lo, hi);
-    let (err, mut next_lo, mut next_hi) = I::pass::<SIX, true>(c, l, h);
+    let mut pass = I::pass::<SIX, true>(c, l, h);
     let six = M8([if SIX { u32::MAX } else { 0 }; LANES]);
     let mut best = Choice {
         lo: l,
         hi: h,
         six,
-        err,
+        err: pass.err,
     };
     for round in 1..=ITERATIONS {
-        let (nl, nh) = round_pair::<I, SIX>(next_lo, next_hi);
+        let (nl, nh) = round_pair::<I, SIX>(pass.next.0, pass.next.1);
         if !nl.ne(l).or(nh.ne(h)).any() {
             break;
         }
-        (l, h) = (nl, nh);
-        let err;
-        if round < ITERATIONS {
-            (err, next_lo, next_hi) = I::pass::<SIX, true>(c, l, h);
+        let err = if round < ITERATIONS {
+            pass = I::pass::<SIX, true>(c, nl, nh);
+            pass.err
         } else {
-            (err, _, _) = I::pass::<SIX, false>(c, l, h);
-        }
+            pass.err + pass.normal.rise((l, h), (nl, nh))
+        };
+        (l, h) = (nl, nh);
         best.take(
             err.lt(best.err),
             Choice {
@@ -239,7 +307,7 @@ fn fit<I: Isa>(c: &Channel) -> (Choice, M8) {
     // fraction of a code: it wins on hard edges, whose channels hold two values far apart.
     let spread = (max - min) * F8::splat(0.2);
     let (lo, hi) = round_pair::<I, false>(min - spread, max + spread);
-    let (err, _, _) = I::pass::<false, false>(c, lo, hi);
+    let err = I::pass::<false, false>(c, lo, hi).err;
     let six = M8([0; LANES]);
     best.take(err.lt(best.err), Choice { lo, hi, six, err });
 
@@ -259,7 +327,7 @@ fn fit<I: Isa>(c: &Channel) -> (Choice, M8) {
     if narrow.any() {
         let lo = I::floor(min.clamp(0.0, 255.0)).min(F8::splat(248.0));
         let hi = lo + F8::splat(7.0);
-        let (err, _, _) = I::pass::<false, false>(c, lo, hi);
+        let err = I::pass::<false, false>(c, lo, hi).err;
         let six = M8([0; LANES]);
         best.take(narrow.and(err.lt(best.err)), Choice { lo, hi, six, err });
     }
@@ -367,7 +435,7 @@ fn index_field<I: Isa, const ANY_SIX: bool>(c: &Channel, fit: &Choice) -> (F8, F
 /// instruction and no table lookup; Rust's saturating float-to-integer conversion adds fix-ups)
 /// and the AVX2 build in one; both give the same numbers.
 trait Isa {
-    fn pass<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> (F8, F8, F8);
+    fn pass<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> Pass;
     fn codes(c: &Channel, fit: &Choice) -> (F8, F8);
     /// [`SixQueue::search`].
     fn six_search(queue: &mut SixQueue, out: &mut [u8]);
@@ -393,7 +461,7 @@ struct Portable;
 
 impl Isa for Portable {
     #[inline(never)]
-    fn pass<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> (F8, F8, F8) {
+    fn pass<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> Pass {
         pass_body::<SIX, FIT>(c, lo, hi)
     }
     #[inline(never)]
@@ -442,14 +510,10 @@ struct Avx2;
 #[cfg(target_arch = "x86_64")]
 impl Isa for Avx2 {
     #[inline(always)]
-    fn pass<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> (F8, F8, F8) {
+    fn pass<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> Pass {
         #[target_feature(enable = "avx2")]
         #[inline(never)]
-        unsafe fn pass_avx2<const SIX: bool, const FIT: bool>(
-            c: &Channel,
-            lo: F8,
-            hi: F8,
-        ) -> (F8, F8, F8) {
+        unsafe fn pass_avx2<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> Pass {
             pass_body::<SIX, FIT>(c, lo, hi)
         }
         // SAFETY: `Avx2` is only instantiated by `encode_rows_avx2`, which runs after AVX2 was
