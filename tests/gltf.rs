@@ -902,8 +902,8 @@ fn exported_patches_load_back_and_render_the_same() {
     gpu.finish();
 }
 
-/// The newer paths — strips, fans, loops, lines and points, flat normals, and meshopt-compressed
-/// views with their fallback buffers — meet damage too: every truncation and thousands of byte
+/// The newer paths — strips, fans, loops, lines and points, flat normals, meshopt-compressed
+/// views with their fallback buffers, and instanced nodes — meet damage too: every truncation and thousands of byte
 /// flips of small files of each kind (the fuzz seeds, buffers as data URIs) load or fail with
 /// one line, never a panic.
 #[test]
@@ -922,6 +922,7 @@ fn damaged_mode_and_meshopt_files_never_panic() {
         "seed-line-loop.gltf",
         "seed-triangle-fan.gltf",
         "seed-lines.gltf",
+        "seed-instancing.gltf",
     ] {
         let good = std::fs::read(corpus.join(seed)).unwrap();
         assert!(

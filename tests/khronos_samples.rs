@@ -447,3 +447,36 @@ fn the_vertex_color_sample_compressed_by_gltfpack_draws_as_the_original() {
     }
     gpu.finish();
 }
+
+/// `EXT_mesh_gpu_instancing` on real output: TextureTransformTest as gltfpack 1.3 packs it with
+/// `-mi` (tests/assets/README.md), its five nodes that share two meshes now two nodes of three
+/// and two copies, each placed by a TRANSLATION, a ROTATION (normalized shorts) and a SCALE
+/// accessor; and the same with `-mi -cc`, where those accessors are meshopt-compressed through
+/// the exponential and quaternion filters and the vertices quantized. A copy drawn where the
+/// file's own node put the quad, or not drawn, changes a 200 × 200-pixel quad; unquantized, the
+/// picture must be the original's to rounding, quantized to the VertexColorTest's tolerance.
+#[test]
+fn the_texture_transform_sample_instanced_by_gltfpack_draws_as_the_original() {
+    let Some(gpu) = gpu() else { return };
+    let view = View {
+        centre: DVec2::ZERO,
+        px_per_unit: 200.0,
+    };
+    let original = render_head_on(&gpu, "TextureTransformTest/TextureTransformTest.gltf", view);
+    for (file, mean, outliers) in [
+        ("TextureTransformTest-mi.glb", 0.001, 0.0),
+        ("TextureTransformTest-mi-cc.glb", 0.05, 0.0002),
+    ] {
+        let packed = render_head_on(&gpu, &format!("../instancing/{file}"), view);
+        let (difference, _) = common::compare(&packed, &original, 8);
+        println!("{file} against the original: {difference:?}");
+        if difference.mean > mean || difference.outlier_fraction > outliers {
+            fail(
+                "khronos-texture-transform-instanced",
+                &packed,
+                &format!("{file} against the original: {difference:?}"),
+            );
+        }
+    }
+    gpu.finish();
+}

@@ -70,6 +70,11 @@ pub enum GltfError {
     NoSuchJoint { skin: usize, joint: usize },
     #[error("mesh {0} does not exist")]
     NoSuchMesh(usize),
+    #[error("node {node}: {}: {problem}", super::instancing::EXTENSION)]
+    Instancing {
+        node: usize,
+        problem: super::instancing::InstancingError,
+    },
     #[error("more than {MAX_PRIMITIVES} primitives")]
     TooManyPrimitives,
     /// Anything wrong inside a primitive, named by it ("mesh 2 primitive 0").

@@ -61,6 +61,7 @@ pub mod baked;
 pub mod buffers;
 mod error;
 mod images;
+mod instancing;
 mod material;
 pub mod meshopt;
 mod model;
@@ -99,6 +100,7 @@ pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &[
     "EXT_texture_webp",
     "EXT_meshopt_compression",
     "KHR_meshopt_compression",
+    instancing::EXTENSION,
 ];
 
 /// One warning for the materials whose `KHR_materials_specular` tessera reads only in part:

@@ -1,6 +1,7 @@
 //! The node forest of the default scene: its walk, the world transforms, skins and meshes.
 
 use super::access;
+use super::instancing;
 use super::skin;
 use super::{GltfError, GltfPrimitive, Loader, Skip, MAX_NODES, MAX_PRIMITIVES};
 use glam::{Mat4, Quat, Vec3};
@@ -54,8 +55,19 @@ impl Loader<'_> {
             let (Some(mesh), Some(world)) = (node.mesh, worlds[n]) else {
                 continue;
             };
+            let instances = instancing::instance_transforms(root, self.buffers, node)
+                .map_err(|problem| GltfError::Instancing { node: n, problem })?;
             let pose = match node.skin {
                 None => None,
+                // A skin's joints place the mesh, not its node: copies placed from the node are
+                // something the extension does not define.
+                Some(_) if instances.is_some() => {
+                    self.out.skipped.push(format!(
+                        "node {n}: {} on a skinned mesh is not defined",
+                        instancing::EXTENSION
+                    ));
+                    continue;
+                }
                 Some(s) => match self.skin_pose(s.value(), &worlds)? {
                     Ok(pose) => Some(pose),
                     Err(Skip(why)) => {
@@ -64,7 +76,16 @@ impl Loader<'_> {
                     }
                 },
             };
-            self.mesh(mesh.value(), world, node.weights.as_deref(), pose.as_ref())?;
+            let weights = node.weights.as_deref();
+            match instances {
+                None => self.mesh(mesh.value(), world, weights, pose.as_ref(), None)?,
+                // Each copy as if on a node of its own, the copy's transform applied first.
+                Some(copies) => {
+                    for (i, copy) in copies.into_iter().enumerate() {
+                        self.mesh(mesh.value(), world * copy, weights, None, Some(i))?;
+                    }
+                }
+            }
         }
         Ok(())
     }
@@ -114,20 +135,25 @@ impl Loader<'_> {
     }
 
     /// `weights`: the node's morph weights, which take precedence over the mesh's; `skin`: the
-    /// node's skin, which places the mesh instead of `world`.
+    /// node's skin, which places the mesh instead of `world`; `copy`: which of the node's
+    /// `EXT_mesh_gpu_instancing` copies this is (it names the primitives).
     pub(super) fn mesh(
         &mut self,
         m: usize,
         world: Mat4,
         weights: Option<&[f32]>,
         skin: Option<&skin::SkinPose>,
+        copy: Option<usize>,
     ) -> Result<(), GltfError> {
         let mesh = self.root.meshes.get(m).ok_or(GltfError::NoSuchMesh(m))?;
         for p in 0..mesh.primitives.len() {
             if self.out.primitives.len() >= MAX_PRIMITIVES {
                 return Err(GltfError::TooManyPrimitives);
             }
-            let label = format!("mesh {m} primitive {p}");
+            let label = match copy {
+                None => format!("mesh {m} primitive {p}"),
+                Some(i) => format!("mesh {m} primitive {p} (copy {i})"),
+            };
             match self.primitive(m, p, world, weights, skin) {
                 Ok(Ok(primitive)) => self
                     .out
@@ -155,16 +181,22 @@ pub(super) fn local_matrix(node: &gltf::json::Node) -> Option<Mat4> {
             let t = Vec3::from_array(node.translation.unwrap_or([0.0; 3]));
             let r = node.rotation.map_or([0.0, 0.0, 0.0, 1.0], |q| q.0);
             let s = Vec3::from_array(node.scale.unwrap_or([1.0; 3]));
-            let q = Quat::from_array(r);
-            let q = if q.length_squared() > 0.0 {
-                q.normalize()
-            } else {
-                Quat::IDENTITY
-            };
-            Mat4::from_scale_rotation_translation(s, q, t)
+            Mat4::from_scale_rotation_translation(s, unit_quaternion(Quat::from_array(r)), t)
         }
     };
     m.is_finite().then_some(m)
+}
+
+/// A rotation as stored made a unit quaternion (a file's, and quantized ones, are near unit
+/// length, not at it); a zero one, which names no rotation, is none. Scaled by its largest
+/// component first, so that components near `f32::MAX` do not overflow the length.
+pub(super) fn unit_quaternion(q: Quat) -> Quat {
+    let largest = glam::Vec4::from(q).abs().max_element();
+    if largest > 0.0 {
+        (q / largest).normalize()
+    } else {
+        Quat::IDENTITY
+    }
 }
 
 #[cfg(test)]
