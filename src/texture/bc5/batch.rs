@@ -25,6 +25,9 @@ use super::transpose::{self, BlockRow, BlockWords, Texels};
 use super::{BLOCK_BYTES, MIN_Z2};
 use crate::texture::lanes::{each_texel, F8, LANES, M8};
 
+/// In a least-squares pass, the running sums go through [`Isa::keep`] after every this many
+/// texels (see there).
+const KEEP_SUMS_EVERY: usize = 4;
 /// Least-squares rounds after the first assignment (as `Effort::FAST`).
 const ITERATIONS: usize = 2;
 /// Try the 6-value mode on blocks reaching within this many codes of 0 or 255 (as `Effort::FAST`).
@@ -140,7 +143,7 @@ impl Normal {
 /// positions `j` rather than fractions `j / steps` (one multiplication less per texel; the normal
 /// equations are scaled once at the end). Runs through [`Isa::pass`].
 #[inline(always)]
-fn pass_body<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> Pass {
+fn pass_body<I: Isa, const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> Pass {
     let steps = if SIX { 5.0 } else { 7.0 };
     let zero = F8::splat(0.0);
     let range = hi - lo;
@@ -177,6 +180,9 @@ fn pass_body<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> P
             swj = swj + wj;
             swjj = swjj + wj * j;
             swjt = swjt + wj * t;
+            if i % KEEP_SUMS_EVERY == KEEP_SUMS_EVERY - 1 {
+                I::keep([&mut err, &mut swj, &mut swjj, &mut swjt]);
+            }
         }
     });
     if !SIX {
@@ -437,6 +443,13 @@ fn index_field<I: Isa, const ANY_SIX: bool>(c: &Channel, fit: &Choice) -> (F8, F
 trait Isa {
     fn pass<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> Pass;
     fn codes(c: &Channel, fit: &Choice) -> (F8, F8);
+    /// Makes LLVM hold `sums` in registers at this point of a pass, unchanged: the AVX2 build
+    /// passes them through an empty `asm!`, which it may not look into or move code across.
+    /// Without it LLVM computes all sixteen texels' palette positions first and keeps them on the
+    /// stack for a second sweep that sums the error (29–48 spills a pass); held every four
+    /// texels, each texel's terms are summed while they are in registers. The same numbers, in
+    /// fewer instructions; the portable build does nothing here.
+    fn keep(_sums: [&mut F8; 4]) {}
     /// [`SixQueue::search`].
     fn six_search(queue: &mut SixQueue, out: &mut [u8]);
     fn load(rows: [&BlockRow; 4]) -> Texels;
@@ -462,7 +475,7 @@ struct Portable;
 impl Isa for Portable {
     #[inline(never)]
     fn pass<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> Pass {
-        pass_body::<SIX, FIT>(c, lo, hi)
+        pass_body::<Self, SIX, FIT>(c, lo, hi)
     }
     #[inline(never)]
     fn codes(c: &Channel, fit: &Choice) -> (F8, F8) {
@@ -514,11 +527,40 @@ impl Isa for Avx2 {
         #[target_feature(enable = "avx2")]
         #[inline(never)]
         unsafe fn pass_avx2<const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: F8) -> Pass {
-            pass_body::<SIX, FIT>(c, lo, hi)
+            pass_body::<Avx2, SIX, FIT>(c, lo, hi)
         }
         // SAFETY: `Avx2` is only instantiated by `encode_rows_avx2`, which runs after AVX2 was
         // detected on this CPU.
         unsafe { pass_avx2::<SIX, FIT>(c, lo, hi) }
+    }
+    #[inline(always)]
+    fn keep(sums: [&mut F8; 4]) {
+        #[target_feature(enable = "avx2")]
+        #[inline]
+        fn keep_avx2([a, b, c, d]: [&mut F8; 4]) {
+            let mut v = [a.to_m256(), b.to_m256(), c.to_m256(), d.to_m256()];
+            // SAFETY: an empty instruction string: nothing runs, no memory, stack or flags are
+            // touched (the options say so), and each register comes out as it went in.
+            unsafe {
+                std::arch::asm!(
+                    "/* {0} {1} {2} {3} */",
+                    inout(ymm_reg) v[0],
+                    inout(ymm_reg) v[1],
+                    inout(ymm_reg) v[2],
+                    inout(ymm_reg) v[3],
+                    options(pure, nomem, nostack, preserves_flags),
+                );
+            }
+            let [va, vb, vc, vd] = v;
+            (*a, *b, *c, *d) = (
+                F8::from_m256(va),
+                F8::from_m256(vb),
+                F8::from_m256(vc),
+                F8::from_m256(vd),
+            );
+        }
+        // SAFETY: as for `pass`.
+        unsafe { keep_avx2(sums) }
     }
     #[inline(always)]
     fn codes(c: &Channel, fit: &Choice) -> (F8, F8) {
