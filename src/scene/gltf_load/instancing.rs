@@ -123,7 +123,7 @@ pub fn instance_transforms(
             let t = at(&translations).map_or(Vec3::ZERO, |[x, y, z, _]| Vec3::new(x, y, z));
             let s = at(&scales).map_or(Vec3::ONE, |[x, y, z, _]| Vec3::new(x, y, z));
             let r = at(&rotations).map_or(Quat::IDENTITY, |q| {
-                super::nodes::unit_quaternion(Quat::from_array(q))
+                super::unit_quaternion(Quat::from_array(q))
             });
             Mat4::from_scale_rotation_translation(s, r, t)
         })

@@ -147,6 +147,18 @@ pub(super) fn nearly_singular(linear: glam::Mat3) -> bool {
     !det.is_finite() || det.abs() <= 1e-6 * columns
 }
 
+/// A rotation as stored made a unit quaternion (a file's, and quantized ones, are near unit
+/// length, not at it); a zero one, which names no rotation, is none. Scaled by its largest
+/// component first, so that components near `f32::MAX` do not overflow the length.
+pub(super) fn unit_quaternion(q: glam::Quat) -> glam::Quat {
+    let largest = glam::Vec4::from(q).abs().max_element();
+    if largest > 0.0 {
+        (q / largest).normalize()
+    } else {
+        glam::Quat::IDENTITY
+    }
+}
+
 /// Most nodes visited and primitives drawn per file: more is an absurd file, not a model.
 pub const MAX_NODES: usize = 1 << 16;
 pub const MAX_PRIMITIVES: usize = 1 << 14;

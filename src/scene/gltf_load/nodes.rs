@@ -181,22 +181,10 @@ pub(super) fn local_matrix(node: &gltf::json::Node) -> Option<Mat4> {
             let t = Vec3::from_array(node.translation.unwrap_or([0.0; 3]));
             let r = node.rotation.map_or([0.0, 0.0, 0.0, 1.0], |q| q.0);
             let s = Vec3::from_array(node.scale.unwrap_or([1.0; 3]));
-            Mat4::from_scale_rotation_translation(s, unit_quaternion(Quat::from_array(r)), t)
+            Mat4::from_scale_rotation_translation(s, super::unit_quaternion(Quat::from_array(r)), t)
         }
     };
     m.is_finite().then_some(m)
-}
-
-/// A rotation as stored made a unit quaternion (a file's, and quantized ones, are near unit
-/// length, not at it); a zero one, which names no rotation, is none. Scaled by its largest
-/// component first, so that components near `f32::MAX` do not overflow the length.
-pub(super) fn unit_quaternion(q: Quat) -> Quat {
-    let largest = glam::Vec4::from(q).abs().max_element();
-    if largest > 0.0 {
-        (q / largest).normalize()
-    } else {
-        Quat::IDENTITY
-    }
 }
 
 #[cfg(test)]
