@@ -120,10 +120,13 @@ vec3 diffuse_color(vec3 base, float metallic) {
 // strength above carrying F0 = f + (1 - f) metallic (its value for a white base), the colour
 // that multiplies it is mix(1, base, t) with t = metallic / F0: strength * mix(1, base, t)
 // = (s + 8) / 8 * mix(f, base, metallic). A scene material has metallic 0: a white highlight.
-vec3 specular_color(float strength, vec3 base, float metallic, float dielectric_f0) {
+// A coloured dielectric reflectance (KHR_materials_specular) is f * tint per channel, f its
+// largest channel and tint's largest 1: the same algebra gives mix(tint, base, t).
+vec3 specular_color(float strength, vec3 base, float metallic, float dielectric_f0,
+                    vec3 dielectric_tint) {
     metallic = clamp(metallic, 0.0, 1.0);
     float f0 = dielectric_f0 + (1.0 - dielectric_f0) * metallic;
     // ior 1 reflects nothing: no highlight to tint (its strength is 0).
     float t = f0 > 0.0 ? metallic / f0 : 0.0;
-    return strength * mix(vec3(1.0), base, t);
+    return strength * mix(dielectric_tint, base, t);
 }

@@ -60,6 +60,9 @@ layout(set = 1, binding = 5, std140) uniform MaterialBlock {
     // Metallic-roughness: x metallicFactor, y roughnessFactor. Specular-glossiness: rgb
     // specularFactor, a glossinessFactor.
     vec4 lighting_factors;
+    // rgb: the colour of the non-metallic part's reflectance at normal incidence, its largest
+    // channel 1 (white but for glTF KHR_materials_specular's coloured specularColorFactor).
+    vec4 dielectric_tint;
 } block;
 
 layout(push_constant) uniform MaterialConstants {
@@ -198,7 +201,8 @@ void main() {
             METALLIC_PATH ? diffuse_color(base, metallic) : base,
             material.albedo_ambient.a,
             METALLIC_PATH
-                ? specular_color(specular_shininess.x, base, metallic, material.emissive.a)
+                ? specular_color(specular_shininess.x, base, metallic, material.emissive.a,
+                                 block.dielectric_tint.rgb)
                 : vec3(specular_shininess.x),
             specular_shininess.y);
     }

@@ -1043,15 +1043,20 @@ fn shade_with(p: DVec3, albedo: DVec3, specular: DVec3, shininess: f64) -> DVec3
 /// the highlight F0·(s + 8)/8 and the diffuse colour base·(1 − metallic). Returns (diffuse colour,
 /// highlight colour, shininess).
 fn blinn_phong(base: DVec3, metallic: f64, roughness: f64) -> (DVec3, DVec3, f64) {
-    blinn_phong_with_f0(base, metallic, roughness, 0.04)
+    blinn_phong_with_f0(base, metallic, roughness, DVec3::splat(0.04))
 }
 
-/// [`blinn_phong`] with the dielectric reflectance `f` in glTF's 0.04's place:
+/// [`blinn_phong`] with the dielectric reflectance `f` (per channel) in glTF's 0.04's place:
 /// F0 = f·(1 − metallic) + base·metallic.
-fn blinn_phong_with_f0(base: DVec3, metallic: f64, roughness: f64, f: f64) -> (DVec3, DVec3, f64) {
+fn blinn_phong_with_f0(
+    base: DVec3,
+    metallic: f64,
+    roughness: f64,
+    f: DVec3,
+) -> (DVec3, DVec3, f64) {
     let a = roughness * roughness;
     let s = (2.0 / (a * a) - 2.0).clamp(1.0, 1024.0);
-    let f0 = DVec3::splat(f * (1.0 - metallic)) + base * metallic;
+    let f0 = f * (1.0 - metallic) + base * metallic;
     (base * (1.0 - metallic), f0 * (s + 8.0) / 8.0, s)
 }
 
@@ -1992,32 +1997,33 @@ fn ior_sets_the_dielectric_reflectance() {
             metallic *= f64::from(TEXEL[2]) / 255.0;
             roughness *= f64::from(TEXEL[1]) / 255.0;
         }
-        let f = ((ior - 1.0) / (ior + 1.0)).powi(2);
+        let f = DVec3::splat(((ior - 1.0) / (ior + 1.0)).powi(2));
         let (diffuse, specular, shininess) = blinn_phong_with_f0(base, metallic, roughness, f);
         shade_with(p, diffuse, specular, shininess)
     });
     gpu.finish();
 }
 
-/// `KHR_materials_specular`'s factors scale the dielectric reflectance: F0 = specularFactor ·
-/// min(F0(ior) · specularColorFactor, 1), so half the factor halves the highlight of a
-/// dielectric, a colour factor of 2 doubles it (to 8 %), a factor of 0 removes it, and with a
-/// metallic-roughness texture and an ior the same terms apply per fragment. The formula (and
-/// docs/gltf.md's mapping) against every pixel, to 1 level; a material with a specular texture
-/// draws its factors and is named in one warning.
+/// `KHR_materials_specular`'s factors scale the dielectric reflectance, per channel: F0 =
+/// specularFactor · min(F0(ior) · specularColorFactor, 1), so half the factor halves the
+/// highlight of a dielectric, a colour factor of (2, 1, 0.5) makes it 8 %, 4 % and 2 % in red,
+/// green and blue, a factor of 0 removes it, and with a metallic-roughness texture and an ior
+/// the same terms (a coloured factor's too) apply per fragment. The formula (and docs/gltf.md's
+/// mapping) against every pixel, to 1 level; a material with a specular texture draws its
+/// factors and is named in one warning.
 #[test]
 fn specular_factors_scale_the_dielectric_reflectance() {
     let Some(gpu) = gpu() else { return };
     let dir = scratch("specular");
     const BASE: [f64; 3] = [0.8, 0.45, 0.3];
-    // (specularFactor, grey specularColorFactor, ior, metallic, roughness); the fourth reads a
+    // (specularFactor, specularColorFactor, ior, metallic, roughness); the fourth reads a
     // metallic-roughness texture, the fifth also names a specular texture (not applied).
-    const MATERIALS: [(f64, f64, f64, f64, f64); 5] = [
-        (0.5, 1.0, 1.5, 0.0, 0.3),
-        (1.0, 2.0, 1.5, 0.0, 0.3),
-        (0.0, 1.0, 1.5, 0.2, 0.4),
-        (0.7, 0.5, 2.0, 0.5, 0.6),
-        (0.6, 1.5, 1.5, 0.0, 0.35),
+    const MATERIALS: [(f64, [f64; 3], f64, f64, f64); 5] = [
+        (0.5, [1.0; 3], 1.5, 0.0, 0.3),
+        (1.0, [2.0, 1.0, 0.5], 1.5, 0.0, 0.3),
+        (0.0, [1.0; 3], 1.5, 0.2, 0.4),
+        (0.7, [0.5, 1.0, 0.25], 2.0, 0.5, 0.6),
+        (0.6, [1.5; 3], 1.5, 0.0, 0.35),
     ];
     const TEXEL: [u8; 3] = [255, 160, 200];
     let n = MATERIALS.len();
@@ -2034,7 +2040,7 @@ fn specular_factors_scale_the_dielectric_reflectance() {
     let materials: Vec<String> = MATERIALS
         .iter()
         .enumerate()
-        .map(|(k, &(factor, colour, ior, metallic, roughness))| {
+        .map(|(k, &(factor, [cr, cg, cb], ior, metallic, roughness))| {
             let textured = if k == 3 {
                 ",\"metallicRoughnessTexture\":{\"index\":0}"
             } else {
@@ -2050,7 +2056,7 @@ fn specular_factors_scale_the_dielectric_reflectance() {
                    \"metallicFactor\":{metallic},\"roughnessFactor\":{roughness}{textured}}},\
                    \"extensions\":{{\"KHR_materials_ior\":{{\"ior\":{ior}}},\
                    \"KHR_materials_specular\":{{\"specularFactor\":{factor},\
-                   \"specularColorFactor\":[{colour},{colour},{colour}]{specular_texture}}}}}}}"
+                   \"specularColorFactor\":[{cr},{cg},{cb}]{specular_texture}}}}}}}"
             )
         })
         .collect();
@@ -2067,10 +2073,7 @@ fn specular_factors_scale_the_dielectric_reflectance() {
     let model = tessera::scene::gltf_load::load(&file, &gltf_options()).expect("loads");
     assert_eq!(
         model.warnings,
-        [
-            "KHR_materials_specular is read in part (material 4): its textures are not applied, \
-          and a coloured specularColorFactor is drawn grey at its largest component"
-        ]
+        ["KHR_materials_specular is read in part (material 4): its textures are not applied"]
     );
     let scene = write_scene_with_material_terms(&dir, "specular.glb");
     let (_, actual) = render(&gpu, &scene, n);
@@ -2081,7 +2084,8 @@ fn specular_factors_scale_the_dielectric_reflectance() {
             metallic *= f64::from(TEXEL[2]) / 255.0;
             roughness *= f64::from(TEXEL[1]) / 255.0;
         }
-        let f = factor * (((ior - 1.0) / (ior + 1.0)).powi(2) * colour).min(1.0);
+        let f = factor
+            * (((ior - 1.0) / (ior + 1.0)).powi(2) * DVec3::from_array(colour)).min(DVec3::ONE);
         let (diffuse, specular, shininess) = blinn_phong_with_f0(base, metallic, roughness, f);
         shade_with(p, diffuse, specular, shininess)
     });

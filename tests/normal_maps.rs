@@ -38,6 +38,7 @@ fn material() -> Material {
         ambient: 0.04,
         metallic: 0.0,
         dielectric_f0: tessera::render::DIELECTRIC_F0,
+        dielectric_tint: glam::Vec3::ONE,
     }
 }
 

@@ -111,6 +111,7 @@ fn flat_patch_follows_the_lighting_formula_per_pixel() {
         ambient: 0.05,
         metallic: 0.0,
         dielectric_f0: tessera::render::DIELECTRIC_F0,
+        dielectric_tint: glam::Vec3::ONE,
     };
     let lights = vec![
         Light {

@@ -394,6 +394,7 @@ impl Materials {
             let block = MaterialBlock::new(
                 object.uv_readings,
                 lighting.map_or([1.0; 4], FragmentLighting::factors),
+                object.material.dielectric_tint,
             );
             // One set per encoding of the normal map: bindings 0 and 1 differ, 2 is shared.
             let mut make_set =

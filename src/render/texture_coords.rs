@@ -83,7 +83,7 @@ struct GpuReading {
     v_row: [f32; 4],
 }
 
-/// `MaterialBlock` in mesh.frag (set 1, binding 5, std140): 176 bytes.
+/// `MaterialBlock` in mesh.frag (set 1, binding 5, std140): 192 bytes.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct MaterialBlock {
@@ -93,10 +93,17 @@ pub struct MaterialBlock {
     /// x = `metallicFactor`, y = `roughnessFactor`; specular-glossiness (flag bit 13) rgb =
     /// `specularFactor`, a = `glossinessFactor`.
     lighting_factors: [f32; 4],
+    /// rgb: the colour of the non-metallic part's reflectance (`Material::dielectric_tint`),
+    /// which the metallic tint starts from; a: unused.
+    dielectric_tint: [f32; 4],
 }
 
 impl MaterialBlock {
-    pub fn new(readings: &UvReadings, lighting_factors: [f32; 4]) -> Self {
+    pub fn new(
+        readings: &UvReadings,
+        lighting_factors: [f32; 4],
+        dielectric_tint: glam::Vec3,
+    ) -> Self {
         Self {
             readings: readings.0.map(|r| {
                 let m = r.transform.matrix2;
@@ -107,6 +114,7 @@ impl MaterialBlock {
                 }
             }),
             lighting_factors,
+            dielectric_tint: dielectric_tint.extend(0.0).to_array(),
         }
     }
 }
@@ -117,7 +125,7 @@ mod tests {
 
     #[test]
     fn block_is_the_std140_size() {
-        assert_eq!(std::mem::size_of::<MaterialBlock>(), 5 * 32 + 16);
+        assert_eq!(std::mem::size_of::<MaterialBlock>(), 5 * 32 + 2 * 16);
     }
 
     #[test]
@@ -128,7 +136,7 @@ mod tests {
         };
         let mut readings = UvReadings::default();
         readings.set(TextureSlot::Occlusion, reading);
-        let block = MaterialBlock::new(&readings, [1.0; 4]);
+        let block = MaterialBlock::new(&readings, [1.0; 4], glam::Vec3::ONE);
         let row = block.readings[TextureSlot::Occlusion as usize];
         let (u, v) = (0.3f32, -0.6f32);
         let by_rows = Vec2::new(

@@ -57,6 +57,11 @@ pub struct Material {
     /// needs it to share the highlight between white and `color`. A scene material has metallic
     /// 0, whose highlight it does not change.
     pub dielectric_f0: f32,
+    /// The colour of that reflectance, scaled so that its largest channel is 1 (`dielectric_f0`
+    /// is that channel): white but for glTF's `KHR_materials_specular` with a coloured
+    /// `specularColorFactor`. The highlight of the non-metallic part is `dielectric_f0 ·
+    /// dielectric_tint` per channel.
+    pub dielectric_tint: Vec3,
 }
 
 /// glTF's dielectric reflectance at normal incidence without `KHR_materials_ior`: 4 %, an index
@@ -192,8 +197,9 @@ const ALPHA_BLEND: u32 = 2 << ALPHA_MODE_SHIFT;
 const UNLIT: u32 = 1 << 4;
 /// `flags` bit 10: the mesh has vertex colours (glTF `COLOR_0`), which multiply the base colour.
 const VERTEX_COLORS: u32 = 1 << 10;
-/// `flags` bit 11: metallic above 0, or read from a texture: the diffuse colour darkens and the
-/// highlight takes the base colour's tint.
+/// `flags` bit 11: metallic above 0, or read from a texture, or a coloured dielectric
+/// reflectance: the diffuse colour darkens and the highlight takes its tint, between the
+/// dielectric's colour and the base colour.
 const METALLIC: u32 = 1 << 11;
 /// `flags` bit 12: the emissive factor is above black.
 const EMITS: u32 = 1 << 12;
@@ -228,7 +234,13 @@ impl MaterialConstants {
             alpha: unorm16(1.0),
             flags: u32::from(toksvig)
                 | (mode << NORMAL_MAP_SHIFT)
-                | if m.metallic > 0.0 { METALLIC } else { 0 },
+                // The tint between white (or a coloured dielectric's reflectance) and the base
+                // colour.
+                | if m.metallic > 0.0 || m.dielectric_tint != Vec3::ONE {
+                    METALLIC
+                } else {
+                    0
+                },
             normal_uv_scale: scale.to_array(),
             normal_strength: strength,
             metallic: m.metallic,
@@ -376,6 +388,7 @@ mod tests {
             ambient: 0.0,
             metallic: 0.0,
             dielectric_f0: DIELECTRIC_F0,
+            dielectric_tint: Vec3::ONE,
         };
         let mapped = MaterialConstants::new(
             &m,
@@ -442,6 +455,15 @@ mod tests {
         // Metallic from the factor alone, and vertex colours.
         let metal = MaterialConstants::new(&Material { metallic: 0.5, ..m }, None);
         assert_eq!(metal.shader_paths(), ShaderPaths::METALLIC);
+        // A coloured dielectric reflectance takes the tint's path too, without metal.
+        let tinted = Material {
+            dielectric_tint: Vec3::new(1.0, 0.5, 0.25),
+            ..m
+        };
+        assert_eq!(
+            MaterialConstants::new(&tinted, None).shader_paths(),
+            ShaderPaths::METALLIC
+        );
         let colored = MaterialConstants::new(&m, None).with_vertex_colors(true);
         assert_eq!(colored.shader_paths(), ShaderPaths::VERTEX_COLORS);
         assert!(ShaderPaths::ALL.contains(textured));
@@ -494,6 +516,7 @@ mod tests {
             ambient: 0.0,
             metallic: 0.0,
             dielectric_f0: DIELECTRIC_F0,
+            dielectric_tint: Vec3::ONE,
         };
         let c = MaterialConstants::new(&m, None)
             .with_base_color_texture(true)

@@ -431,6 +431,7 @@ fn prepare_cached(
                 ambient: object.ambient,
                 metallic: 0.0,
                 dielectric_f0: render::DIELECTRIC_F0,
+                dielectric_tint: glam::Vec3::ONE,
             },
             normal_map,
             normal_map_variants,
@@ -528,6 +529,7 @@ fn gltf_objects(
                         // With a texture the shader reads metallic per fragment instead.
                         metallic: mapped.map_or(0.0, |l| l.metallic),
                         dielectric_f0: mapped.map_or(render::DIELECTRIC_F0, |l| l.dielectric_f0),
+                        dielectric_tint: mapped.map_or(glam::Vec3::ONE, |l| l.dielectric_tint),
                     }
                 },
                 fragment_lighting: per_fragment.map(|mut lighting| {

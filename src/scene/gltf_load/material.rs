@@ -20,10 +20,10 @@ pub(super) fn specular_glossiness(mat: &gltf::json::Material) -> Option<&PbrSpec
 /// The reflectance at normal incidence of the material's non-metallic part: glTF's 4 % (ior
 /// 1.5), or `KHR_materials_ior`'s `((ior − 1) / (ior + 1))²`; ior 0, which the extension allows
 /// for files written before it, is an infinite index: F0 = 1. `KHR_materials_specular` then
-/// scales it: `specularFactor · min(F0 · specularColorFactor, 1)`, with the colour factor's
-/// largest component standing for a coloured one (tessera's dielectric highlight is grey; the
-/// load warns, `partly_read_specular`).
-pub(super) fn dielectric_f0(mat: &gltf::json::Material) -> Result<f32, GltfError> {
+/// makes it `specularFactor · min(F0 · specularColorFactor, 1)` per channel (its textures are not
+/// read; the load warns, `partly_read_specular`). Returned as its largest channel and its colour
+/// scaled to a largest channel of 1 (white where it is grey), as `render::Material` holds it.
+pub(super) fn dielectric_f0(mat: &gltf::json::Material) -> Result<(f32, Vec3), GltfError> {
     let extensions = mat.extensions.as_ref().map(|e| &e.others);
     let ior = extensions
         .and_then(|e| e.get("KHR_materials_ior"))
@@ -40,15 +40,22 @@ pub(super) fn dielectric_f0(mat: &gltf::json::Material) -> Result<f32, GltfError
         },
     };
     let Some(specular) = extensions.and_then(|e| e.get("KHR_materials_specular")) else {
-        return Ok(f);
+        return Ok((f, Vec3::ONE));
     };
     let (factor, colour) = specular_factors(specular)?;
-    Ok(factor * (f * colour.max_element()).min(1.0))
+    let channels = factor * (f * colour).min(Vec3::ONE);
+    let largest = channels.max_element();
+    let tint = if largest > 0.0 {
+        channels / largest
+    } else {
+        Vec3::ONE
+    };
+    Ok((largest, tint))
 }
 
 /// `KHR_materials_specular`'s `specularFactor` (default 1) and `specularColorFactor` (default
 /// white), each checked to be finite and ≥ 0.
-pub(super) fn specular_factors(specular: &gltf::json::Value) -> Result<(f32, Vec3), GltfError> {
+fn specular_factors(specular: &gltf::json::Value) -> Result<(f32, Vec3), GltfError> {
     let bad = |what: &'static str| GltfError::Specular(what);
     let factor = match specular.get("specularFactor") {
         None => 1.0,

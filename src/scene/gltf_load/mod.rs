@@ -104,8 +104,8 @@ pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &[
 ];
 
 /// One warning for the materials whose `KHR_materials_specular` tessera reads only in part:
-/// its `specularTexture` and `specularColorTexture` are not applied, and a coloured
-/// `specularColorFactor` is drawn grey at its largest component (`material::dielectric_f0`).
+/// its `specularTexture` and `specularColorTexture` are not applied (its factors are,
+/// `material::dielectric_f0`).
 fn partly_read_specular(root: &Root) -> Option<String> {
     let partly: Vec<String> = root
         .materials
@@ -117,11 +117,7 @@ fn partly_read_specular(root: &Root) -> Option<String> {
                 .as_ref()
                 .and_then(|e| e.others.get("KHR_materials_specular"));
             specular.is_some_and(|s| {
-                let textured =
-                    s.get("specularTexture").is_some() || s.get("specularColorTexture").is_some();
-                let coloured = material::specular_factors(s)
-                    .is_ok_and(|(_, c)| c.min_element() != c.max_element());
-                textured || coloured
+                s.get("specularTexture").is_some() || s.get("specularColorTexture").is_some()
             })
         })
         .map(|(i, _)| i.to_string())
@@ -130,8 +126,7 @@ fn partly_read_specular(root: &Root) -> Option<String> {
         return None;
     }
     Some(format!(
-        "KHR_materials_specular is read in part (material {}): its textures are not applied, \
-         and a coloured specularColorFactor is drawn grey at its largest component",
+        "KHR_materials_specular is read in part (material {}): its textures are not applied",
         first_few(&partly)
     ))
 }

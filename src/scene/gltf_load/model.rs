@@ -93,8 +93,11 @@ pub struct BlinnPhongTerms {
     pub metallic: f32,
     pub specular: f32,
     pub shininess: f32,
-    /// The non-metallic part's F0 (`KHR_materials_ior`), which the shader's tint needs.
+    /// The non-metallic part's F0 (`KHR_materials_ior`), which the shader's tint needs: its
+    /// largest channel, and its colour scaled to a largest channel of 1
+    /// (`KHR_materials_specular`'s `specularColorFactor`; white without it).
     pub dielectric_f0: f32,
+    pub dielectric_tint: glam::Vec3,
 }
 
 /// glTF metallic-roughness as Blinn-Phong, with α = roughness² (applied here to the factors of
@@ -110,7 +113,11 @@ pub struct BlinnPhongTerms {
 ///   channel (lighting.glsl's `specular_color`);
 /// - diffuse colour `base · (1 − metallic)` (the light a metal reflects is all in the
 ///   highlight), also applied in the shader.
-pub fn blinn_phong_of(metallic: f32, roughness: f32, dielectric_f0: f32) -> BlinnPhongTerms {
+pub fn blinn_phong_of(
+    metallic: f32,
+    roughness: f32,
+    (dielectric_f0, dielectric_tint): (f32, glam::Vec3),
+) -> BlinnPhongTerms {
     let (metallic, roughness) = (metallic.clamp(0.0, 1.0), roughness.clamp(0.0, 1.0));
     let alpha = roughness * roughness;
     let shininess = if alpha > 0.0 {
@@ -124,5 +131,6 @@ pub fn blinn_phong_of(metallic: f32, roughness: f32, dielectric_f0: f32) -> Blin
         specular: f0 * (shininess + 8.0) / 8.0,
         shininess,
         dielectric_f0,
+        dielectric_tint,
     }
 }
