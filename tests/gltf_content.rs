@@ -1933,6 +1933,69 @@ fn a_metallic_roughness_texture_is_sampled_per_fragment() {
     gpu.finish();
 }
 
+/// The metallic-roughness texel of the reflectance tests: [R unused, G roughness, B metallic].
+const REFLECTANCE_TEXEL: [u8; 3] = [255, 160, 200];
+
+/// The reflectance tests' file: a row of quads, quad `k` drawn with material `k` — base colour
+/// `base`, metallic and roughness `factors[k]`, extensions `extensions(k)` (the body of its
+/// `extensions` object), and on material `textured` [`REFLECTANCE_TEXEL`] as its
+/// metallic-roughness texture (a 1×1 PNG, nearest filtering). `lists` holds the root's
+/// `extensionsUsed` (and `extensionsRequired`). Returns the writer and the JSON after its
+/// buffers, for [`Writer::glb`].
+fn reflectance_file(
+    base: [f64; 3],
+    factors: &[(f64, f64)],
+    textured: usize,
+    extensions: impl Fn(usize) -> String,
+    lists: &str,
+) -> (Writer, String) {
+    let quads: Vec<QuadSpec> = (0..factors.len())
+        .map(|material| QuadSpec {
+            material,
+            ..Default::default()
+        })
+        .collect();
+    let mut w = Writer::default();
+    let row = quad_row(&mut w, &quads);
+    let texture = w.view(&png_of([[REFLECTANCE_TEXEL]]), None);
+    let [r, g, b] = base;
+    let materials: Vec<String> = factors
+        .iter()
+        .enumerate()
+        .map(|(k, &(metallic, roughness))| {
+            let texture = if k == textured {
+                ",\"metallicRoughnessTexture\":{\"index\":0}"
+            } else {
+                ""
+            };
+            format!(
+                "{{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[{r},{g},{b},1],\
+                   \"metallicFactor\":{metallic},\"roughnessFactor\":{roughness}{texture}}},\
+                   \"extensions\":{{{}}}}}",
+                extensions(k)
+            )
+        })
+        .collect();
+    let rest = format!(
+        "{row},{lists},\"materials\":[{}],\
+         \"samplers\":[{{\"magFilter\":9728,\"minFilter\":9728}}],\
+         \"textures\":[{{\"source\":0,\"sampler\":0}}],\
+         \"images\":[{{\"bufferView\":{texture},\"mimeType\":\"image/png\"}}]",
+        materials.join(",")
+    );
+    (w, rest)
+}
+
+/// A reflectance test material's metallic and roughness as drawn: its factors, times the
+/// texel's blue and green where it reads [`REFLECTANCE_TEXEL`].
+fn read_by(textured: bool, metallic: f64, roughness: f64) -> (f64, f64) {
+    if !textured {
+        return (metallic, roughness);
+    }
+    let [_, g, b] = REFLECTANCE_TEXEL.map(|c| f64::from(c) / 255.0);
+    (metallic * b, roughness * g)
+}
+
 /// `KHR_materials_ior`: the dielectric reflectance ((ior − 1) / (ior + 1))² in glTF's 4 %'s
 /// place, for the highlight's strength and for the metallic tint's share of it. Four quads:
 /// water (1.33) on a dielectric, a half-metal at 2.42, ior 1 (no reflection at all: no
@@ -1950,53 +2013,24 @@ fn ior_sets_the_dielectric_reflectance() {
         (1.0, 0.0, 0.3),
         (1.8, 0.6, 0.7),
     ];
-    // [R unused, G roughness, B metallic], one texel.
-    const TEXEL: [u8; 3] = [255, 160, 200];
+    const TEXTURED: usize = 3;
     let n = MATERIALS.len();
-    let quads: Vec<QuadSpec> = (0..n)
-        .map(|material| QuadSpec {
-            material,
-            ..Default::default()
-        })
-        .collect();
-    let mut w = Writer::default();
-    let row = quad_row(&mut w, &quads);
-    let texture = w.view(&png_of([[TEXEL]]), None);
-    let [r, g, b] = BASE;
-    let materials: Vec<String> = MATERIALS
-        .iter()
-        .enumerate()
-        .map(|(k, &(ior, metallic, roughness))| {
-            let textured = if k == 3 {
-                ",\"metallicRoughnessTexture\":{\"index\":0}"
-            } else {
-                ""
-            };
-            format!(
-                "{{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[{r},{g},{b},1],\
-                   \"metallicFactor\":{metallic},\"roughnessFactor\":{roughness}{textured}}},\
-                   \"extensions\":{{\"KHR_materials_ior\":{{\"ior\":{ior}}}}}}}"
-            )
-        })
-        .collect();
-    let rest = format!(
-        "{row},\"extensionsUsed\":[\"KHR_materials_ior\"],\
-         \"extensionsRequired\":[\"KHR_materials_ior\"],\"materials\":[{}],\
-         \"samplers\":[{{\"magFilter\":9728,\"minFilter\":9728}}],\
-         \"textures\":[{{\"source\":0,\"sampler\":0}}],\
-         \"images\":[{{\"bufferView\":{texture},\"mimeType\":\"image/png\"}}]",
-        materials.join(",")
+    let factors: Vec<(f64, f64)> = MATERIALS.iter().map(|&(_, m, r)| (m, r)).collect();
+    let (w, rest) = reflectance_file(
+        BASE,
+        &factors,
+        TEXTURED,
+        |k| format!("\"KHR_materials_ior\":{{\"ior\":{}}}", MATERIALS[k].0),
+        "\"extensionsUsed\":[\"KHR_materials_ior\"],\
+         \"extensionsRequired\":[\"KHR_materials_ior\"]",
     );
     khronos_validator::write_valid(&dir.join("ior.glb"), &w.glb(&rest));
     let scene = write_scene_with_material_terms(&dir, "ior.glb");
     let (_, actual) = render(&gpu, &scene, n);
     let base = DVec3::from_array(BASE);
     assert_pixels("gltf_ior", &actual, n, 1, |p, k| {
-        let (ior, mut metallic, mut roughness) = MATERIALS[k];
-        if k == 3 {
-            metallic *= f64::from(TEXEL[2]) / 255.0;
-            roughness *= f64::from(TEXEL[1]) / 255.0;
-        }
+        let (ior, metallic, roughness) = MATERIALS[k];
+        let (metallic, roughness) = read_by(k == TEXTURED, metallic, roughness);
         let f = DVec3::splat(((ior - 1.0) / (ior + 1.0)).powi(2));
         let (diffuse, specular, shininess) = blinn_phong_with_f0(base, metallic, roughness, f);
         shade_with(p, diffuse, specular, shininess)
@@ -2025,48 +2059,27 @@ fn specular_factors_scale_the_dielectric_reflectance() {
         (0.7, [0.5, 1.0, 0.25], 2.0, 0.5, 0.6),
         (0.6, [1.5; 3], 1.5, 0.0, 0.35),
     ];
-    const TEXEL: [u8; 3] = [255, 160, 200];
+    const TEXTURED: usize = 3;
     let n = MATERIALS.len();
-    let quads: Vec<QuadSpec> = (0..n)
-        .map(|material| QuadSpec {
-            material,
-            ..Default::default()
-        })
-        .collect();
-    let mut w = Writer::default();
-    let row = quad_row(&mut w, &quads);
-    let texture = w.view(&png_of([[TEXEL]]), None);
-    let [r, g, b] = BASE;
-    let materials: Vec<String> = MATERIALS
-        .iter()
-        .enumerate()
-        .map(|(k, &(factor, [cr, cg, cb], ior, metallic, roughness))| {
-            let textured = if k == 3 {
-                ",\"metallicRoughnessTexture\":{\"index\":0}"
-            } else {
-                ""
-            };
+    let factors: Vec<(f64, f64)> = MATERIALS.iter().map(|&(.., m, r)| (m, r)).collect();
+    let (w, rest) = reflectance_file(
+        BASE,
+        &factors,
+        TEXTURED,
+        |k| {
+            let (factor, [cr, cg, cb], ior, ..) = MATERIALS[k];
             let specular_texture = if k == 4 {
                 ",\"specularTexture\":{\"index\":0}"
             } else {
                 ""
             };
             format!(
-                "{{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[{r},{g},{b},1],\
-                   \"metallicFactor\":{metallic},\"roughnessFactor\":{roughness}{textured}}},\
-                   \"extensions\":{{\"KHR_materials_ior\":{{\"ior\":{ior}}},\
-                   \"KHR_materials_specular\":{{\"specularFactor\":{factor},\
-                   \"specularColorFactor\":[{cr},{cg},{cb}]{specular_texture}}}}}}}"
+                "\"KHR_materials_ior\":{{\"ior\":{ior}}},\
+                 \"KHR_materials_specular\":{{\"specularFactor\":{factor},\
+                 \"specularColorFactor\":[{cr},{cg},{cb}]{specular_texture}}}"
             )
-        })
-        .collect();
-    let rest = format!(
-        "{row},\"extensionsUsed\":[\"KHR_materials_ior\",\"KHR_materials_specular\"],\
-         \"materials\":[{}],\
-         \"samplers\":[{{\"magFilter\":9728,\"minFilter\":9728}}],\
-         \"textures\":[{{\"source\":0,\"sampler\":0}}],\
-         \"images\":[{{\"bufferView\":{texture},\"mimeType\":\"image/png\"}}]",
-        materials.join(",")
+        },
+        "\"extensionsUsed\":[\"KHR_materials_ior\",\"KHR_materials_specular\"]",
     );
     let file = dir.join("specular.glb");
     khronos_validator::write_valid(&file, &w.glb(&rest));
@@ -2079,11 +2092,8 @@ fn specular_factors_scale_the_dielectric_reflectance() {
     let (_, actual) = render(&gpu, &scene, n);
     let base = DVec3::from_array(BASE);
     assert_pixels("gltf_specular", &actual, n, 1, |p, k| {
-        let (factor, colour, ior, mut metallic, mut roughness) = MATERIALS[k];
-        if k == 3 {
-            metallic *= f64::from(TEXEL[2]) / 255.0;
-            roughness *= f64::from(TEXEL[1]) / 255.0;
-        }
+        let (factor, colour, ior, metallic, roughness) = MATERIALS[k];
+        let (metallic, roughness) = read_by(k == TEXTURED, metallic, roughness);
         let f = factor
             * (((ior - 1.0) / (ior + 1.0)).powi(2) * DVec3::from_array(colour)).min(DVec3::ONE);
         let (diffuse, specular, shininess) = blinn_phong_with_f0(base, metallic, roughness, f);

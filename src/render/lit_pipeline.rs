@@ -266,17 +266,37 @@ impl LitPipeline {
         })
     }
 
-    /// Binds the filled variant made for `material`'s texture lookups (or, if none was, the
-    /// first that contains them) unless `bound` says it is bound already; call before each
-    /// draw after `bind`, with `bound` `None` before the first. Wireframe draws keep the
-    /// pipeline `bind` bound.
+    /// The state one object's draw needs, after `bind`: the filled variant made for `material`'s
+    /// texture lookups (or, if none was, the first that contains them; `bound` says which is
+    /// bound already, `None` before the first draw), and its sides: back faces shown where
+    /// `double_sided`, culled otherwise.
     ///
     /// # Safety
     /// As [`LitPipeline::bind`].
     ///
     /// # Panics
     /// If no variant contains `material`'s lookups: `new` was not given them.
-    pub unsafe fn bind_variant(
+    pub unsafe fn bind_object(
+        &self,
+        device: &Device,
+        cmd: vk::CommandBuffer,
+        wireframe: bool,
+        material: &MaterialConstants,
+        bound: &mut Option<usize>,
+        double_sided: bool,
+    ) {
+        // SAFETY: the caller's contract.
+        unsafe { self.bind_variant(device, cmd, wireframe, material, bound) };
+        self.set_sides(device, cmd, double_sided);
+    }
+
+    /// Binds the filled variant made for `material`'s texture lookups (or, if none was, the
+    /// first that contains them) unless `bound` says it is bound already. Wireframe draws keep
+    /// the pipeline `bind` bound.
+    ///
+    /// # Safety
+    /// As [`LitPipeline::bind`].
+    unsafe fn bind_variant(
         &self,
         device: &Device,
         cmd: vk::CommandBuffer,
@@ -308,7 +328,7 @@ impl LitPipeline {
     }
 
     /// Binds the frame's descriptor set, and the wireframe variant if asked for and built
-    /// (filled draws bind their variant with `bind_variant`). The caller has begun rendering.
+    /// (filled draws bind their variant with `bind_object`). The caller has begun rendering.
     ///
     /// # Safety
     /// `cmd` is a command buffer of `device` in the recording state, inside a rendering pass
@@ -331,8 +351,8 @@ impl LitPipeline {
         }
     }
 
-    /// Whether the next draws show back faces (double-sided) or cull them; before each draw.
-    pub fn set_sides(&self, device: &Device, cmd: vk::CommandBuffer, double_sided: bool) {
+    /// Whether the next draws show back faces (double-sided) or cull them.
+    fn set_sides(&self, device: &Device, cmd: vk::CommandBuffer, double_sided: bool) {
         let mode = if double_sided {
             vk::CullModeFlags::NONE
         } else {

@@ -10,7 +10,7 @@ use super::patches::GpuPatches;
 use super::scene::{Geometry, SceneDesc};
 use super::shader_constants::MAX_LIGHTS;
 pub use super::target::TargetFormat;
-use super::uniforms::{AlphaMode, Light, ShaderPaths};
+use super::uniforms::{AlphaMode, Light, MaterialConstants, ShaderPaths};
 use crate::vk::buffer::UploadBatch;
 use crate::vk::commands::CommandPool;
 use crate::vk::descriptors::DescriptorSetLayout;
@@ -284,12 +284,7 @@ impl SceneRenderer {
         // last, over everything opaque.
         let with_materials = || {
             self.objects.iter().enumerate().map(|(index, drawable)| {
-                let (constants, set) = self.materials.choose(index, options.normal_format);
-                let constants = if options.normal_maps {
-                    constants
-                } else {
-                    constants.without_normal_map()
-                };
+                let (constants, set) = self.material(index, options);
                 (drawable, constants, set, self.double_sided[index])
             })
         };
@@ -322,14 +317,14 @@ impl SceneRenderer {
                             continue;
                         };
                         if in_this_pass {
-                            lit.bind_variant(
+                            lit.bind_object(
                                 device,
                                 cmd,
                                 options.wireframe,
                                 &constants,
                                 &mut variant,
+                                double_sided,
                             );
-                            lit.set_sides(device, cmd, double_sided);
                             MeshPipeline::draw(
                                 lit,
                                 device,
@@ -351,14 +346,14 @@ impl SceneRenderer {
                         let mut variant = None;
                         for (drawable, constants, set, double_sided) in with_materials() {
                             if let Drawable::Patches(patches, levels) = drawable {
-                                pipeline.lit.bind_variant(
+                                pipeline.lit.bind_object(
                                     device,
                                     cmd,
                                     options.wireframe,
                                     &constants,
                                     &mut variant,
+                                    double_sided,
                                 );
-                                pipeline.lit.set_sides(device, cmd, double_sided);
                                 let levels = options.gpu_levels.map_or(*levels, Levels::Fixed);
                                 let tessellation = TessellationConstants::new(levels, extent);
                                 pipeline.draw(device, cmd, patches, &constants, set, &tessellation);
@@ -375,6 +370,22 @@ impl SceneRenderer {
                 });
             }
         }
+    }
+
+    /// Object `index`'s material constants and set, for the normal-map format `options` asks
+    /// for, without the normal map where `options` switches normal maps off.
+    fn material(
+        &self,
+        index: usize,
+        options: &DrawOptions,
+    ) -> (MaterialConstants, vk::DescriptorSet) {
+        let (constants, set) = self.materials.choose(index, options.normal_format);
+        let constants = if options.normal_maps {
+            constants
+        } else {
+            constants.without_normal_map()
+        };
+        (constants, set)
     }
 
     /// The blended meshes, farthest from `camera` first (by the centre of their bounds; ties in
@@ -422,20 +433,21 @@ impl SceneRenderer {
                 .mesh_pipeline
                 .get(class)
                 .expect("a blending pipeline for every blended mesh's topology");
-            let (constants, set) = self.materials.choose(index, options.normal_format);
-            let constants = if options.normal_maps {
-                constants
-            } else {
-                constants.without_normal_map()
-            };
+            let (constants, set) = self.material(index, options);
             // SAFETY: the caller's contract; the mesh and its material set are owned by `self`.
             unsafe {
                 if bound != Some(topology) {
                     blended.bind(device, cmd, frame_set, options.wireframe);
                     (bound, variant) = (Some(topology), None);
                 }
-                blended.bind_variant(device, cmd, options.wireframe, &constants, &mut variant);
-                blended.set_sides(device, cmd, self.double_sided[index]);
+                blended.bind_object(
+                    device,
+                    cmd,
+                    options.wireframe,
+                    &constants,
+                    &mut variant,
+                    self.double_sided[index],
+                );
                 MeshPipeline::draw(
                     blended,
                     device,

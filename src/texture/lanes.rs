@@ -14,8 +14,8 @@ use std::ops::{Add, Div, Mul, Sub};
 /// Lanes per batch: 8 × f32 is one AVX register.
 pub(crate) const LANES: usize = 8;
 
-/// One value per lane.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// One value per lane (zeros by default).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(crate) struct F8(pub [f32; LANES]);
 
 /// Adding and subtracting 1.5·2²³ rounds a float below 2²² to the nearest integer (ties to even).

@@ -72,6 +72,7 @@ pub fn instance_transforms(
         .ok_or(InstancingError::NotAttributes)?;
     // Every attribute, the application's own ("_ID") included, must have the one count.
     let mut count: Option<(&str, u64)> = None;
+    let mut indices = Vec::with_capacity(attributes.len());
     for (name, value) in attributes {
         let index = value
             .as_u64()
@@ -81,6 +82,7 @@ pub fn instance_transforms(
             what: "instance attribute",
             index,
         })?;
+        indices.push((name.as_str(), index));
         let n = accessor.count.0;
         match count {
             None => count = Some((name, n)),
@@ -100,20 +102,16 @@ pub fn instance_transforms(
         return Err(InstancingError::TooMany(count));
     }
     let count = count as usize;
-    let read = |name: &str, expect: &Expect| -> Result<Option<Vec<[f32; 4]>>, InstancingError> {
-        let Some(index) = attributes.get(name).and_then(|v| v.as_u64()) else {
+    // The transform's attributes, each named by its `Expect`, where the node has them.
+    let read = |expect: &Expect| -> Result<Option<Vec<[f32; 4]>>, InstancingError> {
+        let Some(&(_, index)) = indices.iter().find(|(name, _)| *name == expect.what) else {
             return Ok(None);
         };
-        Ok(Some(access::read_accessor(
-            root,
-            buffers,
-            index as usize,
-            expect,
-        )?))
+        Ok(Some(access::read_accessor(root, buffers, index, expect)?))
     };
-    let translations = read("TRANSLATION", &TRANSLATION)?;
-    let rotations = read("ROTATION", &ROTATION)?;
-    let scales = read("SCALE", &SCALE)?;
+    let translations = read(&TRANSLATION)?;
+    let rotations = read(&ROTATION)?;
+    let scales = read(&SCALE)?;
     // Finite values (the accessor reader refuses others) and a unit rotation give a finite
     // matrix; the baked vertices are checked for range as any node's are.
     let copies = (0..count)

@@ -102,14 +102,15 @@ struct Pass {
     /// With `FIT`: the least-squares endpoints for that assignment (the pass's own where no texel
     /// uses an interpolant); the pass's own endpoints without.
     next: (F8, F8),
-    /// With `FIT`: the assignment's normal equations.
+    /// With `FIT`: the assignment's normal equations (zeros without).
     normal: Normal,
 }
 
 /// The normal equations `A x = b` of one assignment's least-squares fit, `x` the endpoints
 /// `(lo, hi)`, `A = [[a00, a01], [a01, a11]]`. For a fixed assignment the weighted squared error
-/// is the quadratic `Q(x) = xᵀA x − 2 bᵀx + Σ w t²`.
-#[derive(Clone, Copy)]
+/// is the quadratic `Q(x) = xᵀA x − 2 bᵀx + Σ w t²`. (All zeros by default: what a pass without
+/// `FIT` returns, unused.)
+#[derive(Clone, Copy, Default)]
 struct Normal {
     a00: F8,
     a01: F8,
@@ -189,17 +190,10 @@ fn pass_body<I: Isa, const SIX: bool, const FIT: bool>(c: &Channel, lo: F8, hi: 
         err = err * (step * step);
     }
     if !FIT {
-        let zero = Normal {
-            a00: zero,
-            a01: zero,
-            a11: zero,
-            b0: zero,
-            b1: zero,
-        };
         return Pass {
             err,
             next: (lo, hi),
-            normal: zero,
+            normal: Normal::default(),
         };
     }
     // Normal equations for v = lo·(1−f) + hi·f, f = j / steps, over the texels on an interpolant.
