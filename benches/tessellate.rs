@@ -11,9 +11,10 @@
 //! median over the rounds with the spread (fastest–slowest round) beside it, so noise from other
 //! processes hits all of them alike; compare the ratios.
 //!
-//! `cargo bench --bench tessellate -- profile packed|new|old|floor N CALLS [THREADS]` runs only one
-//! tessellator (`packed`: `tessellate_packed_into`; `new`: `tessellate_into`, `f32`; `old`: the
-//! frozen baseline; `floor`: the packed write-only floor), for `perf record` or
+//! `cargo bench --bench tessellate -- profile packed|new|old|floor|fresh N CALLS [THREADS]` runs
+//! only one tessellator (`packed`: `tessellate_packed_into`; `new`: `tessellate_into`, `f32`;
+//! `old`: the frozen baseline; `floor`: the packed write-only floor; `fresh`: the packed
+//! tessellator on teapot × 64 into a new mesh every call), for `perf record` or
 //! `valgrind --tool=callgrind` on the bench binary.
 //!
 //! All of them produce the same mesh (position, normal, tangent, texcoord, indices; the packed
@@ -30,8 +31,9 @@ mod baseline;
 
 use glam::DVec3;
 use tessera::geometry::{
-    bernstein, teapot, tessellate, tessellate_into, tessellate_packed, tessellate_packed_into,
-    tessellate_parallel, BezierPatch, Mesh, PackedMesh, PackedVertex, PatchGrid, Vertex,
+    bernstein, huge_pages, teapot, tessellate, tessellate_into, tessellate_packed,
+    tessellate_packed_into, tessellate_parallel, BezierPatch, Mesh, PackedMesh, PackedVertex,
+    PatchGrid, Vertex,
 };
 
 /// `d/dt B_i^n(t) = n (B_{i−1}^{n−1}(t) − B_i^{n−1}(t))`.
@@ -172,6 +174,42 @@ fn write_only_packed_into(patches: &[BezierPatch], segments: u32, grid: &mut Pat
     }));
 }
 
+/// The packed floor written by `threads` threads, each into its own half (or third…) of one
+/// allocation, asked for huge pages as the tessellator's output is: the most a tessellator's
+/// threads could gain where all they did was write, and, on fresh memory, what the kernel's
+/// zeroing of first-touched pages allows.
+fn write_only_packed_threads(
+    patches: &[BezierPatch],
+    segments: u32,
+    threads: usize,
+    grid: &mut PatchGrid,
+) {
+    let vertices = patches.len() * Mesh::vertices_per_patch(segments);
+    grid.segments = segments;
+    grid.vertices.clear();
+    grid.vertices.reserve(vertices);
+    huge_pages::advise(&mut grid.vertices);
+    let out = &mut grid.vertices.spare_capacity_mut()[..vertices];
+    let share = vertices.div_ceil(threads.max(1));
+    std::thread::scope(|scope| {
+        for (part, slice) in out.chunks_mut(share).enumerate() {
+            scope.spawn(move || {
+                for (i, v) in slice.iter_mut().enumerate() {
+                    let k = (part * share + i) as f32;
+                    v.write(PackedVertex {
+                        position: [k, 0.0, 1.0],
+                        frame: [0, 0, 32767, 16384],
+                        texcoord: [0.5, k],
+                    });
+                }
+            });
+        }
+    });
+    // SAFETY: the threads above wrote every one of the first `vertices` elements (the chunks
+    // cover `out`, which is that long), and `reserve` made the capacity at least that.
+    unsafe { grid.vertices.set_len(vertices) };
+}
+
 /// Runs every contender once per round, in turn, for `rounds` rounds (after one warm-up call each);
 /// returns each one's round times, sorted.
 fn interleaved<T>(rounds: usize, contenders: &mut [&mut dyn FnMut() -> T]) -> Vec<Vec<Duration>> {
@@ -218,14 +256,19 @@ fn identical(a: &Mesh, b: &Mesh) -> bool {
     a.indices == b.indices && bits(a) == bits(b)
 }
 
-/// `profile packed|new|old|floor N CALLS [THREADS]`: one tessellator only, reusing one mesh, for
-/// a profiler.
+/// `profile packed|new|old|floor|fresh N CALLS [THREADS]`: one tessellator only, reusing one mesh
+/// (`fresh`: teapot × 64 into a new mesh every call, as the two-thread table's fresh row), for a
+/// profiler.
 fn profile(args: &[String]) {
     let which = args.first().map(String::as_str).unwrap_or("packed");
     let n: u32 = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(64);
     let calls: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(100);
     let threads: usize = args.get(3).and_then(|a| a.parse().ok()).unwrap_or(1);
-    let patches = teapot();
+    let mut patches = teapot();
+    if which == "fresh" {
+        // The two-thread table's case: teapot × 64, a new mesh every call.
+        patches = (0..64).flat_map(|_| patches.iter().cloned()).collect();
+    }
     let (mut mesh, mut packed) = (Mesh::default(), PatchGrid::default());
     let start = Instant::now();
     for _ in 0..calls {
@@ -233,6 +276,10 @@ fn profile(args: &[String]) {
             "old" => baseline::tessellate_into(black_box(&patches), n, threads, &mut mesh),
             "new" => tessellate_into(black_box(&patches), n, threads, &mut mesh),
             "floor" => write_only_packed_into(black_box(&patches), n, &mut packed),
+            "fresh" => {
+                packed = PatchGrid::default();
+                tessellate_packed_into(black_box(&patches), n, threads, &mut packed)
+            }
             _ => tessellate_packed_into(black_box(&patches), n, threads, &mut packed),
         }
         black_box((&mesh, &packed));
@@ -383,11 +430,15 @@ fn main() {
     }
 
     let n = 32;
+    // Two threads on two shared cores swing more than one does: more rounds than the single-thread
+    // table's N = 64 row, so that the medians hold still.
+    const ROUNDS: usize = 31;
     let vertices = many.len() * Mesh::vertices_per_patch(n);
     println!(
         "\nTeapot × 64 ({} patches) at N = {n}, {vertices} vertices, ms, median (fastest–slowest) \
-         of 11 interleaved rounds; `fresh`: a new mesh per call (its pages first touched by the \
-         tessellator), `reused`: the same mesh every call:\n",
+         of {ROUNDS} interleaved rounds; `fresh`: a new mesh per call (its pages first touched by the \
+         tessellator), `reused`: the same mesh every call; the floor rows write the packed mesh's \
+         bytes and nothing else, each thread its own half:\n",
         many.len()
     );
     println!(
@@ -409,20 +460,28 @@ fn main() {
         tessellate_packed_into(m, n, threads, &mut mesh);
         (Mesh::default(), mesh)
     };
+    let fresh_floor = |threads| {
+        let mut mesh = PatchGrid::default();
+        write_only_packed_threads(m, n, threads, &mut mesh);
+        (Mesh::default(), mesh)
+    };
     let fresh = interleaved(
-        11,
+        ROUNDS,
         &mut [
             &mut || fresh_packed(1),
             &mut || fresh_packed(2),
             &mut || (tessellate_parallel(m, n, 1), PatchGrid::default()),
             &mut || (tessellate_parallel(m, n, 2), PatchGrid::default()),
+            &mut || fresh_floor(1),
+            &mut || fresh_floor(2),
         ],
     );
     let (mut p1, mut p2) = (PatchGrid::default(), PatchGrid::default());
+    let (mut f1, mut f2) = (PatchGrid::default(), PatchGrid::default());
     let (mut r1, mut r2) = (Mesh::default(), Mesh::default());
     let none = || (Mesh::<Vertex>::default(), PatchGrid::default());
     let kept = interleaved(
-        11,
+        ROUNDS,
         &mut [
             &mut || {
                 tessellate_packed_into(m, n, 1, &mut p1);
@@ -440,12 +499,20 @@ fn main() {
                 tessellate_into(m, n, 2, &mut r2);
                 none()
             },
+            &mut || {
+                write_only_packed_threads(m, n, 1, &mut f1);
+                none()
+            },
+            &mut || {
+                write_only_packed_threads(m, n, 2, &mut f2);
+                none()
+            },
         ],
     );
+    let speedup = |one: &[Duration], two: &[Duration]| {
+        median_of(one).as_secs_f64() / median_of(two).as_secs_f64()
+    };
     for (memory, t) in [("fresh", &fresh), ("reused", &kept)] {
-        let speedup = |one: &[Duration], two: &[Duration]| {
-            median_of(one).as_secs_f64() / median_of(two).as_secs_f64()
-        };
         println!(
             "| {memory} | {} | {} | {:.2}× | {} | {} | {:.2}× |",
             ms(&t[0]),
@@ -454,6 +521,14 @@ fn main() {
             ms(&t[2]),
             ms(&t[3]),
             speedup(&t[2], &t[3]),
+        );
+    }
+    for (memory, t) in [("fresh", &fresh), ("reused", &kept)] {
+        println!(
+            "| write-only floor, 28 B, {memory} | {} | {} | {:.2}× | – | – | – |",
+            ms(&t[4]),
+            ms(&t[5]),
+            speedup(&t[4], &t[5]),
         );
     }
 }

@@ -18,7 +18,7 @@ const MIN_BYTES: usize = 8 << 20;
 const HUGE_PAGE: usize = 2 << 20;
 
 /// Asks for huge pages for `v`'s capacity, before its first touch, when it spans at least
-/// [`MIN_BYTES`]. Only the huge pages wholly inside the allocation are asked for.
+/// `MIN_BYTES` (8 MiB). Only the huge pages wholly inside the allocation are asked for.
 pub fn advise<T>(v: &mut Vec<T>) {
     let bytes = v.capacity().saturating_mul(std::mem::size_of::<T>());
     if bytes < MIN_BYTES {

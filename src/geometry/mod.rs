@@ -19,7 +19,7 @@ mod block_writer;
 pub mod bpt;
 pub mod camera_path;
 pub mod curve;
-mod huge_pages;
+pub mod huge_pages;
 pub mod mesh;
 pub mod packed_vertex;
 pub mod patch;
