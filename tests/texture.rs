@@ -131,6 +131,22 @@ fn hard_edge_block_hits_both_sides() {
 }
 
 #[test]
+fn hard_edge_endpoints_widen_past_the_edges_values() {
+    // x = ±0.5 is 63.75 and 191.25 in code units. Endpoints on them round to 64 and 191, a
+    // quarter code off on every texel; endpoints widened past them (38, 217: interpolants 1 and
+    // 6 at 63.57 and 191.43) come within 0.18. The widened palette must be tried, and taken.
+    let (a, b) = (n(-0.5, 0.0), n(0.5, 0.1));
+    let src: [Vec3; 16] = core::array::from_fn(|i| if i % 4 < 2 { a } else { b });
+    let block = bc5::encode_block(&src, Bc5Quality::Fast);
+    // The x channel's BC4 half: 8-value mode (e0 > e1), e0 the high endpoint.
+    assert_eq!((block[0], block[1]), (217, 38));
+    let x = bc5::decode_xy(4, 4, &block).unwrap();
+    for (d, s) in x.iter().zip(&src) {
+        assert!(((d[0] - s.x) * 127.5).abs() < 0.19, "{} against {}", d[0], s.x);
+    }
+}
+
+#[test]
 fn full_range_block_within_half_a_palette_step() {
     // BC4 alone, unweighted, targets 0..255: every texel within half the widest palette step.
     let t: [f32; 16] = core::array::from_fn(|i| 255.0 * i as f32 / 15.0);

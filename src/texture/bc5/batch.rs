@@ -2,8 +2,9 @@
 //!
 //! It runs the search of the per-block code in [`crate::texture::bc4`] at `Effort::FAST` — least squares
 //! from the min/max endpoints, the one-code-step palette for narrow blocks, the 6-value mode where
-//! texels reach near 0 or 255 — plus a widened-range candidate for hard edges (see `fit`). Data-
-//! dependent control flow becomes per-lane selects: every lane runs the refinement rounds and keeps
+//! texels reach near 0 or 255 — plus a widened-range candidate for hard edges, tried where the
+//! fit is within rounding of exact (see `fit`). Data-dependent control flow becomes per-lane
+//! selects: every lane runs the refinement rounds and keeps
 //! the best result it has seen until no lane's endpoints move, so it tries (up to float rounding in
 //! the sums) every candidate the early-exit loop would, and more. One thing it does not copy: the
 //! last round's endpoints are judged by an upper bound on their error that the previous pass's
@@ -30,6 +31,12 @@ use crate::texture::lanes::{each_texel, F8, LANES, M8};
 const KEEP_SUMS_EVERY: usize = 4;
 /// Least-squares rounds after the first assignment (as `Effort::FAST`).
 const ITERATIONS: usize = 2;
+/// Try the widened palette (see `fit`) on block channels whose fit errs by at most this much a
+/// texel, as a weighted mean of squared errors in code units (code²): four times the
+/// (½ code)² that rounding endpoints to whole codes can cost. On the built-in maps every block
+/// where the widened palette wins is at ¼ code² or below; on the high-frequency map's noise,
+/// where it rarely wins and then by little, nearly every block is above 2 code².
+const WIDEN_GATE: f32 = 1.0;
 /// Try the 6-value mode on blocks reaching within this many codes of 0 or 255 (as `Effort::FAST`).
 const SIX_GATE: f32 = 16.0;
 
@@ -304,12 +311,22 @@ fn fit<I: Isa>(c: &Channel) -> (Choice, M8) {
     // Blocks whose extremes sit on the endpoints can do no better than rounding those extremes to
     // whole codes (what plain 8-bit storage does). A palette widened by a fifth of the range on
     // each side puts them on interpolants 1 and 6 instead, where integer endpoints land within a
-    // fraction of a code: it wins on hard edges, whose channels hold two values far apart.
+    // fraction of a code: it wins on hard edges, whose channels hold two values far apart. What
+    // it removes is rounding error, at most about (½ code)² a texel; where the fit's error is
+    // larger than that it comes from the palette's spacing, which the widened palette makes
+    // coarser, so it is tried only where the fit is within `WIDEN_GATE` of exact. (Most lanes
+    // of a noisy map are far outside, and a batch none of whose lanes is inside skips the pass.)
     let spread = (max - min) * F8::splat(0.2);
-    let (lo, hi) = round_pair::<I, false>(min - spread, max + spread);
-    let err = I::pass::<false, false>(c, lo, hi).err;
-    let six = M8([0; LANES]);
-    best.take(err.lt(best.err), Choice { lo, hi, six, err });
+    let near_exact = best.err.le(c.sw * F8::splat(WIDEN_GATE));
+    if near_exact.any() {
+        let (lo, hi) = round_pair::<I, false>(min - spread, max + spread);
+        let err = I::pass::<false, false>(c, lo, hi).err;
+        let six = M8([0; LANES]);
+        best.take(
+            near_exact.and(err.lt(best.err)),
+            Choice { lo, hi, six, err },
+        );
+    }
 
     // A narrow block of byte-valued targets is hit exactly by a palette stepping one code at a
     // time, which least squares on the narrow range never proposes. That palette holds whole codes
