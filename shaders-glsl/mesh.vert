@@ -1,7 +1,10 @@
 #version 460
-// Vertex stage for CPU-tessellated patch meshes and glTF meshes: positions are already in world
-// space (objects carry no transform yet), so only the camera's view-projection is applied.
-// The vertex is geometry::PackedVertex (28 bytes); its normal and tangent are decoded here.
+// Vertex stage for CPU-tessellated patch meshes and glTF meshes. A vertex is placed by its
+// instance's model-to-world rows: the copy's transform for an instanced mesh (glTF
+// EXT_mesh_gpu_instancing), the identity for every other mesh, whose vertices are in world
+// space already (the identity changes no bit: products by 1, sums with 0). Then the camera's
+// view-projection. The vertex is geometry::PackedVertex (28 bytes); its normal and tangent are
+// decoded here.
 #extension GL_GOOGLE_include_directive : require
 #include "frame.glsl"
 
@@ -14,6 +17,11 @@ layout(location = 2) in vec2 in_texcoord;
 layout(location = 4) in vec4 in_color;
 // glTF TEXCOORD_1, in a binding of its own; zero for meshes without it (a stride-0 binding).
 layout(location = 5) in vec2 in_texcoord1;
+// The instance's transform, rows 0..2 of its affine matrix (render::mesh::Instance), read per
+// instance; its linear part never mirrors (the loader gives mirrored copies a mirrored mesh).
+layout(location = 6) in vec4 in_row0;
+layout(location = 7) in vec4 in_row1;
+layout(location = 8) in vec4 in_row2;
 
 layout(location = 0) out vec3 out_world_position;
 layout(location = 1) out vec3 out_normal;
@@ -43,26 +51,34 @@ const bool WRITES_TANGENT = (SHADER_PATHS & (3u << 7)) != 0u;
 const bool WRITES_TEXCOORDS = (SHADER_PATHS & LOOKUP_PATHS) != 0u;
 const bool WRITES_COLOR = (SHADER_PATHS & 1024u) != 0u;
 
-// The unit vector at octahedral coordinates e in [-1, 1]^2: the upper half of the octahedron
-// as it is, the lower half unfolded back across the square's diagonals. Normalised here, not
-// in the fragment shader: interpolating vectors of different lengths would weight the
-// triangle's corners unevenly.
-vec3 octahedral_decode(vec2 e) {
+// The direction at octahedral coordinates e in [-1, 1]^2, not yet of unit length: the upper
+// half of the octahedron as it is, the lower half unfolded back across the square's diagonals.
+vec3 octahedral_direction(vec2 e) {
     vec3 v = vec3(e, 1.0 - abs(e.x) - abs(e.y));
     float fold = max(-v.z, 0.0);
     v.x += v.x >= 0.0 ? -fold : fold;
     v.y += v.y >= 0.0 ? -fold : fold;
-    return normalize(v);
+    return v;
 }
 
 void main() {
-    out_world_position = in_position;
-    out_normal = octahedral_decode(vec2(in_frame.xy) / 32767.0);
+    vec4 position = vec4(in_position, 1.0);
+    vec3 world = vec3(dot(in_row0, position), dot(in_row1, position), dot(in_row2, position));
+    // The linear part's rows a, b, c. A surface direction (the tangent) maps by them; a normal
+    // by the cofactor matrix, rows b × c, c × a, a × b: det · the inverse transpose, which
+    // points the same way for a transform that does not mirror. Normalised here, not in the
+    // fragment shader: interpolating vectors of different lengths would weight the triangle's
+    // corners unevenly.
+    vec3 a = in_row0.xyz, b = in_row1.xyz, c = in_row2.xyz;
+    vec3 n = octahedral_direction(vec2(in_frame.xy) / 32767.0);
+    out_world_position = world;
+    out_normal = normalize(vec3(dot(cross(b, c), n), dot(cross(c, a), n), dot(cross(a, b), n)));
     if (WRITES_TANGENT) {
         vec2 tangent_oct =
             vec2(float(in_frame.z) / 32767.0, float(abs(in_frame.w) - 16384) / 16383.0);
         float handedness = in_frame.w < 0 ? -1.0 : 1.0;
-        out_tangent = vec4(octahedral_decode(tangent_oct), handedness);
+        vec3 t = octahedral_direction(tangent_oct);
+        out_tangent = vec4(normalize(vec3(dot(a, t), dot(b, t), dot(c, t))), handedness);
     }
     if (WRITES_TEXCOORDS) {
         out_texcoord = in_texcoord;
@@ -71,7 +87,7 @@ void main() {
     if (WRITES_COLOR) {
         out_color = in_color;
     }
-    gl_Position = frame.view_proj * vec4(in_position, 1.0);
+    gl_Position = frame.view_proj * vec4(world, 1.0);
 #ifdef POINTS
     // mesh.vert.points (build.rs), for glTF POINTS: a pipeline drawing a point list must say
     // how large its points are (Vulkan without maintenance5 leaves the size undefined

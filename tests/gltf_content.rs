@@ -2661,3 +2661,172 @@ fn images_decode_alike_on_one_and_two_threads() {
     );
     assert!(decoded[0][0] != decoded[0][1], "distinct images");
 }
+
+// ---------------------------------------------------------------------------------------------
+// EXT_mesh_gpu_instancing as GPU instances.
+
+/// A unit cube's 24 vertices (four a face, the face's normal) and 36 indices, counter-clockwise
+/// from outside.
+fn cube() -> (Vec<[f32; 3]>, Vec<[f32; 3]>, Vec<u16>) {
+    let (mut positions, mut normals, mut indices) = (Vec::new(), Vec::new(), Vec::new());
+    for axis in 0..3 {
+        for sign in [-1.0f32, 1.0] {
+            let mut n = [0.0; 3];
+            n[axis] = sign;
+            let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+            let base = positions.len() as u16;
+            for (a, b) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+                let mut p = [0.0; 3];
+                p[axis] = 0.5 * sign;
+                p[u] = 0.5 * a;
+                p[v] = 0.5 * b * sign; // reversed on the negative side: outward winding
+                positions.push(p);
+                normals.push(n);
+            }
+            indices.extend([0, 1, 2, 0, 2, 3].map(|i| base + i));
+        }
+    }
+    (positions, normals, indices)
+}
+
+/// The copies' translations, rotations (unit quaternions) and scales: a 6 × 5 grid, each copy
+/// turned about its own axis and stretched unevenly, every third mirrored by a negative scale.
+fn copy_transforms() -> Vec<([f32; 3], [f32; 4], [f32; 3])> {
+    (0..30)
+        .map(|i| {
+            let (x, y) = ((i % 6) as f32, (i / 6) as f32);
+            let axis = glam::Vec3::new(1.0, 0.3 * x - 0.5, 0.2 * y + 0.1).normalize();
+            let q = glam::Quat::from_axis_angle(axis, 0.37 * i as f32 + 0.2);
+            let mirror = if i % 3 == 2 { -1.0 } else { 1.0 };
+            (
+                [2.2 * x - 5.5, 0.4 * (i % 2) as f32, 2.2 * y - 4.4],
+                q.to_array(),
+                [0.6 * mirror, 1.0 + 0.1 * x, 0.8 - 0.05 * y],
+            )
+        })
+        .collect()
+}
+
+/// The cube and its copies written twice: `instanced.gltf`, one node with the extension, and
+/// `nodes.gltf`, each copy a child node of its own under the same parent transform.
+fn write_copies(dir: &Path) {
+    let (positions, normals, indices) = cube();
+    let copies = copy_transforms();
+    // The material culls back faces: a copy drawn with the wrong winding would show its inside.
+    let materials =
+        "\"materials\":[{\"pbrMetallicRoughness\":{\"baseColorFactor\":[0.8,0.5,0.2,1],\
+                     \"metallicFactor\":0,\"roughnessFactor\":0.4}}]";
+    let parent = "\"translation\":[0.5,-1,0.3],\"rotation\":[0.1,0.2,0,0.9746794]";
+    for instanced in [true, false] {
+        let mut w = Writer::default();
+        let position = w.floats(&positions, "VEC3");
+        let normal = w.floats(&normals, "VEC3");
+        let index = w.indices(&indices);
+        let mesh = format!(
+            "\"meshes\":[{{\"primitives\":[{{\"attributes\":{{\"POSITION\":{position},\
+             \"NORMAL\":{normal}}},\"indices\":{index},\"material\":0}}]}}]"
+        );
+        let nodes = if instanced {
+            let t = w.floats(&copies.iter().map(|c| c.0).collect::<Vec<_>>(), "VEC3");
+            let r = w.floats(&copies.iter().map(|c| c.1).collect::<Vec<_>>(), "VEC4");
+            let s = w.floats(&copies.iter().map(|c| c.2).collect::<Vec<_>>(), "VEC3");
+            format!(
+                "\"extensionsUsed\":[\"EXT_mesh_gpu_instancing\"],\"nodes\":[{{\"mesh\":0,{parent},\
+                 \"extensions\":{{\"EXT_mesh_gpu_instancing\":{{\"attributes\":\
+                 {{\"TRANSLATION\":{t},\"ROTATION\":{r},\"SCALE\":{s}}}}}}}}}]"
+            )
+        } else {
+            let children: Vec<String> = copies
+                .iter()
+                .map(|(t, r, s)| {
+                    format!(
+                        "{{\"mesh\":0,\"translation\":{t:?},\"rotation\":{r:?},\"scale\":{s:?}}}"
+                    )
+                })
+                .collect();
+            let indices: Vec<String> = (1..=copies.len()).map(|i| i.to_string()).collect();
+            format!(
+                "\"nodes\":[{{{parent},\"children\":[{}]}},{}]",
+                indices.join(","),
+                children.join(",")
+            )
+        };
+        let name = if instanced { "instanced" } else { "nodes" };
+        let rest = format!("{mesh},{materials},{nodes},\"scenes\":[{{\"nodes\":[0]}}],\"scene\":0");
+        std::fs::write(dir.join(format!("{name}.bin")), &w.bin).unwrap();
+        std::fs::write(
+            dir.join(format!("{name}.gltf")),
+            w.json(Some(&format!("{name}.bin")), &rest),
+        )
+        .unwrap();
+    }
+}
+
+/// An instanced node draws as its copies written out as nodes would: the copies' transforms
+/// after the node's, rotated and unevenly scaled copies with their normals on the surface, and
+/// mirrored copies with their front faces outward (the material culls back faces). The copies
+/// are two primitives, the mirrored ones apart, each one draw with its instances, holding one
+/// cube's vertices where the nodes hold thirty.
+#[test]
+fn instanced_copies_draw_as_the_same_copies_written_as_nodes() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("instancing");
+    write_copies(&dir);
+    let mut images = Vec::new();
+    let mut geometry = Vec::new();
+    for name in ["instanced", "nodes"] {
+        let scene_file = dir.join(format!("{name}.toml"));
+        std::fs::write(
+            &scene_file,
+            format!(
+                "[camera]\nposition = [3, -16, 9]\ntarget = [0, 0, 0]\nup = [0, 0, 1]\n\
+                 [[light]]\nposition = [6, -12, 14]\n[[object]]\ngltf = \"{name}.gltf\"\n"
+            ),
+        )
+        .unwrap();
+        let scene = Scene::load(&scene_file).unwrap_or_else(|e| panic!("{e}"));
+        let desc = prepare(&scene, DeviceSupport::of(&gpu.device)).expect("prepare");
+        let instances: Vec<usize> = desc.objects.iter().map(|o| o.instances.len()).collect();
+        if name == "instanced" {
+            assert_eq!(
+                instances,
+                [20, 10],
+                "the kept copies, then the mirrored ones"
+            );
+        } else {
+            assert_eq!(instances, [0; 30]);
+        }
+        let mut renderer = OffscreenRenderer::new(
+            &gpu.device,
+            &desc,
+            vk::Extent2D {
+                width: 480,
+                height: 320,
+            },
+            vk::SampleCountFlags::TYPE_4,
+        )
+        .expect("renderer");
+        geometry.push(renderer.geometry_bytes());
+        images.push(renderer.render(&desc).expect("render"));
+    }
+    let (difference, diff) = compare(&images[0], &images[1], 8);
+    println!("instanced against nodes: {difference:?}; geometry bytes {geometry:?}");
+    if difference.mean > 0.05 || difference.outlier_fraction > 0.0005 {
+        let path = save_failure_images("gltf-instancing", &images[0], &diff);
+        panic!(
+            "instanced copies against the nodes: {difference:?} (images: {})",
+            path.display()
+        );
+    }
+    // Two cubes' buffers and 30 transforms of 48 bytes, against thirty cubes'.
+    let cube_bytes = geometry[1] / 30;
+    assert_eq!(
+        geometry[0],
+        2 * cube_bytes + 30 * 48,
+        "geometry bytes {geometry:?}"
+    );
+    images[0]
+        .save(common::output_dir().join("gltf-instancing.png"))
+        .expect("save the image");
+    gpu.finish();
+}

@@ -85,6 +85,7 @@ fn scene(normal_map: NormalMapDesc, height: f32) -> SceneDesc {
             occlusion: None,
             fragment_lighting: None,
             uv_readings: Default::default(),
+            instances: Vec::new(),
         }],
     }
 }

@@ -152,6 +152,7 @@ fn flat_patch_follows_the_lighting_formula_per_pixel() {
             occlusion: None,
             fragment_lighting: None,
             uv_readings: Default::default(),
+            instances: Vec::new(),
         }],
     };
     let size = 64;

@@ -36,11 +36,18 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
                     .iter()
                     .partition(|p| p.topology == Topology::Triangles);
                 not_triangles += others.len();
-                meshes.extend(triangles.into_iter().map(|p| ExportedMesh {
-                    name: format!("{} ({})", object.name, p.label),
-                    mesh: p.mesh.clone(),
-                    double_sided: object.double_sided.unwrap_or(p.double_sided),
-                }));
+                // An instanced primitive is written as its copies, each a mesh in world space.
+                for p in triangles {
+                    let copies = p.copies();
+                    meshes.extend((0..copies).map(|i| ExportedMesh {
+                        name: match copies {
+                            1 => format!("{} ({})", object.name, p.label),
+                            _ => format!("{} ({}, copy {i})", object.name, p.label),
+                        },
+                        mesh: p.world_mesh(i).into_owned(),
+                        double_sided: object.double_sided.unwrap_or(p.double_sided),
+                    }));
+                }
             }
             None => meshes.push(ExportedMesh {
                 name: object.name.clone(),

@@ -15,6 +15,8 @@ const PATH_SAMPLES: usize = 400;
 const FRAME_SEGMENTS: u32 = 6;
 /// At most this many frames per object (glTF meshes can have many vertices).
 const MAX_FRAMES_PER_OBJECT: usize = 4000;
+/// Copies of an instanced glTF mesh whose frames are drawn (each copy as an object of its own).
+const MAX_FRAMED_COPIES: usize = 16;
 
 const PATH: [f32; 3] = [1.0, 0.8, 0.1];
 const POLYGON: [f32; 3] = [0.55, 0.3, 0.1];
@@ -104,11 +106,17 @@ pub fn build(scene: &Scene, flight: Option<&CameraFlight>) -> OverlayLines {
         }
         if let Some(gltf) = &object.gltf {
             for primitive in &gltf.model.primitives {
-                for v in &primitive.mesh.vertices {
-                    low = low.min(Vec3::from(v.position));
-                    high = high.max(Vec3::from(v.position));
+                if let Some((lo, hi)) = primitive.world_bounds() {
+                    low = low.min(lo);
+                    high = high.max(hi);
                 }
-                meshes.push(primitive.mesh.clone());
+                // An instanced mesh's frames at up to MAX_FRAMED_COPIES of its copies, spread
+                // over them.
+                let copies = primitive.copies();
+                let step = copies.div_ceil(MAX_FRAMED_COPIES);
+                for i in (0..copies).step_by(step) {
+                    meshes.push(primitive.world_mesh(i).into_owned());
+                }
             }
         }
     }

@@ -23,6 +23,13 @@
 //! carried the same way, for the same reason: [`SecondUv`], zero for meshes without one. Another
 //! optional per-vertex stream would follow the same pattern: a [`Binding`], its attributes in
 //! [`vertex_attributes`], its buffer in [`GpuMesh`] and its stand-in in [`AbsentAttributes`].
+//!
+//! **Instances.** A mesh drawn many times (glTF `EXT_mesh_gpu_instancing`) keeps its vertices in
+//! its own space and has one [`Instance`] per copy, a model-to-world transform, in a binding read
+//! per instance: one `vkCmdDrawIndexed` draws every copy. Every other mesh binds the one
+//! [`Instance::IDENTITY`] at stride 0 and is drawn once; mesh.vert applies the identity exactly
+//! (multiplications by 1 and additions of 0), so such meshes draw the bits they drew before
+//! instances existed.
 
 use crate::geometry::{grid_indices, Mesh, PackedMesh, PackedVertex, PatchGrid};
 use crate::vk::buffer::{Buffer, UploadBatch};
@@ -83,6 +90,42 @@ impl Topology {
     }
 }
 
+/// One copy of an instanced mesh: the top three rows of its model-to-world matrix (the fourth is
+/// `0 0 0 1`), row-major, so mesh.vert places a vertex with three dot products. Its linear part
+/// must not mirror (a positive determinant): a pipeline has one front face, and a mirroring
+/// copy would turn its triangles' winding around; the glTF loader gives mirrored copies a
+/// mirrored mesh of their own instead.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Instance {
+    pub rows: [[f32; 4]; 3],
+}
+
+impl Instance {
+    /// Where a mesh that is not instanced is drawn: as its vertices are.
+    pub const IDENTITY: Self = Self {
+        rows: [
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0],
+        ],
+    };
+
+    /// The copy at affine `m` (its last row is taken to be `0 0 0 1`).
+    pub fn from_mat4(m: glam::Mat4) -> Self {
+        let r = m.transpose().to_cols_array_2d();
+        Self {
+            rows: [r[0], r[1], r[2]],
+        }
+    }
+
+    /// The matrix again.
+    pub fn to_mat4(self) -> glam::Mat4 {
+        let [a, b, c] = self.rows;
+        glam::Mat4::from_cols_array_2d(&[a, b, c, [0.0, 0.0, 0.0, 1.0]]).transpose()
+    }
+}
+
 /// The mesh pipeline's vertex bindings, in binding-number order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u32)]
@@ -93,11 +136,26 @@ pub enum Binding {
     Colors = 1,
     /// One [`SecondUv`] per vertex, or [`NO_SECOND_UV`] at stride 0.
     SecondUvs = 2,
+    /// One [`Instance`] per copy, read per instance; [`Instance::IDENTITY`] at stride 0.
+    Instances = 3,
 }
 
 impl Binding {
     /// Every binding, in order.
-    pub const ALL: [Binding; 3] = [Binding::Vertices, Binding::Colors, Binding::SecondUvs];
+    pub const ALL: [Binding; 4] = [
+        Binding::Vertices,
+        Binding::Colors,
+        Binding::SecondUvs,
+        Binding::Instances,
+    ];
+
+    /// Whether the binding advances per vertex or per instance.
+    pub const fn input_rate(self) -> vk::VertexInputRate {
+        match self {
+            Binding::Instances => vk::VertexInputRate::INSTANCE,
+            _ => vk::VertexInputRate::VERTEX,
+        }
+    }
 
     /// Bytes per element where the mesh has the stream.
     pub const fn stride(self) -> vk::DeviceSize {
@@ -105,6 +163,7 @@ impl Binding {
             Binding::Vertices => std::mem::size_of::<PackedVertex>(),
             Binding::Colors => std::mem::size_of::<VertexColor>(),
             Binding::SecondUvs => std::mem::size_of::<SecondUv>(),
+            Binding::Instances => std::mem::size_of::<Instance>(),
         };
         bytes as vk::DeviceSize
     }
@@ -118,11 +177,13 @@ pub type SecondUv = [f32; 2];
 /// What a vertex without a second set reads (its textures all read the first).
 pub const NO_SECOND_UV: SecondUv = [0.0; 2];
 
-/// What the optional bindings read for meshes without their data: one [`WHITE`] and one
-/// [`NO_SECOND_UV`], each bound with a stride of 0. One pair per scene renderer.
+/// What the optional bindings read for meshes without their data: one [`WHITE`], one
+/// [`NO_SECOND_UV`] and one [`Instance::IDENTITY`], each bound with a stride of 0. One set per
+/// scene renderer.
 pub struct AbsentAttributes {
     pub color: Buffer,
     pub second_uv: Buffer,
+    pub instance: Buffer,
 }
 
 impl AbsentAttributes {
@@ -137,6 +198,11 @@ impl AbsentAttributes {
             second_uv: batch.buffer(
                 "zero second texture coordinates",
                 bytemuck::cast_slice(&[NO_SECOND_UV]),
+                vk::BufferUsageFlags::VERTEX_BUFFER,
+            )?,
+            instance: batch.buffer(
+                "identity instance",
+                bytemuck::cast_slice(&[Instance::IDENTITY]),
                 vk::BufferUsageFlags::VERTEX_BUFFER,
             )?,
         })
@@ -182,23 +248,41 @@ pub struct GpuMesh {
     pub second_uvs: Option<Buffer>,
     pub indices: Buffer,
     pub draws: IndexedDraws,
+    /// One [`Instance`] per copy, for instanced meshes (drawn once per copy in each draw).
+    pub instances: Option<Buffer>,
+    /// How many copies each draw draws: the instances', else 1.
+    pub instance_count: u32,
 }
 
 impl GpuMesh {
     /// Queues the upload of a mesh in `geometry::Vertex` (glTF's, or any built in `f32`),
-    /// packed first: a pass over the vertices at load time, never per frame.
+    /// packed first: a pass over the vertices at load time, never per frame. `instances`, where
+    /// not empty, are the copies to draw (else the mesh is drawn once, as it is).
     pub fn upload_mesh(
         batch: &mut UploadBatch<'_>,
         name: &str,
         mesh: &Mesh,
         colors: Option<&[VertexColor]>,
         second_uvs: Option<&[SecondUv]>,
+        instances: &[Instance],
     ) -> VkResult<Self> {
         let PackedMesh { vertices, indices } = PackedMesh::from(mesh);
         let draws = IndexedDraws::Whole {
             index_count: indices.len() as u32,
         };
-        Self::upload(batch, name, &vertices, &indices, draws, colors, second_uvs)
+        let mut gpu = Self::upload(batch, name, &vertices, &indices, draws, colors, second_uvs)?;
+        if !instances.is_empty() {
+            let instance_count = u32::try_from(instances.len()).map_err(|_| {
+                VkError::Unsupported(format!("'{name}': {} instances", instances.len()))
+            })?;
+            gpu.instances = Some(batch.buffer(
+                &format!("{name} instances"),
+                bytemuck::cast_slice(instances),
+                vk::BufferUsageFlags::VERTEX_BUFFER,
+            )?);
+            gpu.instance_count = instance_count;
+        }
+        Ok(gpu)
     }
 
     /// Queues the upload of CPU-tessellated patches: their vertices and the one index pattern
@@ -274,6 +358,8 @@ impl GpuMesh {
             second_uvs,
             indices,
             draws,
+            instances: None,
+            instance_count: 1,
         })
     }
 
@@ -295,26 +381,41 @@ impl GpuMesh {
         }
     }
 
+    /// The buffer and stride for the instance binding: the mesh's copies, or `identity` (one
+    /// [`Instance::IDENTITY`]) read by its one instance.
+    pub fn instance_binding(&self, identity: &Buffer) -> (vk::Buffer, vk::DeviceSize) {
+        match &self.instances {
+            Some(instances) => (instances.raw, Binding::Instances.stride()),
+            None => (identity.raw, 0),
+        }
+    }
+
     /// Bytes of GPU memory the mesh's buffers hold.
     pub fn size_bytes(&self) -> u64 {
         let optional = |b: &Option<Buffer>| b.as_ref().map_or(0, |b| b.size);
-        self.vertices.size + optional(&self.colors) + optional(&self.second_uvs) + self.indices.size
+        self.vertices.size
+            + optional(&self.colors)
+            + optional(&self.second_uvs)
+            + self.indices.size
+            + optional(&self.instances)
     }
 }
 
 /// The bindings' descriptions (their strides are set per draw: [`Binding::stride`],
-/// [`GpuMesh::color_binding`] and [`GpuMesh::second_uv_binding`]).
+/// [`GpuMesh::color_binding`], [`GpuMesh::second_uv_binding`] and
+/// [`GpuMesh::instance_binding`]).
 pub fn vertex_bindings() -> [vk::VertexInputBindingDescription; Binding::ALL.len()] {
     Binding::ALL.map(|binding| vk::VertexInputBindingDescription {
         binding: binding as u32,
         stride: binding.stride() as u32,
-        input_rate: vk::VertexInputRate::VERTEX,
+        input_rate: binding.input_rate(),
     })
 }
 
 /// mesh.vert's inputs: locations 0..2 from binding 0 (position, normal and tangent, texture
-/// coordinate), 4 from binding 1 (colour), 5 from binding 2 (second texture coordinate).
-pub fn vertex_attributes() -> [vk::VertexInputAttributeDescription; 5] {
+/// coordinate), 4 from binding 1 (colour), 5 from binding 2 (second texture coordinate), 6..8
+/// from binding 3 (the instance's rows).
+pub fn vertex_attributes() -> [vk::VertexInputAttributeDescription; 8] {
     let attribute =
         |location, binding: Binding, format, offset: usize| vk::VertexInputAttributeDescription {
             location,
@@ -346,5 +447,35 @@ pub fn vertex_attributes() -> [vk::VertexInputAttributeDescription; 5] {
         ),
         attribute(4, Binding::Colors, vk::Format::R16G16B16A16_UNORM, 0),
         attribute(5, Binding::SecondUvs, vk::Format::R32G32_SFLOAT, 0),
+        attribute(6, Binding::Instances, vk::Format::R32G32B32A32_SFLOAT, 0),
+        attribute(7, Binding::Instances, vk::Format::R32G32B32A32_SFLOAT, 16),
+        attribute(8, Binding::Instances, vk::Format::R32G32B32A32_SFLOAT, 32),
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::{Mat4, Quat, Vec3};
+
+    #[test]
+    fn an_instance_holds_its_matrix_rows() {
+        let m = Mat4::from_scale_rotation_translation(
+            Vec3::new(2.0, 3.0, 0.5),
+            Quat::from_rotation_z(0.7),
+            Vec3::new(4.0, -5.0, 6.0),
+        );
+        let instance = Instance::from_mat4(m);
+        // Row k dotted with (p, 1) is the transformed point's coordinate k, as mesh.vert reads it.
+        let p = Vec3::new(0.3, -1.2, 2.5);
+        let placed: [f32; 3] =
+            std::array::from_fn(|k| glam::Vec4::from(instance.rows[k]).dot(p.extend(1.0)));
+        assert!(Vec3::from(placed).abs_diff_eq(m.transform_point3(p), 1e-5));
+        assert_eq!(instance.to_mat4(), m);
+        assert_eq!(Instance::from_mat4(Mat4::IDENTITY), Instance::IDENTITY);
+        assert_eq!(
+            std::mem::size_of::<Instance>() as u64,
+            Binding::Instances.stride()
+        );
+    }
 }

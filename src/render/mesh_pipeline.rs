@@ -128,28 +128,40 @@ impl MeshPipeline {
     ) {
         let (colors, color_stride) = mesh.color_binding(&absent.color);
         let (second_uvs, second_uv_stride) = mesh.second_uv_binding(&absent.second_uv);
+        let (instances, instance_stride) = mesh.instance_binding(&absent.instance);
         let vertex_stride = Binding::Vertices.stride();
         // SAFETY: the caller's contract; the indices were built for these vertices (each draw's
         // vertex offset plus its largest index stays inside the buffer, `IndexedDraws`), the colour
-        // and second-UV buffers have one element per vertex or a stride of 0; the pipeline's
-        // strides are dynamic, so all three are given here.
+        // and second-UV buffers have one element per vertex or a stride of 0, the instance buffer
+        // one per instance drawn (`instance_count`) or a stride of 0; the pipeline's strides are
+        // dynamic, so all four are given here.
         unsafe {
             lit.bind_material(device, cmd, material, material_set);
             device.raw.cmd_bind_vertex_buffers2(
                 cmd,
                 0,
-                &[mesh.vertices.raw, colors, second_uvs],
-                &[0, 0, 0],
+                &[mesh.vertices.raw, colors, second_uvs, instances],
+                &[0, 0, 0, 0],
                 None,
-                Some(&[vertex_stride, color_stride, second_uv_stride]),
+                Some(&[
+                    vertex_stride,
+                    color_stride,
+                    second_uv_stride,
+                    instance_stride,
+                ]),
             );
             device
                 .raw
                 .cmd_bind_index_buffer(cmd, mesh.indices.raw, 0, vk::IndexType::UINT32);
             for (index_count, vertex_offset) in mesh.draws.draws() {
-                device
-                    .raw
-                    .cmd_draw_indexed(cmd, index_count, 1, 0, vertex_offset, 0);
+                device.raw.cmd_draw_indexed(
+                    cmd,
+                    index_count,
+                    mesh.instance_count,
+                    0,
+                    vertex_offset,
+                    0,
+                );
             }
         }
     }

@@ -3,7 +3,7 @@
 
 use super::camera::Camera;
 use super::material::{BaseColorDesc, Emissive, FragmentLighting, NormalMapDesc};
-use super::mesh::{SecondUv, Topology, VertexColor};
+use super::mesh::{Instance, SecondUv, Topology, VertexColor};
 use super::patch_pipeline::Levels;
 use super::texture_coords::UvReadings;
 use super::uniforms::{Alpha, Light, Material};
@@ -123,6 +123,10 @@ pub struct ObjectDesc {
     /// Which coordinate set each texture reads, and its transform (identity on set 0 for
     /// tessera's own objects).
     pub uv_readings: UvReadings,
+    /// For a `Geometry::Mesh` drawn many times (glTF `EXT_mesh_gpu_instancing`): each copy's
+    /// model-to-world transform, none mirroring; the mesh is then in its own space, and all
+    /// copies are one draw. Empty for everything else: the mesh or patches once, in world space.
+    pub instances: Vec<Instance>,
 }
 
 /// Where a surface's triangles come from.

@@ -3,7 +3,7 @@
 
 use super::draw_options::DrawOptions;
 use super::material::{material_set_layout, MaterialInput, Materials};
-use super::mesh::{AbsentAttributes, GpuMesh, Topology};
+use super::mesh::{AbsentAttributes, GpuMesh, Instance, Topology};
 use super::mesh_pipeline::{MeshClass, MeshPipeline};
 use super::patch_pipeline::{Levels, PatchPipeline, TessellationConstants};
 use super::patches::GpuPatches;
@@ -11,6 +11,7 @@ use super::scene::{Geometry, SceneDesc};
 use super::shader_constants::MAX_LIGHTS;
 pub use super::target::TargetFormat;
 use super::uniforms::{AlphaMode, Light, MaterialConstants, ShaderPaths};
+use crate::geometry::{box_corners, Mesh};
 use crate::vk::buffer::UploadBatch;
 use crate::vk::commands::CommandPool;
 use crate::vk::descriptors::DescriptorSetLayout;
@@ -70,7 +71,7 @@ impl SceneRenderer {
             .iter()
             .map(|o| match &o.geometry {
                 Geometry::Mesh(mesh) if o.alpha.mode == AlphaMode::Blend => {
-                    Some(bounds_centre(mesh.vertices.iter().map(|v| v.position)))
+                    Some(bounds_centre(mesh, &o.instances))
                 }
                 _ => None,
             })
@@ -174,6 +175,7 @@ impl SceneRenderer {
                         mesh,
                         object.vertex_colors.as_deref(),
                         object.second_uvs.as_deref(),
+                        &object.instances,
                     )?)),
                     Geometry::PatchGrid(grid) => Drawable::Mesh(Box::new(GpuMesh::upload_grid(
                         &mut batch,
@@ -462,18 +464,25 @@ impl SceneRenderer {
     }
 }
 
-/// The centre of a mesh's axis-aligned bounds (the origin for an empty mesh).
-fn bounds_centre(positions: impl Iterator<Item = [f32; 3]>) -> Vec3 {
-    let mut lo = Vec3::splat(f32::INFINITY);
-    let mut hi = Vec3::splat(f32::NEG_INFINITY);
-    for p in positions {
-        let p = Vec3::from_array(p);
-        lo = lo.min(p);
-        hi = hi.max(p);
+/// The centre of a mesh's axis-aligned bounds (the origin for an empty mesh); for an instanced
+/// mesh, of the box around its bounds' corners at every copy. (The copies of one blended mesh
+/// are one draw, so they are not sorted among themselves.)
+fn bounds_centre(mesh: &Mesh, instances: &[Instance]) -> Vec3 {
+    let Some((lo, hi)) = mesh.bounds() else {
+        return Vec3::ZERO;
+    };
+    if instances.is_empty() {
+        return (lo + hi) / 2.0;
     }
-    if lo.x <= hi.x {
-        (lo + hi) / 2.0
-    } else {
-        Vec3::ZERO
+    let corners = box_corners(lo, hi);
+    let (mut placed_lo, mut placed_hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+    for instance in instances {
+        let m = instance.to_mat4();
+        for &corner in &corners {
+            let p = m.transform_point3(corner);
+            placed_lo = placed_lo.min(p);
+            placed_hi = placed_hi.max(p);
+        }
     }
+    (placed_lo + placed_hi) / 2.0
 }

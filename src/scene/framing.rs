@@ -15,7 +15,8 @@ const FOV_Y_DEG: f32 = 40.0;
 const MARGIN: f32 = 1.1;
 
 /// The box around every vertex drawn: patch control points (a Bézier patch lies inside its
-/// control net's hull) and glTF vertices. `None` when there is nothing to bound.
+/// control net's hull) and glTF vertices, at every copy of an instanced mesh. `None` when there
+/// is nothing to bound.
 pub fn bounds(objects: &[Object]) -> Option<(Vec3, Vec3)> {
     let mut lo = DVec3::splat(f64::INFINITY);
     let mut hi = DVec3::splat(f64::NEG_INFINITY);
@@ -30,8 +31,9 @@ pub fn bounds(objects: &[Object]) -> Option<(Vec3, Vec3)> {
             patch.points.iter().copied().for_each(&mut add);
         }
         for primitive in object.gltf.iter().flat_map(|g| &g.model.primitives) {
-            for v in &primitive.mesh.vertices {
-                add(Vec3::from_array(v.position).as_dvec3());
+            if let Some((lo, hi)) = primitive.world_bounds() {
+                add(lo.as_dvec3());
+                add(hi.as_dvec3());
             }
         }
     }

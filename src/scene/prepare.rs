@@ -335,12 +335,18 @@ fn plan_gltf(
         cost::reserve_drawn_mesh(&name, mesh, colors, second_uvs, support.cpu_device)
             .map_err(|e| refused(e.into()))?;
         let what = || format!("{name} ({} vertices)", mesh.vertices.len());
+        // An instanced mesh is held once, with one transform a copy, and draws its triangles
+        // once a copy.
+        let copies = primitive.copies() as u64;
+        let instance_bytes =
+            (primitive.instances.len() * size_of::<render::mesh::Instance>()) as u64;
         let bytes = cost::packed_mesh_bytes(mesh.vertices.len() as u64, mesh.indices.len() as u64)
-            .saturating_add(cost::optional_stream_bytes(colors, second_uvs));
+            .saturating_add(cost::optional_stream_bytes(colors, second_uvs))
+            .saturating_add(instance_bytes);
         device.add(bytes, what).map_err(|e| refused(e.into()))?;
         frame
             .add(
-                mesh.indices.len() as u64 / 3,
+                (mesh.indices.len() as u64 / 3).saturating_mul(copies),
                 what,
                 "simplify the model, or draw fewer instances of it",
             )
@@ -445,6 +451,7 @@ fn prepare_cached(
             occlusion: None,
             fragment_lighting: None,
             uv_readings: Default::default(),
+            instances: Vec::new(),
         });
     }
     Ok(SceneDesc {
@@ -550,6 +557,11 @@ fn gltf_objects(
                 unlit: primitive.unlit,
                 emissive: primitive.emissive.clone(),
                 occlusion: primitive.occlusion.clone(),
+                instances: primitive
+                    .instances
+                    .iter()
+                    .map(|&m| render::mesh::Instance::from_mat4(m))
+                    .collect(),
                 name,
             })
         })

@@ -131,7 +131,14 @@ pub fn write_status(out: &mut String, status: &HudStatus, desc: &SceneDesc) {
             Geometry::Mesh(mesh) => {
                 let topology = object.topology;
                 let count = mesh.indices.len() / topology.corners();
-                let _ = write!(out, "{count} {}, CPU mesh", topology.plural());
+                let _ = match object.instances.len() {
+                    0 => write!(out, "{count} {}, CPU mesh", topology.plural()),
+                    copies => write!(
+                        out,
+                        "{count} {} × {copies} instances, CPU mesh",
+                        topology.plural()
+                    ),
+                };
             }
             Geometry::PatchGrid(grid) => {
                 let _ = write!(out, "{} triangles, CPU mesh", grid.triangle_count());

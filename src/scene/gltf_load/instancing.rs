@@ -4,15 +4,13 @@
 //! The extension gives a node per-instance `TRANSLATION`, `ROTATION` and `SCALE` accessors, all
 //! optional, all of one `count`. Copy `i` is drawn at `NodeWorld · T_i · R_i · S_i` (the
 //! extension's "Transformation Order", instance transform first), and the node's mesh is not
-//! drawn on its own. tessera bakes each copy like a mesh on a node of its own (one draw, its
-//! vertices in world space), which is exactly what a file listing the copies as nodes would
-//! draw; the primitive, vertex and memory limits that bound such a file bound the copies too.
-//! What this gives up is the extension's purpose, one draw for all copies: a forest of ten
-//! thousand trees is ten thousand draws here, and more copies than [`MAX_INSTANCES`] are refused.
+//! drawn on its own. The mesh is baked once, in its own space, and every copy is one
+//! `render::mesh::Instance` of one draw: a forest of ten thousand trees is one tree's vertices
+//! and ten thousand 48-byte transforms. The node walk (`nodes.rs`) splits the copies that
+//! mirror from those that do not, since one draw has one front face.
 
 use super::access::{self, Expect, Integers};
 use super::access_error::AccessorError;
-use super::MAX_PRIMITIVES;
 use glam::{Mat4, Quat, Vec3};
 use gltf::json::accessor::{ComponentType, Type};
 use gltf::json::{self, Root};
@@ -20,9 +18,10 @@ use gltf::json::{self, Root};
 /// The extension's name, as files spell it.
 pub const EXTENSION: &str = "EXT_mesh_gpu_instancing";
 
-/// Most copies one node may ask for: each is a draw, and all draws of a file share
-/// [`MAX_PRIMITIVES`].
-pub const MAX_INSTANCES: u64 = MAX_PRIMITIVES as u64;
+/// Most copies one node may ask for: 2²⁰, 112 MB of transforms (64 bytes each as they are read,
+/// 48 on the GPU), checked before any is read. What the copies draw counts against the scene's
+/// frame budget (`scene::cost`) as that many meshes would.
+pub const MAX_INSTANCES: u64 = 1 << 20;
 
 /// What is wrong with a node's `EXT_mesh_gpu_instancing`.
 #[derive(Debug, thiserror::Error)]
@@ -48,6 +47,8 @@ pub enum InstancingError {
     },
     #[error("{0} copies (at most {MAX_INSTANCES})")]
     TooMany(u64),
+    #[error("copy {0} places the mesh beyond ±1e16")]
+    TooFar(usize),
     #[error(transparent)]
     Accessor(#[from] AccessorError),
 }

@@ -1,11 +1,11 @@
 //! What a loaded glTF file becomes: the model, its drawn primitives and their material terms.
 
-use glam::Vec4;
+use glam::{Mat4, Vec3, Vec4};
 use std::path::PathBuf;
 use std::sync::Arc;
 
 use crate::geometry::tangents::TangentMethod;
-use crate::geometry::Mesh;
+use crate::geometry::{box_corners, Mesh};
 use crate::render::material::{BaseColorDesc, Emissive, FragmentLighting, Sampling};
 use crate::render::mesh::{SecondUv, Topology, VertexColor};
 use crate::render::texture_coords::UvReadings;
@@ -34,12 +34,18 @@ pub struct GltfModel {
     pub files: Vec<PathBuf>,
 }
 
-/// One primitive: a world-space (Z-up) mesh with its material.
+/// One primitive: a world-space (Z-up) mesh with its material, or a mesh drawn at each of its
+/// `instances`.
 #[derive(Clone, Debug)]
 pub struct GltfPrimitive {
     /// "mesh M primitive P" (tessera builds `gltf` without names).
     pub label: String,
+    /// In world space; for an instanced primitive, in its own space (see `instances`).
     pub mesh: Mesh,
+    /// `EXT_mesh_gpu_instancing`: each copy's model-to-world transform (none of them mirroring:
+    /// the loader gives a node's mirrored copies a mirrored mesh of their own). Empty: `mesh` is
+    /// drawn once, as it is. Shared by every primitive of the node's mesh.
+    pub instances: Arc<[Mat4]>,
     /// How `mesh`'s indices are read: glTF's mode, as a list of its class.
     pub topology: Topology,
     /// `COLOR_0`, one per vertex of `mesh`: linear RGBA multiplying the base colour and alpha.
@@ -83,6 +89,66 @@ pub struct GltfPrimitive {
     pub emissive: Option<Emissive>,
     /// `occlusionTexture` with its strength baked in (see `baked`).
     pub occlusion: Option<BaseColorDesc>,
+}
+
+/// Above this many vertex transforms, [`GltfPrimitive::world_bounds`] bounds an instanced mesh
+/// by its box's corners at each copy instead of by every vertex.
+const EXACT_BOUNDS_TRANSFORMS: usize = 1 << 22;
+
+impl GltfPrimitive {
+    /// How many times the mesh is drawn: once, or once per instance.
+    pub fn copies(&self) -> usize {
+        self.instances.len().max(1)
+    }
+
+    /// Copy `i` (below [`Self::copies`]) in world space: the mesh itself, or baked at instance
+    /// `i` as the GPU places it ([`Mesh::transformed`]).
+    pub fn world_mesh(&self, i: usize) -> std::borrow::Cow<'_, Mesh> {
+        match self.instances.get(i) {
+            None => std::borrow::Cow::Borrowed(&self.mesh),
+            Some(&m) => std::borrow::Cow::Owned(self.mesh.transformed(m)),
+        }
+    }
+
+    /// The box around every copy's vertices in world space (`None` for an empty mesh). Exact,
+    /// unless vertices × copies exceeds [`EXACT_BOUNDS_TRANSFORMS`]: then the box around the
+    /// corners of the mesh's own box at each copy, which contains it.
+    pub fn world_bounds(&self) -> Option<(Vec3, Vec3)> {
+        let (lo, hi) = self.mesh.bounds()?;
+        if self.instances.is_empty() {
+            return Some((lo, hi));
+        }
+        let exact = self
+            .mesh
+            .vertices
+            .len()
+            .saturating_mul(self.instances.len())
+            <= EXACT_BOUNDS_TRANSFORMS;
+        let corners = box_corners(lo, hi);
+        let vertices = &self.mesh.vertices;
+        if exact {
+            bounds_of(self.instances.iter().flat_map(|m| {
+                vertices
+                    .iter()
+                    .map(move |v| m.transform_point3(Vec3::from(v.position)))
+            }))
+        } else {
+            bounds_of(
+                self.instances
+                    .iter()
+                    .flat_map(|m| corners.iter().map(move |&c| m.transform_point3(c))),
+            )
+        }
+    }
+}
+
+/// The axis-aligned box around `points` (`None` without any).
+fn bounds_of(points: impl Iterator<Item = Vec3>) -> Option<(Vec3, Vec3)> {
+    let (lo, hi) = points.fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(p), hi.max(p)),
+    );
+    (lo.x <= hi.x).then_some((lo, hi))
 }
 
 /// What a metallic-roughness material becomes in the lecture's Blinn-Phong model.

@@ -1,10 +1,12 @@
 //! The node forest of the default scene: its walk, the world transforms, skins and meshes.
 
 use super::access;
-use super::instancing;
+use super::instancing::{self, InstancingError};
 use super::skin;
 use super::{GltfError, GltfPrimitive, Loader, Skip, MAX_NODES, MAX_PRIMITIVES};
+use crate::geometry::box_corners;
 use glam::{Mat4, Quat, Vec3};
+use std::sync::Arc;
 
 impl Loader<'_> {
     /// Walks the default scene's node trees, iteratively (no recursion a file could overflow).
@@ -79,12 +81,69 @@ impl Loader<'_> {
             let weights = node.weights.as_deref();
             match instances {
                 None => self.mesh(mesh.value(), world, weights, pose.as_ref(), None)?,
-                // Each copy as if on a node of its own, the copy's transform applied first.
-                Some(copies) => {
-                    for (i, copy) in copies.into_iter().enumerate() {
-                        self.mesh(mesh.value(), world * copy, weights, None, Some(i))?;
+                Some(copies) => self.instanced_mesh(n, mesh.value(), world, &copies, weights)?,
+            }
+        }
+        Ok(())
+    }
+
+    /// Node `n`'s `EXT_mesh_gpu_instancing` copies of mesh `m`, each at `world · copy` (the
+    /// copy's transform first). The mesh is baked once in its own space for the copies that
+    /// keep its handedness, and once mirrored (x → −x) for those that mirror, each of those
+    /// copies then placed by `world · copy · mirror`, which does not: a draw has one front
+    /// face. A copy whose transform is singular is skipped with that reason, as a node's mesh
+    /// would be; one that places the mesh beyond [`super::MAX_COORDINATE`] is an error.
+    fn instanced_mesh(
+        &mut self,
+        n: usize,
+        m: usize,
+        world: Mat4,
+        copies: &[Mat4],
+        weights: Option<&[f32]>,
+    ) -> Result<(), GltfError> {
+        let mirror = Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0));
+        let (mut kept, mut mirrored) = (Vec::new(), Vec::new());
+        for (i, &copy) in copies.iter().enumerate() {
+            let placed = world * copy;
+            let linear = glam::Mat3::from_mat4(placed);
+            if super::nearly_singular(linear) {
+                let det = linear.determinant();
+                self.out.skipped.push(format!(
+                    "node {n} copy {i}: its transform is singular (determinant {det})"
+                ));
+            } else if linear.determinant() < 0.0 {
+                mirrored.push((i, placed * mirror));
+            } else {
+                kept.push((i, placed));
+            }
+        }
+        for (local, group) in [(Mat4::IDENTITY, kept), (mirror, mirrored)] {
+            if group.is_empty() {
+                continue;
+            }
+            let first = self.out.primitives.len();
+            let instances: Arc<[Mat4]> = group.iter().map(|&(_, placed)| placed).collect();
+            let copy = Copies {
+                count: group.len(),
+                mirrored: local != Mat4::IDENTITY,
+            };
+            self.mesh(m, local, weights, None, Some(copy))?;
+            for primitive in &mut self.out.primitives[first..] {
+                // The bounds of the mesh's own box at each copy (those of its vertices lie
+                // inside): within range, or the file places it where f32 loses all precision.
+                let far = |p: Vec3| p.abs().max_element() > super::MAX_COORDINATE;
+                if let Some((lo, hi)) = primitive.mesh.bounds() {
+                    let corners = box_corners(lo, hi);
+                    let beyond =
+                        |placed: &Mat4| corners.iter().any(|&c| far(placed.transform_point3(c)));
+                    if let Some(&(i, _)) = group.iter().find(|(_, placed)| beyond(placed)) {
+                        return Err(GltfError::Instancing {
+                            node: n,
+                            problem: InstancingError::TooFar(i),
+                        });
                     }
                 }
+                primitive.instances = instances.clone();
             }
         }
         Ok(())
@@ -135,24 +194,31 @@ impl Loader<'_> {
     }
 
     /// `weights`: the node's morph weights, which take precedence over the mesh's; `skin`: the
-    /// node's skin, which places the mesh instead of `world`; `copy`: which of the node's
-    /// `EXT_mesh_gpu_instancing` copies this is (it names the primitives).
+    /// node's skin, which places the mesh instead of `world`; `copies`: for the mesh of a
+    /// node's `EXT_mesh_gpu_instancing` copies, how many it draws (it names the primitives).
     pub(super) fn mesh(
         &mut self,
         m: usize,
         world: Mat4,
         weights: Option<&[f32]>,
         skin: Option<&skin::SkinPose>,
-        copy: Option<usize>,
+        copies: Option<Copies>,
     ) -> Result<(), GltfError> {
         let mesh = self.root.meshes.get(m).ok_or(GltfError::NoSuchMesh(m))?;
         for p in 0..mesh.primitives.len() {
             if self.out.primitives.len() >= MAX_PRIMITIVES {
                 return Err(GltfError::TooManyPrimitives);
             }
-            let label = match copy {
+            let label = match copies {
                 None => format!("mesh {m} primitive {p}"),
-                Some(i) => format!("mesh {m} primitive {p} (copy {i})"),
+                Some(Copies {
+                    count,
+                    mirrored: false,
+                }) => format!("mesh {m} primitive {p} ({count} copies)"),
+                Some(Copies {
+                    count,
+                    mirrored: true,
+                }) => format!("mesh {m} primitive {p} ({count} mirrored copies)"),
             };
             match self.primitive(m, p, world, weights, skin) {
                 Ok(Ok(primitive)) => self
@@ -170,6 +236,13 @@ impl Loader<'_> {
         }
         Ok(())
     }
+}
+
+/// An instanced mesh's copies of one handedness, as its primitives' labels name them.
+#[derive(Clone, Copy)]
+pub(super) struct Copies {
+    count: usize,
+    mirrored: bool,
 }
 
 /// A node's local matrix: `matrix` (column-major) or translation × rotation × scale (`None`

@@ -13,6 +13,7 @@ use gltf::json::accessor::{ComponentType, Type};
 use gltf::json::mesh::Semantic;
 use gltf::json::validation::Checked;
 use std::collections::HashMap;
+use std::sync::Arc;
 
 use super::topology;
 use crate::geometry::tangents::normalize_robust;
@@ -446,6 +447,7 @@ impl Loader<'_> {
         Ok(Ok(GltfPrimitive {
             label: String::new(),
             mesh,
+            instances: Arc::from([]),
             topology: class,
             vertex_colors,
             second_uvs,
