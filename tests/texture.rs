@@ -142,7 +142,12 @@ fn hard_edge_endpoints_widen_past_the_edges_values() {
     assert_eq!((block[0], block[1]), (217, 38));
     let x = bc5::decode_xy(4, 4, &block).unwrap();
     for (d, s) in x.iter().zip(&src) {
-        assert!(((d[0] - s.x) * 127.5).abs() < 0.19, "{} against {}", d[0], s.x);
+        assert!(
+            ((d[0] - s.x) * 127.5).abs() < 0.19,
+            "{} against {}",
+            d[0],
+            s.x
+        );
     }
 }
 
