@@ -111,7 +111,7 @@ impl GltfPrimitive {
     }
 
     /// The box around every copy's vertices in world space (`None` for an empty mesh). Exact,
-    /// unless vertices × copies exceeds [`EXACT_BOUNDS_TRANSFORMS`]: then the box around the
+    /// unless vertices × copies exceeds `EXACT_BOUNDS_TRANSFORMS` (2²²): then the box around the
     /// corners of the mesh's own box at each copy, which contains it.
     pub fn world_bounds(&self) -> Option<(Vec3, Vec3)> {
         let (lo, hi) = self.mesh.bounds()?;
