@@ -2690,8 +2690,10 @@ fn cube() -> (Vec<[f32; 3]>, Vec<[f32; 3]>, Vec<u16>) {
 }
 
 /// The copies' translations, rotations (unit quaternions) and scales: a 6 × 5 grid, each copy
-/// turned about its own axis and stretched unevenly, every third mirrored by a negative scale.
+/// turned about its own axis and stretched unevenly, every third mirrored by a negative scale;
+/// and a 31st flattened to nothing (scale 0), which is not drawn.
 fn copy_transforms() -> Vec<([f32; 3], [f32; 4], [f32; 3])> {
+    let flat = ([0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0], [0.0, 1.0, 1.0]);
     (0..30)
         .map(|i| {
             let (x, y) = ((i % 6) as f32, (i / 6) as f32);
@@ -2704,6 +2706,7 @@ fn copy_transforms() -> Vec<([f32; 3], [f32; 4], [f32; 3])> {
                 [0.6 * mirror, 1.0 + 0.1 * x, 0.8 - 0.05 * y],
             )
         })
+        .chain([flat])
         .collect()
 }
 
@@ -2787,14 +2790,25 @@ fn instanced_copies_draw_as_the_same_copies_written_as_nodes() {
         let scene = Scene::load(&scene_file).unwrap_or_else(|e| panic!("{e}"));
         let desc = prepare(&scene, DeviceSupport::of(&gpu.device)).expect("prepare");
         let instances: Vec<usize> = desc.objects.iter().map(|o| o.instances.len()).collect();
+        let skipped = &scene.objects[0]
+            .gltf
+            .as_ref()
+            .expect("a glTF object")
+            .model
+            .skipped;
         if name == "instanced" {
             assert_eq!(
                 instances,
                 [20, 10],
                 "the kept copies, then the mirrored ones"
             );
+            assert_eq!(
+                skipped,
+                &["node 0: 1 of its 31 copies, their transforms singular (copy 30: determinant 0)"]
+            );
         } else {
             assert_eq!(instances, [0; 30]);
+            assert_eq!(skipped.len(), 1, "{skipped:?}");
         }
         let mut renderer = OffscreenRenderer::new(
             &gpu.device,

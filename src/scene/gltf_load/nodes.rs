@@ -102,20 +102,26 @@ impl Loader<'_> {
         weights: Option<&[f32]>,
     ) -> Result<(), GltfError> {
         let mirror = Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0));
-        let (mut kept, mut mirrored) = (Vec::new(), Vec::new());
+        let (mut kept, mut mirrored, mut singular) = (Vec::new(), Vec::new(), Vec::new());
         for (i, &copy) in copies.iter().enumerate() {
             let placed = world * copy;
             let linear = glam::Mat3::from_mat4(placed);
             if super::nearly_singular(linear) {
-                let det = linear.determinant();
-                self.out.skipped.push(format!(
-                    "node {n} copy {i}: its transform is singular (determinant {det})"
-                ));
+                singular.push((i, linear.determinant()));
             } else if linear.determinant() < 0.0 {
                 mirrored.push((i, placed * mirror));
             } else {
                 kept.push((i, placed));
             }
+        }
+        // One line for all of them: a file may hold a million such copies.
+        if let Some(&(i, det)) = singular.first() {
+            self.out.skipped.push(format!(
+                "node {n}: {} of its {} copies, their transforms singular \
+                 (copy {i}: determinant {det})",
+                singular.len(),
+                copies.len()
+            ));
         }
         for (local, group) in [(Mat4::IDENTITY, kept), (mirror, mirrored)] {
             if group.is_empty() {
