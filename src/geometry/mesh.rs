@@ -43,6 +43,27 @@ pub fn box_corners(lo: glam::Vec3, hi: glam::Vec3) -> [glam::Vec3; 8] {
     })
 }
 
+/// The axis-aligned box around the box `lo..=hi` moved by each of `transforms` (the box around
+/// its eight corners at each): it contains whatever the box contains, moved the same way.
+/// `None` without transforms.
+pub fn placed_box(
+    lo: glam::Vec3,
+    hi: glam::Vec3,
+    transforms: impl IntoIterator<Item = glam::Mat4>,
+) -> Option<(glam::Vec3, glam::Vec3)> {
+    let corners = box_corners(lo, hi);
+    let (lo, hi) = transforms.into_iter().fold(
+        (glam::Vec3::INFINITY, glam::Vec3::NEG_INFINITY),
+        |(lo, hi), m| {
+            corners.iter().fold((lo, hi), |(lo, hi), &c| {
+                let p = m.transform_point3(c);
+                (lo.min(p), hi.max(p))
+            })
+        },
+    );
+    (lo.x <= hi.x).then_some((lo, hi))
+}
+
 impl Mesh {
     /// The axis-aligned box around the vertices' positions (`None` for a mesh without any).
     pub fn bounds(&self) -> Option<(glam::Vec3, glam::Vec3)> {
@@ -104,6 +125,20 @@ impl<V> Mesh<V> {
 mod tests {
     use super::*;
     use glam::{Mat4, Quat, Vec3};
+
+    #[test]
+    fn a_placed_box_holds_the_box_at_every_transform() {
+        // The unit cube about the origin turned 45° about z: its corners reach ±√2/2 in x and
+        // y; shifted by +3 in x, a second copy widens the box to 3 + √2/2.
+        let turn = Mat4::from_rotation_z(std::f32::consts::FRAC_PI_4);
+        let moved = Mat4::from_translation(Vec3::X * 3.0) * turn;
+        let (lo, hi) =
+            placed_box(Vec3::splat(-0.5), Vec3::splat(0.5), [turn, moved]).expect("two transforms");
+        let r = std::f32::consts::FRAC_1_SQRT_2;
+        assert!(lo.abs_diff_eq(Vec3::new(-r, -r, -0.5), 1e-6), "{lo}");
+        assert!(hi.abs_diff_eq(Vec3::new(3.0 + r, r, 0.5), 1e-6), "{hi}");
+        assert!(placed_box(Vec3::ZERO, Vec3::ONE, []).is_none());
+    }
 
     #[test]
     fn a_transformed_mesh_keeps_its_normals_on_its_surface() {

@@ -32,7 +32,7 @@ pub use bernstein::{bernstein, binomial};
 pub use bpt::{parse_bpt, BptError};
 pub use camera_path::{CameraPath, PathMode, PathOptions};
 pub use curve::BezierCurve;
-pub use mesh::{box_corners, Mesh, Vertex};
+pub use mesh::{box_corners, placed_box, Mesh, Vertex};
 pub use packed_vertex::{PackedMesh, PackedVertex};
 pub use patch::{BezierPatch, TangentFrame};
 pub use patch_grid::{grid_indices, PatchGrid};

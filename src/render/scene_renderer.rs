@@ -11,7 +11,7 @@ use super::scene::{Geometry, SceneDesc};
 use super::shader_constants::MAX_LIGHTS;
 pub use super::target::TargetFormat;
 use super::uniforms::{AlphaMode, Light, MaterialConstants, ShaderPaths};
-use crate::geometry::{box_corners, Mesh};
+use crate::geometry::{placed_box, Mesh};
 use crate::vk::buffer::UploadBatch;
 use crate::vk::commands::CommandPool;
 use crate::vk::descriptors::DescriptorSetLayout;
@@ -474,15 +474,6 @@ fn bounds_centre(mesh: &Mesh, instances: &[Instance]) -> Vec3 {
     if instances.is_empty() {
         return (lo + hi) / 2.0;
     }
-    let corners = box_corners(lo, hi);
-    let (mut placed_lo, mut placed_hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
-    for instance in instances {
-        let m = instance.to_mat4();
-        for &corner in &corners {
-            let p = m.transform_point3(corner);
-            placed_lo = placed_lo.min(p);
-            placed_hi = placed_hi.max(p);
-        }
-    }
-    (placed_lo + placed_hi) / 2.0
+    let placed = placed_box(lo, hi, instances.iter().map(|i| i.to_mat4()));
+    placed.map_or(Vec3::ZERO, |(lo, hi)| (lo + hi) / 2.0)
 }

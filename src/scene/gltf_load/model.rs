@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use crate::geometry::tangents::TangentMethod;
-use crate::geometry::{box_corners, Mesh};
+use crate::geometry::{placed_box, Mesh};
 use crate::render::material::{BaseColorDesc, Emissive, FragmentLighting, Sampling};
 use crate::render::mesh::{SecondUv, Topology, VertexColor};
 use crate::render::texture_coords::UvReadings;
@@ -124,31 +124,21 @@ impl GltfPrimitive {
             .len()
             .saturating_mul(self.instances.len())
             <= EXACT_BOUNDS_TRANSFORMS;
-        let corners = box_corners(lo, hi);
-        let vertices = &self.mesh.vertices;
-        if exact {
-            bounds_of(self.instances.iter().flat_map(|m| {
-                vertices
-                    .iter()
-                    .map(move |v| m.transform_point3(Vec3::from(v.position)))
-            }))
-        } else {
-            bounds_of(
-                self.instances
-                    .iter()
-                    .flat_map(|m| corners.iter().map(move |&c| m.transform_point3(c))),
-            )
+        if !exact {
+            return placed_box(lo, hi, self.instances.iter().copied());
         }
+        let vertices = &self.mesh.vertices;
+        let placed = self.instances.iter().flat_map(|m| {
+            vertices
+                .iter()
+                .map(move |v| m.transform_point3(Vec3::from(v.position)))
+        });
+        Some(
+            placed.fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p), hi.max(p))
+            }),
+        )
     }
-}
-
-/// The axis-aligned box around `points` (`None` without any).
-fn bounds_of(points: impl Iterator<Item = Vec3>) -> Option<(Vec3, Vec3)> {
-    let (lo, hi) = points.fold(
-        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-        |(lo, hi), p| (lo.min(p), hi.max(p)),
-    );
-    (lo.x <= hi.x).then_some((lo, hi))
 }
 
 /// What a metallic-roughness material becomes in the lecture's Blinn-Phong model.
