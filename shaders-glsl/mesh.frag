@@ -43,6 +43,10 @@ layout(set = 1, binding = 4) uniform sampler2D occlusion;
 // roughness, B metallic, linear: a UNORM format) or specularGlossinessTexture (RGB the specular
 // colour, sRGB; A glossiness, linear: exactly what an sRGB format decodes).
 layout(set = 1, binding = 6) uniform sampler2D lighting_texture;
+// glTF KHR_materials_specular's specularTexture (its alpha, linear: a UNORM format) and
+// specularColorTexture (RGB, sRGB).
+layout(set = 1, binding = 7) uniform sampler2D specular_texture;
+layout(set = 1, binding = 8) uniform sampler2D specular_color_texture;
 
 // Which coordinates each texture reads (render::texture_coords): per slot, the rows of a 2x3
 // transform (glTF KHR_texture_transform) and in u_row.w the set (0: TEXCOORD_0, 1: TEXCOORD_1).
@@ -55,14 +59,20 @@ const uint SLOT_NORMAL = 1u;
 const uint SLOT_EMISSIVE = 2u;
 const uint SLOT_OCCLUSION = 3u;
 const uint SLOT_LIGHTING = 4u;
+const uint SLOT_SPECULAR = 5u;
+const uint SLOT_SPECULAR_COLOR = 6u;
 layout(set = 1, binding = 5, std140) uniform MaterialBlock {
-    UvReading readings[5];
+    UvReading readings[7];
     // Metallic-roughness: x metallicFactor, y roughnessFactor. Specular-glossiness: rgb
     // specularFactor, a glossinessFactor.
     vec4 lighting_factors;
     // rgb: the colour of the non-metallic part's reflectance at normal incidence, its largest
     // channel 1 (white but for glTF KHR_materials_specular's coloured specularColorFactor).
     vec4 dielectric_tint;
+    // With flag 14 (KHR_materials_specular's textures): x specularFactor, y the reflectance of
+    // the index of refraction; specular_color.rgb specularColorFactor.
+    vec4 specular;
+    vec4 specular_color;
 } block;
 
 layout(push_constant) uniform MaterialConstants {
@@ -74,7 +84,8 @@ layout(push_constant) uniform MaterialConstants {
     // 9: lighting texture (metallic-roughness: the lighting terms from it and the block's
     // factors; with 13 specular-glossiness), 10: vertex colours, 11: metallic tint, 12: emission
     // (10-12 only choose the variant, see SHADER_PATHS), 13: specular-glossiness (the lighting
-    // terms from the block's factors, times the lighting texture with 9)
+    // terms from the block's factors, times the lighting texture with 9), 14: KHR_materials_specular's
+    // textures (the dielectric reflectance per fragment, in place of emissive.a and the block's tint)
     layout(offset = 28) uint flags;
     layout(offset = 32) vec2 normal_uv_scale;
     layout(offset = 40) float normal_strength;
@@ -100,6 +111,7 @@ const uint FLAG_VERTEX_COLORS = 1024u;
 const uint FLAG_METALLIC = 2048u;
 const uint FLAG_EMITS = 4096u; // an emissive factor above black
 const uint FLAG_SPECULAR_GLOSSINESS = 8192u; // glTF KHR_materials_pbrSpecularGlossiness
+const uint FLAG_SPECULAR_TEXTURES = 16384u; // glTF KHR_materials_specular's textures
 const uint ALPHA_MASK = 1u;  // glTF alphaMode MASK: discard below the cutoff
 const uint ALPHA_BLEND = 2u; // glTF alphaMode BLEND: the pipeline blends with this alpha
 
@@ -126,6 +138,7 @@ const bool EMISSIVE_PATH = (SHADER_PATHS & FLAG_EMISSIVE) != 0u;
 const bool OCCLUSION_PATH = (SHADER_PATHS & FLAG_OCCLUSION) != 0u;
 const bool LIGHTING_TEXTURE_PATH = (SHADER_PATHS & FLAG_LIGHTING_TEXTURE) != 0u;
 const bool SPECULAR_GLOSSINESS_PATH = (SHADER_PATHS & FLAG_SPECULAR_GLOSSINESS) != 0u;
+const bool SPECULAR_TEXTURES_PATH = (SHADER_PATHS & FLAG_SPECULAR_TEXTURES) != 0u;
 const bool ALPHA_TEST_PATH = (SHADER_PATHS & (ALPHA_MASK << 2)) != 0u;
 const bool ALPHA_BLEND_PATH = (SHADER_PATHS & (ALPHA_BLEND << 2)) != 0u;
 const bool VERTEX_COLOR_PATH = (SHADER_PATHS & FLAG_VERTEX_COLORS) != 0u;
@@ -189,20 +202,40 @@ void main() {
     } else {
         float metallic = material.metallic;
         vec2 specular_shininess = material.specular_shininess;
+        float dielectric_f0 = material.emissive.a;
+        vec3 dielectric_tint = block.dielectric_tint.rgb;
+        bool specular_textures =
+            SPECULAR_TEXTURES_PATH && (material.flags & FLAG_SPECULAR_TEXTURES) != 0u;
+        if (specular_textures) {
+            // KHR_materials_specular per fragment: the reflectance per channel, split as the
+            // loader splits the factors' (scene::gltf_load::material::dielectric_f0) into its
+            // largest channel and its colour.
+            float strength = texture(specular_texture, uv_of(SLOT_SPECULAR)).a;
+            vec3 colour = texture(specular_color_texture, uv_of(SLOT_SPECULAR_COLOR)).rgb;
+            vec3 reflectance = block.specular.x * strength
+                * min(block.specular.y * block.specular_color.rgb * colour, vec3(1.0));
+            dielectric_f0 = max(reflectance.r, max(reflectance.g, reflectance.b));
+            dielectric_tint = dielectric_f0 > 0.0 ? reflectance / dielectric_f0 : vec3(1.0);
+        }
         if (textured_lighting) {
             // Per fragment, the formula that materials without a texture get once at load.
             vec4 texel = texture(lighting_texture, uv_of(SLOT_LIGHTING));
             metallic = block.lighting_factors.x * texel.b;
             specular_shininess =
                 metallic_roughness_terms(metallic, block.lighting_factors.y * texel.g,
-                                         material.emissive.a);
+                                         dielectric_f0);
+        } else if (specular_textures) {
+            // The load's mapping of the factors (scene::gltf_load::blinn_phong_of), with this
+            // fragment's reflectance: F0 (s + 8) / 8, F0 = f + (1 - f) metallic.
+            float f0 = dielectric_f0 + (1.0 - dielectric_f0) * clamp(metallic, 0.0, 1.0);
+            specular_shininess.x = f0 * (specular_shininess.y + 8.0) / 8.0;
         }
         m = Material(
             METALLIC_PATH ? diffuse_color(base, metallic) : base,
             material.albedo_ambient.a,
             METALLIC_PATH
-                ? specular_color(specular_shininess.x, base, metallic, material.emissive.a,
-                                 block.dielectric_tint.rgb)
+                ? specular_color(specular_shininess.x, base, metallic, dielectric_f0,
+                                 dielectric_tint)
                 : vec3(specular_shininess.x),
             specular_shininess.y);
     }

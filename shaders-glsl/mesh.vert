@@ -46,7 +46,9 @@ layout(location = 5) out vec2 out_texcoord1;
 // unwritten, so a CPU driver does not carry it through clipping and setup: the tangent only for
 // the normal map, the texture coordinates for any lookup, the colour for vertex colours.
 layout(constant_id = 0) const uint SHADER_PATHS = 0xFFFFFFFFu;
-const uint LOOKUP_PATHS = 1u | 2u | 32u | 64u | (3u << 7) | 512u; // mesh.frag's FLAG_* lookups
+// mesh.frag's FLAG_* lookups: Toksvig, base colour, emissive, occlusion, the normal map, the
+// lighting texture and the specular textures.
+const uint LOOKUP_PATHS = 1u | 2u | 32u | 64u | (3u << 7) | 512u | 16384u;
 const bool WRITES_TANGENT = (SHADER_PATHS & (3u << 7)) != 0u;
 const bool WRITES_TEXCOORDS = (SHADER_PATHS & LOOKUP_PATHS) != 0u;
 const bool WRITES_COLOR = (SHADER_PATHS & 1024u) != 0u;

@@ -114,6 +114,17 @@ struct QuadColor {
     at: fn(f64, f64) -> [f64; 4],
 }
 
+/// A row of `n` quads, quad `k` drawn with material `k` (what most material tests draw).
+fn quad_per_material(w: &mut Writer, n: usize) -> String {
+    let quads: Vec<QuadSpec> = (0..n)
+        .map(|material| QuadSpec {
+            material,
+            ..Default::default()
+        })
+        .collect();
+    quad_row(w, &quads)
+}
+
 /// The meshes, nodes and scene of a row of `quads.len()` unit quads (y ∈ [−0.5, 0.5], z = 0),
 /// quad `k` one mesh and node, their accessors added to `w`. Texture coordinates: s = x − x0,
 /// t = 0.5 − y (t = 0 at the image's top), so the tangent is +X and the bitangent +Y.
@@ -2043,15 +2054,15 @@ fn ior_sets_the_dielectric_reflectance() {
 /// highlight of a dielectric, a colour factor of (2, 1, 0.5) makes it 8 %, 4 % and 2 % in red,
 /// green and blue, a factor of 0 removes it, and with a metallic-roughness texture and an ior
 /// the same terms (a coloured factor's too) apply per fragment. The formula (and docs/gltf.md's
-/// mapping) against every pixel, to 1 level; a material with a specular texture draws its
-/// factors and is named in one warning.
+/// mapping) against every pixel, to 1 level; a material whose specular texture is opaque
+/// (alpha 1) draws its factors.
 #[test]
 fn specular_factors_scale_the_dielectric_reflectance() {
     let Some(gpu) = gpu() else { return };
     let dir = scratch("specular");
     const BASE: [f64; 3] = [0.8, 0.45, 0.3];
     // (specularFactor, specularColorFactor, ior, metallic, roughness); the fourth reads a
-    // metallic-roughness texture, the fifth also names a specular texture (not applied).
+    // metallic-roughness texture, the fifth a specular texture whose alpha is 1.
     const MATERIALS: [(f64, [f64; 3], f64, f64, f64); 5] = [
         (0.5, [1.0; 3], 1.5, 0.0, 0.3),
         (1.0, [2.0, 1.0, 0.5], 1.5, 0.0, 0.3),
@@ -2084,10 +2095,7 @@ fn specular_factors_scale_the_dielectric_reflectance() {
     let file = dir.join("specular.glb");
     khronos_validator::write_valid(&file, &w.glb(&rest));
     let model = tessera::scene::gltf_load::load(&file, &gltf_options()).expect("loads");
-    assert_eq!(
-        model.warnings,
-        ["KHR_materials_specular is read in part (material 4): its textures are not applied"]
-    );
+    assert!(model.warnings.is_empty(), "{:?}", model.warnings);
     let scene = write_scene_with_material_terms(&dir, "specular.glb");
     let (_, actual) = render(&gpu, &scene, n);
     let base = DVec3::from_array(BASE);
@@ -2105,6 +2113,105 @@ fn specular_factors_scale_the_dielectric_reflectance() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("specularFactor"), "{e}");
+    gpu.finish();
+}
+
+/// `KHR_materials_specular`'s textures, per fragment: `specularTexture`'s alpha scales
+/// `specularFactor` and `specularColorTexture`'s colour (sRGB) `specularColorFactor`, so the
+/// dielectric reflectance is `factor · A · min(F0(ior) · colourFactor · RGB, 1)` per channel.
+/// Three quads under 2 × 1 textures (nearest), whose halves give two reflectances each: both
+/// textures on a dielectric; both with a metallic-roughness texture and an ior (the other
+/// per-fragment path); the colour texture alone on a half-metal. Every pixel against the
+/// formula, to 1 level; the halves must differ, so a renderer that skips a texture fails.
+#[test]
+fn specular_textures_scale_the_dielectric_reflectance_per_fragment() {
+    let Some(gpu) = gpu() else { return };
+    let dir = scratch("specular-textures");
+    const BASE: [f64; 3] = [0.8, 0.45, 0.3];
+    // Texel halves: the strength texture's alpha (its colour unused), the colour texture's RGB.
+    const STRENGTH: [[[u8; 4]; 2]; 1] = [[[10, 20, 30, 255], [200, 100, 50, 96]]];
+    const COLOUR: [[[u8; 3]; 2]; 1] = [[[255, 160, 200], [90, 255, 140]]];
+    // (specularFactor, specularColorFactor, ior, metallic, roughness, strength texture,
+    // metallic-roughness texture)
+    type Spec = (f64, [f64; 3], f64, f64, f64, bool, bool);
+    const MATERIALS: [Spec; 3] = [
+        (0.8, [1.5, 1.0, 0.5], 1.5, 0.0, 0.3, true, false),
+        (1.0, [1.0; 3], 2.0, 0.6, 0.7, true, true),
+        (0.5, [2.0; 3], 1.5, 0.3, 0.45, false, false),
+    ];
+    let n = MATERIALS.len();
+    let mut w = Writer::default();
+    let row = quad_per_material(&mut w, n);
+    let mr = w.view(&png_of([[REFLECTANCE_TEXEL]]), None);
+    let strength = w.view(&png_rgba_of(STRENGTH), None);
+    let colour = w.view(&png_of(COLOUR), None);
+    let [r, g, b] = BASE;
+    let materials: Vec<String> = MATERIALS
+        .iter()
+        .map(
+            |&(factor, [cr, cg, cb], ior, metallic, roughness, strength, textured)| {
+                let mr = if textured {
+                    ",\"metallicRoughnessTexture\":{\"index\":0}"
+                } else {
+                    ""
+                };
+                let strength = if strength {
+                    ",\"specularTexture\":{\"index\":1}"
+                } else {
+                    ""
+                };
+                format!(
+                    "{{\"pbrMetallicRoughness\":{{\"baseColorFactor\":[{r},{g},{b},1],\
+                   \"metallicFactor\":{metallic},\"roughnessFactor\":{roughness}{mr}}},\
+                   \"extensions\":{{\"KHR_materials_ior\":{{\"ior\":{ior}}},\
+                   \"KHR_materials_specular\":{{\"specularFactor\":{factor},\
+                   \"specularColorFactor\":[{cr},{cg},{cb}],\
+                   \"specularColorTexture\":{{\"index\":2}}{strength}}}}}}}"
+                )
+            },
+        )
+        .collect();
+    let image = |view: usize| format!("{{\"bufferView\":{view},\"mimeType\":\"image/png\"}}");
+    let rest = format!(
+        "{row},\"extensionsUsed\":[\"KHR_materials_ior\",\"KHR_materials_specular\"],\
+         \"materials\":[{}],\
+         \"samplers\":[{{\"magFilter\":9728,\"minFilter\":9728}}],\
+         \"textures\":[{{\"source\":0,\"sampler\":0}},{{\"source\":1,\"sampler\":0}},\
+                       {{\"source\":2,\"sampler\":0}}],\
+         \"images\":[{},{},{}]",
+        materials.join(","),
+        image(mr),
+        image(strength),
+        image(colour)
+    );
+    khronos_validator::write_valid(&dir.join("specular-textures.glb"), &w.glb(&rest));
+    let scene = write_scene_with_material_terms(&dir, "specular-textures.glb");
+    let (_, actual) = render(&gpu, &scene, n);
+    let base = DVec3::from_array(BASE);
+    let reflectance = |k: usize, half: usize| {
+        let (factor, colour_factor, ior, _, _, strength, _) = MATERIALS[k];
+        let a = if strength {
+            f64::from(STRENGTH[0][half][3]) / 255.0
+        } else {
+            1.0
+        };
+        let f0 = ((ior - 1.0) / (ior + 1.0)).powi(2);
+        factor * a * (f0 * DVec3::from_array(colour_factor) * srgb(COLOUR[0][half])).min(DVec3::ONE)
+    };
+    for k in 0..n {
+        assert!(
+            (reflectance(k, 0) - reflectance(k, 1)).abs().max_element() > 0.005,
+            "quad {k}: the halves must differ"
+        );
+    }
+    assert_pixels("gltf_specular_textures", &actual, n, 1, |p, k| {
+        let (.., metallic, roughness, _, textured) = MATERIALS[k];
+        let (metallic, roughness) = read_by(textured, metallic, roughness);
+        let u = p.x - f64::from(quad_x0(k, n));
+        let f = reflectance(k, usize::from(u >= 0.5));
+        let (diffuse, specular, shininess) = blinn_phong_with_f0(base, metallic, roughness, f);
+        shade_with(p, diffuse, specular, shininess)
+    });
     gpu.finish();
 }
 

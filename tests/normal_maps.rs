@@ -84,6 +84,7 @@ fn scene(normal_map: NormalMapDesc, height: f32) -> SceneDesc {
             emissive: None,
             occlusion: None,
             fragment_lighting: None,
+            specular: None,
             uv_readings: Default::default(),
             instances: Vec::new(),
         }],

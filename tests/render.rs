@@ -151,6 +151,7 @@ fn flat_patch_follows_the_lighting_formula_per_pixel() {
             emissive: None,
             occlusion: None,
             fragment_lighting: None,
+            specular: None,
             uv_readings: Default::default(),
             instances: Vec::new(),
         }],

@@ -28,9 +28,11 @@ use std::sync::Arc;
 
 mod lighting;
 mod sampling;
+mod specular;
 
 pub use lighting::{FragmentLighting, MetallicRoughness, SpecularGlossiness};
 pub use sampling::{Filter, Sampling, Wrap};
+pub use specular::SpecularTextures;
 
 /// How a normal map is stored on the GPU.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -148,7 +150,9 @@ fn check_not_released(name: &str, what: &str, levels: &[Vec<u8>]) -> VkResult<()
 /// binding 2 = base colour texture, binding 3 = emissive colour, binding 4 = ambient occlusion
 /// (both stored like base colours: sRGB RGBA8, see `ObjectDesc`), binding 5 = the material's
 /// uniform block ([`MaterialBlock`]), binding 6 = the lighting texture ([`FragmentLighting`]:
-/// metallic-roughness in linear RGBA8, or specular-glossiness in sRGB RGBA8).
+/// metallic-roughness in linear RGBA8, or specular-glossiness in sRGB RGBA8), bindings 7 and 8
+/// = `KHR_materials_specular`'s strength (linear RGBA8) and colour (sRGB) textures
+/// ([`SpecularTextures`]).
 pub fn material_set_layout(device: &Arc<Device>) -> VkResult<DescriptorSetLayout> {
     let binding = |index, ty| {
         vk::DescriptorSetLayoutBinding::default()
@@ -169,12 +173,14 @@ pub fn material_set_layout(device: &Arc<Device>) -> VkResult<DescriptorSetLayout
             sampled(4),
             binding(5, vk::DescriptorType::UNIFORM_BUFFER),
             sampled(6),
+            sampled(7),
+            sampled(8),
         ],
     )
 }
 
-/// Combined image samplers per material set (bindings 0–4 and 6).
-const SAMPLED_PER_SET: u32 = 6;
+/// Combined image samplers per material set (bindings 0–4 and 6–8).
+const SAMPLED_PER_SET: u32 = 8;
 
 /// A normal map and its length map, in GPU memory (sampled through one sampler).
 struct MaterialTextures {
@@ -195,6 +201,8 @@ pub struct MaterialInput<'a> {
     pub emissive: Option<&'a Emissive>,
     pub occlusion: Option<&'a BaseColorDesc>,
     pub fragment_lighting: Option<&'a FragmentLighting>,
+    /// `KHR_materials_specular`'s textures, where the material has them.
+    pub specular: Option<&'a SpecularTextures>,
     /// Each texture's coordinate set and transform.
     pub uv_readings: &'a UvReadings,
     /// Whether the object's mesh has vertex colours.
@@ -391,10 +399,15 @@ impl Materials {
                 Some(l) => rgba8_texture(l.texture(), l.texture_format())?,
                 None => None,
             };
+            let specular = object.specular;
+            let unorm = vk::Format::R8G8B8A8_UNORM;
+            let strength = rgba8_texture(specular.and_then(|s| s.strength.as_ref()), unorm)?;
+            let specular_color = rgba8_texture(specular.and_then(|s| s.color.as_ref()), srgb)?;
             let block = MaterialBlock::new(
                 object.uv_readings,
                 lighting.map_or([1.0; 4], FragmentLighting::factors),
                 object.material.dielectric_tint,
+                specular,
             );
             // One set per encoding of the normal map: bindings 0 and 1 differ, 2 is shared.
             let mut make_set =
@@ -418,12 +431,14 @@ impl Materials {
                     let (emissive_view, emissive_sampler) = view_of(emissive);
                     let (occlusion_view, occlusion_sampler) = view_of(occlusion);
                     let (lighting_view, lighting_sampler) = view_of(lighting_texture);
+                    let (strength_view, strength_sampler) = view_of(strength);
+                    let (specular_color_view, specular_color_sampler) = view_of(specular_color);
                     let offset = next_block * block_stride;
                     next_block += 1;
                     block_bytes[offset as usize..(offset + block_size) as usize]
                         .copy_from_slice(bytemuck::bytes_of(&block));
                     // SAFETY: the set was just allocated with the material layout (bindings 0-4
-                    // and 6: one combined image sampler each, 5: a uniform buffer) and is used by
+                    // and 6-8: one combined image sampler each, 5: a uniform buffer) and is used by
                     // no command buffer yet; the views, samplers and block buffer are kept by
                     // `Materials` as long as its sets; `offset` is a multiple of the alignment
                     // and the block lies within the buffer (one slot per set).
@@ -435,6 +450,20 @@ impl Materials {
                             6,
                             lighting_view,
                             lighting_sampler,
+                        );
+                        write_combined_image_sampler(
+                            device,
+                            set,
+                            7,
+                            strength_view,
+                            strength_sampler,
+                        );
+                        write_combined_image_sampler(
+                            device,
+                            set,
+                            8,
+                            specular_color_view,
+                            specular_color_sampler,
                         );
                         write_combined_image_sampler(device, set, 0, normal_view, sampler);
                         write_combined_image_sampler(device, set, 1, lengths_view, sampler);
@@ -464,6 +493,7 @@ impl Materials {
                                 object.occlusion.is_some(),
                             )
                             .with_fragment_lighting(lighting.map(FragmentLighting::model))
+                            .with_specular_textures(specular.is_some())
                             .with_vertex_colors(object.vertex_colors);
                     Ok((constants, set))
                 };

@@ -2,7 +2,7 @@
 //! Filled by the app layer from a scene file; knows nothing of TOML.
 
 use super::camera::Camera;
-use super::material::{BaseColorDesc, Emissive, FragmentLighting, NormalMapDesc};
+use super::material::{BaseColorDesc, Emissive, FragmentLighting, NormalMapDesc, SpecularTextures};
 use super::mesh::{Instance, SecondUv, Topology, VertexColor};
 use super::patch_pipeline::Levels;
 use super::texture_coords::UvReadings;
@@ -55,6 +55,8 @@ impl SceneDesc {
             ] {
                 texture.into_iter().for_each(|t| count(&t.levels));
             }
+            let specular = object.specular.iter().flat_map(SpecularTextures::textures);
+            specular.for_each(|t| count(&t.levels));
         }
         total
     }
@@ -81,6 +83,11 @@ impl ObjectDesc {
         for texture in textures {
             texture.into_iter().for_each(BaseColorDesc::release_texels);
         }
+        let specular = self
+            .specular
+            .iter_mut()
+            .flat_map(SpecularTextures::textures_mut);
+        specular.for_each(BaseColorDesc::release_texels);
     }
 }
 
@@ -120,6 +127,9 @@ pub struct ObjectDesc {
     /// A glTF lighting model evaluated per fragment: metallic-roughness with its texture, or
     /// specular-glossiness (then `material`'s specular, shininess and metallic are unused).
     pub fragment_lighting: Option<FragmentLighting>,
+    /// glTF `KHR_materials_specular`'s textures, read per fragment with the factors they
+    /// multiply (its factors alone are in `material`).
+    pub specular: Option<SpecularTextures>,
     /// Which coordinate set each texture reads, and its transform (identity on set 0 for
     /// tessera's own objects).
     pub uv_readings: UvReadings,

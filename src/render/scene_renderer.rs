@@ -90,6 +90,7 @@ impl SceneRenderer {
                 emissive: o.emissive.as_ref(),
                 occlusion: o.occlusion.as_ref(),
                 fragment_lighting: o.fragment_lighting.as_ref(),
+                specular: o.specular.as_ref(),
                 uv_readings: &o.uv_readings,
                 vertex_colors: o.vertex_colors.is_some(),
             })

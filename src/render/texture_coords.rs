@@ -13,6 +13,8 @@
 use bytemuck::{Pod, Zeroable};
 use glam::{Affine2, Vec2};
 
+use super::material::SpecularTextures;
+
 /// A material's textures, in the order of `MaterialBlock::readings` (and mesh.frag's `SLOT_*`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TextureSlot {
@@ -22,10 +24,14 @@ pub enum TextureSlot {
     Occlusion = 3,
     /// The lighting texture: metallic-roughness or specular-glossiness.
     Lighting = 4,
+    /// `KHR_materials_specular`'s `specularTexture`.
+    Specular = 5,
+    /// `KHR_materials_specular`'s `specularColorTexture`.
+    SpecularColor = 6,
 }
 
 /// How many texture slots a material has.
-pub const SLOT_COUNT: usize = 5;
+pub const SLOT_COUNT: usize = 7;
 
 /// One texture's coordinates: `transform · TEXCOORD_set`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -83,7 +89,7 @@ struct GpuReading {
     v_row: [f32; 4],
 }
 
-/// `MaterialBlock` in mesh.frag (set 1, binding 5, std140): 192 bytes.
+/// `MaterialBlock` in mesh.frag (set 1, binding 5, std140): 288 bytes.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct MaterialBlock {
@@ -96,6 +102,11 @@ pub struct MaterialBlock {
     /// rgb: the colour of the non-metallic part's reflectance (`Material::dielectric_tint`),
     /// which the metallic tint starts from; a: unused.
     dielectric_tint: [f32; 4],
+    /// `KHR_materials_specular` with textures (flag bit 14): x `specularFactor`, y the
+    /// reflectance of the index of refraction; zw unused.
+    specular: [f32; 4],
+    /// rgb: `specularColorFactor`; a: unused.
+    specular_color: [f32; 4],
 }
 
 impl MaterialBlock {
@@ -103,6 +114,7 @@ impl MaterialBlock {
         readings: &UvReadings,
         lighting_factors: [f32; 4],
         dielectric_tint: glam::Vec3,
+        specular: Option<&SpecularTextures>,
     ) -> Self {
         Self {
             readings: readings.0.map(|r| {
@@ -115,6 +127,8 @@ impl MaterialBlock {
             }),
             lighting_factors,
             dielectric_tint: dielectric_tint.extend(0.0).to_array(),
+            specular: specular.map_or([0.0; 4], |s| [s.factor, s.ior_f0, 0.0, 0.0]),
+            specular_color: specular.map_or([0.0; 4], |s| s.color_factor.extend(0.0).to_array()),
         }
     }
 }
@@ -125,7 +139,7 @@ mod tests {
 
     #[test]
     fn block_is_the_std140_size() {
-        assert_eq!(std::mem::size_of::<MaterialBlock>(), 5 * 32 + 2 * 16);
+        assert_eq!(std::mem::size_of::<MaterialBlock>(), 7 * 32 + 4 * 16);
     }
 
     #[test]
@@ -136,7 +150,7 @@ mod tests {
         };
         let mut readings = UvReadings::default();
         readings.set(TextureSlot::Occlusion, reading);
-        let block = MaterialBlock::new(&readings, [1.0; 4], glam::Vec3::ONE);
+        let block = MaterialBlock::new(&readings, [1.0; 4], glam::Vec3::ONE, None);
         let row = block.readings[TextureSlot::Occlusion as usize];
         let (u, v) = (0.3f32, -0.6f32);
         let by_rows = Vec2::new(

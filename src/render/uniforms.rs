@@ -111,7 +111,9 @@ pub struct MaterialConstants {
     /// colours; bit 11: metallic tint; bit 12: emission (bits 10–12 only choose a pipeline
     /// variant: the shader's paths for them give the same result where they are not needed);
     /// bit 13: specular-glossiness (the lighting terms per fragment from the block's factors,
-    /// times the lighting texture with bit 9).
+    /// times the lighting texture with bit 9); bit 14: `KHR_materials_specular`'s textures
+    /// (bindings 7 and 8: the dielectric reflectance per fragment, from them and the block's
+    /// factors, in place of `emissive.a` and the block's tint).
     flags: u32,
     /// Texture-coordinate scale of the normal map (repeats across a patch).
     normal_uv_scale: [f32; 2],
@@ -129,8 +131,9 @@ pub struct MaterialConstants {
 /// the texture lookups — Toksvig (bit 0), base colour (1), emissive (5), occlusion (6), the
 /// normal map (7–8), the lighting texture (9) — and the other work only some materials do: the
 /// alpha test (bit 2, alpha mode MASK), blending's alpha (bit 3, BLEND), unlit (4), vertex
-/// colours (10), a metallic tint (11), emission (12) and specular-glossiness lighting (13). mesh.vert reads the same constant and
-/// writes only the outputs the paths read.
+/// colours (10), a metallic tint (11), emission (12), specular-glossiness lighting (13) and the
+/// specular textures (14). mesh.vert reads the same constant and writes only the outputs the
+/// paths read.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct ShaderPaths(pub u32);
 
@@ -148,6 +151,7 @@ impl ShaderPaths {
     pub const METALLIC: Self = Self(METALLIC);
     pub const EMISSION: Self = Self(EMITS);
     pub const SPECULAR_GLOSSINESS: Self = Self(SPECULAR_GLOSSINESS);
+    pub const SPECULAR_TEXTURES: Self = Self(SPECULAR_TEXTURES);
     /// Every path: draws any material (its flags still switch each path per draw).
     pub const ALL: Self = Self(
         Self::TOKSVIG.0
@@ -162,7 +166,8 @@ impl ShaderPaths {
             | VERTEX_COLORS
             | METALLIC
             | EMITS
-            | SPECULAR_GLOSSINESS,
+            | SPECULAR_GLOSSINESS
+            | SPECULAR_TEXTURES,
     );
     /// No optional path: an opaque, lit, untextured, non-metallic, non-emitting material on a
     /// mesh without vertex colours.
@@ -183,7 +188,8 @@ impl ShaderPaths {
             | ShaderPaths::EMISSIVE.0
             | ShaderPaths::OCCLUSION.0
             | NORMAL_MAP_MASK
-            | LIGHTING_TEXTURE;
+            | LIGHTING_TEXTURE
+            | SPECULAR_TEXTURES;
         self.0 & (LOOKUPS | VERTEX_COLORS) == 0
     }
 }
@@ -211,6 +217,8 @@ const NORMAL_MAP_MASK: u32 = 0b11 << NORMAL_MAP_SHIFT;
 const LIGHTING_TEXTURE: u32 = 1 << 9;
 /// `flags` bit 13: the specular-glossiness model, per fragment.
 const SPECULAR_GLOSSINESS: u32 = 1 << 13;
+/// `flags` bit 14: `KHR_materials_specular`'s textures (set 1, bindings 7 and 8).
+const SPECULAR_TEXTURES: u32 = 1 << 14;
 
 impl MaterialConstants {
     /// The same material with its normal map switched off (the shader's mode 0).
@@ -322,6 +330,16 @@ impl MaterialConstants {
             Some(FragmentModel::SpecularGlossiness { textured }) => {
                 self.flags |= SPECULAR_GLOSSINESS | (u32::from(textured) * LIGHTING_TEXTURE);
             }
+        }
+        self
+    }
+
+    /// Sets whether the dielectric reflectance comes per fragment from `KHR_materials_specular`'s
+    /// textures; it tints the highlight, so the metallic tint is on too.
+    pub fn with_specular_textures(mut self, on: bool) -> Self {
+        self.flags &= !SPECULAR_TEXTURES;
+        if on {
+            self.flags |= SPECULAR_TEXTURES | METALLIC;
         }
         self
     }
@@ -483,6 +501,7 @@ mod tests {
             ShaderPaths::OCCLUSION,
             ShaderPaths::NORMAL_MAP,
             ShaderPaths::LIGHTING_TEXTURE,
+            ShaderPaths::SPECULAR_TEXTURES,
             ShaderPaths::VERTEX_COLORS,
         ];
         let plain = [
@@ -505,6 +524,38 @@ mod tests {
         let named = all_plain.0 | needs_more.iter().fold(0, |bits, p| bits | p.0);
         assert_eq!(named, ShaderPaths::ALL.0);
         assert!(!ShaderPaths::ALL.reads_position_and_normal_only());
+    }
+
+    /// mesh.vert writes the texture coordinates for the variants whose paths include one of its
+    /// `LOOKUP_PATHS`; they must be the lookups `reads_position_and_normal_only` names, or a
+    /// lookup would read coordinates nobody wrote.
+    #[test]
+    fn mesh_vert_writes_texture_coordinates_for_every_lookup() {
+        let source = include_str!("../../shaders-glsl/mesh.vert");
+        let line = source
+            .lines()
+            .find(|l| l.starts_with("const uint LOOKUP_PATHS ="))
+            .expect("mesh.vert declares LOOKUP_PATHS");
+        let expression = line["const uint LOOKUP_PATHS =".len()..].trim_end_matches(';');
+        let bits = expression.split('|').fold(0u32, |bits, term| {
+            let term = term.trim().trim_start_matches('(').trim_end_matches(')');
+            let value = match term.split_once("<<") {
+                Some((a, b)) => {
+                    let a: u32 = a.trim().trim_end_matches('u').parse().expect("a number");
+                    a << b.trim().parse::<u32>().expect("a shift")
+                }
+                None => term.trim_end_matches('u').parse().expect("a number"),
+            };
+            bits | value
+        });
+        let lookups = ShaderPaths::TOKSVIG.0
+            | ShaderPaths::BASE_COLOR.0
+            | ShaderPaths::EMISSIVE.0
+            | ShaderPaths::OCCLUSION.0
+            | ShaderPaths::NORMAL_MAP.0
+            | ShaderPaths::LIGHTING_TEXTURE.0
+            | ShaderPaths::SPECULAR_TEXTURES.0;
+        assert_eq!(bits, lookups, "{expression}");
     }
 
     #[test]

@@ -357,7 +357,8 @@ fn plan_gltf(
             emissive,
             primitive.occlusion.as_ref(),
         ];
-        for texture in images.into_iter().flatten() {
+        let specular = primitive.specular.iter().flat_map(|s| s.textures());
+        for texture in images.into_iter().flatten().chain(specular) {
             let levels = std::sync::Arc::as_ptr(&texture.levels);
             if textures.contains(&levels) {
                 continue;
@@ -450,6 +451,7 @@ fn prepare_cached(
             emissive: None,
             occlusion: None,
             fragment_lighting: None,
+            specular: None,
             uv_readings: Default::default(),
             instances: Vec::new(),
         });
@@ -557,6 +559,19 @@ fn gltf_objects(
                 unlit: primitive.unlit,
                 emissive: primitive.emissive.clone(),
                 occlusion: primitive.occlusion.clone(),
+                // With the mapping only: the scene's `specular` or `shininess` replace it whole.
+                specular: primitive
+                    .specular
+                    .clone()
+                    .filter(|_| !object.specular_given && !object.shininess_given)
+                    .filter(|_| !primitive.unlit)
+                    .filter(|_| primitive.lit.is_some())
+                    .map(|mut specular| {
+                        for texture in specular.textures_mut() {
+                            texture.max_anisotropy = support.max_anisotropy;
+                        }
+                        specular
+                    }),
                 instances: primitive
                     .instances
                     .iter()

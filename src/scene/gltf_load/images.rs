@@ -40,12 +40,17 @@ impl Loader<'_> {
             .filter(|p| matches!(p.mode, Checked::Valid(Mode::Triangles)))
             .filter_map(|p| root.materials.get(p.material?.value()))
             .flat_map(|mat| {
+                // A malformed extension is reported where the material is read.
+                let (strength, colour) =
+                    material::specular_texture_infos(mat).unwrap_or((None, None));
                 [
                     material::base_color_texture(mat).map(|t| t.index.value()),
                     material::lighting_texture(mat).map(|t| t.index.value()),
                     mat.normal_texture.as_ref().map(|t| t.index.value()),
                     mat.occlusion_texture.as_ref().map(|t| t.index.value()),
                     mat.emissive_texture.as_ref().map(|t| t.index.value()),
+                    strength.map(|t| t.index.value()),
+                    colour.map(|t| t.index.value()),
                 ]
             })
             .flatten()

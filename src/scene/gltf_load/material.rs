@@ -8,6 +8,7 @@ use gltf::json::extensions::material::PbrSpecularGlossiness;
 
 use crate::render::material::{
     BaseColorDesc, Emissive, FragmentLighting, MetallicRoughness, SpecularGlossiness,
+    SpecularTextures,
 };
 
 /// The material's `KHR_materials_pbrSpecularGlossiness`. Where a material has it, it is the
@@ -20,26 +21,13 @@ pub(super) fn specular_glossiness(mat: &gltf::json::Material) -> Option<&PbrSpec
 /// The reflectance at normal incidence of the material's non-metallic part: glTF's 4 % (ior
 /// 1.5), or `KHR_materials_ior`'s `((ior − 1) / (ior + 1))²`; ior 0, which the extension allows
 /// for files written before it, is an infinite index: F0 = 1. `KHR_materials_specular` then
-/// makes it `specularFactor · min(F0 · specularColorFactor, 1)` per channel (its textures are not
-/// read; the load warns, `partly_read_specular`). Returned as its largest channel and its colour
-/// scaled to a largest channel of 1 (white where it is grey), as `render::Material` holds it.
+/// makes it `specularFactor · min(F0 · specularColorFactor, 1)` per channel (its textures
+/// multiply the factors per fragment, [`specular_texture_infos`]). Returned as its largest
+/// channel and its colour scaled to a largest channel of 1 (white where it is grey), as
+/// `render::Material` holds it.
 pub(super) fn dielectric_f0(mat: &gltf::json::Material) -> Result<(f32, Vec3), GltfError> {
-    let extensions = mat.extensions.as_ref().map(|e| &e.others);
-    let ior = extensions
-        .and_then(|e| e.get("KHR_materials_ior"))
-        .and_then(|e| e.get("ior"));
-    let f = match ior {
-        None => crate::render::DIELECTRIC_F0,
-        Some(value) => match value.as_f64() {
-            Some(0.0) => 1.0,
-            Some(ior) if ior.is_finite() && ior >= 1.0 => {
-                let f = (ior - 1.0) / (ior + 1.0);
-                (f * f) as f32
-            }
-            _ => return Err(GltfError::Ior(value.clone())),
-        },
-    };
-    let Some(specular) = extensions.and_then(|e| e.get("KHR_materials_specular")) else {
+    let f = ior_f0(mat)?;
+    let Some(specular) = specular_extension(mat) else {
         return Ok((f, Vec3::ONE));
     };
     let (factor, colour) = specular_factors(specular)?;
@@ -51,6 +39,59 @@ pub(super) fn dielectric_f0(mat: &gltf::json::Material) -> Result<(f32, Vec3), G
         Vec3::ONE
     };
     Ok((largest, tint))
+}
+
+/// The reflectance at normal incidence the index of refraction gives: glTF's 4 % (ior 1.5), or
+/// `KHR_materials_ior`'s `((ior − 1) / (ior + 1))²` (ior 0: 1).
+pub(super) fn ior_f0(mat: &gltf::json::Material) -> Result<f32, GltfError> {
+    let ior = mat
+        .extensions
+        .as_ref()
+        .and_then(|e| e.others.get("KHR_materials_ior"))
+        .and_then(|e| e.get("ior"));
+    Ok(match ior {
+        None => crate::render::DIELECTRIC_F0,
+        Some(value) => match value.as_f64() {
+            Some(0.0) => 1.0,
+            Some(ior) if ior.is_finite() && ior >= 1.0 => {
+                let f = (ior - 1.0) / (ior + 1.0);
+                (f * f) as f32
+            }
+            _ => return Err(GltfError::Ior(value.clone())),
+        },
+    })
+}
+
+fn specular_extension(mat: &gltf::json::Material) -> Option<&gltf::json::Value> {
+    mat.extensions
+        .as_ref()?
+        .others
+        .get("KHR_materials_specular")
+}
+
+/// `KHR_materials_specular`'s `specularTexture` and `specularColorTexture`, where the material
+/// names them: texture infos like any other (`index`, `texCoord`, `KHR_texture_transform`). A
+/// value that is not one is an error naming it.
+#[allow(clippy::type_complexity)]
+pub(super) fn specular_texture_infos(
+    mat: &gltf::json::Material,
+) -> Result<
+    (
+        Option<gltf::json::texture::Info>,
+        Option<gltf::json::texture::Info>,
+    ),
+    GltfError,
+> {
+    let Some(specular) = specular_extension(mat) else {
+        return Ok((None, None));
+    };
+    let info = |key: &'static str| match specular.get(key) {
+        None => Ok(None),
+        Some(v) => gltf::json::deserialize::from_value::<gltf::json::texture::Info>(v.clone())
+            .map(Some)
+            .map_err(|_| GltfError::Specular(key)),
+    };
+    Ok((info("specularTexture")?, info("specularColorTexture")?))
 }
 
 /// `KHR_materials_specular`'s `specularFactor` (default 1) and `specularColorFactor` (default
@@ -187,6 +228,39 @@ impl Loader<'_> {
         let desc = baked::occlusion(strength, &image.to_rgba8());
         self.occlusions.insert(key, desc.clone());
         Ok(Some(BaseColorDesc { sampling, ..desc }))
+    }
+
+    /// `KHR_materials_specular`'s textures with the factors they multiply, where the material
+    /// has either: the strength texture's channels as they are (linear), the colour texture as a
+    /// colour (sRGB), each shared with any other such use of its image. An image that cannot be
+    /// decoded reads as white, as a missing texture does.
+    pub(super) fn specular_textures(
+        &mut self,
+        mat: &gltf::json::Material,
+    ) -> Result<Option<SpecularTextures>, GltfError> {
+        let (strength, color) = specular_texture_infos(mat)?;
+        if strength.is_none() && color.is_none() {
+            return Ok(None);
+        }
+        let (factor, color_factor) = match specular_extension(mat) {
+            Some(specular) => specular_factors(specular)?,
+            None => (1.0, Vec3::ONE),
+        };
+        let strength = match strength {
+            Some(info) => self.metallic_roughness_map(info.index.value())?,
+            None => None,
+        };
+        let color = match color {
+            Some(info) => self.base_color(info.index.value())?,
+            None => None,
+        };
+        Ok(Some(SpecularTextures {
+            factor,
+            ior_f0: ior_f0(mat)?,
+            color_factor,
+            strength,
+            color,
+        }))
     }
 
     /// The material's lighting, where the fragment shader works it out: specular-glossiness

@@ -103,34 +103,6 @@ pub const SUPPORTED_REQUIRED_EXTENSIONS: &[&str] = &[
     instancing::EXTENSION,
 ];
 
-/// One warning for the materials whose `KHR_materials_specular` tessera reads only in part:
-/// its `specularTexture` and `specularColorTexture` are not applied (its factors are,
-/// `material::dielectric_f0`).
-fn partly_read_specular(root: &Root) -> Option<String> {
-    let partly: Vec<String> = root
-        .materials
-        .iter()
-        .enumerate()
-        .filter(|(_, m)| {
-            let specular = m
-                .extensions
-                .as_ref()
-                .and_then(|e| e.others.get("KHR_materials_specular"));
-            specular.is_some_and(|s| {
-                s.get("specularTexture").is_some() || s.get("specularColorTexture").is_some()
-            })
-        })
-        .map(|(i, _)| i.to_string())
-        .collect();
-    if partly.is_empty() {
-        return None;
-    }
-    Some(format!(
-        "KHR_materials_specular is read in part (material {}): its textures are not applied",
-        first_few(&partly)
-    ))
-}
-
 /// Whether a node or skin transform's linear part is singular relative to its own scale: its
 /// determinant not finite, or at most 10⁻⁶ of its columns' lengths multiplied (columns nearly
 /// dependent). A small determinant alone is not singular: dequantizing KHR_mesh_quantization's
@@ -273,9 +245,6 @@ fn parse(bytes: &[u8], base_dir: &Path, options: &GltfOptions) -> Result<GltfMod
     loader.decode_used_images()?;
     loader.scene()?;
     if let Some(line) = unread_extensions(&root) {
-        loader.out.warnings.push(line);
-    }
-    if let Some(line) = partly_read_specular(&root) {
         loader.out.warnings.push(line);
     }
     if loader.morphed || loader.skinned || !root.animations.is_empty() {

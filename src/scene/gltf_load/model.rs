@@ -6,7 +6,9 @@ use std::sync::Arc;
 
 use crate::geometry::tangents::TangentMethod;
 use crate::geometry::{placed_box, Mesh};
-use crate::render::material::{BaseColorDesc, Emissive, FragmentLighting, Sampling};
+use crate::render::material::{
+    BaseColorDesc, Emissive, FragmentLighting, Sampling, SpecularTextures,
+};
 use crate::render::mesh::{SecondUv, Topology, VertexColor};
 use crate::render::texture_coords::UvReadings;
 use crate::render::Alpha;
@@ -82,6 +84,8 @@ pub struct GltfPrimitive {
     /// factors (the same mapping as `lit`'s, per fragment, in its place), or
     /// `KHR_materials_pbrSpecularGlossiness`.
     pub fragment_lighting: Option<FragmentLighting>,
+    /// `KHR_materials_specular`'s textures, with the factors they multiply per fragment.
+    pub specular: Option<SpecularTextures>,
     /// `KHR_materials_unlit`: the base colour is drawn as it is, without lighting.
     pub unlit: bool,
     /// `emissiveFactor` × `KHR_materials_emissive_strength` × `emissiveTexture`; `None` where

@@ -107,6 +107,11 @@ impl Loader<'_> {
             ),
             None => (None, None, None),
         };
+        // Specular-glossiness states its own reflectance: the extension has no place there.
+        let specular = match material.filter(|m| terms::specular_glossiness(m).is_none()) {
+            Some(mat) => self.specular_textures(mat)?,
+            None => None,
+        };
         let normal_sampling = match normal_info {
             Some((t, _, _)) => self.sampling(t)?,
             None => Sampling::default(),
@@ -473,6 +478,7 @@ impl Loader<'_> {
                 None => None,
             },
             fragment_lighting,
+            specular,
             unlit: unlit_without_normals
                 || material
                     .and_then(|m| m.extensions.as_ref())

@@ -147,6 +147,13 @@ pub fn texture_readings(mat: &Material) -> Result<Vec<TextureReading>, GltfError
         };
         push(TextureSlot::Lighting, what, typed(t)?);
     }
+    let (strength, colour) = super::material::specular_texture_infos(mat)?;
+    if let Some(t) = &strength {
+        push(TextureSlot::Specular, "specular", typed(t)?);
+    }
+    if let Some(t) = &colour {
+        push(TextureSlot::SpecularColor, "specular colour", typed(t)?);
+    }
     Ok(out)
 }
 
