@@ -2951,3 +2951,56 @@ fn instanced_copies_draw_as_the_same_copies_written_as_nodes() {
         .expect("save the image");
     gpu.finish();
 }
+
+/// `tessera export` writes an instanced node's copies as meshes of their own, in world space: a
+/// file the Khronos glTF-Validator passes, holding the thirty cubes the nodes file places (its
+/// vertices where the nodes file's are, to float rounding).
+#[test]
+fn the_export_writes_instanced_copies_as_meshes() {
+    let dir = scratch("instancing-export");
+    write_copies(&dir);
+    std::fs::write(
+        dir.join("instanced.toml"),
+        "[[object]]\ngltf = \"instanced.gltf\"\n",
+    )
+    .unwrap();
+    let out = dir.join("copies.glb");
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_tessera"))
+        .arg("export")
+        .arg(dir.join("instanced.toml"))
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .expect("run tessera export");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    khronos_validator::validate(&out, false);
+    let exported = tessera::scene::gltf_load::load(&out, &gltf_options()).expect("loads back");
+    let nodes = tessera::scene::gltf_load::load(&dir.join("nodes.gltf"), &gltf_options())
+        .expect("the nodes file");
+    assert_eq!(exported.primitives.len(), 30);
+    assert_eq!(nodes.primitives.len(), 30);
+    // Every exported copy's vertices are some node's, to rounding: compare the sorted sets.
+    let positions = |model: &tessera::scene::gltf_load::GltfModel| {
+        let mut all: Vec<[f32; 3]> = model
+            .primitives
+            .iter()
+            .flat_map(|p| p.mesh.vertices.iter().map(|v| v.position))
+            .collect();
+        all.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
+        all
+    };
+    let (a, b) = (positions(&exported), positions(&nodes));
+    assert_eq!(a.len(), b.len());
+    let worst = a.iter().zip(&b).fold(0.0f32, |worst, (p, q)| {
+        worst.max(
+            (glam::Vec3::from(*p) - glam::Vec3::from(*q))
+                .abs()
+                .max_element(),
+        )
+    });
+    assert!(worst < 1e-4, "exported vertices {worst} from the nodes'");
+}
