@@ -869,3 +869,119 @@ fn a_reload_reuses_the_encodings_of_maps_that_did_not_change() {
         "the same map encodes to the same bytes"
     );
 }
+
+/// `translation`, `rotation_deg` and `scale` place an object: its control points (or glTF
+/// vertices, or instanced copies) are `T · Rz · Ry · Rx · S` of the file's, computed here by
+/// hand; and bad values are one-line errors naming the object and the key.
+#[test]
+fn objects_are_placed_by_translation_rotation_and_scale() {
+    let dir = TempDir::new("placement");
+    let mut bin = Vec::new();
+    for v in [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0] {
+        bin.extend(v.to_le_bytes());
+    }
+    std::fs::write(dir.0.join("tri.bin"), &bin).unwrap();
+    dir.write("tri.gltf", &triangle_gltf("tri.bin"));
+    let instanced = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/assets/instancing/TextureTransformTest-mi.glb");
+    let placement = "translation = [1, 2, 3]\nrotation_deg = [90, 0, 90]\nscale = [2, 3, 4]\n";
+    let scene_text = |with: &str| {
+        format!(
+            "[camera]\nposition = [5, -5, 3]\n\
+             [[object]]\nname = \"pot\"\npatches = \"builtin:teapot\"\n{with}\
+             [[object]]\nname = \"tri\"\ngltf = \"tri.gltf\"\n{with}\
+             [[object]]\nname = \"copies\"\ngltf = \"{}\"\n{with}",
+            instanced.display()
+        )
+    };
+    let load = |with: &str| {
+        let path = dir.write("scene.toml", &scene_text(with));
+        Scene::load(&path).unwrap_or_else(|e| panic!("{e}"))
+    };
+    let (plain, placed) = (load(""), load(placement));
+    // By hand: scale (2, 3, 4), then 90° about X ((x, y, z) → (x, −z, y)), then 90° about Z
+    // ((x, y, z) → (−y, x, z)), then + (1, 2, 3).
+    let by_hand = |p: glam::DVec3| {
+        let s = glam::DVec3::new(2.0 * p.x, 3.0 * p.y, 4.0 * p.z);
+        let rx = glam::DVec3::new(s.x, -s.z, s.y);
+        let rz = glam::DVec3::new(-rx.y, rx.x, rx.z);
+        rz + glam::DVec3::new(1.0, 2.0, 3.0)
+    };
+    let points = |scene: &Scene| -> Vec<glam::DVec3> {
+        scene.objects[0]
+            .patches
+            .iter()
+            .flat_map(|p| p.points.clone())
+            .collect()
+    };
+    for (a, b) in points(&plain).iter().zip(points(&placed)) {
+        assert!(by_hand(*a).abs_diff_eq(b, 1e-9), "{a} → {b}");
+    }
+    let vertices = |scene: &Scene| -> Vec<Vec3> {
+        let model = &scene.objects[1].gltf.as_ref().expect("glTF").model;
+        model.primitives[0]
+            .mesh
+            .vertices
+            .iter()
+            .map(|v| Vec3::from(v.position))
+            .collect()
+    };
+    for (a, b) in vertices(&plain).iter().zip(vertices(&placed)) {
+        let want = by_hand(a.as_dvec3()).as_vec3();
+        assert!(want.abs_diff_eq(b, 1e-5), "{a} → {b}, not {want}");
+    }
+    // An instanced primitive keeps its mesh and moves its copies.
+    let copies = |scene: &Scene| {
+        let model = &scene.objects[2].gltf.as_ref().expect("glTF").model;
+        let p = model
+            .primitives
+            .iter()
+            .find(|p| !p.instances.is_empty())
+            .expect("copies");
+        (p.mesh.clone(), p.instances.to_vec())
+    };
+    let ((mesh_a, copies_a), (mesh_b, copies_b)) = (copies(&plain), copies(&placed));
+    assert_eq!(mesh_a, mesh_b);
+    let corner = Vec3::from(mesh_a.vertices[0].position);
+    for (a, b) in copies_a.iter().zip(&copies_b) {
+        let want = by_hand(a.transform_point3(corner).as_dvec3()).as_vec3();
+        assert!(want.abs_diff_eq(b.transform_point3(corner), 1e-4));
+    }
+
+    for (keys, needles) in [
+        (
+            "scale = [1, 0, 1]",
+            &["'pot'", "scale must be three numbers > 0"][..],
+        ),
+        ("scale = [1, -1, 1]", &["mirrored object is not supported"]),
+        (
+            "translation = [1, inf, 0]",
+            &["'pot'", "translation must be three finite numbers"],
+        ),
+        (
+            "rotation_deg = [nan, 0, 0]",
+            &["rotation_deg must be three finite numbers"],
+        ),
+        ("translation = [1e17, 0, 0]", &["'pot'", "beyond ±1e16"]),
+        (
+            "translation = [0, 0]",
+            &["translation", "an array of 3 numbers"],
+        ),
+    ] {
+        assert_error(&doc("", "", &format!("{OBJECT}{keys}\n")), needles);
+    }
+    // A glTF object moved out of range too.
+    let far = dir.write(
+        "far.toml",
+        "[camera]\nposition = [5, -5, 3]\n[[object]]\nname = \"tri\"\ngltf = \"tri.gltf\"\n\
+         scale = [1e20, 1, 1]\n",
+    );
+    let e = match Scene::load(&far) {
+        Ok(_) => panic!("a glTF moved beyond ±1e16 must be refused"),
+        Err(e) => e.to_string(),
+    };
+    assert!(
+        e.contains("'tri'") && e.contains("beyond ±1e16") && !e.contains('\n'),
+        "{e}"
+    );
+}

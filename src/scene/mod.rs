@@ -66,6 +66,7 @@ pub mod input_file;
 mod normal_override;
 pub mod normal_source;
 pub mod output_file;
+mod placement;
 mod prepare;
 mod resolve;
 mod schema;

@@ -107,6 +107,8 @@ pub enum ResolveError {
     NothingToFrame,
     #[error(transparent)]
     Flight(#[from] super::camera_flight::FlightError),
+    #[error(transparent)]
+    Placement(#[from] super::placement::PlacementError),
 }
 
 /// Applies defaults, rejects keys without effect, validates, then loads the patches (the slow part, last).
@@ -217,8 +219,14 @@ pub(super) fn build(raw: RawScene, base_dir: &Path, file: &str) -> Result<Scene,
     };
     validate(&scene).map_err(|e| invalid(e.into()))?;
     for (object, raw_object) in scene.objects.iter_mut().zip(&raw.object) {
+        let placement = super::placement::placement_of(raw_object, &object.name)
+            .map_err(|e| invalid(e.into()))?;
         if let Some(spec) = &raw_object.gltf {
-            let gltf = load_gltf(raw_object, spec, &object.name, base_dir, file)?;
+            let mut gltf = load_gltf(raw_object, spec, &object.name, base_dir, file)?;
+            if let Some(placement) = placement {
+                super::placement::place_model(&mut gltf.model, placement, &object.name)
+                    .map_err(|e| invalid(e.into()))?;
+            }
             scene.source_files.push(base_dir.join(spec));
             scene.source_files.extend_from_slice(&gltf.model.files);
             object.gltf = Some(gltf);
@@ -226,6 +234,10 @@ pub(super) fn build(raw: RawScene, base_dir: &Path, file: &str) -> Result<Scene,
         }
         let patches = raw_object.patches.as_deref().unwrap_or_default();
         object.patches = load_patches(patches, &object.name, base_dir, file)?;
+        if let Some(placement) = placement {
+            super::placement::place_patches(&mut object.patches, placement, &object.name)
+                .map_err(|e| invalid(e.into()))?;
+        }
         object.normal_map = normal_map_of(raw_object, &object.name, base_dir).map_err(invalid)?;
         let named = [Some(patches), raw_object.normal_map.as_deref()];
         for spec in named.into_iter().flatten() {

@@ -123,6 +123,13 @@ pub(super) struct RawObject {
     /// `double_sided`: draw back faces. Default true for patches, the material's for glTF.
     #[serde(default, deserialize_with = "optional")]
     pub(super) double_sided: Option<bool>,
+    /// `translation = [x, y, z]`: where the object's origin goes. Default `[0, 0, 0]`.
+    pub(super) translation: Option<V3>,
+    /// `rotation_deg = [x, y, z]`: turns about the world's X, then Y, then Z axis, in degrees,
+    /// before the translation. Default `[0, 0, 0]`.
+    pub(super) rotation_deg: Option<V3>,
+    /// `scale = [sx, sy, sz]`: each > 0, applied first. Default `[1, 1, 1]`.
+    pub(super) scale: Option<V3>,
 }
 
 /// `tessellation = 16` or `tessellation = "adaptive"`.
