@@ -407,7 +407,7 @@ impl Materials {
                 object.uv_readings,
                 lighting.map_or([1.0; 4], FragmentLighting::factors),
                 object.material.dielectric_tint,
-                specular,
+                specular.map(|s| (s.factor, s.ior_f0, s.color_factor)),
             );
             // One set per encoding of the normal map: bindings 0 and 1 differ, 2 is shared.
             let mut make_set =

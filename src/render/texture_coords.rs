@@ -13,8 +13,6 @@
 use bytemuck::{Pod, Zeroable};
 use glam::{Affine2, Vec2};
 
-use super::material::SpecularTextures;
-
 /// A material's textures, in the order of `MaterialBlock::readings` (and mesh.frag's `SLOT_*`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TextureSlot {
@@ -110,11 +108,13 @@ pub struct MaterialBlock {
 }
 
 impl MaterialBlock {
+    /// `specular`: `KHR_materials_specular`'s `specularFactor`, the index of refraction's
+    /// reflectance and `specularColorFactor`, for a material with its textures.
     pub fn new(
         readings: &UvReadings,
         lighting_factors: [f32; 4],
         dielectric_tint: glam::Vec3,
-        specular: Option<&SpecularTextures>,
+        specular: Option<(f32, f32, glam::Vec3)>,
     ) -> Self {
         Self {
             readings: readings.0.map(|r| {
@@ -127,8 +127,8 @@ impl MaterialBlock {
             }),
             lighting_factors,
             dielectric_tint: dielectric_tint.extend(0.0).to_array(),
-            specular: specular.map_or([0.0; 4], |s| [s.factor, s.ior_f0, 0.0, 0.0]),
-            specular_color: specular.map_or([0.0; 4], |s| s.color_factor.extend(0.0).to_array()),
+            specular: specular.map_or([0.0; 4], |(factor, ior_f0, _)| [factor, ior_f0, 0.0, 0.0]),
+            specular_color: specular.map_or([0.0; 4], |(.., colour)| colour.extend(0.0).to_array()),
         }
     }
 }
