@@ -1,7 +1,8 @@
 //! glTF 2.0 models (`.glb`, or `.gltf` with external or `data:` buffers and images) as lit meshes.
 //!
 //! What is drawn: every triangle-list primitive (indexed or not) of the default scene, with its node
-//! transforms baked into the vertices (objects carry no transform), POSITION, NORMAL, TANGENT,
+//! transforms baked into the vertices (an `EXT_mesh_gpu_instancing` node's copies instead keep one
+//! mesh and a transform each, `nodes.rs`), POSITION, NORMAL, TANGENT,
 //! TEXCOORD_0, TEXCOORD_1 (where a texture reads it) and COLOR_0, and the material's base colour (factor × sRGB texture × vertex colour)
 //! and `normalTexture` (with its `scale`). Y-up glTF data becomes tessera's Z-up world by +90° about X: the inverse of the −90° that
 //! `scene::export` puts on each node, so an exported file loads back to the exact vertices it came from.
