@@ -47,38 +47,85 @@ fn teapot_scene(geometry: Geometry, background: Vec3) -> SceneDesc {
 fn gpu_and_cpu_paths_render_the_same_teapot() {
     let Some(gpu) = gpu() else { return };
     for n in [4, 16] {
-        let cpu = render(
-            &gpu,
-            &teapot_scene(Geometry::Mesh(tessellate(&teapot(), n)), Vec3::ZERO),
-            320,
-            180,
-            vk::SampleCountFlags::TYPE_4,
-        );
-        let gpu_image = render(
-            &gpu,
-            &teapot_scene(
-                Geometry::Patches {
-                    patches: teapot(),
-                    levels: Levels::Fixed(n),
-                },
-                Vec3::ZERO,
-            ),
-            320,
-            180,
-            vk::SampleCountFlags::TYPE_4,
-        );
-        let (difference, diff) = compare(&gpu_image, &cpu, 24);
-        println!("N = {n}: {difference:?}");
-        if difference.mean > 0.5 || difference.outlier_fraction > 0.005 {
-            let dir = save_failure_images(&format!("gpu_vs_cpu_n{n}"), &gpu_image, &diff);
-            cpu.save(dir.join(format!("gpu_vs_cpu_n{n}.cpu.png")))
-                .unwrap();
-            panic!(
-                "GPU path differs from CPU path at N = {n}: {difference:?}; images in {}",
-                dir.display()
-            );
-        }
+        assert_gpu_draws_as_cpu(&gpu, &teapot(), n, &format!("gpu_vs_cpu_n{n}"));
     }
+    gpu.finish();
+}
+
+/// `patches` at `n` segments per edge, through the tessellation stages and as the CPU mesh, at
+/// 320 × 180 and 4× MSAA: the threshold above. Returns the GPU image.
+fn assert_gpu_draws_as_cpu(
+    gpu: &common::Gpu,
+    patches: &[tessera::geometry::BezierPatch],
+    n: u32,
+    name: &str,
+) -> image::RgbaImage {
+    let cpu = render(
+        gpu,
+        &teapot_scene(Geometry::Mesh(tessellate(patches, n)), Vec3::ZERO),
+        320,
+        180,
+        vk::SampleCountFlags::TYPE_4,
+    );
+    let gpu_image = render(
+        gpu,
+        &teapot_scene(
+            Geometry::Patches {
+                patches: patches.to_vec(),
+                levels: Levels::Fixed(n),
+            },
+            Vec3::ZERO,
+        ),
+        320,
+        180,
+        vk::SampleCountFlags::TYPE_4,
+    );
+    let (difference, diff) = compare(&gpu_image, &cpu, 24);
+    println!("{name}: {difference:?}");
+    if difference.mean > 0.5 || difference.outlier_fraction > 0.005 {
+        let dir = save_failure_images(name, &gpu_image, &diff);
+        cpu.save(dir.join(format!("{name}.cpu.png"))).unwrap();
+        panic!(
+            "{name}: the GPU path differs from the CPU path: {difference:?}; images in {}",
+            dir.display()
+        );
+    }
+    let lit = cpu.pixels().filter(|p| p.0[..3] != [0, 0, 0]).count();
+    assert!(lit > 8000, "{name}: the patches cover only {lit} pixels");
+    gpu_image
+}
+
+/// Patches of degree below 3 in either direction run on the GPU too, raised to bicubic: a
+/// biquadratic dome, a patch linear in u and cubic in v, one quadratic in u and linear in v,
+/// and a bilinear quad, each drawn by the tessellation stages as the CPU tessellates it.
+#[test]
+fn lower_degree_patches_render_on_the_gpu_as_on_the_cpu() {
+    let Some(gpu) = gpu() else { return };
+    use glam::DVec3;
+    let patch = |m: usize, n: usize, at: DVec3, f: &dyn Fn(f64, f64) -> f64| {
+        let points = (0..=n)
+            .flat_map(|r| (0..=m).map(move |c| (c as f64 / m as f64, r as f64 / n as f64)))
+            .map(|(u, v)| at + DVec3::new(1.6 * u, 0.8 * f(u, v), 2.2 * v))
+            .collect();
+        tessera::geometry::BezierPatch::new(m, n, points).expect("a patch")
+    };
+    let patches = vec![
+        patch(2, 2, DVec3::new(-3.4, 0.0, 0.2), &|u, v| {
+            1.6 * (1.0 - (2.0 * u - 1.0).powi(2)) * (1.0 - (2.0 * v - 1.0).powi(2))
+        }),
+        patch(1, 3, DVec3::new(-1.7, 0.0, 0.2), &|u, v| {
+            0.8 * u + (6.0 * v).sin() * 0.3
+        }),
+        patch(2, 1, DVec3::new(0.0, 0.0, 0.2), &|u, v| {
+            1.2 * (u - 0.5).powi(2) + 0.6 * v
+        }),
+        patch(1, 1, DVec3::new(1.7, 0.0, 0.2), &|u, v| 0.5 * u * v),
+    ];
+    assert!(tessera::render::patches::GpuPatches::supports(&patches));
+    let image = assert_gpu_draws_as_cpu(&gpu, &patches, 16, "gpu_vs_cpu_lower_degrees");
+    image
+        .save(common::output_dir().join("gpu_lower_degrees.png"))
+        .expect("save the image");
     gpu.finish();
 }
 

@@ -261,11 +261,94 @@ impl BezierPatch {
             w: 1.0,
         }
     }
+
+    /// The same surface as a patch of degree `(degree_u, degree_v)`, each at least the patch's
+    /// own: degree elevation, exact in real arithmetic (the same `P(u, v)` at every `(u, v)`, the
+    /// same parameterisation). A curve of degree `n` becomes one of degree `n + 1` with
+    /// `Q_i = P_i + i / (n + 1) · (P_{i−1} − P_i)`, written so that equal neighbours give the
+    /// same point exactly: a collapsed edge stays collapsed bit for bit. Rows are raised first,
+    /// then columns.
+    pub fn elevated(&self, degree_u: usize, degree_v: usize) -> BezierPatch {
+        assert!(degree_u >= self.degree_u && degree_v >= self.degree_v);
+        let raise = |points: &[DVec3]| -> Vec<DVec3> {
+            let n = points.len() - 1;
+            (0..=n + 1)
+                .map(|i| match i {
+                    0 => points[0],
+                    _ if i == n + 1 => points[n],
+                    _ => {
+                        let f = i as f64 / (n + 1) as f64;
+                        points[i] + (points[i - 1] - points[i]) * f
+                    }
+                })
+                .collect()
+        };
+        // Rows (u): each row raised to degree_u.
+        let mut rows: Vec<Vec<DVec3>> = (0..=self.degree_v)
+            .map(|r| {
+                let mut row: Vec<DVec3> = (0..=self.degree_u).map(|c| self.point(r, c)).collect();
+                while row.len() < degree_u + 1 {
+                    row = raise(&row);
+                }
+                row
+            })
+            .collect();
+        // Columns (v): each column raised to degree_v.
+        let columns: Vec<Vec<DVec3>> = (0..=degree_u)
+            .map(|c| {
+                let mut column: Vec<DVec3> = rows.iter().map(|row| row[c]).collect();
+                while column.len() < degree_v + 1 {
+                    column = raise(&column);
+                }
+                column
+            })
+            .collect();
+        rows = (0..=degree_v)
+            .map(|r| columns.iter().map(|column| column[r]).collect())
+            .collect();
+        BezierPatch {
+            degree_u,
+            degree_v,
+            points: rows.into_iter().flatten().collect(),
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_elevated_patch_is_the_same_surface() {
+        // A twisted biquadratic-by-linear patch with a collapsed v = 0 row, raised to bicubic:
+        // the same points and partials everywhere (to rounding), and the collapsed row still one
+        // point, exactly.
+        let apex = DVec3::new(0.3, -0.2, 1.7);
+        let points = vec![
+            apex,
+            apex,
+            apex,
+            DVec3::new(-1.0, 0.5, 0.0),
+            DVec3::new(0.2, 1.5, 0.4),
+            DVec3::new(1.3, 0.1, -0.3),
+        ];
+        let patch = BezierPatch::new(2, 1, points).expect("a patch");
+        let raised = patch.elevated(3, 3);
+        assert_eq!((raised.degree_u, raised.degree_v), (3, 3));
+        for i in 0..=10 {
+            for j in 0..=10 {
+                let (u, v) = (i as f64 / 10.0, j as f64 / 10.0);
+                let d = (patch.position(u, v) - raised.position(u, v)).length();
+                assert!(d < 1e-14, "P({u}, {v}) moved by {d}");
+                let (pu, pv) = patch.partials(u, v);
+                let (qu, qv) = raised.partials(u, v);
+                assert!((pu - qu).length() < 1e-13 && (pv - qv).length() < 1e-13);
+            }
+        }
+        assert!((0..4).all(|c| raised.point(0, c) == apex));
+        // Raising to its own degree changes nothing.
+        assert_eq!(patch.elevated(2, 1).points, patch.points);
+    }
 
     fn bilinear() -> BezierPatch {
         // A unit square in the z = 0 plane, u along +x, v along +y: normal +z.

@@ -58,7 +58,7 @@ pub fn capture_patch_vertices(
     }
     if !GpuPatches::supports(patches) {
         return Err(VkError::Unsupported(
-            "only bicubic patches are evaluated on the GPU".into(),
+            "only patches of degree 3 or less are evaluated on the GPU".into(),
         ));
     }
     let commands = CommandPool::new(device, "patch capture commands")?;

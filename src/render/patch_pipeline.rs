@@ -1,4 +1,5 @@
-//! The pipeline that evaluates bicubic patches on the GPU: tessellation control picks the
+//! The pipeline that evaluates bicubic patches on the GPU (lower degrees raised to bicubic,
+//! `render::patches`): tessellation control picks the
 //! levels (fixed, or adaptive per edge) and culls, tessellation evaluation computes the
 //! surface, and mesh.frag lights it exactly as it lights CPU-tessellated meshes.
 

@@ -1,4 +1,7 @@
-//! Bicubic patches on the GPU: their 16 control points each, for the tessellation stages.
+//! Patches on the GPU: 16 control points each, for the tessellation stages, which evaluate
+//! bicubic patches. A patch of lower degree in either direction (linear, quadratic) is raised to
+//! bicubic first (`BezierPatch::elevated`): exactly the same surface and parameterisation, so the
+//! one well-tested evaluation draws it. Degrees above 3 stay on the CPU path.
 
 use crate::geometry::BezierPatch;
 use crate::vk::buffer::{Buffer, UploadBatch};
@@ -8,20 +11,26 @@ use ash::vk;
 /// Control points per bicubic patch: the patch primitive's size.
 pub const CONTROL_POINTS: u32 = 16;
 
-/// A set of bicubic patches whose control points live in a GPU vertex buffer.
+/// The degree the tessellation stages evaluate, in each direction.
+const GPU_DEGREE: usize = 3;
+
+/// A set of patches, as bicubic ones, whose control points live in a GPU vertex buffer.
 pub struct GpuPatches {
     pub control_points: Buffer,
     pub patch_count: u32,
 }
 
 impl GpuPatches {
-    /// Whether the GPU path can draw these patches: it evaluates bicubic patches only.
+    /// Whether the GPU path can draw these patches: degrees up to 3 in each direction (the
+    /// lower ones raised to 3).
     pub fn supports(patches: &[BezierPatch]) -> bool {
-        patches.iter().all(|p| p.degree_u == 3 && p.degree_v == 3)
+        patches
+            .iter()
+            .all(|p| p.degree_u <= GPU_DEGREE && p.degree_v <= GPU_DEGREE)
     }
 
-    /// Queues the upload of the control nets (row-major, f32) on `batch`.
-    /// Callers check `supports` first.
+    /// Queues the upload of the control nets (row-major, f32, each raised to bicubic) on
+    /// `batch`. Callers check `supports` first.
     pub fn upload(
         batch: &mut UploadBatch<'_>,
         name: &str,
@@ -30,7 +39,18 @@ impl GpuPatches {
         debug_assert!(Self::supports(patches));
         let points: Vec<[f32; 3]> = patches
             .iter()
-            .flat_map(|p| p.points.iter().map(|q| q.as_vec3().to_array()))
+            .flat_map(|p| {
+                let bicubic = match (p.degree_u, p.degree_v) {
+                    (GPU_DEGREE, GPU_DEGREE) => std::borrow::Cow::Borrowed(p),
+                    _ => std::borrow::Cow::Owned(p.elevated(GPU_DEGREE, GPU_DEGREE)),
+                };
+                let points: Vec<[f32; 3]> = bicubic
+                    .points
+                    .iter()
+                    .map(|q| q.as_vec3().to_array())
+                    .collect();
+                points
+            })
             .collect();
         let control_points = batch.buffer(
             &format!("{name} control points"),

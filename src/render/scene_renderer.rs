@@ -188,7 +188,8 @@ impl SceneRenderer {
                     Geometry::Patches { patches, levels } => {
                         if !GpuPatches::supports(patches) {
                             return Err(VkError::Unsupported(format!(
-                                "object '{}': only bicubic patches can be evaluated on the GPU",
+                                "object '{}': only patches of degree 3 or less can be evaluated \
+                                 on the GPU",
                                 object.name
                             )));
                         }

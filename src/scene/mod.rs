@@ -155,11 +155,12 @@ pub struct GltfObject {
 /// Where an object's patches are turned into triangles.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Evaluate {
-    /// The GPU where the device has tessellation shaders and the patches are bicubic; else the CPU.
+    /// The GPU where the device has tessellation shaders and the patches are of degree 3 or
+    /// less; else the CPU.
     Auto,
     /// `geometry::tessellate` on the CPU, uploaded as a mesh.
     Cpu,
-    /// The tessellation shaders (bicubic patches only).
+    /// The tessellation shaders (patches of degree 3 or less, raised to bicubic).
     Gpu,
 }
 

@@ -587,13 +587,13 @@ fn gltf_objects(
 /// set the GPU path cannot take falls back to the CPU, with one log line saying so.
 fn placement_of(object: &Object, support: DeviceSupport) -> Placement {
     let gpu_patches = support.tessellation_shaders;
-    let bicubic = GpuPatches::supports(&object.patches);
+    let gpu_degrees = GpuPatches::supports(&object.patches);
     let name = quoted(&object.name);
     let use_gpu = match object.evaluate {
         Evaluate::Cpu => false,
         // Adaptive levels exist only on the GPU path: asking for them is asking for it.
         Evaluate::Auto => {
-            bicubic
+            gpu_degrees
                 && (support.prefer_gpu_patches
                     || (gpu_patches && object.adaptive_edge_px.is_some()))
         }
@@ -602,12 +602,13 @@ fn placement_of(object: &Object, support: DeviceSupport) -> Placement {
                 log::warn!(
                     "object {name}: the device has no tessellation shaders; tessellating on the CPU"
                 );
-            } else if !bicubic {
+            } else if !gpu_degrees {
                 log::warn!(
-                    "object {name}: only bicubic patches run on the GPU; tessellating on the CPU"
+                    "object {name}: only patches of degree 3 or less run on the GPU; \
+                     tessellating on the CPU"
                 );
             }
-            gpu_patches && bicubic
+            gpu_patches && gpu_degrees
         }
     };
     if use_gpu {
