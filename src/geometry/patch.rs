@@ -266,19 +266,28 @@ impl BezierPatch {
     /// own: degree elevation, exact in real arithmetic (the same `P(u, v)` at every `(u, v)`, the
     /// same parameterisation). A curve of degree `n` becomes one of degree `n + 1` with
     /// `Q_i = P_i + i / (n + 1) · (P_{i−1} − P_i)`, written so that equal neighbours give the
-    /// same point exactly: a collapsed edge stays collapsed bit for bit. Rows are raised first,
-    /// then columns.
+    /// same point exactly (a collapsed edge stays collapsed bit for bit), and from the nearer end
+    /// (the second half from `P_{i−1}`, the middle point as the mean of its two neighbours), so
+    /// that a curve given backwards is raised to the same points backwards, bit for bit: two
+    /// patches sharing an edge the opposite way round still share it exactly once raised, which
+    /// the tessellation stages' crack-free edges rely on. Rows are raised first, then columns.
     pub fn elevated(&self, degree_u: usize, degree_v: usize) -> BezierPatch {
         assert!(degree_u >= self.degree_u && degree_v >= self.degree_v);
         let raise = |points: &[DVec3]| -> Vec<DVec3> {
             let n = points.len() - 1;
-            (0..=n + 1)
+            let steps = n + 1;
+            (0..=steps)
                 .map(|i| match i {
                     0 => points[0],
-                    _ if i == n + 1 => points[n],
-                    _ => {
-                        let f = i as f64 / (n + 1) as f64;
+                    _ if i == steps => points[n],
+                    _ if 2 * i == steps => (points[i - 1] + points[i]) * 0.5,
+                    _ if 2 * i < steps => {
+                        let f = i as f64 / steps as f64;
                         points[i] + (points[i - 1] - points[i]) * f
+                    }
+                    _ => {
+                        let f = (steps - i) as f64 / steps as f64;
+                        points[i - 1] + (points[i] - points[i - 1]) * f
                     }
                 })
                 .collect()
@@ -348,6 +357,30 @@ mod tests {
         assert!((0..4).all(|c| raised.point(0, c) == apex));
         // Raising to its own degree changes nothing.
         assert_eq!(patch.elevated(2, 1).points, patch.points);
+    }
+
+    #[test]
+    fn an_edge_given_backwards_is_raised_to_the_same_points_backwards() {
+        // Two patches sharing the edge (a, b, c), one of them running it the other way round:
+        // raised from degree 2 (and 1) to 3, their edge points agree bit for bit, reversed.
+        let (a, b, c) = (
+            DVec3::new(0.1, 0.7, -0.3),
+            DVec3::new(1.3, 0.9, 0.2),
+            DVec3::new(2.9, 0.2, 0.6),
+        );
+        let (d, e) = (DVec3::new(0.3, 2.0, 0.1), DVec3::new(2.2, 1.9, 0.4));
+        let ahead = BezierPatch::new(2, 1, vec![a, b, c, d, d, e]).expect("a patch");
+        let back = BezierPatch::new(2, 1, vec![c, b, a, e, e, d]).expect("a patch");
+        let (ahead, back) = (ahead.elevated(3, 3), back.elevated(3, 3));
+        let edge = |p: &BezierPatch| -> Vec<DVec3> { (0..4).map(|k| p.point(0, k)).collect() };
+        let mut reversed = edge(&back);
+        reversed.reverse();
+        assert_eq!(edge(&ahead), reversed);
+        // And an edge that is a column in one patch and a row in the other.
+        let column = BezierPatch::new(1, 2, vec![a, d, b, d, c, e]).expect("a patch");
+        let column = column.elevated(3, 3);
+        let as_column: Vec<DVec3> = (0..4).map(|r| column.point(r, 0)).collect();
+        assert_eq!(as_column, edge(&ahead));
     }
 
     fn bilinear() -> BezierPatch {
