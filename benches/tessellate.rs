@@ -167,11 +167,16 @@ fn write_only_packed_into(patches: &[BezierPatch], segments: u32, grid: &mut Pat
     let vertices = patches.len() * Mesh::vertices_per_patch(segments);
     grid.segments = segments;
     grid.vertices.clear();
-    grid.vertices.extend((0..vertices).map(|k| PackedVertex {
+    grid.vertices.extend((0..vertices).map(floor_vertex));
+}
+
+/// Vertex `k` of the packed floors: trivial contents, the packed vertex's 28 bytes.
+fn floor_vertex(k: usize) -> PackedVertex {
+    PackedVertex {
         position: [k as f32, 0.0, 1.0],
         frame: [0, 0, 32767, 16384],
         texcoord: [0.5, k as f32],
-    }));
+    }
 }
 
 /// The packed floor written by `threads` threads, each into its own half (or third…) of one
@@ -195,12 +200,7 @@ fn write_only_packed_threads(
         for (part, slice) in out.chunks_mut(share).enumerate() {
             scope.spawn(move || {
                 for (i, v) in slice.iter_mut().enumerate() {
-                    let k = (part * share + i) as f32;
-                    v.write(PackedVertex {
-                        position: [k, 0.0, 1.0],
-                        frame: [0, 0, 32767, 16384],
-                        texcoord: [0.5, k],
-                    });
+                    v.write(floor_vertex(part * share + i));
                 }
             });
         }

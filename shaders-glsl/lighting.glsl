@@ -83,6 +83,13 @@ float shininess_of_roughness(float roughness) {
     return alpha > 0.0 ? clamp(2.0 / (alpha * alpha) - 2.0, 1.0, 1024.0) : 1024.0;
 }
 
+// The highlight's strength F0 (s + 8) / 8 of normalised Blinn-Phong, F0 = f + (1 - f) metallic
+// (f the dielectric F0): the mapping's strength for exponent s.
+float normalised_strength(float metallic, float shininess, float dielectric_f0) {
+    float f0 = dielectric_f0 + (1.0 - dielectric_f0) * clamp(metallic, 0.0, 1.0);
+    return f0 * (shininess + 8.0) / 8.0;
+}
+
 // glTF metallic-roughness as the terms above (docs/gltf.md; scene::gltf_load::blinn_phong_of is
 // the same formula on the CPU, for materials without a texture), with alpha = roughness^2:
 //   shininess s = 2 / alpha^2 - 2, clamped to [1, 1024] (1024 where alpha = 0),
@@ -91,10 +98,8 @@ float shininess_of_roughness(float roughness) {
 // Returns (specular strength, shininess); `specular_color` and `diffuse_color` take the base
 // colour's share.
 vec2 metallic_roughness_terms(float metallic, float roughness, float dielectric_f0) {
-    metallic = clamp(metallic, 0.0, 1.0);
     float shininess = shininess_of_roughness(roughness);
-    float f0 = dielectric_f0 + (1.0 - dielectric_f0) * metallic;
-    return vec2(f0 * (shininess + 8.0) / 8.0, shininess);
+    return vec2(normalised_strength(metallic, shininess, dielectric_f0), shininess);
 }
 
 // glTF KHR_materials_pbrSpecularGlossiness as a Material (docs/gltf.md): the same exponent of

@@ -226,9 +226,9 @@ void main() {
                                          dielectric_f0);
         } else if (specular_textures) {
             // The load's mapping of the factors (scene::gltf_load::blinn_phong_of), with this
-            // fragment's reflectance: F0 (s + 8) / 8, F0 = f + (1 - f) metallic.
-            float f0 = dielectric_f0 + (1.0 - dielectric_f0) * clamp(metallic, 0.0, 1.0);
-            specular_shininess.x = f0 * (specular_shininess.y + 8.0) / 8.0;
+            // fragment's reflectance.
+            specular_shininess.x =
+                normalised_strength(metallic, specular_shininess.y, dielectric_f0);
         }
         m = Material(
             METALLIC_PATH ? diffuse_color(base, metallic) : base,

@@ -355,13 +355,7 @@ fn jpeg_textures_draw_and_an_undecodable_image_falls_back() {
     std::fs::write(dir.join("broken.webp"), b"RIFF\0\0\0\0WEBPnot really").unwrap();
     let n = 4;
     let mut w = Writer::default();
-    let quads: Vec<QuadSpec> = (0..n)
-        .map(|material| QuadSpec {
-            material,
-            ..Default::default()
-        })
-        .collect();
-    let row = quad_row(&mut w, &quads);
+    let row = quad_per_material(&mut w, n);
     let [fr, fg, fb] = FALLBACK_FACTOR;
     let rest = format!(
         "{row},\"materials\":[\
@@ -434,14 +428,8 @@ fn webp_textures_are_taken_over_their_fallbacks() {
     const FALLBACK: [u8; 3] = [250, 20, 20];
     const WEBP: [[u8; 3]; 2] = [[40, 90, 230], [30, 200, 120]];
     let n = 2;
-    let quads: Vec<QuadSpec> = (0..n)
-        .map(|material| QuadSpec {
-            material,
-            ..Default::default()
-        })
-        .collect();
     let mut w = Writer::default();
-    let row = quad_row(&mut w, &quads);
+    let row = quad_per_material(&mut w, n);
     let png = w.view(&gltf_writer::png(4, 4, FALLBACK), None);
     let webp: Vec<usize> = WEBP.iter().map(|&c| w.view(&webp_of(4, c), None)).collect();
     let material = |t: usize| {
@@ -631,13 +619,7 @@ fn a_normal_map_shared_by_scene_objects_is_uploaded_once() {
 /// quad its own material, so nothing but the image is shared), written as `shared-N.glb`.
 fn shared_texture_model(dir: &Path, n: usize, size: u32) -> String {
     let mut w = Writer::default();
-    let quads: Vec<QuadSpec> = (0..n)
-        .map(|material| QuadSpec {
-            material,
-            ..Default::default()
-        })
-        .collect();
-    let row = quad_row(&mut w, &quads);
+    let row = quad_per_material(&mut w, n);
     let base = w.view(&gltf_writer::png(size, size, BASELINE_TEXEL), None);
     let normal = w.view(&gltf_writer::png(size, size, NORMAL_TEXEL), None);
     let materials: Vec<String> = (0..n)
@@ -883,14 +865,8 @@ fn every_min_filter_maps_to_its_mip_mode() {
         (None, Filter::Linear, Some(Filter::Linear)),
     ];
     let n = cases.len();
-    let quads: Vec<QuadSpec> = (0..n)
-        .map(|material| QuadSpec {
-            material,
-            ..Default::default()
-        })
-        .collect();
     let mut w = Writer::default();
-    let row = quad_row(&mut w, &quads);
+    let row = quad_per_material(&mut w, n);
     let image = w.view(&checker_png(), None);
     let samplers: Vec<String> = cases
         .iter()
@@ -1081,14 +1057,8 @@ fn metallic_roughness_maps_to_blinn_phong_and_unlit_draws_the_base_colour() {
     const BASE: [f64; 3] = [0.9, 0.5, 0.3];
     const UNLIT: [f64; 3] = [0.9, 0.3, 0.1];
     let n = 4;
-    let quads: Vec<QuadSpec> = (0..n)
-        .map(|material| QuadSpec {
-            material,
-            ..Default::default()
-        })
-        .collect();
     let mut w = Writer::default();
-    let mut row = quad_row(&mut w, &quads);
+    let mut row = quad_per_material(&mut w, n);
     // Quad 3 has no material.
     row = row.replace(",\"material\":3", "");
     let [r, g, b] = BASE;
@@ -1154,14 +1124,8 @@ fn emissive_is_added_and_occlusion_scales_the_ambient_term() {
     const EMISSIVE_TEXEL: [u8; 3] = [64, 128, 32];
     const OCCLUSION_RED: u8 = 64;
     let n = 4;
-    let quads: Vec<QuadSpec> = (0..n)
-        .map(|material| QuadSpec {
-            material,
-            ..Default::default()
-        })
-        .collect();
     let mut w = Writer::default();
-    let row = quad_row(&mut w, &quads);
+    let row = quad_per_material(&mut w, n);
     let emissive = w.view(&gltf_writer::png(4, 4, EMISSIVE_TEXEL), None);
     let occlusion = w.view(&gltf_writer::png(4, 4, [OCCLUSION_RED, 200, 10]), None);
     let [er, eg, eb] = EMISSIVE_FACTOR;
@@ -1227,14 +1191,8 @@ fn emissive_strength_lifts_emission_above_one() {
     const TEXTURED: ([f64; 3], f64) = ([0.5, 0.25, 1.0], 4.0);
     const ALONE: ([f64; 3], f64) = ([1.0, 0.5, 0.0], 3.0);
     let n = 2;
-    let quads: Vec<QuadSpec> = (0..n)
-        .map(|material| QuadSpec {
-            material,
-            ..Default::default()
-        })
-        .collect();
     let mut w = Writer::default();
-    let row = quad_row(&mut w, &quads);
+    let row = quad_per_material(&mut w, n);
     let image = w.view(&gltf_writer::png(4, 4, TEXEL), None);
     let material = |(f, strength): ([f64; 3], f64), texture: &str| {
         format!(
@@ -1960,14 +1918,8 @@ fn reflectance_file(
     extensions: impl Fn(usize) -> String,
     lists: &str,
 ) -> (Writer, String) {
-    let quads: Vec<QuadSpec> = (0..factors.len())
-        .map(|material| QuadSpec {
-            material,
-            ..Default::default()
-        })
-        .collect();
     let mut w = Writer::default();
-    let row = quad_row(&mut w, &quads);
+    let row = quad_per_material(&mut w, factors.len());
     let texture = w.view(&png_of([[REFLECTANCE_TEXEL]]), None);
     let [r, g, b] = base;
     let materials: Vec<String> = factors
@@ -2255,14 +2207,8 @@ fn specular_glossiness_draws_its_coloured_highlight_and_diffuse_colour() {
     const TEXELS: [[[u8; 4]; 2]; 1] = [[[255, 200, 120, 250], [120, 220, 255, 140]]];
     const DIFFUSE_TEXEL: [u8; 3] = [200, 120, 61];
     let n = 3;
-    let quads: Vec<QuadSpec> = (0..n)
-        .map(|material| QuadSpec {
-            material,
-            ..Default::default()
-        })
-        .collect();
     let mut w = Writer::default();
-    let row = quad_row(&mut w, &quads);
+    let row = quad_per_material(&mut w, n);
     let sg_texture = w.view(&png_rgba_of(TEXELS), None);
     let diffuse_texture = w.view(&png_of([[DIFFUSE_TEXEL]]), None);
     let [r, g, b] = DIFFUSE;

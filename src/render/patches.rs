@@ -37,21 +37,14 @@ impl GpuPatches {
         patches: &[BezierPatch],
     ) -> VkResult<Self> {
         debug_assert!(Self::supports(patches));
-        let points: Vec<[f32; 3]> = patches
-            .iter()
-            .flat_map(|p| {
-                let bicubic = match (p.degree_u, p.degree_v) {
-                    (GPU_DEGREE, GPU_DEGREE) => std::borrow::Cow::Borrowed(p),
-                    _ => std::borrow::Cow::Owned(p.elevated(GPU_DEGREE, GPU_DEGREE)),
-                };
-                let points: Vec<[f32; 3]> = bicubic
-                    .points
-                    .iter()
-                    .map(|q| q.as_vec3().to_array())
-                    .collect();
-                points
-            })
-            .collect();
+        let mut points: Vec<[f32; 3]> = Vec::with_capacity(patches.len() * CONTROL_POINTS as usize);
+        for p in patches {
+            let bicubic = match (p.degree_u, p.degree_v) {
+                (GPU_DEGREE, GPU_DEGREE) => std::borrow::Cow::Borrowed(p),
+                _ => std::borrow::Cow::Owned(p.elevated(GPU_DEGREE, GPU_DEGREE)),
+            };
+            points.extend(bicubic.points.iter().map(|q| q.as_vec3().to_array()));
+        }
         let control_points = batch.buffer(
             &format!("{name} control points"),
             bytemuck::cast_slice(&points),

@@ -5,12 +5,12 @@
 //! primitives take the placement before each copy's transform. Everything after the load —
 //! framing, export, budgets, drawing — then sees the placed object.
 
-use glam::{DMat4, DQuat, EulerRot, Mat4, Vec3};
+use glam::{DMat4, DQuat, EulerRot, Vec3};
 
 use super::gltf_load::{GltfModel, MAX_COORDINATE};
 use super::input_file::quoted;
 use super::schema::RawObject;
-use crate::geometry::{placed_box, BezierPatch};
+use crate::geometry::BezierPatch;
 
 /// What is wrong with an object's placement keys.
 #[derive(Debug, thiserror::Error)]
@@ -97,26 +97,16 @@ pub(super) fn place_model(
     object: &str,
 ) -> Result<(), PlacementError> {
     let m = placement.as_mat4();
-    let too_far = || PlacementError::TooFar {
-        object: object.to_string(),
-    };
     for primitive in &mut model.primitives {
         if primitive.instances.is_empty() {
             primitive.mesh = primitive.mesh.transformed(m);
         } else {
             primitive.instances = primitive.instances.iter().map(|&copy| m * copy).collect();
         }
-        let beyond = |(lo, hi): (Vec3, Vec3)| lo.abs().max(hi.abs()).max_element();
-        if let Some(bounds) = primitive.mesh.bounds() {
-            let transforms: Vec<Mat4> = match primitive.instances.is_empty() {
-                true => vec![Mat4::IDENTITY],
-                false => primitive.instances.to_vec(),
-            };
-            let placed = placed_box(bounds.0, bounds.1, transforms).ok_or_else(too_far)?;
-            // NaN is out of range too.
-            if beyond(placed).is_nan() || beyond(placed) > MAX_COORDINATE {
-                return Err(too_far());
-            }
+        if primitive.copy_beyond_range().is_some() {
+            return Err(PlacementError::TooFar {
+                object: object.to_string(),
+            });
         }
     }
     Ok(())

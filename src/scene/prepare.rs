@@ -480,14 +480,16 @@ fn gltf_objects(
         .iter()
         .map(|primitive| {
             let name = format!("{} ({})", object.name, primitive.label);
+            // Whether the material's own lighting is drawn: not where the scene writes
+            // `specular` or `shininess` on the object (then the scene's terms replace the whole
+            // mapping), nor on an unlit material, which draws the base colour as it is.
+            let material_lit =
+                !object.specular_given && !object.shininess_given && !primitive.unlit;
+            // The material's metallic-roughness terms (none without a material).
+            let mapped = primitive.lit.filter(|_| material_lit);
             // The lighting the shader works out (a metallic-roughness texture's mapping, or
-            // specular-glossiness), where the material's terms are the ones drawn (see
-            // `material` below).
-            let per_fragment = primitive
-                .fragment_lighting
-                .clone()
-                .filter(|_| !object.specular_given && !object.shininess_given)
-                .filter(|_| !primitive.unlit);
+            // specular-glossiness).
+            let per_fragment = primitive.fragment_lighting.clone().filter(|_| material_lit);
             let (normal_map, normal_map_variants) = match &primitive.normal_map {
                 Some(spec) => {
                     let (main, others) =
@@ -520,26 +522,18 @@ fn gltf_objects(
                 vertex_colors: primitive.vertex_colors.clone(),
                 second_uvs: primitive.second_uvs.clone(),
                 uv_readings: primitive.uv_readings,
-                // The material's metallic-roughness terms, unless the scene writes `specular` or
-                // `shininess` on the object (then the scene's terms replace the whole mapping),
-                // or the primitive has no material; unlit draws the base colour as it is. With a
+                // The mapped terms where they are drawn, else the scene's. With a
                 // metallic-roughness texture the shader maps it per fragment, metallic included;
                 // specular-glossiness is all per fragment.
-                material: {
-                    let mapped = primitive
-                        .lit
-                        .filter(|_| !object.specular_given && !object.shininess_given)
-                        .filter(|_| !primitive.unlit);
-                    render::Material {
-                        color: object.color * primitive.base_color_factor.truncate(),
-                        specular: mapped.map_or(object.specular, |l| l.specular),
-                        shininess: mapped.map_or(object.shininess, |l| l.shininess),
-                        ambient: object.ambient,
-                        // With a texture the shader reads metallic per fragment instead.
-                        metallic: mapped.map_or(0.0, |l| l.metallic),
-                        dielectric_f0: mapped.map_or(render::DIELECTRIC_F0, |l| l.dielectric_f0),
-                        dielectric_tint: mapped.map_or(glam::Vec3::ONE, |l| l.dielectric_tint),
-                    }
+                material: render::Material {
+                    color: object.color * primitive.base_color_factor.truncate(),
+                    specular: mapped.map_or(object.specular, |l| l.specular),
+                    shininess: mapped.map_or(object.shininess, |l| l.shininess),
+                    ambient: object.ambient,
+                    // With a texture the shader reads metallic per fragment instead.
+                    metallic: mapped.map_or(0.0, |l| l.metallic),
+                    dielectric_f0: mapped.map_or(render::DIELECTRIC_F0, |l| l.dielectric_f0),
+                    dielectric_tint: mapped.map_or(glam::Vec3::ONE, |l| l.dielectric_tint),
                 },
                 fragment_lighting: per_fragment.map(|mut lighting| {
                     if let Some(texture) = lighting.texture_mut() {
@@ -559,19 +553,15 @@ fn gltf_objects(
                 unlit: primitive.unlit,
                 emissive: primitive.emissive.clone(),
                 occlusion: primitive.occlusion.clone(),
-                // With the mapping only: the scene's `specular` or `shininess` replace it whole.
-                specular: primitive
-                    .specular
-                    .clone()
-                    .filter(|_| !object.specular_given && !object.shininess_given)
-                    .filter(|_| !primitive.unlit)
-                    .filter(|_| primitive.lit.is_some())
-                    .map(|mut specular| {
+                // With the mapped terms only.
+                specular: primitive.specular.clone().filter(|_| mapped.is_some()).map(
+                    |mut specular| {
                         for texture in specular.textures_mut() {
                             texture.max_anisotropy = support.max_anisotropy;
                         }
                         specular
-                    }),
+                    },
+                ),
                 instances: primitive
                     .instances
                     .iter()

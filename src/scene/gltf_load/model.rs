@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use crate::geometry::tangents::TangentMethod;
-use crate::geometry::{placed_box, Mesh};
+use crate::geometry::{box_corners, placed_box, Mesh};
 use crate::render::material::{
     BaseColorDesc, Emissive, FragmentLighting, Sampling, SpecularTextures,
 };
@@ -103,6 +103,24 @@ impl GltfPrimitive {
     /// How many times the mesh is drawn: once, or once per instance.
     pub fn copies(&self) -> usize {
         self.instances.len().max(1)
+    }
+
+    /// The first copy (0 for a primitive drawn once) that puts a corner of the mesh's own box
+    /// beyond ±`MAX_COORDINATE` (or at NaN), where `f32` positions lose all precision; `None`
+    /// where every copy keeps the mesh within range (its vertices lie inside the box).
+    pub fn copy_beyond_range(&self) -> Option<usize> {
+        let (lo, hi) = self.mesh.bounds()?;
+        let corners = box_corners(lo, hi);
+        let within = |m: &Mat4| {
+            corners
+                .iter()
+                .all(|&c| m.transform_point3(c).abs().max_element() <= super::MAX_COORDINATE)
+        };
+        if self.instances.is_empty() {
+            (!within(&Mat4::IDENTITY)).then_some(0)
+        } else {
+            self.instances.iter().position(|m| !within(m))
+        }
     }
 
     /// Copy `i` (below [`Self::copies`]) in world space: the mesh itself, or baked at instance

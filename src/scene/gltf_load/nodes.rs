@@ -4,7 +4,6 @@ use super::access;
 use super::instancing::{self, InstancingError};
 use super::skin;
 use super::{GltfError, GltfPrimitive, Loader, Skip, MAX_NODES, MAX_PRIMITIVES};
-use crate::geometry::box_corners;
 use glam::{Mat4, Quat, Vec3};
 use std::sync::Arc;
 
@@ -102,12 +101,15 @@ impl Loader<'_> {
         weights: Option<&[f32]>,
     ) -> Result<(), GltfError> {
         let mirror = Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0));
-        let (mut kept, mut mirrored, mut singular) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut kept, mut mirrored) = (Vec::new(), Vec::new());
+        // How many copies are singular, and the first of them (its index and determinant).
+        let (mut singular, mut first_singular) = (0, None);
         for (i, &copy) in copies.iter().enumerate() {
             let placed = world * copy;
             let linear = glam::Mat3::from_mat4(placed);
             if super::nearly_singular(linear) {
-                singular.push((i, linear.determinant()));
+                singular += 1;
+                first_singular = first_singular.or(Some((i, linear.determinant())));
             } else if linear.determinant() < 0.0 {
                 mirrored.push((i, placed * mirror));
             } else {
@@ -115,11 +117,10 @@ impl Loader<'_> {
             }
         }
         // One line for all of them: a file may hold a million such copies.
-        if let Some(&(i, det)) = singular.first() {
+        if let Some((i, det)) = first_singular {
             self.out.skipped.push(format!(
-                "node {n}: {} of its {} copies, their transforms singular \
+                "node {n}: {singular} of its {} copies, their transforms singular \
                  (copy {i}: determinant {det})",
-                singular.len(),
                 copies.len()
             ));
         }
@@ -135,21 +136,13 @@ impl Loader<'_> {
             };
             self.mesh(m, local, weights, None, Some(copy))?;
             for primitive in &mut self.out.primitives[first..] {
-                // The bounds of the mesh's own box at each copy (those of its vertices lie
-                // inside): within range, or the file places it where f32 loses all precision.
-                let far = |p: Vec3| p.abs().max_element() > super::MAX_COORDINATE;
-                if let Some((lo, hi)) = primitive.mesh.bounds() {
-                    let corners = box_corners(lo, hi);
-                    let beyond =
-                        |placed: &Mat4| corners.iter().any(|&c| far(placed.transform_point3(c)));
-                    if let Some(&(i, _)) = group.iter().find(|(_, placed)| beyond(placed)) {
-                        return Err(GltfError::Instancing {
-                            node: n,
-                            problem: InstancingError::TooFar(i),
-                        });
-                    }
-                }
                 primitive.instances = instances.clone();
+                if let Some(k) = primitive.copy_beyond_range() {
+                    return Err(GltfError::Instancing {
+                        node: n,
+                        problem: InstancingError::TooFar(group[k].0),
+                    });
+                }
             }
         }
         Ok(())
